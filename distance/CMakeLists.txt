@@ -1,0 +1,1 @@
+ffit_library(distance SOURCES src/distance.cpp DEPENDS ffit_templates)

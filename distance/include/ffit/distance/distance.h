@@ -1,0 +1,138 @@
+/// \file
+/// Distances between scans and templates (TEMPLATES.md, "Distances"): the Mean Directed
+/// Hausdorff Distance `M(A, B)`, area-weighted over the triangles of A; per-point distances;
+/// the recognition measure `sigma`; the symmetric Hausdorff distance.
+///
+/// B is held by a `DistanceField` that builds its search structure once (a kd-tree for a point
+/// set, a CGAL AABB tree for a mesh) and answers closest-point queries for many evaluations:
+/// the hot path of every fit. The structures stay behind a pointer to an implementation, so
+/// this header includes no CGAL search headers.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "ffit/kernel/types.h"
+
+namespace ffit {
+
+/// The answer to a closest-point query.
+struct Closest {
+  Vec3 point = Vec3::Zero();  ///< the nearest point of B
+  double distance = 0;        ///< |query - point|
+  std::size_t index = 0;      ///< the nearest point's index (point set) or the face's (mesh)
+};
+
+/// The distance to a fixed geometry B. Queries are const and safe to run from several threads.
+class DistanceField {
+public:
+  virtual ~DistanceField() = default;
+  /// The nearest point of B to `query`.
+  virtual Closest closest(const Vec3& query) const = 0;
+  double distance(const Vec3& query) const { return closest(query).distance; }
+  /// Number of queries answered so far (for benchmarks and reports).
+  std::size_t queries() const { return queries_.load(std::memory_order_relaxed); }
+
+protected:
+  void count_query() const { queries_.fetch_add(1, std::memory_order_relaxed); }
+
+private:
+  mutable std::atomic<std::size_t> queries_{0};
+};
+
+/// Distance to the nearest point of a point set (CGAL kd-tree, sliding-midpoint splits).
+class PointSetDistance final : public DistanceField {
+public:
+  /// \pre `points` is not empty.
+  explicit PointSetDistance(std::vector<Point> points);
+  ~PointSetDistance() override;
+  Closest closest(const Vec3& query) const override;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Distance to the nearest point of a triangle mesh or soup (CGAL AABB tree with accelerated
+/// distance queries). Degenerate (collinear) triangles are left out of the tree.
+class MeshDistance final : public DistanceField {
+public:
+  /// \pre `geometry` has at least one non-degenerate face.
+  explicit MeshDistance(const Geometry& geometry);
+  explicit MeshDistance(const Mesh& mesh);
+  ~MeshDistance() override;
+  Closest closest(const Vec3& query) const override;
+  /// Number of triangles in the tree (the non-degenerate faces).
+  std::size_t face_count() const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The distance field of a geometry: the mesh back end if it has non-degenerate faces, else
+/// the point-set back end.
+std::unique_ptr<DistanceField> make_distance_field(const Geometry& geometry);
+
+/// How `M(A, B)` integrates over the triangles of A.
+enum class Quadrature {
+  vertices,  ///< each vertex weighted by a third of its faces' area (exact for linear integrands)
+  midpoints  ///< edge midpoints, each weighted by a third of its faces' area (exact for quadratics)
+};
+
+/// Points of A and their weights. For a mesh the weights are areas and sum to A's area; for a
+/// point set every point weighs 1 (a plain mean: a point set has no area).
+struct QuadratureRule {
+  std::vector<Vec3> points;
+  std::vector<double> weights;
+  double total_weight() const;
+};
+
+QuadratureRule quadrature(const Geometry& A, Quadrature rule = Quadrature::vertices);
+QuadratureRule quadrature(const Mesh& A, Quadrature rule = Quadrature::vertices);
+
+/// Options of `mdhd`.
+struct MdhdOptions {
+  Quadrature rule = Quadrature::vertices;                    ///< quadrature over A's triangles
+  double cap = std::numeric_limits<double>::infinity();      ///< each distance is min(d, cap) (data units)
+};
+
+/// `M(A, B) = (integral over A of min(d(p, B), cap) dA) / area(A)`, the weighted mean over the
+/// rule's points. `closest` (if given) receives the query answer of every rule point.
+/// \pre `A` has a positive total weight.
+double mdhd(const QuadratureRule& A, const DistanceField& B, double cap = std::numeric_limits<double>::infinity(),
+            std::vector<Closest>* closest = nullptr);
+double mdhd(const Geometry& A, const DistanceField& B, const MdhdOptions& options = {});
+double mdhd(const Mesh& A, const DistanceField& B, const MdhdOptions& options = {});
+/// One-off `M(A, B)`: builds B's field for this one call.
+double mdhd(const Geometry& A, const Geometry& B, const MdhdOptions& options = {});
+
+/// The distance from each point to B, in order.
+std::vector<double> point_distances(const std::vector<Point>& points, const DistanceField& B);
+
+/// `sigma = sqrt(sum_j d_j^2 / (n - 1))` (TEMPLATES.md, "Recognition measure").
+/// \pre `d.size() >= 2`.
+double sigma(const std::vector<double>& d);
+/// `sigma` of a region's points against a dense template mesh `T^I` (exact, via an AABB tree).
+double sigma(const std::vector<Point>& region, const Mesh& template_inner);
+
+/// Samples of a geometry for Hausdorff distances: every point, and for a mesh a barycentric grid
+/// on each face fine enough that every point of a face is within `spacing` of a sample
+/// (at most 64 subdivisions per edge).
+std::vector<Vec3> surface_samples(const Geometry& A, double spacing);
+
+/// `max over A of d(a, B)`, over `surface_samples(A, spacing)`: a lower bound that is exact up to
+/// `spacing` (the distance is 1-Lipschitz).
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing);
+
+/// Symmetric Hausdorff distance `max(h(A, B), h(B, A))`, exact up to `spacing`. `spacing <= 0`
+/// picks `default_hausdorff_spacing(A, B)`.
+double hausdorff(const Geometry& A, const Geometry& B, double spacing = 0);
+
+/// 1/200 of the larger bounding-box diagonal of A and B.
+double default_hausdorff_spacing(const Geometry& A, const Geometry& B);
+
+} // namespace ffit

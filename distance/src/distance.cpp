@@ -1,0 +1,243 @@
+// The distance back ends: CGAL's kd-tree for point sets, CGAL's AABB tree for triangle soups.
+#include "ffit/distance/distance.h"
+
+#include <algorithm>
+#include <cmath>
+#include <unordered_map>
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Orthogonal_k_neighbor_search.h>
+#include <CGAL/Search_traits_3.h>
+#include <CGAL/Search_traits_adapter.h>
+#include <CGAL/property_map.h>
+#include <boost/iterator/counting_iterator.hpp>
+
+#include "ffit/kernel/error.h"
+
+namespace ffit {
+
+// ---- point sets -------------------------------------------------------------------------------
+
+struct PointSetDistance::Impl {
+  using PointMap = CGAL::Pointer_property_map<Point>::type;
+  using Traits = CGAL::Search_traits_adapter<std::size_t, PointMap, CGAL::Search_traits_3<Kernel>>;
+  using Search = CGAL::Orthogonal_k_neighbor_search<Traits>;
+  using Tree = Search::Tree;
+
+  std::vector<Point> points;
+  PointMap map;
+  Tree tree;
+
+  explicit Impl(std::vector<Point> pts)
+      : points(std::move(pts)), map(points.data()),
+        tree(boost::counting_iterator<std::size_t>(0), boost::counting_iterator<std::size_t>(points.size()),
+             Tree::Splitter(), Traits(map)) {
+    tree.build(); // build now: later const queries must not race to build it
+  }
+};
+
+PointSetDistance::PointSetDistance(std::vector<Point> points) {
+  if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
+  impl_ = std::make_unique<Impl>(std::move(points));
+}
+PointSetDistance::~PointSetDistance() = default;
+
+Closest PointSetDistance::closest(const Vec3& q) const {
+  count_query();
+  Impl::Search::Distance metric(impl_->map);
+  Impl::Search search(impl_->tree, to_point(q), 1, 0, true, metric);
+  const auto& hit = *search.begin();
+  Closest c;
+  c.index = hit.first;
+  c.point = to_eigen(impl_->points[hit.first]);
+  c.distance = std::sqrt(metric.inverse_of_transformed_distance(hit.second));
+  return c;
+}
+
+// ---- meshes -----------------------------------------------------------------------------------
+
+struct MeshDistance::Impl {
+  using Iterator = std::vector<Triangle>::const_iterator;
+  using Primitive = CGAL::AABB_triangle_primitive<Kernel, Iterator>;
+  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+
+  std::vector<Triangle> triangles;
+  std::vector<std::size_t> face_of; // input face index of each triangle
+  Tree tree;
+
+  explicit Impl(const Geometry& g) {
+    triangles.reserve(g.faces.size());
+    for (std::size_t i = 0; i < g.faces.size(); ++i) {
+      const Face& f = g.faces[i];
+      const Point &a = g.points[f[0]], &b = g.points[f[1]], &c = g.points[f[2]];
+      if (CGAL::collinear(a, b, c)) continue;
+      triangles.emplace_back(a, b, c);
+      face_of.push_back(i);
+    }
+    if (triangles.empty()) throw InvalidArgument("a mesh distance needs at least one non-degenerate face");
+    tree.insert(triangles.cbegin(), triangles.cend());
+    tree.build();
+    tree.accelerate_distance_queries();
+  }
+};
+
+MeshDistance::MeshDistance(const Geometry& g) : impl_(std::make_unique<Impl>(g)) {}
+MeshDistance::MeshDistance(const Mesh& mesh) : MeshDistance(to_geometry(mesh)) {}
+MeshDistance::~MeshDistance() = default;
+std::size_t MeshDistance::face_count() const { return impl_->triangles.size(); }
+
+Closest MeshDistance::closest(const Vec3& q) const {
+  count_query();
+  const Point query = to_point(q);
+  const auto hit = impl_->tree.closest_point_and_primitive(query);
+  Closest c;
+  c.point = to_eigen(hit.first);
+  c.distance = (c.point - q).norm();
+  c.index = impl_->face_of[static_cast<std::size_t>(hit.second - impl_->triangles.cbegin())];
+  return c;
+}
+
+std::unique_ptr<DistanceField> make_distance_field(const Geometry& g) {
+  if (g.is_mesh()) {
+    const bool any_area = std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
+      return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
+    });
+    if (any_area) return std::make_unique<MeshDistance>(g);
+  }
+  return std::make_unique<PointSetDistance>(g.points);
+}
+
+// ---- quadrature and MDHD ----------------------------------------------------------------------
+
+double QuadratureRule::total_weight() const {
+  double sum = 0;
+  for (double w : weights) sum += w;
+  return sum;
+}
+
+QuadratureRule quadrature(const Geometry& A, Quadrature rule) {
+  QuadratureRule q;
+  if (!A.is_mesh()) {
+    q.points.reserve(A.points.size());
+    for (const Point& p : A.points) q.points.push_back(to_eigen(p));
+    q.weights.assign(A.points.size(), 1.0);
+    return q;
+  }
+  auto area = [&](const Face& f) {
+    const Vec3 a = to_eigen(A.points[f[0]]), b = to_eigen(A.points[f[1]]), c = to_eigen(A.points[f[2]]);
+    return 0.5 * (b - a).cross(c - a).norm();
+  };
+  if (rule == Quadrature::vertices) {
+    std::vector<double> w(A.points.size(), 0.0);
+    for (const Face& f : A.faces) {
+      const double third = area(f) / 3;
+      for (std::uint32_t v : f) w[v] += third;
+    }
+    for (std::size_t i = 0; i < w.size(); ++i)
+      if (w[i] > 0) {
+        q.points.push_back(to_eigen(A.points[i]));
+        q.weights.push_back(w[i]);
+      }
+    return q;
+  }
+  std::unordered_map<std::uint64_t, std::size_t> edge_index;
+  for (const Face& f : A.faces) {
+    const double third = area(f) / 3;
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = std::min(f[k], f[(k + 1) % 3]), b = std::max(f[k], f[(k + 1) % 3]);
+      const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | b;
+      const auto [it, inserted] = edge_index.emplace(key, q.points.size());
+      if (inserted) {
+        q.points.push_back(0.5 * (to_eigen(A.points[a]) + to_eigen(A.points[b])));
+        q.weights.push_back(0);
+      }
+      q.weights[it->second] += third;
+    }
+  }
+  return q;
+}
+
+QuadratureRule quadrature(const Mesh& A, Quadrature rule) { return quadrature(to_geometry(A), rule); }
+
+double mdhd(const QuadratureRule& A, const DistanceField& B, double cap, std::vector<Closest>* closest) {
+  const double total = A.total_weight();
+  if (!(total > 0)) throw InvalidArgument("M(A, B) needs an A with positive area or at least one point");
+  if (closest) closest->resize(A.points.size());
+  double sum = 0;
+  for (std::size_t i = 0; i < A.points.size(); ++i) {
+    const Closest c = B.closest(A.points[i]);
+    sum += A.weights[i] * std::min(c.distance, cap);
+    if (closest) (*closest)[i] = c;
+  }
+  return sum / total;
+}
+
+double mdhd(const Geometry& A, const DistanceField& B, const MdhdOptions& options) {
+  return mdhd(quadrature(A, options.rule), B, options.cap);
+}
+
+double mdhd(const Mesh& A, const DistanceField& B, const MdhdOptions& options) {
+  return mdhd(quadrature(A, options.rule), B, options.cap);
+}
+
+double mdhd(const Geometry& A, const Geometry& B, const MdhdOptions& options) {
+  return mdhd(A, *make_distance_field(B), options);
+}
+
+// ---- per-point distances, sigma, Hausdorff ----------------------------------------------------
+
+std::vector<double> point_distances(const std::vector<Point>& points, const DistanceField& B) {
+  std::vector<double> d(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) d[i] = B.distance(to_eigen(points[i]));
+  return d;
+}
+
+double sigma(const std::vector<double>& d) {
+  if (d.size() < 2) throw InvalidArgument("sigma needs at least two distances");
+  double sum = 0;
+  for (double x : d) sum += x * x;
+  return std::sqrt(sum / static_cast<double>(d.size() - 1));
+}
+
+double sigma(const std::vector<Point>& region, const Mesh& template_inner) {
+  return sigma(point_distances(region, MeshDistance(template_inner)));
+}
+
+std::vector<Vec3> surface_samples(const Geometry& A, double spacing) {
+  std::vector<Vec3> samples;
+  samples.reserve(A.points.size());
+  for (const Point& p : A.points) samples.push_back(to_eigen(p));
+  if (!(spacing > 0)) return samples;
+  for (const Face& f : A.faces) {
+    const Vec3 a = to_eigen(A.points[f[0]]), b = to_eigen(A.points[f[1]]), c = to_eigen(A.points[f[2]]);
+    const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    // A grid of edge length longest/k leaves no point farther than longest/k from a sample.
+    const int k = std::min(64, static_cast<int>(std::ceil(longest / spacing)));
+    for (int i = 0; i <= k; ++i)
+      for (int j = 0; i + j <= k; ++j) {
+        if ((i == 0 && j == 0) || (i == k && j == 0) || (i == 0 && j == k)) continue; // vertices
+        samples.push_back(a + (b - a) * (static_cast<double>(i) / k) + (c - a) * (static_cast<double>(j) / k));
+      }
+  }
+  return samples;
+}
+
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing) {
+  double h = 0;
+  for (const Vec3& p : surface_samples(A, spacing)) h = std::max(h, B.distance(p));
+  return h;
+}
+
+double default_hausdorff_spacing(const Geometry& A, const Geometry& B) {
+  return 0.005 * std::max(bounding_diagonal(A.points), bounding_diagonal(B.points));
+}
+
+double hausdorff(const Geometry& A, const Geometry& B, double spacing) {
+  if (!(spacing > 0)) spacing = default_hausdorff_spacing(A, B);
+  return std::max(directed_hausdorff(A, *make_distance_field(B), spacing),
+                  directed_hausdorff(B, *make_distance_field(A), spacing));
+}
+
+} // namespace ffit

@@ -1,0 +1,1 @@
+ffit_library(extend SOURCES src/bspline.cpp DEPENDS ffit_fitting)

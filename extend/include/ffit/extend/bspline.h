@@ -1,0 +1,42 @@
+/// \file
+/// Interpolating B-spline curves through template poses (the paper's B-spline estimator for the
+/// next pose of an extendable template, and the path of the swept surface). Built on Eigen's
+/// unsupported Splines module.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace ffit {
+
+/// A B-spline curve in R^D interpolating given points at chord-length parameters in [0, 1].
+class BSplineCurve {
+public:
+  /// Interpolates `points` (the columns, at least 2) with degree `min(degree, points - 1)`.
+  /// \throw InvalidArgument with fewer than two points or coincident consecutive points.
+  BSplineCurve(const Eigen::MatrixXd& points, int degree = 3);
+  ~BSplineCurve();
+  BSplineCurve(const BSplineCurve&);
+  BSplineCurve& operator=(const BSplineCurve&);
+
+  int dimension() const;
+  int degree() const;
+  /// The parameter of each interpolated point (0 for the first, 1 for the last).
+  const Eigen::VectorXd& parameters() const;
+
+  /// The curve at `u`; beyond [0, 1] it continues along the end tangent (linear extrapolation).
+  Eigen::VectorXd point(double u) const;
+  /// The first derivative with respect to u (constant beyond [0, 1]).
+  Eigen::VectorXd derivative(double u) const;
+  /// Arc length between parameters a and b (composite Simpson on |derivative|, refined until
+  /// two levels agree to 1e-10).
+  double length(double a = 0, double b = 1) const;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+} // namespace ffit

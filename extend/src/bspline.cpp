@@ -1,0 +1,80 @@
+#include "ffit/extend/bspline.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <unsupported/Eigen/Splines>
+
+#include "ffit/kernel/error.h"
+
+namespace ffit {
+
+struct BSplineCurve::Impl {
+  using Spline = Eigen::Spline<double, Eigen::Dynamic>;
+  Spline spline;
+  Eigen::VectorXd params;
+  int dim = 0;
+  int degree = 0;
+};
+
+BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(std::make_unique<Impl>()) {
+  const Eigen::Index n = points.cols();
+  if (n < 2) throw InvalidArgument("a B-spline needs at least two points");
+  Eigen::VectorXd u(n);
+  u[0] = 0;
+  for (Eigen::Index i = 1; i < n; ++i) {
+    const double step = (points.col(i) - points.col(i - 1)).norm();
+    if (!(step > 0)) throw InvalidArgument("a B-spline cannot interpolate two coincident consecutive points");
+    u[i] = u[i - 1] + step;
+  }
+  u /= u[n - 1];
+  impl_->params = u;
+  impl_->dim = static_cast<int>(points.rows());
+  impl_->degree = static_cast<int>(std::min<Eigen::Index>(std::max(degree, 1), n - 1));
+  impl_->spline = Eigen::SplineFitting<Impl::Spline>::Interpolate(points, impl_->degree, u);
+}
+
+BSplineCurve::~BSplineCurve() = default;
+BSplineCurve::BSplineCurve(const BSplineCurve& other) : impl_(std::make_unique<Impl>(*other.impl_)) {}
+BSplineCurve& BSplineCurve::operator=(const BSplineCurve& other) {
+  *impl_ = *other.impl_;
+  return *this;
+}
+
+int BSplineCurve::dimension() const { return impl_->dim; }
+int BSplineCurve::degree() const { return impl_->degree; }
+const Eigen::VectorXd& BSplineCurve::parameters() const { return impl_->params; }
+
+Eigen::VectorXd BSplineCurve::derivative(double u) const {
+  const double c = std::clamp(u, 0.0, 1.0);
+  return impl_->spline.derivatives(c, 1).col(1);
+}
+
+Eigen::VectorXd BSplineCurve::point(double u) const {
+  const double c = std::clamp(u, 0.0, 1.0);
+  Eigen::VectorXd p = impl_->spline(c);
+  if (u != c) p += (u - c) * derivative(c);
+  return p;
+}
+
+double BSplineCurve::length(double a, double b) const {
+  const auto speed = [&](double u) { return derivative(u).norm(); };
+  // Composite Simpson over the knot spans, refined until two levels agree.
+  auto simpson = [&](int pieces) {
+    const double h = (b - a) / pieces;
+    double sum = speed(a) + speed(b);
+    for (int i = 1; i < pieces; ++i) sum += speed(a + i * h) * (i % 2 ? 4 : 2);
+    return sum * h / 3;
+  };
+  int pieces = 2 * static_cast<int>(std::max<Eigen::Index>(4, impl_->params.size()));
+  double previous = simpson(pieces);
+  for (int level = 0; level < 8; ++level) {
+    pieces *= 2;
+    const double current = simpson(pieces);
+    if (std::abs(current - previous) <= 1e-10 * std::max(1.0, std::abs(current))) return current;
+    previous = current;
+  }
+  return previous;
+}
+
+} // namespace ffit

@@ -1,0 +1,1 @@
+ffit_library(fitting SOURCES src/bfgs.cpp DEPENDS ffit_distance)

@@ -1,0 +1,50 @@
+/// \file
+/// Reading scans and writing results. Readers pick the format by the file ending
+/// (`.xyz .ply .off .obj .stl`, case-insensitive); writers write `.ply` (with per-vertex scalar
+/// properties) and `.off`. Every write goes to a temporary file in the target's folder that is
+/// renamed over the target only when complete, so a failed run never leaves a truncated file.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "ffit/kernel/types.h"
+
+namespace ffit {
+
+/// Reads a point set or a triangle mesh.
+///
+/// `.xyz`: `x y z` or `x y z nx ny nz` per line; blank lines and lines starting with `#` are
+/// skipped. `.ply` (ASCII or binary, faces optional, normals `nx ny nz` read when present),
+/// `.off`, `.obj`, `.stl` are read with CGAL's IO. A file with faces gives a mesh, whose
+/// `normals` are the faces' vertex normals (or the file's normals for a PLY that has them).
+///
+/// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a
+///   folder, has an unknown ending, is empty, holds no points, has a malformed line or header,
+///   a non-finite coordinate, a face index out of range, or a face that is not a triangle.
+Geometry read_geometry(const std::string& path);
+
+/// Per-vertex scalar properties to write with a PLY file (name -> one value per point).
+using ScalarProperties = std::map<std::string, std::vector<double>>;
+
+/// Writes `geometry` (points, normals if present, faces if any) to `path` as binary little-endian
+/// PLY, with every entry of `properties` as a `double` vertex property of that name.
+/// \pre each property has one value per point. \throw IOError when the file cannot be written.
+void write_ply(const std::string& path, const Geometry& geometry,
+               const ScalarProperties& properties = {});
+
+/// Writes `geometry` as ASCII OFF (17 significant digits). \throw IOError.
+void write_off(const std::string& path, const Geometry& geometry);
+
+/// Writes by the file ending (`.ply` or `.off`). \throw InvalidArgument for any other ending.
+void write_geometry(const std::string& path, const Geometry& geometry,
+                    const ScalarProperties& properties = {});
+
+/// Writes `text` to `path` through a temporary file and a rename. \throw IOError.
+void write_text_file(const std::string& path, const std::string& text);
+
+/// The lower-case file ending without the dot ("" when there is none).
+std::string file_ending(const std::string& path);
+
+} // namespace ffit

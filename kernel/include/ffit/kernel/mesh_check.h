@@ -1,0 +1,25 @@
+/// \file
+/// Validity checks of generated surfaces (digitized templates, swept surfaces). The decisions
+/// (does a face pair intersect, is a face degenerate) use exact predicates.
+#pragma once
+
+#include <cstddef>
+
+#include "ffit/kernel/types.h"
+
+namespace ffit {
+
+/// What `check_surface` found.
+struct SurfaceCheck {
+  bool valid = false;                   ///< the halfedge structure is valid (oriented, manifold)
+  std::size_t degenerate_faces = 0;     ///< faces with collinear vertices (exact test)
+  std::size_t self_intersections = 0;   ///< intersecting pairs of non-adjacent faces (exact test)
+  std::size_t boundary_loops = 0;       ///< open rims
+  bool closed() const { return boundary_loops == 0; }
+  bool ok() const { return valid && degenerate_faces == 0 && self_intersections == 0; }
+};
+
+/// Checks a surface mesh: halfedge validity, degenerate faces and self-intersections.
+SurfaceCheck check_surface(const Mesh& mesh);
+
+} // namespace ffit

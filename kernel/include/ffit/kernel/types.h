@@ -1,0 +1,69 @@
+/// \file
+/// The concrete types of ffit, named once: the CGAL kernels, points, meshes, the scan geometry
+/// container, and the conversions between CGAL and Eigen. No other folder repeats these typedefs.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Surface_mesh.h>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace ffit {
+
+/// The kernel of all numeric work: double constructions, exact (filtered, GMP-backed) predicates.
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+/// The exact kernel (GMP/MPFR), for constructions whose result decides something and must be exact.
+using ExactKernel = CGAL::Exact_predicates_exact_constructions_kernel;
+
+using Point = Kernel::Point_3;
+using Vector = Kernel::Vector_3;
+using Triangle = Kernel::Triangle_3;
+/// Templates are digitized into this mesh type (halfedge data structure, consistently oriented).
+using Mesh = CGAL::Surface_mesh<Point>;
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+/// A triangle as three vertex indices into a point array.
+using Face = std::array<std::uint32_t, 3>;
+
+inline Vec3 to_eigen(const Point& p) { return {p.x(), p.y(), p.z()}; }
+inline Vec3 to_eigen(const Vector& v) { return {v.x(), v.y(), v.z()}; }
+inline Point to_point(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+inline Vector to_vector(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+/// Scan geometry as read from a file: a point set, or a triangle soup when `faces` is not empty.
+/// Vertex order and face order are those of the file (a deformed scan is written back in the
+/// same order). A soup may be non-manifold or non-orientable; nothing here requires a halfedge
+/// structure.
+struct Geometry {
+  std::vector<Point> points;   ///< positions, in the file's units
+  std::vector<Vector> normals; ///< empty, or one unit normal per point (file normals, or vertex
+                               ///< normals of the faces, area-weighted, oriented as the faces are)
+  std::vector<Face> faces;     ///< triangles; empty for a point set
+
+  bool is_mesh() const { return !faces.empty(); }
+  bool has_normals() const { return !normals.empty() && normals.size() == points.size(); }
+  std::size_t size() const { return points.size(); }
+};
+
+/// The triangles of a mesh as a soup, vertices in the mesh's index order.
+Geometry to_geometry(const Mesh& mesh);
+
+/// A halfedge mesh built from a soup that is already an oriented manifold (as every digitized
+/// template and every mesh ffit writes is). \throw InvalidInput when it is not.
+Mesh to_mesh(const Geometry& geometry);
+
+/// Axis-aligned bounding box diagonal length (0 for fewer than two distinct points).
+double bounding_diagonal(const std::vector<Point>& points);
+
+/// Per-vertex normals of a soup: the area-weighted sum of incident face normals, normalized
+/// (a zero vector for a vertex used by no face or only by degenerate faces).
+std::vector<Vector> vertex_normals(const std::vector<Point>& points, const std::vector<Face>& faces);
+
+} // namespace ffit

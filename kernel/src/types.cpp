@@ -1,0 +1,76 @@
+#include "ffit/kernel/types.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "ffit/kernel/error.h"
+
+namespace ffit {
+
+Geometry to_geometry(const Mesh& mesh) {
+  Geometry g;
+  g.points.reserve(mesh.number_of_vertices());
+  std::vector<std::uint32_t> index(mesh.num_vertices(), 0);
+  std::uint32_t next = 0;
+  for (Mesh::Vertex_index v : mesh.vertices()) {
+    index[v.idx()] = next++;
+    g.points.push_back(mesh.point(v));
+  }
+  g.faces.reserve(mesh.number_of_faces());
+  for (Mesh::Face_index f : mesh.faces()) {
+    Face face{};
+    int k = 0;
+    for (Mesh::Vertex_index v : vertices_around_face(mesh.halfedge(f), mesh)) {
+      if (k < 3) face[k] = index[v.idx()];
+      ++k;
+    }
+    if (k == 3) g.faces.push_back(face);
+  }
+  g.normals = vertex_normals(g.points, g.faces);
+  return g;
+}
+
+Mesh to_mesh(const Geometry& geometry) {
+  Mesh mesh;
+  mesh.reserve(static_cast<Mesh::size_type>(geometry.points.size()), 0,
+               static_cast<Mesh::size_type>(geometry.faces.size()));
+  for (const Point& p : geometry.points) mesh.add_vertex(p);
+  for (std::size_t i = 0; i < geometry.faces.size(); ++i) {
+    const Face& f = geometry.faces[i];
+    const Mesh::Face_index added =
+        mesh.add_face(Mesh::Vertex_index(f[0]), Mesh::Vertex_index(f[1]), Mesh::Vertex_index(f[2]));
+    if (added == Mesh::null_face())
+      throw InvalidInput("", "face " + std::to_string(i) +
+                                 " makes the surface non-manifold or inconsistently oriented");
+  }
+  return mesh;
+}
+
+double bounding_diagonal(const std::vector<Point>& points) {
+  if (points.empty()) return 0;
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = -lo;
+  for (const Point& p : points) {
+    lo = lo.cwiseMin(to_eigen(p));
+    hi = hi.cwiseMax(to_eigen(p));
+  }
+  return (hi - lo).norm();
+}
+
+std::vector<Vector> vertex_normals(const std::vector<Point>& points, const std::vector<Face>& faces) {
+  std::vector<Vec3> sum(points.size(), Vec3::Zero());
+  for (const Face& f : faces) {
+    const Vec3 a = to_eigen(points[f[0]]), b = to_eigen(points[f[1]]), c = to_eigen(points[f[2]]);
+    const Vec3 n = (b - a).cross(c - a); // length = twice the area: area weighting
+    for (std::uint32_t v : f) sum[v] += n;
+  }
+  std::vector<Vector> normals(points.size(), CGAL::NULL_VECTOR);
+  for (std::size_t i = 0; i < sum.size(); ++i) {
+    const double len = sum[i].norm();
+    if (len > 0) normals[i] = to_vector(sum[i] / len);
+  }
+  return normals;
+}
+
+} // namespace ffit

@@ -1,0 +1,229 @@
+/// \file
+/// The feature templates of TEMPLATES.md: bump, ridge, hole and tube. Each is a plain parameter
+/// struct (names exactly as TEMPLATES.md gives them) wrapped in a small template interface:
+/// parameter vector in and out, digitizing into `T^I` and `T^O` meshes at an `N x N` density,
+/// and the derivative of a surface point with respect to every parameter, pose included.
+///
+/// A digitized template is built in two steps: a `Layout` (the domain coordinates of the samples
+/// and the triangles between them) and the evaluation of every sample at the current parameters.
+/// Holding a layout fixed while the parameters change keeps the samples where they are in the
+/// template's domain, so a fit sees a smooth objective (FITTING-NOTES.md, "The landscape").
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ffit/kernel/pose.h"
+#include "ffit/kernel/types.h"
+
+namespace ffit {
+
+enum class TemplateType { bump, ridge, hole, tube };
+
+/// "bump", "ridge", "hole", "tube".
+std::string to_string(TemplateType type);
+/// Inverse of `to_string`. \throw InvalidArgument for any other name.
+TemplateType template_type_from_string(const std::string& name);
+
+/// The patch (TEMPLATES.md, "The patch"): the rectangle `|s| <= length_x/2, |t| <= length_y/2`
+/// of the template's base plane, fixed for one fit. It follows the base plane as the normal
+/// tilts, but neither moves with the template's origin nor turns with its axis.
+struct Patch {
+  Vec3 center = Vec3::Zero();        ///< a point the patch center projects from (data units)
+  Vec3 reference = Vec3::UnitX();    ///< the patch's first in-plane direction, before projection
+  double length_x = 1;               ///< side along the projected `reference` (data units, > 0)
+  double length_y = 1;               ///< side along `normal x reference` (data units, > 0)
+};
+
+/// bump: `z(x, y) = height * phi(rho)`, `rho^2 = (x/radius_u)^2 + (y/radius_v)^2`.
+struct BumpParams {
+  Pose pose;             ///< center on the base plane, normal, axis (long semi-axis)
+  double height = 1;     ///< h, signed (h < 0 is a cavity), data units
+  double radius_u = 1;   ///< a, semi-axis along `axis` where the bump meets its base (> 0)
+  double radius_v = 1;   ///< b, semi-axis along `normal x axis` (> 0; a >= b by convention)
+};
+
+/// ridge: `z(x, y) = height * phi(y / half_width)` across the whole patch.
+struct RidgeParams {
+  Pose pose;              ///< a point on the crest line's base, normal, axis (ridge direction)
+  double height = 1;      ///< h, signed (h < 0 is a groove), data units
+  double half_width = 1;  ///< w, half the width of the ridge's foot (> 0)
+};
+
+/// hole: the base plane with the elliptical hole `(x/radius_u)^2 + (y/radius_v)^2 < 1`, `T^I`
+/// the patch minus the hole plus a wall of `depth` along `-normal`, `T^O` the hole's disk.
+struct HoleParams {
+  Pose pose;             ///< hole center on the base plane, normal, axis (long semi-axis)
+  double radius_u = 1;   ///< a (> 0)
+  double radius_v = 1;   ///< b (> 0; a >= b by convention)
+  double depth = 0;      ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
+};
+
+/// tube: one instance is the wall `o + s u + r cos(t) v + r sin(t) n`, `|s| <= length / 2`;
+/// `T^O` is the disk of radius `0.8 r` at `s = 0`.
+struct TubeParams {
+  Pose pose;            ///< a point on the tube's axis; `axis` (u) is the tube's direction
+  double radius = 1;    ///< r (> 0)
+};
+
+/// A point of a template's domain. `piece` selects the part of the surface and the meaning of
+/// the coordinates (documented per template in templates.cpp); for patch pieces `(s, t)` are
+/// patch coordinates.
+struct Sample {
+  int piece = 0;
+  double s = 0;
+  double t = 0;
+  double w = 0;
+};
+
+/// Samples and triangles of one part (`T^I` or `T^O`); face indices refer to `samples`.
+struct PartLayout {
+  std::vector<Sample> samples;
+  std::vector<Face> faces;
+};
+
+/// The digitizing of a template: where its samples lie in its domain.
+struct Layout {
+  PartLayout inner; ///< T^I
+  PartLayout outer; ///< T^O (empty for bump and ridge)
+};
+
+/// A digitized template. Vertex `i` of `inner` is `layout.inner.samples[i]` (the same for
+/// `outer`), so a Jacobian per vertex is `point(layout.inner.samples[i], J)`.
+struct Digitized {
+  Mesh inner; ///< T^I, consistently oriented (normal side = the template's `normal` side)
+  Mesh outer; ///< T^O
+  Layout layout;
+};
+
+/// The template interface. Parameter vector layout: `[center (3), rotation vector (3),
+/// intrinsic parameters in the order of TEMPLATES.md]`.
+class FeatureTemplate {
+public:
+  virtual ~FeatureTemplate() = default;
+
+  virtual TemplateType type() const = 0;
+  std::string name() const { return to_string(type()); }
+
+  /// Names of the entries of `parameters()`: "center_x" ... "rotation_z", then the intrinsic
+  /// names of TEMPLATES.md ("height", "radius_u", ...).
+  virtual std::vector<std::string> parameter_names() const = 0;
+  virtual Eigen::VectorXd parameters() const = 0;
+  /// \pre `q.size() == parameters().size()`.
+  virtual void set_parameters(const Eigen::VectorXd& q) = 0;
+  virtual Pose pose() const = 0;
+
+  /// The sample layout at density `n` (>= 2) for the current parameters: an `n x n` grid over
+  /// the patch (or `(s, t)` for a tube), its spacing adapted so that the feature itself gets
+  /// samples even at `n = 5`. \throw InvalidArgument when `n < 2`.
+  virtual Layout layout(int n) const = 0;
+
+  /// The surface point of a sample at the current parameters.
+  virtual Vec3 point(const Sample& sample) const = 0;
+  /// The surface point and its 3 x P derivative with respect to `parameters()` (exact: forward
+  /// automatic differentiation of the same formula).
+  virtual Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const = 0;
+
+  virtual std::unique_ptr<FeatureTemplate> clone() const = 0;
+
+  /// `T^I` and `T^O` at density `n`: `digitize(layout(n))`.
+  Digitized digitize(int n) const { return digitize(layout(n)); }
+  /// `T^I` and `T^O` with the samples of `layout` evaluated at the current parameters.
+  Digitized digitize(const Layout& layout) const;
+};
+
+class BumpTemplate final : public FeatureTemplate {
+public:
+  BumpParams params;
+  Patch patch;
+
+  BumpTemplate() = default;
+  BumpTemplate(const BumpParams& p, const Patch& patch) : params(p), patch(patch) {}
+  TemplateType type() const override { return TemplateType::bump; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
+};
+
+class RidgeTemplate final : public FeatureTemplate {
+public:
+  RidgeParams params;
+  Patch patch;
+
+  RidgeTemplate() = default;
+  RidgeTemplate(const RidgeParams& p, const Patch& patch) : params(p), patch(patch) {}
+  TemplateType type() const override { return TemplateType::ridge; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
+};
+
+class HoleTemplate final : public FeatureTemplate {
+public:
+  HoleParams params;
+  Patch patch;
+
+  HoleTemplate() = default;
+  HoleTemplate(const HoleParams& p, const Patch& patch) : params(p), patch(patch) {}
+  TemplateType type() const override { return TemplateType::hole; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  /// The ring between the hole's rim and the patch boundary (4(n-1) directions, n rings), the
+  /// wall (n rows, only when depth > 0) and the disk `T^O`.
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
+};
+
+class TubeTemplate final : public FeatureTemplate {
+public:
+  TubeParams params;
+  double length = 1; ///< l, the segment length (the extension step), fixed per run (> 0)
+
+  TubeTemplate() = default;
+  TubeTemplate(const TubeParams& p, double length) : params(p), length(length) {}
+  TemplateType type() const override { return TemplateType::tube; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  /// `n` axial x `n` angular samples on the wall; `T^O` has `n` angles and `n/2` rings.
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<TubeTemplate>(*this); }
+};
+
+/// The profile `phi(t) = (1 - t^2)^3` for `|t| < 1`, else 0.
+double profile(double t);
+
+/// Puts a bump or hole into its canonical form: `radius_u >= radius_v` (swapping them turns the
+/// axis by 90 degrees about the normal), and the axis sign chosen so that its largest
+/// component is positive.
+void canonicalize(BumpParams& params);
+void canonicalize(HoleParams& params);
+
+/// The base-plane frame of a patch at a pose: the projected patch center `c`, in-plane axes
+/// `e1`, `e2` (`e1 x e2 = normal`). A patch point `(s, t)` sits at `c + s e1 + t e2`.
+struct PatchFrame {
+  Vec3 c, e1, e2;
+};
+PatchFrame patch_frame(const Patch& patch, const Pose& pose);
+
+} // namespace ffit
