@@ -1,1 +1,242 @@
+// kernel/: poses, readers and writers, the error cases of every reader, region selection,
+// surface checks.
 #include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/io.h"
+#include "ffit/kernel/mesh_check.h"
+#include "ffit/kernel/pose.h"
+#include "ffit/kernel/roi.h"
+#include "support.h"
+
+using namespace ffit;
+using ffit::test::write_file;
+
+namespace {
+
+// The message of the InvalidInput that `f` throws ("" if it throws none).
+template <class F> std::string input_error(F f) {
+  try {
+    f();
+  } catch (const InvalidInput& e) {
+    return e.what();
+  }
+  return "";
+}
+
+} // namespace
+
+TEST_CASE("rotation vectors and matrices convert both ways", "[kernel][pose]") {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unit(-1, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    Vec3 axis(unit(rng), unit(rng), unit(rng));
+    axis.normalize();
+    // angles from 0 to just below pi, including the series branch near 0
+    const double angle = trial == 0 ? 0.0 : trial == 1 ? 1e-9 : M_PI * (trial % 50) / 50.0 + 1e-3;
+    const Vec3 w = angle * axis;
+    const Mat3 R = rotation_matrix(w);
+    CHECK((R * R.transpose() - Mat3::Identity()).norm() < 1e-12);
+    CHECK(R.determinant() == Approx(1).margin(1e-12));
+    CHECK((R - Eigen::AngleAxisd(angle, axis).toRotationMatrix()).norm() < 1e-12);
+    CHECK((rotation_matrix(rotation_vector(R)) - R).norm() < 1e-9);
+  }
+}
+
+TEST_CASE("a pose built from center, normal and axis reports them back", "[kernel][pose]") {
+  const Vec3 center(1, 2, 3), normal = Vec3(0.2, -0.3, 1).normalized();
+  const Pose pose = Pose::from_axes(center, normal, Vec3(1, 1, 0));
+  CHECK((pose.normal() - normal).norm() < 1e-12);
+  CHECK(std::abs(pose.axis().dot(normal)) < 1e-12);
+  CHECK(pose.axis().dot(Vec3(1, 1, 0)) > 0);
+  CHECK((pose.v() - normal.cross(pose.axis())).norm() < 1e-12);
+  const Vec3 local(0.5, -1, 2);
+  CHECK((pose.to_local(pose.to_world(local)) - local).norm() < 1e-12);
+  CHECK((pose.to_world(local) - (center + 0.5 * pose.axis() - pose.v() + 2 * pose.normal())).norm() < 1e-12);
+  // an axis parallel to the normal still gives a valid frame
+  const Pose degenerate = Pose::from_axes(center, normal, normal);
+  CHECK(std::abs(degenerate.axis().dot(normal)) < 1e-12);
+}
+
+TEST_CASE("PLY and OFF writers round-trip points, normals, faces and properties", "[kernel][io]") {
+  const auto dir = test::temp_dir("io");
+  Geometry g = test::plane_grid(6, 2.0, 0.25);
+  g.points[7] = Point(0.1234567890123, -9.87654321e-5, 1e6 + 0.5);
+  g.normals = vertex_normals(g.points, g.faces);
+  std::vector<double> values(g.points.size());
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = 0.5 * static_cast<double>(i);
+
+  for (const char* name : {"round.ply", "round.off"}) {
+    const std::string path = (dir / name).string();
+    write_geometry(path, g, {{"distance", values}});
+    const Geometry back = read_geometry(path);
+    REQUIRE(back.points.size() == g.points.size());
+    REQUIRE(back.faces == g.faces);
+    for (std::size_t i = 0; i < g.points.size(); ++i) CHECK(back.points[i] == g.points[i]);
+    CHECK(back.has_normals());
+  }
+  // The PLY header names the scalar property for viewers.
+  std::ifstream ply(dir / "round.ply", std::ios::binary);
+  std::string header((std::istreambuf_iterator<char>(ply)), {});
+  CHECK(header.find("property double distance") != std::string::npos);
+  // No temporary file is left behind.
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    CHECK(entry.path().string().find(".tmp-") == std::string::npos);
+
+  // A point set (no faces) with normals round-trips through PLY, normals included.
+  Geometry cloud;
+  cloud.points = {Point(0, 0, 0), Point(1, 0, 0), Point(0, 1, 0)};
+  cloud.normals = {Vector(0, 0, 1), Vector(0, 1, 0), Vector(1, 0, 0)};
+  const std::string cloud_path = (dir / "cloud.ply").string();
+  write_ply(cloud_path, cloud);
+  const Geometry cloud_back = read_geometry(cloud_path);
+  REQUIRE(!cloud_back.is_mesh());
+  REQUIRE(cloud_back.has_normals());
+  for (std::size_t i = 0; i < 3; ++i) CHECK(cloud_back.normals[i] == cloud.normals[i]);
+}
+
+TEST_CASE("every reader reads a small file of its format", "[kernel][io]") {
+  const auto dir = test::temp_dir("formats");
+  const std::string xyz = write_file(dir / "a.xyz", "# comment\n0 0 0\n1 0 0  \n\n0 1 0\r\n");
+  CHECK(read_geometry(xyz).points.size() == 3);
+  const std::string xyzn = write_file(dir / "n.XYZ", "0 0 0 0 0 2\n1 0 0 0 0 1\n");
+  const Geometry n = read_geometry(xyzn);
+  REQUIRE(n.has_normals());
+  CHECK(n.normals[0] == Vector(0, 0, 1)); // normalized
+  const std::string obj = write_file(dir / "a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  CHECK(read_geometry(obj).faces.size() == 1);
+  const std::string stl = write_file(dir / "a.stl",
+                                     "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\n"
+                                     "vertex 0 1 0\nendloop\nendfacet\nendsolid t\n");
+  const Geometry s = read_geometry(stl);
+  CHECK(s.points.size() == 3);
+  CHECK(s.faces.size() == 1);
+  const std::string ply = write_file(dir / "a.ply",
+                                     "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                     "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                     "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  const Geometry p = read_geometry(ply);
+  CHECK(p.faces.size() == 1);
+  // mesh normals come from the faces' orientation
+  REQUIRE(p.has_normals());
+  CHECK(p.normals[0] == Vector(0, 0, 1));
+}
+
+TEST_CASE("real scans from ../shared/data are read with their sizes", "[kernel][io][data]") {
+  const Geometry knot = read_geometry(test::data_file("cgal/knot.off"));
+  CHECK(knot.points.size() == 2080);
+  CHECK(knot.faces.size() == 4160);
+  const Geometry aorta = read_geometry(test::data_file("vmtk/aorta-surface.stl"));
+  CHECK(aorta.faces.size() == 12932);
+  CHECK(aorta.points.size() == 6468);
+  const Geometry lamp = read_geometry(test::data_file("pcl/lamppost.xyz"));
+  CHECK(lamp.points.size() == 1771);
+  CHECK(!lamp.is_mesh());
+  // A non-orientable soup (Klein bottle) is read as a soup: no halfedge structure is required.
+  const Geometry klein = read_geometry(test::data_file("mfem/klein_bottle.off"));
+  CHECK(klein.faces.size() == 2304);
+}
+
+TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[kernel][io][errors]") {
+  const auto dir = test::temp_dir("errors");
+  auto check = [](const std::string& path, const std::string& problem) {
+    const std::string message = input_error([&] { read_geometry(path); });
+    INFO(message);
+    CHECK(message.find(path) == 0);
+    CHECK(message.find(problem) != std::string::npos);
+    CHECK(message.find('\n') == std::string::npos);
+  };
+  check((dir / "missing.xyz").string(), "no such file");
+  check(write_file(dir / "a.txt", "0 0 0\n"), "unknown file ending");
+  check(write_file(dir / "noending", "0 0 0\n"), "unknown file ending");
+  check(dir.string() + "/folder.xyz", "no such file");
+  std::filesystem::create_directory(dir / "really.xyz");
+  check((dir / "really.xyz").string(), "is a directory");
+  check(write_file(dir / "empty.xyz", ""), "file is empty");
+  check(write_file(dir / "empty.off", ""), "file is empty");
+  check(write_file(dir / "comments.xyz", "# only a comment\n\n"), "holds no points");
+  check(write_file(dir / "nopoints.off", "OFF\n0 0 0\n"), "holds no points");
+  check(write_file(dir / "nopoints.ply",
+                   "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+                   "property float z\nend_header\n"),
+        "holds no points");
+  check(write_file(dir / "nan.xyz", "0 0 0\n1 nan 0\n"), "line 2 has a non-finite number");
+  check(write_file(dir / "inf.xyz", "0 0 0\n1 0 inf\n"), "line 2 has a non-finite number");
+  check(write_file(dir / "huge.xyz", "0 0 0\n1 0 1e999\n"), "line 2 has a non-finite number");
+  check(write_file(dir / "malformed.xyz", "0 0 0\n1 0 zero\n"), "line 2 is malformed");
+  check(write_file(dir / "four.xyz", "0 0 0\n1 0 0 1\n"), "line 2 is malformed");
+  check(write_file(dir / "mixed.xyz", "0 0 0\n1 0 0 0 0 1\n"), "line 2 has 6 numbers");
+  check(write_file(dir / "quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"),
+        "face 0 has 4 vertices");
+  check(write_file(dir / "garbage.off", "OFF\n3 1 0\n0 0 0\nbanana\n"), "cannot be parsed as off");
+  check(write_file(dir / "notply.ply", "hello\n"), "not a PLY file");
+  {
+    // binary PLY with a NaN coordinate
+    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\n"
+                       "property double y\nproperty double z\nend_header\n";
+    const double values[6] = {0, 0, 0, 1, std::numeric_limits<double>::quiet_NaN(), 0};
+    text.append(reinterpret_cast<const char*>(values), sizeof values);
+    check(write_file(dir / "nan.ply", text), "point 1 has a non-finite coordinate");
+  }
+  {
+    // truncated binary PLY: the header promises more vertices than the file holds
+    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty double x\n"
+                       "property double y\nproperty double z\nend_header\n";
+    const double values[3] = {0, 0, 0};
+    text.append(reinterpret_cast<const char*>(values), sizeof values);
+    const std::string message = input_error([&] { read_geometry(write_file(dir / "short.ply", text)); });
+    CHECK(!message.empty());
+  }
+}
+
+TEST_CASE("a region of interest parses, selects and refuses too few points", "[kernel][roi]") {
+  const Roi sphere = Roi::parse("sphere:1,2,3,0.5");
+  CHECK(sphere.kind == Roi::Kind::sphere);
+  CHECK(sphere.contains(Vec3(1, 2, 3.5)));
+  CHECK_FALSE(sphere.contains(Vec3(1, 2, 3.51)));
+  const Roi box = Roi::parse("box:-1,-1,-1,1,2,3");
+  CHECK(box.contains(Vec3(1, 2, 3)));
+  CHECK_FALSE(box.contains(Vec3(1.01, 0, 0)));
+  for (const char* bad : {"cube:0,0,0,1", "sphere:1,2,3", "sphere:1,2,3,-1", "sphere:a,b,c,1", "box:0,0,0,1,1",
+                          "box:1,0,0,0,1,1", "sphere:0,0,0,nan", "sphere", "sphere:1,2,,3"})
+    CHECK_THROWS_AS(Roi::parse(bad), InvalidArgument);
+
+  Geometry grid = test::plane_grid(11, 10.0);
+  grid.normals = vertex_normals(grid.points, grid.faces);
+  std::vector<std::size_t> indices;
+  const Geometry region = select_region(grid, Roi::parse("box:-2.5,-2.5,-1,2.5,2.5,1"), "grid.off", &indices);
+  CHECK(region.points.size() == 25); // x, y in {-2, -1, 0, 1, 2}
+  CHECK(region.faces.size() == 32);  // 4 x 4 quads
+  CHECK(region.has_normals());
+  for (std::size_t i = 0; i < indices.size(); ++i) CHECK(region.points[i] == grid.points[indices[i]]);
+  const std::string message = input_error([&] { select_region(grid, Roi::parse("sphere:0,0,0,1.5"), "grid.off"); });
+  CHECK(message.find("grid.off: the region of interest selects 9 points; at least 10") == 0);
+}
+
+TEST_CASE("surface checks find self-intersections and degenerate faces", "[kernel][mesh_check]") {
+  Mesh grid = to_mesh(test::plane_grid(5, 1.0));
+  const SurfaceCheck clean = check_surface(grid);
+  CHECK(clean.ok());
+  CHECK(clean.boundary_loops == 1);
+  // Two triangles that cross each other.
+  Geometry crossing;
+  crossing.points = {Point(0, 0, 0), Point(2, 0, 0), Point(0, 2, 0), Point(0.5, 0.5, -1), Point(0.5, 0.5, 1),
+                     Point(3, 3, 0)};
+  crossing.faces = {{0, 1, 2}, {3, 4, 5}};
+  const SurfaceCheck crossed = check_surface(to_mesh(crossing));
+  CHECK(crossed.self_intersections == 1);
+  CHECK_FALSE(crossed.ok());
+  Geometry flat;
+  flat.points = {Point(0, 0, 0), Point(1, 0, 0), Point(2, 0, 0)};
+  flat.faces = {{0, 1, 2}};
+  CHECK(check_surface(to_mesh(flat)).degenerate_faces == 1);
+  // A soup that is not an oriented manifold cannot become a halfedge mesh.
+  Geometry fan;
+  fan.points = {Point(0, 0, 0), Point(1, 0, 0), Point(0, 1, 0), Point(0, -1, 0), Point(0, 0, 1)};
+  fan.faces = {{0, 1, 2}, {0, 1, 3}, {0, 1, 4}}; // one edge shared by three faces
+  CHECK_THROWS_AS(to_mesh(fan), InvalidInput);
+}

@@ -1,1 +1,323 @@
+// templates/: the definitions of TEMPLATES.md, the parameter derivatives, digitizing.
 #include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "ffit/kernel/mesh_check.h"
+#include "ffit/templates/templates.h"
+
+using namespace ffit;
+
+namespace {
+
+Pose tilted_pose(const Vec3& center = Vec3(0.3, -0.2, 1.0)) {
+  return Pose::from_axes(center, Vec3(0.15, -0.1, 1).normalized(), Vec3(1, 0.6, 0));
+}
+
+Patch patch_around(const Vec3& center, double L) {
+  Patch p;
+  p.center = center + Vec3(0.4, 0.1, 0); // the feature is not at the patch center
+  p.reference = Vec3(1, 0, 0);
+  p.length_x = L;
+  p.length_y = 0.8 * L;
+  return p;
+}
+
+// Central finite differences of point(sample) against the analytic (AD) Jacobian.
+void check_jacobian(const FeatureTemplate& tmpl, const Layout& layout) {
+  const Eigen::VectorXd q0 = tmpl.parameters();
+  auto copy = tmpl.clone();
+  double worst = 0;
+  std::vector<const PartLayout*> parts{&layout.inner, &layout.outer};
+  for (const PartLayout* part : parts)
+    for (std::size_t i = 0; i < part->samples.size(); i += 3) {
+      const Sample& s = part->samples[i];
+      Eigen::Matrix3Xd J;
+      const Vec3 p = tmpl.point(s, J);
+      REQUIRE((p - tmpl.point(s)).norm() < 1e-12);
+      REQUIRE(J.cols() == q0.size());
+      for (Eigen::Index k = 0; k < q0.size(); ++k) {
+        const double h = 1e-6 * std::max(1.0, std::abs(q0[k]));
+        Eigen::VectorXd qp = q0, qm = q0;
+        qp[k] += h, qm[k] -= h;
+        copy->set_parameters(qp);
+        const Vec3 fp = copy->point(s);
+        copy->set_parameters(qm);
+        const Vec3 fm = copy->point(s);
+        const Vec3 fd = (fp - fm) / (2 * h);
+        const double scale = std::max(1.0, J.col(k).norm());
+        worst = std::max(worst, (fd - J.col(k)).norm() / scale);
+      }
+    }
+  INFO(tmpl.name() << ": worst relative difference " << worst);
+  CHECK(worst < 1e-5);
+}
+
+double max_height(const Mesh& mesh, const Pose& pose) {
+  double h = -1e300;
+  for (auto v : mesh.vertices()) h = std::max(h, pose.to_local(to_eigen(mesh.point(v))).z());
+  return h;
+}
+
+// Every face normal of `mesh` points to the side of `normal` (a flat or height-field part).
+bool faces_point_along(const Mesh& mesh, const Vec3& normal) {
+  for (auto f : mesh.faces()) {
+    std::vector<Vec3> p;
+    for (auto v : vertices_around_face(mesh.halfedge(f), mesh)) p.push_back(to_eigen(mesh.point(v)));
+    if ((p[1] - p[0]).cross(p[2] - p[0]).dot(normal) <= 0) return false;
+  }
+  return true;
+}
+
+} // namespace
+
+TEST_CASE("the profile is (1 - t^2)^3 inside and 0 outside", "[templates]") {
+  CHECK(profile(0) == 1);
+  CHECK(profile(0.5) == Approx(std::pow(0.75, 3)));
+  CHECK(profile(-0.5) == profile(0.5));
+  CHECK(profile(1) == 0);
+  CHECK(profile(1.5) == 0);
+}
+
+TEST_CASE("bump: apex at center + height * normal, footprint meets the base at its radii", "[templates][bump]") {
+  BumpParams p;
+  p.pose = tilted_pose();
+  p.height = 0.7, p.radius_u = 2.0, p.radius_v = 1.2;
+  const BumpTemplate bump(p, patch_around(p.pose.center, 8));
+  const PatchFrame f = patch_frame(bump.patch, p.pose);
+  auto at_local = [&](double x, double y) { // the sample whose base point is o + x u + y v
+    const Vec3 base = p.pose.center + x * p.pose.axis() + y * p.pose.v() - f.c;
+    return bump.point(Sample{0, base.dot(f.e1), base.dot(f.e2), 0});
+  };
+  CHECK((at_local(0, 0) - (p.pose.center + 0.7 * p.pose.normal())).norm() < 1e-12);
+  for (double s : {-1.0, 1.0}) {
+    CHECK(p.pose.to_local(at_local(s * 2.0, 0)).z() == Approx(0).margin(1e-12));
+    CHECK(p.pose.to_local(at_local(0, s * 1.2)).z() == Approx(0).margin(1e-12));
+    CHECK(p.pose.to_local(at_local(s * 1.99, 0)).z() > 0);
+    CHECK(p.pose.to_local(at_local(0, s * 1.19)).z() > 0);
+    CHECK(p.pose.to_local(at_local(s * 2.5, s * 1.5)).z() == Approx(0).margin(1e-12));
+  }
+  // half way out along the axis: h * phi(1/2)
+  CHECK(p.pose.to_local(at_local(1.0, 0)).z() == Approx(0.7 * profile(0.5)));
+}
+
+TEST_CASE("ridge: the same cross-section at every x, zero beyond the half width", "[templates][ridge]") {
+  RidgeParams p;
+  p.pose = tilted_pose();
+  p.height = -0.4, p.half_width = 0.9; // a groove
+  const RidgeTemplate ridge(p, patch_around(p.pose.center, 8));
+  const PatchFrame f = patch_frame(ridge.patch, p.pose);
+  auto z_at = [&](double x, double y) {
+    const Vec3 base = p.pose.center + x * p.pose.axis() + y * p.pose.v() - f.c;
+    return p.pose.to_local(ridge.point(Sample{0, base.dot(f.e1), base.dot(f.e2), 0})).z();
+  };
+  for (double x : {-2.0, 0.0, 1.5}) {
+    CHECK(z_at(x, 0) == Approx(-0.4));
+    CHECK(z_at(x, 0.45) == Approx(-0.4 * profile(0.5)));
+    CHECK(z_at(x, 0.9) == Approx(0).margin(1e-12));
+    CHECK(z_at(x, -1.2) == Approx(0).margin(1e-12));
+  }
+}
+
+TEST_CASE("hole: T^O is the disk of the hole's radii, T^I's rim lies on the ellipse", "[templates][hole]") {
+  HoleParams p;
+  p.pose = tilted_pose();
+  p.radius_u = 1.5, p.radius_v = 0.8, p.depth = 0.5;
+  const HoleTemplate hole(p, patch_around(p.pose.center, 8));
+  const Digitized d = hole.digitize(12);
+  auto ellipse = [&](const Vec3& world) {
+    const Vec3 l = p.pose.to_local(world);
+    return std::pow(l.x() / 1.5, 2) + std::pow(l.y() / 0.8, 2);
+  };
+  double outer_max = 0;
+  for (auto v : d.outer.vertices()) {
+    const Vec3 l = p.pose.to_local(to_eigen(d.outer.point(v)));
+    CHECK(l.z() == Approx(0).margin(1e-12));
+    outer_max = std::max(outer_max, ellipse(to_eigen(d.outer.point(v))));
+  }
+  CHECK(outer_max == Approx(1).epsilon(1e-12)); // the disk reaches the rim exactly
+  std::size_t rim = 0, wall_bottom = 0;
+  for (std::size_t i = 0; i < d.layout.inner.samples.size(); ++i) {
+    const Sample& s = d.layout.inner.samples[i];
+    const Vec3 x = hole.point(s);
+    const Vec3 l = p.pose.to_local(x);
+    if (s.w == 0) { // rim of the ring (and top of the wall)
+      CHECK(ellipse(x) == Approx(1).epsilon(1e-12));
+      ++rim;
+    }
+    if (s.piece == 0) CHECK(l.z() == Approx(0).margin(1e-12)); // the plate's top is the base plane
+    if (s.piece == 1 && s.w == 1) {
+      CHECK(l.z() == Approx(-0.5));
+      CHECK(ellipse(x - l.z() * p.pose.normal()) == Approx(1).epsilon(1e-12));
+      ++wall_bottom;
+    }
+    if (s.piece == 0 && s.w == 1) CHECK(ellipse(x) > 1.0); // the patch boundary is outside the hole
+  }
+  CHECK(rim == 4 * 11);
+  CHECK(wall_bottom == 4 * 11);
+  // a hole in a sheet has no wall
+  HoleParams sheet = p;
+  sheet.depth = 0;
+  const Digitized thin = HoleTemplate(sheet, hole.patch).digitize(12);
+  CHECK(thin.inner.number_of_vertices() == 4 * 11 * 12);
+}
+
+TEST_CASE("tube: the wall is at radius from the axis, T^O is the 0.8 r disk", "[templates][tube]") {
+  TubeParams p;
+  p.pose = tilted_pose(Vec3(2, -1, 0.5));
+  p.radius = 0.35;
+  const TubeTemplate tube(p, 1.2);
+  const Digitized d = tube.digitize(9);
+  const Vec3 o = p.pose.center, u = p.pose.axis();
+  for (auto v : d.inner.vertices()) {
+    const Vec3 x = to_eigen(d.inner.point(v)) - o;
+    CHECK((x - x.dot(u) * u).norm() == Approx(0.35));
+    CHECK(std::abs(x.dot(u)) <= 0.6 + 1e-12);
+  }
+  double outer = 0;
+  for (auto v : d.outer.vertices()) {
+    const Vec3 x = to_eigen(d.outer.point(v)) - o;
+    CHECK(std::abs(x.dot(u)) < 1e-12);
+    outer = std::max(outer, x.norm());
+  }
+  CHECK(outer == Approx(0.8 * 0.35));
+  // outward: every wall face normal points away from the axis
+  for (auto f : d.inner.faces()) {
+    std::vector<Vec3> q;
+    for (auto v : vertices_around_face(d.inner.halfedge(f), d.inner)) q.push_back(to_eigen(d.inner.point(v)));
+    const Vec3 c = (q[0] + q[1] + q[2]) / 3 - o;
+    CHECK((q[1] - q[0]).cross(q[2] - q[0]).dot(c - c.dot(u) * u) > 0);
+  }
+}
+
+TEST_CASE("analytic parameter derivatives match central finite differences", "[templates][derivatives]") {
+  const Pose pose = tilted_pose();
+  const Patch patch = patch_around(pose.center, 6);
+  BumpParams b;
+  b.pose = pose, b.height = 0.6, b.radius_u = 1.7, b.radius_v = 1.1;
+  RidgeParams r;
+  r.pose = pose, r.height = 0.5, r.half_width = 0.8;
+  HoleParams h;
+  h.pose = pose, h.radius_u = 1.2, h.radius_v = 0.7, h.depth = 0.4;
+  TubeParams t;
+  t.pose = pose, t.radius = 0.4;
+  SECTION("bump") { const BumpTemplate x(b, patch); check_jacobian(x, x.layout(15)); }
+  SECTION("ridge") { const RidgeTemplate x(r, patch); check_jacobian(x, x.layout(15)); }
+  SECTION("hole") { const HoleTemplate x(h, patch); check_jacobian(x, x.layout(9)); }
+  SECTION("tube") { const TubeTemplate x(t, 1.0); check_jacobian(x, x.layout(9)); }
+  SECTION("near the identity rotation") {
+    BumpParams flat = b;
+    flat.pose.rotation = Vec3(1e-9, -2e-9, 0);
+    const BumpTemplate x(flat, patch);
+    check_jacobian(x, x.layout(11));
+  }
+}
+
+TEST_CASE("digitized templates are valid oriented meshes without self-intersections", "[templates][digitize]") {
+  const Pose pose = tilted_pose();
+  const Patch patch = patch_around(pose.center, 6);
+  BumpParams b;
+  b.pose = pose, b.height = 0.8, b.radius_u = 1.6, b.radius_v = 0.9;
+  RidgeParams r;
+  r.pose = pose, r.height = 0.5, r.half_width = 0.7;
+  HoleParams h;
+  h.pose = pose, h.radius_u = 1.0, h.radius_v = 0.6, h.depth = 0.3;
+  TubeParams t;
+  t.pose = pose, t.radius = 0.4;
+  const BumpTemplate bump(b, patch);
+  const RidgeTemplate ridge(r, patch);
+  const HoleTemplate hole(h, patch);
+  const TubeTemplate tube(t, 1.0);
+  for (int n : {5, 30}) {
+    for (const FeatureTemplate* tmpl : std::vector<const FeatureTemplate*>{&bump, &ridge, &hole, &tube}) {
+      const Digitized d = tmpl->digitize(n);
+      INFO(tmpl->name() << " at " << n << " x " << n);
+      const SurfaceCheck inner = check_surface(d.inner);
+      CHECK(inner.ok());
+      CHECK(d.inner.number_of_vertices() == d.layout.inner.samples.size());
+      if (tmpl->type() == TemplateType::bump || tmpl->type() == TemplateType::ridge) {
+        CHECK(d.inner.number_of_vertices() == static_cast<std::size_t>(n * n));
+        CHECK(d.outer.is_empty());
+        CHECK(faces_point_along(d.inner, pose.normal()));
+        CHECK(inner.boundary_loops == 1);
+      } else {
+        CHECK(check_surface(d.outer).ok());
+        CHECK(check_surface(d.outer).boundary_loops == 1);
+      }
+      if (tmpl->type() == TemplateType::hole) {
+        CHECK(inner.boundary_loops == 2); // the patch boundary and the wall's bottom
+        CHECK(faces_point_along(d.outer, pose.normal()));
+      }
+      if (tmpl->type() == TemplateType::tube) CHECK(inner.boundary_loops == 2); // the two ends
+    }
+  }
+}
+
+TEST_CASE("the 5 x 5 density still resolves the feature", "[templates][digitize]") {
+  const Pose pose = tilted_pose();
+  const Patch patch = patch_around(pose.center, 16); // a small feature on a large patch
+  BumpParams b;
+  b.pose = pose, b.height = 1.0, b.radius_u = 2.0, b.radius_v = 1.0;
+  const BumpTemplate bump(b, patch);
+  const Digitized d5 = bump.digitize(5);
+  CHECK(max_height(d5.inner, pose) == Approx(1.0)); // the apex is a sample
+  int on_feature = 0;
+  for (auto v : d5.inner.vertices()) on_feature += pose.to_local(to_eigen(d5.inner.point(v))).z() > 0.1;
+  CHECK(on_feature >= 1);
+  // A uniform 5 x 5 grid with spacing 4 would miss a bump 2 x 4 wide entirely unless it sat on a
+  // sample; the graded grid puts a 3 x 3 block of samples across the footprint's box.
+  const Layout l = bump.layout(5);
+  const PatchFrame f = patch_frame(patch, pose);
+  const Vec3 c = pose.center - f.c;
+  int inside_box = 0;
+  const double ex = std::sqrt(4 * std::pow(pose.axis().dot(f.e1), 2) + std::pow(pose.axis().dot(f.e2), 2));
+  for (const Sample& s : l.inner.samples)
+    inside_box += std::abs(s.s - c.dot(f.e1)) <= ex + 1e-9 && std::abs(s.t - c.dot(f.e2)) <= 2.1;
+  CHECK(inside_box >= 9);
+
+  for (double angle : {0.0, 0.3, 0.8, 1.3}) {
+    RidgeParams r;
+    r.pose = Pose::from_axes(pose.center, pose.normal(), Vec3(std::cos(angle), std::sin(angle), 0));
+    r.height = 1.0, r.half_width = 1.0;
+    const RidgeTemplate ridge(r, patch);
+    INFO("ridge at angle " << angle);
+    CHECK(max_height(ridge.digitize(5).inner, r.pose) >= 0.3);
+  }
+}
+
+TEST_CASE("parameter vectors pack and unpack with the names of TEMPLATES.md", "[templates]") {
+  BumpTemplate bump;
+  bump.params.height = 2, bump.params.radius_u = 3, bump.params.radius_v = 1;
+  const std::vector<std::string> names = bump.parameter_names();
+  REQUIRE(names.size() == 9);
+  CHECK(names[6] == "height");
+  CHECK(names[7] == "radius_u");
+  CHECK(names[8] == "radius_v");
+  CHECK(RidgeTemplate().parameter_names().back() == "half_width");
+  CHECK(HoleTemplate().parameter_names().back() == "depth");
+  CHECK(TubeTemplate().parameter_names().back() == "radius");
+  Eigen::VectorXd q = bump.parameters();
+  q[7] = 4;
+  bump.set_parameters(q);
+  CHECK(bump.params.radius_u == 4);
+  CHECK_THROWS(bump.set_parameters(Eigen::VectorXd::Zero(3)));
+  CHECK(template_type_from_string("hole") == TemplateType::hole);
+  CHECK_THROWS(template_type_from_string("blob"));
+  CHECK_THROWS(bump.layout(1));
+}
+
+TEST_CASE("canonical bumps have radius_u >= radius_v and keep their surface", "[templates]") {
+  BumpParams p;
+  p.pose = tilted_pose();
+  p.height = 1, p.radius_u = 0.5, p.radius_v = 1.5;
+  BumpParams c = p;
+  canonicalize(c);
+  CHECK(c.radius_u == 1.5);
+  CHECK(c.radius_v == 0.5);
+  CHECK((c.pose.normal() - p.pose.normal()).norm() < 1e-12);
+  CHECK(std::abs(c.pose.axis().dot(p.pose.axis())) < 1e-12); // turned by 90 degrees
+  // the same surface: compare points of the two at the same patch samples
+  const Patch patch = patch_around(p.pose.center, 6);
+  const BumpTemplate a(p, patch), b(c, patch);
+  for (const Sample& s : a.layout(12).inner.samples) CHECK((a.point(s) - b.point(s)).norm() < 1e-12);
+}

@@ -52,7 +52,7 @@ Closest PointSetDistance::closest(const Vec3& q) const {
   Closest c;
   c.index = hit.first;
   c.point = to_eigen(impl_->points[hit.first]);
-  c.distance = std::sqrt(metric.inverse_of_transformed_distance(hit.second));
+  c.distance = (c.point - q).norm();
   return c;
 }
 

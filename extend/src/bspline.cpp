@@ -9,9 +9,12 @@
 
 namespace ffit {
 
+// One scalar spline per coordinate, all on the same parameters and knots: interpolation is
+// linear in the data, so this is the D-dimensional interpolating spline (Eigen's Spline needs a
+// compile-time dimension).
 struct BSplineCurve::Impl {
-  using Spline = Eigen::Spline<double, Eigen::Dynamic>;
-  Spline spline;
+  using Spline = Eigen::Spline<double, 1>;
+  std::vector<Spline> channels;
   Eigen::VectorXd params;
   int dim = 0;
   int degree = 0;
@@ -31,7 +34,9 @@ BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(st
   impl_->params = u;
   impl_->dim = static_cast<int>(points.rows());
   impl_->degree = static_cast<int>(std::min<Eigen::Index>(std::max(degree, 1), n - 1));
-  impl_->spline = Eigen::SplineFitting<Impl::Spline>::Interpolate(points, impl_->degree, u);
+  for (int d = 0; d < impl_->dim; ++d)
+    impl_->channels.push_back(Eigen::SplineFitting<Impl::Spline>::Interpolate(
+        Eigen::MatrixXd(points.row(d)), impl_->degree, u));
 }
 
 BSplineCurve::~BSplineCurve() = default;
@@ -47,12 +52,15 @@ const Eigen::VectorXd& BSplineCurve::parameters() const { return impl_->params; 
 
 Eigen::VectorXd BSplineCurve::derivative(double u) const {
   const double c = std::clamp(u, 0.0, 1.0);
-  return impl_->spline.derivatives(c, 1).col(1);
+  Eigen::VectorXd d(impl_->dim);
+  for (int k = 0; k < impl_->dim; ++k) d[k] = impl_->channels[static_cast<std::size_t>(k)].derivatives(c, 1)(0, 1);
+  return d;
 }
 
 Eigen::VectorXd BSplineCurve::point(double u) const {
   const double c = std::clamp(u, 0.0, 1.0);
-  Eigen::VectorXd p = impl_->spline(c);
+  Eigen::VectorXd p(impl_->dim);
+  for (int k = 0; k < impl_->dim; ++k) p[k] = impl_->channels[static_cast<std::size_t>(k)](c)(0);
   if (u != c) p += (u - c) * derivative(c);
   return p;
 }
