@@ -13,6 +13,8 @@
 #include "ffit/distance/distance.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
+#include "ffit/kernel/roi.h"
+#include "ffit/templates/shapes.h"
 
 namespace po = boost::program_options;
 using nlohmann::json;
@@ -27,7 +29,10 @@ const char* const usage_text =
     "usage: ffit COMMAND [ARGS]\n"
     "\n"
     "commands:\n"
-    "  distance A B [--json FILE]   mean directed Hausdorff distances, Hausdorff distance, sigma\n"
+    "  distance A B [--roi ...] [--json FILE]\n"
+    "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
+    "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
+    "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
     "Run 'ffit COMMAND --help' for the flags of a command.\n";
 
@@ -65,21 +70,23 @@ json describe(const std::string& path, const ffit::Geometry& g) {
 }
 
 int run_distance(int argc, char** argv) {
-  std::string a_path, b_path, json_path;
+  std::string a_path, b_path, json_path, roi_text;
   double spacing = 0;
   po::options_description flags("flags");
   flags.add_options()("a", po::value(&a_path)->required(), "first input (point set or mesh)")(
       "b", po::value(&b_path)->required(), "second input (point set or mesh)")(
+      "roi", po::value(&roi_text), "measure only the part of A inside sphere:X,Y,Z,R or box:XMIN,...,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "hausdorff-spacing", po::value(&spacing)->default_value(0),
       "sample faces this finely for the Hausdorff distance (data units; 0: 1/200 of the bounding diagonal)");
   po::positional_options_description positional;
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
-  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--json FILE]")) return exit_ok;
+  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]")) return exit_ok;
 
   const auto start = std::chrono::steady_clock::now();
-  const ffit::Geometry A = ffit::read_geometry(a_path);
+  ffit::Geometry A = ffit::read_geometry(a_path);
+  if (!roi_text.empty()) A = ffit::select_region(A, ffit::Roi::parse(roi_text), a_path);
   const ffit::Geometry B = ffit::read_geometry(b_path);
   const auto field_a = ffit::make_distance_field(A);
   const auto field_b = ffit::make_distance_field(B);
@@ -96,6 +103,29 @@ int run_distance(int argc, char** argv) {
       {"hausdorff_spacing", spacing},
       {"time_s", seconds_since(start)}};
   write_report(report, json_path);
+  return exit_ok;
+}
+
+int run_sample(int argc, char** argv) {
+  std::string mesh_path, out_path;
+  ffit::ScanOptions options;
+  po::options_description flags("flags");
+  flags.add_options()("mesh", po::value(&mesh_path)->required(), "the surface to sample (a triangle mesh)")(
+      "out", po::value(&out_path)->required(), "the scan to write (.xyz, .ply or .off)")(
+      "points", po::value(&options.points)->default_value(options.points), "samples drawn by area")(
+      "noise", po::value(&options.noise)->default_value(0), "Gaussian noise along the normal (standard deviation, data units)")(
+      "outliers", po::value(&options.outlier_fraction)->default_value(0), "extra uniform outliers, as a fraction of --points")(
+      "seed", po::value(&options.seed)->default_value(options.seed), "random seed");
+  po::positional_options_description positional;
+  positional.add("mesh", 1);
+  po::variables_map vm;
+  if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]")) return exit_ok;
+  if (!(options.noise >= 0) || !(options.outlier_fraction >= 0) || options.outlier_fraction > 10)
+    throw ffit::InvalidArgument("--noise must be >= 0 and --outliers in [0, 10]");
+  const ffit::Geometry mesh = ffit::read_geometry(mesh_path);
+  if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
+  const ffit::Geometry scan = ffit::sample_surface(ffit::to_mesh(mesh), options);
+  ffit::write_geometry(out_path, scan);
   return exit_ok;
 }
 
@@ -118,6 +148,7 @@ int main(int argc, char** argv) {
     }
     // The command's own flags start after the command name.
     if (command == "distance") return run_distance(argc - 1, argv + 1);
+    if (command == "sample") return run_sample(argc - 1, argv + 1);
     std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
     return exit_bad_input;
   } catch (const po::error& e) {

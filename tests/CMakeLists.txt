@@ -3,3 +3,6 @@ add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_dista
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 add_test(NAME unit COMMAND ffit_tests)
+if(FFIT_BUILD_APPS)
+  add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)
+endif()

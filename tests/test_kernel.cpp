@@ -62,7 +62,7 @@ TEST_CASE("a pose built from center, normal and axis reports them back", "[kerne
   CHECK(std::abs(degenerate.axis().dot(normal)) < 1e-12);
 }
 
-TEST_CASE("PLY and OFF writers round-trip points, normals, faces and properties", "[kernel][io]") {
+TEST_CASE("PLY, OFF and XYZ writers round-trip points, normals, faces and properties", "[kernel][io]") {
   const auto dir = test::temp_dir("io");
   Geometry g = test::plane_grid(6, 2.0, 0.25);
   g.points[7] = Point(0.1234567890123, -9.87654321e-5, 1e6 + 0.5);
@@ -70,12 +70,12 @@ TEST_CASE("PLY and OFF writers round-trip points, normals, faces and properties"
   std::vector<double> values(g.points.size());
   for (std::size_t i = 0; i < values.size(); ++i) values[i] = 0.5 * static_cast<double>(i);
 
-  for (const char* name : {"round.ply", "round.off"}) {
+  for (const char* name : {"round.ply", "round.off", "round.xyz"}) {
     const std::string path = (dir / name).string();
     write_geometry(path, g, {{"distance", values}});
     const Geometry back = read_geometry(path);
     REQUIRE(back.points.size() == g.points.size());
-    REQUIRE(back.faces == g.faces);
+    if (back.is_mesh()) REQUIRE(back.faces == g.faces);
     for (std::size_t i = 0; i < g.points.size(); ++i) CHECK(back.points[i] == g.points[i]);
     CHECK(back.has_normals());
   }
@@ -153,7 +153,6 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
   check((dir / "missing.xyz").string(), "no such file");
   check(write_file(dir / "a.txt", "0 0 0\n"), "unknown file ending");
   check(write_file(dir / "noending", "0 0 0\n"), "unknown file ending");
-  check(dir.string() + "/folder.xyz", "no such file");
   std::filesystem::create_directory(dir / "really.xyz");
   check((dir / "really.xyz").string(), "is a directory");
   check(write_file(dir / "empty.xyz", ""), "file is empty");

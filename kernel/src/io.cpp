@@ -58,6 +58,10 @@ void check_readable_file(const std::string& path) {
   if (fs::is_directory(status)) throw InvalidInput(path, "is a directory, not a file");
   std::ifstream probe(path, std::ios::binary);
   if (!probe) throw InvalidInput(path, "cannot be opened for reading");
+}
+
+void check_not_empty(const std::string& path) {
+  std::ifstream probe(path, std::ios::binary);
   if (probe.peek() == std::ifstream::traits_type::eof()) throw InvalidInput(path, "file is empty");
 }
 
@@ -267,10 +271,11 @@ std::string file_ending(const std::string& path) {
 }
 
 Geometry read_geometry(const std::string& path) {
+  check_readable_file(path);
   const std::string ending = file_ending(path);
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
     throw InvalidInput(path, "unknown file ending '" + ending + "' (expected .xyz .ply .off .obj .stl)");
-  check_readable_file(path);
+  check_not_empty(path);
   Geometry g = ending == "xyz" ? read_xyz(path) : read_with_cgal(path, ending);
   validate(path, g);
   return g;
@@ -312,11 +317,25 @@ void write_off(const std::string& path, const Geometry& g) {
   file.commit();
 }
 
+void write_xyz(const std::string& path, const Geometry& g) {
+  AtomicFile file(path);
+  std::ostream& out = file.stream();
+  out.precision(17);
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    const Point& p = g.points[i];
+    out << p.x() << ' ' << p.y() << ' ' << p.z();
+    if (g.has_normals()) out << ' ' << g.normals[i].x() << ' ' << g.normals[i].y() << ' ' << g.normals[i].z();
+    out << '\n';
+  }
+  file.commit();
+}
+
 void write_geometry(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
   const std::string ending = file_ending(path);
   if (ending == "ply") return write_ply(path, g, properties);
   if (ending == "off") return write_off(path, g);
-  throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply or .off)");
+  if (ending == "xyz") return write_xyz(path, g);
+  throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
 }
 
 void write_text_file(const std::string& path, const std::string& text) {

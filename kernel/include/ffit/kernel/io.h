@@ -1,7 +1,7 @@
 /// \file
 /// Reading scans and writing results. Readers pick the format by the file ending
 /// (`.xyz .ply .off .obj .stl`, case-insensitive); writers write `.ply` (with per-vertex scalar
-/// properties) and `.off`. Every write goes to a temporary file in the target's folder that is
+/// properties), `.off` and `.xyz`. Every write goes to a temporary file in the target's folder that is
 /// renamed over the target only when complete, so a failed run never leaves a truncated file.
 #pragma once
 
@@ -37,7 +37,11 @@ void write_ply(const std::string& path, const Geometry& geometry,
 /// Writes `geometry` as ASCII OFF (17 significant digits). \throw IOError.
 void write_off(const std::string& path, const Geometry& geometry);
 
-/// Writes by the file ending (`.ply` or `.off`). \throw InvalidArgument for any other ending.
+/// Writes the points (and normals, if present) as ASCII XYZ, one point a line, 17 significant
+/// digits. Faces and properties are not written. \throw IOError.
+void write_xyz(const std::string& path, const Geometry& geometry);
+
+/// Writes by the file ending (`.ply`, `.off` or `.xyz`). \throw InvalidArgument for any other ending.
 void write_geometry(const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});
 

@@ -1,0 +1,90 @@
+#!/usr/bin/env bash
+# The command-line contract (INTERFACE.md): results on good input, and on bad input exit status 2,
+# one line on stderr naming the file and the problem, and no output file written.
+# usage: cli_test.sh PATH/TO/ffit DATA_DIR
+set -u
+ffit=$1
+data=$2
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+passed=0
+failed=0
+
+fail() { echo "FAIL: $*"; failed=$((failed + 1)); }
+pass() { passed=$((passed + 1)); }
+
+# expect_error NAME SUBSTRING ARGS...: exit 2, one stderr line containing SUBSTRING, no report file.
+expect_error() {
+  local name=$1 substring=$2
+  shift 2
+  rm -f "$work/out.json"
+  "$ffit" "$@" --json "$work/out.json" >"$work/stdout" 2>"$work/stderr"
+  local status=$?
+  local lines
+  lines=$(wc -l <"$work/stderr")
+  if [ "$status" -ne 2 ]; then fail "$name: exit status $status, expected 2"; return; fi
+  if [ "$lines" -ne 1 ]; then fail "$name: $lines lines on stderr, expected 1: $(cat "$work/stderr")"; return; fi
+  if ! grep -qF -- "$substring" "$work/stderr"; then fail "$name: stderr lacks '$substring': $(cat "$work/stderr")"; return; fi
+  if [ -e "$work/out.json" ]; then fail "$name: wrote an output file"; return; fi
+  if [ -s "$work/stdout" ]; then fail "$name: printed on stdout"; return; fi
+  pass
+}
+
+# A report holds every key INTERFACE.md lists, with finite numbers.
+expect_keys() {
+  local name=$1 file=$2
+  shift 2
+  for key in "$@"; do
+    if ! grep -Eq "\"$key\": -?[0-9]" "$file"; then fail "$name: no numeric \"$key\" in $(cat "$file")"; return; fi
+  done
+  pass
+}
+
+good="$data/cgal/knot.off"
+printf '0 0 0\n1 0 0\n0 1 0\n' >"$work/three.xyz"
+
+# --- good input ---------------------------------------------------------------------------------
+"$ffit" distance "$good" "$data/cgal/knot.off" --json "$work/self.json" 2>"$work/stderr"
+[ $? -eq 0 ] && pass || fail "distance of a mesh to itself failed: $(cat "$work/stderr")"
+expect_keys "self distance" "$work/self.json" mdhd_ab mdhd_ba hausdorff sigma_ab
+grep -Eq '"mdhd_ab": 0(\.0+)?(e[-+0-9]+)?,' "$work/self.json" && pass || fail "M(knot, knot) is not 0: $(grep mdhd_ab "$work/self.json")"
+"$ffit" distance "$data/pcl/lamppost.xyz" "$data/vmtk/aorta-surface.stl" >"$work/stdout.json" 2>"$work/stderr"
+[ $? -eq 0 ] && pass || fail "distance to stdout failed"
+expect_keys "stdout report" "$work/stdout.json" mdhd_ab mdhd_ba hausdorff sigma_ab
+[ -s "$work/stderr" ] && fail "a successful run printed on stderr: $(cat "$work/stderr")" || pass
+"$ffit" distance "$good" "$work/three.xyz" --roi "sphere:0,0,0,10" --json "$work/roi.json" 2>/dev/null
+[ $? -eq 0 ] && pass || fail "distance with an ROI that selects everything failed"
+
+# --- bad input ----------------------------------------------------------------------------------
+expect_error "missing file" "$work/missing.xyz: no such file" distance "$work/missing.xyz" "$good"
+expect_error "missing second file" "$work/nope.off: no such file" distance "$good" "$work/nope.off"
+printf '0 0 0\n' >"$work/a.txt"
+expect_error "unknown ending" "$work/a.txt: unknown file ending" distance "$work/a.txt" "$good"
+: >"$work/empty.xyz"
+expect_error "empty file" "$work/empty.xyz: file is empty" distance "$work/empty.xyz" "$good"
+printf 'ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\nend_header\n' >"$work/header.ply"
+expect_error "header with no points" "$work/header.ply: holds no points" distance "$work/header.ply" "$good"
+printf '0 0 0\nnan 1 2\n' >"$work/nan.xyz"
+expect_error "NaN coordinate" "$work/nan.xyz: line 2 has a non-finite number" distance "$work/nan.xyz" "$good"
+printf '0 0 0\n1 2 inf\n' >"$work/inf.xyz"
+expect_error "Inf coordinate" "$work/inf.xyz: line 2 has a non-finite number" distance "$good" "$work/inf.xyz"
+printf '0 0 0\n1 2 x3\n' >"$work/bad.xyz"
+expect_error "malformed line" "$work/bad.xyz: line 2 is malformed" distance "$work/bad.xyz" "$good"
+printf 'OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n' >"$work/quad.off"
+expect_error "non-triangle face" "$work/quad.off: face 0 has 4 vertices" distance "$work/quad.off" "$good"
+expect_error "ROI with too few points" "$good: the region of interest selects 0 points" distance "$good" "$good" --roi "sphere:100,100,100,1"
+expect_error "malformed ROI" "--roi 'sphere:1,2': a sphere takes 4 numbers" distance "$good" "$good" --roi "sphere:1,2"
+expect_error "a folder" "$work: is a directory" distance "$work" "$good"
+expect_error "missing operand" "the option '--b' is required" distance "$good"
+expect_error "unknown flag" "unrecognised option '--frobnicate'" distance "$good" "$good" --frobnicate
+
+# An existing report is not overwritten by a failing run.
+echo keep >"$work/keep.json"
+"$ffit" distance "$work/missing.xyz" "$good" --json "$work/keep.json" 2>/dev/null
+[ "$(cat "$work/keep.json")" = keep ] && pass || fail "a failing run overwrote an existing report"
+
+"$ffit" frobnicate >/dev/null 2>&1
+[ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
