@@ -229,6 +229,15 @@ TEST_CASE("surface checks find self-intersections and degenerate faces", "[kerne
   const SurfaceCheck crossed = check_surface(to_mesh(crossing));
   CHECK(crossed.self_intersections == 1);
   CHECK_FALSE(crossed.ok());
+  // A closed sphere is outward oriented; reversed, it is not.
+  Geometry sphere = test::sphere_mesh(12, 24, 1.0);
+  const SurfaceCheck closed = check_surface(to_mesh(sphere));
+  CHECK(closed.ok());
+  CHECK(closed.closed());
+  CHECK(closed.outward_oriented);
+  for (Face& f : sphere.faces) std::swap(f[1], f[2]);
+  CHECK_FALSE(check_surface(to_mesh(sphere)).outward_oriented);
+  CHECK_FALSE(clean.outward_oriented); // open
   Geometry flat;
   flat.points = {Point(0, 0, 0), Point(1, 0, 0), Point(2, 0, 0)};
   flat.faces = {{0, 1, 2}};

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <CGAL/Polygon_mesh_processing/border.h>
+#include <CGAL/Polygon_mesh_processing/orientation.h>
 #include <CGAL/Polygon_mesh_processing/self_intersections.h>
 #include <CGAL/Polygon_mesh_processing/shape_predicates.h>
 
@@ -23,6 +24,7 @@ SurfaceCheck check_surface(const Mesh& mesh) {
   std::vector<Mesh::Halfedge_index> loops;
   PMP::extract_boundary_cycles(mesh, std::back_inserter(loops));
   check.boundary_loops = loops.size();
+  if (check.valid && check.closed() && !CGAL::is_empty(mesh)) check.outward_oriented = PMP::is_outward_oriented(mesh);
   return check;
 }
 

@@ -15,11 +15,15 @@ struct SurfaceCheck {
   std::size_t degenerate_faces = 0;     ///< faces with collinear vertices (exact test)
   std::size_t self_intersections = 0;   ///< intersecting pairs of non-adjacent faces (exact test)
   std::size_t boundary_loops = 0;       ///< open rims
+  /// For a closed mesh: its faces point away from the enclosed volume (exact orientation test
+  /// at the extreme vertex). Always false for an open mesh.
+  bool outward_oriented = false;
   bool closed() const { return boundary_loops == 0; }
   bool ok() const { return valid && degenerate_faces == 0 && self_intersections == 0; }
 };
 
-/// Checks a surface mesh: halfedge validity, degenerate faces and self-intersections.
+/// Checks a surface mesh: halfedge validity (which implies consistent orientation), degenerate
+/// faces, self-intersections, boundary loops and, for a closed mesh, outward orientation.
 SurfaceCheck check_surface(const Mesh& mesh);
 
 } // namespace ffit

@@ -1,0 +1,6 @@
+# Benchmarks: a small harness of our own (median and interquartile range over repeats, one
+# report file), so that ratios measured in one process sit side by side. Issue 6 extends it.
+add_executable(bench_distance bench_distance.cpp)
+target_link_libraries(bench_distance PRIVATE ffit::ffit)
+target_compile_definitions(bench_distance PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
+  FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")

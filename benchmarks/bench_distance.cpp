@@ -1,0 +1,199 @@
+// Distance-query cost: ffit's AABB-tree and kd-tree fields against brute force, on meshes and
+// point sets of growing size, with near-surface queries; and the cost of one M(T^I, R)
+// evaluation against the raw query cost (the evaluator's overhead ratio).
+// usage: bench_distance [REPORT.md]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "ffit/distance/distance.h"
+#include "ffit/templates/shapes.h"
+#include "ffit/templates/templates.h"
+
+using namespace ffit;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Timing {
+  double median = 0, q1 = 0, q3 = 0; // seconds
+};
+
+// Runs `f` `repeats` times (after one warm-up) and returns the median and quartiles.
+Timing measure(const std::function<void()>& f, int repeats) {
+  f();
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const auto start = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  std::sort(t.begin(), t.end());
+  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+  return {at(0.5), at(0.25), at(0.75)};
+}
+
+// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Vec3 bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Vec3 cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denom = 1 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+std::string machine_name() {
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(cpu, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+BumpTemplate test_bump() {
+  BumpParams p;
+  p.pose = Pose::from_axes(Vec3(0.3, -0.2, 0), Vec3(0.1, 0.05, 1).normalized(), Vec3(1, 0.4, 0));
+  p.height = 1.5, p.radius_u = 3, p.radius_v = 2;
+  Patch patch;
+  patch.length_x = patch.length_y = 12;
+  return BumpTemplate(p, patch);
+}
+
+std::string fmt(double x, int precision = 3) {
+  std::ostringstream s;
+  s.precision(precision);
+  s << x;
+  return s.str();
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+  const std::string report_path = argc > 1 ? argv[1] : "REPORT.md";
+  std::ostringstream md;
+  const std::time_t now = std::time(nullptr);
+  char date[64];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  md << "# ffit distance benchmarks\n\n"
+     << "- machine: " << machine_name() << ", " << std::thread::hardware_concurrency() << " hardware threads; one thread used\n"
+     << "- compiler: " << FFIT_COMPILER << ", flags `" << FFIT_CXX_FLAGS << "`\n"
+     << "- date: " << date << "\n"
+     << "- figures: median over repeats, [first quartile, third quartile] in brackets\n\n";
+
+  const BumpTemplate bump = test_bump();
+  ScanOptions near;
+  near.points = 10000, near.noise = 0.05, near.seed = 2;
+  const Geometry queries_g = sample_template(bump, near);
+  std::vector<Vec3> queries;
+  for (const Point& p : queries_g.points) queries.push_back(to_eigen(p));
+
+  md << "## Closest point on a mesh: AABB tree vs brute force\n\n"
+     << "Mesh: the bump template digitized at N x N (2 (N-1)^2 triangles). Queries: 10,000 "
+     << "near-surface points (samples of the bump plus noise 0.05).\n\n"
+     << "| triangles | tree build (ms) | AABB ns/query | brute force ns/query | brute / AABB |\n|---|---|---|---|---|\n";
+  for (int n : {6, 23, 101, 317}) {
+    const Geometry mesh = to_geometry(bump.digitize(n).inner);
+    const Timing build = measure([&] { MeshDistance field(mesh); }, 5);
+    const MeshDistance field(mesh);
+    double sink = 0;
+    const Timing aabb = measure([&] { for (const Vec3& q : queries) sink += field.distance(q); }, 7);
+    std::vector<std::array<Vec3, 3>> tris;
+    for (const Face& f : mesh.faces)
+      tris.push_back({to_eigen(mesh.points[f[0]]), to_eigen(mesh.points[f[1]]), to_eigen(mesh.points[f[2]])});
+    // brute force on a subset of queries when the mesh is large, scaled per query
+    const std::size_t brute_queries = tris.size() > 5000 ? 200 : queries.size();
+    const Timing brute = measure([&] {
+      for (std::size_t i = 0; i < brute_queries; ++i) {
+        double best = 1e300;
+        for (const auto& t : tris) best = std::min(best, (closest_on_triangle(queries[i], t[0], t[1], t[2]) - queries[i]).squaredNorm());
+        sink += best;
+      }
+    }, 3);
+    const double aabb_ns = aabb.median / static_cast<double>(queries.size()) * 1e9;
+    const double brute_ns = brute.median / static_cast<double>(brute_queries) * 1e9;
+    md << "| " << tris.size() << " | " << fmt(build.median * 1e3) << " [" << fmt(build.q1 * 1e3) << ", " << fmt(build.q3 * 1e3)
+       << "] | " << fmt(aabb_ns) << " [" << fmt(aabb.q1 / queries.size() * 1e9) << ", " << fmt(aabb.q3 / queries.size() * 1e9)
+       << "] | " << fmt(brute_ns) << " | " << fmt(brute_ns / aabb_ns) << " |\n";
+    if (sink == 42) std::puts("");
+    std::cerr << "mesh " << tris.size() << " triangles done\n";
+  }
+
+  md << "\n## Nearest point in a point set: kd-tree vs brute force\n\n"
+     << "| points | tree build (ms) | kd-tree ns/query | brute force ns/query | brute / kd-tree |\n|---|---|---|---|---|\n";
+  for (std::size_t n : {1000, 10000, 100000, 1000000}) {
+    ScanOptions o;
+    o.points = n, o.seed = 9;
+    const Geometry cloud = sample_template(bump, o, 120);
+    const Timing build = measure([&] { PointSetDistance field(cloud.points); }, 3);
+    const PointSetDistance field(cloud.points);
+    double sink = 0;
+    const Timing kd = measure([&] { for (const Vec3& q : queries) sink += field.distance(q); }, 5);
+    std::vector<Vec3> pts;
+    for (const Point& p : cloud.points) pts.push_back(to_eigen(p));
+    const std::size_t brute_queries = n > 50000 ? 50 : 1000;
+    const Timing brute = measure([&] {
+      for (std::size_t i = 0; i < brute_queries; ++i) {
+        double best = 1e300;
+        for (const Vec3& p : pts) best = std::min(best, (p - queries[i]).squaredNorm());
+        sink += best;
+      }
+    }, 3);
+    const double kd_ns = kd.median / static_cast<double>(queries.size()) * 1e9;
+    const double brute_ns = brute.median / static_cast<double>(brute_queries) * 1e9;
+    md << "| " << n << " | " << fmt(build.median * 1e3) << " | " << fmt(kd_ns) << " [" << fmt(kd.q1 / queries.size() * 1e9)
+       << ", " << fmt(kd.q3 / queries.size() * 1e9) << "] | " << fmt(brute_ns) << " | " << fmt(brute_ns / kd_ns) << " |\n";
+    if (sink == 42) std::puts("");
+    std::cerr << "point set " << n << " done\n";
+  }
+
+  md << "\n## One evaluation of M(T^I, R)\n\n"
+     << "R: 10,000 scan points of the bump (noise 0.05) in a kd-tree. T^I digitized at N x N (vertex "
+     << "quadrature: one query per vertex). Overhead ratio = (digitize + M) time / (vertices x raw "
+     << "kd-tree query time measured above for 10,000 points).\n\n"
+     << "| N | vertices | digitize (us) | M (us) | raw queries (us) | overhead ratio |\n|---|---|---|---|---|---|\n";
+  {
+    const PointSetDistance R(queries_g.points);
+    double sink = 0;
+    std::vector<Vec3> probe;
+    for (int i = 0; i < 2000; ++i) probe.push_back(queries[static_cast<std::size_t>(i) * 5]);
+    const Timing raw = measure([&] { for (const Vec3& q : probe) sink += R.distance(q); }, 7);
+    const double raw_per_query = raw.median / static_cast<double>(probe.size());
+    for (int n : {5, 10, 30, 60}) {
+      const Layout layout = bump.layout(n);
+      const Timing dig = measure([&] { sink += static_cast<double>(bump.digitize(layout).inner.number_of_vertices()); }, 21);
+      const Mesh inner = bump.digitize(layout).inner;
+      const Timing m = measure([&] { sink += mdhd(inner, R); }, 21);
+      const double raw_us = raw_per_query * static_cast<double>(inner.number_of_vertices()) * 1e6;
+      md << "| " << n << " | " << inner.number_of_vertices() << " | " << fmt(dig.median * 1e6) << " | " << fmt(m.median * 1e6)
+         << " | " << fmt(raw_us) << " | " << fmt((dig.median + m.median) * 1e6 / raw_us) << " |\n";
+    }
+    if (sink == 42) std::puts("");
+  }
+  md << "\nThe overhead above raw queries is the digitizing (evaluating every sample) and, in M, the\n"
+        "quadrature weights (a copy of the mesh into a soup). Issue 6 works these down.\n";
+
+  std::ofstream(report_path) << md.str();
+  std::cout << md.str();
+  return 0;
+}
