@@ -10,13 +10,19 @@
 
 using namespace ffit;
 
+namespace {
+
+// (1 - x)^2 + 100 (y - x^2)^2, minimum 0 at (1, 1).
+double rosenbrock(const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+  const double a = 1 - x[0], b = x[1] - x[0] * x[0];
+  g[0] = -2 * a - 400 * x[0] * b;
+  g[1] = 200 * b;
+  return a * a + 100 * b * b;
+}
+
+} // namespace
+
 TEST_CASE("BFGS finds the minimum of the Rosenbrock function", "[fitting][bfgs]") {
-  const Objective rosenbrock = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const double a = 1 - x[0], b = x[1] - x[0] * x[0];
-    g[0] = -2 * a - 400 * x[0] * b;
-    g[1] = 200 * b;
-    return a * a + 100 * b * b;
-  };
   const BfgsResult r = bfgs_minimize(rosenbrock, Eigen::Vector2d(-1.2, 1.0));
   INFO(to_string(r.status) << " after " << r.iterations << " iterations, " << r.evaluations << " evaluations");
   CHECK(r.status == BfgsStatus::converged);
@@ -43,12 +49,6 @@ TEST_CASE("BFGS minimizes a quadratic in about n iterations", "[fitting][bfgs]")
 }
 
 TEST_CASE("BFGS reports its termination reason instead of throwing", "[fitting][bfgs]") {
-  const Objective rosenbrock = [](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const double a = 1 - x[0], b = x[1] - x[0] * x[0];
-    g[0] = -2 * a - 400 * x[0] * b;
-    g[1] = 200 * b;
-    return a * a + 100 * b * b;
-  };
   BfgsOptions few;
   few.max_iterations = 3;
   CHECK(bfgs_minimize(rosenbrock, Eigen::Vector2d(-1.2, 1.0), few).status == BfgsStatus::max_iterations);

@@ -69,6 +69,25 @@ bool faces_point_along(const Mesh& mesh, const Vec3& normal) {
   return true;
 }
 
+// One template of each type, tilted, off the patch center.
+struct FourTemplates {
+  BumpTemplate bump;
+  RidgeTemplate ridge;
+  HoleTemplate hole;
+  TubeTemplate tube;
+};
+
+FourTemplates four_templates() {
+  const Pose pose = tilted_pose();
+  const Patch patch = patch_around(pose.center, 6);
+  FourTemplates x;
+  x.bump = BumpTemplate(BumpParams{pose, 0.6, 1.7, 1.1}, patch);
+  x.ridge = RidgeTemplate(RidgeParams{pose, 0.5, 0.8}, patch);
+  x.hole = HoleTemplate(HoleParams{pose, 1.2, 0.7, 0.4}, patch);
+  x.tube = TubeTemplate(TubeParams{pose, 0.4}, 1.0);
+  return x;
+}
+
 } // namespace
 
 TEST_CASE("the profile is (1 - t^2)^3 inside and 0 outside", "[templates]") {
@@ -191,45 +210,23 @@ TEST_CASE("tube: the wall is at radius from the axis, T^O is the 0.8 r disk", "[
 }
 
 TEST_CASE("analytic parameter derivatives match central finite differences", "[templates][derivatives]") {
-  const Pose pose = tilted_pose();
-  const Patch patch = patch_around(pose.center, 6);
-  BumpParams b;
-  b.pose = pose, b.height = 0.6, b.radius_u = 1.7, b.radius_v = 1.1;
-  RidgeParams r;
-  r.pose = pose, r.height = 0.5, r.half_width = 0.8;
-  HoleParams h;
-  h.pose = pose, h.radius_u = 1.2, h.radius_v = 0.7, h.depth = 0.4;
-  TubeParams t;
-  t.pose = pose, t.radius = 0.4;
-  SECTION("bump") { const BumpTemplate x(b, patch); check_jacobian(x, x.layout(15)); }
-  SECTION("ridge") { const RidgeTemplate x(r, patch); check_jacobian(x, x.layout(15)); }
-  SECTION("hole") { const HoleTemplate x(h, patch); check_jacobian(x, x.layout(9)); }
-  SECTION("tube") { const TubeTemplate x(t, 1.0); check_jacobian(x, x.layout(9)); }
+  const FourTemplates x = four_templates();
+  SECTION("bump") { check_jacobian(x.bump, x.bump.layout(15)); }
+  SECTION("ridge") { check_jacobian(x.ridge, x.ridge.layout(15)); }
+  SECTION("hole") { check_jacobian(x.hole, x.hole.layout(9)); }
+  SECTION("tube") { check_jacobian(x.tube, x.tube.layout(9)); }
   SECTION("near the identity rotation") {
-    BumpParams flat = b;
-    flat.pose.rotation = Vec3(1e-9, -2e-9, 0);
-    const BumpTemplate x(flat, patch);
-    check_jacobian(x, x.layout(11));
+    BumpTemplate flat = x.bump;
+    flat.params.pose.rotation = Vec3(1e-9, -2e-9, 0);
+    check_jacobian(flat, flat.layout(11));
   }
 }
 
 TEST_CASE("digitized templates are valid oriented meshes without self-intersections", "[templates][digitize]") {
-  const Pose pose = tilted_pose();
-  const Patch patch = patch_around(pose.center, 6);
-  BumpParams b;
-  b.pose = pose, b.height = 0.8, b.radius_u = 1.6, b.radius_v = 0.9;
-  RidgeParams r;
-  r.pose = pose, r.height = 0.5, r.half_width = 0.7;
-  HoleParams h;
-  h.pose = pose, h.radius_u = 1.0, h.radius_v = 0.6, h.depth = 0.3;
-  TubeParams t;
-  t.pose = pose, t.radius = 0.4;
-  const BumpTemplate bump(b, patch);
-  const RidgeTemplate ridge(r, patch);
-  const HoleTemplate hole(h, patch);
-  const TubeTemplate tube(t, 1.0);
+  const FourTemplates x = four_templates();
+  const Vec3 normal = tilted_pose().normal();
   for (int n : {5, 30}) {
-    for (const FeatureTemplate* tmpl : std::vector<const FeatureTemplate*>{&bump, &ridge, &hole, &tube}) {
+    for (const FeatureTemplate* tmpl : std::vector<const FeatureTemplate*>{&x.bump, &x.ridge, &x.hole, &x.tube}) {
       const Digitized d = tmpl->digitize(n);
       INFO(tmpl->name() << " at " << n << " x " << n);
       const SurfaceCheck inner = check_surface(d.inner);
@@ -238,7 +235,7 @@ TEST_CASE("digitized templates are valid oriented meshes without self-intersecti
       if (tmpl->type() == TemplateType::bump || tmpl->type() == TemplateType::ridge) {
         CHECK(d.inner.number_of_vertices() == static_cast<std::size_t>(n * n));
         CHECK(d.outer.is_empty());
-        CHECK(faces_point_along(d.inner, pose.normal()));
+        CHECK(faces_point_along(d.inner, normal));
         CHECK(inner.boundary_loops == 1);
       } else {
         CHECK(check_surface(d.outer).ok());
@@ -246,7 +243,7 @@ TEST_CASE("digitized templates are valid oriented meshes without self-intersecti
       }
       if (tmpl->type() == TemplateType::hole) {
         CHECK(inner.boundary_loops == 2); // the patch boundary and the wall's bottom
-        CHECK(faces_point_along(d.outer, pose.normal()));
+        CHECK(faces_point_along(d.outer, normal));
       }
       if (tmpl->type() == TemplateType::tube) CHECK(inner.boundary_loops == 2); // the two ends
     }
