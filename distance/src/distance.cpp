@@ -56,6 +56,16 @@ Closest PointSetDistance::closest(const Vec3& q) const {
   return c;
 }
 
+std::vector<std::size_t> PointSetDistance::nearest(const Vec3& q, std::size_t k) const {
+  Impl::Search::Distance metric(impl_->map);
+  Impl::Search search(impl_->tree, to_point(q), static_cast<unsigned int>(k), 0, true, metric);
+  std::vector<std::size_t> out;
+  for (const auto& hit : search) out.push_back(hit.first);
+  return out;
+}
+
+std::size_t PointSetDistance::size() const { return impl_->points.size(); }
+
 // ---- meshes -----------------------------------------------------------------------------------
 
 struct MeshDistance::Impl {

@@ -128,6 +128,79 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
   return p.o + (T(0.8) * r * T(smp.w)) * (cos(smp.t) * p.v + sin(smp.t) * p.n);
 }
 
+// ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
+
+template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
+  using std::sqrt;
+  const T x = l.x() / a, y = l.y() / b;
+  const T r2 = x * x + y * y;
+  if (value_of(r2) >= 1.0) return l.z();
+  const T g = T(1) - r2;
+  const T f = h * g * g * g;
+  const T k = T(-6) * h * g * g; // d f / d(r2), and d(r2)/dx_local = 2 x / a
+  const T fx = k * x / a, fy = k * y / b;
+  return (l.z() - f) / sqrt(T(1) + fx * fx + fy * fy);
+}
+
+template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
+  using std::sqrt;
+  const T y = l.y() / w;
+  if (value_of(y * y) >= 1.0) return l.z();
+  const T g = T(1) - y * y;
+  const T f = h * g * g * g;
+  const T fy = T(-6) * h * g * g * y / w;
+  return (l.z() - f) / sqrt(T(1) + fy * fy);
+}
+
+// Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
+template <class T> T hole_distance(const V3<T>& l, const T& a, const T& b, const T& depth) {
+  using std::sqrt;
+  const T x = l.x() / a, y = l.y() / b;
+  const T r2 = x * x + y * y;
+  const T rho = sqrt(r2 + T(1e-300));
+  // horizontal distance to the rim along the ray from the center, to first order
+  const T horizontal = sqrt(l.x() * l.x() + l.y() * l.y() + T(1e-300)) * (T(1) - T(1) / rho);
+  const T dz_wall = value_of(l.z()) > 0 ? l.z() : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
+  const T to_wall = sqrt(horizontal * horizontal + dz_wall * dz_wall + T(1e-300));
+  if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
+    const T up = l.z() < T(0) ? -l.z() : l.z();
+    return value_of(to_wall) < value_of(up) ? to_wall : up;
+  }
+  return to_wall;
+}
+
+template <class T> T tube_distance(const V3<T>& l, const T& r) {
+  using std::sqrt;
+  return sqrt(l.y() * l.y() + l.z() * l.z() + T(1e-300)) - r;
+}
+
+// Distances of all points, with the pose's rotation built once per call.
+template <int N, class F>
+void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
+                             Eigen::MatrixXd* J) {
+  d.resize(static_cast<Eigen::Index>(points.size()));
+  if (!J) {
+    const PoseT<double> p = pose_t<double>(q0);
+    M3<double> Rt;
+    Rt.row(0) = p.u.transpose(), Rt.row(1) = p.v.transpose(), Rt.row(2) = p.n.transpose();
+    for (std::size_t i = 0; i < points.size(); ++i)
+      d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), q0);
+    return;
+  }
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, N, 1>>;
+  Eigen::Matrix<AD, N, 1> q;
+  for (int i = 0; i < N; ++i) q[i] = AD(q0[i], N, i);
+  const PoseT<AD> p = pose_t<AD>(q);
+  J->resize(static_cast<Eigen::Index>(points.size()), N);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const V3<AD> x = points[i].cast<AD>() - p.o;
+    const V3<AD> l(x.dot(p.u), x.dot(p.v), x.dot(p.n));
+    const AD value = f(l, q);
+    d[static_cast<Eigen::Index>(i)] = value.value();
+    J->row(static_cast<Eigen::Index>(i)) = value.derivatives().transpose();
+  }
+}
+
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
 template <int N, class F> Vec3 with_jacobian(const Eigen::VectorXd& q0, F f, Eigen::Matrix3Xd& J) {
   using Deriv = Eigen::Matrix<double, N, 1>;
@@ -340,6 +413,12 @@ Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
     return bump_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
 }
+void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return bump_distance<T>(l, q[6], q[7], q[8]);
+  }, d, J);
+}
 Layout BumpTemplate::layout(int n) const {
   check_density(n);
   const InPatch at = in_patch(patch, params.pose);
@@ -369,6 +448,12 @@ Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<8>(parameters(), [&](const auto& q) {
     return ridge_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
+}
+void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return ridge_distance<T>(l, q[6], q[7]);
+  }, d, J);
 }
 Layout RidgeTemplate::layout(int n) const {
   check_density(n);
@@ -405,6 +490,12 @@ Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<9>(parameters(), [&](const auto& q) {
     return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
+}
+void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return hole_distance<T>(l, q[6], q[7], q[8]);
+  }, d, J);
 }
 Layout HoleTemplate::layout(int n) const {
   check_density(n);
@@ -457,6 +548,12 @@ Vec3 TubeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<7>(parameters(), [&](const auto& q) {
     return tube_point<typename std::decay_t<decltype(q)>::Scalar>(q, s);
   }, J);
+}
+void TubeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<7>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return tube_distance<T>(l, q[6]);
+  }, d, J);
 }
 Layout TubeTemplate::layout(int n) const {
   check_density(n);

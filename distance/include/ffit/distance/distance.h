@@ -50,6 +50,9 @@ public:
   explicit PointSetDistance(std::vector<Point> points);
   ~PointSetDistance() override;
   Closest closest(const Vec3& query) const override;
+  /// Indices of the `k` nearest points to `query`, nearest first (fewer if the set is smaller).
+  std::vector<std::size_t> nearest(const Vec3& query, std::size_t k) const;
+  std::size_t size() const;
 
 private:
   struct Impl;

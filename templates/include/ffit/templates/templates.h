@@ -127,6 +127,14 @@ public:
   /// automatic differentiation of the same formula).
   virtual Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const = 0;
 
+  /// Distances from points to `T^I` (the reverse direction, data to template), to first order:
+  /// for bump and ridge `(z - f(x, y)) / sqrt(1 + |grad f|^2)` in the local frame (signed, exact
+  /// on the flat surround); for a hole the distance to the plate outside the rim and to the rim
+  /// or wall inside it; for a tube `|distance to the axis| - radius` (signed). `d` receives one
+  /// value per point; `jacobian` (if given) the n x P derivatives with respect to `parameters()`.
+  virtual void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d,
+                                 Eigen::MatrixXd* jacobian = nullptr) const = 0;
+
   virtual std::unique_ptr<FeatureTemplate> clone() const = 0;
 
   /// `T^I` and `T^O` at density `n`: `digitize(layout(n))`.
@@ -150,6 +158,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
 };
 
@@ -168,6 +177,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
 };
 
@@ -188,6 +198,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
 };
 
@@ -207,6 +218,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<TubeTemplate>(*this); }
 };
 

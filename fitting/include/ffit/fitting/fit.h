@@ -1,0 +1,141 @@
+/// \file
+/// Fitting a template to a region of a scan, and recognizing the feature it holds (the paper's
+/// Algorithm 1). A fit starts from the region itself (robust base plane, moments of the points
+/// above it, or the void in it), then minimizes the objective with BFGS in stages of growing
+/// density and shrinking robust scale.
+///
+/// Objectives (FITTING-NOTES.md):
+/// - `Direction::reverse` (the default): the robust mean over the region's points of their
+///   first-order distance to `T^I` (data to template, `M(R, T^I)`), minus, for a hole,
+///   `lambda` times the void its `T^O` disk covers (`area(T^O) / area_ref * M(T^O, R)`,
+///   distances capped at the hole's minor radius).
+/// - `Direction::forward`: the paper's `M(T^I, R) - lambda * M(T^O, R)` over the digitized
+///   template against the region's points (kd-tree), distances capped at the robust scale for
+///   `T^I` and at the template's size for `T^O`.
+/// Both report `mdhd` = M(T^I, R) and `mdhd_reverse` = M(R, T^I) at the optimum.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ffit/distance/distance.h"
+#include "ffit/fitting/bfgs.h"
+#include "ffit/kernel/pose.h"
+#include "ffit/kernel/types.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// A region prepared for fitting. All geometry is held in a centred, scaled frame
+/// (`world = offset + scale * local`, RMS radius 1), so fits are equally conditioned at any size
+/// and far from the origin.
+struct Region {
+  std::vector<Vec3> points;   ///< local coordinates
+  std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
+  std::vector<char> outlier;  ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
+  Vec3 offset = Vec3::Zero(); ///< the world position of the local origin (the centroid)
+  double scale = 1;           ///< world units per local unit
+  Pose base;                  ///< robust base plane: a point on it, its normal, the in-plane major axis
+  Patch patch;                ///< the region's footprint in the base plane (local units)
+  double noise = 0;           ///< estimated noise (standard deviation, local units)
+  double spacing = 0;         ///< median nearest-neighbour spacing (local units)
+  std::shared_ptr<PointSetDistance> tree;         ///< kd-tree over `points`
+  std::shared_ptr<PointSetDistance> inlier_tree;  ///< kd-tree over the points not `outlier`
+
+  Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
+  Vec3 to_local(const Vec3& world) const { return (world - offset) / scale; }
+};
+
+/// Prepares a region: normalization, robust base plane (PCA refit on points within 3 MADs),
+/// patch, noise (MAD of local plane residuals) and spacing, isolated-point flags, kd-tree.
+/// \throw InvalidInput naming `source` when the region has fewer than 10 distinct points or is
+///   collinear.
+Region prepare_region(const Geometry& geometry, const std::string& source = "region");
+
+enum class Direction {
+  reverse, ///< data to template, M(R, T^I) (the default: unbiased, FITTING-NOTES.md)
+  forward  ///< the paper's M(T^I, R) - lambda M(T^O, R)
+};
+std::string to_string(Direction d);
+/// \throw InvalidArgument for anything but "reverse" or "forward".
+Direction direction_from_string(const std::string& name);
+
+/// Options of `fit_template`.
+struct FitOptions {
+  Direction direction = Direction::reverse; ///< which objective is minimized
+  int coarse_density = 5;                   ///< density of the first (low-density) stage
+  int fine_density = 30;                    ///< density of the last stage
+  int sigma_density = 60;                   ///< density of the dense T^I mesh for sigma and the report
+  std::vector<double> lambda = {1.0, 0.5, 0.5}; ///< weight of the T^O term per stage
+  double truncation = 3.0;                  ///< robust scale of the last stage, in noise levels
+  std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
+  std::size_t fine_points = 8000;           ///< region points used in the later stages
+  int max_iterations = 200;                 ///< BFGS iterations per stage
+};
+
+/// One stage of a fit.
+struct StageReport {
+  int density = 0;          ///< template density
+  std::size_t points = 0;   ///< region points used
+  double robust_scale = 0;  ///< c of the robust loss (local units)
+  double lambda = 0;
+  double objective = 0;     ///< at the stage's optimum
+  int iterations = 0;
+  int evaluations = 0;
+  BfgsStatus status = BfgsStatus::converged;
+  double time_s = 0;
+};
+
+/// The result of one fit. Geometry is in world units.
+struct FitResult {
+  TemplateType type = TemplateType::bump;
+  std::unique_ptr<FeatureTemplate> fitted; ///< the fitted template, in world coordinates
+  std::unique_ptr<FeatureTemplate> start;  ///< the automatic start, in world coordinates
+  Direction direction = Direction::reverse;
+  double objective = 0;     ///< the minimized objective (local units, as minimized)
+  double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units)
+  double mdhd = 0;          ///< M(T^I, R), area-weighted over the dense T^I (world units)
+  double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points of their exact distance (world units)
+  double void_distance = 0; ///< M(T^O, R) for a hole (world units), else 0
+  double robust_cap = 0;    ///< the distance cap used in sigma (world units)
+  int iterations = 0;
+  int evaluations = 0;
+  bool converged = false;
+  BfgsStatus status = BfgsStatus::converged; ///< of the last stage
+  std::vector<StageReport> stages;
+  double time_s = 0;
+};
+
+/// The automatic start of a template in the region (local units).
+std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type);
+
+/// Fits a template of `type` (bump, ridge or hole) to the region from the automatic start.
+FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options = {});
+
+/// The objective of one stage, as BFGS sees it, for tests: x = the template's parameters with
+/// radii and widths as logarithms. Exposed so the gradient can be checked against differences.
+Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options,
+                          int stage, Eigen::VectorXd& x0);
+
+/// Options of `recognize`.
+struct RecognizeOptions {
+  std::vector<TemplateType> types = {TemplateType::bump, TemplateType::ridge, TemplateType::hole};
+  FitOptions fit;
+  /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma.
+  double plane_margin = 0.75;
+  /// A hole is recognized only if its T^O lies in a void: M(T^O, R) at least this fraction of
+  /// its minor radius.
+  double void_fraction = 0.25;
+};
+
+/// Algorithm 1: fit every type, pick the smallest sigma, with a flat null hypothesis ("none").
+struct Recognition {
+  std::string type;                ///< "bump", "ridge", "hole" or "none"
+  std::vector<FitResult> candidates;
+  double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
+  double time_s = 0;
+};
+Recognition recognize(const Region& region, const RecognizeOptions& options = {});
+
+} // namespace ffit

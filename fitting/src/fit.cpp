@@ -1,0 +1,832 @@
+// Algorithm 1: region preparation, the automatic start, the staged BFGS fit and recognition.
+#include "ffit/fitting/fit.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include <Eigen/Eigenvalues>
+
+#include "ffit/kernel/error.h"
+
+namespace ffit {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[static_cast<std::size_t>(k)];
+}
+
+// Least-squares plane through the selected points: centroid and the normal (smallest eigenvector),
+// with the in-plane major axis. Returns the eigenvalues in ascending order through `eig`.
+Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3* eig = nullptr) {
+  Vec3 c = Vec3::Zero();
+  double n = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (use[i]) c += pts[i], n += 1;
+  c /= std::max(n, 1.0);
+  Mat3 C = Mat3::Zero();
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (use[i]) C += (pts[i] - c) * (pts[i] - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(C / std::max(n, 1.0));
+  if (eig) *eig = es.eigenvalues();
+  return Pose::from_axes(c, es.eigenvectors().col(0), es.eigenvectors().col(2));
+}
+
+// A similarity transform of a template: world = o + s R local.
+std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat3& R, const Vec3& o, double s) {
+  auto out = t.clone();
+  Eigen::VectorXd q = t.parameters();
+  q.head<3>() = o + s * R * q.head<3>();
+  q.segment<3>(3) = rotation_vector(R * rotation_matrix(q.segment<3>(3)));
+  q.tail(q.size() - 6) *= s;
+  out->set_parameters(q);
+  auto move_patch = [&](Patch& p) {
+    p.center = o + s * R * p.center;
+    p.reference = R * p.reference;
+    p.length_x *= s, p.length_y *= s;
+  };
+  if (auto* b = dynamic_cast<BumpTemplate*>(out.get())) move_patch(b->patch);
+  if (auto* r = dynamic_cast<RidgeTemplate*>(out.get())) move_patch(r->patch);
+  if (auto* h = dynamic_cast<HoleTemplate*>(out.get())) move_patch(h->patch);
+  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length *= s;
+  return out;
+}
+
+// The bounded positive parameters of each type (index in the parameter vector); they are
+// optimized as x with q = bound / (1 + exp(-x)). `frozen` parameters keep their start value.
+struct ParameterMap {
+  std::vector<int> positive;
+  double bound = 1;
+  std::vector<int> frozen;
+
+  Eigen::VectorXd to_q(const Eigen::VectorXd& x, Eigen::VectorXd* dq_dx = nullptr) const {
+    Eigen::VectorXd q = x;
+    if (dq_dx) dq_dx->setOnes(x.size());
+    for (int k : positive) {
+      q[k] = bound / (1 + std::exp(-x[k]));
+      if (dq_dx) (*dq_dx)[k] = q[k] * (1 - q[k] / bound);
+    }
+    if (dq_dx)
+      for (int k : frozen) (*dq_dx)[k] = 0;
+    return q;
+  }
+  Eigen::VectorXd to_x(const Eigen::VectorXd& q) const {
+    Eigen::VectorXd x = q;
+    for (int k : positive) {
+      const double f = std::clamp(q[k] / bound, 1e-9, 1 - 1e-9);
+      x[k] = std::log(f / (1 - f));
+    }
+    return x;
+  }
+};
+
+double patch_size(const Patch& p) { return std::min(p.length_x, p.length_y); }
+
+ParameterMap parameter_map(const FeatureTemplate& t, const Patch& patch) {
+  ParameterMap m;
+  m.bound = patch_size(patch) / 2; // TEMPLATES.md: the footprint lies inside the patch
+  switch (t.type()) {
+  case TemplateType::bump: m.positive = {7, 8}; break;
+  case TemplateType::ridge: m.positive = {7}; break;
+  case TemplateType::hole:
+    m.positive = {6, 7};
+    if (!(t.parameters()[8] > 0)) m.frozen = {8};
+    break;
+  case TemplateType::tube: m.positive = {6}; break;
+  }
+  return m;
+}
+
+const Patch& patch_of(const FeatureTemplate& t) {
+  if (auto* b = dynamic_cast<const BumpTemplate*>(&t)) return b->patch;
+  if (auto* r = dynamic_cast<const RidgeTemplate*>(&t)) return r->patch;
+  if (auto* h = dynamic_cast<const HoleTemplate*>(&t)) return h->patch;
+  throw InvalidArgument("a " + t.name() + " has no patch");
+}
+
+// Smooth, bounded, L1-like robust loss in length units: about |d| for |d| << c, tending to c.
+struct RobustLoss {
+  double c = 1;
+  double eps() const { return 0.05 * c; }
+  double value(double d) const {
+    const double s = std::sqrt(d * d + eps() * eps()) - eps();
+    return c * (1 - std::exp(-s / c));
+  }
+  double derivative(double d) const {
+    const double r = std::sqrt(d * d + eps() * eps());
+    return std::exp(-(r - eps()) / c) * d / r;
+  }
+};
+
+// A fixed subsample of at most `count` points: every k-th point of the region. Isolated points
+// stay in; the robust loss bounds their pull.
+std::vector<Vec3> subsample(const Region& region, std::size_t count) {
+  const double stride = std::max(1.0, static_cast<double>(region.points.size()) / static_cast<double>(count));
+  std::vector<Vec3> out;
+  for (double i = 0; i < static_cast<double>(region.points.size()); i += stride)
+    out.push_back(region.points[static_cast<std::size_t>(i)]);
+  return out;
+}
+
+struct StageSetup {
+  int density = 5;
+  std::size_t points = 1500;
+  double scale = 1;
+  double lambda = 1;
+};
+
+StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
+  const double L = patch_size(region.patch);
+  const double noise_scale = o.truncation * region.noise;
+  StageSetup s;
+  s.lambda = o.lambda.empty() ? 0.5 : o.lambda[std::min<std::size_t>(static_cast<std::size_t>(stage), o.lambda.size() - 1)];
+  switch (stage) {
+  case 0: s.density = o.coarse_density, s.points = o.coarse_points, s.scale = std::max(noise_scale, 0.05 * L); break;
+  case 1: s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.01 * L); break;
+  default: s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.002 * L); break;
+  }
+  return s;
+}
+
+constexpr int stage_count = 3;
+
+// Distances to the data below this are "on the data" for a hole's void term.
+double void_threshold(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
+
+// The objective of one stage, in the start frame (the start's pose is the identity there).
+class StageObjective {
+public:
+  StageObjective(const Region& region, const FeatureTemplate& start_local, const FitOptions& o, int stage)
+      : region_(region), o_(o), setup_(stage_setup(region, o, stage)) {
+    R0_ = start_local.pose().matrix();
+    o0_ = start_local.pose().center;
+    tmpl_ = transformed(start_local, R0_.transpose(), -R0_.transpose() * o0_, 1.0);
+    map_ = parameter_map(*tmpl_, patch_of(start_local));
+    for (const Vec3& p : subsample(region, setup_.points)) points_.push_back(R0_.transpose() * (p - o0_));
+    layout_ = tmpl_->layout(setup_.density);
+    // A hole's T^O needs fewer samples than its T^I: its void term is a mean over a flat disk.
+    if (tmpl_->type() == TemplateType::hole) layout_.outer = tmpl_->layout(std::min(setup_.density, 12)).outer;
+    // frozen quadrature weights: the vertex areas of the stage's first digitizing, normalized
+    const Digitized d = tmpl_->digitize(layout_);
+    weights_inner_ = vertex_weights(d.inner);
+    weights_outer_ = vertex_weights(d.outer);
+    patch_area_ = region.patch.length_x * region.patch.length_y;
+    if (tmpl_->type() == TemplateType::hole) start_radius_ = tmpl_->parameters()[6];
+  }
+
+  Eigen::VectorXd x0() const { return map_.to_x(tmpl_->parameters()); }
+  const StageSetup& setup() const { return setup_; }
+
+  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad) {
+    Eigen::VectorXd dq_dx;
+    const Eigen::VectorXd q = map_.to_q(x, &dq_dx);
+    tmpl_->set_parameters(q);
+    Eigen::VectorXd gq = Eigen::VectorXd::Zero(q.size());
+    double f = 0;
+    if (o_.direction == Direction::reverse) {
+      f = reverse_term(gq);
+    } else {
+      f = forward_inner_term(gq);
+    }
+    if (tmpl_->type() == TemplateType::hole) {
+      Eigen::VectorXd gv = Eigen::VectorXd::Zero(q.size());
+      const double v = void_term(q, gv, o_.direction == Direction::reverse);
+      f -= setup_.lambda * v;
+      gq -= setup_.lambda * gv;
+      // The void the start found is the hole: a penalty (negligible within one start radius)
+      // keeps the disk from wandering to the void beyond the data's edge.
+      const double r2 = (q[0] * q[0] + q[1] * q[1]) / (start_radius_ * start_radius_);
+      f += 0.1 * setup_.scale * r2 * r2;
+      gq[0] += 0.4 * setup_.scale * r2 * q[0] / (start_radius_ * start_radius_);
+      gq[1] += 0.4 * setup_.scale * r2 * q[1] / (start_radius_ * start_radius_);
+    }
+    grad = gq.cwiseProduct(dq_dx);
+    return f;
+  }
+
+  // The fitted template of this stage, back in the region's local frame.
+  std::unique_ptr<FeatureTemplate> result(const Eigen::VectorXd& x) const {
+    auto t = tmpl_->clone();
+    t->set_parameters(map_.to_q(x));
+    return transformed(*t, R0_, o0_, 1.0);
+  }
+
+private:
+  static std::vector<double> vertex_weights(const Mesh& mesh) {
+    std::vector<double> w(mesh.number_of_vertices(), 0.0);
+    for (auto f : mesh.faces()) {
+      Vec3 p[3];
+      std::uint32_t id[3];
+      int k = 0;
+      for (auto v : vertices_around_face(mesh.halfedge(f), mesh)) p[k] = to_eigen(mesh.point(v)), id[k++] = v.idx();
+      const double third = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm() / 3;
+      for (std::uint32_t i : id) w[i] += third;
+    }
+    const double total = std::accumulate(w.begin(), w.end(), 0.0);
+    if (total > 0)
+      for (double& x : w) x /= total;
+    return w;
+  }
+
+  // Mean robust loss of the points' first-order distances to T^I.
+  double reverse_term(Eigen::VectorXd& g) {
+    Eigen::VectorXd d;
+    Eigen::MatrixXd J;
+    tmpl_->surface_distances(points_, d, &J);
+    const RobustLoss loss{setup_.scale};
+    double f = 0;
+    Eigen::VectorXd w(d.size());
+    for (Eigen::Index i = 0; i < d.size(); ++i) {
+      f += loss.value(d[i]);
+      w[i] = loss.derivative(d[i]);
+    }
+    const double n = static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
+    g = J.transpose() * w / n;
+    return f / n;
+  }
+
+  // Closest data point of a template point given in the start frame.
+  Closest closest_data(const Vec3& p) const {
+    Closest c = region_.inlier_tree->closest(R0_ * p + o0_);
+    c.point = R0_.transpose() * (c.point - o0_);
+    return c;
+  }
+
+  // The paper's M(T^I, R), distances capped at a tenth of the patch (a bound, not a robust scale:
+  // the forward direction is the paper's baseline).
+  double forward_inner_term(Eigen::VectorXd& g) {
+    const double cap = 0.1 * patch_size(region_.patch);
+    double f = 0;
+    Eigen::Matrix3Xd J;
+    for (std::size_t i = 0; i < layout_.inner.samples.size(); ++i) {
+      const Vec3 p = tmpl_->point(layout_.inner.samples[i], J);
+      const Closest c = closest_data(p);
+      const double w = weights_inner_[i];
+      if (c.distance < cap) {
+        f += w * c.distance;
+        if (c.distance > 0) g += w * J.transpose() * ((p - c.point) / c.distance);
+      } else {
+        f += w * cap;
+      }
+    }
+    return f;
+  }
+
+  // The void term of a hole. Reverse objective: `scale * area(T^O) / area(patch) * mean v(D)`
+  // with `v(D) = min(D, tau) / tau`, D the distance of a T^O sample to the data and tau a few
+  // noise levels and spacings: the share of the disk that is void, in the units of the reverse
+  // term and bounded by it (so the disk cannot buy its way off the data). It grows to first
+  // order only while the disk is inside the hole. Forward objective: the paper's M(T^O, R),
+  // distances capped at the minor radius b.
+  double void_term(const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
+    const double b = q[7];
+    const double tau = reverse ? void_threshold(region_) : b;
+    double m = 0;
+    Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
+    Eigen::Matrix3Xd J;
+    for (std::size_t i = 0; i < layout_.outer.samples.size(); ++i) {
+      const Vec3 p = tmpl_->point(layout_.outer.samples[i], J);
+      const Closest c = closest_data(p);
+      const double w = weights_outer_[i];
+      if (c.distance < tau) {
+        m += w * c.distance;
+        if (c.distance > 0) gm += w * J.transpose() * ((p - c.point) / c.distance);
+      } else {
+        m += w * tau;
+        if (!reverse) gm[7] += w; // the cap is b itself
+      }
+    }
+    if (!reverse) {
+      g = gm;
+      return m;
+    }
+    const double k = setup_.scale * M_PI / (patch_area_ * tau);
+    const double area = q[6] * q[7];
+    g = k * area * gm;
+    g[6] += k * q[7] * m;
+    g[7] += k * q[6] * m;
+    return k * area * m;
+  }
+
+  const Region& region_;
+  const FitOptions& o_;
+  StageSetup setup_;
+  Mat3 R0_;
+  Vec3 o0_;
+  std::unique_ptr<FeatureTemplate> tmpl_;
+  ParameterMap map_;
+  std::vector<Vec3> points_;
+  Layout layout_;
+  std::vector<double> weights_inner_, weights_outer_;
+  double patch_area_ = 1;
+  double start_radius_ = 1;
+};
+
+// ---- automatic start ----------------------------------------------------------------------------
+
+struct Moments {
+  Vec3 center = Vec3::Zero(); // in the base plane, world-local coordinates
+  Vec3 major = Vec3::UnitX();
+  double var_major = 0, var_minor = 0;
+  double weight = 0;
+};
+
+// Weighted centroid and second moments of in-plane positions.
+Moments plane_moments(const Region& region, const std::vector<double>& w) {
+  const Pose& base = region.base;
+  const Vec3 e1 = base.axis(), e2 = base.v();
+  double sw = 0;
+  Eigen::Vector2d m = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] <= 0) continue;
+    const Vec3 d = region.points[i] - base.center;
+    m += w[i] * Eigen::Vector2d(d.dot(e1), d.dot(e2));
+    sw += w[i];
+  }
+  Moments out;
+  out.weight = sw;
+  if (sw <= 0) {
+    out.center = base.center;
+    out.major = e1;
+    return out;
+  }
+  m /= sw;
+  Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] <= 0) continue;
+    const Vec3 d = region.points[i] - base.center;
+    const Eigen::Vector2d x = Eigen::Vector2d(d.dot(e1), d.dot(e2)) - m;
+    C += w[i] * x * x.transpose();
+  }
+  C /= sw;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+  out.center = base.center + m.x() * e1 + m.y() * e2;
+  out.major = es.eigenvectors()(0, 1) * e1 + es.eigenvectors()(1, 1) * e2;
+  out.var_major = es.eigenvalues()(1);
+  out.var_minor = es.eigenvalues()(0);
+  return out;
+}
+
+// Heights of the points above the base plane, and the sign of the feature (+1 up, -1 down).
+std::vector<double> heights(const Region& region) {
+  std::vector<double> z(region.points.size());
+  for (std::size_t i = 0; i < z.size(); ++i) z[i] = (region.points[i] - region.base.center).dot(region.base.normal());
+  return z;
+}
+
+int feature_sign(const Region& region, const std::vector<double>& z) {
+  const double t = 3 * region.noise;
+  double up = 0, down = 0;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    if (region.outlier[i]) continue;
+    up += std::max(z[i] - t, 0.0);
+    down += std::max(-z[i] - t, 0.0);
+  }
+  return up >= down ? 1 : -1;
+}
+
+// Weights for moments: the height above the noise of points on the feature's side.
+std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign) {
+  std::vector<double> w(z.size(), 0.0);
+  const double t = 3 * region.noise;
+  for (std::size_t i = 0; i < z.size(); ++i)
+    if (!region.outlier[i] && sign * z[i] > t) w[i] = sign * z[i];
+  return w;
+}
+
+// The least-squares height for a given footprint and profile: h = sum z phi / sum phi^2, with
+// phi the profile at each point's place in the template's frame.
+double fit_height(const Pose& pose, const Region& region, const std::vector<double>& z, int sign,
+                  double radius_u, double radius_v, bool ridge) {
+  double num = 0, den = 0;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    if (region.outlier[i]) continue;
+    const Vec3 l = pose.to_local(region.points[i]);
+    const double phi = ridge ? profile(l.y() / radius_v)
+                             : profile(std::sqrt(std::pow(l.x() / radius_u, 2) + std::pow(l.y() / radius_v, 2)));
+    num += z[i] * phi;
+    den += phi * phi;
+  }
+  const double h = den > 0 ? num / den : 0.0;
+  return std::abs(h) < 3 * region.noise ? sign * 3 * region.noise : h;
+}
+
+std::unique_ptr<FeatureTemplate> start_bump_or_ridge(const Region& region, TemplateType type) {
+  const std::vector<double> z = heights(region);
+  const int sign = feature_sign(region, z);
+  const Moments m = plane_moments(region, feature_weights(region, z, sign));
+  const double bound = patch_size(region.patch) / 2;
+  const double floor = 3 * region.spacing;
+  const Pose pose = Pose::from_axes(m.center, region.base.normal(), m.major);
+  if (type == TemplateType::bump) {
+    BumpParams p;
+    p.pose = pose;
+    p.radius_u = std::clamp(std::sqrt(10 * m.var_major), floor, 0.9 * bound);
+    p.radius_v = std::clamp(std::sqrt(10 * m.var_minor), floor, 0.9 * bound);
+    p.height = fit_height(pose, region, z, sign, p.radius_u, p.radius_v, false);
+    return std::make_unique<BumpTemplate>(p, region.patch);
+  }
+  RidgeParams p;
+  p.pose = pose;
+  p.half_width = std::clamp(std::sqrt(9 * m.var_minor), floor, 0.9 * bound);
+  p.height = fit_height(pose, region, z, sign, 0, p.half_width, true);
+  return std::make_unique<RidgeTemplate>(p, region.patch);
+}
+
+// The hole: the largest empty area of the base plane, away from the patch boundary, on a grid
+// of cells a few point spacings wide.
+std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
+  const Pose& base = region.base;
+  const PatchFrame f = patch_frame(region.patch, base);
+  const double X = region.patch.length_x / 2, Y = region.patch.length_y / 2;
+  const double cell = std::max(2.5 * region.spacing, 1e-3 * patch_size(region.patch));
+  const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200), ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
+  std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
+  const std::vector<double> z = heights(region);
+  double plate_band = 3 * region.noise + region.spacing;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i] || std::abs(z[i]) > plate_band) continue;
+    const Vec3 d = region.points[i] - f.c;
+    const int ix = static_cast<int>((d.dot(f.e1) + X) / (2 * X) * nx), iy = static_cast<int>((d.dot(f.e2) + Y) / (2 * Y) * ny);
+    if (ix >= 0 && ix < nx && iy >= 0 && iy < ny) ++count[static_cast<std::size_t>(iy * nx + ix)];
+  }
+  // The hole's center: the empty cell farthest from any occupied cell whose rays, in 16
+  // directions, meet data before the patch border in at least 12 (the void is enclosed, even with a
+  // missing sector next to it). Its rim: where 32 rays from it meet data.
+  // a cell is occupied with two points or more: a lone (outlier) point does not close a hole
+  for (int& c : count) c = c >= 2 ? c : 0;
+  auto occupied = [&](int x, int y) { return count[static_cast<std::size_t>(y * nx + x)] > 0; };
+  std::vector<int> dist(count.size(), -1);
+  std::vector<int> queue;
+  for (int c = 0; c < nx * ny; ++c)
+    if (count[static_cast<std::size_t>(c)]) dist[static_cast<std::size_t>(c)] = 0, queue.push_back(c);
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const int c = queue[head], cx = c % nx, cy = c / nx;
+    const int nb[4][2] = {{cx + 1, cy}, {cx - 1, cy}, {cx, cy + 1}, {cx, cy - 1}};
+    for (const auto& n : nb) {
+      if (n[0] < 0 || n[1] < 0 || n[0] >= nx || n[1] >= ny) continue;
+      const int k = n[1] * nx + n[0];
+      if (dist[static_cast<std::size_t>(k)] < 0) dist[static_cast<std::size_t>(k)] = dist[static_cast<std::size_t>(c)] + 1, queue.push_back(k);
+    }
+  }
+  // march from (x, y) along angle a: the distance (in cells) to the first occupied cell, or -1 at the border
+  auto ray = [&](double x, double y, double a) {
+    for (double t = 0.5;; t += 0.5) {
+      const int ix = static_cast<int>(std::floor(x + t * std::cos(a))), iy = static_cast<int>(std::floor(y + t * std::sin(a)));
+      if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1.0;
+      if (occupied(ix, iy)) return t;
+    }
+  };
+  std::vector<int> order;
+  for (int c = 0; c < nx * ny; ++c)
+    if (dist[static_cast<std::size_t>(c)] >= 2) order.push_back(c);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return dist[static_cast<std::size_t>(a)] > dist[static_cast<std::size_t>(b)]; });
+  int center = -1;
+  for (std::size_t i = 0; i < order.size() && center < 0; ++i) {
+    const double x = order[i] % nx + 0.5, y = order[i] / nx + 0.5;
+    int hits = 0;
+    for (int k = 0; k < 16; ++k) hits += ray(x, y, 2 * M_PI * k / 16) > 0;
+    if (hits >= 12) center = order[i];
+  }
+  auto to_patch = [&](double x, double y) { return Eigen::Vector2d(-X + x * 2 * X / nx, -Y + y * 2 * Y / ny); };
+  HoleParams p;
+  std::vector<Eigen::Vector2d> rim;
+  if (center >= 0) {
+    const double x = center % nx + 0.5, y = center / nx + 0.5;
+    for (int k = 0; k < 32; ++k) {
+      const double a = 2 * M_PI * k / 32, t = ray(x, y, a);
+      if (t > 0) rim.push_back(to_patch(x + t * std::cos(a), y + t * std::sin(a)));
+    }
+  }
+  if (rim.size() < 8) { // no enclosed void: a small hole at the patch center (the fit will say so)
+    p.pose = Pose::from_axes(f.c, base.normal(), f.e1);
+    p.radius_u = p.radius_v = std::max(3 * region.spacing, 0.05 * patch_size(region.patch));
+  } else {
+    // an ellipse through the rim points: center and second moments (rays evenly spread in angle
+    // put E[x^2] = a^2 / 2 along the axes)
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    for (const auto& r : rim) m += r;
+    m /= static_cast<double>(rim.size());
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+    for (const auto& r : rim) C += (r - m) * (r - m).transpose();
+    C /= static_cast<double>(rim.size());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+    const Vec3 axis = es.eigenvectors()(0, 1) * f.e1 + es.eigenvectors()(1, 1) * f.e2;
+    p.pose = Pose::from_axes(f.c + m.x() * f.e1 + m.y() * f.e2, base.normal(), axis);
+    p.radius_u = std::sqrt(2 * es.eigenvalues()(1));
+    p.radius_v = std::sqrt(2 * std::max(es.eigenvalues()(0), 1e-12));
+  }
+  // A wall: points below the plate inside (or at) the footprint.
+  std::vector<double> below;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i] || z[i] > -3 * region.noise - region.spacing) continue;
+    const Vec3 l = p.pose.to_local(region.points[i]);
+    if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) below.push_back(-z[i]);
+  }
+  p.depth = below.size() >= 10 ? quantile(below, 0.95) : 0.0;
+  const double bound = patch_size(region.patch) / 2;
+  p.radius_u = std::min(p.radius_u, 0.9 * bound), p.radius_v = std::min(p.radius_v, 0.9 * bound);
+  return std::make_unique<HoleTemplate>(p, region.patch);
+}
+
+// Canonical reporting: a >= b, heights >= 0 on bare point sets, a ridge's center over the patch
+// center.
+void canonical_result(FeatureTemplate& t, const Region& region) {
+  auto flip = [](Pose& pose) { // rotate by pi about u: n -> -n
+    Mat3 R = pose.matrix();
+    R.col(1) = -R.col(1), R.col(2) = -R.col(2);
+    pose.rotation = rotation_vector(R);
+  };
+  const bool oriented = !region.normals.empty();
+  if (auto* b = dynamic_cast<BumpTemplate*>(&t)) {
+    if (!oriented && b->params.height < 0) b->params.height = -b->params.height, flip(b->params.pose);
+    canonicalize(b->params);
+  } else if (auto* r = dynamic_cast<RidgeTemplate*>(&t)) {
+    if (!oriented && r->params.height < 0) r->params.height = -r->params.height, flip(r->params.pose);
+    const PatchFrame f = patch_frame(r->patch, r->params.pose);
+    Pose& pose = r->params.pose;
+    pose.center += (f.c - pose.center).dot(pose.axis()) * pose.axis();
+    Mat3 R = pose.matrix();
+    Eigen::Index largest = 0;
+    R.col(0).cwiseAbs().maxCoeff(&largest);
+    if (R(largest, 0) < 0) R.col(0) = -R.col(0), R.col(1) = -R.col(1), pose.rotation = rotation_vector(R);
+  } else if (auto* h = dynamic_cast<HoleTemplate*>(&t)) {
+    canonicalize(h->params);
+  }
+}
+
+// Distances beyond this count as this in sigma (isolated points are left out of sigma).
+double sigma_cap(const Region& region) { return std::max(10 * region.noise, 0.1 * patch_size(region.patch)); }
+
+// Whether data surrounds a hole: just outside its rim, in at least 12 of 16 directions, there
+// is a point of the region within a few spacings.
+bool enclosed(const Region& region, const HoleParams& world) {
+  int found = 0;
+  for (int k = 0; k < 16; ++k) {
+    const double a = 2 * M_PI * k / 16;
+    const Vec3 rim = world.pose.to_world(Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0));
+    const double d = region.inlier_tree->distance(region.to_local(rim));
+    found += d <= std::max(3 * region.spacing, 0.1 * world.radius_v / region.scale);
+  }
+  return found >= 12;
+}
+
+} // namespace
+
+std::string to_string(Direction d) { return d == Direction::reverse ? "reverse" : "forward"; }
+
+Direction direction_from_string(const std::string& name) {
+  if (name == "reverse") return Direction::reverse;
+  if (name == "forward") return Direction::forward;
+  throw InvalidArgument("unknown objective direction '" + name + "' (expected reverse or forward)");
+}
+
+Region prepare_region(const Geometry& g, const std::string& source) {
+  if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
+  Region r;
+  Vec3 c = Vec3::Zero();
+  for (const Point& p : g.points) c += to_eigen(p);
+  c /= static_cast<double>(g.points.size());
+  double rms = 0;
+  for (const Point& p : g.points) rms += (to_eigen(p) - c).squaredNorm();
+  rms = std::sqrt(rms / static_cast<double>(g.points.size()));
+  if (!(rms > 0) || !std::isfinite(rms)) throw InvalidInput(source, "all points of the region are identical");
+  r.offset = c, r.scale = rms;
+  r.points.reserve(g.points.size());
+  for (const Point& p : g.points) r.points.push_back((to_eigen(p) - c) / rms);
+  if (g.has_normals()) {
+    for (const Vector& n : g.normals) r.normals.push_back(to_eigen(n));
+  }
+  r.tree = std::make_shared<PointSetDistance>([&] {
+    std::vector<Point> pts;
+    for (const Vec3& p : r.points) pts.push_back(to_point(p));
+    return pts;
+  }());
+
+  // Spacing and isolated points from the k nearest neighbours.
+  const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
+  std::vector<double> kth(r.points.size()), first(r.points.size());
+  std::vector<double> residuals;
+  const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    const std::vector<std::size_t> nn = r.tree->nearest(r.points[i], k + 1);
+    first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
+    kth[i] = (r.points[nn.back()] - r.points[i]).norm();
+    if (i % probe_stride == 0 && nn.size() >= 6) {
+      // residual of the point from the plane of its neighbours
+      Vec3 m = Vec3::Zero();
+      for (std::size_t j : nn) m += r.points[j];
+      m /= static_cast<double>(nn.size());
+      Mat3 C = Mat3::Zero();
+      for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
+      const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+      residuals.push_back(std::abs((r.points[i] - m).dot(es.eigenvectors().col(0))));
+    }
+  }
+  r.spacing = median(first);
+  const double typical = median(kth);
+  r.outlier.assign(r.points.size(), 0);
+  std::vector<Point> inliers;
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    r.outlier[i] = kth[i] > 2 * typical;
+    if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
+  }
+  r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
+  const double kk = static_cast<double>(k + 1);
+  r.noise = 1.4826 * median(residuals) * std::sqrt(kk / (kk - 3));
+
+  // Robust base plane: PCA, then refits on the points within 3 MADs of the plane.
+  std::vector<char> use(r.points.size());
+  for (std::size_t i = 0; i < use.size(); ++i) use[i] = !r.outlier[i];
+  Vec3 eig;
+  Pose plane = pca_plane(r.points, use, &eig);
+  if (!(eig(1) > 1e-12 * eig(2))) throw InvalidInput(source, "the region's points are collinear");
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    std::vector<double> res;
+    for (std::size_t i = 0; i < r.points.size(); ++i)
+      if (!r.outlier[i]) res.push_back((r.points[i] - plane.center).dot(plane.normal()));
+    const double med = median(res);
+    std::vector<double> dev;
+    for (double x : res) dev.push_back(std::abs(x - med));
+    const double mad = std::max(1.4826 * median(dev), r.noise);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < r.points.size(); ++i) {
+      const double x = (r.points[i] - plane.center).dot(plane.normal());
+      use[i] = !r.outlier[i] && std::abs(x - med) <= 3 * mad;
+      kept += use[i];
+    }
+    if (kept < 10) break;
+    plane = pca_plane(r.points, use);
+  }
+  // Orientation: with normals, the side they point to; else PCA's.
+  if (!r.normals.empty()) {
+    double agree = 0;
+    for (std::size_t i = 0; i < r.normals.size(); ++i)
+      if (use[i]) agree += r.normals[i].dot(plane.normal());
+    if (agree < 0) plane = Pose::from_axes(plane.center, -plane.normal(), plane.axis());
+  }
+  r.base = plane;
+
+  // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
+  // of the in-plane coordinates), turned to the in-plane direction of least area.
+  std::vector<Eigen::Vector2d> flat;
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    if (r.outlier[i]) continue;
+    const Vec3 d = r.points[i] - plane.center;
+    flat.emplace_back(d.dot(plane.axis()), d.dot(plane.v()));
+  }
+  double best_area = std::numeric_limits<double>::infinity(), best_angle = 0;
+  for (int step = 0; step < 90; step += 2) {
+    const double a = step * M_PI / 180, c = std::cos(a), s = std::sin(a);
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (const auto& p : flat) {
+      const double x = c * p.x() + s * p.y(), y = -s * p.x() + c * p.y();
+      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+    if ((x1 - x0) * (y1 - y0) < best_area) best_area = (x1 - x0) * (y1 - y0), best_angle = a;
+  }
+  const Vec3 e1 = std::cos(best_angle) * plane.axis() + std::sin(best_angle) * plane.v();
+  const Vec3 e2 = plane.normal().cross(e1);
+  std::vector<double> xs, ys;
+  for (const auto& p : flat) {
+    const Vec3 d = p.x() * plane.axis() + p.y() * plane.v();
+    xs.push_back(d.dot(e1));
+    ys.push_back(d.dot(e2));
+  }
+  const double x0 = quantile(xs, 0.005), x1 = quantile(xs, 0.995), y0 = quantile(ys, 0.005), y1 = quantile(ys, 0.995);
+  r.patch.center = plane.center + 0.5 * (x0 + x1) * e1 + 0.5 * (y0 + y1) * e2;
+  r.patch.reference = e1;
+  r.patch.length_x = std::max(x1 - x0, 1e-6);
+  r.patch.length_y = std::max(y1 - y0, 1e-6);
+  r.noise = std::max(r.noise, 1e-6 * patch_size(r.patch));
+  return r;
+}
+
+std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type) {
+  switch (type) {
+  case TemplateType::bump:
+  case TemplateType::ridge: return start_bump_or_ridge(region, type);
+  case TemplateType::hole: return start_hole(region);
+  case TemplateType::tube: break;
+  }
+  throw InvalidArgument("fit_template fits bump, ridge and hole; tubes are fitted by extend");
+}
+
+Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options, int stage,
+                          Eigen::VectorXd& x0) {
+  auto objective = std::make_shared<StageObjective>(region, start, options, stage);
+  x0 = objective->x0();
+  return [objective](const Eigen::VectorXd& x, Eigen::VectorXd& g) { return (*objective)(x, g); };
+}
+
+FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options) {
+  const auto t0 = Clock::now();
+  FitResult result;
+  result.type = type;
+  result.direction = options.direction;
+  std::unique_ptr<FeatureTemplate> current = start_template(region, type);
+  result.start = transformed(*current, Mat3::Identity(), region.offset, region.scale);
+  Eigen::MatrixXd H;
+  for (int stage = 0; stage < stage_count; ++stage) {
+    const auto ts = Clock::now();
+    StageObjective objective(region, *current, options, stage);
+    BfgsOptions bo;
+    bo.max_iterations = options.max_iterations;
+    bo.gradient_tolerance = 1e-7;
+    bo.f_tolerance = 1e-10;
+    bo.inverse_hessian = H;
+    const BfgsResult r = bfgs_minimize([&](const Eigen::VectorXd& x, Eigen::VectorXd& g) { return objective(x, g); },
+                                       objective.x0(), bo);
+    H = r.inverse_hessian;
+    current = objective.result(r.x);
+    StageReport report;
+    report.density = objective.setup().density;
+    report.points = std::min(objective.setup().points, region.points.size());
+    report.robust_scale = objective.setup().scale * region.scale;
+    report.lambda = objective.setup().lambda;
+    report.objective = r.f;
+    report.iterations = r.iterations;
+    report.evaluations = r.evaluations;
+    report.status = r.status;
+    report.time_s = seconds_since(ts);
+    result.stages.push_back(report);
+    result.iterations += r.iterations;
+    result.evaluations += r.evaluations;
+    result.objective = r.f;
+    result.status = r.status;
+  }
+  // A stall of the line search at the optimum of a rough objective is a converged fit; only the
+  // iteration limit or a non-finite objective is a failure.
+  result.converged = result.status == BfgsStatus::converged || result.status == BfgsStatus::line_search_stall;
+  canonical_result(*current, region);
+
+  // Exact measures against the dense T^I (local units, reported in world units).
+  const Digitized dense = current->digitize(options.sigma_density);
+  const MeshDistance to_template(dense.inner);
+  const double cap = sigma_cap(region);
+  std::vector<double> capped;
+  double reverse_sum = 0;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    const double d = to_template.distance(region.points[i]);
+    reverse_sum += d;
+    if (!region.outlier[i]) capped.push_back(std::min(d, cap));
+  }
+  result.sigma = (capped.size() >= 2 ? sigma(capped) : 0.0) * region.scale;
+  result.robust_cap = cap * region.scale;
+  result.mdhd_reverse = reverse_sum / static_cast<double>(region.points.size()) * region.scale;
+  result.mdhd = mdhd(dense.inner, *region.tree) * region.scale;
+  if (type == TemplateType::hole) result.void_distance = mdhd(dense.outer, *region.inlier_tree) * region.scale;
+  result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
+  result.time_s = seconds_since(t0);
+  return result;
+}
+
+Recognition recognize(const Region& region, const RecognizeOptions& options) {
+  const auto t0 = Clock::now();
+  Recognition out;
+  const double cap = sigma_cap(region);
+  std::vector<double> plane;
+  for (std::size_t i = 0; i < region.points.size(); ++i)
+    if (!region.outlier[i]) plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
+  out.plane_sigma = sigma(plane) * region.scale;
+  for (TemplateType t : options.types) out.candidates.push_back(fit_template(region, t, options.fit));
+  out.type = "none";
+  double best = options.plane_margin * out.plane_sigma;
+  for (const FitResult& c : out.candidates) {
+    if (c.type == TemplateType::hole) continue;
+    if (c.sigma < best) best = c.sigma, out.type = to_string(c.type);
+  }
+  if (out.type == "none") {
+    // The plane explains the points as well as any shape: a hole shows only as a void.
+    for (const FitResult& c : out.candidates) {
+      if (c.type != TemplateType::hole) continue;
+      const auto& h = dynamic_cast<const HoleTemplate&>(*c.fitted).params;
+      const bool void_found = c.void_distance >= options.void_fraction * h.radius_v &&
+                              h.radius_v >= 3 * region.spacing * region.scale && enclosed(region, h);
+      if (void_found && c.sigma <= out.plane_sigma / options.plane_margin) out.type = "hole";
+    }
+  } else {
+    for (const FitResult& c : out.candidates)
+      if (c.type == TemplateType::hole && c.sigma < best) out.type = "hole"; // a hole with a wall
+  }
+  out.time_s = seconds_since(t0);
+  return out;
+}
+
+} // namespace ffit
