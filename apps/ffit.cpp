@@ -3,7 +3,9 @@
 // Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input.
 #include <chrono>
 #include <cstdio>
+#include <algorithm>
 #include <iostream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -11,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ffit/distance/distance.h"
+#include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
@@ -31,6 +34,11 @@ const char* const usage_text =
     "commands:\n"
     "  distance A B [--roi ...] [--json FILE]\n"
     "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
+    "  fit INPUT --template bump|ridge|hole [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
+    "      [--distances FILE.ply] [--direction reverse|forward]\n"
+    "      fit one template to the region from an automatic start\n"
+    "  recognize INPUT [--roi ...] [--types bump,ridge,hole] [--json FILE] [--mesh FILE.ply]\n"
+    "      fit every type and report the feature the region holds (or none)\n"
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
@@ -106,6 +114,167 @@ int run_distance(int argc, char** argv) {
   return exit_ok;
 }
 
+std::vector<double> to_array(const ffit::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+// The parameters of a template with the names of TEMPLATES.md.
+json params_json(const ffit::FeatureTemplate& t) {
+  const ffit::Pose pose = t.pose();
+  json p = {{"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}, {"axis", to_array(pose.axis())}};
+  const Eigen::VectorXd q = t.parameters();
+  const std::vector<std::string> names = t.parameter_names();
+  for (std::size_t i = 6; i < names.size(); ++i) p[names[i]] = q[static_cast<Eigen::Index>(i)];
+  return p;
+}
+
+json patch_json(const ffit::FeatureTemplate& t) {
+  const ffit::Patch* patch = nullptr;
+  if (auto* b = dynamic_cast<const ffit::BumpTemplate*>(&t)) patch = &b->patch;
+  if (auto* r = dynamic_cast<const ffit::RidgeTemplate*>(&t)) patch = &r->patch;
+  if (auto* h = dynamic_cast<const ffit::HoleTemplate*>(&t)) patch = &h->patch;
+  if (!patch) return nullptr;
+  return {{"center", to_array(patch->center)}, {"reference", to_array(patch->reference)},
+          {"length_x", patch->length_x}, {"length_y", patch->length_y}};
+}
+
+json fit_json(const ffit::FitResult& r) {
+  json stages = json::array();
+  for (const ffit::StageReport& s : r.stages)
+    stages.push_back({{"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
+                      {"lambda", s.lambda}, {"objective", s.objective}, {"iterations", s.iterations},
+                      {"evaluations", s.evaluations}, {"status", ffit::to_string(s.status)}, {"time_s", s.time_s}});
+  return {{"template", ffit::to_string(r.type)},
+          {"params", params_json(*r.fitted)},
+          {"patch", patch_json(*r.fitted)},
+          {"start", params_json(*r.start)},
+          {"direction", ffit::to_string(r.direction)},
+          {"objective", r.objective},
+          {"sigma", r.sigma},
+          {"sigma_cap", r.robust_cap},
+          {"mdhd", r.mdhd},
+          {"mdhd_reverse", r.mdhd_reverse},
+          {"void_distance", r.void_distance},
+          {"iterations", r.iterations},
+          {"evaluations", r.evaluations},
+          {"converged", r.converged},
+          {"status", ffit::to_string(r.status)},
+          {"stages", stages},
+          {"time_s", r.time_s}};
+}
+
+json region_json(const std::string& path, const ffit::Region& region) {
+  return {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
+          {"spacing", region.spacing * region.scale},
+          {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}};
+}
+
+// The region of INPUT that --roi selects (the whole input without it).
+ffit::Geometry read_region(const std::string& path, const std::string& roi_text) {
+  const ffit::Geometry input = ffit::read_geometry(path);
+  return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
+}
+
+std::vector<ffit::TemplateType> parse_types(const std::string& list) {
+  std::vector<ffit::TemplateType> types;
+  std::stringstream items(list);
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    const ffit::TemplateType t = ffit::template_type_from_string(item);
+    if (t == ffit::TemplateType::tube) throw ffit::InvalidArgument("--types: tubes are fitted by 'ffit extend'");
+    types.push_back(t);
+  }
+  if (types.empty()) throw ffit::InvalidArgument("--types: name at least one of bump, ridge, hole");
+  return types;
+}
+
+// The fitted T^I and T^O as one mesh, with a vertex property `part` (0 for T^I, 1 for T^O).
+void write_template_mesh(const std::string& path, const ffit::FeatureTemplate& t, int density) {
+  const ffit::Digitized d = t.digitize(density);
+  ffit::Geometry g = ffit::to_geometry(d.inner);
+  const ffit::Geometry outer = ffit::to_geometry(d.outer);
+  const auto offset = static_cast<std::uint32_t>(g.points.size());
+  std::vector<double> part(g.points.size(), 0.0);
+  for (std::size_t i = 0; i < outer.points.size(); ++i) {
+    g.points.push_back(outer.points[i]);
+    g.normals.push_back(outer.normals[i]);
+    part.push_back(1.0);
+  }
+  for (ffit::Face f : outer.faces) g.faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
+  ffit::write_geometry(path, g, {{"part", part}});
+}
+
+// The region's points with their exact distance to the fitted T^I (a heat map).
+void write_distances(const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density) {
+  const ffit::MeshDistance field(t.digitize(density).inner);
+  ffit::Geometry points;
+  points.points = region.points;
+  points.normals = region.normals;
+  ffit::write_geometry(path, points, {{"distance", ffit::point_distances(region.points, field)}});
+}
+
+int run_fit(int argc, char** argv) {
+  std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse";
+  ffit::FitOptions options;
+  po::options_description flags("flags");
+  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+      "template", po::value(&template_name)->required(), "bump, ridge or hole")(
+      "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
+      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
+      "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
+      "distances", po::value(&distances_path), "write the region's points with their 'distance' to T^I to FILE.ply")(
+      "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
+      "density", po::value(&options.fine_density)->default_value(options.fine_density), "density of the fine stage");
+  po::positional_options_description positional;
+  positional.add("input", 1);
+  po::variables_map vm;
+  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template bump|ridge|hole [flags]")) return exit_ok;
+  const ffit::TemplateType type = ffit::template_type_from_string(template_name);
+  if (type == ffit::TemplateType::tube) throw ffit::InvalidArgument("--template tube: tubes are fitted by 'ffit extend'");
+  options.direction = ffit::direction_from_string(direction);
+  if (options.fine_density < 5 || options.fine_density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
+
+  const ffit::Geometry region_geometry = read_region(input, roi_text);
+  const ffit::Region region = ffit::prepare_region(region_geometry, input);
+  const ffit::FitResult result = ffit::fit_template(region, type, options);
+  json report = fit_json(result);
+  report["region"] = region_json(input, region);
+  if (!mesh_path.empty()) write_template_mesh(mesh_path, *result.fitted, options.sigma_density);
+  if (!distances_path.empty()) write_distances(distances_path, region_geometry, *result.fitted, options.sigma_density);
+  write_report(report, json_path);
+  return result.converged ? exit_ok : exit_failed;
+}
+
+int run_recognize(int argc, char** argv) {
+  std::string input, roi_text, json_path, mesh_path, types = "bump,ridge,hole", direction = "reverse";
+  ffit::RecognizeOptions options;
+  po::options_description flags("flags");
+  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+      "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
+      "types", po::value(&types)->default_value(types), "the template types to try")(
+      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
+      "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
+      "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward");
+  po::positional_options_description positional;
+  positional.add("input", 1);
+  po::variables_map vm;
+  if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]")) return exit_ok;
+  options.types = parse_types(types);
+  options.fit.direction = ffit::direction_from_string(direction);
+
+  const ffit::Region region = ffit::prepare_region(read_region(input, roi_text), input);
+  const ffit::Recognition rec = ffit::recognize(region, options);
+  json candidates = json::array();
+  for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
+  json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma},
+                 {"region", region_json(input, region)}, {"time_s", rec.time_s}};
+  if (!mesh_path.empty()) {
+    for (const ffit::FitResult& c : rec.candidates)
+      if (ffit::to_string(c.type) == rec.type) write_template_mesh(mesh_path, *c.fitted, options.fit.sigma_density);
+  }
+  write_report(report, json_path);
+  std::cerr << "recognized: " << rec.type << "\n";
+  return exit_ok;
+}
+
 int run_sample(int argc, char** argv) {
   std::string mesh_path, out_path;
   ffit::ScanOptions options;
@@ -149,6 +318,8 @@ int main(int argc, char** argv) {
     // The command's own flags start after the command name.
     if (command == "distance") return run_distance(argc - 1, argv + 1);
     if (command == "sample") return run_sample(argc - 1, argv + 1);
+    if (command == "fit") return run_fit(argc - 1, argv + 1);
+    if (command == "recognize") return run_recognize(argc - 1, argv + 1);
     std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
     return exit_bad_input;
   } catch (const po::error& e) {

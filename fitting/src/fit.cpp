@@ -70,44 +70,55 @@ std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat
 // The bounded positive parameters of each type (index in the parameter vector); they are
 // optimized as x with q = bound / (1 + exp(-x)). `frozen` parameters keep their start value.
 struct ParameterMap {
-  std::vector<int> positive;
-  double bound = 1;
-  std::vector<int> frozen;
+  std::vector<std::pair<int, double>> positive; ///< index and upper bound: q = bound / (1 + exp(-x))
+  std::vector<std::pair<int, double>> symmetric; ///< index and bound: q = bound tanh(x / bound)
+  std::vector<std::pair<int, double>> frozen;   ///< index and the value it keeps
 
   Eigen::VectorXd to_q(const Eigen::VectorXd& x, Eigen::VectorXd* dq_dx = nullptr) const {
     Eigen::VectorXd q = x;
     if (dq_dx) dq_dx->setOnes(x.size());
-    for (int k : positive) {
+    for (const auto& [k, bound] : positive) {
       q[k] = bound / (1 + std::exp(-x[k]));
       if (dq_dx) (*dq_dx)[k] = q[k] * (1 - q[k] / bound);
     }
-    if (dq_dx)
-      for (int k : frozen) (*dq_dx)[k] = 0;
+    for (const auto& [k, bound] : symmetric) {
+      const double t = std::tanh(x[k] / bound);
+      q[k] = bound * t;
+      if (dq_dx) (*dq_dx)[k] = 1 - t * t;
+    }
+    for (const auto& [k, value] : frozen) {
+      q[k] = value;
+      if (dq_dx) (*dq_dx)[k] = 0;
+    }
     return q;
   }
   Eigen::VectorXd to_x(const Eigen::VectorXd& q) const {
     Eigen::VectorXd x = q;
-    for (int k : positive) {
+    for (const auto& [k, bound] : positive) {
       const double f = std::clamp(q[k] / bound, 1e-9, 1 - 1e-9);
       x[k] = std::log(f / (1 - f));
     }
+    for (const auto& [k, bound] : symmetric) x[k] = bound * std::atanh(std::clamp(q[k] / bound, -1 + 1e-12, 1 - 1e-12));
     return x;
   }
 };
 
 double patch_size(const Patch& p) { return std::min(p.length_x, p.length_y); }
 
+// Radii and widths lie in (0, L/2) (TEMPLATES.md: the footprint lies inside the patch); a
+// hole's depth in (0, L), or stays 0 for a hole in a sheet; heights in (-2L, 2L).
 ParameterMap parameter_map(const FeatureTemplate& t, const Patch& patch) {
   ParameterMap m;
-  m.bound = patch_size(patch) / 2; // TEMPLATES.md: the footprint lies inside the patch
+  const double half = patch_size(patch) / 2;
   switch (t.type()) {
-  case TemplateType::bump: m.positive = {7, 8}; break;
-  case TemplateType::ridge: m.positive = {7}; break;
+  case TemplateType::bump: m.positive = {{7, half}, {8, half}}, m.symmetric = {{6, 4 * half}}; break;
+  case TemplateType::ridge: m.positive = {{7, half}}, m.symmetric = {{6, 4 * half}}; break;
   case TemplateType::hole:
-    m.positive = {6, 7};
-    if (!(t.parameters()[8] > 0)) m.frozen = {8};
+    m.positive = {{6, half}, {7, half}};
+    if (t.parameters()[8] > 0) m.positive.emplace_back(8, 2 * half);
+    else m.frozen = {{8, 0.0}};
     break;
-  case TemplateType::tube: m.positive = {6}; break;
+  case TemplateType::tube: m.positive = {{6, half}}; break;
   }
   return m;
 }
@@ -165,8 +176,10 @@ StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
 
 constexpr int stage_count = 3;
 
-// Distances to the data below this are "on the data" for a hole's void term.
-double void_threshold(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
+// Beyond this distance from the data a T^O sample counts as fully void; nearer, in proportion.
+// (Counting nothing as void within a spacing of the data, where a sampled plate leaves gaps,
+// shrank the fitted holes by 10-16%, worse than the +2-6% this way: measured on the suite.)
+double void_full(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
 
 // The objective of one stage, in the start frame (the start's pose is the identity there).
 class StageObjective {
@@ -288,14 +301,14 @@ private:
   }
 
   // The void term of a hole. Reverse objective: `scale * area(T^O) / area(patch) * mean v(D)`
-  // with `v(D) = min(D, tau) / tau`, D the distance of a T^O sample to the data and tau a few
-  // noise levels and spacings: the share of the disk that is void, in the units of the reverse
+  // with `v(D) = min(D / void_full, 1)`, D the distance of a T^O sample
+  // to the data: the share of the disk that is void, in the units of the reverse
   // term and bounded by it (so the disk cannot buy its way off the data). It grows to first
   // order only while the disk is inside the hole. Forward objective: the paper's M(T^O, R),
   // distances capped at the minor radius b.
   double void_term(const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
     const double b = q[7];
-    const double tau = reverse ? void_threshold(region_) : b;
+    const double tau = reverse ? void_full(region_) : b;
     double m = 0;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
     Eigen::Matrix3Xd J;
@@ -303,9 +316,10 @@ private:
       const Vec3 p = tmpl_->point(layout_.outer.samples[i], J);
       const Closest c = closest_data(p);
       const double w = weights_outer_[i];
+      if (c.distance <= 0) continue;
       if (c.distance < tau) {
         m += w * c.distance;
-        if (c.distance > 0) gm += w * J.transpose() * ((p - c.point) / c.distance);
+        gm += w * J.transpose() * ((p - c.point) / c.distance);
       } else {
         m += w * tau;
         if (!reverse) gm[7] += w; // the cap is b itself
@@ -538,7 +552,7 @@ std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
     const Vec3 l = p.pose.to_local(region.points[i]);
     if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) below.push_back(-z[i]);
   }
-  p.depth = below.size() >= 10 ? quantile(below, 0.95) : 0.0;
+  p.depth = below.size() >= 10 ? std::min(quantile(below, 0.95), 1.8 * patch_size(region.patch) / 2) : 0.0;
   const double bound = patch_size(region.patch) / 2;
   p.radius_u = std::min(p.radius_u, 0.9 * bound), p.radius_v = std::min(p.radius_v, 0.9 * bound);
   return std::make_unique<HoleTemplate>(p, region.patch);
@@ -818,7 +832,7 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
       if (c.type != TemplateType::hole) continue;
       const auto& h = dynamic_cast<const HoleTemplate&>(*c.fitted).params;
       const bool void_found = c.void_distance >= options.void_fraction * h.radius_v &&
-                              h.radius_v >= 3 * region.spacing * region.scale && enclosed(region, h);
+                              h.radius_v >= 5 * region.spacing * region.scale && enclosed(region, h);
       if (void_found && c.sigma <= out.plane_sigma / options.plane_margin) out.type = "hole";
     }
   } else {

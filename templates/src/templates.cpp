@@ -130,26 +130,57 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
 
 // ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
 
-template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
+// Signed distance from local point l to the height field z = f(x, y) (f returns f, f_x, f_y):
+// the foot point by two Gauss-Newton steps from the vertical projection (second-order accurate
+// where the surface curves; the plain first-order distance is biased on a curved top by about
+// noise^2 * curvature / 2), signed by the side of the surface.
+template <class T, class F> T height_field_distance(const V3<T>& l, F f) {
   using std::sqrt;
-  const T x = l.x() / a, y = l.y() / b;
-  const T r2 = x * x + y * y;
-  if (value_of(r2) >= 1.0) return l.z();
-  const T g = T(1) - r2;
-  const T f = h * g * g * g;
-  const T k = T(-6) * h * g * g; // d f / d(r2), and d(r2)/dx_local = 2 x / a
-  const T fx = k * x / a, fy = k * y / b;
-  return (l.z() - f) / sqrt(T(1) + fx * fx + fy * fy);
+  T x = l.x(), y = l.y();
+  for (int step = 0; step < 2; ++step) {
+    T h, hx, hy;
+    f(x, y, h, hx, hy);
+    const T rz = h - l.z();
+    const T g0 = (x - l.x()) + hx * rz, g1 = (y - l.y()) + hy * rz; // J^T r
+    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;     // J^T J
+    const T det = a * c - b * b;
+    x -= (c * g0 - b * g1) / det;
+    y -= (a * g1 - b * g0) / det;
+  }
+  T h, hx, hy;
+  f(x, y, h, hx, hy);
+  const T dx = l.x() - x, dy = l.y() - y, dz = l.z() - h;
+  const T d = sqrt(dx * dx + dy * dy + dz * dz + T(1e-300));
+  return value_of(dz) >= 0 ? d : -d;
+}
+
+template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
+  return height_field_distance<T>(l, [&](const T& x, const T& y, T& f, T& fx, T& fy) {
+    const T u = x / a, v = y / b;
+    const T r2 = u * u + v * v;
+    if (value_of(r2) >= 1.0) {
+      f = fx = fy = T(0);
+      return;
+    }
+    const T g = T(1) - r2;
+    f = h * g * g * g;
+    const T k = T(-6) * h * g * g; // d f / d(r2); d(r2)/dx = 2 u / a
+    fx = k * u / a, fy = k * v / b;
+  });
 }
 
 template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
-  using std::sqrt;
-  const T y = l.y() / w;
-  if (value_of(y * y) >= 1.0) return l.z();
-  const T g = T(1) - y * y;
-  const T f = h * g * g * g;
-  const T fy = T(-6) * h * g * g * y / w;
-  return (l.z() - f) / sqrt(T(1) + fy * fy);
+  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) {
+    const T v = y / w;
+    fx = T(0);
+    if (value_of(v * v) >= 1.0) {
+      f = fy = T(0);
+      return;
+    }
+    const T g = T(1) - v * v;
+    f = h * g * g * g;
+    fy = T(-6) * h * g * g * v / w;
+  });
 }
 
 // Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).

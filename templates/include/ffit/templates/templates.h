@@ -127,9 +127,10 @@ public:
   /// automatic differentiation of the same formula).
   virtual Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const = 0;
 
-  /// Distances from points to `T^I` (the reverse direction, data to template), to first order:
-  /// for bump and ridge `(z - f(x, y)) / sqrt(1 + |grad f|^2)` in the local frame (signed, exact
-  /// on the flat surround); for a hole the distance to the plate outside the rim and to the rim
+  /// Distances from points to `T^I` (the reverse direction, data to template): for bump and
+  /// ridge the distance to the height field in the local frame, its foot point found by two
+  /// Gauss-Newton steps from the vertical projection (signed: positive on the normal's side;
+  /// exact on the flat surround); for a hole, to first order, the distance to the plate outside the rim and to the rim
   /// or wall inside it; for a tube `|distance to the axis| - radius` (signed). `d` receives one
   /// value per point; `jacobian` (if given) the n x P derivatives with respect to `parameters()`.
   virtual void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d,
