@@ -55,6 +55,24 @@ expect_keys "stdout report" "$work/stdout.json" mdhd_ab mdhd_ba hausdorff sigma_
 "$ffit" distance "$good" "$work/three.xyz" --roi "sphere:0,0,0,10" --json "$work/roi.json" 2>/dev/null
 [ $? -eq 0 ] && pass || fail "distance with an ROI that selects everything failed"
 
+# fit and recognize on a real scan: a peak of CGAL's three_peaks
+peak="$data/cgal/three_peaks.off"
+roi="sphere:-4.5,6,13,5.5"
+"$ffit" recognize "$peak" --roi "$roi" --json "$work/rec.json" 2>"$work/stderr"
+[ $? -eq 0 ] && pass || fail "recognize failed: $(cat "$work/stderr")"
+grep -q '"type": "bump"' "$work/rec.json" && pass || fail "the peak is not recognized as a bump: $(grep '"type"' "$work/rec.json" | tail -1)"
+grep -q "recognized: bump" "$work/stderr" && pass || fail "recognize does not print the recognized type"
+[ "$(grep -c '"template":' "$work/rec.json")" -eq 3 ] && pass || fail "recognize does not report three candidates"
+"$ffit" fit "$peak" --roi "$roi" --template bump --json "$work/fit.json" --mesh "$work/fit.ply" --distances "$work/dist.ply" 2>"$work/stderr"
+[ $? -eq 0 ] && pass || fail "fit failed: $(cat "$work/stderr")"
+expect_keys "fit report" "$work/fit.json" objective sigma mdhd iterations time_s height radius_u radius_v
+grep -q '"converged": true' "$work/fit.json" && pass || fail "the fit did not converge"
+for key in center normal axis; do grep -q "\"$key\": \[" "$work/fit.json" && pass || fail "fit report lacks $key"; done
+head -c 400 "$work/dist.ply" | grep -q "property double distance" && pass || fail "--distances has no distance property"
+head -c 400 "$work/fit.ply" | grep -q "element face" && pass || fail "--mesh wrote no mesh"
+"$ffit" fit "$peak" --roi "$roi" --template ridge --direction forward --json "$work/forward.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
+
 # --- bad input ----------------------------------------------------------------------------------
 expect_error "missing file" "$work/missing.xyz: no such file" distance "$work/missing.xyz" "$good"
 expect_error "missing second file" "$work/nope.off: no such file" distance "$good" "$work/nope.off"
@@ -77,6 +95,20 @@ expect_error "malformed ROI" "--roi 'sphere:1,2': a sphere takes 4 numbers" dist
 expect_error "a folder" "$work: is a directory" distance "$work" "$good"
 expect_error "missing operand" "the option '--b' is required" distance "$good"
 expect_error "unknown flag" "unrecognised option '--frobnicate'" distance "$good" "$good" --frobnicate
+
+expect_error "unknown template" "unknown template 'blob'" fit "$good" --template blob
+expect_error "tube is not fitted by fit" "tubes are fitted by 'ffit extend'" fit "$good" --template tube
+expect_error "unknown type in --types" "unknown template 'cone'" recognize "$good" --types bump,cone
+expect_error "unknown direction" "unknown objective direction 'sideways'" fit "$good" --template bump --direction sideways
+expect_error "too few points to fit" "$work/three.xyz: the region holds 3 points; at least 10" fit "$work/three.xyz" --template bump
+expect_error "ROI selects too few to recognize" "$good: the region of interest selects 0 points" recognize "$good" --roi "box:5,5,5,6,6,6"
+for i in $(seq 1 20); do echo "$i $((2 * i)) $((3 * i))"; done >"$work/line.xyz"
+expect_error "collinear region" "$work/line.xyz: the region's points are collinear" recognize "$work/line.xyz"
+for i in $(seq 1 20); do echo "1 2 3"; done >"$work/same.xyz"
+expect_error "identical points" "$work/same.xyz: all points of the region are identical" fit "$work/same.xyz" --template bump
+rm -f "$work/never.ply"
+"$ffit" fit "$work/missing.xyz" --template bump --mesh "$work/never.ply" >/dev/null 2>&1
+[ ! -e "$work/never.ply" ] && pass || fail "a failing fit wrote its --mesh file"
 
 # An existing report is not overwritten by a failing run.
 echo keep >"$work/keep.json"
