@@ -181,17 +181,17 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
 }
 
 // Tolerances that hold today. Issue 3 asks 2% (clean) / 5% (degraded) relative for the intrinsic
-// parameters and 2 degrees for normal and axis; the ridge meets that, the bump and the hole do
-// not yet (worst measured on this suite, 2026-12-13: bump 2.6% clean, 7.6% degraded, axis 2.8
-// degrees; hole +5.8% clean, axis 7.7 degrees on an elongated hole; the hole radii come out too
-// large by about a point spacing). Tighten these as the fits improve.
+// parameters and 2 degrees for normal and axis; the ridge meets that, and the hole's radii and
+// normal do; the bump does not yet (worst measured on this suite, 2026-12-13: 2.6% clean, 7.6%
+// degraded, axis 2.8 degrees), nor the axis of a hole of aspect 1.3 (7.7 degrees; 2.9 at 1.7).
+// Tighten these as the fits improve.
 struct Tolerance {
   double clean, degraded, axis_deg;
 };
 Tolerance tolerance_for(const std::string& type) {
   if (type == "ridge") return {0.02, 0.05, 2.0};
   if (type == "bump") return {0.03, 0.08, 3.0};
-  return {0.07, 0.10, 8.0}; // hole
+  return {0.02, 0.05, 8.0}; // hole
 }
 
 TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting][suite]") {
@@ -239,6 +239,7 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
       CHECK(offset.norm() <= 0.02 * c.L);
       const double aspect = truth[7] / truth[8];
       const double ab = c.type == "hole" ? truth[6] / truth[7] : aspect;
+      INFO("aspect ratio " << ab);
       if (ab > 1.2) CHECK(angle_deg(fp.axis(), tp.axis(), true) <= t.axis_deg);
     }
   }

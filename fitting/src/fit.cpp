@@ -176,6 +176,10 @@ StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
 
 constexpr int stage_count = 3;
 
+// The sampling gap at a hole's rim, in median nearest-neighbour spacings (measured on the
+// generated suite: fitted radii exceeded the truth by 0.5 to 1 spacing).
+constexpr double hole_gap_spacings = 0.6;
+
 // Beyond this distance from the data a T^O sample counts as fully void; nearer, in proportion.
 // (Counting nothing as void within a spacing of the data, where a sampled plate leaves gaps,
 // shrank the fitted holes by 10-16%, worse than the +2-6% this way: measured on the suite.)
@@ -788,6 +792,14 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   // A stall of the line search at the optimum of a rough objective is a converged fit; only the
   // iteration limit or a non-finite objective is a failure.
   result.converged = result.status == BfgsStatus::converged || result.status == BfgsStatus::line_search_stall;
+  if (type == TemplateType::hole) {
+    // The sampled plate's nearest points lie beyond the true rim, so the void the fit finds is
+    // larger than the hole by about the sampling gap: take it off both radii.
+    Eigen::VectorXd q = current->parameters();
+    const double gap = hole_gap_spacings * region.spacing;
+    q[6] = std::max(q[6] - gap, 0.5 * q[6]), q[7] = std::max(q[7] - gap, 0.5 * q[7]);
+    current->set_parameters(q);
+  }
   canonical_result(*current, region);
 
   // Exact measures against the dense T^I (local units, reported in world units).
