@@ -18,6 +18,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
+#include "report.h"
 
 using namespace ffit;
 using Clock = std::chrono::steady_clock;
@@ -63,14 +64,6 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
   return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
-std::string machine_name() {
-  std::ifstream cpu("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(cpu, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown CPU";
-}
-
 BumpTemplate test_bump() {
   BumpParams p;
   p.pose = Pose::from_axes(Vec3(0.3, -0.2, 0), Vec3(0.1, 0.05, 1).normalized(), Vec3(1, 0.4, 0));
@@ -92,13 +85,8 @@ std::string fmt(double x, int precision = 3) {
 int main(int argc, char** argv) {
   const std::string report_path = argc > 1 ? argv[1] : "REPORT.md";
   std::ostringstream md;
-  const std::time_t now = std::time(nullptr);
-  char date[64];
-  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
   md << "# ffit distance benchmarks\n\n"
-     << "- machine: " << machine_name() << ", " << std::thread::hardware_concurrency() << " hardware threads; one thread used\n"
-     << "- compiler: " << FFIT_COMPILER << ", flags `" << FFIT_CXX_FLAGS << "`\n"
-     << "- date: " << date << "\n"
+     << bench::header()
      << "- figures: median over repeats, [first quartile, third quartile] in brackets\n\n";
 
   const BumpTemplate bump = test_bump();

@@ -13,19 +13,12 @@
 
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
+#include "report.h"
 
 using namespace ffit;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-std::string machine_name() {
-  std::ifstream cpu("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(cpu, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown CPU";
-}
 
 BumpTemplate truth() {
   BumpParams p;
@@ -41,11 +34,7 @@ BumpTemplate truth() {
 int main(int argc, char** argv) {
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-fit.md";
   std::ostringstream md;
-  const std::time_t now = std::time(nullptr);
-  char date[64];
-  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
-  md << "# ffit fitting benchmarks\n\n- machine: " << machine_name() << ", one thread\n- compiler: " << FFIT_COMPILER
-     << ", flags `" << FFIT_CXX_FLAGS << "`\n- date: " << date << "\n\n"
+  md << "# ffit fitting benchmarks\n\n" << bench::header() << "\n"
      << "## Recognition (bump, ridge, hole) on a bump scan\n\n"
      << "A tilted bump (h 1.5, radii 3 x 1.8) on a 16 x 16 patch, noise 0.05, sampled by area. The fits use at most "
      << FitOptions{}.fine_points << " points (a fixed subsample); set-up includes the kd-tree, noise and spacing estimates.\n\n"
