@@ -361,7 +361,6 @@ struct Moments {
   Vec3 center = Vec3::Zero(); // in the base plane, world-local coordinates
   Vec3 major = Vec3::UnitX();
   double var_major = 0, var_minor = 0;
-  double weight = 0;
 };
 
 // Weighted centroid and second moments of in-plane positions.
@@ -377,7 +376,6 @@ Moments plane_moments(const Region& region, const std::vector<double>& w) {
     sw += w[i];
   }
   Moments out;
-  out.weight = sw;
   if (sw <= 0) {
     out.center = base.center;
     out.major = e1;
@@ -476,18 +474,18 @@ std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
   const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200), ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
   std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
   const std::vector<double> z = heights(region);
-  double plate_band = 3 * region.noise + region.spacing;
+  const double plate_band = 3 * region.noise + region.spacing; // the plate's points, not its wall's
   for (std::size_t i = 0; i < region.points.size(); ++i) {
     if (region.outlier[i] || std::abs(z[i]) > plate_band) continue;
     const Vec3 d = region.points[i] - f.c;
     const int ix = static_cast<int>((d.dot(f.e1) + X) / (2 * X) * nx), iy = static_cast<int>((d.dot(f.e2) + Y) / (2 * Y) * ny);
     if (ix >= 0 && ix < nx && iy >= 0 && iy < ny) ++count[static_cast<std::size_t>(iy * nx + ix)];
   }
-  // The hole's center: the empty cell farthest from any occupied cell whose rays, in 16
-  // directions, meet data before the patch border in at least 12 (the void is enclosed, even with a
-  // missing sector next to it). Its rim: where 32 rays from it meet data.
-  // a cell is occupied with two points or more: a lone (outlier) point does not close a hole
+  // A cell is occupied with two points or more: a lone (outlier) point does not close a hole.
   for (int& c : count) c = c >= 2 ? c : 0;
+  // The hole's center: the empty cell farthest from any occupied cell whose rays, in 16
+  // directions, meet data before the patch border in at least 12 (the void is enclosed, even
+  // with a missing sector next to it). Its rim: where 32 rays from it meet data.
   auto occupied = [&](int x, int y) { return count[static_cast<std::size_t>(y * nx + x)] > 0; };
   std::vector<int> dist(count.size(), -1);
   std::vector<int> queue;

@@ -5,10 +5,10 @@
 /// density and shrinking robust scale.
 ///
 /// Objectives (FITTING-NOTES.md):
-/// - `Direction::reverse` (the default): the robust mean over the region's points of their
-///   first-order distance to `T^I` (data to template, `M(R, T^I)`), minus, for a hole,
-///   `lambda` times the void its `T^O` disk covers (`area(T^O) / area_ref * M(T^O, R)`,
-///   distances capped at the hole's minor radius).
+/// - `Direction::reverse` (the default): the mean over the region's points of a bounded, L1-like
+///   loss of their distance to `T^I` (data to template, `M(R, T^I)`), minus, for a hole,
+///   `lambda` times the share of the patch its `T^O` disk covers in void (each disk sample
+///   counting `min(D / tau, 1)`, D its distance to the data), scaled by the loss's scale.
 /// - `Direction::forward`: the paper's `M(T^I, R) - lambda * M(T^O, R)` over the digitized
 ///   template against the region's points (kd-tree), distances capped at the robust scale for
 ///   `T^I` and at the template's size for `T^O`.
