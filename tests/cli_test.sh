@@ -106,6 +106,10 @@ for i in $(seq 1 20); do echo "$i $((2 * i)) $((3 * i))"; done >"$work/line.xyz"
 expect_error "collinear region" "$work/line.xyz: the region's points are collinear" recognize "$work/line.xyz"
 for i in $(seq 1 20); do echo "1 2 3"; done >"$work/same.xyz"
 expect_error "identical points" "$work/same.xyz: all points of the region are identical" fit "$work/same.xyz" --template bump
+# Every point three times over: a flat grid is still a flat grid.
+for i in $(seq 0 9); do for j in $(seq 0 9); do for k in 1 2 3; do echo "$i $j 0"; done; done; done >"$work/dup.xyz"
+"$ffit" recognize "$work/dup.xyz" --json "$work/dup.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"type": "none"' "$work/dup.json" && pass || fail "a duplicated flat grid is not recognized as none"
 rm -f "$work/never.ply"
 "$ffit" fit "$work/missing.xyz" --template bump --mesh "$work/never.ply" >/dev/null 2>&1
 [ ! -e "$work/never.ply" ] && pass || fail "a failing fit wrote its --mesh file"

@@ -659,7 +659,7 @@ Region prepare_region(const Geometry& g, const std::string& source) {
   r.outlier.assign(r.points.size(), 0);
   std::vector<Point> inliers;
   for (std::size_t i = 0; i < r.points.size(); ++i) {
-    r.outlier[i] = kth[i] > 2 * typical;
+    r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
     if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
   }
   r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
