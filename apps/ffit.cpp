@@ -127,10 +127,7 @@ json params_json(const ffit::FeatureTemplate& t) {
 }
 
 json patch_json(const ffit::FeatureTemplate& t) {
-  const ffit::Patch* patch = nullptr;
-  if (auto* b = dynamic_cast<const ffit::BumpTemplate*>(&t)) patch = &b->patch;
-  if (auto* r = dynamic_cast<const ffit::RidgeTemplate*>(&t)) patch = &r->patch;
-  if (auto* h = dynamic_cast<const ffit::HoleTemplate*>(&t)) patch = &h->patch;
+  const ffit::Patch* patch = t.base_patch();
   if (!patch) return nullptr;
   return {{"center", to_array(patch->center)}, {"reference", to_array(patch->reference)},
           {"length_x", patch->length_x}, {"length_y", patch->length_y}};

@@ -293,6 +293,8 @@ TEST_CASE("parameter vectors pack and unpack with the names of TEMPLATES.md", "[
   CHECK(RidgeTemplate().parameter_names().back() == "half_width");
   CHECK(HoleTemplate().parameter_names().back() == "depth");
   CHECK(TubeTemplate().parameter_names().back() == "radius");
+  CHECK(bump.base_patch() == &bump.patch);
+  CHECK(TubeTemplate().base_patch() == nullptr);
   Eigen::VectorXd q = bump.parameters();
   q[7] = 4;
   bump.set_parameters(q);

@@ -55,14 +55,11 @@ std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat
   q.segment<3>(3) = rotation_vector(R * rotation_matrix(q.segment<3>(3)));
   q.tail(q.size() - 6) *= s;
   out->set_parameters(q);
-  auto move_patch = [&](Patch& p) {
-    p.center = o + s * R * p.center;
-    p.reference = R * p.reference;
-    p.length_x *= s, p.length_y *= s;
-  };
-  if (auto* b = dynamic_cast<BumpTemplate*>(out.get())) move_patch(b->patch);
-  if (auto* r = dynamic_cast<RidgeTemplate*>(out.get())) move_patch(r->patch);
-  if (auto* h = dynamic_cast<HoleTemplate*>(out.get())) move_patch(h->patch);
+  if (Patch* p = out->base_patch()) {
+    p->center = o + s * R * p->center;
+    p->reference = R * p->reference;
+    p->length_x *= s, p->length_y *= s;
+  }
   if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length *= s;
   return out;
 }
@@ -124,9 +121,7 @@ ParameterMap parameter_map(const FeatureTemplate& t, const Patch& patch) {
 }
 
 const Patch& patch_of(const FeatureTemplate& t) {
-  if (auto* b = dynamic_cast<const BumpTemplate*>(&t)) return b->patch;
-  if (auto* r = dynamic_cast<const RidgeTemplate*>(&t)) return r->patch;
-  if (auto* h = dynamic_cast<const HoleTemplate*>(&t)) return h->patch;
+  if (const Patch* p = t.base_patch()) return *p;
   throw InvalidArgument("a " + t.name() + " has no patch");
 }
 

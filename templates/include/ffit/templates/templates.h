@@ -116,6 +116,10 @@ public:
   virtual void set_parameters(const Eigen::VectorXd& q) = 0;
   virtual Pose pose() const = 0;
 
+  /// The patch of the template's base surface (bump, ridge, hole), or null for a tube.
+  virtual const Patch* base_patch() const { return nullptr; }
+  Patch* base_patch() { return const_cast<Patch*>(static_cast<const FeatureTemplate*>(this)->base_patch()); }
+
   /// The sample layout at density `n` (>= 2) for the current parameters: an `n x n` grid over
   /// the patch (or `(s, t)` for a tube), its spacing adapted so that the feature itself gets
   /// samples even at `n = 5`. \throw InvalidArgument when `n < 2`.
@@ -152,6 +156,7 @@ public:
   BumpTemplate() = default;
   BumpTemplate(const BumpParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::bump; }
+  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
@@ -171,6 +176,7 @@ public:
   RidgeTemplate() = default;
   RidgeTemplate(const RidgeParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::ridge; }
+  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
@@ -190,6 +196,7 @@ public:
   HoleTemplate() = default;
   HoleTemplate(const HoleParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::hole; }
+  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
