@@ -127,6 +127,22 @@ double QuadratureRule::total_weight() const {
   return sum;
 }
 
+namespace {
+double face_area(const Geometry& A, const Face& f) {
+  const Vec3 a = to_eigen(A.points[f[0]]), b = to_eigen(A.points[f[1]]), c = to_eigen(A.points[f[2]]);
+  return 0.5 * (b - a).cross(c - a).norm();
+}
+} // namespace
+
+std::vector<double> vertex_areas(const Geometry& A) {
+  std::vector<double> w(A.points.size(), 0.0);
+  for (const Face& f : A.faces) {
+    const double third = face_area(A, f) / 3;
+    for (std::uint32_t v : f) w[v] += third;
+  }
+  return w;
+}
+
 QuadratureRule quadrature(const Geometry& A, Quadrature rule) {
   QuadratureRule q;
   if (!A.is_mesh()) {
@@ -135,16 +151,8 @@ QuadratureRule quadrature(const Geometry& A, Quadrature rule) {
     q.weights.assign(A.points.size(), 1.0);
     return q;
   }
-  auto area = [&](const Face& f) {
-    const Vec3 a = to_eigen(A.points[f[0]]), b = to_eigen(A.points[f[1]]), c = to_eigen(A.points[f[2]]);
-    return 0.5 * (b - a).cross(c - a).norm();
-  };
   if (rule == Quadrature::vertices) {
-    std::vector<double> w(A.points.size(), 0.0);
-    for (const Face& f : A.faces) {
-      const double third = area(f) / 3;
-      for (std::uint32_t v : f) w[v] += third;
-    }
+    const std::vector<double> w = vertex_areas(A);
     for (std::size_t i = 0; i < w.size(); ++i)
       if (w[i] > 0) {
         q.points.push_back(to_eigen(A.points[i]));
@@ -154,7 +162,7 @@ QuadratureRule quadrature(const Geometry& A, Quadrature rule) {
   }
   std::unordered_map<std::uint64_t, std::size_t> edge_index;
   for (const Face& f : A.faces) {
-    const double third = area(f) / 3;
+    const double third = face_area(A, f) / 3;
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t a = std::min(f[k], f[(k + 1) % 3]), b = std::max(f[k], f[(k + 1) % 3]);
       const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | b;

@@ -239,16 +239,9 @@ public:
   }
 
 private:
+  // The vertex-area quadrature weights of a digitized part, normalized to sum 1.
   static std::vector<double> vertex_weights(const Mesh& mesh) {
-    std::vector<double> w(mesh.number_of_vertices(), 0.0);
-    for (auto f : mesh.faces()) {
-      Vec3 p[3];
-      std::uint32_t id[3];
-      int k = 0;
-      for (auto v : vertices_around_face(mesh.halfedge(f), mesh)) p[k] = to_eigen(mesh.point(v)), id[k++] = v.idx();
-      const double third = 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).norm() / 3;
-      for (std::uint32_t i : id) w[i] += third;
-    }
+    std::vector<double> w = vertex_areas(to_geometry(mesh));
     const double total = std::accumulate(w.begin(), w.end(), 0.0);
     if (total > 0)
       for (double& x : w) x /= total;

@@ -95,6 +95,10 @@ struct QuadratureRule {
 };
 
 QuadratureRule quadrature(const Geometry& A, Quadrature rule = Quadrature::vertices);
+
+/// A third of the area of each vertex's faces, one value per point of A (0 for a vertex on no
+/// face): the weights of the `vertices` rule, in A's vertex order.
+std::vector<double> vertex_areas(const Geometry& A);
 QuadratureRule quadrature(const Mesh& A, Quadrature rule = Quadrature::vertices);
 
 /// Options of `mdhd`.
