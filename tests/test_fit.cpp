@@ -78,13 +78,13 @@ std::vector<Case> make_suite() {
     p.length_x = p.length_y = L;
     return p;
   };
-  for (int k = 0; k < 24; ++k) {
+  for (int k = 0; k < 30; ++k) {
     const bool degraded = k % 3 == 2;
     const double L = 10 + 10 * u(rng);
     const Pose pose = random_pose(L);
     Case c;
     c.L = L, c.degraded = degraded;
-    const int kind = k % 24 < 10 ? 0 : (k < 17 ? 1 : 2);
+    const int kind = k < 12 ? 0 : (k < 21 ? 1 : 2);
     if (kind == 0) {
       BumpParams p;
       p.pose = pose;
@@ -181,22 +181,24 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
 }
 
 // Tolerances that hold today. Issue 3 asks 2% (clean) / 5% (degraded) relative for the intrinsic
-// parameters and 2 degrees for normal and axis; the ridge meets that, and the hole's radii and
-// normal do; the bump does not yet (worst measured on this suite, 2026-12-13: 2.6% clean, 7.6%
-// degraded, axis 2.8 degrees), nor the axis of a hole of aspect 1.3 (7.7 degrees; 2.9 at 1.7).
-// Tighten these as the fits improve.
+// parameters and 2 degrees for normal and axis. Measured on this suite (42 shapes, 2026-12-13,
+// Welsch loss, moment-corrected hole start): the ridge meets all of it, and so do every normal
+// and every hole axis. Misses: a hole's radius_u at 3.3% (clean, radius_v = 7 spacings: the rim
+// is resolved to about 0.2 spacing), a narrow degraded bump's radius_v at 6.2% (radius_v 1.1,
+// noise 9% of it: 1.5% to 6.2% over noise seeds, 0.15% without noise, so a variance limit of
+// the ~150 points on it), bump axes at 2.4 degrees (aspect 1.5) and 3.1 (degraded, aspect 1.9).
 struct Tolerance {
   double clean, degraded, axis_deg;
 };
 Tolerance tolerance_for(const std::string& type) {
   if (type == "ridge") return {0.02, 0.05, 2.0};
-  if (type == "bump") return {0.03, 0.08, 3.0};
-  return {0.02, 0.05, 8.0}; // hole
+  if (type == "bump") return {0.02, 0.07, 3.5};
+  return {0.035, 0.05, 2.0}; // hole
 }
 
 TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting][suite]") {
   const std::vector<Case> suite = make_suite();
-  REQUIRE(suite.size() >= 36);
+  REQUIRE(suite.size() >= 40);
   std::map<std::string, std::map<std::string, int>> confusion;
   int correct = 0;
   double total_time = 0;

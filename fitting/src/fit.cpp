@@ -125,18 +125,15 @@ const Patch& patch_of(const FeatureTemplate& t) {
   throw InvalidArgument("a " + t.name() + " has no patch");
 }
 
-// Smooth, bounded, L1-like robust loss in length units: about |d| for |d| << c, tending to c.
+// Welsch's bounded robust loss in length units: `c/2 (1 - exp(-d^2 / c^2))`, about d^2 / (2c) for
+// |d| << c (least squares, efficient under Gaussian noise), tending to c/2; the pull of a point
+// (the derivative) falls off beyond c. (An L1-like loss `c (1 - exp(-|d| / c))` was used before:
+// it left noise-dependent biases of up to 2.6% in bump heights and radii on the generated suite
+// at 1% noise, against 1.0% for this one.)
 struct RobustLoss {
   double c = 1;
-  double eps() const { return 0.05 * c; }
-  double value(double d) const {
-    const double s = std::sqrt(d * d + eps() * eps()) - eps();
-    return c * (1 - std::exp(-s / c));
-  }
-  double derivative(double d) const {
-    const double r = std::sqrt(d * d + eps() * eps());
-    return std::exp(-(r - eps()) / c) * d / r;
-  }
+  double value(double d) const { return 0.5 * c * (1 - std::exp(-d * d / (c * c))); }
+  double derivative(double d) const { return std::exp(-d * d / (c * c)) * d / c; }
 };
 
 // A fixed subsample of at most `count` points: every k-th point of the region. Isolated points
@@ -179,6 +176,11 @@ constexpr double hole_gap_spacings = 0.6;
 // (Counting nothing as void within a spacing of the data, where a sampled plate leaves gaps,
 // shrank the fitted holes by 10-16%, worse than the +2-6% this way: measured on the suite.)
 double void_full(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
+
+// The reverse void term's weight against the loss's scale c (measured on the generated suite:
+// 0.25 keeps every hole's radii within 2.6%; at 0.5 one hole came out 20% too large, at 1 the
+// disk outgrew the hole).
+constexpr double void_weight = 0.25;
 
 // The objective of one stage, in the start frame (the start's pose is the identity there).
 class StageObjective {
@@ -292,10 +294,11 @@ private:
     return f;
   }
 
-  // The void term of a hole. Reverse objective: `scale * area(T^O) / area(patch) * mean v(D)`
-  // with `v(D) = min(D / void_full, 1)`, D the distance of a T^O sample
-  // to the data: the share of the disk that is void, in the units of the reverse
-  // term and bounded by it (so the disk cannot buy its way off the data). It grows to first
+  // The void term of a hole. Reverse objective:
+  // `void_weight * c * area(T^O) / area(patch) * mean v(D)` with `v(D) = min(D / void_full, 1)`,
+  // D the distance of a T^O sample to the data: the share of the disk that is void, in the units
+  // of the reverse term and bounded by half of what the points the disk displaces could cost
+  // there (so the disk cannot buy its way off the data). It grows to first
   // order only while the disk is inside the hole. Forward objective: the paper's M(T^O, R),
   // distances capped at the minor radius b.
   double void_term(const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
@@ -321,7 +324,7 @@ private:
       g = gm;
       return m;
     }
-    const double k = setup_.scale * M_PI / (patch_area_ * tau);
+    const double k = void_weight * setup_.scale * M_PI / (patch_area_ * tau);
     const double area = q[6] * q[7];
     g = k * area * gm;
     g[6] += k * q[7] * m;
@@ -521,8 +524,10 @@ std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
     p.pose = Pose::from_axes(f.c, base.normal(), f.e1);
     p.radius_u = p.radius_v = std::max(3 * region.spacing, 0.05 * patch_size(region.patch));
   } else {
-    // an ellipse through the rim points: center and second moments (rays evenly spread in angle
-    // put E[x^2] = a^2 / 2 along the axes)
+    // an ellipse through the rim points: center and second moments. Rays evenly spread in angle
+    // put E[x^2] = a^2 b / (a + b) and E[y^2] = a b^2 / (a + b) along the axes, so
+    // a b = E[x^2] + E[y^2] and a / b = E[x^2] / E[y^2]. (Taking E[x^2] = a^2 / 2, as for
+    // points evenly spread along the rim, started a hole of aspect 2.5 at aspect 1.4.)
     Eigen::Vector2d m = Eigen::Vector2d::Zero();
     for (const auto& r : rim) m += r;
     m /= static_cast<double>(rim.size());
@@ -532,8 +537,9 @@ std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
     const Vec3 axis = es.eigenvectors()(0, 1) * f.e1 + es.eigenvectors()(1, 1) * f.e2;
     p.pose = Pose::from_axes(f.c + m.x() * f.e1 + m.y() * f.e2, base.normal(), axis);
-    p.radius_u = std::sqrt(2 * es.eigenvalues()(1));
-    p.radius_v = std::sqrt(2 * std::max(es.eigenvalues()(0), 1e-12));
+    const double ex = es.eigenvalues()(1), ey = std::max(es.eigenvalues()(0), 1e-12 * ex + 1e-300);
+    p.radius_u = std::sqrt((ex + ey) * ex / ey);
+    p.radius_v = std::sqrt((ex + ey) * ey / ex);
   }
   // A wall: points below the plate inside (or at) the footprint.
   std::vector<double> below;
