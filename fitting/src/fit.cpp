@@ -407,12 +407,13 @@ int feature_sign(const Region& region, const std::vector<double>& z) {
   return up >= down ? 1 : -1;
 }
 
-// Weights for moments: the height above the noise of points on the feature's side.
+// Weights for moments: the height above three noise levels of points on the feature's side
+// (the excess, so that noise points just over the threshold, all over the patch, weigh little).
 std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign) {
   std::vector<double> w(z.size(), 0.0);
   const double t = 3 * region.noise;
   for (std::size_t i = 0; i < z.size(); ++i)
-    if (!region.outlier[i] && sign * z[i] > t) w[i] = sign * z[i];
+    if (!region.outlier[i] && sign * z[i] > t) w[i] = sign * z[i] - t;
   return w;
 }
 
@@ -436,7 +437,26 @@ double fit_height(const Pose& pose, const Region& region, const std::vector<doub
 std::unique_ptr<FeatureTemplate> start_bump_or_ridge(const Region& region, TemplateType type) {
   const std::vector<double> z = heights(region);
   const int sign = feature_sign(region, z);
-  const Moments m = plane_moments(region, feature_weights(region, z, sign));
+  // Noise points just above the threshold far from the feature inflate the moments of a low
+  // feature (a bump 9 noise levels high started 2.2 times too wide and stalled there): two
+  // passes keep only the points within 1.5 times the footprint the moments found.
+  const std::vector<double> w0 = feature_weights(region, z, sign);
+  Moments m = plane_moments(region, w0);
+  for (int pass = 0; pass < 2; ++pass) {
+    const double a = std::sqrt(10 * m.var_major), b = std::sqrt(std::max(10 * m.var_minor, 1e-300));
+    const Pose frame = Pose::from_axes(m.center, region.base.normal(), m.major);
+    std::vector<double> w = w0;
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      if (w[i] <= 0) continue;
+      const Vec3 l = frame.to_local(region.points[i]);
+      const double rho2 = type == TemplateType::ridge ? std::pow(l.y() / (b * 0.95), 2)
+                                                     : std::pow(l.x() / a, 2) + std::pow(l.y() / b, 2);
+      if (rho2 > 2.25) w[i] = 0;
+    }
+    const Moments trimmed = plane_moments(region, w);
+    if (trimmed.var_major <= 0) break;
+    m = trimmed;
+  }
   const double bound = patch_size(region.patch) / 2;
   const double floor = 3 * region.spacing;
   const Pose pose = Pose::from_axes(m.center, region.base.normal(), m.major);
@@ -514,10 +534,25 @@ std::unique_ptr<FeatureTemplate> start_hole(const Region& region) {
   HoleParams p;
   std::vector<Eigen::Vector2d> rim;
   if (center >= 0) {
-    const double x = center % nx + 0.5, y = center / nx + 0.5;
-    for (int k = 0; k < 32; ++k) {
-      const double a = 2 * M_PI * k / 32, t = ray(x, y, a);
-      if (t > 0) rim.push_back(to_patch(x + t * std::cos(a), y + t * std::sin(a)));
+    // Rays from an off-center point meet the rim unevenly: recast them from the rim points'
+    // mean, which moves toward the ellipse's center (three rounds; a start 0.6 minor radii off
+    // the center ended in a wrong minimum).
+    double x = center % nx + 0.5, y = center / nx + 0.5;
+    for (int round = 0; round < 3; ++round) {
+      std::vector<Eigen::Vector2d> hits;
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 32; ++k) {
+        const double a = 2 * M_PI * k / 32, t = ray(x, y, a);
+        if (t > 0) hits.emplace_back(x + t * std::cos(a), y + t * std::sin(a)), mean += hits.back();
+      }
+      if (hits.size() < 8 && !rim.empty()) break;
+      rim.clear();
+      for (const auto& h : hits) rim.push_back(to_patch(h.x(), h.y()));
+      if (hits.size() < 8) break;
+      mean /= static_cast<double>(hits.size());
+      const int ix = static_cast<int>(mean.x()), iy = static_cast<int>(mean.y());
+      if (ix < 0 || iy < 0 || ix >= nx || iy >= ny || occupied(ix, iy)) break;
+      x = mean.x(), y = mean.y();
     }
   }
   if (rim.size() < 8) { // no enclosed void: a small hole at the patch center (the fit will say so)

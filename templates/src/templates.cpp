@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include <unsupported/Eigen/AutoDiff>
 
@@ -130,56 +131,77 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
 
 // ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
 
-// Signed distance from local point l to the height field z = f(x, y) (f returns f, f_x, f_y):
-// the foot point by two Gauss-Newton steps from the vertical projection (second-order accurate
-// where the surface curves; the plain first-order distance is biased on a curved top by about
-// noise^2 * curvature / 2), signed by the side of the surface.
-template <class T, class F> T height_field_distance(const V3<T>& l, F f) {
+// Signed distance from local point l to the height field z = f(x, y) (`field(x, y, f, fx, fy)`
+// returns f and its slopes): the foot point by Gauss-Newton steps from the vertical projection
+// (at most 8, until the step is negligible; the plain first-order distance is biased on a curved
+// top by about noise^2 * curvature / 2), signed by the side of the surface.
+// The foot is found in doubles and then held fixed: at the closest point the distance is
+// stationary in the foot's position (the envelope theorem), so the derivatives in l and in the
+// shape parameters are those of |l - (x, y, f(x, y))| at the fixed foot.
+template <class T, class Field> T height_field_distance(const V3<T>& l, Field field) {
   using std::sqrt;
-  T x = l.x(), y = l.y();
-  for (int step = 0; step < 2; ++step) {
-    T h, hx, hy;
-    f(x, y, h, hx, hy);
-    const T rz = h - l.z();
-    const T g0 = (x - l.x()) + hx * rz, g1 = (y - l.y()) + hy * rz; // J^T r
-    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;     // J^T J
-    const T det = a * c - b * b;
+  const double lx = value_of(l.x()), ly = value_of(l.y()), lz = value_of(l.z());
+  double x = lx, y = ly;
+  for (int step = 0; step < 8; ++step) {
+    const double x_was = x, y_was = y;
+    double h, hx, hy;
+    field(x, y, h, hx, hy);
+    const double rz = h - lz;
+    const double g0 = (x - lx) + hx * rz, g1 = (y - ly) + hy * rz; // J^T r
+    const double a = 1 + hx * hx, b = hx * hy, c = 1 + hy * hy;    // J^T J
+    const double det = a * c - b * b;
     x -= (c * g0 - b * g1) / det;
     y -= (a * g1 - b * g0) / det;
+    if (std::abs(x - x_was) + std::abs(y - y_was) < 1e-12 * (1 + std::abs(x) + std::abs(y))) break;
   }
   T h, hx, hy;
-  f(x, y, h, hx, hy);
+  field(T(x), T(y), h, hx, hy);
   const T dx = l.x() - x, dy = l.y() - y, dz = l.z() - h;
   const T d = sqrt(dx * dx + dy * dy + dz * dz + T(1e-300));
   return value_of(dz) >= 0 ? d : -d;
 }
 
+// z = h phi(rho) of the bump and its slopes, in any scalar type S.
+template <class S> void bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
+  const S u = x / a, v = y / b;
+  const S r2 = u * u + v * v;
+  if (value_of(r2) >= 1.0) {
+    f = fx = fy = S(0);
+    return;
+  }
+  const S g = S(1) - r2;
+  f = h * g * g * g;
+  const S k = S(-6) * h * g * g; // d f / d(r2); d(r2)/dx = 2 u / a
+  fx = k * u / a, fy = k * v / b;
+}
+
+// z = h phi(y / w) of the ridge and its slopes.
+template <class S> void ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+  const S v = y / w;
+  fx = S(0);
+  if (value_of(v * v) >= 1.0) {
+    f = fy = S(0);
+    return;
+  }
+  const S g = S(1) - v * v;
+  f = h * g * g * g;
+  fy = S(-6) * h * g * g * v / w;
+}
+
+// A field in the scalar of its arguments: doubles for the foot-point steps, T for the value.
 template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
-  return height_field_distance<T>(l, [&](const T& x, const T& y, T& f, T& fx, T& fy) {
-    const T u = x / a, v = y / b;
-    const T r2 = u * u + v * v;
-    if (value_of(r2) >= 1.0) {
-      f = fx = fy = T(0);
-      return;
-    }
-    const T g = T(1) - r2;
-    f = h * g * g * g;
-    const T k = T(-6) * h * g * g; // d f / d(r2); d(r2)/dx = 2 u / a
-    fx = k * u / a, fy = k * v / b;
+  return height_field_distance<T>(l, [&](const auto& x, const auto& y, auto& f, auto& fx, auto& fy) {
+    using S = std::decay_t<decltype(x)>;
+    if constexpr (std::is_same_v<S, double>) bump_field<double>(value_of(h), value_of(a), value_of(b), x, y, f, fx, fy);
+    else bump_field<T>(h, a, b, x, y, f, fx, fy);
   });
 }
 
 template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
-  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) {
-    const T v = y / w;
-    fx = T(0);
-    if (value_of(v * v) >= 1.0) {
-      f = fy = T(0);
-      return;
-    }
-    const T g = T(1) - v * v;
-    f = h * g * g * g;
-    fy = T(-6) * h * g * g * v / w;
+  return height_field_distance<T>(l, [&](const auto&, const auto& y, auto& f, auto& fx, auto& fy) {
+    using S = std::decay_t<decltype(y)>;
+    if constexpr (std::is_same_v<S, double>) ridge_field<double>(value_of(h), value_of(w), y, f, fx, fy);
+    else ridge_field<T>(h, w, y, f, fx, fy);
   });
 }
 
@@ -205,30 +227,47 @@ template <class T> T tube_distance(const V3<T>& l, const T& r) {
   return sqrt(l.y() * l.y() + l.z() * l.z() + T(1e-300)) - r;
 }
 
-// Distances of all points, with the pose's rotation built once per call.
+// Distances of all points and their N-parameter Jacobian (N = 6 pose + the intrinsics). The
+// pose is differentiated once per call: the distance `f(l, q)` sees the point's local
+// coordinates `l = R^T (p - o)` and is differentiated by automatic differentiation in l and the
+// N - 6 intrinsics only; the chain rule gives the pose columns, `dd/do = -R dd/dl` and
+// `dd/dw_j = dd/dl . (dR^T/dw_j (p - o))`. (Differentiating all N through the pose per point
+// cost about twice as much.)
 template <int N, class F>
 void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
   d.resize(static_cast<Eigen::Index>(points.size()));
+  const PoseT<double> p = pose_t<double>(q0);
+  M3<double> Rt;
+  Rt.row(0) = p.u.transpose(), Rt.row(1) = p.v.transpose(), Rt.row(2) = p.n.transpose();
   if (!J) {
-    const PoseT<double> p = pose_t<double>(q0);
-    M3<double> Rt;
-    Rt.row(0) = p.u.transpose(), Rt.row(1) = p.v.transpose(), Rt.row(2) = p.n.transpose();
     for (std::size_t i = 0; i < points.size(); ++i)
-      d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), q0);
+      d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), q0.tail<N - 6>().eval());
     return;
   }
-  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, N, 1>>;
-  Eigen::Matrix<AD, N, 1> q;
-  for (int i = 0; i < N; ++i) q[i] = AD(q0[i], N, i);
-  const PoseT<AD> p = pose_t<AD>(q);
+  // dR^T / dw_j, exactly, by differentiating the rotation in its three parameters
+  using AD3 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3, 1>>;
+  const M3<AD3> R3 = rotation_t<AD3>(V3<AD3>(AD3(q0[3], 3, 0), AD3(q0[4], 3, 1), AD3(q0[5], 3, 2)));
+  M3<double> dRt[3];
+  for (int j = 0; j < 3; ++j)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) dRt[j](r, c) = R3(c, r).derivatives()[j];
+  constexpr int K = N - 6;
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + K, 1>>;
+  Eigen::Matrix<AD, K, 1> q;
+  for (int k = 0; k < K; ++k) q[k] = AD(q0[6 + k], 3 + K, 3 + k);
   J->resize(static_cast<Eigen::Index>(points.size()), N);
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const V3<AD> x = points[i].cast<AD>() - p.o;
-    const V3<AD> l(x.dot(p.u), x.dot(p.v), x.dot(p.n));
-    const AD value = f(l, q);
-    d[static_cast<Eigen::Index>(i)] = value.value();
-    J->row(static_cast<Eigen::Index>(i)) = value.derivatives().transpose();
+    const Vec3 x = points[i] - p.o;
+    const Vec3 l = Rt * x;
+    const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
+    const AD value = f(la, q);
+    const Eigen::Index row = static_cast<Eigen::Index>(i);
+    d[row] = value.value();
+    const Vec3 gl = value.derivatives().template head<3>();
+    J->row(row).head<3>() = -(Rt.transpose() * gl).transpose();
+    for (int j = 0; j < 3; ++j) (*J)(row, 3 + j) = gl.dot(dRt[j] * x);
+    J->row(row).tail<K>() = value.derivatives().template tail<K>().transpose();
   }
 }
 
@@ -447,7 +486,7 @@ Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
 void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
     using T = typename std::decay_t<decltype(l)>::Scalar;
-    return bump_distance<T>(l, q[6], q[7], q[8]);
+    return bump_distance<T>(l, q[0], q[1], q[2]);
   }, d, J);
 }
 Layout BumpTemplate::layout(int n) const {
@@ -483,7 +522,7 @@ Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
 void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
     using T = typename std::decay_t<decltype(l)>::Scalar;
-    return ridge_distance<T>(l, q[6], q[7]);
+    return ridge_distance<T>(l, q[0], q[1]);
   }, d, J);
 }
 Layout RidgeTemplate::layout(int n) const {
@@ -525,7 +564,7 @@ Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
     using T = typename std::decay_t<decltype(l)>::Scalar;
-    return hole_distance<T>(l, q[6], q[7], q[8]);
+    return hole_distance<T>(l, q[0], q[1], q[2]);
   }, d, J);
 }
 Layout HoleTemplate::layout(int n) const {
@@ -583,7 +622,7 @@ Vec3 TubeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
 void TubeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<7>(parameters(), pts, [](const auto& l, const auto& q) {
     using T = typename std::decay_t<decltype(l)>::Scalar;
-    return tube_distance<T>(l, q[6]);
+    return tube_distance<T>(l, q[0]);
   }, d, J);
 }
 Layout TubeTemplate::layout(int n) const {
