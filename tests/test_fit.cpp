@@ -183,7 +183,7 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
 // Tolerances that hold today. Issue 3 asks 2% (clean) / 5% (degraded) relative for the intrinsic
 // parameters and 2 degrees for normal and axis. Measured on this suite (42 shapes, 2026-12-13):
 // the ridge meets all of it, and so do every normal and every hole axis; bumps 1.8% clean,
-// 5.5% degraded (a narrow degraded bump's radius_v: noise 9% of it), axes up to 3.1 degrees at
+// 6.2% degraded (a narrow degraded bump's radius_v: noise 9% of it), axes up to 3.1 degrees at
 // aspect 1.5-1.9; holes 3.7% clean and 3.8% degraded (elongated holes come out rounder, by about
 // 0.2 point spacings at the ends of their axes). The hole results move by a percent or two with
 // changes to the path of the optimizer (its landscape is flat along the rim): see the README.

@@ -320,3 +320,50 @@ TEST_CASE("canonical bumps have radius_u >= radius_v and keep their surface", "[
   const BumpTemplate a(p, patch), b(c, patch);
   for (const Sample& s : a.layout(12).inner.samples) CHECK((a.point(s) - b.point(s)).norm() < 1e-12);
 }
+
+TEST_CASE("surface distances' parameter Jacobians match central differences for every type", "[templates][gradient]") {
+  const Pose pose = Pose::from_axes(Vec3(0.2, 0.1, -0.3), Vec3(0.2, -0.1, 1).normalized(), Vec3(1, 0.5, 0));
+  Patch patch;
+  patch.center = pose.center, patch.length_x = patch.length_y = 12;
+  BumpParams b;
+  b.pose = pose, b.height = 1.2, b.radius_u = 2.5, b.radius_v = 1.5;
+  RidgeParams r;
+  r.pose = pose, r.height = -0.8, r.half_width = 1.7;
+  HoleParams h;
+  h.pose = pose, h.radius_u = 2.5, h.radius_v = 1.6, h.depth = 0.7;
+  TubeParams t;
+  t.pose = pose, t.radius = 1.3;
+  std::vector<std::unique_ptr<FeatureTemplate>> all;
+  all.push_back(std::make_unique<BumpTemplate>(b, patch));
+  all.push_back(std::make_unique<RidgeTemplate>(r, patch));
+  all.push_back(std::make_unique<HoleTemplate>(h, patch));
+  all.push_back(std::make_unique<TubeTemplate>(t, 2.0));
+  // points on and off each surface: over the feature, on its flank, over the plate, inside the
+  // hole's rim and below it, around the tube
+  std::vector<Vec3> local = {{0.3, 0.2, 1.4}, {1.1, -0.6, 0.5}, {-1.8, 0.9, -0.3}, {4.0, 3.0, 0.2},
+                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}};
+  std::vector<Vec3> points;
+  for (const Vec3& l : local) points.push_back(pose.to_world(l));
+  for (const auto& tmpl : all) {
+    Eigen::VectorXd d;
+    Eigen::MatrixXd J;
+    tmpl->surface_distances(points, d, &J);
+    Eigen::VectorXd plain;
+    tmpl->surface_distances(points, plain, nullptr);
+    CHECK((plain - d).cwiseAbs().maxCoeff() < 1e-12);
+    const Eigen::VectorXd q = tmpl->parameters();
+    for (Eigen::Index k = 0; k < q.size(); ++k) {
+      auto plus = tmpl->clone(), minus = tmpl->clone();
+      Eigen::VectorXd qp = q, qm = q;
+      const double step = 1e-6;
+      qp[k] += step, qm[k] -= step;
+      plus->set_parameters(qp), minus->set_parameters(qm);
+      Eigen::VectorXd dp, dm;
+      plus->surface_distances(points, dp, nullptr);
+      minus->surface_distances(points, dm, nullptr);
+      const Eigen::VectorXd fd = (dp - dm) / (2 * step);
+      INFO(tmpl->name() << " parameter " << k << ": analytic " << J.col(k).transpose() << " differences " << fd.transpose());
+      CHECK((fd - J.col(k)).cwiseAbs().maxCoeff() <= 1e-5 * std::max(1.0, J.col(k).cwiseAbs().maxCoeff()));
+    }
+  }
+}

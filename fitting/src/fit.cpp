@@ -177,9 +177,9 @@ constexpr double hole_gap_spacings = 0.6;
 // shrank the fitted holes by 10-16%, worse than the +2-6% this way: measured on the suite.)
 double void_full(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
 
-// The reverse void term's weight against the loss's scale c (measured on the generated suite:
-// 0.25 keeps every hole's radii within 2.6%; at 0.5 one hole came out 20% too large, at 1 the
-// disk outgrew the hole).
+// The reverse void term's weight against the loss's scale c (chosen on the generated suite when
+// the Welsch loss came in: at 0.25 the worst hole radius was 2.6% off, at 0.5 one hole came out
+// 20% too large, at 1 the disk outgrew the hole).
 constexpr double void_weight = 0.25;
 
 // The objective of one stage, in the start frame (the start's pose is the identity there).

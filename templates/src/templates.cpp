@@ -14,7 +14,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <type_traits>
 
 #include <unsupported/Eigen/AutoDiff>
 
@@ -132,30 +131,28 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
 // ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
 
 // Signed distance from local point l to the height field z = f(x, y) (`field(x, y, f, fx, fy)`
-// returns f and its slopes): the foot point by Gauss-Newton steps from the vertical projection
-// (at most 8, until the step is negligible; the plain first-order distance is biased on a curved
-// top by about noise^2 * curvature / 2), signed by the side of the surface.
-// The foot is found in doubles and then held fixed: at the closest point the distance is
-// stationary in the foot's position (the envelope theorem), so the derivatives in l and in the
-// shape parameters are those of |l - (x, y, f(x, y))| at the fixed foot.
+// returns f and its slopes): the foot point by two Gauss-Newton steps from the vertical
+// projection (second-order accurate where the surface curves; the plain first-order distance is
+// biased on a curved top by about noise^2 * curvature / 2), signed by the side of the surface.
+// The steps are differentiated too, so the derivatives are exactly those of this value. (Holding
+// the foot fixed and differentiating only the last distance, by the envelope theorem, is right
+// only where the foot has converged: beyond a curved top's center of curvature it does not,
+// and the derivatives were off by up to 100%.)
 template <class T, class Field> T height_field_distance(const V3<T>& l, Field field) {
   using std::sqrt;
-  const double lx = value_of(l.x()), ly = value_of(l.y()), lz = value_of(l.z());
-  double x = lx, y = ly;
-  for (int step = 0; step < 8; ++step) {
-    const double x_was = x, y_was = y;
-    double h, hx, hy;
+  T x = l.x(), y = l.y();
+  for (int step = 0; step < 2; ++step) {
+    T h, hx, hy;
     field(x, y, h, hx, hy);
-    const double rz = h - lz;
-    const double g0 = (x - lx) + hx * rz, g1 = (y - ly) + hy * rz; // J^T r
-    const double a = 1 + hx * hx, b = hx * hy, c = 1 + hy * hy;    // J^T J
-    const double det = a * c - b * b;
+    const T rz = h - l.z();
+    const T g0 = (x - l.x()) + hx * rz, g1 = (y - l.y()) + hy * rz; // J^T r
+    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;     // J^T J
+    const T det = a * c - b * b;
     x -= (c * g0 - b * g1) / det;
     y -= (a * g1 - b * g0) / det;
-    if (std::abs(x - x_was) + std::abs(y - y_was) < 1e-12 * (1 + std::abs(x) + std::abs(y))) break;
   }
   T h, hx, hy;
-  field(T(x), T(y), h, hx, hy);
+  field(x, y, h, hx, hy);
   const T dx = l.x() - x, dy = l.y() - y, dz = l.z() - h;
   const T d = sqrt(dx * dx + dy * dy + dz * dz + T(1e-300));
   return value_of(dz) >= 0 ? d : -d;
@@ -188,21 +185,12 @@ template <class S> void ridge_field(const S& h, const S& w, const S& y, S& f, S&
   fy = S(-6) * h * g * g * v / w;
 }
 
-// A field in the scalar of its arguments: doubles for the foot-point steps, T for the value.
 template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
-  return height_field_distance<T>(l, [&](const auto& x, const auto& y, auto& f, auto& fx, auto& fy) {
-    using S = std::decay_t<decltype(x)>;
-    if constexpr (std::is_same_v<S, double>) bump_field<double>(value_of(h), value_of(a), value_of(b), x, y, f, fx, fy);
-    else bump_field<T>(h, a, b, x, y, f, fx, fy);
-  });
+  return height_field_distance<T>(l, [&](const T& x, const T& y, T& f, T& fx, T& fy) { bump_field<T>(h, a, b, x, y, f, fx, fy); });
 }
 
 template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
-  return height_field_distance<T>(l, [&](const auto&, const auto& y, auto& f, auto& fx, auto& fy) {
-    using S = std::decay_t<decltype(y)>;
-    if constexpr (std::is_same_v<S, double>) ridge_field<double>(value_of(h), value_of(w), y, f, fx, fy);
-    else ridge_field<T>(h, w, y, f, fx, fy);
-  });
+  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) { ridge_field<T>(h, w, y, f, fx, fy); });
 }
 
 // Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
