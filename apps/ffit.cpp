@@ -136,7 +136,7 @@ json patch_json(const ffit::FeatureTemplate& t) {
 json fit_json(const ffit::FitResult& r) {
   json stages = json::array();
   for (const ffit::StageReport& s : r.stages)
-    stages.push_back({{"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
+    stages.push_back({{"name", s.name}, {"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
                       {"lambda", s.lambda}, {"objective", s.objective}, {"iterations", s.iterations},
                       {"evaluations", s.evaluations}, {"status", ffit::to_string(s.status)}, {"time_s", s.time_s}});
   return {{"template", ffit::to_string(r.type)},

@@ -182,18 +182,19 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
 
 // Tolerances that hold today. Issue 3 asks 2% (clean) / 5% (degraded) relative for the intrinsic
 // parameters and 2 degrees for normal and axis. Measured on this suite (42 shapes, 2026-12-13):
-// the ridge meets all of it, and so do every normal and every hole axis; bumps 1.8% clean,
-// 6.2% degraded (a narrow degraded bump's radius_v: noise 9% of it), axes up to 3.1 degrees at
-// aspect 1.5-1.9; holes 3.7% clean and 3.8% degraded (elongated holes come out rounder, by about
-// 0.2 point spacings at the ends of their axes). The hole results move by a percent or two with
-// changes to the path of the optimizer (its landscape is flat along the rim): see the README.
+// the ridge meets all of it, and so do every normal and every hole axis; holes 2.7% clean, 1.7%
+// degraded; bumps 1.8% clean and 6.2% degraded, axes up to 3.1 degrees. Over ten noise seeds of
+// the worst shapes (same truth, new samples), 8,000 points, noise 1% of the patch: the narrow
+// degraded bump's radius_v (noise 9% of it) is off by 1.5% to 6.6%, the axes of bumps of aspect
+// 1.5-2.2 by 0.02 to 3.6 degrees (RMS about 1.5), the most elongated hole (aspect 2.5) by 0.4% to
+// 4.4%: limits of these samples, not of one unlucky draw.
 struct Tolerance {
   double clean, degraded, axis_deg;
 };
 Tolerance tolerance_for(const std::string& type) {
   if (type == "ridge") return {0.02, 0.05, 2.0};
   if (type == "bump") return {0.02, 0.07, 3.5};
-  return {0.04, 0.05, 2.0}; // hole
+  return {0.03, 0.05, 2.0}; // hole
 }
 
 TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting][suite]") {

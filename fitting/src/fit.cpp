@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include <Eigen/Eigenvalues>
+#include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/kernel/error.h"
 
@@ -168,7 +169,8 @@ StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
 
 constexpr int stage_count = 3;
 
-// The sampling gap at a hole's rim, in median nearest-neighbour spacings (measured on the
+// The forward direction's correction for the sampling gap at a hole's rim (the reverse one fits the
+// rim itself, see refine_rim), in median nearest-neighbour spacings (measured on the
 // generated suite: fitted radii exceeded the truth by 0.5 to 1 spacing).
 constexpr double hole_gap_spacings = 0.6;
 
@@ -345,6 +347,95 @@ private:
   double patch_area_ = 1;
   double start_radius_ = 1;
 };
+
+// ---- a hole's rim: the largest ellipse that the plate's points leave empty -----------------------
+
+// The plate's points are a uniform sample of the plate: the likelihood of a rim is that of no
+// point inside it, and grows with the area it frees, so the best rim is the largest ellipse the
+// points leave empty (the maximum-likelihood boundary of a uniformly sampled region). Softly, in
+// the plane of the fitted hole: `F = -density * area + sum cost(s_i)`, s_i how far point i lies
+// inside the ellipse (Sampson's distance), `cost` a softplus of s_i / tau (tau a twentieth of a
+// spacing) bounded at `rim_point_cost` points' worth of area, minimized by BFGS over center,
+// angle and both radii. The bound lets the rim pass a point that holds back more than that much
+// area: an outlier inside the hole not flagged as isolated (unbounded, one such point cost a
+// degraded hole 10%); it also lets the rim pass the odd plate point where the sampling is
+// sparse, which offsets the empty ellipse's inward bias (measured on the suite: mean radius
+// error +0.6%, worst 2.7%; adding the theoretical gap of k / (density * perimeter) for k = 1..5
+// fitted parameters made the mean worse, +0.7% to +1.3%). Only the plate's points count.
+constexpr double rim_point_cost = 10;
+
+struct RimResult {
+  bool done = false;
+  StageReport report;
+};
+
+RimResult refine_rim(const Region& region, HoleTemplate& hole) {
+  const auto t0 = Clock::now();
+  RimResult out;
+  const HoleParams start = hole.params;
+  const double a0 = start.radius_u, b0 = start.radius_v;
+  const double band = 3 * region.noise + region.spacing;
+  std::vector<Eigen::Vector2d> near;
+  std::size_t annulus = 0; // points with rho in [1, 1.6]: the plate's density
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i]) continue;
+    const Vec3 l = start.pose.to_local(region.points[i]);
+    if (std::abs(l.z()) > band) continue;
+    const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
+    if (rho >= 1.0 && rho <= 1.6) ++annulus;
+    if (rho >= 0.5 && rho <= 1.6) near.emplace_back(l.x(), l.y());
+  }
+  if (annulus < 20) return out;
+  const double density = static_cast<double>(annulus) / (M_PI * a0 * b0 * (1.6 * 1.6 - 1));
+  const double tau = 0.05 * region.spacing;
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
+  // x = (center x, center y, angle, log a, log b), relative to the fitted hole's frame
+  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    const AD cx(x[0], 5, 0), cy(x[1], 5, 1), th(x[2], 5, 2), la(x[3], 5, 3), lb(x[4], 5, 4);
+    const AD a = exp(la), b = exp(lb), c = cos(th), s = sin(th);
+    AD F = -density * M_PI * a * b;
+    for (const Eigen::Vector2d& p : near) {
+      const AD dx = p.x() - cx, dy = p.y() - cy;
+      const AD u = c * dx + s * dy, v = c * dy - s * dx;
+      const AD e = (u * u) / (a * a) + (v * v) / (b * b) - 1.0;
+      const AD gn = 2.0 * sqrt((u * u) / (a * a * a * a) + (v * v) / (b * b * b * b) + 1e-300);
+      const AD inside = -e / gn / tau; // > 0 inside the ellipse, in units of tau
+      // softplus, bounded at rim_point_cost points
+      const AD soft = inside.value() > 30 ? AD(inside) : AD(log(1.0 + exp(inside)));
+      const AD bounded = rim_point_cost * (1.0 - exp(-soft / rim_point_cost));
+      F += bounded;
+    }
+    g = F.derivatives();
+    return F.value();
+  };
+  Eigen::VectorXd x0(5);
+  x0 << 0, 0, 0, std::log(a0), std::log(b0);
+  BfgsOptions bo;
+  bo.max_iterations = 100;
+  bo.gradient_tolerance = 1e-9;
+  bo.f_tolerance = 1e-12;
+  const BfgsResult r = bfgs_minimize(f, x0, bo);
+  if (r.status == BfgsStatus::non_finite) return out;
+  const double a = std::exp(r.x[3]), b = std::exp(r.x[4]);
+  // don't let the rim wander: a change beyond a third of the radii is not a refinement
+  if (!(std::abs(a / a0 - 1) < 0.35 && std::abs(b / b0 - 1) < 0.35 && std::hypot(r.x[0], r.x[1]) < 0.35 * b0)) return out;
+  HoleParams p = start;
+  const Vec3 u = start.pose.axis(), v = start.pose.v();
+  const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
+  p.pose = Pose::from_axes(start.pose.center + r.x[0] * u + r.x[1] * v, start.pose.normal(), c * u + s * v);
+  p.radius_u = a, p.radius_v = b;
+  hole.params = p;
+  out.done = true;
+  out.report.name = "rim";
+  out.report.points = near.size();
+  out.report.robust_scale = tau * region.scale;
+  out.report.objective = r.f;
+  out.report.iterations = r.iterations;
+  out.report.evaluations = r.evaluations;
+  out.report.status = r.status;
+  out.report.time_s = seconds_since(t0);
+  return out;
+}
 
 // ---- automatic start ----------------------------------------------------------------------------
 
@@ -801,6 +892,7 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
     H = r.inverse_hessian;
     current = objective.result(r.x);
     StageReport report;
+    report.name = stage == 0 ? "coarse" : stage == 1 ? "fine" : "final";
     report.density = objective.setup().density;
     report.points = std::min(objective.setup().points, region.points.size());
     report.robust_scale = objective.setup().scale * region.scale;
@@ -819,7 +911,17 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   // A stall of the line search at the optimum of a rough objective is a converged fit; only the
   // iteration limit or a non-finite objective is a failure.
   result.converged = result.status == BfgsStatus::converged || result.status == BfgsStatus::line_search_stall;
-  if (type == TemplateType::hole) {
+  bool rim_refined = false;
+  if (type == TemplateType::hole && options.direction == Direction::reverse) {
+    const RimResult rim = refine_rim(region, static_cast<HoleTemplate&>(*current));
+    if (rim.done) {
+      rim_refined = true;
+      result.stages.push_back(rim.report);
+      result.iterations += rim.report.iterations;
+      result.evaluations += rim.report.evaluations;
+    }
+  }
+  if (type == TemplateType::hole && !rim_refined) {
     // The sampled plate's nearest points lie beyond the true rim, so the void the fit finds is
     // larger than the hole by about the sampling gap: take it off both radii.
     Eigen::VectorXd q = current->parameters();

@@ -76,7 +76,8 @@ struct FitOptions {
 
 /// One stage of a fit.
 struct StageReport {
-  int density = 0;          ///< template density
+  std::string name;         ///< "coarse", "fine", "final", or "rim" (a hole's rim refinement, reverse direction)
+  int density = 0;          ///< template density (0 for "rim")
   std::size_t points = 0;   ///< region points used
   double robust_scale = 0;  ///< c of the robust loss (local units)
   double lambda = 0;
