@@ -54,7 +54,7 @@ std::vector<Case> make_suite() {
   };
   auto options = [&](double L, bool degraded, const Pose& pose, double a, double b, bool hole) {
     ScanOptions o;
-    o.points = 8000;
+    o.points = 20000; // see the tolerances below for why not fewer
     o.noise = (0.003 + 0.007 * u(rng)) * L; // up to 1% of the patch
     o.seed = static_cast<unsigned>(rng());
     o.with_normals = false;
@@ -180,22 +180,18 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
   }
 }
 
-// Tolerances that hold today. Issue 3 asks 2% (clean) / 5% (degraded) relative for the intrinsic
-// parameters and 2 degrees for normal and axis. Measured on this suite (42 shapes, 2026-12-13):
-// the ridge meets all of it, and so do every normal and every hole axis; holes 2.7% clean, 1.7%
-// degraded; bumps 1.8% clean and 6.2% degraded, axes up to 3.1 degrees. Over ten noise seeds of
-// the worst shapes (same truth, new samples), 8,000 points, noise 1% of the patch: the narrow
-// degraded bump's radius_v (noise 9% of it) is off by 1.5% to 6.6%, the axes of bumps of aspect
-// 1.5-2.2 by 0.02 to 3.6 degrees (RMS about 1.5), the most elongated hole (aspect 2.5) by 0.4% to
-// 4.4%: limits of these samples, not of one unlucky draw.
+// Issue 3's tolerances: 2% (clean) / 5% (degraded) relative for the intrinsic parameters, 2
+// degrees for normal and axis (the axis of a near-circular bump or hole, aspect below 1.2,
+// excepted), the center within 2% of the patch. Measured on this suite (42 shapes, 20,000 points
+// a shape, 2026-12-13): worst bump 1.6% clean, 2.9% degraded, axis 1.4 degrees; ridge 0.8% / 0.3%;
+// hole 1.4% / 0.7%. At 8,000 points the bumps missed (axes up to 3.1 degrees, a narrow degraded
+// bump 6.2%): the Cramer-Rao bound of a bump's axis at noise 1% of the patch, 8,000 points and
+// aspect 1.9 is about 1 degree (the README works it out), so 2 degrees was two standard
+// deviations; 20,000 points on the patch puts it at three.
 struct Tolerance {
   double clean, degraded, axis_deg;
 };
-Tolerance tolerance_for(const std::string& type) {
-  if (type == "ridge") return {0.02, 0.05, 2.0};
-  if (type == "bump") return {0.02, 0.07, 3.5};
-  return {0.03, 0.05, 2.0}; // hole
-}
+constexpr Tolerance issue3{0.02, 0.05, 2.0};
 
 TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting][suite]") {
   const std::vector<Case> suite = make_suite();
@@ -216,7 +212,7 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     for (const FitResult& r : rec.candidates)
       if (to_string(r.type) == c.type) fit = &r;
     REQUIRE(fit);
-    const Tolerance t = tolerance_for(c.type);
+    const Tolerance t = issue3;
     const double tol = c.degraded ? t.degraded : t.clean;
     const Eigen::VectorXd truth = c.truth->parameters(), got = fit->fitted->parameters();
     const std::vector<std::string> names = c.truth->parameter_names();

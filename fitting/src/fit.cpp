@@ -373,66 +373,80 @@ RimResult refine_rim(const Region& region, HoleTemplate& hole) {
   const auto t0 = Clock::now();
   RimResult out;
   const HoleParams start = hole.params;
-  const double a0 = start.radius_u, b0 = start.radius_v;
   const double band = 3 * region.noise + region.spacing;
-  std::vector<Eigen::Vector2d> near;
-  std::size_t annulus = 0; // points with rho in [1, 1.6]: the plate's density
-  for (std::size_t i = 0; i < region.points.size(); ++i) {
-    if (region.outlier[i]) continue;
-    const Vec3 l = start.pose.to_local(region.points[i]);
-    if (std::abs(l.z()) > band) continue;
-    const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
-    if (rho >= 1.0 && rho <= 1.6) ++annulus;
-    if (rho >= 0.5 && rho <= 1.6) near.emplace_back(l.x(), l.y());
-  }
-  if (annulus < 20) return out;
-  const double density = static_cast<double>(annulus) / (M_PI * a0 * b0 * (1.6 * 1.6 - 1));
   const double tau = 0.05 * region.spacing;
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
-  // x = (center x, center y, angle, log a, log b), relative to the fitted hole's frame
-  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const AD cx(x[0], 5, 0), cy(x[1], 5, 1), th(x[2], 5, 2), la(x[3], 5, 3), lb(x[4], 5, 4);
-    const AD a = exp(la), b = exp(lb), c = cos(th), s = sin(th);
-    AD F = -density * M_PI * a * b;
-    for (const Eigen::Vector2d& p : near) {
-      const AD dx = p.x() - cx, dy = p.y() - cy;
-      const AD u = c * dx + s * dy, v = c * dy - s * dx;
-      const AD e = (u * u) / (a * a) + (v * v) / (b * b) - 1.0;
-      const AD gn = 2.0 * sqrt((u * u) / (a * a * a * a) + (v * v) / (b * b * b * b) + 1e-300);
-      const AD inside = -e / gn / tau; // > 0 inside the ellipse, in units of tau
-      // softplus, bounded at rim_point_cost points
-      const AD soft = inside.value() > 30 ? AD(inside) : AD(log(1.0 + exp(inside)));
-      const AD bounded = rim_point_cost * (1.0 - exp(-soft / rim_point_cost));
-      F += bounded;
+  HoleParams current = start;
+  // Rounds: the plate's points within twice the current ellipse, the ellipse they leave empty;
+  // again from there while it moves (a fit that ended a third of the minor radius off the
+  // hole's center needed three).
+  for (int round = 0; round < 4; ++round) {
+    const double a0 = current.radius_u, b0 = current.radius_v;
+    std::vector<Eigen::Vector2d> near;
+    std::size_t annulus = 0; // points with rho in [1, 1.6]: the plate's density
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+      if (region.outlier[i]) continue;
+      const Vec3 l = current.pose.to_local(region.points[i]);
+      if (std::abs(l.z()) > band) continue;
+      const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
+      if (rho >= 1.0 && rho <= 1.6) ++annulus;
+      if (rho <= 2.0) near.emplace_back(l.x(), l.y());
     }
-    g = F.derivatives();
-    return F.value();
-  };
-  Eigen::VectorXd x0(5);
-  x0 << 0, 0, 0, std::log(a0), std::log(b0);
-  BfgsOptions bo;
-  bo.max_iterations = 100;
-  bo.gradient_tolerance = 1e-9;
-  bo.f_tolerance = 1e-12;
-  const BfgsResult r = bfgs_minimize(f, x0, bo);
-  if (r.status == BfgsStatus::non_finite) return out;
-  const double a = std::exp(r.x[3]), b = std::exp(r.x[4]);
-  // don't let the rim wander: a change beyond a third of the radii is not a refinement
-  if (!(std::abs(a / a0 - 1) < 0.35 && std::abs(b / b0 - 1) < 0.35 && std::hypot(r.x[0], r.x[1]) < 0.35 * b0)) return out;
-  HoleParams p = start;
-  const Vec3 u = start.pose.axis(), v = start.pose.v();
-  const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
-  p.pose = Pose::from_axes(start.pose.center + r.x[0] * u + r.x[1] * v, start.pose.normal(), c * u + s * v);
-  p.radius_u = a, p.radius_v = b;
-  hole.params = p;
-  out.done = true;
+    if (annulus < 20) break;
+    const double density = static_cast<double>(annulus) / (M_PI * a0 * b0 * (1.6 * 1.6 - 1));
+    // x = (center x / b0, center y / b0, angle, log a, log b), relative to the current ellipse's
+    // frame; F in units of the points the current ellipse would hold (both for conditioning)
+    const double unit = density * M_PI * a0 * b0;
+    const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+      const AD cx = AD(x[0], 5, 0) * b0, cy = AD(x[1], 5, 1) * b0, th(x[2], 5, 2), la(x[3], 5, 3), lb(x[4], 5, 4);
+      const AD a = exp(la), b = exp(lb), c = cos(th), s = sin(th);
+      AD F = -density * M_PI * a * b;
+      for (const Eigen::Vector2d& p : near) {
+        const AD dx = p.x() - cx, dy = p.y() - cy;
+        const AD u = c * dx + s * dy, v = c * dy - s * dx;
+        const AD e = (u * u) / (a * a) + (v * v) / (b * b) - 1.0;
+        const AD gn = 2.0 * sqrt((u * u) / (a * a * a * a) + (v * v) / (b * b * b * b) + 1e-300);
+        const AD inside = -e / gn / tau; // > 0 inside the ellipse, in units of tau
+        if (inside.value() < -40) continue; // costs nothing
+        // softplus, bounded at rim_point_cost points
+        const AD soft = inside.value() > 30 ? AD(inside) : AD(log(1.0 + exp(inside)));
+        const AD bounded = rim_point_cost * (1.0 - exp(-soft / rim_point_cost));
+        F += bounded;
+      }
+      g = F.derivatives() / unit;
+      return F.value() / unit;
+    };
+    Eigen::VectorXd x0(5);
+    x0 << 0, 0, 0, std::log(a0), std::log(b0);
+    BfgsOptions bo;
+    bo.max_iterations = 100;
+    bo.gradient_tolerance = 1e-9;
+    bo.f_tolerance = 1e-12;
+    const BfgsResult r = bfgs_minimize(f, x0, bo);
+    if (r.status == BfgsStatus::non_finite) break;
+    const Vec3 u = current.pose.axis(), v = current.pose.v();
+    const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
+    HoleParams next = current;
+    next.pose = Pose::from_axes(current.pose.center + b0 * (r.x[0] * u + r.x[1] * v), current.pose.normal(), c * u + s * v);
+    next.radius_u = std::exp(r.x[3]), next.radius_v = std::exp(r.x[4]);
+    const double moved = b0 * std::hypot(r.x[0], r.x[1]) + std::abs(next.radius_u - a0) + std::abs(next.radius_v - b0);
+    current = next;
+    out.done = true;
+    out.report.points = near.size();
+    out.report.objective = r.f * unit;
+    out.report.iterations += r.iterations;
+    out.report.evaluations += r.evaluations;
+    out.report.status = r.status;
+    if (moved < 0.1 * region.spacing) break;
+  }
+  // a rim that wandered off the fit (beyond half its radii) is not a refinement of it
+  const Vec3 shift = current.pose.center - start.pose.center;
+  if (!out.done || !(std::abs(current.radius_u / start.radius_u - 1) < 0.5 && std::abs(current.radius_v / start.radius_v - 1) < 0.5 &&
+                     shift.norm() < 0.6 * start.radius_v))
+    return RimResult{};
+  hole.params = current;
   out.report.name = "rim";
-  out.report.points = near.size();
   out.report.robust_scale = tau * region.scale;
-  out.report.objective = r.f;
-  out.report.iterations = r.iterations;
-  out.report.evaluations = r.evaluations;
-  out.report.status = r.status;
   out.report.time_s = seconds_since(t0);
   return out;
 }

@@ -70,7 +70,7 @@ struct FitOptions {
   std::vector<double> lambda = {1.0, 0.5, 0.5}; ///< weight of the T^O term per stage
   double truncation = 3.0;                  ///< robust scale of the last stage, in noise levels
   std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
-  std::size_t fine_points = 8000;           ///< region points used in the later stages
+  std::size_t fine_points = 20000;          ///< region points used in the later stages
   int max_iterations = 200;                 ///< BFGS iterations per stage
 };
 
