@@ -359,9 +359,10 @@ private:
 // angle and both radii. The bound lets the rim pass a point that holds back more than that much
 // area: an outlier inside the hole not flagged as isolated (unbounded, one such point cost a
 // degraded hole 10%); it also lets the rim pass the odd plate point where the sampling is
-// sparse, which offsets the empty ellipse's inward bias (measured on the suite: mean radius
-// error +0.6%, worst 2.7%; adding the theoretical gap of k / (density * perimeter) for k = 1..5
-// fitted parameters made the mean worse, +0.7% to +1.3%). Only the plate's points count.
+// sparse, which offsets the empty ellipse's inward bias (measured on the 8,000-point suite when
+// chosen: mean radius error +0.6%, worst 2.7%; adding the theoretical gap of
+// k / (density * perimeter) for k = 1..5 fitted parameters made the mean worse, +0.7% to +1.3%).
+// Only the plate's points count.
 constexpr double rim_point_cost = 10;
 
 struct RimResult {
@@ -439,10 +440,12 @@ RimResult refine_rim(const Region& region, HoleTemplate& hole) {
     out.report.status = r.status;
     if (moved < 0.1 * region.spacing) break;
   }
-  // a rim that wandered off the fit (beyond half its radii) is not a refinement of it
+  // a rim that wandered off the fit (beyond half its radii) or out of the patch (TEMPLATES.md:
+  // radii below L/2) is not a refinement of it
   const Vec3 shift = current.pose.center - start.pose.center;
+  const double bound = patch_size(region.patch) / 2;
   if (!out.done || !(std::abs(current.radius_u / start.radius_u - 1) < 0.5 && std::abs(current.radius_v / start.radius_v - 1) < 0.5 &&
-                     shift.norm() < 0.6 * start.radius_v))
+                     shift.norm() < 0.6 * start.radius_v && std::max(current.radius_u, current.radius_v) < bound))
     return RimResult{};
   hole.params = current;
   out.report.name = "rim";
