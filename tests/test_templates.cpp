@@ -1,9 +1,13 @@
 // templates/: the definitions of TEMPLATES.md, the parameter derivatives, digitizing.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/mesh_check.h"
+#include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 
 using namespace ffit;
@@ -365,5 +369,60 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
       INFO(tmpl->name() << " parameter " << k << ": analytic " << J.col(k).transpose() << " differences " << fd.transpose());
       CHECK((fd - J.col(k)).cwiseAbs().maxCoeff() <= 1e-5 * std::max(1.0, J.col(k).cwiseAbs().maxCoeff()));
     }
+  }
+}
+
+namespace {
+// Distance from p to the polyline through `c` (closed: the last point joins the first).
+double polyline_distance(const std::vector<Vec3>& c, bool closed, const Vec3& p) {
+  double best = std::numeric_limits<double>::infinity();
+  const std::size_t segments = closed ? c.size() : c.size() - 1;
+  for (std::size_t i = 0; i < segments; ++i) {
+    const Vec3 a = c[i], b = c[(i + 1) % c.size()];
+    const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
+    best = std::min(best, (a + t * (b - a) - p).norm());
+  }
+  return best;
+}
+} // namespace
+
+TEST_CASE("swept tubes: radius, rotation-minimizing frames, closed rings and crossings", "[templates][tube]") {
+  SECTION("an open helix tube") {
+    const std::vector<Vec3> c = helix_centerline(5, 6, 2, 240);
+    const Mesh tube = sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32);
+    const SurfaceCheck check = check_surface(tube);
+    CHECK(check.ok());
+    CHECK(check.boundary_loops == 2);
+    ScanOptions o;
+    o.points = 3000, o.seed = 5;
+    double worst = 0;
+    for (const Point& p : sample_surface(tube, o).points) worst = std::max(worst, std::abs(polyline_distance(c, false, to_eigen(p)) - 1.0));
+    CHECK(worst < 0.01); // chords of 32 vertices around and of the polyline
+  }
+  SECTION("a closed figure eight: no twist at the seam; crossing itself when its lobes pass closer than 2r") {
+    const std::vector<Vec3> c = figure_eight_centerline(10, 3, 400);
+    const Mesh apart = sweep_circle(c, std::vector<double>(c.size(), 1.0), true, 24);
+    const SurfaceCheck a = check_surface(apart);
+    CHECK(a.ok());
+    CHECK(a.closed());
+    CHECK(a.outward_oriented);
+    // the edges across the seam (last ring to first) are as long as those one ring earlier:
+    // frames that met twisted at the seam would skew them (by r times the twist)
+    const Geometry g = to_geometry(apart);
+    const std::size_t n = c.size();
+    auto longest_between = [&](std::size_t i, std::size_t j) {
+      double longest = 0;
+      for (std::size_t k = 0; k < 24; ++k) longest = std::max(longest, (to_eigen(g.points[j * 24 + k]) - to_eigen(g.points[i * 24 + k])).norm());
+      return longest;
+    };
+    CHECK(longest_between(n - 1, 0) < 1.1 * longest_between(n - 2, n - 1));
+    const Mesh crossing = sweep_circle(figure_eight_centerline(10, 0.5, 400), std::vector<double>(400, 1.0), true, 24);
+    CHECK(check_surface(crossing).self_intersections > 0);
+  }
+  SECTION("bad input") {
+    CHECK_THROWS_AS(sweep_circle({Vec3::Zero()}, {1.0}, false), InvalidArgument);
+    CHECK_THROWS_AS(sweep_circle({Vec3::Zero(), Vec3::UnitX()}, {1.0}, false), InvalidArgument);
+    CHECK_THROWS_AS(sweep_circle({Vec3::Zero(), Vec3::UnitX()}, {1.0, 0.0}, false), InvalidArgument);
+    CHECK_THROWS_AS(sweep_circle({Vec3::Zero(), Vec3::Zero(), Vec3::UnitX()}, {1.0, 1.0, 1.0}, false), InvalidArgument);
   }
 }

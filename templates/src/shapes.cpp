@@ -1,8 +1,12 @@
 #include "ffit/templates/shapes.h"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
+#include <string>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/pose.h"
 
 namespace ffit {
 
@@ -49,6 +53,87 @@ Geometry sample_surface(const Mesh& mesh, const ScanOptions& o) {
 
 Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options, int density) {
   return sample_surface(tmpl.digitize(density).inner, options);
+}
+
+Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around) {
+  const std::size_t n = centers.size();
+  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
+  if (radii.size() != n) throw InvalidArgument("a swept tube needs one radius per center");
+  if (around < 3) throw InvalidArgument("a swept tube needs at least 3 vertices around");
+  for (double r : radii)
+    if (!(r > 0)) throw InvalidArgument("a swept tube's radii must be positive");
+  auto at = [&](std::ptrdiff_t i) -> const Vec3& {
+    const auto m = static_cast<std::ptrdiff_t>(n);
+    return centers[static_cast<std::size_t>(closed ? (i % m + m) % m : std::clamp<std::ptrdiff_t>(i, 0, m - 1))];
+  };
+  // tangents by central differences (one-sided at an open tube's ends)
+  std::vector<Vec3> t(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto k = static_cast<std::ptrdiff_t>(i);
+    const Vec3 d = at(k + 1) - at(k - 1);
+    if (!(d.norm() > 0)) throw InvalidArgument("a swept tube's consecutive centers must differ");
+    t[i] = d.normalized();
+  }
+  // rotation-minimizing frames by double reflection (Wang, Juettler, Zheng and Liu 2008)
+  std::vector<Vec3> r(n + 1);
+  r[0] = any_perpendicular(t[0]);
+  for (std::size_t i = 0; i + 1 <= n - (closed ? 0 : 1); ++i) {
+    const std::size_t j = (i + 1) % n;
+    const Vec3 v1 = at(static_cast<std::ptrdiff_t>(i) + 1) - centers[i];
+    const double c1 = v1.squaredNorm();
+    if (!(c1 > 0)) throw InvalidArgument("a swept tube's consecutive centers must differ");
+    const Vec3 rl = r[i] - (2 / c1) * v1.dot(r[i]) * v1, tl = t[i] - (2 / c1) * v1.dot(t[i]) * v1;
+    const Vec3 v2 = t[j] - tl;
+    const double c2 = v2.squaredNorm();
+    r[i + 1] = (c2 > 1e-300 ? rl - (2 / c2) * v2.dot(rl) * v2 : rl).normalized();
+  }
+  if (closed) {
+    // the frame carried once around comes back turned by phi about t[0]: undo it gradually
+    const double phi = std::atan2(t[0].cross(r[0]).dot(r[n]), r[0].dot(r[n]));
+    for (std::size_t i = 1; i < n; ++i) {
+      const double a = -phi * static_cast<double>(i) / static_cast<double>(n);
+      const Vec3 w = t[i].cross(r[i]);
+      r[i] = std::cos(a) * r[i] + std::sin(a) * w;
+    }
+  }
+  Geometry g;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 w = t[i].cross(r[i]);
+    for (int k = 0; k < around; ++k) {
+      const double a = 2 * M_PI * k / around;
+      g.points.push_back(to_point(centers[i] + radii[i] * (std::cos(a) * r[i] + std::sin(a) * w)));
+    }
+  }
+  const std::size_t rings = closed ? n : n - 1;
+  const auto m = static_cast<std::uint32_t>(around);
+  for (std::size_t i = 0; i < rings; ++i) {
+    const auto base = static_cast<std::uint32_t>(i) * m, next = static_cast<std::uint32_t>((i + 1) % n) * m;
+    for (std::uint32_t k = 0; k < m; ++k) {
+      const std::uint32_t k1 = (k + 1) % m;
+      // (around, along) in this order points away from the axis
+      g.faces.push_back({base + k, base + k1, next + k1});
+      g.faces.push_back({base + k, next + k1, next + k});
+    }
+  }
+  return to_mesh(g);
+}
+
+std::vector<Vec3> helix_centerline(double radius, double pitch, double turns, int n) {
+  std::vector<Vec3> c;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * turns * i / std::max(n - 1, 1);
+    c.emplace_back(radius * std::cos(a), radius * std::sin(a), pitch * a / (2 * M_PI));
+  }
+  return c;
+}
+
+std::vector<Vec3> figure_eight_centerline(double size, double lift, int n) {
+  std::vector<Vec3> c;
+  for (int i = 0; i < n; ++i) {
+    const double a = 2 * M_PI * i / n;
+    c.emplace_back(size * std::sin(a), size * std::sin(a) * std::cos(a), lift * std::cos(a) / 2);
+  }
+  return c;
 }
 
 } // namespace ffit

@@ -27,4 +27,20 @@ Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 /// A scan of a template: `T^I` digitized at `density` and sampled by area.
 Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options, int density = 60);
 
+/// A tube around a polyline: a circle of `radii[i]` around each `centers[i]` in rotation-minimizing
+/// frames (double reflection), `around` vertices each, joined into a triangle mesh whose faces
+/// point away from the axis. `closed` joins the last circle to the first, with the frames' twist
+/// spread along the ring so that it closes; an open tube has no caps.
+/// \throw InvalidArgument for fewer than 2 centers (3 when closed), sizes that differ, a radius
+///   that is not positive, `around` < 3, or two equal consecutive centers.
+Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around = 32);
+
+/// `n` points of a helix about the z axis: radius, rise per turn, number of turns, from (radius, 0, 0).
+std::vector<Vec3> helix_centerline(double radius, double pitch, double turns, int n);
+
+/// `n` points of a closed figure eight of half-width `size` in the xy plane,
+/// `(size sin t, size sin t cos t, lift cos t / 2)`: its two lobes cross over the origin `lift`
+/// apart (lift = 0: the centerline crosses itself). Closed: the first point is not repeated.
+std::vector<Vec3> figure_eight_centerline(double size, double lift, int n);
+
 } // namespace ffit
