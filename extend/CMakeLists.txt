@@ -1,1 +1,1 @@
-ffit_library(extend SOURCES src/bspline.cpp DEPENDS ffit_fitting)
+ffit_library(extend SOURCES src/bspline.cpp src/track.cpp DEPENDS ffit_fitting)

@@ -8,6 +8,7 @@
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
 #include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Fuzzy_sphere.h>
 #include <CGAL/Orthogonal_k_neighbor_search.h>
 #include <CGAL/Search_traits_3.h>
 #include <CGAL/Search_traits_adapter.h>
@@ -63,6 +64,17 @@ std::vector<std::size_t> PointSetDistance::nearest(const Vec3& q, std::size_t k)
   for (const auto& hit : search) out.push_back(hit.first);
   return out;
 }
+
+std::vector<std::size_t> PointSetDistance::within(const Vec3& q, double radius) const {
+  const CGAL::Fuzzy_sphere<Impl::Traits> sphere(to_point(q), radius, 0.0, Impl::Traits(impl_->map));
+  std::vector<std::size_t> out;
+  impl_->tree.search(std::back_inserter(out), sphere);
+  // the sphere's border is fuzzy even without fuzziness: keep exactly those within
+  out.erase(std::remove_if(out.begin(), out.end(), [&](std::size_t i) { return (to_eigen(impl_->points[i]) - q).norm() > radius; }), out.end());
+  return out;
+}
+
+Vec3 PointSetDistance::point(std::size_t i) const { return to_eigen(impl_->points.at(i)); }
 
 std::size_t PointSetDistance::size() const { return impl_->points.size(); }
 

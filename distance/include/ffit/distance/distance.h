@@ -52,6 +52,11 @@ public:
   Closest closest(const Vec3& query) const override;
   /// Indices of the `k` nearest points to `query`, nearest first (fewer if the set is smaller).
   std::vector<std::size_t> nearest(const Vec3& query, std::size_t k) const;
+  /// Indices of the points within `radius` of `query` (a CGAL Fuzzy_sphere search with no
+  /// fuzziness), in no particular order.
+  std::vector<std::size_t> within(const Vec3& query, double radius) const;
+  /// The point with index `i`.
+  Vec3 point(std::size_t i) const;
   std::size_t size() const;
 
 private:

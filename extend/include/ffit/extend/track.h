@@ -1,0 +1,70 @@
+/// \file
+/// Extendable templates (the paper's Algorithm 2) for tubes: fit a tube instance at a start
+/// point, then predict the next instance's pose (linear extrapolation or a B-spline through the
+/// poses so far), refit it on the data near the prediction, and go on until the fit fails (the
+/// gate), the data ends, the path closes on its start, or a step limit.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "ffit/distance/distance.h"
+#include "ffit/kernel/types.h"
+
+namespace ffit {
+
+/// How the next instance's pose is predicted.
+enum class Estimator {
+  linear, ///< the last instance moved one step along its axis
+  bspline ///< a B-spline through the last centers, continued to second order; its tangent is the axis
+};
+std::string to_string(Estimator e);
+/// \throw InvalidArgument for anything but "linear" or "bspline".
+Estimator estimator_from_string(const std::string& name);
+
+/// One instance of the track.
+struct TrackStep {
+  int index = 0;           ///< position along the track, 0 at its first end
+  Vec3 center = Vec3::Zero();
+  Vec3 axis = Vec3::UnitX(); ///< unit, pointing along the track
+  double radius = 0;
+  double objective = 0;    ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
+  int iterations = 0;      ///< BFGS iterations of this instance's fit
+  std::size_t points = 0;  ///< data points in its local region
+  double time_s = 0;
+};
+
+/// Options of `track_tube`.
+struct TrackOptions {
+  Estimator estimator = Estimator::bspline;
+  std::optional<Vec3> direction; ///< the direction to track in from the start; none: both ways
+  double step = 0;               ///< advance per step; 0: 0.8 times the radius found at the start
+  double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
+  int max_steps = 500;           ///< steps per direction
+  int bspline_window = 8;        ///< centers the B-spline runs through (it needs 4)
+  /// Called after each step with the step and the number of steps so far (for progress output).
+  std::function<void(const TrackStep&, int)> progress;
+};
+
+/// A tracked tube.
+struct Track {
+  std::vector<TrackStep> steps;  ///< in order along the path
+  std::string stopped_because;      ///< "gate", "left_region", "max_steps" or "closed_loop": why the track ended ahead
+  std::string stopped_back;         ///< the same for the way back from the start (empty when tracked one way)
+  bool closed = false;           ///< the path closed on its start
+  double noise = 0;              ///< noise estimated at the start (data units)
+  double step = 0;               ///< the advance per step used
+  double gate = 0;               ///< the gate used
+  double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
+  double time_s = 0;
+};
+
+/// Tracks a tube through `data` from `start` (a point on or inside the tube).
+/// \throw InvalidInput naming `source` when no tube can be fitted at the start (too few points
+///   near it).
+Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
+                 const std::string& source = "input");
+
+} // namespace ffit
