@@ -2,6 +2,7 @@
 // (Boost.Program_options), call the library, write the JSON report (nlohmann-json).
 // Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <algorithm>
 #include <iostream>
@@ -13,6 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "ffit/distance/distance.h"
+#include "ffit/extend/bspline.h"
+#include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
@@ -39,6 +42,9 @@ const char* const usage_text =
     "      fit one template to the region from an automatic start\n"
     "  recognize INPUT [--roi ...] [--types bump,ridge,hole] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
+    "  extend INPUT --template tube --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
+    "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
+    "      track a tube from a start point (the paper's extendable template)\n"
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
@@ -272,6 +278,106 @@ int run_recognize(int argc, char** argv) {
   return exit_ok;
 }
 
+// "X,Y,Z" as a vector.
+ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
+  std::stringstream in(text);
+  std::string item;
+  std::vector<double> v;
+  while (std::getline(in, item, ',')) {
+    std::size_t used = 0;
+    double x = 0;
+    try {
+      x = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != item.size() || !std::isfinite(x)) throw ffit::InvalidArgument(flag + " '" + text + "': expected X,Y,Z (three finite numbers)");
+    v.push_back(x);
+  }
+  if (v.size() != 3) throw ffit::InvalidArgument(flag + " '" + text + "': expected X,Y,Z (three finite numbers)");
+  return {v[0], v[1], v[2]};
+}
+
+// The swept surface: centers and radii interpolated by a B-spline, four circles a step.
+ffit::Mesh swept_surface(const ffit::Track& track) {
+  const std::size_t n = track.steps.size();
+  Eigen::MatrixXd P(4, static_cast<Eigen::Index>(n + (track.closed ? 1 : 0)));
+  for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) << track.steps[i].center, track.steps[i].radius;
+  if (track.closed) P.col(static_cast<Eigen::Index>(n)) = P.col(0);
+  const ffit::BSplineCurve spline(P, 3);
+  const std::size_t samples = 4 * (n - 1) + 1;
+  std::vector<ffit::Vec3> centers;
+  std::vector<double> radii;
+  for (std::size_t k = 0; k < samples - (track.closed ? 1 : 0); ++k) {
+    const Eigen::VectorXd q = spline.point(static_cast<double>(k) / static_cast<double>(samples - 1));
+    centers.push_back(q.head<3>());
+    radii.push_back(q[3]);
+  }
+  return ffit::sweep_circle(centers, radii, track.closed, 32);
+}
+
+int run_extend(int argc, char** argv) {
+  std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path, mesh_path;
+  ffit::TrackOptions options;
+  po::options_description flags("flags");
+  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+      "template", po::value(&template_name)->required(), "tube")(
+      "start", po::value(&start_text)->required(), "X,Y,Z: a point on or inside the tube where tracking begins")(
+      "direction", po::value(&direction_text), "DX,DY,DZ: track this way only (default: both ways from the start)")(
+      "estimator", po::value(&estimator)->default_value(estimator), "next-pose estimator: linear or bspline")(
+      "gate", po::value(&options.gate)->default_value(0.0), "stop when a step's objective exceeds G (0: 2.5 noise levels)")(
+      "step", po::value(&options.step)->default_value(0.0), "advance per step (0: 0.8 radii)")(
+      "max-steps", po::value(&options.max_steps)->default_value(options.max_steps), "steps per direction")(
+      "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
+      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
+      "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv")(
+      "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply");
+  po::positional_options_description positional;
+  positional.add("input", 1);
+  po::variables_map vm;
+  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube --start X,Y,Z [flags]")) return exit_ok;
+  if (template_name == "ridge") throw ffit::InvalidArgument("--template ridge: extendable ridges are not implemented yet (issue 4); use tube");
+  if (template_name != "tube") throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube");
+  const ffit::Vec3 start = parse_vec3(start_text, "--start");
+  if (!direction_text.empty()) {
+    const ffit::Vec3 d = parse_vec3(direction_text, "--direction");
+    if (!(d.norm() > 0)) throw ffit::InvalidArgument("--direction must not be the zero vector");
+    options.direction = d;
+  }
+  options.estimator = ffit::estimator_from_string(estimator);
+  if (!(options.gate >= 0) || !(options.step >= 0)) throw ffit::InvalidArgument("--gate and --step must not be negative");
+  if (options.max_steps < 1 || options.max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
+  options.progress = [](const ffit::TrackStep& s, int count) {
+    std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
+  };
+
+  const ffit::Geometry region = read_region(input, roi_text);
+  const ffit::PointSetDistance data(region.points);
+  const ffit::Track track = ffit::track_tube(data, start, options, input);
+  json steps = json::array();
+  for (const ffit::TrackStep& s : track.steps)
+    steps.push_back({{"index", s.index}, {"center", {s.center.x(), s.center.y(), s.center.z()}},
+                     {"axis", {s.axis.x(), s.axis.y(), s.axis.z()}}, {"radius", s.radius}, {"objective", s.objective},
+                     {"iterations", s.iterations}, {"points", s.points}, {"time_s", s.time_s}});
+  json report = {{"template", "tube"}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
+                 {"stopped_because", track.stopped_because}, {"stopped_back", track.stopped_back}, {"closed", track.closed},
+                 {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
+                 {"time_s", track.time_s}, {"region", describe(input, region)}};
+  if (!csv_path.empty()) {
+    std::ostringstream csv;
+    csv << "index,x,y,z,axis_x,axis_y,axis_z,radius,objective,iterations,points,time_ms\n";
+    csv.precision(10);
+    for (const ffit::TrackStep& s : track.steps)
+      csv << s.index << ',' << s.center.x() << ',' << s.center.y() << ',' << s.center.z() << ',' << s.axis.x() << ',' << s.axis.y()
+          << ',' << s.axis.z() << ',' << s.radius << ',' << s.objective << ',' << s.iterations << ',' << s.points << ','
+          << 1e3 * s.time_s << '\n';
+    ffit::write_text_file(csv_path, csv.str());
+  }
+  if (!mesh_path.empty() && track.steps.size() >= 2) ffit::write_geometry(mesh_path, ffit::to_geometry(swept_surface(track)));
+  write_report(report, json_path);
+  return track.steps.size() >= 2 ? exit_ok : exit_failed;
+}
+
 int run_sample(int argc, char** argv) {
   std::string mesh_path, out_path;
   ffit::ScanOptions options;
@@ -317,6 +423,7 @@ int main(int argc, char** argv) {
     if (command == "sample") return run_sample(argc - 1, argv + 1);
     if (command == "fit") return run_fit(argc - 1, argv + 1);
     if (command == "recognize") return run_recognize(argc - 1, argv + 1);
+    if (command == "extend") return run_extend(argc - 1, argv + 1);
     std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
     return exit_bad_input;
   } catch (const po::error& e) {

@@ -119,6 +119,32 @@ echo keep >"$work/keep.json"
 "$ffit" distance "$work/missing.xyz" "$good" --json "$work/keep.json" 2>/dev/null
 [ "$(cat "$work/keep.json")" = keep ] && pass || fail "a failing run overwrote an existing report"
 
+# extend: a tube tracked through the aorta (vmtk) from a point near its centerline.
+aorta="$data/vmtk/aorta-surface.stl"
+"$ffit" extend "$aorta" --template tube --start 218.5,150.0,25.0 --json "$work/aorta.json" \
+  --steps-csv "$work/aorta.csv" --mesh "$work/aorta.ply" 2>"$work/aorta.err"
+[ $? -eq 0 ] && pass || fail "extend on the aorta did not succeed: $(tail -1 "$work/aorta.err")"
+python3 - "$work/aorta.json" "$work/aorta.csv" <<'PY' && pass || fail "extend's report, steps CSV or radii are wrong"
+import json, sys
+r = json.load(open(sys.argv[1]))
+steps = r["steps"]
+assert r["template"] == "tube" and r["estimator"] == "bspline", r
+assert r["stopped_because"] in ("gate", "left_region", "max_steps", "closed_loop"), r["stopped_because"]
+assert len(steps) >= 8 and r["length"] > 40, (len(steps), r["length"])
+assert all(set(s) >= {"index", "center", "axis", "radius", "objective", "time_s"} for s in steps)
+assert [s["index"] for s in steps] == list(range(len(steps)))
+# the aorta's inscribed radii (vmtk's centerline) lie between 4 and 7.5 here
+assert all(3.5 < s["radius"] < 8.5 for s in steps), [s["radius"] for s in steps]
+lines = open(sys.argv[2]).read().splitlines()
+assert lines[0].startswith("index,x,y,z") and len(lines) == len(steps) + 1
+PY
+grep -q "^step 1/" "$work/aorta.err" && pass || fail "extend shows no step counter on stderr"
+[ -s "$work/aorta.ply" ] && pass || fail "extend --mesh wrote no swept surface"
+expect_error "extend: a start off the data" "not on or inside a tube" extend "$aorta" --template tube --start 0,0,0
+expect_error "extend: a malformed start" "--start '1,2': expected X,Y,Z" extend "$aorta" --template tube --start 1,2
+expect_error "extend: no ridges yet" "extendable ridges are not implemented yet" extend "$aorta" --template ridge --start 218.5,150,25
+expect_error "extend: an unknown estimator" "unknown estimator 'cubic'" extend "$aorta" --template tube --start 218.5,150,25 --estimator cubic
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <numeric>
 
 #include <Eigen/Eigenvalues>
@@ -144,7 +143,7 @@ struct StartFit {
 StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
   StartFit best;
   bool found = false;
-  for (double R = 6 * spacing; R < 1e6 * spacing; R *= 1.6) {
+  for (double R = 6 * spacing; R < 200 * spacing; R *= 1.6) {
     const std::vector<Vec3> pts = gather(data, data.within(start, R));
     if (pts.size() < 30) continue;
     if (pts.size() > 20000) break;
@@ -296,6 +295,13 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
     if (k.size() == 2) nn.push_back((data.point(k[1]) - data.point(i)).norm());
   }
   const double spacing = std::max(median(nn), 1e-12);
+  if (!start.allFinite()) throw InvalidArgument("the start point must be finite");
+  const double off = data.closest(start).distance;
+  if (off > 50 * spacing) {
+    char text[200];
+    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 50 point spacings): not on or inside a tube", off);
+    throw InvalidInput(source, text);
+  }
   const StartFit sf = fit_start(data, start, spacing, source);
   Track track;
   track.noise = sf.noise;
