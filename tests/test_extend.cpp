@@ -119,3 +119,54 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
     CHECK(travelled >= 0.95 * L - t.step);
   }
 }
+
+TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its surface missing in patches", "[extend][tube]") {
+  const std::vector<Vec3> c = helix_centerline(6, 8, 1.5, 900);
+  const double L = polyline_length(c, false);
+  SECTION("radius varying along the tube") {
+    std::vector<double> radii;
+    for (std::size_t i = 0; i < c.size(); ++i) radii.push_back(1.0 + 0.3 * std::sin(2 * M_PI * 2.0 * static_cast<double>(i) / c.size()));
+    ScanOptions o;
+    o.points = 40000, o.noise = 0.01, o.seed = 21, o.with_normals = false;
+    const PointSetDistance data(sample_surface(sweep_circle(c, radii, false, 48), o).points);
+    const Track t = track_tube(data, c[450] + radii[450] * any_perpendicular((c[451] - c[449]).normalized()));
+    double worst_center = 0, worst_radius = 0;
+    for (const TrackStep& s : t.steps) {
+      // the truth at the nearest centerline sample
+      std::size_t nearest = 0;
+      for (std::size_t i = 1; i < c.size(); ++i)
+        if ((c[i] - s.center).norm() < (c[nearest] - s.center).norm()) nearest = i;
+      worst_center = std::max(worst_center, project(c, false, s.center).distance / radii[nearest]);
+      worst_radius = std::max(worst_radius, std::abs(s.radius / radii[nearest] - 1));
+    }
+    const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
+    std::printf("varying radius: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n", t.steps.size(),
+                worst_center, 100 * worst_radius, 100 * covered, t.stopped_because.c_str(), t.stopped_back.c_str());
+    CHECK(worst_center <= 0.05);
+    CHECK(worst_radius <= 0.03);
+    CHECK(covered >= 0.95);
+  }
+  SECTION("noise 3% of the radius, 30% missing in patches") {
+    ScanOptions o;
+    o.points = 40000, o.noise = 0.03, o.seed = 22, o.with_normals = false;
+    // patches about a radius across
+    o.missing = [](const Vec3& p) { return std::sin(2.6 * p.x() + 0.7) * std::sin(2.2 * p.y() + 0.3) * std::sin(1.8 * p.z() + 1.1) > 0.12; };
+    const Geometry g = sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 48), o);
+    const double missing = 1 - static_cast<double>(g.points.size()) / 40000;
+    const PointSetDistance data(g.points);
+    const Track t = track_tube(data, c[450] + any_perpendicular((c[451] - c[449]).normalized()));
+    double worst_center = 0, worst_radius = 0;
+    for (const TrackStep& s : t.steps) {
+      worst_center = std::max(worst_center, project(c, false, s.center).distance);
+      worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+    }
+    const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
+    std::printf("30%% missing (%.0f%% dropped), noise 3%%: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n",
+                100 * missing, t.steps.size(), worst_center, 100 * worst_radius, 100 * covered, t.stopped_because.c_str(), t.stopped_back.c_str());
+    CHECK(missing > 0.25);
+    CHECK(missing < 0.35);
+    CHECK(worst_center <= 0.05);
+    CHECK(worst_radius <= 0.03);
+    CHECK(covered >= 0.95);
+  }
+}

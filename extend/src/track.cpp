@@ -166,7 +166,7 @@ StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spaci
     best.cylinder = fit.cylinder;
     // the center on the axis across the start (it is free to slide along the axis)
     best.cylinder.center += (start - best.cylinder.center).dot(best.cylinder.axis) * best.cylinder.axis;
-    if (R >= 1.5 * fit.cylinder.radius) break;
+    if (R >= 1.5 * fit.cylinder.radius && pts.size() >= 150) break;
   }
   if (!found) throw InvalidInput(source, "no tube fits the data near the start point (fewer than 30 points around it)");
   // noise: the MAD of the wall distances across the start (a short segment, so that the bend
@@ -235,11 +235,21 @@ Direction1 track_one_way(const PointSetDistance& data, const TrackStep& first, c
     // the region: half a step either way of the prediction (a straight instance on a bent
     // tube sits off its centerline by about a third of the sagitta, (length / 2)^2 / 2 rho),
     // within 1.6 radii of its axis
-    const std::vector<Vec3> pts = local_region(data, pred, region_half_length(step), 1.6 * last.radius);
-    // the data ends: few points, or most of them behind the predicted center
-    std::size_t ahead = 0;
-    for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
-    if (pts.size() < std::max<std::size_t>(20, first_points / 4) || ahead < 0.3 * static_cast<double>(pts.size())) {
+    // The data ends where the region holds few points, or most of them behind the predicted
+    // center; a gap in the data (a missing patch) is bridged by a region three or six times as
+    // long (a missing patch two radii long cost a tube 13% of its length before).
+    auto data_ends = [&](const std::vector<Vec3>& pts) {
+      std::size_t ahead = 0;
+      for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
+      return pts.size() < std::max<std::size_t>(20, first_points / 4) || ahead < 0.3 * static_cast<double>(pts.size());
+    };
+    std::vector<Vec3> pts;
+    bool ends = true;
+    for (double widen : {1.0, 3.0, 6.0}) {
+      pts = local_region(data, pred, widen * region_half_length(step), 1.6 * last.radius);
+      if (!(ends = data_ends(pts))) break;
+    }
+    if (ends) {
       out.stopped_because = "left_region";
       return out;
     }
