@@ -232,12 +232,12 @@ Direction1 track_one_way(const PointSetDistance& data, const TrackStep& first, c
     const auto t0 = Clock::now();
     Cylinder pred = predict(so_far, step, o.estimator, o.bspline_window);
     const TrackStep& last = so_far.back();
-    // the region: half a step either way of the prediction (a straight instance on a bent
+    // The region: half a step either way of the prediction (a straight instance on a bent
     // tube sits off its centerline by about a third of the sagitta, (length / 2)^2 / 2 rho),
-    // within 1.6 radii of its axis
-    // The data ends where the region holds few points, or most of them behind the predicted
-    // center; a gap in the data (a missing patch) is bridged by a region three or six times as
-    // long (a missing patch two radii long cost a tube 13% of its length before).
+    // within 1.6 radii of its axis. The data ends where it holds few points, or most of them
+    // behind the predicted center; before stopping, regions three and six times as long are
+    // tried, to bridge a gap in the data. (Not enough for a stretch of two radii with 80% of the
+    // points missing: that still ends a track; see the README's notes.)
     auto data_ends = [&](const std::vector<Vec3>& pts) {
       std::size_t ahead = 0;
       for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
