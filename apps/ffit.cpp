@@ -19,6 +19,7 @@
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
+#include "ffit/kernel/numeric.h"
 #include "ffit/kernel/roi.h"
 #include "ffit/templates/shapes.h"
 
@@ -74,9 +75,6 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
   return true;
 }
 
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 json describe(const std::string& path, const ffit::Geometry& g) {
   return {{"file", path}, {"points", g.points.size()}, {"faces", g.faces.size()},
@@ -115,7 +113,7 @@ int run_distance(int argc, char** argv) {
       {"a", describe(a_path, A)},
       {"b", describe(b_path, B)},
       {"hausdorff_spacing", spacing},
-      {"time_s", seconds_since(start)}};
+      {"time_s", ffit::seconds_since(start)}};
   write_report(report, json_path);
   return exit_ok;
 }

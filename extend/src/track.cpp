@@ -14,20 +14,13 @@
 #include "ffit/extend/bspline.h"
 #include "ffit/fitting/bfgs.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
 
 namespace ffit {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 struct Cylinder {
   Vec3 center = Vec3::Zero();

@@ -10,27 +10,12 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/numeric.h"
 
 namespace ffit {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[static_cast<std::size_t>(k)];
-}
 
 // Least-squares plane through the selected points: centroid and the normal (smallest eigenvector),
 // with the in-plane major axis. Returns the eigenvalues in ascending order through `eig`.

@@ -1,0 +1,24 @@
+#include "ffit/kernel/numeric.h"
+
+#include <algorithm>
+#include <cstddef>
+
+namespace ffit {
+
+// Defined out of line: as inline functions in the header, GCC 12 warned falsely
+// (-Wfree-nonheap-object) about the copied vector in prepare_region.
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[static_cast<std::size_t>(k)];
+}
+
+} // namespace ffit
