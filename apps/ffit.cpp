@@ -14,7 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "ffit/distance/distance.h"
-#include "ffit/extend/bspline.h"
+#include "ffit/extend/plot.h"
+#include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
@@ -43,9 +44,10 @@ const char* const usage_text =
     "      fit one template to the region from an automatic start\n"
     "  recognize INPUT [--roi ...] [--types bump,ridge,hole] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
-    "  extend INPUT --template tube --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
+    "  extend INPUT --template tube|ridge --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
-    "      track a tube from a start point (the paper's extendable template)\n"
+    "      [--plot FILE.svg]\n"
+    "      track a tube or a ridge from a start point (the paper's extendable template)\n"
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
@@ -296,46 +298,31 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
   return {v[0], v[1], v[2]};
 }
 
-// The swept surface: centers and radii interpolated by a B-spline, four circles a step.
-ffit::Mesh swept_surface(const ffit::Track& track) {
-  const std::size_t n = track.steps.size();
-  Eigen::MatrixXd P(4, static_cast<Eigen::Index>(n + (track.closed ? 1 : 0)));
-  for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) << track.steps[i].center, track.steps[i].radius;
-  if (track.closed) P.col(static_cast<Eigen::Index>(n)) = P.col(0);
-  const ffit::BSplineCurve spline(P, 3);
-  const std::size_t samples = 4 * (n - 1) + 1;
-  std::vector<ffit::Vec3> centers;
-  std::vector<double> radii;
-  for (std::size_t k = 0; k < samples - (track.closed ? 1 : 0); ++k) {
-    const Eigen::VectorXd q = spline.point(static_cast<double>(k) / static_cast<double>(samples - 1));
-    centers.push_back(q.head<3>());
-    radii.push_back(q[3]);
-  }
-  return ffit::sweep_circle(centers, radii, track.closed, 32);
-}
-
 int run_extend(int argc, char** argv) {
-  std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path, mesh_path;
+  std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path, mesh_path,
+      plot_path;
   ffit::TrackOptions options;
   po::options_description flags("flags");
   flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
-      "template", po::value(&template_name)->required(), "tube")(
-      "start", po::value(&start_text)->required(), "X,Y,Z: a point on or inside the tube where tracking begins")(
+      "template", po::value(&template_name)->required(), "tube or ridge")(
+      "start", po::value(&start_text)->required(), "X,Y,Z: a point on or inside the tube (on or near the ridge's crest) where tracking begins")(
       "direction", po::value(&direction_text), "DX,DY,DZ: track this way only (default: both ways from the start)")(
       "estimator", po::value(&estimator)->default_value(estimator), "next-pose estimator: linear or bspline")(
       "gate", po::value(&options.gate)->default_value(0.0), "stop when a step's objective exceeds G (0: 2.5 noise levels)")(
-      "step", po::value(&options.step)->default_value(0.0), "advance per step (0: 0.8 radii)")(
+      "step", po::value(&options.step)->default_value(0.0), "advance per step (0: 0.8 radii or half-widths)")(
       "max-steps", po::value(&options.max_steps)->default_value(options.max_steps), "steps per direction")(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv")(
-      "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply");
+      "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply")(
+      "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube --start X,Y,Z [flags]")) return exit_ok;
-  if (template_name == "ridge") throw ffit::InvalidArgument("--template ridge: extendable ridges are not implemented yet (issue 4); use tube");
-  if (template_name != "tube") throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube");
+  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]")) return exit_ok;
+  if (template_name != "tube" && template_name != "ridge")
+    throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
+  const bool ridge = template_name == "ridge";
   const ffit::Vec3 start = parse_vec3(start_text, "--start");
   if (!direction_text.empty()) {
     const ffit::Vec3 d = parse_vec3(direction_text, "--direction");
@@ -351,27 +338,54 @@ int run_extend(int argc, char** argv) {
 
   const ffit::Geometry region = read_region(input, roi_text);
   const ffit::PointSetDistance data(region.points);
-  const ffit::Track track = ffit::track_tube(data, start, options, input);
+  const ffit::Track track = ridge ? ffit::track_ridge(data, start, options, input) : ffit::track_tube(data, start, options, input);
+  const auto vec = [](const ffit::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   json steps = json::array();
-  for (const ffit::TrackStep& s : track.steps)
-    steps.push_back({{"index", s.index}, {"center", {s.center.x(), s.center.y(), s.center.z()}},
-                     {"axis", {s.axis.x(), s.axis.y(), s.axis.z()}}, {"radius", s.radius}, {"objective", s.objective},
-                     {"iterations", s.iterations}, {"points", s.points}, {"time_s", s.time_s}});
-  json report = {{"template", "tube"}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
+  for (const ffit::TrackStep& s : track.steps) {
+    json step = {{"index", s.index}, {"center", vec(s.center)}, {"axis", vec(s.axis)}};
+    if (ridge) {
+      step["normal"] = vec(s.normal);
+      step["height"] = s.height;
+      step["half_width"] = s.half_width;
+    } else {
+      step["radius"] = s.radius;
+    }
+    step["objective"] = s.objective;
+    step["iterations"] = s.iterations;
+    step["prediction_error"] = s.prediction_error;
+    step["points"] = s.points;
+    step["time_s"] = s.time_s;
+    steps.push_back(step);
+  }
+  json report = {{"template", template_name}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
                  {"stopped_because", track.stopped_because}, {"stopped_back", track.stopped_back}, {"closed", track.closed},
                  {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
                  {"time_s", track.time_s}, {"region", describe(input, region)}};
+  // the outputs are made before any is written, so that a failure leaves none behind
+  std::string csv_text, plot_text;
   if (!csv_path.empty()) {
     std::ostringstream csv;
-    csv << "index,x,y,z,axis_x,axis_y,axis_z,radius,objective,iterations,points,time_ms\n";
+    csv << (ridge ? "index,x,y,z,axis_x,axis_y,axis_z,normal_x,normal_y,normal_z,height,half_width"
+                  : "index,x,y,z,axis_x,axis_y,axis_z,radius")
+        << ",objective,iterations,prediction_error,points,time_ms\n";
     csv.precision(10);
-    for (const ffit::TrackStep& s : track.steps)
+    for (const ffit::TrackStep& s : track.steps) {
       csv << s.index << ',' << s.center.x() << ',' << s.center.y() << ',' << s.center.z() << ',' << s.axis.x() << ',' << s.axis.y()
-          << ',' << s.axis.z() << ',' << s.radius << ',' << s.objective << ',' << s.iterations << ',' << s.points << ','
-          << 1e3 * s.time_s << '\n';
-    ffit::write_text_file(csv_path, csv.str());
+          << ',' << s.axis.z() << ',';
+      if (ridge)
+        csv << s.normal.x() << ',' << s.normal.y() << ',' << s.normal.z() << ',' << s.height << ',' << s.half_width;
+      else
+        csv << s.radius;
+      csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ',' << 1e3 * s.time_s << '\n';
+    }
+    csv_text = csv.str();
   }
-  if (!mesh_path.empty() && track.steps.size() >= 2) ffit::write_geometry(mesh_path, ffit::to_geometry(swept_surface(track)));
+  if (!plot_path.empty()) plot_text = ffit::steps_svg(track, input);
+  ffit::Geometry swept;
+  if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) swept = ffit::to_geometry(ffit::swept_surface(track));
+  if (!csv_path.empty()) ffit::write_text_file(csv_path, csv_text);
+  if (!plot_path.empty()) ffit::write_text_file(plot_path, plot_text);
+  if (!swept.points.empty()) ffit::write_geometry(mesh_path, swept);
   write_report(report, json_path);
   return track.steps.size() >= 2 ? exit_ok : exit_failed;
 }

@@ -142,7 +142,49 @@ grep -q "^step 1/" "$work/aorta.err" && pass || fail "extend shows no step count
 [ -s "$work/aorta.ply" ] && pass || fail "extend --mesh wrote no swept surface"
 expect_error "extend: a start off the data" "not on or inside a tube" extend "$aorta" --template tube --start 0,0,0
 expect_error "extend: a malformed start" "--start '1,2': expected X,Y,Z" extend "$aorta" --template tube --start 1,2
-expect_error "extend: no ridges yet" "extendable ridges are not implemented yet" extend "$aorta" --template ridge --start 218.5,150,25
+expect_error "extend: no ridge at the start" "no ridge fits the data near the start point" extend "$aorta" --template ridge --start 218.5,150,25
+# a plot of the steps: an SVG document with a polyline per panel
+"$ffit" extend "$aorta" --template tube --start 218.5,150.0,25.0 --plot "$work/aorta.svg" --json "$work/plot.json" 2>/dev/null
+python3 - "$work/aorta.svg" <<'PY' && pass || fail "extend --plot wrote no SVG with two curves"
+import sys, xml.etree.ElementTree as ET
+root = ET.parse(sys.argv[1]).getroot()
+assert root.tag.endswith("svg") and len(root.findall("{http://www.w3.org/2000/svg}polyline")) == 2
+PY
+
+# extend --template ridge on a scan of a ridge along an arc of radius 10 (h 0.5, w 1), made here
+python3 - "$work/arc-ridge.off" <<'PY'
+import math, sys
+nx, ny = 181, 101
+with open(sys.argv[1], "w") as f:
+    f.write("OFF\n%d %d 0\n" % (nx * ny, 2 * (nx - 1) * (ny - 1)))
+    for j in range(ny):
+        for i in range(nx):
+            x, y = -9 + 18 * i / (nx - 1), 2 + 10 * j / (ny - 1)
+            t = abs(math.hypot(x, y) - 10)
+            f.write("%.6f %.6f %.6f\n" % (x, y, 0.5 * (1 - t * t) ** 3 if t < 1 else 0))
+    for j in range(ny - 1):
+        for i in range(nx - 1):
+            a, b, c, d = j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i
+            f.write("3 %d %d %d\n3 %d %d %d\n" % (a, b, c, a, c, d))
+PY
+"$ffit" sample "$work/arc-ridge.off" --out "$work/arc-ridge.xyz" --points 30000 --noise 0.01 --seed 5 2>/dev/null
+"$ffit" extend "$work/arc-ridge.xyz" --template ridge --start 0.3,10,0.5 --json "$work/ridge.json" --steps-csv "$work/ridge.csv" \
+  --mesh "$work/ridge.ply" 2>"$work/ridge.err"
+[ $? -eq 0 ] && pass || fail "extend --template ridge did not succeed: $(tail -1 "$work/ridge.err")"
+python3 - "$work/ridge.json" "$work/ridge.csv" <<'PY' && pass || fail "the ridge track's report is wrong"
+import json, math, sys
+r = json.load(open(sys.argv[1]))
+steps = r["steps"]
+assert r["template"] == "ridge" and r["stopped_because"] == "left_region" and r["stopped_back"] == "left_region", r
+assert len(steps) >= 20, len(steps)
+for s in steps:
+    assert set(s) >= {"index", "center", "axis", "normal", "height", "half_width", "objective", "time_s"}, s
+    assert abs(s["height"] / 0.5 - 1) < 0.05 and abs(s["half_width"] - 1) < 0.05, s
+    assert abs(math.hypot(s["center"][0], s["center"][1]) - 10) < 0.05, s["center"]
+lines = open(sys.argv[2]).read().splitlines()
+assert lines[0].startswith("index,x,y,z,axis_x,axis_y,axis_z,normal_x") and len(lines) == len(steps) + 1
+PY
+[ -s "$work/ridge.ply" ] && pass || fail "extend --template ridge --mesh wrote no swept strip"
 expect_error "extend: an unknown estimator" "unknown estimator 'cubic'" extend "$aorta" --template tube --start 218.5,150,25 --estimator cubic
 
 "$ffit" frobnicate >/dev/null 2>&1

@@ -4,7 +4,10 @@
 #include <cmath>
 #include <cstdio>
 
+#include "ffit/distance/distance.h"
+#include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
+#include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/shapes.h"
 
 using namespace ffit;
@@ -44,7 +47,100 @@ PointSetDistance scan_of(const std::vector<Vec3>& centerline, bool closed, doubl
   return PointSetDistance(g.points);
 }
 
+// The unit normal of face f of a mesh (by its first three vertices).
+Vec3 face_normal(const Mesh& m, Mesh::Face_index f) {
+  std::vector<Vec3> v;
+  for (Mesh::Vertex_index x : m.vertices_around_face(m.halfedge(f))) v.push_back(to_eigen(m.point(x)));
+  return (v[1] - v[0]).cross(v[2] - v[0]).normalized();
+}
+Vec3 face_centroid(const Mesh& m, Mesh::Face_index f) {
+  Vec3 c = Vec3::Zero();
+  int k = 0;
+  for (Mesh::Vertex_index x : m.vertices_around_face(m.halfedge(f))) c += to_eigen(m.point(x)), ++k;
+  return c / k;
+}
+
+// The swept surface of a tube track against the true tube: MDHD both ways (the truth cut to the
+// stretch the track covers), faces pointing away from the true centerline (a closed figure eight:
+// away from its crossing).
+struct SweptVsTruth {
+  double to_truth = 0, from_truth = 0;
+  std::size_t inward_faces = 0;
+};
+SweptVsTruth compare_tube(const Mesh& swept, const std::vector<Vec3>& c, bool closed, double r, const Track& t) {
+  SweptVsTruth out;
+  const Mesh truth = sweep_circle(c, std::vector<double>(c.size(), r), closed, 64);
+  out.to_truth = mdhd(swept, MeshDistance(truth));
+  // the true tube between the arcs of the track's end centers
+  std::vector<Vec3> covered;
+  if (closed) {
+    covered = c;
+  } else {
+    const double a0 = project(c, false, t.steps.front().center).arc, a1 = project(c, false, t.steps.back().center).arc;
+    double arc = 0;
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      if (i > 0) arc += (c[i] - c[i - 1]).norm();
+      if (arc >= a0 && arc <= a1) covered.push_back(c[i]);
+    }
+  }
+  out.from_truth = mdhd(sweep_circle(covered, std::vector<double>(covered.size(), r), closed, 64), MeshDistance(swept));
+  for (Mesh::Face_index f : swept.faces()) {
+    const Vec3 p = face_centroid(swept, f);
+    if (closed && p.norm() < 3 * r) continue; // at the figure eight's crossing the nearest centerline may be the other branch's
+    std::size_t nearest = 0;
+    for (std::size_t i = 1; i < c.size(); ++i)
+      if ((c[i] - p).squaredNorm() < (c[nearest] - p).squaredNorm()) nearest = i;
+    out.inward_faces += face_normal(swept, f).dot(p - c[nearest]) <= 0;
+  }
+  return out;
+}
+
 } // namespace
+
+TEST_CASE("swept surfaces: one oriented mesh through the instances, near the true tube", "[extend][tube][sweep]") {
+  const double r = 1.0;
+  SECTION("helix: open, no self-intersections") {
+    const std::vector<Vec3> c = helix_centerline(5, 6, 2, 800);
+    const PointSetDistance data = scan_of(c, false, r, 30000, 0.01 * r, 11);
+    const Track t = track_tube(data, c[400] + r * any_perpendicular((c[401] - c[399]).normalized()));
+    const Mesh swept = swept_surface(t);
+    const SurfaceCheck check = check_surface(swept);
+    const SweptVsTruth cmp = compare_tube(swept, c, false, r, t);
+    std::printf("swept helix: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections, %zu boundary loops, %zu inward faces\n",
+                swept.number_of_faces(), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, check.boundary_loops, cmp.inward_faces);
+    CHECK(check.ok());
+    CHECK(check.boundary_loops == 2);
+    CHECK(cmp.inward_faces == 0);
+    CHECK(cmp.to_truth < 0.03 * r);
+    CHECK(cmp.from_truth < 0.03 * r);
+  }
+  SECTION("figure eight: a closed ring, outward, intersecting itself only where the data does") {
+    const std::vector<Vec3> c = figure_eight_centerline(10, 0.5, 1200);
+    const PointSetDistance data = scan_of(c, true, r, 40000, 0.01 * r, 12);
+    const Track t = track_tube(data, c[300] + Vec3(r, 0, 0));
+    REQUIRE(t.closed);
+    const Mesh swept = swept_surface(t);
+    const SurfaceCheck check = check_surface(swept);
+    const SweptVsTruth cmp = compare_tube(swept, c, true, r, t);
+    // the data's two branches overlap within a few radii of the crossing, at the origin
+    std::size_t far_from_crossing = 0;
+    for (const auto& pair : check.intersecting_faces)
+      for (std::size_t f : pair) far_from_crossing += face_centroid(swept, Mesh::Face_index(static_cast<Mesh::size_type>(f))).norm() > 3 * r;
+    std::printf("swept figure eight: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections (%zu faces of them beyond 3 r of the crossing), "
+                "closed %d, outward %d, %zu inward faces\n",
+                swept.number_of_faces(), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, far_from_crossing, check.closed(),
+                check.outward_oriented, cmp.inward_faces);
+    CHECK(check.valid);
+    CHECK(check.degenerate_faces == 0);
+    CHECK(check.closed());
+    CHECK(check.outward_oriented);
+    CHECK(check.self_intersections > 0); // the data meets itself at the crossing: so does the surface
+    CHECK(far_from_crossing == 0);
+    CHECK(cmp.inward_faces == 0);
+    CHECK(cmp.to_truth < 0.03 * r);
+    CHECK(cmp.from_truth < 0.03 * r);
+  }
+}
 
 TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
   const double r = 1.0;
@@ -168,5 +264,92 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
     CHECK(worst_center <= 0.05);
     CHECK(worst_radius <= 0.03);
     CHECK(covered >= 0.95);
+  }
+}
+
+namespace {
+
+// A ridge along the arc of radius 10 about the origin, h phi(|rho - 10| / w) over the rectangle
+// [-9, 9] x [2, 12]: the crest runs from (-9, 4.36) over (0, 10) to (9, 4.36).
+constexpr double arc_radius = 10, ridge_h = 0.5, ridge_w = 1.0;
+double arc_ridge(double x, double y) {
+  const double t = std::abs(std::hypot(x, y) - arc_radius) / ridge_w;
+  return t < 1 ? ridge_h * std::pow(1 - t * t, 3) : 0.0;
+}
+const double arc_begin = std::acos(0.9), arc_end = M_PI - std::acos(0.9); // where the crest meets x = +-9
+
+} // namespace
+
+TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[extend][ridge]") {
+  const Mesh surface = height_field(arc_ridge, -9, 9, 2, 12, 361, 201);
+  ScanOptions so;
+  so.points = 30000, so.noise = 0.01 * ridge_w, so.seed = 31, so.with_normals = false;
+  const PointSetDistance data(sample_surface(surface, so).points);
+  const double L = arc_radius * (arc_end - arc_begin);
+  for (Estimator e : {Estimator::linear, Estimator::bspline}) {
+    TrackOptions o;
+    o.estimator = e;
+    const Track t = track_ridge(data, Vec3(0.3, arc_radius, ridge_h), o);
+    REQUIRE(t.type == TemplateType::ridge);
+    REQUIRE(t.steps.size() >= 10);
+    double worst_center = 0, worst_h = 0, worst_w = 0, worst_normal = 0, iterations = 0, predicted = 0, previous = -1;
+    bool monotone = true;
+    for (const TrackStep& s : t.steps) {
+      // the center on the crest's base: radius 10 in the plane z = 0; the angle decreases along +x
+      worst_center = std::max(worst_center, std::hypot(std::hypot(s.center.x(), s.center.y()) - arc_radius, s.center.z()));
+      worst_h = std::max(worst_h, std::abs(s.height / ridge_h - 1));
+      worst_w = std::max(worst_w, std::abs(s.half_width / ridge_w - 1));
+      worst_normal = std::max(worst_normal, std::acos(std::min(1.0, std::abs(s.normal.z()))));
+      const double arc = arc_radius * (arc_end - std::atan2(s.center.y(), s.center.x()));
+      monotone = monotone && (previous < 0 || arc > previous);
+      previous = arc;
+      iterations += s.iterations;
+      predicted += s.prediction_error;
+    }
+    const auto arc_of = [](const Vec3& p) { return arc_radius * (arc_end - std::atan2(p.y(), p.x())); };
+    // the steps may run either way along the arc; each instance spans a step (TEMPLATES.md), so
+    // the track covers the arc between its end centers and half a step beyond each
+    const double a0 = arc_of(t.steps.front().center), a1 = arc_of(t.steps.back().center);
+    const double covered = (std::abs(a1 - a0) + t.step) / L;
+    if (!monotone) { // tracked the other way: decreasing throughout?
+      monotone = true;
+      for (std::size_t i = 1; i < t.steps.size(); ++i) monotone = monotone && arc_of(t.steps[i].center) < arc_of(t.steps[i - 1].center);
+    }
+    const double n = static_cast<double>(t.steps.size());
+    std::printf("curved ridge, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f w, center within %.3f w, height within %.2f%%, "
+                "half-width within %.2f%%, normal within %.2f deg, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
+                to_string(e).c_str(), t.steps.size(), iterations / n, predicted / n / ridge_w, worst_center / ridge_w, 100 * worst_h,
+                100 * worst_w, worst_normal * 180 / M_PI, 100 * covered, 1e3 * t.time_s, t.stopped_because.c_str(), t.stopped_back.c_str());
+    CHECK(worst_center <= 0.05 * ridge_w);
+    CHECK(worst_h <= 0.03);
+    CHECK(worst_w <= 0.03);
+    CHECK(monotone);
+    CHECK(covered >= 0.95);
+    CHECK(t.stopped_because == "left_region");
+    CHECK(t.stopped_back == "left_region");
+    if (e == Estimator::bspline) {
+      // the swept strip against the truth: the surface itself, and the true strip over the arc covered
+      const Mesh strip = swept_surface(t);
+      const SurfaceCheck check = check_surface(strip);
+      std::size_t downward = 0;
+      for (Mesh::Face_index f : strip.faces()) downward += face_normal(strip, f).z() <= 0;
+      Track truth = t;
+      for (TrackStep& s : truth.steps) {
+        const double a = std::atan2(s.center.y(), s.center.x());
+        s.center = arc_radius * Vec3(std::cos(a), std::sin(a), 0);
+        s.normal = Vec3::UnitZ(), s.height = ridge_h, s.half_width = ridge_w;
+      }
+      // (the strip reaches 1.5 w across: past the scan's border at its ends, so the truth is the
+      // same ridge over a larger rectangle)
+      const Mesh wider = height_field(arc_ridge, -12, 12, 0, 13, 481, 261);
+      const double to_truth = mdhd(strip, MeshDistance(wider)), from_truth = mdhd(swept_surface(truth), MeshDistance(strip));
+      std::printf("swept ridge: %zu faces, MDHD to the true surface %.4f w, from the true strip %.4f w, %zu self-intersections, %zu faces facing down\n",
+                  strip.number_of_faces(), to_truth / ridge_w, from_truth / ridge_w, check.self_intersections, downward);
+      CHECK(check.ok());
+      CHECK(check.boundary_loops == 1);
+      CHECK(downward == 0);
+      CHECK(to_truth < 0.03 * ridge_w);
+      CHECK(from_truth < 0.03 * ridge_w);
+    }
   }
 }

@@ -1,5 +1,5 @@
-// Algorithm 2 for tubes: a chain of cylinder instances, each fitted by BFGS on the data near
-// its predicted pose.
+// Algorithm 2 for tubes and ridges: a chain of instances, each fitted by BFGS on the data near
+// its predicted pose. One driver (`track`) runs both; an `InstanceModel` holds what differs.
 #include "ffit/extend/track.h"
 
 #include <algorithm>
@@ -13,6 +13,7 @@
 
 #include "ffit/extend/bspline.h"
 #include "ffit/fitting/bfgs.h"
+#include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
@@ -130,7 +131,6 @@ std::vector<Vec3> local_region(const PointSetDistance& data, const Cylinder& c, 
 // done when the ball is about twice the radius it finds.
 struct StartFit {
   Cylinder cylinder;
-  double noise = 0;
 };
 
 StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
@@ -162,23 +162,171 @@ StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spaci
     if (R >= 1.5 * fit.cylinder.radius && pts.size() >= 150) break;
   }
   if (!found) throw InvalidInput(source, "no tube fits the data near the start point (fewer than 30 points around it)");
-  // noise: the MAD of the wall distances across the start (a short segment, so that the bend
-  // of the tube does not count as noise), refitting with the scale it gives, twice
-  const std::vector<Vec3> pts = local_region(data, best.cylinder, 0.4 * best.cylinder.radius, 1.8 * best.cylinder.radius);
-  best.noise = 0.1 * spacing;
-  double c = 0.1 * best.cylinder.radius;
-  for (int pass = 0; pass < 2 && pts.size() >= 20; ++pass) {
-    best.cylinder = fit_cylinder(pts, best.cylinder, c).cylinder;
-    std::vector<double> d = wall_distances(pts, best.cylinder);
-    const double m = median(d);
-    for (double& x : d) x = std::abs(x - m);
-    best.noise = std::max(1.4826 * median(d), 0.1 * spacing);
-    c = std::max(3 * best.noise, 0.02 * best.cylinder.radius);
-  }
   return best;
 }
 
-double region_half_length(double step) { return 0.5 * step; }
+// ---- ridges ------------------------------------------------------------------------------------
+
+// Points near a ridge instance: within `half_length` of its center along its axis, `reach` across
+// it, and a band about the ridge's height along its normal.
+std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s, double half_length) {
+  const Pose pose = Pose::from_axes(s.center, s.normal, s.axis);
+  const double reach = 2.0 * s.half_width;
+  const double lo = std::min(0.0, s.height) - 0.75 * s.half_width, hi = std::max(0.0, s.height) + 0.75 * s.half_width;
+  std::vector<Vec3> out;
+  for (std::size_t i : data.within(s.center, std::sqrt(half_length * half_length + reach * reach + std::max(lo * lo, hi * hi)))) {
+    const Vec3 l = pose.to_local(data.point(i));
+    if (std::abs(l.x()) <= half_length && std::abs(l.y()) <= reach && l.z() >= lo && l.z() <= hi) out.push_back(data.point(i));
+  }
+  return out;
+}
+
+// The ridge template of an instance, in the data's frame (its patch does not enter the distances).
+RidgeTemplate ridge_of(const TrackStep& s) {
+  RidgeParams p;
+  p.pose = Pose::from_axes(s.center, s.normal, s.axis);
+  p.height = s.height;
+  p.half_width = s.half_width;
+  return RidgeTemplate(p, Patch{});
+}
+
+std::vector<double> ridge_distances(const std::vector<Vec3>& pts, const TrackStep& s) {
+  Eigen::VectorXd d;
+  ridge_of(s).surface_distances(pts, d, nullptr);
+  return {d.data(), d.data() + d.size()};
+}
+
+// Refits a ridge instance to points with Welsch's loss of scale `c` over 7 parameters, in the
+// frame of `start`: the origin's offsets across the ridge and along its normal (it does not slide
+// along the crest), a small rotation, the height and the log of the half-width.
+TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, double c) {
+  const Pose frame = Pose::from_axes(start.center, start.normal, start.axis);
+  std::vector<Vec3> pts;
+  pts.reserve(world.size());
+  for (const Vec3& p : world) pts.push_back(frame.to_local(p));
+  RidgeTemplate local(RidgeParams{Pose{}, start.height, start.half_width}, Patch{});
+  const auto q_of = [&](const Eigen::VectorXd& x) {
+    Eigen::VectorXd q(8);
+    q << 0, x[0], x[1], x[2], x[3], x[4], start.height + x[5], start.half_width * std::exp(x[6]);
+    return q;
+  };
+  const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
+  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    const Eigen::VectorXd q = q_of(x);
+    local.set_parameters(q);
+    Eigen::VectorXd d;
+    Eigen::MatrixXd J;
+    local.surface_distances(pts, d, &J);
+    const Eigen::ArrayXd e = (-(d.array() / c).square()).exp();
+    // d loss / d q for loss = 1 - exp(-d^2 / c^2)
+    const Eigen::VectorXd gq = J.transpose() * (2 / (c * c) * d.array() * e).matrix();
+    g.resize(7);
+    g << gq[1], gq[2], gq[3], gq[4], gq[5], gq[6], gq[7] * q[7];
+    g /= n;
+    return (1 - e).sum() / n;
+  };
+  BfgsOptions bo;
+  bo.max_iterations = 100;
+  bo.gradient_tolerance = 1e-9;
+  bo.f_tolerance = 1e-12;
+  const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(7), bo);
+  local.set_parameters(q_of(r.x));
+  TrackStep out = start;
+  const Pose& lp = local.params.pose;
+  out.center = frame.to_world(lp.center);
+  const Mat3 R = frame.matrix() * lp.matrix();
+  out.axis = R.col(0);
+  out.normal = R.col(2);
+  out.height = local.params.height;
+  out.half_width = local.params.half_width;
+  out.iterations = r.iterations;
+  return out;
+}
+
+// The first ridge instance: `fit_template` on balls of growing size around the start, until the
+// ball holds the ridge's whole foot with flat ground either side (radius at least 2.5 half-widths).
+TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
+  std::optional<TrackStep> found;
+  for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
+    const std::vector<std::size_t> idx = data.within(start, R);
+    if (idx.size() < 60) continue;
+    if (idx.size() > 40000) break;
+    Geometry g;
+    g.points.reserve(idx.size());
+    for (std::size_t i : idx) g.points.push_back(to_point(data.point(i)));
+    const Region region = prepare_region(g, source);
+    // a ridge only where it explains the ball clearly better than a plane (Algorithm 1's test)
+    RecognizeOptions ro;
+    ro.types = {TemplateType::ridge};
+    const Recognition rec = recognize(region, ro);
+    if (rec.type != "ridge") continue;
+    const auto* ridge = dynamic_cast<const RidgeTemplate*>(rec.candidates.front().fitted.get());
+    if (ridge == nullptr) continue;
+    const RidgeParams& p = ridge->params;
+    TrackStep s;
+    s.axis = p.pose.axis();
+    s.normal = p.pose.normal();
+    s.center = p.pose.center + (start - p.pose.center).dot(s.axis) * s.axis; // across the start
+    s.height = p.height;
+    s.half_width = p.half_width;
+    const double noise = region.noise * region.scale;
+    // a ridge of the surface inside the ball, the start over its foot and near its surface
+    const Vec3 l = p.pose.to_local(start);
+    if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * noise) || !(p.half_width < R) || !(std::abs(p.height) < R) ||
+        !(std::abs(l.y()) < p.half_width) || !(std::abs(ridge_distances({start}, s)[0]) < 0.25 * p.half_width))
+      continue;
+    found = s;
+    if (R >= 2.5 * p.half_width) break;
+  }
+  if (!found) throw InvalidInput(source, "no ridge fits the data near the start point");
+  return *found;
+}
+
+// ---- the driver -----------------------------------------------------------------------------------
+
+// What Algorithm 2 needs from a template kind.
+struct InstanceModel {
+  const PointSetDistance& data;
+  TemplateType type;
+  double half_length_per_step; // the local region reaches this many steps either way of the center
+
+  std::vector<Vec3> region(const TrackStep& s, double half_length) const {
+    if (type == TemplateType::ridge) return ridge_region(data, s, half_length);
+    return local_region(data, {s.center, s.axis, s.radius}, half_length, 1.6 * s.radius);
+  }
+  std::vector<double> distances(const std::vector<Vec3>& pts, const TrackStep& s) const {
+    if (type == TemplateType::ridge) return ridge_distances(pts, s);
+    return wall_distances(pts, {s.center, s.axis, s.radius});
+  }
+  // Refits `start` on `pts` with the robust scale c: pose, widths and iterations.
+  TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c) const {
+    if (type == TemplateType::ridge) return fit_ridge(pts, start, c);
+    const CylinderFit f = fit_cylinder(pts, {start.center, start.axis, start.radius}, c);
+    TrackStep s = start;
+    s.center = f.cylinder.center;
+    s.axis = f.cylinder.axis;
+    s.radius = f.cylinder.radius;
+    s.iterations = f.iterations;
+    return s;
+  }
+  // The points of the instance's core ahead of its center: for a ridge those over its foot
+  // (|y| < w), which must stay covered as the ridge leaves the data across a border at a slant
+  // (a ridge's region keeps most of its points while half its foot is gone); for a tube all.
+  std::size_t core_ahead(const std::vector<Vec3>& pts, const TrackStep& s) const {
+    std::size_t count = 0;
+    const Vec3 across = s.normal.cross(s.axis);
+    for (const Vec3& p : pts)
+      count += (p - s.center).dot(s.axis) > 0 && (type != TemplateType::ridge || std::abs((p - s.center).dot(across)) < s.half_width);
+    return count;
+  }
+  // The mean |distance| of the points, each capped at 3 noise levels.
+  double objective(const std::vector<Vec3>& pts, const TrackStep& s, double noise) const {
+    if (pts.empty()) return 0;
+    double sum = 0;
+    for (double d : distances(pts, s)) sum += std::min(std::abs(d), 3 * noise);
+    return sum / static_cast<double>(pts.size());
+  }
+};
 
 struct Direction1 {
   std::vector<TrackStep> steps; // after the start, in tracking order
@@ -186,79 +334,79 @@ struct Direction1 {
   bool closed = false;
 };
 
-// Predicts the next instance from the track so far (centers in order, the last one current).
-Cylinder predict(const std::vector<TrackStep>& so_far, double step, Estimator estimator, int window) {
+// Predicts the next instance from the track so far (centers in order, the last one current): the
+// center and axis, the widths carried over, a ridge's normal kept square to the new axis.
+TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator estimator, int window) {
   const TrackStep& last = so_far.back();
-  Cylinder c;
-  c.radius = last.radius;
+  TrackStep c = last;
   if (estimator == Estimator::linear || static_cast<int>(so_far.size()) < 4) {
     c.center = last.center + step * last.axis;
-    c.axis = last.axis;
-    return c;
+  } else {
+    const std::size_t n = std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 4)));
+    Eigen::MatrixXd P(3, static_cast<Eigen::Index>(n));
+    for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) = so_far[so_far.size() - n + i].center;
+    const BSplineCurve spline(P, 3);
+    // the spline's parameter is the chord length over the centers, scaled to [0, 1]
+    double chord = 0;
+    for (Eigen::Index i = 1; i < P.cols(); ++i) chord += (P.col(i) - P.col(i - 1)).norm();
+    const double du = step / std::max(chord, 1e-300);
+    // tangent and curvature at the end (second derivative by a difference of first ones), the
+    // path continued along the osculating circle to second order
+    const Vec3 d1 = spline.derivative(1.0), d0 = spline.derivative(1.0 - du);
+    const double speed = d1.norm();
+    const Vec3 t = d1 / speed;
+    Vec3 k = ((d1 - d0) / du - ((d1 - d0) / du).dot(t) * t) / (speed * speed); // curvature vector
+    if (k.norm() * step > 0.5) k *= 0.5 / (k.norm() * step);                     // no more than a 30-degree turn
+    c.center = last.center + step * t + 0.5 * step * step * k;
+    c.axis = (t + step * k).normalized();
   }
-  const std::size_t n = std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 4)));
-  Eigen::MatrixXd P(3, static_cast<Eigen::Index>(n));
-  for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) = so_far[so_far.size() - n + i].center;
-  const BSplineCurve spline(P, 3);
-  const double chord = spline.length(0, 1);
-  const double du = step / std::max(chord, 1e-300);
-  // tangent and curvature at the end (second derivative by a difference of first ones), the
-  // path continued along the osculating circle to second order
-  const Vec3 d1 = spline.derivative(1.0), d0 = spline.derivative(1.0 - du);
-  const double speed = d1.norm();
-  const Vec3 t = d1 / speed;
-  Vec3 k = ((d1 - d0) / du - ((d1 - d0) / du).dot(t) * t) / (speed * speed); // curvature vector
-  if (k.norm() * step > 0.5) k *= 0.5 / (k.norm() * step);                     // no more than a 30-degree turn
-  c.center = last.center + step * t + 0.5 * step * step * k;
-  c.axis = (t + step * k).normalized();
+  if (c.normal.squaredNorm() > 0) c.normal = (last.normal - last.normal.dot(c.axis) * c.axis).normalized();
   return c;
 }
 
-Direction1 track_one_way(const PointSetDistance& data, const TrackStep& first, const Vec3& travel, double step, double noise,
+Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, double noise,
                          double gate, const TrackOptions& o, int& counter) {
   Direction1 out;
   std::vector<TrackStep> so_far{first};
   so_far.back().axis = travel.normalized();
-  const double c_loss_floor = 0.02 * first.radius;
-  std::size_t first_points = first.points;
+  const double width0 = Track::width(model.type, first);
+  const double c = std::max(3 * noise, 0.02 * width0);
+  const std::size_t first_points = first.points;
+  const std::size_t first_core = model.core_ahead(model.region(first, model.half_length_per_step * step), first);
   for (int k = 0; k < o.max_steps; ++k) {
     const auto t0 = Clock::now();
-    Cylinder pred = predict(so_far, step, o.estimator, o.bspline_window);
+    const TrackStep pred = predict(so_far, step, o.estimator, o.bspline_window);
     const TrackStep& last = so_far.back();
-    // The region: half a step either way of the prediction (a straight instance on a bent
-    // tube sits off its centerline by about a third of the sagitta, (length / 2)^2 / 2 rho),
-    // within 1.6 radii of its axis. The data ends where it holds few points, or most of them
-    // behind the predicted center; before stopping, regions three and six times as long are
-    // tried, to bridge a gap in the data. (Not enough for a stretch of two radii with 80% of the
-    // points missing: that still ends a track; see the README's notes.)
-    auto data_ends = [&](const std::vector<Vec3>& pts) {
+    // The region: a short stretch either way of the prediction (for a tube half a step: a
+    // straight instance on a bent tube sits off its centerline by about a third of the sagitta,
+    // (length / 2)^2 / 2 rho). The data ends where it holds few points, or most of them behind
+    // the predicted center; before stopping, regions three and six times as long are tried, to
+    // bridge a gap in the data. (Not enough for a stretch of two radii with 80% of the points
+    // missing: that still ends a track; see the README's notes.)
+    auto data_ends = [&](const std::vector<Vec3>& pts, double widen) {
       std::size_t ahead = 0;
       for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
-      return pts.size() < std::max<std::size_t>(20, first_points / 4) || ahead < 0.3 * static_cast<double>(pts.size());
+      return pts.size() < std::max<std::size_t>(20, first_points / 4) || ahead < 0.3 * static_cast<double>(pts.size()) ||
+             (model.type == TemplateType::ridge && model.core_ahead(pts, pred) < 0.5 * widen * static_cast<double>(first_core));
     };
     std::vector<Vec3> pts;
     bool ends = true;
     for (double widen : {1.0, 3.0, 6.0}) {
-      pts = local_region(data, pred, widen * region_half_length(step), 1.6 * last.radius);
-      if (!(ends = data_ends(pts))) break;
+      pts = model.region(pred, widen * model.half_length_per_step * step);
+      if (!(ends = data_ends(pts, widen))) break;
     }
     if (ends) {
       out.stopped_because = "left_region";
       return out;
     }
-    const CylinderFit fit = fit_cylinder(pts, pred, std::max(3 * noise, c_loss_floor));
-    TrackStep s;
-    s.center = fit.cylinder.center;
-    s.axis = fit.cylinder.axis.dot(last.axis) >= 0 ? fit.cylinder.axis : Vec3(-fit.cylinder.axis);
-    s.radius = fit.cylinder.radius;
-    s.iterations = fit.iterations;
+    TrackStep s = model.fit(pts, pred, c);
+    if (s.axis.dot(last.axis) < 0) s.axis = -s.axis;
     s.points = pts.size();
-    double sum = 0;
-    for (double d : wall_distances(pts, fit.cylinder)) sum += std::min(std::abs(d), 3 * noise);
-    s.objective = sum / static_cast<double>(pts.size());
+    s.prediction_error = (s.center - pred.center).norm();
+    s.objective = model.objective(pts, s, noise);
     s.time_s = seconds_since(t0);
-    if (!(s.objective <= gate) || !(s.radius < 3 * first.radius) || !(s.radius > first.radius / 3) ||
-        (s.center - last.center).dot(last.axis) < 0.25 * step) {
+    const double width = Track::width(model.type, s);
+    if (!(s.objective <= gate) || !(width < 3 * width0) || !(width > width0 / 3) || (s.center - last.center).dot(last.axis) < 0.25 * step) {
       out.stopped_because = "gate";
       return out;
     }
@@ -277,50 +425,54 @@ Direction1 track_one_way(const PointSetDistance& data, const TrackStep& first, c
   return out;
 }
 
-} // namespace
-
-std::string to_string(Estimator e) { return e == Estimator::linear ? "linear" : "bspline"; }
-
-Estimator estimator_from_string(const std::string& name) {
-  if (name == "linear") return Estimator::linear;
-  if (name == "bspline") return Estimator::bspline;
-  throw InvalidArgument("unknown estimator '" + name + "' (linear or bspline)");
-}
-
-Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
-  const auto t0 = Clock::now();
-  if (data.size() < 30) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
-  // the point spacing: the median distance to the nearest other point, over a sample
+// The point spacing: the median distance to the nearest other point, over a sample.
+double point_spacing(const PointSetDistance& data) {
   std::vector<double> nn;
   const std::size_t stride = std::max<std::size_t>(1, data.size() / 500);
   for (std::size_t i = 0; i < data.size(); i += stride) {
     const std::vector<std::size_t> k = data.nearest(data.point(i), 2);
     if (k.size() == 2) nn.push_back((data.point(k[1]) - data.point(i)).norm());
   }
-  const double spacing = std::max(median(nn), 1e-12);
+  return std::max(median(nn), 1e-12);
+}
+
+void check_start(const PointSetDistance& data, const Vec3& start, double spacing, const char* what, const std::string& source) {
   if (!start.allFinite()) throw InvalidArgument("the start point must be finite");
   const double off = data.closest(start).distance;
   if (off > 50 * spacing) {
     char text[200];
-    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 50 point spacings): not on or inside a tube", off);
+    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 50 point spacings): not %s", off, what);
     throw InvalidInput(source, text);
   }
-  const StartFit sf = fit_start(data, start, spacing, source);
+}
+
+// Algorithm 2 from a first instance: the noise and the step from it, then both ways (or the
+// given direction) until each end.
+Track track(const InstanceModel& model, TrackStep first, const Vec3& start, double spacing, const TrackOptions& o,
+            Clock::time_point t0) {
   Track track;
-  track.noise = sf.noise;
-  track.step = o.step > 0 ? o.step : 0.8 * sf.cylinder.radius;
-  track.gate = o.gate > 0 ? o.gate : 2.5 * sf.noise;
-  // the first instance sits across the start: its center on the axis nearest the start
-  TrackStep first;
-  first.center = sf.cylinder.center + (start - sf.cylinder.center).dot(sf.cylinder.axis) * sf.cylinder.axis;
-  first.axis = sf.cylinder.axis;
-  first.radius = sf.cylinder.radius;
-  const std::vector<Vec3> region =
-      local_region(data, {first.center, first.axis, first.radius}, region_half_length(track.step), 1.6 * first.radius);
+  track.type = model.type;
+  const double width0 = Track::width(model.type, first);
+  track.step = o.step > 0 ? o.step : 0.8 * width0;
+  // noise: the MAD of the distances across the start, refitting with the scale it gives, twice
+  const std::vector<Vec3> region = model.region(first, model.half_length_per_step * track.step);
+  double noise = 0.1 * spacing, c = 0.1 * width0;
+  for (int pass = 0; pass < 2 && region.size() >= 20; ++pass) {
+    first = model.fit(region, first, c);
+    std::vector<double> d = model.distances(region, first);
+    const double m = median(d);
+    for (double& x : d) x = std::abs(x - m);
+    noise = std::max(1.4826 * median(d), 0.1 * spacing);
+    c = std::max(3 * noise, 0.02 * width0);
+  }
+  // the first instance sits across the start
+  first.center += (start - first.center).dot(first.axis) * first.axis;
+  first.index = 0;
+  first.iterations = 0;
   first.points = region.size();
-  double sum = 0;
-  for (double d : wall_distances(region, {first.center, first.axis, first.radius})) sum += std::min(std::abs(d), 3 * sf.noise);
-  first.objective = region.empty() ? 0 : sum / static_cast<double>(region.size());
+  track.noise = noise;
+  track.gate = o.gate > 0 ? o.gate : 2.5 * noise;
+  first.objective = model.objective(region, first, noise);
   first.time_s = seconds_since(t0);
   int counter = 1;
   if (o.progress) o.progress(first, counter);
@@ -328,12 +480,12 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   Vec3 ahead = first.axis;
   if (o.direction && o.direction->norm() > 0 && o.direction->dot(ahead) < 0) ahead = -ahead;
   first.axis = ahead;
-  const Direction1 forward = track_one_way(data, first, ahead, track.step, sf.noise, track.gate, o, counter);
+  const Direction1 forward = track_one_way(model, first, ahead, track.step, noise, track.gate, o, counter);
   Direction1 backward;
   if (!o.direction && !forward.closed) {
     TrackStep back = first;
     back.axis = -ahead;
-    backward = track_one_way(data, back, -ahead, track.step, sf.noise, track.gate, o, counter);
+    backward = track_one_way(model, back, -ahead, track.step, noise, track.gate, o, counter);
   }
   for (auto it = backward.steps.rbegin(); it != backward.steps.rend(); ++it) {
     TrackStep s = *it;
@@ -350,6 +502,38 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   if (track.closed && track.steps.size() > 1) track.length += (track.steps.front().center - track.steps.back().center).norm();
   track.time_s = seconds_since(t0);
   return track;
+}
+
+} // namespace
+
+std::string to_string(Estimator e) { return e == Estimator::linear ? "linear" : "bspline"; }
+
+Estimator estimator_from_string(const std::string& name) {
+  if (name == "linear") return Estimator::linear;
+  if (name == "bspline") return Estimator::bspline;
+  throw InvalidArgument("unknown estimator '" + name + "' (linear or bspline)");
+}
+
+Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+  const auto t0 = Clock::now();
+  if (data.size() < 30) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
+  const double spacing = point_spacing(data);
+  check_start(data, start, spacing, "on or inside a tube", source);
+  const StartFit sf = fit_start(data, start, spacing, source);
+  TrackStep first;
+  first.center = sf.cylinder.center;
+  first.axis = sf.cylinder.axis;
+  first.radius = sf.cylinder.radius;
+  return track({data, TemplateType::tube, 0.5}, first, start, spacing, o, t0);
+}
+
+Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+  const auto t0 = Clock::now();
+  if (data.size() < 60) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
+  const double spacing = point_spacing(data);
+  check_start(data, start, spacing, "on or near a ridge", source);
+  const TrackStep first = fit_ridge_start(data, start, spacing, source);
+  return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
 }
 
 } // namespace ffit

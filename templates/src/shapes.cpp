@@ -55,23 +55,19 @@ Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options
   return sample_surface(tmpl.digitize(density).inner, options);
 }
 
-Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around) {
+std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& centers, bool closed) {
   const std::size_t n = centers.size();
-  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
-  if (radii.size() != n) throw InvalidArgument("a swept tube needs one radius per center");
-  if (around < 3) throw InvalidArgument("a swept tube needs at least 3 vertices around");
-  for (double r : radii)
-    if (!(r > 0)) throw InvalidArgument("a swept tube's radii must be positive");
+  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a frame along a path needs at least " + std::to_string(closed ? 3 : 2) + " points");
   auto at = [&](std::ptrdiff_t i) -> const Vec3& {
     const auto m = static_cast<std::ptrdiff_t>(n);
     return centers[static_cast<std::size_t>(closed ? (i % m + m) % m : std::clamp<std::ptrdiff_t>(i, 0, m - 1))];
   };
-  // tangents by central differences (one-sided at an open tube's ends)
+  // tangents by central differences (one-sided at an open path's ends)
   std::vector<Vec3> t(n);
   for (std::size_t i = 0; i < n; ++i) {
     const auto k = static_cast<std::ptrdiff_t>(i);
     const Vec3 d = at(k + 1) - at(k - 1);
-    if (!(d.norm() > 0)) throw InvalidArgument("a swept tube's consecutive centers must differ");
+    if (!(d.norm() > 0)) throw InvalidArgument("a path's consecutive points must differ");
     t[i] = d.normalized();
   }
   // rotation-minimizing frames by double reflection (Wang, Juettler, Zheng and Liu 2008)
@@ -81,7 +77,7 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
     const std::size_t j = (i + 1) % n;
     const Vec3 v1 = at(static_cast<std::ptrdiff_t>(i) + 1) - centers[i];
     const double c1 = v1.squaredNorm();
-    if (!(c1 > 0)) throw InvalidArgument("a swept tube's consecutive centers must differ");
+    if (!(c1 > 0)) throw InvalidArgument("a path's consecutive points must differ");
     const Vec3 rl = r[i] - (2 / c1) * v1.dot(r[i]) * v1, tl = t[i] - (2 / c1) * v1.dot(t[i]) * v1;
     const Vec3 v2 = t[j] - tl;
     const double c2 = v2.squaredNorm();
@@ -96,12 +92,28 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
       r[i] = std::cos(a) * r[i] + std::sin(a) * w;
     }
   }
+  std::vector<CurveFrame> frames(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    // r is perpendicular to t up to rounding: make the frame orthonormal
+    const Vec3 normal = (r[i] - r[i].dot(t[i]) * t[i]).normalized();
+    frames[i] = {t[i], normal, t[i].cross(normal)};
+  }
+  return frames;
+}
+
+Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around) {
+  const std::size_t n = centers.size();
+  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
+  if (radii.size() != n) throw InvalidArgument("a swept tube needs one radius per center");
+  if (around < 3) throw InvalidArgument("a swept tube needs at least 3 vertices around");
+  for (double r : radii)
+    if (!(r > 0)) throw InvalidArgument("a swept tube's radii must be positive");
+  const std::vector<CurveFrame> frames = rotation_minimizing_frames(centers, closed);
   Geometry g;
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 w = t[i].cross(r[i]);
     for (int k = 0; k < around; ++k) {
       const double a = 2 * M_PI * k / around;
-      g.points.push_back(to_point(centers[i] + radii[i] * (std::cos(a) * r[i] + std::sin(a) * w)));
+      g.points.push_back(to_point(centers[i] + radii[i] * (std::cos(a) * frames[i].normal + std::sin(a) * frames[i].binormal)));
     }
   }
   const std::size_t rings = closed ? n : n - 1;
@@ -115,6 +127,23 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
       g.faces.push_back({base + k, next + k1, next + k});
     }
   }
+  return to_mesh(g);
+}
+
+Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx, int ny) {
+  if (nx < 2 || ny < 2 || !(x1 > x0) || !(y1 > y0)) throw InvalidArgument("a height field needs a non-empty rectangle and at least 2 x 2 vertices");
+  Geometry g;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double x = x0 + (x1 - x0) * i / (nx - 1), y = y0 + (y1 - y0) * j / (ny - 1);
+      g.points.emplace_back(x, y, z(x, y));
+    }
+  const auto at = [nx](int i, int j) { return static_cast<std::uint32_t>(j * nx + i); };
+  for (int j = 0; j + 1 < ny; ++j)
+    for (int i = 0; i + 1 < nx; ++i) {
+      g.faces.push_back({at(i, j), at(i + 1, j), at(i + 1, j + 1)});
+      g.faces.push_back({at(i, j), at(i + 1, j + 1), at(i, j + 1)});
+    }
   return to_mesh(g);
 }
 

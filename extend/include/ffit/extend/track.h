@@ -1,8 +1,8 @@
 /// \file
-/// Extendable templates (the paper's Algorithm 2) for tubes: fit a tube instance at a start
-/// point, then predict the next instance's pose (linear extrapolation or a B-spline through the
-/// poses so far), refit it on the data near the prediction, and go on until the fit fails (the
-/// gate), the data ends, the path closes on its start, or a step limit.
+/// Extendable templates (the paper's Algorithm 2) for tubes and ridges: fit an instance at a
+/// start point, then predict the next instance's pose (linear extrapolation or a B-spline
+/// through the poses so far), refit it on the data near the prediction, and go on until the fit
+/// fails (the gate), the data ends, the path closes on its start, or a step limit.
 #pragma once
 
 #include <functional>
@@ -12,6 +12,7 @@
 
 #include "ffit/distance/distance.h"
 #include "ffit/kernel/types.h"
+#include "ffit/templates/templates.h"
 
 namespace ffit {
 
@@ -24,14 +25,20 @@ std::string to_string(Estimator e);
 /// \throw InvalidArgument for anything but "linear" or "bspline".
 Estimator estimator_from_string(const std::string& name);
 
-/// One instance of the track.
+/// One instance of the track. A tube instance is a cylinder (`center` on its axis, `radius`); a
+/// ridge instance is the ridge template of TEMPLATES.md (`center` on the crest line's base,
+/// `normal`, `height`, `half_width`).
 struct TrackStep {
   int index = 0;           ///< position along the track, 0 at its first end
   Vec3 center = Vec3::Zero();
   Vec3 axis = Vec3::UnitX(); ///< unit, pointing along the track
-  double radius = 0;
+  double radius = 0;       ///< tube: r (0 for a ridge)
+  Vec3 normal = Vec3::Zero(); ///< ridge: n, the base surface's normal (zero for a tube)
+  double height = 0;       ///< ridge: h, signed along `normal`
+  double half_width = 0;   ///< ridge: w
   double objective = 0;    ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
   int iterations = 0;      ///< BFGS iterations of this instance's fit
+  double prediction_error = 0; ///< distance from the estimator's predicted center to the refitted one
   std::size_t points = 0;  ///< data points in its local region
   double time_s = 0;
 };
@@ -40,7 +47,7 @@ struct TrackStep {
 struct TrackOptions {
   Estimator estimator = Estimator::bspline;
   std::optional<Vec3> direction; ///< the direction to track in from the start; none: both ways
-  double step = 0;               ///< advance per step; 0: 0.8 times the radius found at the start
+  double step = 0;               ///< advance per step; 0: 0.8 times the radius (ridge: half-width) found at the start
   double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
   int max_steps = 500;           ///< steps per direction
   int bspline_window = 8;        ///< centers the B-spline runs through (it needs 4)
@@ -48,8 +55,9 @@ struct TrackOptions {
   std::function<void(const TrackStep&, int)> progress;
 };
 
-/// A tracked tube.
+/// A tracked tube or ridge.
 struct Track {
+  TemplateType type = TemplateType::tube; ///< tube or ridge
   std::vector<TrackStep> steps;  ///< in order along the path
   std::string stopped_because;      ///< "gate", "left_region", "max_steps" or "closed_loop": why the track ended ahead
   std::string stopped_back;         ///< the same for the way back from the start (empty when tracked one way)
@@ -59,6 +67,8 @@ struct Track {
   double gate = 0;               ///< the gate used
   double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
   double time_s = 0;
+  /// The width that sets the step: a tube's radius, a ridge's half-width.
+  static double width(TemplateType type, const TrackStep& s) { return type == TemplateType::ridge ? s.half_width : s.radius; }
 };
 
 /// Tracks a tube through `data` from `start` (a point on or inside the tube).
@@ -66,5 +76,12 @@ struct Track {
 ///   near it).
 Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
                  const std::string& source = "input");
+
+/// Tracks a ridge (or a groove) of a surface in `data` from `start` (a point on or near its
+/// crest). The first instance is fitted by `fit_template` on balls of growing size around the
+/// start; the steps refit pose, height and half-width on strips across the ridge.
+/// \throw InvalidInput naming `source` when no ridge fits near the start.
+Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
+                  const std::string& source = "input");
 
 } // namespace ffit

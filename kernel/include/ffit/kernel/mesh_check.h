@@ -3,7 +3,9 @@
 /// (does a face pair intersect, is a face degenerate) use exact predicates.
 #pragma once
 
+#include <array>
 #include <cstddef>
+#include <vector>
 
 #include "ffit/kernel/types.h"
 
@@ -14,6 +16,7 @@ struct SurfaceCheck {
   bool valid = false;                   ///< the halfedge structure is valid (oriented, manifold)
   std::size_t degenerate_faces = 0;     ///< faces with collinear vertices (exact test)
   std::size_t self_intersections = 0;   ///< intersecting pairs of non-adjacent faces (exact test)
+  std::vector<std::array<std::size_t, 2>> intersecting_faces; ///< those pairs, as face indices
   std::size_t boundary_loops = 0;       ///< open rims
   /// For a closed mesh: its faces point away from the enclosed volume (exact orientation test
   /// at the extreme vertex). Always false for an open mesh.

@@ -27,6 +27,17 @@ Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 /// A scan of a template: `T^I` digitized at `density` and sampled by area.
 Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options, int density = 60);
 
+/// An orthonormal frame along a path: the unit tangent and two unit normals, `binormal = tangent x normal`.
+struct CurveFrame {
+  Vec3 tangent = Vec3::UnitX(), normal = Vec3::UnitY(), binormal = Vec3::UnitZ();
+};
+
+/// Rotation-minimizing frames along a polyline (double reflection, Wang, Juettler, Zheng and
+/// Liu 2008; tangents by central differences). `closed` joins the last point to the first, with
+/// the frames' twist spread along the ring so that the frame comes back to itself.
+/// \throw InvalidArgument for fewer than 2 points (3 when closed) or two equal consecutive points.
+std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& centers, bool closed);
+
 /// A tube around a polyline: a circle of `radii[i]` around each `centers[i]` in rotation-minimizing
 /// frames (double reflection), `around` vertices each, joined into a triangle mesh whose faces
 /// point away from the axis. `closed` joins the last circle to the first, with the frames' twist
@@ -34,6 +45,11 @@ Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options
 /// \throw InvalidArgument for fewer than 2 centers (3 when closed), sizes that differ, a radius
 ///   that is not positive, `around` < 3, or two equal consecutive centers.
 Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around = 32);
+
+/// The graph of `z(x, y)` over the rectangle `[x0, x1] x [y0, y1]`, an `nx x ny` grid of
+/// vertices split into triangles facing +z. \throw InvalidArgument for an empty rectangle or
+/// fewer than 2 x 2 vertices.
+Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx, int ny);
 
 /// `n` points of a helix about the z axis: radius, rise per turn, number of turns, from (radius, 0, 0).
 std::vector<Vec3> helix_centerline(double radius, double pitch, double turns, int n);

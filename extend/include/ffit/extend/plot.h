@@ -1,0 +1,16 @@
+/// \file
+/// A picture of a track's progress: per-step time and objective (the paper's Figure 7b) as SVG.
+#pragma once
+
+#include <string>
+
+#include "ffit/extend/track.h"
+
+namespace ffit {
+
+/// An SVG document with two panels over the step index: the objective of each step (with the
+/// gate as a dashed line) and its time in milliseconds. A closed or crossing track shows its
+/// crossing as a spike in both.
+std::string steps_svg(const Track& track, const std::string& title = "");
+
+} // namespace ffit
