@@ -119,25 +119,58 @@ echo keep >"$work/keep.json"
 "$ffit" distance "$work/missing.xyz" "$good" --json "$work/keep.json" 2>/dev/null
 [ "$(cat "$work/keep.json")" = keep ] && pass || fail "a failing run overwrote an existing report"
 
-# extend: a tube tracked through the aorta (vmtk) from a point near its centerline.
+# extend on real data: vmtk's aorta (open ends) tracked from a point in each iliac branch up
+# through the bifurcation to the inlet and down to the branch's outlet; checked against vmtk's own
+# centerline of that branch (line 0 or 1) and its maximum inscribed sphere radii (Voronoi-based,
+# another method entirely).
 aorta="$data/vmtk/aorta-surface.stl"
-"$ffit" extend "$aorta" --template tube --start 218.5,150.0,25.0 --json "$work/aorta.json" \
+for branch in "0 229.0,123.5,24.5" "1 214.3,120.3,27.4"; do
+set -- $branch
+"$ffit" extend "$data/vmtk/aorta-surface-open-ends.stl" --template tube --start "$2" --json "$work/aorta.json" \
   --steps-csv "$work/aorta.csv" --mesh "$work/aorta.ply" 2>"$work/aorta.err"
-[ $? -eq 0 ] && pass || fail "extend on the aorta did not succeed: $(tail -1 "$work/aorta.err")"
-python3 - "$work/aorta.json" "$work/aorta.csv" <<'PY' && pass || fail "extend's report, steps CSV or radii are wrong"
-import json, sys
+[ $? -eq 0 ] && pass || fail "extend on the aorta (branch $1) did not succeed: $(tail -1 "$work/aorta.err")"
+python3 - "$work/aorta.json" "$work/aorta.csv" "$data/vmtk/aorta-centerline-radius.csv" "$1" <<'PY' && pass || fail "the aorta's track (branch $1) is off vmtk's centerline or radii"
+import csv, json, math, sys
 r = json.load(open(sys.argv[1]))
 steps = r["steps"]
 assert r["template"] == "tube" and r["estimator"] == "bspline", r
-assert r["stopped_because"] in ("gate", "left_region", "max_steps", "closed_loop"), r["stopped_because"]
-assert len(steps) >= 8 and r["length"] > 40, (len(steps), r["length"])
+assert r["stopped_because"] == "left_region" and r["stopped_back"] == "left_region", (r["stopped_because"], r["stopped_back"])
 assert all(set(s) >= {"index", "center", "axis", "radius", "objective", "time_s"} for s in steps)
 assert [s["index"] for s in steps] == list(range(len(steps)))
-# the aorta's inscribed radii (vmtk's centerline) lie between 4 and 7.5 here
-assert all(3.5 < s["radius"] < 8.5 for s in steps), [s["radius"] for s in steps]
 lines = open(sys.argv[2]).read().splitlines()
 assert lines[0].startswith("index,x,y,z") and len(lines) == len(steps) + 1
+# vmtk's line runs from the inlet to this branch's outlet
+line = [(float(q["x"]), float(q["y"]), float(q["z"]), float(q["max_inscribed_sphere_radius"]))
+        for q in csv.DictReader(open(sys.argv[3])) if q["line_id"] == sys.argv[4]]
+total = sum(math.dist(line[i][:3], line[i + 1][:3]) for i in range(len(line) - 1))
+def project(c):  # (distance, arc, reference radius) of c's foot on the line
+    best, arc = (1e9, 0, 0), 0
+    for a, b in zip(line, line[1:]):
+        ab = [b[k] - a[k] for k in range(3)]
+        L = math.sqrt(sum(x * x for x in ab))
+        if L == 0:
+            continue
+        t = max(0, min(1, sum((c[k] - a[k]) * ab[k] for k in range(3)) / (L * L)))
+        d = math.dist([a[k] + t * ab[k] for k in range(3)], c)
+        if d < best[0]:
+            best = (d, arc + t * L, a[3] + t * (b[3] - a[3]))
+        arc += L
+    return best
+feet = [project(s["center"]) for s in steps]
+span = max(f[1] for f in feet) - min(f[1] for f in feet)
+assert span > 0.9 * total, (span, total)  # end to end
+print("aorta, branch %s: %d steps over %.1f of vmtk's %.1f mm; radius / inscribed radius:" % (sys.argv[4], len(steps), span, total))
+ratios = []
+for s, (d, arc, ref) in zip(steps, feet):
+    if 2 < arc < total - 2:  # the centerline's own ends stop short of the vessel's
+        ratios.append(s["radius"] / ref)
+        print("  arc %5.1f mm: radius %.2f, vmtk %.2f (x%.3f), %.2f mm off its centerline" % (arc, s["radius"], ref, s["radius"] / ref, d))
+        assert d < 0.3 * ref, (arc, d, ref)
+        assert 0.95 < s["radius"] / ref < 1.15, (arc, s["radius"], ref)
+ratios.sort()
+print("  median ratio %.3f over %d interior steps" % (ratios[len(ratios) // 2], len(ratios)))
 PY
+done
 grep -q "^step 1/" "$work/aorta.err" && pass || fail "extend shows no step counter on stderr"
 [ -s "$work/aorta.ply" ] && pass || fail "extend --mesh wrote no swept surface"
 expect_error "extend: a start off the data" "not on or inside a tube" extend "$aorta" --template tube --start 0,0,0

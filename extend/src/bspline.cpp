@@ -20,17 +20,55 @@ struct BSplineCurve::Impl {
   int degree = 0;
 };
 
-BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(std::make_unique<Impl>()) {
+namespace {
+
+// Chord-length parameters of the columns, scaled to [0, 1].
+Eigen::VectorXd chord_parameters(const Eigen::MatrixXd& points) {
   const Eigen::Index n = points.cols();
   if (n < 2) throw InvalidArgument("a B-spline needs at least two points");
   Eigen::VectorXd u(n);
   u[0] = 0;
   for (Eigen::Index i = 1; i < n; ++i) {
     const double step = (points.col(i) - points.col(i - 1)).norm();
-    if (!(step > 0)) throw InvalidArgument("a B-spline cannot interpolate two coincident consecutive points");
+    if (!(step > 0)) throw InvalidArgument("a B-spline cannot pass two coincident consecutive points");
     u[i] = u[i - 1] + step;
   }
-  u /= u[n - 1];
+  return u / u[n - 1];
+}
+
+} // namespace
+
+BSplineCurve::BSplineCurve() : impl_(std::make_unique<Impl>()) {}
+
+BSplineCurve BSplineCurve::least_squares(const Eigen::MatrixXd& points, int degree, int spans) {
+  using Spline = Impl::Spline;
+  if (degree < 1 || spans < 1) throw InvalidArgument("a least-squares B-spline needs a degree and a span count of at least 1");
+  const Eigen::Index n = points.cols(), controls = degree + spans;
+  if (n < controls) throw InvalidArgument("a least-squares B-spline needs at least as many points as control points");
+  BSplineCurve curve;
+  curve.impl_->params = chord_parameters(points);
+  curve.impl_->dim = static_cast<int>(points.rows());
+  curve.impl_->degree = degree;
+  // clamped uniform knots: degree + 1 zeros, the inner knots, degree + 1 ones
+  Spline::KnotVectorType knots(controls + degree + 1);
+  for (Eigen::Index i = 0; i < knots.size(); ++i)
+    knots[i] = std::clamp(static_cast<double>(i - degree) / spans, 0.0, 1.0);
+  Eigen::MatrixXd B = Eigen::MatrixXd::Zero(n, controls);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double u = curve.impl_->params[i];
+    const Eigen::Index span = Spline::Span(u, degree, knots);
+    const auto basis = Spline::BasisFunctions(u, degree, knots);
+    for (Eigen::Index j = 0; j <= degree; ++j) B(i, span - degree + j) = basis[j];
+  }
+  const Eigen::MatrixXd P = B.colPivHouseholderQr().solve(points.transpose()); // controls x D
+  for (int d = 0; d < curve.impl_->dim; ++d)
+    curve.impl_->channels.emplace_back(knots, Eigen::MatrixXd(P.col(d).transpose()));
+  return curve;
+}
+
+BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(std::make_unique<Impl>()) {
+  const Eigen::Index n = points.cols();
+  const Eigen::VectorXd u = chord_parameters(points);
   impl_->params = u;
   impl_->dim = static_cast<int>(points.rows());
   impl_->degree = static_cast<int>(std::min<Eigen::Index>(std::max(degree, 1), n - 1));

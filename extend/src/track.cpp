@@ -345,7 +345,9 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
     const std::size_t n = std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 4)));
     Eigen::MatrixXd P(3, static_cast<Eigen::Index>(n));
     for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) = so_far[so_far.size() - n + i].center;
-    const BSplineCurve spline(P, 3);
+    // a least-squares quadratic B-spline (one span; two from 8 centers): an interpolant
+    // through centers that jitter across the path turns its end tangent by tens of degrees
+    const BSplineCurve spline = BSplineCurve::least_squares(P, 2, n >= 8 ? 2 : 1);
     // the spline's parameter is the chord length over the centers, scaled to [0, 1]
     double chord = 0;
     for (Eigen::Index i = 1; i < P.cols(); ++i) chord += (P.col(i) - P.col(i - 1)).norm();
@@ -406,7 +408,11 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     s.objective = model.objective(pts, s, noise);
     s.time_s = seconds_since(t0);
     const double width = Track::width(model.type, s);
-    if (!(s.objective <= gate) || !(width < 3 * width0) || !(width > width0 / 3) || (s.center - last.center).dot(last.axis) < 0.25 * step) {
+    // the gate, and a fit that is not the predicted instance: a width far from the start's, a
+    // center that moved across the path by more than a width, or no advance the way the
+    // estimator predicted (the last fitted axis can swing where a tube branches)
+    if (!(s.objective <= gate) || !(width < 3 * width0) || !(width > width0 / 3) || !(s.prediction_error < width) ||
+        (s.center - last.center).dot(pred.axis) < 0.25 * step) {
       out.stopped_because = "gate";
       return out;
     }

@@ -11,12 +11,18 @@
 
 namespace ffit {
 
-/// A B-spline curve in R^D interpolating given points at chord-length parameters in [0, 1].
+/// A B-spline curve in R^D through given points at chord-length parameters in [0, 1]: the
+/// interpolating spline, or a least-squares (smoothing) one with fewer control points.
 class BSplineCurve {
 public:
   /// Interpolates `points` (the columns, at least 2) with degree `min(degree, points - 1)`.
   /// \throw InvalidArgument with fewer than two points or coincident consecutive points.
   BSplineCurve(const Eigen::MatrixXd& points, int degree = 3);
+  /// The clamped B-spline of `degree` on `spans` uniform knot spans (degree + spans control
+  /// points) nearest the points in least squares. It passes near, not through, noisy points: its
+  /// derivatives at the ends are steadier than an interpolant's.
+  /// \throw InvalidArgument with fewer points than control points or coincident consecutive points.
+  static BSplineCurve least_squares(const Eigen::MatrixXd& points, int degree, int spans);
   ~BSplineCurve();
   BSplineCurve(const BSplineCurve&);
   BSplineCurve& operator=(const BSplineCurve&);
@@ -35,6 +41,7 @@ public:
   double length(double a = 0, double b = 1) const;
 
 private:
+  BSplineCurve();
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
