@@ -40,6 +40,22 @@ double polyline_length(const std::vector<Vec3>& c, bool closed) {
   return closed ? L + (c.front() - c.back()).norm() : L;
 }
 
+// linear against bspline on one curved path: the bspline estimator predicts the next center
+// better, so its refits (warm-started BFGS) need fewer iterations.
+struct EstimatorComparison {
+  double iterations[2] = {0, 0}, prediction[2] = {0, 0}; // means per step, [linear, bspline]
+  void add(Estimator e, const Track& t) {
+    const int k = e == Estimator::bspline;
+    for (const TrackStep& s : t.steps) iterations[k] += s.iterations, prediction[k] += s.prediction_error;
+    iterations[k] /= static_cast<double>(t.steps.size());
+    prediction[k] /= static_cast<double>(t.steps.size());
+  }
+  void check() const {
+    CHECK(prediction[1] < 0.7 * prediction[0]);
+    CHECK(iterations[1] < iterations[0]);
+  }
+};
+
 PointSetDistance scan_of(const std::vector<Vec3>& centerline, bool closed, double radius, std::size_t points, double noise, unsigned seed) {
   ScanOptions o;
   o.points = points, o.noise = noise, o.seed = seed, o.with_normals = false;
@@ -150,11 +166,12 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
   // a point on the wall, half way along
   const Vec3 mid = c[400], tangent = (c[401] - c[399]).normalized();
   const Vec3 start = mid + r * any_perpendicular(tangent);
+  EstimatorComparison cmp;
   for (Estimator e : {Estimator::linear, Estimator::bspline}) {
     TrackOptions o;
     o.estimator = e;
     const Track t = track_tube(data, start, o);
-    double worst_center = 0, worst_radius = 0, iterations = 0;
+    double worst_center = 0, worst_radius = 0;
     bool monotone = true;
     double previous = -1;
     for (const TrackStep& s : t.steps) {
@@ -163,12 +180,12 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
       worst_radius = std::max(worst_radius, std::abs(s.radius / r - 1));
       monotone = monotone && on.arc > previous;
       previous = on.arc;
-      iterations += s.iterations;
     }
     const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
-    std::printf("helix, %-7s: %zu steps, %.1f iterations a step, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
-                to_string(e).c_str(), t.steps.size(), iterations / static_cast<double>(t.steps.size()), worst_center / r,
-                100 * worst_radius, 100 * covered, 1e3 * t.time_s, t.stopped_because.c_str(), t.stopped_back.c_str());
+    cmp.add(e, t);
+    std::printf("helix, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
+                to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
+                worst_center / r, 100 * worst_radius, 100 * covered, 1e3 * t.time_s, t.stopped_because.c_str(), t.stopped_back.c_str());
     CHECK(worst_center <= 0.05 * r);
     CHECK(worst_radius <= 0.03);
     CHECK(monotone);
@@ -177,6 +194,7 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
     CHECK(t.stopped_back == "left_region");
     CHECK_FALSE(t.closed);
   }
+  cmp.check();
 }
 
 TEST_CASE("tracking a figure-eight tube straight through the crossing where it meets itself", "[extend][tube][crossing]") {
@@ -185,17 +203,17 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
   const PointSetDistance data = scan_of(c, true, r, 40000, 0.01 * r, 12);
   const double L = polyline_length(c, true);
   const Vec3 start = c[300] + Vec3(r, 0, 0); // on the wall at the far end of a lobe
+  EstimatorComparison cmp;
   for (Estimator e : {Estimator::linear, Estimator::bspline}) {
     TrackOptions o;
     o.estimator = e;
     const Track t = track_tube(data, start, o);
-    double worst_center = 0, worst_radius = 0, travelled = 0, iterations = 0;
+    double worst_center = 0, worst_radius = 0, travelled = 0;
     bool monotone = true;
     for (std::size_t i = 0; i < t.steps.size(); ++i) {
       const OnCurve on = project(c, true, t.steps[i].center);
       worst_center = std::max(worst_center, on.distance);
       worst_radius = std::max(worst_radius, std::abs(t.steps[i].radius / r - 1));
-      iterations += t.steps[i].iterations;
       if (i > 0) {
         double advance = on.arc - project(c, true, t.steps[i - 1].center).arc;
         if (advance < -L / 2) advance += L; // across the curve's seam
@@ -204,9 +222,10 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
         travelled += advance;
       }
     }
-    std::printf("figure eight, %-7s: %zu steps, %.1f iterations a step, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s\n",
-                to_string(e).c_str(), t.steps.size(), iterations / static_cast<double>(t.steps.size()), worst_center / r,
-                100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, t.stopped_because.c_str());
+    cmp.add(e, t);
+    std::printf("figure eight, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s\n",
+                to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
+                worst_center / r, 100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, t.stopped_because.c_str());
     CHECK(t.closed);
     CHECK(t.stopped_because == "closed_loop");
     CHECK(monotone);
@@ -214,6 +233,7 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
     CHECK(worst_radius <= 0.03);
     CHECK(travelled >= 0.95 * L - t.step);
   }
+  cmp.check();
 }
 
 TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its surface missing in patches", "[extend][tube]") {
@@ -286,6 +306,7 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
   so.points = 30000, so.noise = 0.01 * ridge_w, so.seed = 31, so.with_normals = false;
   const PointSetDistance data(sample_surface(surface, so).points);
   const double L = arc_radius * (arc_end - arc_begin);
+  EstimatorComparison cmp;
   for (Estimator e : {Estimator::linear, Estimator::bspline}) {
     TrackOptions o;
     o.estimator = e;
@@ -316,6 +337,7 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       for (std::size_t i = 1; i < t.steps.size(); ++i) monotone = monotone && arc_of(t.steps[i].center) < arc_of(t.steps[i - 1].center);
     }
     const double n = static_cast<double>(t.steps.size());
+    cmp.add(e, t);
     std::printf("curved ridge, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f w, center within %.3f w, height within %.2f%%, "
                 "half-width within %.2f%%, normal within %.2f deg, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
                 to_string(e).c_str(), t.steps.size(), iterations / n, predicted / n / ridge_w, worst_center / ridge_w, 100 * worst_h,
@@ -352,4 +374,5 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       CHECK(from_truth < 0.03 * ridge_w);
     }
   }
+  cmp.check();
 }

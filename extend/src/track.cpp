@@ -37,6 +37,14 @@ std::vector<double> wall_distances(const std::vector<Vec3>& pts, const Cylinder&
   return d;
 }
 
+// What one step's fit hands the next: BFGS's final inverse Hessian (the next local problem is
+// nearly the same, in the same coordinates) and, for a cylinder, the reference direction of
+// its coordinates across the axis, carried along the path so that they mean the same thing.
+struct WarmStart {
+  Vec3 reference = Vec3::Zero();
+  Eigen::MatrixXd inverse_hessian;
+};
+
 struct CylinderFit {
   Cylinder cylinder;
   double loss = 0; // mean Welsch loss, in units of c/2 (0 perfect, 1 every point far)
@@ -45,10 +53,15 @@ struct CylinderFit {
 
 // Fits a cylinder to points from `start` with Welsch's loss of scale `c`, over 5 parameters:
 // the center's offsets across the axis (it does not slide along it), the axis's tilt and the
-// log of the radius.
-CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, double c) {
+// log of the radius. `warm` (optional) is read and updated.
+CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, double c, WarmStart* warm = nullptr) {
   const Vec3 u0 = start.axis.normalized();
-  const Vec3 e1 = any_perpendicular(u0), e2 = u0.cross(e1);
+  Vec3 e1 = any_perpendicular(u0);
+  if (warm && warm->reference.squaredNorm() > 0) {
+    const Vec3 carried = warm->reference - warm->reference.dot(u0) * u0;
+    if (carried.norm() > 0.1) e1 = carried.normalized();
+  }
+  const Vec3 e2 = u0.cross(e1);
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
   const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
     const AD x0(x[0], 5, 0), x1(x[1], 5, 1), x2(x[2], 5, 2), x3(x[3], 5, 3), x4(x[4], 5, 4);
@@ -78,7 +91,9 @@ CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, do
   bo.max_iterations = 100;
   bo.gradient_tolerance = 1e-9;
   bo.f_tolerance = 1e-12;
+  if (warm && warm->inverse_hessian.rows() == 5) bo.inverse_hessian = warm->inverse_hessian;
   const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(5), bo);
+  if (warm) *warm = {e1, r.inverse_hessian};
   CylinderFit out;
   out.cylinder.center = start.center + r.x[0] * e1 + r.x[1] * e2;
   out.cylinder.axis = (u0 + r.x[2] * e1 + r.x[3] * e2).normalized();
@@ -198,8 +213,9 @@ std::vector<double> ridge_distances(const std::vector<Vec3>& pts, const TrackSte
 
 // Refits a ridge instance to points with Welsch's loss of scale `c` over 7 parameters, in the
 // frame of `start`: the origin's offsets across the ridge and along its normal (it does not slide
-// along the crest), a small rotation, the height and the log of the half-width.
-TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, double c) {
+// along the crest), a small rotation, the height and the log of the half-width. `warm`
+// (optional) is read and updated.
+TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, double c, WarmStart* warm = nullptr) {
   const Pose frame = Pose::from_axes(start.center, start.normal, start.axis);
   std::vector<Vec3> pts;
   pts.reserve(world.size());
@@ -229,7 +245,9 @@ TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, doub
   bo.max_iterations = 100;
   bo.gradient_tolerance = 1e-9;
   bo.f_tolerance = 1e-12;
+  if (warm && warm->inverse_hessian.rows() == 7) bo.inverse_hessian = warm->inverse_hessian;
   const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(7), bo);
+  if (warm) warm->inverse_hessian = r.inverse_hessian;
   local.set_parameters(q_of(r.x));
   TrackStep out = start;
   const Pose& lp = local.params.pose;
@@ -299,9 +317,9 @@ struct InstanceModel {
     return wall_distances(pts, {s.center, s.axis, s.radius});
   }
   // Refits `start` on `pts` with the robust scale c: pose, widths and iterations.
-  TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c) const {
-    if (type == TemplateType::ridge) return fit_ridge(pts, start, c);
-    const CylinderFit f = fit_cylinder(pts, {start.center, start.axis, start.radius}, c);
+  TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c, WarmStart* warm = nullptr) const {
+    if (type == TemplateType::ridge) return fit_ridge(pts, start, c, warm);
+    const CylinderFit f = fit_cylinder(pts, {start.center, start.axis, start.radius}, c, warm);
     TrackStep s = start;
     s.center = f.cylinder.center;
     s.axis = f.cylinder.axis;
@@ -334,33 +352,57 @@ struct Direction1 {
   bool closed = false;
 };
 
+// The path through centers P (columns) continued by `step` past its last center along a
+// least-squares B-spline of `degree` on `spans` spans: the spline's tangent and curvature at its
+// end (the second derivative by a difference of first ones), the path continued along the
+// osculating circle to second order, turning no more than 30 degrees.
+struct Continuation {
+  Vec3 center, axis;
+};
+Continuation continue_path(const Eigen::MatrixXd& P, int degree, int spans, double step) {
+  const BSplineCurve spline = BSplineCurve::least_squares(P, degree, spans);
+  // the spline's parameter is the chord length over the centers, scaled to [0, 1]
+  double chord = 0;
+  for (Eigen::Index i = 1; i < P.cols(); ++i) chord += (P.col(i) - P.col(i - 1)).norm();
+  const double du = step / std::max(chord, 1e-300);
+  const Vec3 d1 = spline.derivative(1.0), d0 = spline.derivative(1.0 - du);
+  const double speed = d1.norm();
+  const Vec3 t = d1 / speed;
+  Vec3 k = ((d1 - d0) / du - ((d1 - d0) / du).dot(t) * t) / (speed * speed); // curvature vector
+  if (k.norm() * step > 0.5) k *= 0.5 / (k.norm() * step);
+  const Vec3 last = P.col(P.cols() - 1);
+  return {last + step * t + 0.5 * step * step * k, (t + step * k).normalized()};
+}
+
 // Predicts the next instance from the track so far (centers in order, the last one current): the
 // center and axis, the widths carried over, a ridge's normal kept square to the new axis.
+//
+// The bspline estimator fits a B-spline to the last `window` centers by least squares. How
+// smooth it should be depends on the data: an interpolant through centers that jitter across the
+// path (a vessel's sections are not circles) turns its end tangent by tens of degrees, a stiff
+// one lags where the curvature changes. So each step picks the (degree, spans) that would have
+// predicted the last center best from the ones before it, then continues the path with it.
 TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator estimator, int window) {
   const TrackStep& last = so_far.back();
   TrackStep c = last;
-  if (estimator == Estimator::linear || static_cast<int>(so_far.size()) < 4) {
+  if (estimator == Estimator::linear || static_cast<int>(so_far.size()) < 5) {
     c.center = last.center + step * last.axis;
   } else {
-    const std::size_t n = std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 4)));
-    Eigen::MatrixXd P(3, static_cast<Eigen::Index>(n));
-    for (std::size_t i = 0; i < n; ++i) P.col(static_cast<Eigen::Index>(i)) = so_far[so_far.size() - n + i].center;
-    // a least-squares quadratic B-spline (one span; two from 8 centers): an interpolant
-    // through centers that jitter across the path turns its end tangent by tens of degrees
-    const BSplineCurve spline = BSplineCurve::least_squares(P, 2, n >= 8 ? 2 : 1);
-    // the spline's parameter is the chord length over the centers, scaled to [0, 1]
-    double chord = 0;
-    for (Eigen::Index i = 1; i < P.cols(); ++i) chord += (P.col(i) - P.col(i - 1)).norm();
-    const double du = step / std::max(chord, 1e-300);
-    // tangent and curvature at the end (second derivative by a difference of first ones), the
-    // path continued along the osculating circle to second order
-    const Vec3 d1 = spline.derivative(1.0), d0 = spline.derivative(1.0 - du);
-    const double speed = d1.norm();
-    const Vec3 t = d1 / speed;
-    Vec3 k = ((d1 - d0) / du - ((d1 - d0) / du).dot(t) * t) / (speed * speed); // curvature vector
-    if (k.norm() * step > 0.5) k *= 0.5 / (k.norm() * step);                     // no more than a 30-degree turn
-    c.center = last.center + step * t + 0.5 * step * step * k;
-    c.axis = (t + step * k).normalized();
+    const auto n = static_cast<Eigen::Index>(std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 5))));
+    Eigen::MatrixXd P(3, n);
+    for (Eigen::Index i = 0; i < n; ++i) P.col(i) = so_far[so_far.size() - static_cast<std::size_t>(n - i)].center;
+    const Eigen::MatrixXd before = P.leftCols(n - 1);
+    const double last_step = (P.col(n - 1) - P.col(n - 2)).norm();
+    int best_degree = 2, best_spans = 1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int degree : {2, 3})
+      for (int spans = 1; degree + spans <= n - 2; spans *= 2) { // at least one point more than controls
+        const double miss = (continue_path(before, degree, spans, last_step).center - P.col(n - 1)).norm();
+        if (miss < best) best = miss, best_degree = degree, best_spans = spans;
+      }
+    const Continuation next = continue_path(P, best_degree, best_spans, step);
+    c.center = next.center;
+    c.axis = next.axis;
   }
   if (c.normal.squaredNorm() > 0) c.normal = (last.normal - last.normal.dot(c.axis) * c.axis).normalized();
   return c;
@@ -374,6 +416,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
   const double width0 = Track::width(model.type, first);
   const double c = std::max(3 * noise, 0.02 * width0);
   const std::size_t first_points = first.points;
+  WarmStart warm;
   const std::size_t first_core = model.core_ahead(model.region(first, model.half_length_per_step * step), first);
   for (int k = 0; k < o.max_steps; ++k) {
     const auto t0 = Clock::now();
@@ -401,7 +444,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       out.stopped_because = "left_region";
       return out;
     }
-    TrackStep s = model.fit(pts, pred, c);
+    TrackStep s = model.fit(pts, pred, c, o.warm_start ? &warm : nullptr);
     if (s.axis.dot(last.axis) < 0) s.axis = -s.axis;
     s.points = pts.size();
     s.prediction_error = (s.center - pred.center).norm();
