@@ -9,3 +9,8 @@ add_executable(bench_fit bench_fit.cpp)
 target_link_libraries(bench_fit PRIVATE ffit::ffit)
 target_compile_definitions(bench_fit PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
   FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+
+add_executable(bench_extend bench_extend.cpp)
+target_link_libraries(bench_extend PRIVATE ffit::ffit)
+target_compile_definitions(bench_extend PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
+  FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
