@@ -261,8 +261,9 @@ TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, doub
   return out;
 }
 
-// The first ridge instance: `fit_template` on balls of growing size around the start, until the
-// ball holds the ridge's whole foot with flat ground either side (radius at least 2.5 half-widths).
+// The first ridge instance: Algorithm 1's ridge-versus-plane test on balls of growing size
+// around the start, until the ball holds the ridge's whole foot with flat ground either side
+// (radius at least 2.5 half-widths).
 TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
   std::optional<TrackStep> found;
   for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
@@ -272,7 +273,12 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     Geometry g;
     g.points.reserve(idx.size());
     for (std::size_t i : idx) g.points.push_back(to_point(data.point(i)));
-    const Region region = prepare_region(g, source);
+    Region region;
+    try {
+      region = prepare_region(g, source);
+    } catch (const InvalidInput&) { // a small ball of collinear or identical points: grow it
+      continue;
+    }
     // a ridge only where it explains the ball clearly better than a plane (Algorithm 1's test)
     RecognizeOptions ro;
     ro.types = {TemplateType::ridge};

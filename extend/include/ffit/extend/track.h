@@ -79,8 +79,9 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
                  const std::string& source = "input");
 
 /// Tracks a ridge (or a groove) of a surface in `data` from `start` (a point on or near its
-/// crest). The first instance is fitted by `fit_template` on balls of growing size around the
-/// start; the steps refit pose, height and half-width on strips across the ridge.
+/// crest). The first instance is the ridge of Algorithm 1's ridge-versus-plane test (`recognize`)
+/// on balls of growing size around the start; the steps refit pose, height and half-width on
+/// strips across the ridge.
 /// \throw InvalidInput naming `source` when no ridge fits near the start.
 Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
                   const std::string& source = "input");
