@@ -1,5 +1,5 @@
 find_package(Catch2 2 REQUIRED)
-add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_distance.cpp test_fitting.cpp test_fit.cpp test_extend.cpp)
+add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_distance.cpp test_fitting.cpp test_fit.cpp test_extend.cpp test_deform.cpp)
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 # The generated fitting suite is the slow part: its own test, so that ctest -j2 runs it beside the rest.

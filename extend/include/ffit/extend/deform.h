@@ -1,0 +1,67 @@
+/// \file
+/// Shape control (issue 5): the fitted template as a handle on the scan. Every point of the
+/// fitted region gets template coordinates, the template's parameters change, and the points go
+/// back from their coordinates under the new parameters; points outside the region stay, and a
+/// smooth falloff at the region's border leaves no step.
+///
+/// Coordinates:
+/// - bump and ridge: the local frame's `(x, y)` and the offset `z - z_T(x, y)` from the template's
+///   height field; an edit changes `z_T` (the points move along the normal).
+/// - hole: the elliptic radius and angle about the hole's center, in the base plane; the rim
+///   moves to the new ellipse and the plate around it follows, the motion fading out before the
+///   patch's border; points inside the old hole (its wall) scale with it, and with the depth.
+/// - tube (an extended track): the position along the interpolated path (a sample index and the
+///   fraction to the next), the offset along the path's tangent there, and the offsets across it
+///   in the path's rotation-minimizing frame relative to the local radius.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "ffit/extend/track.h"
+#include "ffit/kernel/types.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// One edit. Edits compose in order.
+struct Edit {
+  enum class Kind { scale, wave, straighten };
+  Kind kind = Kind::scale;
+  std::string parameter; ///< scale: `radius`, `height`, `radius_u`, `radius_v`, `half_width` or `depth`
+  double factor = 1;     ///< scale: the new value over the old (> 0)
+  double amplitude = 0;  ///< wave: sideways displacement of the path, data units
+  double wavelength = 0; ///< wave: along the path's arc length, data units (> 0)
+
+  static Edit scale(const std::string& parameter, double factor) { return {Kind::scale, parameter, factor, 0, 0}; }
+  static Edit wave(double amplitude, double wavelength) { return {Kind::wave, "", 1, amplitude, wavelength}; }
+  static Edit straighten() { return {Kind::straighten, "", 1, 0, 0}; }
+};
+
+/// Options of `deform`.
+struct DeformOptions {
+  /// The falloff band at a patch's border (bump, ridge, hole), as a fraction of the patch's side;
+  /// a hole's plate follows its rim out to this far from the border.
+  double falloff = 0.15;
+  /// On an open tube, a radius change and a wave fade in over this many local radii from the
+  /// path's ends (straightening moves the whole tube).
+  double end_band = 2.0;
+};
+
+/// The points of a scan moved by edits of a fitted bump, ridge or hole (`fitted` with its
+/// patch, as `fit_template` returns it).
+/// \throw InvalidArgument for an edit the template does not have (a wave of a bump, the radius
+///   of a ridge, a factor that is not positive), or one that would fold the region over itself.
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                         const DeformOptions& options = {});
+
+/// The points of a scan moved by edits of a tracked tube (`scale radius`, `wave`,
+/// `straighten`). A point belongs to the tube if it lies within about two local radii of the
+/// path; where the path crosses itself, to the branch whose wall it fits best and, given
+/// `normals` (one per point, zero where unknown: a mesh's vertex normals), faces most nearly.
+/// Straightening a closed tube opens it at its seam (the track's first step).
+/// \throw InvalidArgument for a ridge track, a track of fewer than 2 steps, or a bad edit.
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
+                         const DeformOptions& options = {}, const std::vector<Vec3>& normals = {});
+
+} // namespace ffit

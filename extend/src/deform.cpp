@@ -1,0 +1,315 @@
+// Shape control: template coordinates of a scan's points, changed parameters, points back.
+#include "ffit/extend/deform.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "ffit/distance/distance.h"
+#include "ffit/extend/path.h"
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/pose.h"
+
+namespace ffit {
+namespace {
+
+// 0 below 0, 1 above 1, C2 in between (the quintic smoothstep).
+double smooth(double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  return x * x * x * (10 + x * (-15 + 6 * x));
+}
+double smooth_slope(double x) { return x <= 0 || x >= 1 ? 0 : 30 * x * x * (1 - x) * (1 - x); }
+
+double phi(double t) {
+  if (std::abs(t) >= 1) return 0;
+  const double s = 1 - t * t;
+  return s * s * s;
+}
+
+std::string format(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", x);
+  return text;
+}
+
+// The product of the scale factors per parameter name, checked against the names a template has.
+std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, const std::vector<std::string>& names,
+                                            const std::string& what) {
+  std::map<std::string, double> f;
+  for (const std::string& n : names) f[n] = 1;
+  for (const Edit& e : edits) {
+    if (e.kind != Edit::Kind::scale)
+      throw InvalidArgument(std::string(e.kind == Edit::Kind::wave ? "--wave" : "--straighten") + ": " + what +
+                            " has no path to bend; waves and straightening apply to an extended tube");
+    if (!(e.factor > 0) || !std::isfinite(e.factor))
+      throw InvalidArgument("--scale " + e.parameter + "=" + format(e.factor) + ": the factor must be a positive number");
+    if (!f.count(e.parameter)) {
+      std::string list;
+      for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+      throw InvalidArgument("--scale " + e.parameter + ": " + what + " has no parameter '" + e.parameter + "' (" + list + ")");
+    }
+    f[e.parameter] *= e.factor;
+  }
+  return f;
+}
+
+// The weight of a point in a patch: 1 inside, falling smoothly to 0 over a band at the patch's
+// border and at half the patch's smaller side from the base plane.
+double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff) {
+  const Vec3 d = p - frame.c;
+  const double s = d.dot(frame.e1), t = d.dot(frame.e2), z = d.dot(normal);
+  const double side = std::min(patch.length_x, patch.length_y);
+  return smooth((patch.length_x / 2 - std::abs(s)) / (falloff * patch.length_x)) *
+         smooth((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smooth((side / 2 - std::abs(z)) / (falloff * side));
+}
+
+std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Pose& pose, const Patch& patch, double falloff,
+                                      double (*height)(const Eigen::VectorXd&, double, double), const Eigen::VectorXd& before,
+                                      const Eigen::VectorXd& after) {
+  const PatchFrame frame = patch_frame(patch, pose);
+  const Vec3 n = pose.normal();
+  std::vector<Vec3> out(points);
+  for (Vec3& p : out) {
+    const double w = patch_weight(frame, patch, n, p, falloff);
+    if (w == 0) continue;
+    const Vec3 l = pose.to_local(p);
+    p += w * (height(after, l.x(), l.y()) - height(before, l.x(), l.y())) * n;
+  }
+  return out;
+}
+
+// z_T of a bump (h, a, b) and of a ridge (h, w).
+double bump_height(const Eigen::VectorXd& q, double x, double y) { return q[0] * phi(std::hypot(x / q[1], y / q[2])); }
+double ridge_height(const Eigen::VectorXd& q, double x, double y) {
+  (void)x;
+  return q[0] * phi(y / q[1]);
+}
+
+std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole, const std::map<std::string, double>& f,
+                              double falloff) {
+  const HoleParams& h = hole.params;
+  const double ka = f.at("radius_u") * f.at("radius"), kb = f.at("radius_v") * f.at("radius"), kd = f.at("depth");
+  const PatchFrame frame = patch_frame(hole.patch, h.pose);
+  // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
+  // elliptic radius under rho_out lie within rho_out a of the center.
+  const Vec3 c = h.pose.center - frame.c;
+  const double room = std::min(hole.patch.length_x / 2 - std::abs(c.dot(frame.e1)), hole.patch.length_y / 2 - std::abs(c.dot(frame.e2)));
+  const double a_max = std::max({h.radius_u, h.radius_v, ka * h.radius_u, kb * h.radius_v});
+  const double rho_out = room * (1 - falloff) / a_max;
+  // along a ray the plate's map rho -> rho (1 + (k - 1) sigma(rho)) must not fold: its slope
+  // 1 + (k - 1) (sigma + rho sigma') stays positive
+  if (!(rho_out > 1.05))
+    throw InvalidArgument("the hole's patch leaves no room around its rim to move the plate; fit it with a larger region");
+  for (double k : {ka, kb})
+    for (int i = 0; i <= 200; ++i) {
+      const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
+      const double slope = 1 + (k - 1) * (smooth(x) - rho * smooth_slope(x) / (rho_out - 1));
+      if (!(slope > 0.1))
+        throw InvalidArgument("the hole cannot change by a factor " + format(k) +
+                              " within its patch (the plate around it would fold over); fit it with a larger region");
+    }
+  const Vec3 n = h.pose.normal();
+  std::vector<Vec3> out(points);
+  for (Vec3& p : out) {
+    const double w = patch_weight(frame, hole.patch, n, p, falloff);
+    if (w == 0) continue;
+    const Vec3 l = h.pose.to_local(p);
+    const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+    Vec3 moved = l;
+    if (rho <= 1) { // the hole and its wall scale with it
+      moved.x() *= ka, moved.y() *= kb;
+      if (l.z() < 0) moved.z() *= kd;
+    } else if (rho < rho_out) {
+      const double sigma = smooth((rho_out - rho) / (rho_out - 1));
+      moved.x() *= 1 + (ka - 1) * sigma;
+      moved.y() *= 1 + (kb - 1) * sigma;
+    }
+    p += w * (h.pose.to_world(moved) - h.pose.to_world(l));
+  }
+  return out;
+}
+
+// ---- tubes ---------------------------------------------------------------------------------------
+
+// A tube's path for mapping: samples 0..m (a closed path repeats its first sample at the end),
+// each with its frame and radius; segment i joins samples i and i + 1.
+struct Path {
+  std::vector<Vec3> c;
+  std::vector<double> r;
+  std::vector<CurveFrame> frame;
+  std::vector<double> arc;
+  bool closed = false;
+
+  std::size_t segments() const { return c.size() - 1; }
+  double length() const { return arc.back(); }
+  void update_arc() {
+    arc.assign(c.size(), 0.0);
+    for (std::size_t i = 1; i < c.size(); ++i) arc[i] = arc[i - 1] + (c[i] - c[i - 1]).norm();
+  }
+  // The frame at fraction f of segment i: the tangent along the segment, the normal interpolated
+  // between the samples' and squared to it.
+  void frame_at(std::size_t i, double f, Vec3& t, Vec3& n, Vec3& b) const {
+    t = (c[i + 1] - c[i]).normalized();
+    const Vec3 m = (1 - f) * frame[i].normal + f * frame[i + 1].normal;
+    n = (m - m.dot(t) * t).normalized();
+    b = t.cross(n);
+  }
+};
+
+Path path_of(const TrackPath& tp) {
+  Path p;
+  p.c = tp.centers, p.r = tp.radii, p.frame = tp.frames, p.closed = tp.closed;
+  if (tp.closed) p.c.push_back(tp.centers.front()), p.r.push_back(tp.radii.front()), p.frame.push_back(tp.frames.front());
+  p.update_arc();
+  return p;
+}
+
+// Frames of changed centers: rotation-minimizing, the first normal kept.
+void reframe(Path& p, bool closed) {
+  TrackPath tp;
+  tp.closed = closed;
+  tp.centers.assign(p.c.begin(), p.c.end() - (closed ? 1 : 0));
+  const Vec3 first = p.frame.front().normal;
+  tp.update(&first);
+  p.frame = tp.frames;
+  if (closed) p.frame.push_back(tp.frames.front());
+  p.update_arc();
+}
+
+// Where a point sits relative to the tube.
+struct TubeCoordinates {
+  bool inside = false;
+  std::size_t segment = 0;
+  double f = 0;        // fraction along the segment
+  double along = 0;    // offset along the segment's tangent (beyond the path's ends)
+  double x = 0, y = 0; // across, in local radii, along the frame's normal and binormal
+  double weight = 0;
+};
+
+} // namespace
+
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                         const DeformOptions& o) {
+  if (!(o.falloff > 0) || !(o.falloff < 0.5)) throw InvalidArgument("deform: the falloff must lie in (0, 0.5)");
+  const Patch* patch = fitted.base_patch();
+  if (patch == nullptr) throw InvalidArgument("deform: a " + to_string(fitted.type()) + " instance has no patch; deform its track");
+  if (const auto* bump = dynamic_cast<const BumpTemplate*>(&fitted)) {
+    const std::map<std::string, double> f = scale_factors(edits, {"height", "radius_u", "radius_v", "radius"}, "a bump");
+    const BumpParams& b = bump->params;
+    Eigen::VectorXd before(3), after(3);
+    before << b.height, b.radius_u, b.radius_v;
+    after << b.height * f.at("height"), b.radius_u * f.at("radius_u") * f.at("radius"), b.radius_v * f.at("radius_v") * f.at("radius");
+    return deform_height_field(points, b.pose, *patch, o.falloff, bump_height, before, after);
+  }
+  if (const auto* ridge = dynamic_cast<const RidgeTemplate*>(&fitted)) {
+    const std::map<std::string, double> f = scale_factors(edits, {"height", "half_width"}, "a ridge");
+    const RidgeParams& r = ridge->params;
+    Eigen::VectorXd before(2), after(2);
+    before << r.height, r.half_width;
+    after << r.height * f.at("height"), r.half_width * f.at("half_width");
+    return deform_height_field(points, r.pose, *patch, o.falloff, ridge_height, before, after);
+  }
+  if (const auto* hole = dynamic_cast<const HoleTemplate*>(&fitted))
+    return deform_hole(points, *hole, scale_factors(edits, {"radius_u", "radius_v", "radius", "depth"}, "a hole"), o.falloff);
+  throw InvalidArgument("deform: unknown template");
+}
+
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o,
+                         const std::vector<Vec3>& normals) {
+  const bool with_normals = !normals.empty();
+  if (with_normals && normals.size() != points.size()) throw InvalidArgument("deform: one normal per point, or none");
+  if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
+  if (track.type != TemplateType::tube) throw InvalidArgument("deform: editing an extended ridge is not implemented; a tube's track can be edited");
+  const Path old = path_of(track_path(track, 16));
+  // The edits, in order, on a copy of the path; the points are rebuilt around it, so their
+  // cross-sections stay round. On an open path the radius and the wave fade in over the first
+  // and last `end_band` radii, so that the tube's ends stay where they were (a tube that runs on
+  // into data not tracked meets it without a step); straightening moves the whole tube.
+  Path now = old;
+  bool closed = old.closed;
+  std::vector<double> end_weight(old.c.size(), 1.0);
+  if (!old.closed)
+    for (std::size_t i = 0; i < old.c.size(); ++i)
+      end_weight[i] = smooth(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.r[i]));
+  for (const Edit& e : edits) {
+    if (e.kind == Edit::Kind::scale) {
+      if (e.parameter != "radius") throw InvalidArgument("--scale " + e.parameter + ": a tube has one parameter, 'radius'");
+      if (!(e.factor > 0) || !std::isfinite(e.factor))
+        throw InvalidArgument("--scale radius=" + format(e.factor) + ": the factor must be a positive number");
+      for (std::size_t i = 0; i < now.r.size(); ++i) now.r[i] *= 1 + (e.factor - 1) * end_weight[i];
+    } else if (e.kind == Edit::Kind::wave) {
+      if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
+        throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+      // a closed path takes a whole number of waves around, or it would not close
+      double lambda = e.wavelength;
+      if (closed) lambda = now.length() / std::max(1.0, std::round(now.length() / e.wavelength));
+      for (std::size_t i = 0; i < now.c.size(); ++i)
+        now.c[i] += end_weight[i] * e.amplitude * std::sin(2 * M_PI * now.arc[i] / lambda) * now.frame[i].normal;
+      reframe(now, closed);
+    } else {
+      // unrolled along the first tangent, the frames carried along unturned; a closed path opens at its seam
+      const CurveFrame f0 = now.frame.front();
+      for (std::size_t i = 1; i < now.c.size(); ++i) now.c[i] = now.c[0] + now.arc[i] * f0.tangent;
+      for (CurveFrame& f : now.frame) f = f0;
+      closed = false;
+      now.update_arc();
+    }
+  }
+
+  // the old path's samples, to find the segments near a point
+  std::vector<Point> sample_points;
+  for (const Vec3& c : old.c) sample_points.push_back(to_point(c));
+  const PointSetDistance samples(sample_points);
+  double r_max = 0, segment_max = 0;
+  for (std::size_t i = 0; i < old.segments(); ++i) {
+    r_max = std::max(r_max, old.r[i]);
+    segment_max = std::max(segment_max, (old.c[i + 1] - old.c[i]).norm());
+  }
+  const double reach = 2.2 * r_max + segment_max;
+
+  std::vector<Vec3> out(points);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    Vec3& p = out[k];
+    // the segment whose wall the point fits best (where the path meets itself, the point's own
+    // branch; with normals, also the one it faces away from)
+    TubeCoordinates best;
+    double best_score = std::numeric_limits<double>::infinity();
+    for (std::size_t j : samples.within(p, reach)) {
+      for (std::size_t i : {j == 0 ? std::size_t(0) : j - 1, j}) {
+        if (i >= old.segments()) continue;
+        const Vec3 a = old.c[i], d = old.c[i + 1] - a;
+        const double f = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+        const Vec3 foot = a + f * d;
+        const double r = (1 - f) * old.r[i] + f * old.r[i + 1];
+        Vec3 t, n, b;
+        old.frame_at(i, f, t, n, b);
+        const Vec3 q = p - foot;
+        const double along = q.dot(t);
+        const Vec3 across = q - along * t;
+        double score = std::abs(across.norm() - r) + std::abs(along);
+        if (with_normals && across.norm() > 0) score += r * (1 - std::abs(normals[k].dot(across) / across.norm()));
+        if (score < best_score) {
+          best_score = score;
+          best = {true, i, f, along, q.dot(n) / r, q.dot(b) / r, 0};
+        }
+      }
+    }
+    if (!best.inside) continue;
+    const double rel = std::hypot(best.x, best.y);
+    // the tube's region: within 1.6 local radii of the path, fading out by 2.2
+    const double w = smooth((2.2 - rel) / 0.6);
+    if (w == 0) continue;
+    Vec3 t, n, b;
+    now.frame_at(best.segment, best.f, t, n, b);
+    const Vec3 foot = (1 - best.f) * now.c[best.segment] + best.f * now.c[best.segment + 1];
+    const double r_now = (1 - best.f) * now.r[best.segment] + best.f * now.r[best.segment + 1];
+    const Vec3 moved = foot + best.along * t + r_now * (best.x * n + best.y * b);
+    p += w * (moved - p);
+  }
+  return out;
+}
+
+} // namespace ffit

@@ -1,0 +1,283 @@
+// Shape control (issue 5): edits through the fitted template's parameters, checked by refitting.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+
+#include "ffit/extend/deform.h"
+#include "ffit/extend/path.h"
+#include "ffit/extend/track.h"
+#include "ffit/fitting/fit.h"
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/mesh_check.h"
+#include "ffit/templates/shapes.h"
+
+using namespace ffit;
+
+namespace {
+
+std::vector<Vec3> eigen_points(const Geometry& g) {
+  std::vector<Vec3> v;
+  for (const Point& p : g.points) v.push_back(to_eigen(p));
+  return v;
+}
+
+double largest_move(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());
+  return m;
+}
+
+// The distance from p to the polyline of a track's path, and the arc length of its foot.
+struct Foot {
+  double distance = 0, arc = 0;
+};
+Foot foot_on(const TrackPath& path, const Vec3& p) {
+  Foot best{std::numeric_limits<double>::infinity(), 0};
+  const std::size_t segments = path.closed ? path.size() : path.size() - 1;
+  for (std::size_t i = 0; i < segments; ++i) {
+    const Vec3 a = path.centers[i], b = path.centers[(i + 1) % path.size()];
+    const double len = (b - a).norm();
+    const double t = std::clamp((p - a).dot(b - a) / (len * len), 0.0, 1.0);
+    const double d = (a + t * (b - a) - p).norm();
+    if (d < best.distance) best = {d, path.arc[i] + t * len};
+  }
+  return best;
+}
+
+PointSetDistance tree_of(const std::vector<Vec3>& pts) {
+  std::vector<Point> p;
+  for (const Vec3& v : pts) p.push_back(to_point(v));
+  return PointSetDistance(p);
+}
+
+std::vector<Vec3> tube_scan(const std::vector<Vec3>& c, bool closed, std::size_t n, unsigned seed) {
+  ScanOptions o;
+  o.points = n, o.noise = 0.01, o.seed = seed, o.with_normals = false;
+  return eigen_points(sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), closed, 48), o));
+}
+
+// The steps of a track whose centers lie at least `margin` from both ends of the path (by arc).
+std::vector<TrackStep> interior(const Track& t, double margin) {
+  std::vector<TrackStep> out;
+  double arc = 0;
+  std::vector<double> arcs{0};
+  for (std::size_t i = 1; i < t.steps.size(); ++i) arcs.push_back(arc += (t.steps[i].center - t.steps[i - 1].center).norm());
+  for (std::size_t i = 0; i < t.steps.size(); ++i)
+    if (arcs[i] >= margin && arcs[i] <= arc - margin) out.push_back(t.steps[i]);
+  return out;
+}
+
+} // namespace
+
+TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tube]") {
+  const std::vector<Vec3> c = helix_centerline(5, 6, 2, 800);
+  const std::vector<Vec3> scan = tube_scan(c, false, 30000, 41);
+  const PointSetDistance data = tree_of(scan);
+  const Vec3 start = scan[0];
+  const Track t = track_tube(data, start);
+  REQUIRE(t.steps.size() > 60);
+  const TrackPath path = track_path(t, 8);
+  const double size = path.length();
+
+  SECTION("no change moves nothing") {
+    CHECK(largest_move(scan, deform(scan, t, {})) <= 1e-9 * size);
+    CHECK(largest_move(scan, deform(scan, t, {Edit::scale("radius", 1.0)})) <= 1e-9 * size);
+  }
+  SECTION("radius x1.8") {
+    const std::vector<Vec3> edited = deform(scan, t, {Edit::scale("radius", 1.8)});
+    // away from the path's ends (the edit fades in over two radii there), every wall point's
+    // distance to the fitted path is 1.8 times what it was
+    double worst = 0;
+    std::size_t checked = 0;
+    for (std::size_t i = 0; i < scan.size(); ++i) {
+      const Foot before = foot_on(path, scan[i]), after = foot_on(path, edited[i]);
+      if (before.arc < 3 || before.arc > path.length() - 3) continue;
+      worst = std::max(worst, std::abs(after.distance / before.distance / 1.8 - 1));
+      ++checked;
+    }
+    const Track refit = track_tube(tree_of(edited), edited[0]);
+    double worst_radius = 0;
+    for (const TrackStep& s : interior(refit, 4)) worst_radius = std::max(worst_radius, std::abs(s.radius / (1.8 * 1.0) - 1));
+    std::printf("deform tube radius x1.8: %zu wall points, distance ratio within %.3f%% of 1.8; refit %zu steps, radius within %.2f%% of 1.8 r\n",
+                checked, 100 * worst, refit.steps.size(), 100 * worst_radius);
+    CHECK(checked > 20000);
+    CHECK(worst <= 0.01);
+    CHECK(worst_radius <= 0.02);
+  }
+  SECTION("straightened") {
+    const std::vector<Vec3> edited = deform(scan, t, {Edit::straighten()});
+    const Track refit = track_tube(tree_of(edited), edited[0]);
+    // the interior of the refitted path against a straight line through its ends
+    const std::vector<TrackStep> in = interior(refit, 4);
+    REQUIRE(in.size() > 40);
+    const Vec3 a = in.front().center, d = (in.back().center - a).normalized();
+    double deviation = 0, worst_radius = 0;
+    for (const TrackStep& s : in) {
+      deviation = std::max(deviation, ((s.center - a) - (s.center - a).dot(d) * d).norm());
+      worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+    }
+    std::printf("deform tube straightened: refit %zu steps, length %.3f against the fitted path's %.3f (%.2f%%), largest deviation from a line %.4f r, "
+                "radius within %.2f%%\n",
+                refit.steps.size(), refit.length, t.length, 100 * (refit.length / t.length - 1), deviation, 100 * worst_radius);
+    CHECK(deviation <= 0.02);
+    CHECK(std::abs(refit.length / t.length - 1) <= 0.01);
+    CHECK(worst_radius <= 0.02);
+  }
+}
+
+TEST_CASE("deforming a tube: a wave along a straight tube", "[deform][tube]") {
+  // a straight tube along x, 40 radii long
+  std::vector<Vec3> c;
+  for (int i = 0; i <= 400; ++i) c.emplace_back(0.1 * i, 0, 0);
+  const std::vector<Vec3> scan = tube_scan(c, false, 25000, 43);
+  const Track t = track_tube(tree_of(scan), scan[0]);
+  const double A = 1.0, lambda = 16.0;
+  DeformOptions o;
+  o.end_band = 1.0;
+  const std::vector<Vec3> edited = deform(scan, t, {Edit::wave(A, lambda)}, o);
+  const Track refit = track_tube(tree_of(edited), edited[0]);
+  // the sideways offset of the refitted centers, along the path's first frame normal, against
+  // A sin(2 pi s / lambda) with s the arc length from the fitted path's first sample
+  const TrackPath path = track_path(t, 8);
+  const Vec3 n0 = path.frames.front().normal, x0 = path.centers.front(), ex = path.frames.front().tangent;
+  double num = 0, den = 0, worst_radius = 0;
+  for (const TrackStep& s : interior(refit, 3)) {
+    const double arc = (s.center - x0).dot(ex);
+    if (arc < 1.5 || arc > path.length() - 1.5) continue; // the fade at the ends
+    const double want = std::sin(2 * M_PI * arc / lambda);
+    num += (s.center - x0).dot(n0) * want, den += want * want;
+    worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+  }
+  const double amplitude = num / den;
+  std::printf("deform tube wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), radius within %.2f%%\n", A, lambda,
+              refit.steps.size(), amplitude, 100 * (amplitude / A - 1), 100 * worst_radius);
+  CHECK(std::abs(amplitude / A - 1) <= 0.03);
+  CHECK(worst_radius <= 0.02);
+}
+
+namespace {
+
+// A scan of `truth` over a patch 1.5 times its own (sampled from a template on the larger patch),
+// the fitted region the points within the truth's own patch.
+struct PatchCase {
+  std::vector<Vec3> all;
+  std::vector<std::size_t> region; // indices into all
+};
+PatchCase patch_scan(const FeatureTemplate& wide, const Pose& pose, double L, unsigned seed) {
+  ScanOptions o;
+  o.points = 40000, o.noise = 0.003 * L, o.seed = seed, o.with_normals = false;
+  PatchCase pc;
+  pc.all = eigen_points(sample_template(wide, o, 120));
+  for (std::size_t i = 0; i < pc.all.size(); ++i) {
+    const Vec3 l = pose.to_local(pc.all[i]);
+    if (std::abs(l.x()) <= L / 2 && std::abs(l.y()) <= L / 2) pc.region.push_back(i);
+  }
+  return pc;
+}
+
+Geometry geometry_of(const std::vector<Vec3>& all, const std::vector<std::size_t>& idx) {
+  Geometry g;
+  for (std::size_t i : idx) g.points.push_back(to_point(all[i]));
+  return g;
+}
+
+// Points of `all` whose positions in `a` and `b` differ, outside `fitted`'s patch (by `a`).
+std::size_t moved_outside(const std::vector<Vec3>& a, const std::vector<Vec3>& b, const FeatureTemplate& fitted) {
+  const PatchFrame f = patch_frame(*fitted.base_patch(), fitted.pose());
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    const Vec3 d = a[i] - f.c;
+    const bool outside = std::abs(d.dot(f.e1)) > fitted.base_patch()->length_x / 2 || std::abs(d.dot(f.e2)) > fitted.base_patch()->length_y / 2;
+    n += outside && a[i] != b[i];
+  }
+  return n;
+}
+
+} // namespace
+
+TEST_CASE("deforming a bump and a hole through their parameters", "[deform][patch]") {
+  const double L = 16;
+  const Pose pose = Pose::from_axes(Vec3(1, -2, 0.5), Vec3(0.2, -0.1, 1).normalized(), Vec3(1, 0.4, 0));
+  Patch wide;
+  wide.center = pose.center, wide.reference = pose.axis(), wide.length_x = wide.length_y = 1.5 * L;
+  SECTION("bump height x0.5") {
+    BumpParams p;
+    p.pose = pose, p.height = 2.0, p.radius_u = 3.5, p.radius_v = 2.2;
+    const PatchCase pc = patch_scan(BumpTemplate(p, wide), pose, L, 51);
+    const FitResult fit = fit_template(prepare_region(geometry_of(pc.all, pc.region)), TemplateType::bump);
+    const auto& before = dynamic_cast<const BumpTemplate&>(*fit.fitted).params;
+    CHECK(largest_move(pc.all, deform(pc.all, *fit.fitted, {})) <= 1e-9 * L);
+    const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("height", 0.5)});
+    const FitResult refit = fit_template(prepare_region(geometry_of(edited, pc.region)), TemplateType::bump);
+    const auto& after = dynamic_cast<const BumpTemplate&>(*refit.fitted).params;
+    std::printf("deform bump height x0.5: %.4f -> %.4f (%.2f%% off half), radii %.3f, %.3f -> %.3f, %.3f; %zu points outside the patch moved\n",
+                before.height, after.height, 100 * (after.height / (0.5 * before.height) - 1), before.radius_u, before.radius_v,
+                after.radius_u, after.radius_v, moved_outside(pc.all, edited, *fit.fitted));
+    CHECK(std::abs(after.height / (0.5 * before.height) - 1) <= 0.02);
+    CHECK(std::abs(after.radius_u / before.radius_u - 1) <= 0.02);
+    CHECK(std::abs(after.radius_v / before.radius_v - 1) <= 0.02);
+    CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
+  }
+  SECTION("hole radius x1.3") {
+    HoleParams p;
+    p.pose = pose, p.radius_u = 2.6, p.radius_v = 2.0;
+    const PatchCase pc = patch_scan(HoleTemplate(p, wide), pose, L, 52);
+    const FitResult fit = fit_template(prepare_region(geometry_of(pc.all, pc.region)), TemplateType::hole);
+    const auto& before = dynamic_cast<const HoleTemplate&>(*fit.fitted).params;
+    CHECK(largest_move(pc.all, deform(pc.all, *fit.fitted, {})) <= 1e-9 * L);
+    const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("radius", 1.3)});
+    const FitResult refit = fit_template(prepare_region(geometry_of(edited, pc.region)), TemplateType::hole);
+    const auto& after = dynamic_cast<const HoleTemplate&>(*refit.fitted).params;
+    std::printf("deform hole radius x1.3: %.4f x %.4f -> %.4f x %.4f (%.2f%%, %.2f%% off 1.3x); %zu points outside the patch moved\n",
+                before.radius_u, before.radius_v, after.radius_u, after.radius_v, 100 * (after.radius_u / (1.3 * before.radius_u) - 1),
+                100 * (after.radius_v / (1.3 * before.radius_v) - 1), moved_outside(pc.all, edited, *fit.fitted));
+    CHECK(std::abs(after.radius_u / (1.3 * before.radius_u) - 1) <= 0.02);
+    CHECK(std::abs(after.radius_v / (1.3 * before.radius_v) - 1) <= 0.02);
+    CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
+  }
+  SECTION("edits a template does not have") {
+    BumpParams p;
+    p.pose = pose;
+    const BumpTemplate bump(p, wide);
+    CHECK_THROWS_AS(deform({}, bump, {Edit::scale("half_width", 2)}), InvalidArgument);
+    CHECK_THROWS_AS(deform({}, bump, {Edit::wave(1, 2)}), InvalidArgument);
+    CHECK_THROWS_AS(deform({}, bump, {Edit::scale("height", -1)}), InvalidArgument);
+  }
+}
+
+TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation and no new self-intersections", "[deform][mesh]") {
+  // lobes whose tightest bend (curvature radius 3.3) leaves room for a radius of 1.8 (the size-10
+  // figure eight of the tracking tests bends to 2.1: its inner wall would fold)
+  const std::vector<Vec3> c = figure_eight_centerline(16, 0.5, 480);
+  const Geometry mesh = to_geometry(sweep_circle(c, std::vector<double>(c.size(), 1.0), true, 32));
+  const std::vector<Vec3> vertices = eigen_points(mesh);
+  const Track t = track_tube(tree_of(vertices), vertices[120 * 32]);
+  REQUIRE(t.closed);
+  std::vector<Vec3> normals;
+  for (const Vector& n : mesh.normals) normals.push_back(to_eigen(n));
+  // (straightening a closed tube opens it at its seam: the faces across the seam then span the
+  // whole line, so a mesh that keeps its faces cannot be straightened without them crossing)
+  for (const std::vector<Edit>& edits : {std::vector<Edit>{Edit::scale("radius", 1.8)}, std::vector<Edit>{Edit::wave(1.0, 12.0)}}) {
+    Geometry edited = mesh;
+    const std::vector<Vec3> moved = deform(vertices, t, edits, {}, normals);
+    for (std::size_t i = 0; i < moved.size(); ++i) edited.points[i] = to_point(moved[i]);
+    const SurfaceCheck check = check_surface(to_mesh(edited));
+    // the faces of the crossing, within 3 edited radii of it, may meet (the data's walls do)
+    std::size_t far = 0;
+    for (const auto& pair : check.intersecting_faces)
+      for (std::size_t f : pair) {
+        Vec3 centroid = Vec3::Zero(), original = Vec3::Zero();
+        for (int k = 0; k < 3; ++k) centroid += moved[mesh.faces[f][k]] / 3, original += vertices[mesh.faces[f][k]] / 3;
+        far += original.norm() > 3 * 1.8;
+      }
+    std::printf("deform figure-eight mesh (%s): %zu faces kept, valid %d, outward %d, %zu degenerate, %zu intersecting pairs, %zu faces of them away from the crossing\n",
+                edits[0].kind == Edit::Kind::scale ? "radius x1.8" : "wave",
+                edited.faces.size(), check.valid, check.outward_oriented, check.degenerate_faces, check.self_intersections, far);
+    CHECK(edited.faces == mesh.faces);
+    CHECK(check.valid);
+    CHECK(check.outward_oriented);
+    CHECK(check.degenerate_faces == 0);
+    CHECK(far == 0);
+  }
+}
