@@ -2,6 +2,8 @@
 // (Boost.Program_options), call the library, write the JSON report (nlohmann-json).
 // Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input.
 #include <chrono>
+#include <fstream>
+#include <memory>
 #include <cmath>
 #include <cstdio>
 #include <algorithm>
@@ -14,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ffit/distance/distance.h"
+#include "ffit/extend/deform.h"
 #include "ffit/extend/plot.h"
 #include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
@@ -48,6 +51,8 @@ const char* const usage_text =
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
     "      [--plot FILE.svg]\n"
     "      track a tube or a ridge from a start point (the paper's extendable template)\n"
+    "  deform INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE [--json FILE]\n"
+    "      edit the scan through the fitted template's parameters (edits compose in the order given)\n"
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
@@ -278,11 +283,12 @@ int run_recognize(int argc, char** argv) {
   return exit_ok;
 }
 
-// "X,Y,Z" as a vector.
-ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
+// `count` comma-separated finite numbers.
+std::vector<double> parse_numbers(const std::string& text, const std::string& flag, std::size_t count, const std::string& form) {
   std::stringstream in(text);
   std::string item;
   std::vector<double> v;
+  const std::string problem = flag + " '" + text + "': expected " + form + " (" + std::to_string(count) + " finite numbers)";
   while (std::getline(in, item, ',')) {
     std::size_t used = 0;
     double x = 0;
@@ -291,10 +297,16 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used == 0 || used != item.size() || !std::isfinite(x)) throw ffit::InvalidArgument(flag + " '" + text + "': expected X,Y,Z (three finite numbers)");
+    if (used == 0 || used != item.size() || !std::isfinite(x)) throw ffit::InvalidArgument(problem);
     v.push_back(x);
   }
-  if (v.size() != 3) throw ffit::InvalidArgument(flag + " '" + text + "': expected X,Y,Z (three finite numbers)");
+  if (v.size() != count || (!text.empty() && text.back() == ',')) throw ffit::InvalidArgument(problem);
+  return v;
+}
+
+// "X,Y,Z" as a vector.
+ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
+  const std::vector<double> v = parse_numbers(text, flag, 3, "X,Y,Z");
   return {v[0], v[1], v[2]};
 }
 
@@ -390,6 +402,189 @@ int run_extend(int argc, char** argv) {
   return track.steps.size() >= 2 ? exit_ok : exit_failed;
 }
 
+// ---- deform ------------------------------------------------------------------------------------
+
+// What a fit report describes: a template with its patch (`fit`, or the type `recognize` chose),
+// or a track (`extend`).
+struct FittedFeature {
+  std::unique_ptr<ffit::FeatureTemplate> single;
+  ffit::Track track;
+  bool is_track = false;
+};
+
+ffit::Vec3 json_vec3(const json& j, const std::string& key, const std::string& path) {
+  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) throw ffit::InvalidInput(path, "has no three-number '" + key + "'");
+  ffit::Vec3 v;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[key][static_cast<std::size_t>(k)].is_number()) throw ffit::InvalidInput(path, "'" + key + "' holds something that is not a number");
+    v[k] = j[key][static_cast<std::size_t>(k)].get<double>();
+  }
+  if (!v.allFinite()) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
+  return v;
+}
+
+double json_number(const json& j, const std::string& key, const std::string& path) {
+  if (!j.contains(key) || !j[key].is_number()) throw ffit::InvalidInput(path, "has no number '" + key + "'");
+  const double x = j[key].get<double>();
+  if (!std::isfinite(x)) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
+  return x;
+}
+
+FittedFeature read_fit(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ffit::InvalidInput(path, "cannot be opened");
+  json r;
+  try {
+    in >> r;
+  } catch (const json::exception&) {
+    throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  }
+  if (!r.is_object()) throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  if (r.contains("candidates") && r.contains("type") && r["type"].is_string()) { // recognize: the chosen candidate
+    const std::string type = r["type"].get<std::string>();
+    json chosen;
+    for (const json& c : r["candidates"])
+      if (c.is_object() && c.value("template", "") == type) chosen = c;
+    if (chosen.is_null()) throw ffit::InvalidInput(path, "recognized '" + type + "': no feature to deform");
+    r = chosen;
+  }
+  if (!r.contains("template") || !r["template"].is_string()) throw ffit::InvalidInput(path, "has no 'template'");
+  const std::string type = r["template"].get<std::string>();
+  FittedFeature f;
+  if (r.contains("steps")) {
+    if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
+    f.is_track = true;
+    f.track.type = ffit::template_type_from_string(type);
+    f.track.closed = r.value("closed", false);
+    for (const json& s : r["steps"]) {
+      ffit::TrackStep step;
+      step.center = json_vec3(s, "center", path);
+      step.axis = json_vec3(s, "axis", path);
+      if (f.track.type == ffit::TemplateType::ridge) {
+        step.normal = json_vec3(s, "normal", path);
+        step.height = json_number(s, "height", path);
+        step.half_width = json_number(s, "half_width", path);
+      } else {
+        step.radius = json_number(s, "radius", path);
+        if (!(step.radius > 0)) throw ffit::InvalidInput(path, "a step's radius is not positive");
+      }
+      f.track.steps.push_back(step);
+    }
+    if (f.track.steps.size() < (f.track.closed ? 3u : 2u)) throw ffit::InvalidInput(path, "holds too few steps to deform along");
+    for (std::size_t i = 1; i < f.track.steps.size(); ++i)
+      if (!((f.track.steps[i].center - f.track.steps[i - 1].center).norm() > 0)) throw ffit::InvalidInput(path, "holds two steps at the same center");
+    return f;
+  }
+  if (!r.contains("params") || !r["params"].is_object()) throw ffit::InvalidInput(path, "has no 'params'");
+  if (!r.contains("patch") || !r["patch"].is_object()) throw ffit::InvalidInput(path, "has no 'patch'");
+  const json& p = r["params"];
+  const json& q = r["patch"];
+  const ffit::Vec3 normal = json_vec3(p, "normal", path), axis = json_vec3(p, "axis", path);
+  if (!(normal.norm() > 0) || !(normal.normalized().cross(axis).norm() > 1e-9)) throw ffit::InvalidInput(path, "'normal' and 'axis' do not make a frame");
+  const ffit::Pose pose = ffit::Pose::from_axes(json_vec3(p, "center", path), normal.normalized(), axis);
+  ffit::Patch patch;
+  patch.center = json_vec3(q, "center", path);
+  patch.reference = json_vec3(q, "reference", path);
+  patch.length_x = json_number(q, "length_x", path);
+  patch.length_y = json_number(q, "length_y", path);
+  if (!(patch.length_x > 0) || !(patch.length_y > 0)) throw ffit::InvalidInput(path, "the patch's sides are not positive");
+  const auto positive = [&](const std::string& key) {
+    const double x = json_number(p, key, path);
+    if (!(x > 0)) throw ffit::InvalidInput(path, "'" + key + "' is not positive");
+    return x;
+  };
+  const ffit::TemplateType t = ffit::template_type_from_string(type);
+  if (t == ffit::TemplateType::bump) {
+    f.single = std::make_unique<ffit::BumpTemplate>(ffit::BumpParams{pose, json_number(p, "height", path), positive("radius_u"), positive("radius_v")}, patch);
+  } else if (t == ffit::TemplateType::ridge) {
+    f.single = std::make_unique<ffit::RidgeTemplate>(ffit::RidgeParams{pose, json_number(p, "height", path), positive("half_width")}, patch);
+  } else if (t == ffit::TemplateType::hole) {
+    const double depth = json_number(p, "depth", path);
+    if (!(depth >= 0)) throw ffit::InvalidInput(path, "'depth' is negative");
+    f.single = std::make_unique<ffit::HoleTemplate>(ffit::HoleParams{pose, positive("radius_u"), positive("radius_v"), depth}, patch);
+  } else {
+    throw ffit::InvalidInput(path, "template '" + type + "' without steps: a tube is deformed from its 'extend' report");
+  }
+  return f;
+}
+
+int run_deform(int argc, char** argv) {
+  std::string input, fit_path, out_path, json_path;
+  std::vector<std::string> scales, waves;
+  po::options_description flags("flags");
+  flags.add_options()("input", po::value(&input)->required(), "the scan to edit (point set or mesh)")(
+      "fit", po::value(&fit_path)->required(), "FIT.json: the report of 'ffit fit', 'recognize' or 'extend' on INPUT")(
+      "scale", po::value(&scales)->composing(), "NAME=FACTOR: multiply a parameter (radius, height, radius_u, radius_v, half_width, depth)")(
+      "wave", po::value(&waves)->composing(), "AMPLITUDE,WAVELENGTH: displace a tube's path sideways by a sine of its arc length")(
+      "straighten", po::bool_switch(), "unroll a tube's path into a straight line of the same length")(
+      "out", po::value(&out_path)->required(), "the edited scan (.ply, .off or .xyz; a mesh keeps its faces)")(
+      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")("help,h", "show this help");
+  po::positional_options_description positional;
+  positional.add("input", 1);
+  // the edits in the order given: from the parsed options, not the variables map
+  const po::parsed_options parsed = po::command_line_parser(argc, argv).options(flags).positional(positional).run();
+  po::variables_map vm;
+  po::store(parsed, vm);
+  if (vm.count("help")) {
+    std::cout << "usage: ffit deform INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE\n\n" << flags;
+    return exit_ok;
+  }
+  po::notify(vm);
+  std::vector<ffit::Edit> edits;
+  json edit_list = json::array();
+  for (const po::option& o : parsed.options) {
+    if (o.string_key == "scale") {
+      const std::string& text = o.value.at(0);
+      const std::size_t eq = text.find('=');
+      if (eq == std::string::npos || eq == 0) throw ffit::InvalidArgument("--scale '" + text + "': expected NAME=FACTOR");
+      const double factor = parse_numbers(text.substr(eq + 1), "--scale " + text.substr(0, eq), 1, "FACTOR")[0];
+      if (!(factor > 0)) throw ffit::InvalidArgument("--scale '" + text + "': the factor must be positive");
+      edits.push_back(ffit::Edit::scale(text.substr(0, eq), factor));
+      edit_list.push_back({{"scale", text.substr(0, eq)}, {"factor", factor}});
+    } else if (o.string_key == "wave") {
+      const std::vector<double> v = parse_numbers(o.value.at(0), "--wave", 2, "AMPLITUDE,WAVELENGTH");
+      if (!(v[1] > 0)) throw ffit::InvalidArgument("--wave '" + o.value.at(0) + "': the wavelength must be positive");
+      edits.push_back(ffit::Edit::wave(v[0], v[1]));
+      edit_list.push_back({{"wave", {{"amplitude", v[0]}, {"wavelength", v[1]}}}});
+    } else if (o.string_key == "straighten") {
+      edits.push_back(ffit::Edit::straighten());
+      edit_list.push_back("straighten");
+    }
+  }
+  if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
+
+  const auto t0 = std::chrono::steady_clock::now();
+  const FittedFeature feature = read_fit(fit_path);
+  ffit::Geometry geometry = ffit::read_geometry(input);
+  std::vector<ffit::Vec3> points, normals;
+  for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p));
+  if (geometry.has_normals())
+    for (const ffit::Vector& n : geometry.normals) normals.push_back(ffit::to_eigen(n));
+  const std::vector<ffit::Vec3> moved = feature.is_track ? ffit::deform(points, feature.track, edits, {}, normals)
+                                                         : ffit::deform(points, *feature.single, edits);
+  std::size_t count = 0;
+  double largest = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (!moved[i].allFinite()) throw ffit::InvalidInput(fit_path, "does not describe a feature of " + input + " (an edit gave a point that is not finite)");
+    const double d = (moved[i] - points[i]).norm();
+    count += d > 0;
+    largest = std::max(largest, d);
+    geometry.points[i] = ffit::to_point(moved[i]);
+  }
+  // a mesh's normals follow its moved faces; a point set's file normals no longer hold
+  if (geometry.is_mesh())
+    geometry.normals = ffit::vertex_normals(geometry.points, geometry.faces);
+  else
+    geometry.normals.clear();
+  json report = {{"input", describe(input, geometry)}, {"fit", fit_path}, {"template", ffit::to_string(feature.is_track ? feature.track.type : feature.single->type())},
+                 {"edits", edit_list}, {"moved", count}, {"largest_move", largest}, {"out", out_path},
+                 {"time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  ffit::write_geometry(out_path, geometry);
+  write_report(report, json_path);
+  std::cerr << "deform: moved " << count << " of " << points.size() << " points\n";
+  return exit_ok;
+}
+
 int run_sample(int argc, char** argv) {
   std::string mesh_path, out_path;
   ffit::ScanOptions options;
@@ -436,6 +631,7 @@ int main(int argc, char** argv) {
     if (command == "fit") return run_fit(argc - 1, argv + 1);
     if (command == "recognize") return run_recognize(argc - 1, argv + 1);
     if (command == "extend") return run_extend(argc - 1, argv + 1);
+    if (command == "deform") return run_deform(argc - 1, argv + 1);
     std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
     return exit_bad_input;
   } catch (const po::error& e) {

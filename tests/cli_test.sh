@@ -220,6 +220,59 @@ PY
 [ -s "$work/ridge.ply" ] && pass || fail "extend --template ridge --mesh wrote no swept strip"
 expect_error "extend: an unknown estimator" "unknown estimator 'cubic'" extend "$aorta" --template tube --start 218.5,150,25 --estimator cubic
 
+# deform: the bundled figure-eight tube tracked, then made 80% thicker; a mesh keeps its faces
+tube="$data/samples/figure-eight-tube.off"
+"$ffit" extend "$tube" --template tube --start 17,0,0 --json "$work/tube.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"stopped_because": "closed_loop"' "$work/tube.json" && pass || fail "the figure-eight tube is not tracked round"
+"$ffit" deform "$tube" --fit "$work/tube.json" --scale radius=1.8 --out "$work/thick.off" --json "$work/thick.json" 2>"$work/deform.err"
+[ $? -eq 0 ] && pass || fail "deform --scale radius=1.8 did not succeed: $(tail -1 "$work/deform.err")"
+python3 - "$tube" "$work/thick.off" "$work/thick.json" <<'PY' && pass || fail "deform changed the faces or did not thicken the tube"
+import json, math, sys
+def off(path):
+    t = open(path).read().split()
+    nv, nf = int(t[1]), int(t[2])
+    v = [tuple(map(float, t[4 + 3 * i:7 + 3 * i])) for i in range(nv)]
+    f = t[4 + 3 * nv:]
+    return v, f
+(v0, f0), (v1, f1) = off(sys.argv[1]), off(sys.argv[2])
+assert f0 == f1 and len(v0) == len(v1)
+r = json.load(open(sys.argv[3]))
+assert r["moved"] == len(v0) and r["edits"] == [{"scale": "radius", "factor": 1.8}], r
+# far from the crossing the wall's distance to the tube's own centerline grew 1.8 times:
+# ring 120 of 480 sits at the far end of a lobe, around (16, 0, 0)
+ring = range(120 * 32, 121 * 32)
+c0 = [sum(v0[i][k] for i in ring) / 32 for k in range(3)]
+c1 = [sum(v1[i][k] for i in ring) / 32 for k in range(3)]
+ratio = [math.dist(v1[i], c1) / math.dist(v0[i], c0) for i in ring]
+assert all(abs(x - 1.8) < 0.03 for x in ratio), ratio
+PY
+"$ffit" deform "$tube" --fit "$work/tube.json" --scale radius=1.8 --wave 1.2,12 --straighten --out "$work/all.off" --json "$work/all.json" 2>/dev/null
+[ $? -eq 0 ] && python3 -c "import json,sys; assert [('scale' if 'scale' in e else 'wave') if isinstance(e, dict) else e for e in json.load(open(sys.argv[1]))['edits']] == ['scale', 'wave', 'straighten']" "$work/all.json" \
+  && pass || fail "deform does not take edits in the order given"
+rm -f "$work/never.off"
+expect_error "deform: a parameter the tube lacks" "a tube has one parameter, 'radius'" deform "$tube" --fit "$work/tube.json" --scale height=2 --out "$work/never.off"
+expect_error "deform: no edit" "no edit given" deform "$tube" --fit "$work/tube.json" --out "$work/never.off"
+expect_error "deform: a bad factor" "--scale 'radius=-1': the factor must be positive" deform "$tube" --fit "$work/tube.json" --scale radius=-1 --out "$work/never.off"
+expect_error "deform: a bad wave" "--wave '1': expected AMPLITUDE,WAVELENGTH" deform "$tube" --fit "$work/tube.json" --wave 1 --out "$work/never.off"
+echo '{"template": "bump"' >"$work/broken.json"
+expect_error "deform: a broken report" "$work/broken.json: is not a JSON report" deform "$tube" --fit "$work/broken.json" --scale height=2 --out "$work/never.off"
+expect_error "deform: a missing report" "$work/absent.json: cannot be opened" deform "$tube" --fit "$work/absent.json" --scale height=2 --out "$work/never.off"
+[ ! -e "$work/never.off" ] && pass || fail "a failing deform wrote its --out file"
+# a peak of three_peaks lowered to half its fitted height: points beyond its patch stay put
+"$ffit" fit "$data/cgal/three_peaks.off" --template bump --roi sphere:-4.5,6,13,5.5 --json "$work/peak.json" 2>/dev/null
+"$ffit" deform "$data/cgal/three_peaks.off" --fit "$work/peak.json" --scale height=0.5 --out "$work/lower.off" --json "$work/lower.json" 2>/dev/null
+python3 - "$data/cgal/three_peaks.off" "$work/lower.off" "$work/peak.json" "$work/lower.json" <<'PY' && pass || fail "lowering a peak moved points beyond its patch, or none"
+import json, math, sys
+def points(path):
+    t = open(path).read().split()
+    return [tuple(map(float, t[4 + 3 * i:7 + 3 * i])) for i in range(int(t[1]))]
+a, b = points(sys.argv[1]), points(sys.argv[2])
+patch = json.load(open(sys.argv[3]))["patch"]
+reach = math.hypot(patch["length_x"], patch["length_y"]) / 2
+assert json.load(open(sys.argv[4]))["moved"] > 0
+assert all(p == q for p, q in zip(a, b) if math.dist(p, patch["center"]) > reach * 1.0001 + 1e-9)
+PY
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 
