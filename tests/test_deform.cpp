@@ -281,3 +281,38 @@ TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation 
     CHECK(far == 0);
   }
 }
+
+TEST_CASE("deforming a ridge that runs on past its patch: no step at the border", "[deform][patch]") {
+  // a ridge along x over a 30 x 16 scan, fitted on the middle 16 x 16
+  const double L = 16;
+  const Pose pose = Pose::from_axes(Vec3::Zero(), Vec3::UnitZ(), Vec3::UnitX());
+  RidgeParams p;
+  p.pose = pose, p.height = 1.2, p.half_width = 2.0;
+  Patch wide;
+  wide.center = Vec3::Zero(), wide.reference = Vec3::UnitX(), wide.length_x = 30, wide.length_y = L;
+  const PatchCase pc = patch_scan(RidgeTemplate(p, wide), pose, L, 53);
+  const FitResult fit = fit_template(prepare_region(geometry_of(pc.all, pc.region)), TemplateType::ridge);
+  const auto& before = dynamic_cast<const RidgeTemplate&>(*fit.fitted).params;
+  const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("height", 2.0)});
+  // along the crest the displacement rises from 0 outside the patch to h inside, no faster than
+  // the falloff's steepest slope (15/8 over its band) allows
+  std::vector<std::pair<double, double>> crest; // (x, displacement)
+  for (std::size_t i = 0; i < pc.all.size(); ++i)
+    if (std::abs(pc.all[i].y()) < 0.05 * p.half_width) crest.emplace_back(pc.all[i].x(), (edited[i] - pc.all[i]).norm());
+  std::sort(crest.begin(), crest.end());
+  const double band = DeformOptions{}.falloff * fit.fitted->base_patch()->length_x, allowed = 1.875 * std::abs(before.height) / band;
+  double steepest = 0, inside = 0, outside = 0;
+  for (std::size_t i = 1; i < crest.size(); ++i)
+    if (crest[i].first - crest[i - 1].first > 0.02) steepest = std::max(steepest, std::abs(crest[i].second - crest[i - 1].second) / (crest[i].first - crest[i - 1].first));
+  for (const auto& [x, d] : crest) {
+    if (std::abs(x) < 0.2 * L) inside = std::max(inside, d);
+    if (std::abs(x) > 0.5 * fit.fitted->base_patch()->length_x + 0.5) outside = std::max(outside, d);
+  }
+  std::printf("deform ridge height x2 across its patch border: %zu crest points, steepest displacement slope %.3f (the falloff allows %.3f), "
+              "%.3f at the middle (h %.3f), %.3g beyond the patch\n",
+              crest.size(), steepest, allowed, inside, before.height, outside);
+  CHECK(crest.size() > 100);
+  CHECK(steepest <= 1.3 * allowed); // (noise along the normal moves the samples' own offsets a little)
+  CHECK(std::abs(inside / std::abs(before.height) - 1) <= 0.02);
+  CHECK(outside == 0);
+}

@@ -186,7 +186,6 @@ struct TubeCoordinates {
   double f = 0;        // fraction along the segment
   double along = 0;    // offset along the segment's tangent (beyond the path's ends)
   double x = 0, y = 0; // across, in local radii, along the frame's normal and binormal
-  double weight = 0;
 };
 
 } // namespace
@@ -293,7 +292,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
         if (with_normals && across.norm() > 0) score += r * (1 - std::abs(normals[k].dot(across) / across.norm()));
         if (score < best_score) {
           best_score = score;
-          best = {true, i, f, along, q.dot(n) / r, q.dot(b) / r, 0};
+          best = {true, i, f, along, q.dot(n) / r, q.dot(b) / r};
         }
       }
     }
