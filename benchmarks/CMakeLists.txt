@@ -14,3 +14,15 @@ add_executable(bench_extend bench_extend.cpp)
 target_link_libraries(bench_extend PRIVATE ffit::ffit)
 target_compile_definitions(bench_extend PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
   FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+
+# Raw engines side by side. nanoflann (Debian's libnanoflann-dev, header only) is optional: without
+# it the report says so.
+add_executable(bench_queries bench_queries.cpp)
+target_link_libraries(bench_queries PRIVATE ffit::ffit)
+target_compile_definitions(bench_queries PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
+  FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp)
+if(NANOFLANN_INCLUDE_DIR)
+  target_include_directories(bench_queries PRIVATE ${NANOFLANN_INCLUDE_DIR})
+  target_compile_definitions(bench_queries PRIVATE FFIT_HAVE_NANOFLANN)
+endif()

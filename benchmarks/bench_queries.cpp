@@ -1,0 +1,240 @@
+// Raw distance-query engines side by side in one process (issue 6, point 2; Embree is still to
+// come): CGAL's AABB tree plain, with accelerate_distance_queries, and with a hint carried from
+// the previous evaluation; brute force over triangles; CGAL's kd-tree (Orthogonal_k_neighbor_search,
+// K = 1) against nanoflann for point sets; queries near the surface and uniform in its box, in
+// random and in spatially sorted (Hilbert) order.
+// usage: bench_queries [REPORT.md]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Orthogonal_k_neighbor_search.h>
+#include <CGAL/Search_traits_3.h>
+#include <CGAL/spatial_sort.h>
+
+#ifdef FFIT_HAVE_NANOFLANN
+#include <nanoflann.hpp>
+#endif
+
+#include "ffit/templates/shapes.h"
+#include "ffit/templates/templates.h"
+#include "report.h"
+
+using namespace ffit;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+using Triangle = Kernel::Triangle_3;
+using TriangleIterator = std::vector<Triangle>::const_iterator;
+using Primitive = CGAL::AABB_triangle_primitive<Kernel, TriangleIterator>;
+using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
+using KdTraits = CGAL::Search_traits_3<Kernel>;
+using KdSearch = CGAL::Orthogonal_k_neighbor_search<KdTraits>;
+
+// Seconds for one run of f: the median of `repeats` after a warm-up, with quartiles.
+struct Timing {
+  double median = 0, q1 = 0, q3 = 0;
+};
+Timing measure(const std::function<void()>& f, int repeats) {
+  f();
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const auto start = Clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
+  }
+  std::sort(t.begin(), t.end());
+  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+  return {at(0.5), at(0.25), at(0.75)};
+}
+
+std::string ns(const Timing& t, std::size_t queries) {
+  char text[80];
+  const double per = 1e9 / static_cast<double>(queries);
+  std::snprintf(text, sizeof text, "%.0f [%.0f, %.0f]", t.median * per, t.q1 * per, t.q3 * per);
+  return text;
+}
+std::string num(double x) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.3g", x);
+  return text;
+}
+
+BumpTemplate test_bump(double L) {
+  BumpParams p;
+  p.pose = Pose::from_axes(Vec3(0.3, -0.2, 0), Vec3(0.1, 0.05, 1).normalized(), Vec3(1, 0.4, 0));
+  p.height = 1.5, p.radius_u = 3, p.radius_v = 2;
+  Patch patch;
+  patch.length_x = patch.length_y = L;
+  return BumpTemplate(p, patch);
+}
+
+// Near-surface queries (samples plus noise) and uniform ones in the box, each in random order
+// and Hilbert-sorted.
+struct QuerySets {
+  std::vector<Point> near_random, near_sorted, uniform_random, uniform_sorted;
+};
+QuerySets make_queries(const BumpTemplate& bump, std::size_t n) {
+  ScanOptions o;
+  o.points = n, o.noise = 0.05, o.seed = 2, o.with_normals = false;
+  QuerySets q;
+  q.near_random = sample_template(bump, o, 80).points;
+  std::mt19937_64 rng(3);
+  std::shuffle(q.near_random.begin(), q.near_random.end(), rng);
+  std::uniform_real_distribution<double> u(-6, 6), z(-1, 3);
+  for (std::size_t i = 0; i < n; ++i) q.uniform_random.emplace_back(u(rng), u(rng), z(rng));
+  q.near_sorted = q.near_random, q.uniform_sorted = q.uniform_random;
+  CGAL::spatial_sort(q.near_sorted.begin(), q.near_sorted.end());
+  CGAL::spatial_sort(q.uniform_sorted.begin(), q.uniform_sorted.end());
+  return q;
+}
+
+#ifdef FFIT_HAVE_NANOFLANN
+struct Cloud {
+  std::vector<Point> pts;
+  std::size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(std::size_t i, std::size_t d) const { return pts[i][static_cast<int>(d)]; }
+  template <class B> bool kdtree_get_bbox(B&) const { return false; }
+};
+using Nanoflann = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3>;
+#endif
+
+} // namespace
+
+int main(int argc, char** argv) {
+  const std::string report_path = argc > 1 ? argv[1] : "REPORT-queries.md";
+  const BumpTemplate bump = test_bump(12);
+  const std::size_t Q = 20000;
+  const QuerySets qs = make_queries(bump, Q);
+  std::ostringstream md;
+  md << "# Raw distance-query engines, side by side\n\n" << bench::header()
+     << "- figures: ns per query, median over repeats [first quartile, third quartile]; " << Q << " queries a run\n"
+     << "- queries: *near* = samples of the bump surface plus noise 0.05 (the realistic case: a template near its data); "
+        "*uniform* = uniform in the 12 x 12 x 4 box; *sorted* = Hilbert order (CGAL::spatial_sort), else random order\n\n";
+
+  md << "## Closest point on a triangle mesh\n\n"
+     << "Mesh: the bump template (12 x 12 patch) digitized at N x N. *hinted*: each query starts from the answer of the "
+        "previous evaluation of the same query moved by 0.01 (a template that moved slightly): `closest_point(q, hint)` "
+        "with the hint re-evaluated on the moved geometry.\n\n"
+     << "| triangles | build plain (ms) | + accelerate (ms) | plain near | accelerated near | hinted near | accelerated near sorted | "
+        "accelerated uniform | accelerated uniform sorted | brute force near | brute / accelerated |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (int n : {6, 23, 101, 317}) {
+    const Mesh mesh = bump.digitize(n).inner;
+    std::vector<Triangle> tris;
+    for (Mesh::Face_index f : mesh.faces()) {
+      std::vector<Point> v;
+      for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
+      tris.emplace_back(v[0], v[1], v[2]);
+    }
+    const Timing build_plain = measure([&] {
+      Tree t(tris.begin(), tris.end());
+      t.build(); // (the constructor defers the build to the first query)
+    }, 5);
+    const Timing build_acc = measure([&] {
+      Tree t(tris.begin(), tris.end());
+      t.accelerate_distance_queries();
+    }, 5);
+    Tree plain(tris.begin(), tris.end());
+    plain.build();
+    Tree acc(tris.begin(), tris.end());
+    acc.accelerate_distance_queries();
+    double sink = 0;
+    const auto run = [&](const Tree& t, const std::vector<Point>& q) {
+      return measure([&] { for (const Point& p : q) sink += CGAL::squared_distance(t.closest_point(p), p); }, 5);
+    };
+    // the hint: the closest points of the queries moved by 0.01
+    std::vector<Point> hints;
+    for (const Point& p : qs.near_random) hints.push_back(acc.closest_point(p + Vector(0.01, 0.01, 0)));
+    const Timing hinted = measure([&] {
+      for (std::size_t i = 0; i < qs.near_random.size(); ++i) sink += CGAL::squared_distance(plain.closest_point(qs.near_random[i], hints[i]), qs.near_random[i]);
+    }, 5);
+    const Timing t_plain = run(plain, qs.near_random), t_acc = run(acc, qs.near_random), t_acc_sorted = run(acc, qs.near_sorted);
+    const Timing t_uni = run(acc, qs.uniform_random), t_uni_sorted = run(acc, qs.uniform_sorted);
+    const std::size_t brute_q = tris.size() > 5000 ? 100 : 2000;
+    const Timing brute = measure([&] {
+      for (std::size_t i = 0; i < brute_q; ++i) {
+        double best = 1e300;
+        for (const Triangle& t : tris) best = std::min(best, CGAL::squared_distance(t, qs.near_random[i]));
+        sink += best;
+      }
+    }, 3);
+    md << "| " << tris.size() << " | " << num(build_plain.median * 1e3) << " | " << num(build_acc.median * 1e3) << " | " << ns(t_plain, Q)
+       << " | " << ns(t_acc, Q) << " | " << ns(hinted, Q) << " | " << ns(t_acc_sorted, Q) << " | " << ns(t_uni, Q) << " | "
+       << ns(t_uni_sorted, Q) << " | " << ns(brute, brute_q) << " | " << num((brute.median / brute_q) / (t_acc.median / Q)) << " |\n";
+    if (sink == 42) std::puts("");
+    std::cerr << "mesh " << tris.size() << " done\n";
+  }
+
+  md << "\n## Nearest point in a point set\n\n"
+     << "Points: samples of the bump surface. CGAL: `Orthogonal_k_neighbor_search` with K = 1 on a `Kd_tree` built once. "
+#ifdef FFIT_HAVE_NANOFLANN
+     << "nanoflann " << (NANOFLANN_VERSION >> 8) << "." << ((NANOFLANN_VERSION >> 4) & 0xf) << "." << (NANOFLANN_VERSION & 0xf)
+     << ": `KDTreeSingleIndexAdaptor`, leaf size 10, `knnSearch` with K = 1.\n\n"
+#else
+     << "nanoflann: not installed when this ran (`apt-get install libnanoflann-dev` and rebuild).\n\n"
+#endif
+     << "| points | CGAL build (ms) | nanoflann build (ms) | CGAL near | nanoflann near | CGAL near sorted | nanoflann near sorted | "
+        "CGAL uniform | nanoflann uniform | CGAL / nanoflann (near) |\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (std::size_t n : {10000, 100000, 1000000}) {
+    ScanOptions o;
+    o.points = n, o.seed = 9, o.with_normals = false;
+    const std::vector<Point> cloud = sample_template(bump, o, 120).points;
+    const Timing cgal_build = measure([&] {
+      KdSearch::Tree t(cloud.begin(), cloud.end());
+      t.build();
+    }, 3);
+    KdSearch::Tree cgal(cloud.begin(), cloud.end());
+    cgal.build();
+    double sink = 0;
+    const auto cgal_run = [&](const std::vector<Point>& q) {
+      return measure([&] {
+        for (const Point& p : q) {
+          KdSearch search(cgal, p, 1);
+          sink += search.begin()->second;
+        }
+      }, 5);
+    };
+    const Timing c_near = cgal_run(qs.near_random), c_sorted = cgal_run(qs.near_sorted), c_uni = cgal_run(qs.uniform_random);
+    md << "| " << n << " | " << num(cgal_build.median * 1e3);
+#ifdef FFIT_HAVE_NANOFLANN
+    Cloud data{cloud};
+    const Timing nf_build = measure([&] { Nanoflann t(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10)); }, 3);
+    const Nanoflann nf(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10));
+    const auto nf_run = [&](const std::vector<Point>& q) {
+      return measure([&] {
+        for (const Point& p : q) {
+          const double x[3] = {p.x(), p.y(), p.z()};
+          unsigned index = 0; // nanoflann 1.4's default index type
+          double d2 = 0;
+          nf.knnSearch(x, 1, &index, &d2);
+          sink += d2;
+        }
+      }, 5);
+    };
+    const Timing n_near = nf_run(qs.near_random), n_sorted = nf_run(qs.near_sorted), n_uni = nf_run(qs.uniform_random);
+    md << " | " << num(nf_build.median * 1e3) << " | " << ns(c_near, Q) << " | " << ns(n_near, Q) << " | " << ns(c_sorted, Q) << " | "
+       << ns(n_sorted, Q) << " | " << ns(c_uni, Q) << " | " << ns(n_uni, Q) << " | " << num(c_near.median / n_near.median) << " |\n";
+#else
+    md << " | - | " << ns(c_near, Q) << " | - | " << ns(c_sorted, Q) << " | - | " << ns(c_uni, Q) << " | - | - |\n";
+#endif
+    if (sink == 42) std::puts("");
+    std::cerr << "point set " << n << " done\n";
+  }
+  md << "\nStill to come (issue 6): Embree 3's `rtcPointQuery`, a vectorised brute force, the crossover table, and ffit's "
+        "own evaluator against the best engine for each size.\n";
+  std::ofstream(report_path) << md.str();
+  std::cout << md.str();
+  return 0;
+}
