@@ -348,6 +348,7 @@ int run_extend(int argc, char** argv) {
     std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
   };
 
+  if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work, so that nothing is half written
   const ffit::Geometry region = read_region(input, roi_text);
   const ffit::PointSetDistance data(region.points);
   const ffit::Track track = ridge ? ffit::track_ridge(data, start, options, input) : ffit::track_tube(data, start, options, input);
@@ -443,18 +444,26 @@ FittedFeature read_fit(const std::string& path) {
   if (r.contains("candidates") && r.contains("type") && r["type"].is_string()) { // recognize: the chosen candidate
     const std::string type = r["type"].get<std::string>();
     json chosen;
+    if (!r["candidates"].is_array()) throw ffit::InvalidInput(path, "'candidates' is not a list");
     for (const json& c : r["candidates"])
-      if (c.is_object() && c.value("template", "") == type) chosen = c;
+      if (c.is_object() && c.contains("template") && c["template"].is_string() && c["template"].get<std::string>() == type) chosen = c;
     if (chosen.is_null()) throw ffit::InvalidInput(path, "recognized '" + type + "': no feature to deform");
     r = chosen;
   }
   if (!r.contains("template") || !r["template"].is_string()) throw ffit::InvalidInput(path, "has no 'template'");
   const std::string type = r["template"].get<std::string>();
+  ffit::TemplateType t;
+  try {
+    t = ffit::template_type_from_string(type);
+  } catch (const ffit::InvalidArgument&) {
+    throw ffit::InvalidInput(path, "names an unknown template '" + type + "'");
+  }
   FittedFeature f;
   if (r.contains("steps")) {
     if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
+    if (r.contains("closed") && !r["closed"].is_boolean()) throw ffit::InvalidInput(path, "'closed' is not true or false");
     f.is_track = true;
-    f.track.type = ffit::template_type_from_string(type);
+    f.track.type = t;
     f.track.closed = r.value("closed", false);
     for (const json& s : r["steps"]) {
       ffit::TrackStep step;
@@ -470,9 +479,16 @@ FittedFeature read_fit(const std::string& path) {
       }
       f.track.steps.push_back(step);
     }
-    if (f.track.steps.size() < (f.track.closed ? 3u : 2u)) throw ffit::InvalidInput(path, "holds too few steps to deform along");
-    for (std::size_t i = 1; i < f.track.steps.size(); ++i)
-      if (!((f.track.steps[i].center - f.track.steps[i - 1].center).norm() > 0)) throw ffit::InvalidInput(path, "holds two steps at the same center");
+    const std::vector<ffit::TrackStep>& st = f.track.steps;
+    const std::size_t n = st.size();
+    if (n < (f.track.closed ? 3u : 2u)) throw ffit::InvalidInput(path, "holds too few steps to deform along");
+    // a path through the centers needs consecutive centers apart, and no step straight back
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!f.track.closed && i + 1 >= n) break;
+      if (!((st[(i + 1) % n].center - st[i].center).norm() > 0)) throw ffit::InvalidInput(path, "holds two consecutive steps at the same center");
+      if ((f.track.closed || (i >= 1 && i + 1 < n)) && !((st[(i + 1) % n].center - st[(i + n - 1) % n].center).norm() > 0))
+        throw ffit::InvalidInput(path, "holds a step that goes straight back to the one before");
+    }
     return f;
   }
   if (!r.contains("params") || !r["params"].is_object()) throw ffit::InvalidInput(path, "has no 'params'");
@@ -493,7 +509,6 @@ FittedFeature read_fit(const std::string& path) {
     if (!(x > 0)) throw ffit::InvalidInput(path, "'" + key + "' is not positive");
     return x;
   };
-  const ffit::TemplateType t = ffit::template_type_from_string(type);
   if (t == ffit::TemplateType::bump) {
     f.single = std::make_unique<ffit::BumpTemplate>(ffit::BumpParams{pose, json_number(p, "height", path), positive("radius_u"), positive("radius_v")}, patch);
   } else if (t == ffit::TemplateType::ridge) {
@@ -553,6 +568,7 @@ int run_deform(int argc, char** argv) {
   }
   if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
 
+  ffit::check_geometry_ending(out_path); // before any work
   const auto t0 = std::chrono::steady_clock::now();
   const FittedFeature feature = read_fit(fit_path);
   ffit::Geometry geometry = ffit::read_geometry(input);

@@ -257,7 +257,16 @@ expect_error "deform: a bad wave" "--wave '1': expected AMPLITUDE,WAVELENGTH" de
 echo '{"template": "bump"' >"$work/broken.json"
 expect_error "deform: a broken report" "$work/broken.json: is not a JSON report" deform "$tube" --fit "$work/broken.json" --scale height=2 --out "$work/never.off"
 expect_error "deform: a missing report" "$work/absent.json: cannot be opened" deform "$tube" --fit "$work/absent.json" --scale height=2 --out "$work/never.off"
-[ ! -e "$work/never.off" ] && pass || fail "a failing deform wrote its --out file"
+sed 's/"closed": true/"closed": "yes"/' "$work/tube.json" >"$work/badtype.json"
+expect_error "deform: a report with a wrong type" "$work/badtype.json: 'closed' is not true or false" deform "$tube" --fit "$work/badtype.json" --scale radius=2 --out "$work/never.off"
+sed 's/"template": "tube"/"template": "cone"/' "$work/tube.json" >"$work/cone.json"
+expect_error "deform: a report of an unknown template" "$work/cone.json: names an unknown template 'cone'" deform "$tube" --fit "$work/cone.json" --scale radius=2 --out "$work/never.off"
+expect_error "deform: an output it cannot write" "$work/never.stl: unknown output ending 'stl'" deform "$tube" --fit "$work/tube.json" --scale radius=2 --out "$work/never.stl"
+[ ! -e "$work/never.off" ] && [ ! -e "$work/never.stl" ] && pass || fail "a failing deform wrote its --out file"
+rm -f "$work/half.csv" "$work/half.svg"
+expect_error "extend: a mesh ending it cannot write" "$work/half.stl: unknown output ending 'stl'" extend "$tube" --template tube --start 17,0,0 \
+  --steps-csv "$work/half.csv" --plot "$work/half.svg" --mesh "$work/half.stl"
+[ ! -e "$work/half.csv" ] && [ ! -e "$work/half.svg" ] && pass || fail "a failing extend wrote its CSV or plot"
 # a peak of three_peaks lowered to half its fitted height: points beyond its patch stay put
 "$ffit" fit "$data/cgal/three_peaks.off" --template bump --roi sphere:-4.5,6,13,5.5 --json "$work/peak.json" 2>/dev/null
 "$ffit" deform "$data/cgal/three_peaks.off" --fit "$work/peak.json" --scale height=0.5 --out "$work/lower.off" --json "$work/lower.json" 2>/dev/null

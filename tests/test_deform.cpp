@@ -236,6 +236,26 @@ TEST_CASE("deforming a bump and a hole through their parameters", "[deform][patc
     CHECK(std::abs(after.radius_v / (1.3 * before.radius_v) - 1) <= 0.02);
     CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
   }
+  SECTION("hole depth x2: the wall stretches as one, wherever noise put its points") {
+    HoleParams p;
+    p.pose = pose, p.radius_u = 2.6, p.radius_v = 2.0, p.depth = 1.0;
+    const HoleTemplate truth(p, wide);
+    ScanOptions o;
+    o.points = 40000, o.noise = 0.01, o.seed = 54, o.with_normals = false;
+    const std::vector<Vec3> scan = eigen_points(sample_template(truth, o, 120));
+    Patch own = wide;
+    own.length_x = own.length_y = L;
+    const std::vector<Vec3> edited = deform(scan, HoleTemplate(p, own), {Edit::scale("depth", 2.0)});
+    double worst = 0;
+    std::size_t wall = 0;
+    for (std::size_t i = 0; i < scan.size(); ++i) {
+      const double z = pose.to_local(scan[i]).z(), z2 = pose.to_local(edited[i]).z();
+      if (z < -0.2) worst = std::max(worst, std::abs(z2 / z - 2)), ++wall;
+    }
+    std::printf("deform hole depth x2: %zu wall points, depth ratio within %.4f of 2\n", wall, worst);
+    CHECK(wall > 500);
+    CHECK(worst < 0.02);
+  }
   SECTION("edits a template does not have") {
     BumpParams p;
     p.pose = pose;

@@ -7,6 +7,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
+#include "ffit/kernel/io.h"
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/shapes.h"
 
@@ -375,4 +376,30 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
     }
   }
   cmp.check();
+}
+
+TEST_CASE("tracking survives duplicated points, and a track that cannot close ahead closes from behind", "[extend][tube]") {
+  SECTION("every point twice (an unwelded mesh): the spacing is still the points'") {
+    const std::vector<Vec3> c = helix_centerline(5, 6, 2, 800);
+    ScanOptions o;
+    o.points = 15000, o.noise = 0.01, o.seed = 13, o.with_normals = false;
+    Geometry g = sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 48), o);
+    const std::size_t n = g.points.size();
+    for (std::size_t i = 0; i < n; ++i) g.points.push_back(g.points[i]);
+    const Track t = track_tube(PointSetDistance(g.points), to_eigen(g.points[0]));
+    CHECK(t.steps.size() > 60);
+    CHECK(t.stopped_because == "left_region");
+  }
+  SECTION("short steps on the bundled figure eight: the way ahead stops at the crossing, the way back meets it") {
+    const Geometry g = read_geometry(std::string(FFIT_DATA_DIR) + "/samples/figure-eight-tube.off");
+    TrackOptions o;
+    o.step = 0.2;
+    const Track t = track_tube(PointSetDistance(g.points), Vec3(17, 0, 0), o);
+    const double L = polyline_length(figure_eight_centerline(16, 0.5, 4000), true);
+    std::printf("figure eight, step 0.2 r: %zu steps, length %.1f of %.1f, closed %d; stopped: %s / %s\n", t.steps.size(), t.length, L, t.closed,
+                t.stopped_because.c_str(), t.stopped_back.c_str());
+    CHECK(t.closed);
+    CHECK(t.length < 1.02 * L); // no stretch tracked twice
+    CHECK(t.length > 0.98 * L);
+  }
 }

@@ -121,12 +121,14 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
     Vec3 moved = l;
     if (rho <= 1) { // the hole and its wall scale with it
       moved.x() *= ka, moved.y() *= kb;
-      if (l.z() < 0) moved.z() *= kd;
     } else if (rho < rho_out) {
       const double sigma = smooth((rho_out - rho) / (rho_out - 1));
       moved.x() *= 1 + (ka - 1) * sigma;
       moved.y() *= 1 + (kb - 1) * sigma;
     }
+    // the depth: below the plate, at the rim and inside it, fading out over a quarter of the
+    // radius beyond (the wall's points scatter to either side of the rim)
+    if (l.z() < 0 && kd != 1) moved.z() *= 1 + (kd - 1) * smooth((1.25 - rho) / 0.25);
     p += w * (h.pose.to_world(moved) - h.pose.to_world(l));
   }
   return out;
@@ -221,7 +223,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   const bool with_normals = !normals.empty();
   if (with_normals && normals.size() != points.size()) throw InvalidArgument("deform: one normal per point, or none");
   if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
-  if (track.type != TemplateType::tube) throw InvalidArgument("deform: editing an extended ridge is not implemented; a tube's track can be edited");
+  if (track.type != TemplateType::tube)
+    throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited (editing an extended ridge is not implemented); a tube's can");
   const Path old = path_of(track_path(track, 16));
   // The edits, in order, on a copy of the path; the points are rebuilt around it, so their
   // cross-sections stay round. On an open path the radius and the wave fade in over the first
@@ -297,9 +300,12 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
       }
     }
     if (!best.inside) continue;
+    const auto r_old = [&](const TubeCoordinates& c) { return (1 - c.f) * old.r[c.segment] + c.f * old.r[c.segment + 1]; };
     const double rel = std::hypot(best.x, best.y);
-    // the tube's region: within 1.6 local radii of the path, fading out by 2.2
-    const double w = smooth((2.2 - rel) / 0.6);
+    // the tube's region: within 1.6 local radii of the path, fading out by 2.2; beyond an open
+    // path's ends (where the data runs on past the last instance's center), a radius past them,
+    // fading out by two
+    const double w = smooth((2.2 - rel) / 0.6) * smooth(2 - std::abs(best.along) / r_old(best));
     if (w == 0) continue;
     Vec3 t, n, b;
     now.frame_at(best.segment, best.f, t, n, b);

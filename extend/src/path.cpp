@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "ffit/extend/bspline.h"
@@ -80,6 +81,11 @@ TrackPath track_path(const Track& track, int per_step) {
       path.radii.push_back(q[3]);
     }
   }
+  // an interpolating spline can overshoot between instances of very different widths: keep the
+  // widths at least a tenth of the smallest instance's
+  double smallest = std::numeric_limits<double>::infinity();
+  for (const TrackStep& s : track.steps) smallest = std::min(smallest, track.type == TemplateType::ridge ? s.half_width : s.radius);
+  for (double& r : path.radii) r = std::max(r, 0.1 * smallest);
   path.update();
   for (std::size_t k = 0; k < path.normals.size(); ++k) {
     const Vec3 t = path.frames[k].tangent;

@@ -143,7 +143,7 @@ std::vector<Vec3> local_region(const PointSetDistance& data, const Cylinder& c, 
 
 // The instance at the start: balls of growing size around the start, a cylinder from each of
 // the three principal directions of the points in it (and Kasa's circle across), the best kept;
-// done when the ball is about twice the radius it finds.
+// done when the ball is 1.5 times the radius it finds.
 struct StartFit {
   Cylinder cylinder;
 };
@@ -176,7 +176,7 @@ StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spaci
     best.cylinder.center += (start - best.cylinder.center).dot(best.cylinder.axis) * best.cylinder.axis;
     if (R >= 1.5 * fit.cylinder.radius && pts.size() >= 150) break;
   }
-  if (!found) throw InvalidInput(source, "no tube fits the data near the start point (fewer than 30 points around it)");
+  if (!found) throw InvalidInput(source, "no tube fits the data near the start point");
   return best;
 }
 
@@ -415,7 +415,7 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
 }
 
 Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, double noise,
-                         double gate, const TrackOptions& o, int& counter) {
+                         double gate, const TrackOptions& o, int& counter, const std::vector<TrackStep>& other = {}) {
   Direction1 out;
   std::vector<TrackStep> so_far{first};
   so_far.back().axis = travel.normalized();
@@ -465,8 +465,14 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       out.stopped_because = "gate";
       return out;
     }
-    // closed: back at the start, heading the way the track began
-    if (so_far.size() >= 6 && (s.center - first.center).norm() < 0.75 * step && s.axis.dot(so_far.front().axis) > 0.5) {
+    // closed: back at the start, heading the way the track began; or, on the way back, onto the
+    // steps of the way ahead (the loop closed between their ends)
+    const double near = std::max(0.75 * step, 0.5 * width);
+    bool meets = false;
+    if (so_far.size() >= 3)
+      for (const TrackStep& f : other) // (not the way ahead's first steps, next to the start)
+        meets = meets || ((f.center - first.center).norm() > 2 * near && (s.center - f.center).norm() < near && std::abs(s.axis.dot(f.axis)) > 0.5);
+    if ((so_far.size() >= 6 && (s.center - first.center).norm() < near && s.axis.dot(so_far.front().axis) > 0.5) || meets) {
       out.stopped_because = "closed_loop";
       out.closed = true;
       return out;
@@ -480,13 +486,19 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
   return out;
 }
 
-// The point spacing: the median distance to the nearest other point, over a sample.
+// The point spacing: the median distance to the nearest other point at another position, over a
+// sample (duplicated points, as in an unwelded mesh, do not make it zero).
 double point_spacing(const PointSetDistance& data) {
   std::vector<double> nn;
   const std::size_t stride = std::max<std::size_t>(1, data.size() / 500);
   for (std::size_t i = 0; i < data.size(); i += stride) {
-    const std::vector<std::size_t> k = data.nearest(data.point(i), 2);
-    if (k.size() == 2) nn.push_back((data.point(k[1]) - data.point(i)).norm());
+    for (std::size_t j : data.nearest(data.point(i), 8)) {
+      const double d = (data.point(j) - data.point(i)).norm();
+      if (d > 0) {
+        nn.push_back(d);
+        break;
+      }
+    }
   }
   return std::max(median(nn), 1e-12);
 }
@@ -494,9 +506,10 @@ double point_spacing(const PointSetDistance& data) {
 void check_start(const PointSetDistance& data, const Vec3& start, double spacing, const char* what, const std::string& source) {
   if (!start.allFinite()) throw InvalidArgument("the start point must be finite");
   const double off = data.closest(start).distance;
-  if (off > 50 * spacing) {
+  // (a start on a tube's axis lies a radius from its wall: the start fit grows balls to 200 spacings)
+  if (off > 150 * spacing) {
     char text[200];
-    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 50 point spacings): not %s", off, what);
+    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 150 point spacings): not %s", off, what);
     throw InvalidInput(source, text);
   }
 }
@@ -540,7 +553,7 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   if (!o.direction && !forward.closed) {
     TrackStep back = first;
     back.axis = -ahead;
-    backward = track_one_way(model, back, -ahead, track.step, noise, track.gate, o, counter);
+    backward = track_one_way(model, back, -ahead, track.step, noise, track.gate, o, counter, forward.steps);
   }
   for (auto it = backward.steps.rbegin(); it != backward.steps.rend(); ++it) {
     TrackStep s = *it;
@@ -550,7 +563,7 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   track.steps.push_back(first);
   for (const TrackStep& s : forward.steps) track.steps.push_back(s);
   for (std::size_t i = 0; i < track.steps.size(); ++i) track.steps[i].index = static_cast<int>(i);
-  track.closed = forward.closed;
+  track.closed = forward.closed || backward.closed;
   track.stopped_because = forward.stopped_because;
   track.stopped_back = backward.stopped_because;
   for (std::size_t i = 1; i < track.steps.size(); ++i) track.length += (track.steps[i].center - track.steps[i - 1].center).norm();

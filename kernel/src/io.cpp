@@ -330,6 +330,12 @@ void write_xyz(const std::string& path, const Geometry& g) {
   file.commit();
 }
 
+void check_geometry_ending(const std::string& path) {
+  const std::string ending = file_ending(path);
+  if (ending != "ply" && ending != "off" && ending != "xyz")
+    throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
+}
+
 void write_geometry(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
   const std::string ending = file_ending(path);
   if (ending == "ply") return write_ply(path, g, properties);

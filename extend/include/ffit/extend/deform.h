@@ -41,7 +41,8 @@ struct Edit {
 /// Options of `deform`.
 struct DeformOptions {
   /// The falloff band at a patch's border (bump, ridge, hole), as a fraction of the patch's side;
-  /// a hole's plate follows its rim out to this far from the border.
+  /// a hole's plate follows its rim out to (1 - falloff) of the room between its center and the
+  /// patch's nearest border.
   double falloff = 0.15;
   /// On an open tube, a radius change and a wave fade in over this many local radii from the
   /// path's ends (straightening moves the whole tube).

@@ -50,7 +50,7 @@ struct TrackOptions {
   double step = 0;               ///< advance per step; 0: 0.8 times the radius (ridge: half-width) found at the start
   double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
   int max_steps = 500;           ///< steps per direction
-  int bspline_window = 8;        ///< centers the B-spline runs through (it needs 4)
+  int bspline_window = 8;        ///< centers the B-spline runs through (it needs 5; before, the linear estimator is used)
   bool warm_start = true;        ///< start each step's BFGS from the last step's inverse Hessian
   /// Called after each step with the step and the number of steps so far (for progress output).
   std::function<void(const TrackStep&, int)> progress;

@@ -41,6 +41,10 @@ void write_off(const std::string& path, const Geometry& geometry);
 /// digits. Faces and properties are not written. \throw IOError.
 void write_xyz(const std::string& path, const Geometry& geometry);
 
+/// Checks that `write_geometry` can write `path` (its ending), before any work is done.
+/// \throw InvalidArgument for an ending other than `.ply`, `.off` or `.xyz`.
+void check_geometry_ending(const std::string& path);
+
 /// Writes by the file ending (`.ply`, `.off` or `.xyz`). \throw InvalidArgument for any other ending.
 void write_geometry(const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});
