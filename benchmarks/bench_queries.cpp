@@ -124,9 +124,10 @@ int main(int argc, char** argv) {
         "*uniform* = uniform in the 12 x 12 x 4 box; *sorted* = Hilbert order (CGAL::spatial_sort), else random order\n\n";
 
   md << "## Closest point on a triangle mesh\n\n"
-     << "Mesh: the bump template (12 x 12 patch) digitized at N x N. *hinted*: each query starts from the answer of the "
-        "previous evaluation of the same query moved by 0.01 (a template that moved slightly): `closest_point(q, hint)` "
-        "with the hint re-evaluated on the moved geometry.\n\n"
+     << "Mesh: the bump template (12 x 12 patch) digitized at N x N. *plain*: `do_not_accelerate_distance_queries()` "
+        "(CGAL builds its internal kd-tree of reference points by default, which *accelerated* uses); *hinted*: the plain "
+        "tree, each query started from the answer of the previous evaluation of the same query moved by 0.01 (a template "
+        "that moved slightly), `closest_point(q, hint)`.\n\n"
      << "| triangles | build plain (ms) | + accelerate (ms) | plain near | accelerated near | hinted near | accelerated near sorted | "
         "accelerated uniform | accelerated uniform sorted | brute force near | brute / accelerated |\n"
      << "|---|---|---|---|---|---|---|---|---|---|---|\n";
@@ -138,15 +139,20 @@ int main(int argc, char** argv) {
       for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
       tris.emplace_back(v[0], v[1], v[2]);
     }
+    // CGAL builds the internal kd-tree of reference points by default (`accelerate_distance_queries`);
+    // "plain" turns it off, so the search starts from the hint or a primitive's reference point
     const Timing build_plain = measure([&] {
       Tree t(tris.begin(), tris.end());
+      t.do_not_accelerate_distance_queries();
       t.build(); // (the constructor defers the build to the first query)
     }, 5);
     const Timing build_acc = measure([&] {
       Tree t(tris.begin(), tris.end());
       t.accelerate_distance_queries();
+      t.closest_point(qs.near_random.front()); // (the kd-tree, too, may wait for the first query)
     }, 5);
     Tree plain(tris.begin(), tris.end());
+    plain.do_not_accelerate_distance_queries();
     plain.build();
     Tree acc(tris.begin(), tris.end());
     acc.accelerate_distance_queries();
@@ -232,6 +238,11 @@ int main(int argc, char** argv) {
     if (sink == 42) std::puts("");
     std::cerr << "point set " << n << " done\n";
   }
+  md << "\nReading the tables: a hint from the previous evaluation is the cheapest way to ask an AABB tree (a template "
+        "that moved slightly has nearly the same answers), Hilbert order saves a fifth to a third against random order "
+        "(cache), uniform queries far from the surface cost several times near ones, and without its internal kd-tree "
+        "CGAL's tree is slow on large meshes. For point sets CGAL's kd-tree and nanoflann are within a few percent up to "
+        "100,000 points; at 1,000,000 CGAL's answers faster here, nanoflann builds faster.\n";
   md << "\nStill to come (issue 6): Embree 3's `rtcPointQuery`, a vectorised brute force, the crossover table, and ffit's "
         "own evaluator against the best engine for each size.\n";
   std::ofstream(report_path) << md.str();
