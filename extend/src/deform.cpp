@@ -23,12 +23,6 @@ double smooth(double x) {
 }
 double smooth_slope(double x) { return x <= 0 || x >= 1 ? 0 : 30 * x * x * (1 - x) * (1 - x); }
 
-double phi(double t) {
-  if (std::abs(t) >= 1) return 0;
-  const double s = 1 - t * t;
-  return s * s * s;
-}
-
 std::string format(double x) {
   char text[32];
   std::snprintf(text, sizeof text, "%g", x);
@@ -82,10 +76,10 @@ std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Pos
 }
 
 // z_T of a bump (h, a, b) and of a ridge (h, w).
-double bump_height(const Eigen::VectorXd& q, double x, double y) { return q[0] * phi(std::hypot(x / q[1], y / q[2])); }
+double bump_height(const Eigen::VectorXd& q, double x, double y) { return q[0] * profile(std::hypot(x / q[1], y / q[2])); }
 double ridge_height(const Eigen::VectorXd& q, double x, double y) {
   (void)x;
-  return q[0] * phi(y / q[1]);
+  return q[0] * profile(y / q[1]);
 }
 
 std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole, const std::map<std::string, double>& f,

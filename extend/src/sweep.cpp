@@ -61,8 +61,7 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
       const double h = path.heights[i], w = path.radii[i];
       for (int k = 0; k < o.across; ++k) {
         const double y = o.extent * w * (-1 + 2.0 * k / (o.across - 1));
-        const double s = 1 - (y / w) * (y / w);
-        points.push_back(to_point(centers[i] + y * v + (std::abs(y) < w ? h * s * s * s : 0.0) * nrm));
+        points.push_back(to_point(centers[i] + y * v + h * profile(y / w) * nrm));
       }
     }
     // along x across = t x v = n: faces along the normal
