@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
      << "R: 10,000 scan points of the bump (noise 0.05) in a kd-tree. T^I digitized at N x N (vertex "
      << "quadrature: one query per vertex). Overhead ratio = (digitize + M) time / (vertices x raw "
      << "kd-tree query time measured above for 10,000 points).\n\n"
-     << "| N | vertices | digitize (us) | M (us) | raw queries (us) | overhead ratio |\n|---|---|---|---|---|---|\n";
+     << "*direct*: the quadrature straight from the template's samples (`quadrature(tmpl, layout.inner)`), no mesh built.\n\n"
+     << "| N | vertices | digitize (us) | M (us) | raw queries (us) | overhead ratio | direct: quadrature + M (us) | direct overhead ratio |\n|---|---|---|---|---|---|---|---|\n";
   {
     const PointSetDistance R(queries_g.points);
     double sink = 0;
@@ -172,14 +173,18 @@ int main(int argc, char** argv) {
       const Timing dig = measure([&] { sink += static_cast<double>(bump.digitize(layout).inner.number_of_vertices()); }, 21);
       const Mesh inner = bump.digitize(layout).inner;
       const Timing m = measure([&] { sink += mdhd(inner, R); }, 21);
+      const Timing direct = measure([&] { sink += mdhd(quadrature(bump, layout.inner), R); }, 21);
       const double raw_us = raw_per_query * static_cast<double>(inner.number_of_vertices()) * 1e6;
       md << "| " << n << " | " << inner.number_of_vertices() << " | " << fmt(dig.median * 1e6) << " | " << fmt(m.median * 1e6)
-         << " | " << fmt(raw_us) << " | " << fmt((dig.median + m.median) * 1e6 / raw_us) << " |\n";
+         << " | " << fmt(raw_us) << " | " << fmt((dig.median + m.median) * 1e6 / raw_us) << " | " << fmt(direct.median * 1e6) << " | "
+         << fmt(direct.median * 1e6 / raw_us) << " |\n";
     }
     if (sink == 42) std::puts("");
   }
-  md << "\nThe overhead above raw queries is the digitizing (evaluating every sample) and, in M, the\n"
-        "quadrature weights (a copy of the mesh into a soup). Issue 6 works these down.\n";
+  md << "\nThe overhead above raw queries was the digitizing (building a Surface_mesh every evaluation) and, in M, "
+        "a copy of the mesh into a soup for the quadrature weights; the direct path skips both, and what is left above the queries is evaluating the template at its samples. (The "
+        "raw queries are in random order; the template's samples come in grid order, which makes each of their "
+        "queries cheaper.)\n";
 
   std::ofstream(report_path) << md.str();
   std::cout << md.str();

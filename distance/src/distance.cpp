@@ -189,7 +189,48 @@ QuadratureRule quadrature(const Geometry& A, Quadrature rule) {
   return q;
 }
 
-QuadratureRule quadrature(const Mesh& A, Quadrature rule) { return quadrature(to_geometry(A), rule); }
+QuadratureRule quadrature(const Mesh& A, Quadrature rule) {
+  if (rule != Quadrature::vertices) return quadrature(to_geometry(A), rule);
+  // vertex weights straight from the mesh: a third of each incident face's area (no copy into a
+  // soup, no normals; this runs once per objective evaluation)
+  std::vector<double> w(A.number_of_vertices() + A.number_of_removed_vertices(), 0.0);
+  for (Mesh::Face_index f : A.faces()) {
+    const Mesh::Halfedge_index h = A.halfedge(f);
+    const Mesh::Vertex_index a = A.target(h), b = A.target(A.next(h)), c = A.target(A.next(A.next(h)));
+    const Vec3 pa = to_eigen(A.point(a)), pb = to_eigen(A.point(b)), pc = to_eigen(A.point(c));
+    const double third = 0.5 * (pb - pa).cross(pc - pa).norm() / 3;
+    w[a] += third, w[b] += third, w[c] += third;
+  }
+  QuadratureRule q;
+  q.points.reserve(A.number_of_vertices());
+  q.weights.reserve(A.number_of_vertices());
+  for (Mesh::Vertex_index v : A.vertices())
+    if (w[v] > 0) {
+      q.points.push_back(to_eigen(A.point(v)));
+      q.weights.push_back(w[v]);
+    }
+  return q;
+}
+
+QuadratureRule quadrature(const FeatureTemplate& tmpl, const PartLayout& part) {
+  std::vector<Vec3> p;
+  p.reserve(part.samples.size());
+  for (const Sample& s : part.samples) p.push_back(tmpl.point(s));
+  std::vector<double> w(p.size(), 0.0);
+  for (const Face& f : part.faces) {
+    const double third = 0.5 * (p[f[1]] - p[f[0]]).cross(p[f[2]] - p[f[0]]).norm() / 3;
+    for (std::uint32_t v : f) w[v] += third;
+  }
+  QuadratureRule q;
+  q.points.reserve(p.size());
+  q.weights.reserve(p.size());
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (w[i] > 0) {
+      q.points.push_back(p[i]);
+      q.weights.push_back(w[i]);
+    }
+  return q;
+}
 
 double mdhd(const QuadratureRule& A, const DistanceField& B, double cap, std::vector<Closest>* closest) {
   const double total = A.total_weight();

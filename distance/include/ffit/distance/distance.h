@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "ffit/kernel/types.h"
+#include "ffit/templates/templates.h"
 
 namespace ffit {
 
@@ -105,6 +106,10 @@ QuadratureRule quadrature(const Geometry& A, Quadrature rule = Quadrature::verti
 /// face): the weights of the `vertices` rule, in A's vertex order.
 std::vector<double> vertex_areas(const Geometry& A);
 QuadratureRule quadrature(const Mesh& A, Quadrature rule = Quadrature::vertices);
+/// The vertex rule of one part of a template digitized by `part`, straight from the template's
+/// samples: the same points and weights as `quadrature(tmpl.digitize(...).inner)` without
+/// building the mesh (an objective evaluation's cost is then its distance queries).
+QuadratureRule quadrature(const FeatureTemplate& tmpl, const PartLayout& part);
 
 /// Options of `mdhd`.
 struct MdhdOptions {
