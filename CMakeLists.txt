@@ -12,6 +12,7 @@ option(FFIT_BUILD_TESTS "Build the Catch2 tests" ON)
 option(FFIT_BUILD_BENCHMARKS "Build the benchmark programs" OFF)
 option(FFIT_BUILD_APPS "Build the ffit command-line tool" ON)
 option(FFIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(FFIT_WITH_EMBREE "Build the optional Embree 3 distance back end (libembree-dev)" OFF)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)

@@ -17,7 +17,9 @@ target_compile_definitions(bench_extend PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAG
 
 # Raw engines side by side. nanoflann (Debian's libnanoflann-dev, header only) is optional: without
 # it the report says so.
-add_executable(bench_queries bench_queries.cpp)
+add_executable(bench_queries bench_queries.cpp brute_force.cpp)
+# the vectorised brute force needs it to if-convert its selects (its file has no CGAL)
+set_source_files_properties(brute_force.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_link_libraries(bench_queries PRIVATE ffit::ffit)
 target_compile_definitions(bench_queries PRIVATE FFIT_CXX_FLAGS="${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_RELEASE}"
   FFIT_COMPILER="${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")

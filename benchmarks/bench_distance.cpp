@@ -19,6 +19,7 @@
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 #include "report.h"
+#include "summary.h"
 
 using namespace ffit;
 using Clock = std::chrono::steady_clock;
@@ -181,6 +182,48 @@ int main(int argc, char** argv) {
     }
     if (sink == 42) std::puts("");
   }
+  // The hole's objective, M(T^I, R) - lambda M(T^O, R): both parts' queries against a scan of the hole.
+  md << "\n## One evaluation of the objective with T^O: a hole\n\n"
+     << "R: 10,000 scan points of a hole (radii 2.5 x 1.6 in a 12 x 12 plate, noise 0.05) in a kd-tree. "
+        "`M(T^I, R) - 0.5 M(T^O, R)` by the direct path. *raw* = (T^I + T^O samples) x the raw kd-tree query time on this R "
+        "for points near the data (random order); *raw, same points* = the kd-tree asked for exactly the evaluation's "
+        "sample points (T^O's lie over the void, farther from the data, and cost more a query). The second ratio is the "
+        "evaluator's own overhead.\n\n"
+     << "| N | T^I samples | T^O samples | objective (us) | raw queries (us) | overhead ratio | raw, same points (us) | overhead ratio, same points |\n|---|---|---|---|---|---|---|---|\n";
+  double worst_ratio = 0;
+  {
+    HoleParams hp;
+    hp.pose = Pose::from_axes(Vec3(0.3, -0.2, 0), Vec3(0.1, 0.05, 1).normalized(), Vec3(1, 0.4, 0));
+    hp.radius_u = 2.5, hp.radius_v = 1.6;
+    Patch patch;
+    patch.length_x = patch.length_y = 12;
+    const HoleTemplate hole(hp, patch);
+    ScanOptions o;
+    o.points = 10000, o.noise = 0.05, o.seed = 4, o.with_normals = false;
+    const Geometry scan = sample_template(hole, o, 90);
+    const PointSetDistance R(scan.points);
+    double sink = 0;
+    std::vector<Vec3> probe;
+    std::mt19937 rng(8);
+    for (int i = 0; i < 2000; ++i) probe.push_back(to_eigen(scan.points[rng() % scan.points.size()]) + Vec3(0.03, -0.02, 0.04));
+    const Timing raw = measure([&] { for (const Vec3& q : probe) sink += R.distance(q); }, 7);
+    const double raw_per_query = raw.median / static_cast<double>(probe.size());
+    for (int n : {5, 12, 30}) {
+      const Layout layout = hole.layout(n);
+      const Timing t = measure([&] { sink += mdhd(quadrature(hole, layout.inner), R) - 0.5 * mdhd(quadrature(hole, layout.outer), R); }, 21);
+      const std::size_t ni = layout.inner.samples.size(), no = layout.outer.samples.size();
+      const double raw_us = raw_per_query * static_cast<double>(ni + no) * 1e6;
+      std::vector<Vec3> same = quadrature(hole, layout.inner).points;
+      for (const Vec3& q : quadrature(hole, layout.outer).points) same.push_back(q);
+      const Timing raw_same = measure([&] { for (const Vec3& q : same) sink += R.distance(q); }, 21);
+      worst_ratio = std::max(worst_ratio, t.median / raw_same.median);
+      md << "| " << n << " | " << ni << " | " << no << " | " << fmt(t.median * 1e6) << " | " << fmt(raw_us) << " | "
+         << fmt(t.median * 1e6 / raw_us) << " | " << fmt(raw_same.median * 1e6) << " | " << fmt(t.median / raw_same.median) << " |\n";
+    }
+    if (sink == 42) std::puts("");
+  }
+  bench::summary("evaluator overhead ratio (hole objective with T^O against the same queries asked raw, worst density)", worst_ratio, "", 1.3);
+
   md << "\nThe overhead above raw queries was the digitizing (building a Surface_mesh every evaluation) and, in M, "
         "a copy of the mesh into a soup for the quadrature weights; the direct path skips both, and what is left above the queries is evaluating the template at its samples. (The "
         "raw queries are in random order; the template's samples come in grid order, which makes each of their "

@@ -17,6 +17,7 @@
 #include "ffit/kernel/numeric.h"
 #include "ffit/templates/shapes.h"
 #include "report.h"
+#include "summary.h"
 
 using namespace ffit;
 
@@ -167,6 +168,7 @@ int main(int argc, char** argv) {
                 "The target was about a second for 80 steps; the whole track, start included, takes %.1f ms.\n",
                 headline.steps, headline.total_ms, headline.step_median_ms, headline.total_ms);
   md << text;
+  bench::summary("80-step tube, 30,000 points, one core (whole track)", headline.total_ms, "ms", 1000);
   std::ofstream(report_path) << md.str();
   std::cout << md.str();
   return 0;

@@ -1,8 +1,15 @@
-// Fitting speed: recognition (bump, ridge, hole) on bump scans of growing size, time per type
-// and per stage, objective evaluations; and the reverse (default) against the paper's forward
-// objective on the same scan: time and accuracy.
+// Fitting speed: recognition (bump, ridge, hole) on bump scans of 1k to 1M points, time per type
+// and per stage, objective evaluations, peak memory (each size in a child process of its own) and
+// the growth exponent; and the reverse (default) against the paper's forward objective on the
+// same scan: time and accuracy; and the paper's figures beside ours.
 // usage: bench_fit [REPORT.md]
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <fstream>
@@ -14,6 +21,7 @@
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
 #include "report.h"
+#include "summary.h"
 
 using namespace ffit;
 using Clock = std::chrono::steady_clock;
@@ -35,35 +43,103 @@ int main(int argc, char** argv) {
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-fit.md";
   std::ostringstream md;
   md << "# ffit fitting benchmarks\n\n" << bench::header() << "\n"
-     << "## Recognition (bump, ridge, hole) on a bump scan\n\n"
-     << "A tilted bump (h 1.5, radii 3 x 1.8) on a 16 x 16 patch, noise 0.05, sampled by area. The fits use at most "
-     << FitOptions{}.fine_points << " points (a fixed subsample); set-up includes the kd-tree, noise and spacing estimates.\n\n"
-     << "| points | set-up (ms) | bump (ms, evaluations) | ridge (ms, evaluations) | hole (ms, evaluations) | total (ms) | recognized |\n"
-     << "|---|---|---|---|---|---|---|\n";
+     << "## Recognition (bump, ridge, hole) on a bump scan: scaling\n\n"
+     << "A tilted bump (h 1.5, radii 3 x 1.8) on a 16 x 16 patch, noise 0.05, sampled by area. Set-up is "
+        "`prepare_region` (kd-tree, noise and spacing estimates, isolated points); the fits use at most "
+     << FitOptions{}.fine_points << " points (a fixed subsample), so their cost levels off and the set-up grows as n log n. "
+        "Each size runs in a child process of its own: *peak RSS* is that process's (`getrusage`), the scan included. "
+        "Times: median of 3 runs [min, max] (1 run at 1,000,000).\n\n"
+     << "| points | set-up (ms) | bump (ms, evaluations) | ridge (ms, evaluations) | hole (ms, evaluations) | total (ms) | peak RSS (MB) | bytes per point | recognized |\n"
+     << "|---|---|---|---|---|---|---|---|---|\n";
   const BumpTemplate bump = truth();
-  for (std::size_t n : {1000, 10000, 100000}) {
-    ScanOptions o;
-    o.points = n, o.noise = 0.05, o.seed = 5, o.with_normals = false;
-    const Geometry scan = sample_template(bump, o, 90);
-    const auto t0 = Clock::now();
-    const Region region = prepare_region(scan);
-    const double setup = std::chrono::duration<double>(Clock::now() - t0).count();
-    const Recognition rec = recognize(region);
-    md << "| " << n << " | " << setup * 1e3;
-    for (const FitResult& c : rec.candidates) md << " | " << c.time_s * 1e3 << " (" << c.evaluations << ")";
-    md << " | " << (setup + rec.time_s) * 1e3 << " | " << rec.type << " |\n";
+  std::vector<std::pair<double, double>> growth; // (points, total s)
+  double total_10k = 0;
+  for (std::size_t n : {1000, 10000, 100000, 1000000}) {
+    // a child per size: its peak RSS is this size's
+    int fd[2];
+    if (pipe(fd) != 0) return 1;
+    const pid_t child = fork();
+    if (child == 0) {
+      close(fd[0]);
+      ScanOptions o;
+      o.points = n, o.noise = 0.05, o.seed = 5, o.with_normals = false;
+      const Geometry scan = sample_template(bump, o, 90);
+      const int runs = n >= 1000000 ? 1 : 3;
+      std::vector<std::vector<double>> rows; // setup, bump, ridge, hole, total; evaluations
+      std::string type;
+      std::vector<int> evals;
+      for (int r = 0; r < runs; ++r) {
+        const auto t0 = Clock::now();
+        const Region region = prepare_region(scan);
+        const double setup = std::chrono::duration<double>(Clock::now() - t0).count();
+        const Recognition rec = recognize(region);
+        std::vector<double> row{setup};
+        evals.clear();
+        for (const FitResult& c : rec.candidates) row.push_back(c.time_s), evals.push_back(c.evaluations);
+        row.push_back(setup + rec.time_s);
+        rows.push_back(row);
+        type = rec.type;
+      }
+      rusage ru{};
+      getrusage(RUSAGE_SELF, &ru);
+      std::ostringstream line;
+      for (std::size_t k = 0; k < rows[0].size(); ++k) {
+        std::vector<double> v;
+        for (const auto& row : rows) v.push_back(row[k]);
+        std::sort(v.begin(), v.end());
+        line << v[v.size() / 2] << ' ' << v.front() << ' ' << v.back() << ' ';
+      }
+      for (int e : evals) line << e << ' ';
+      line << ru.ru_maxrss << ' ' << type << '\n';
+      const std::string text = line.str();
+      if (write(fd[1], text.data(), text.size()) < 0) _exit(1);
+      _exit(0);
+    }
+    close(fd[1]);
+    std::string text;
+    char buf[512];
+    for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<std::size_t>(k));
+    close(fd[0]);
+    int status = 0;
+    waitpid(child, &status, 0);
+    std::istringstream in(text);
+    double m[5][3];
+    int e[3];
+    long rss_kb = 0;
+    std::string type;
+    for (auto& row : m) in >> row[0] >> row[1] >> row[2];
+    in >> e[0] >> e[1] >> e[2] >> rss_kb >> type;
+    if (!in) {
+      md << "| " << n << " | the child failed |\n";
+      continue;
+    }
+    auto cell = [](const double* x) {
+      char t[80];
+      std::snprintf(t, sizeof t, "%.3g [%.3g, %.3g]", x[0] * 1e3, x[1] * 1e3, x[2] * 1e3);
+      return std::string(t);
+    };
+    md << "| " << n << " | " << cell(m[0]);
+    for (int k = 0; k < 3; ++k) md << " | " << cell(m[k + 1]) << " (" << e[k] << ")";
+    md << " | " << cell(m[4]) << " | " << rss_kb / 1024.0 << " | " << std::lround(rss_kb * 1024.0 / static_cast<double>(n)) << " | " << type << " |\n";
+    growth.emplace_back(static_cast<double>(n), m[4][0]);
+    if (n == 10000) total_10k = m[4][0];
     std::cerr << n << " points done\n";
   }
+  md << "\nGrowth of the total between sizes (log-log slope; n log n is about 1.1 over a decade, n is 1):";
+  for (std::size_t k = 1; k < growth.size(); ++k)
+    md << " " << growth[k - 1].first << " to " << growth[k].first << ": "
+       << std::log(growth[k].second / growth[k - 1].second) / std::log(growth[k].first / growth[k - 1].first) << (k + 1 < growth.size() ? ";" : ".\n");
+  bench::summary("recognition of 3 types, 10,000 points, one core", total_10k * 1e3, "ms", 50);
 
-  md << "\n## Stages of one bump fit (10,000 points)\n\n| stage | density | points | robust scale | iterations | evaluations | ms |\n|---|---|---|---|---|---|---|\n";
+  md << "\n## Where recognition's time goes (10,000 points): the stages of each fit\n\n| type | stage | density | points | robust scale | iterations | evaluations | ms |\n|---|---|---|---|---|---|---|---|\n";
   ScanOptions o;
   o.points = 10000, o.noise = 0.05, o.seed = 5, o.with_normals = false;
   const Region region = prepare_region(sample_template(bump, o, 90));
-  {
-    const FitResult r = fit_template(region, TemplateType::bump);
+  for (TemplateType t : {TemplateType::bump, TemplateType::ridge, TemplateType::hole}) {
+    const FitResult r = fit_template(region, t);
     for (std::size_t i = 0; i < r.stages.size(); ++i) {
       const StageReport& s = r.stages[i];
-      md << "| " << i << " | " << s.density << " | " << s.points << " | " << s.robust_scale << " | " << s.iterations << " | "
+      md << "| " << to_string(t) << " | " << s.name << " | " << s.density << " | " << s.points << " | " << s.robust_scale << " | " << s.iterations << " | "
          << s.evaluations << " | " << s.time_s * 1e3 << " |\n";
     }
   }
@@ -79,7 +155,13 @@ int main(int argc, char** argv) {
     md << "| " << to_string(d) << " | " << p.height << " | " << p.radius_u << " | " << p.radius_v << " | " << 100 * e << "% | "
        << r.time_s * 1e3 << " | " << r.evaluations << " |\n";
   }
-  md << "\nThe paper needed 60 s to recognize with a 5 x 5 template on a 1.2 GHz Pentium III.\n";
+  md << "\n## Against the paper\n\n"
+     << "The paper's figures (a 1.2 GHz Pentium III) beside ours on equivalent work, on the machine above, one core. "
+        "Theirs: recognition with a 5 x 5 template, scan size not stated; 57 extendable steps. Ours: recognition of the "
+        "three types at 10,000 points (coarse 5 x 5 stage, then dense); the 80-step tube of 30,000 points is in the "
+        "extendable section of this report.\n\n"
+     << "| work | paper | ffit | ratio |\n|---|---|---|---|\n"
+     << "| recognition (3 types) | < 60 s | " << total_10k * 1e3 << " ms | " << 60 / total_10k << " x faster |\n";
   std::ofstream(report_path) << md.str();
   std::cout << md.str();
   return 0;

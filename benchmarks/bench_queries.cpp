@@ -1,8 +1,10 @@
-// Raw distance-query engines side by side in one process (issue 6, point 2; Embree is still to
-// come): CGAL's AABB tree plain, with accelerate_distance_queries, and with a hint carried from
-// the previous evaluation; brute force over triangles; CGAL's kd-tree (Orthogonal_k_neighbor_search,
-// K = 1) against nanoflann for point sets; queries near the surface and uniform in its box, in
-// random and in spatially sorted (Hilbert) order.
+// Raw distance-query engines side by side in one process (issue 6, point 2): CGAL's AABB tree
+// plain, with accelerate_distance_queries, and with a hint carried from the previous evaluation;
+// Embree 3's rtcPointQuery (through ffit's optional back end, when built with FFIT_WITH_EMBREE);
+// brute force over triangles, scalar and vectorised, and the crossover below which a tree does not
+// pay; CGAL's kd-tree (Orthogonal_k_neighbor_search, K = 1) against nanoflann for point sets;
+// queries near the surface and uniform in its box, in random and in spatially sorted (Hilbert)
+// order.
 // usage: bench_queries [REPORT.md]
 #include <algorithm>
 #include <chrono>
@@ -26,11 +28,14 @@
 #include <nanoflann.hpp>
 #endif
 
+#include "brute_force.h"
+#include "ffit/distance/embree.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 #include "report.h"
 
 using namespace ffit;
+using namespace ffit::bench;
 using Clock = std::chrono::steady_clock;
 
 namespace {
@@ -100,6 +105,22 @@ QuerySets make_queries(const BumpTemplate& bump, std::size_t n) {
   return q;
 }
 
+std::vector<Vec3> corners(const std::vector<Triangle>& tris) {
+  std::vector<Vec3> c;
+  for (const Triangle& t : tris) c.insert(c.end(), {to_eigen(t[0]), to_eigen(t[1]), to_eigen(t[2])});
+  return c;
+}
+
+Geometry soup(const std::vector<Triangle>& tris) {
+  Geometry g;
+  for (const Triangle& t : tris) {
+    const auto k = static_cast<std::uint32_t>(g.points.size());
+    g.points.insert(g.points.end(), {t[0], t[1], t[2]});
+    g.faces.push_back({k, k + 1, k + 2});
+  }
+  return g;
+}
+
 #ifdef FFIT_HAVE_NANOFLANN
 struct Cloud {
   std::vector<Point> pts;
@@ -128,9 +149,17 @@ int main(int argc, char** argv) {
         "(CGAL builds its internal kd-tree of reference points by default, which *accelerated* uses); *hinted*: the plain "
         "tree, each query started from the answer of the previous evaluation of the same query moved by 0.01 (a template "
         "that moved slightly), `closest_point(q, hint)`.\n\n"
-     << "| triangles | build plain (ms) | + accelerate (ms) | plain near | accelerated near | hinted near | accelerated near sorted | "
-        "accelerated uniform | accelerated uniform sorted | brute force near | brute / accelerated |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+     << "*Embree*: ffit's optional back end (`EmbreeMeshDistance`, Embree's BVH and `rtcPointQuery`, the closest point "
+        "on each candidate triangle in double precision), through ffit's `DistanceField` interface, as is *ffit AABB* "
+        "(`MeshDistance`: CGAL's accelerated tree behind the same interface). *brute*: every triangle, scalar (ffit's "
+        "closest point on a triangle) and vectorised (structure of arrays, branch-free); CGAL's `squared_distance` "
+        "to each triangle was slower than both.\n\n"
+     << "| triangles | build plain (ms) | + accelerate (ms) | Embree build (ms) | plain near | accelerated near | hinted near | "
+        "accelerated near sorted | ffit AABB near | Embree near | Embree near sorted | accelerated uniform | "
+        "accelerated uniform sorted | Embree uniform | brute scalar near | brute vectorised near | brute vectorised / accelerated | "
+        "accelerated / Embree |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  const bool embree = EmbreeMeshDistance::available();
   for (int n : {6, 23, 101, 317}) {
     const Mesh mesh = bump.digitize(n).inner;
     std::vector<Triangle> tris;
@@ -139,6 +168,7 @@ int main(int argc, char** argv) {
       for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
       tris.emplace_back(v[0], v[1], v[2]);
     }
+    const Geometry geometry = soup(tris);
     // CGAL builds the internal kd-tree of reference points by default (`accelerate_distance_queries`);
     // "plain" turns it off, so the search starts from the hint or a primitive's reference point
     const Timing build_plain = measure([&] {
@@ -160,6 +190,9 @@ int main(int argc, char** argv) {
     const auto run = [&](const Tree& t, const std::vector<Point>& q) {
       return measure([&] { for (const Point& p : q) sink += CGAL::squared_distance(t.closest_point(p), p); }, 5);
     };
+    const auto run_field = [&](const DistanceField& f, const std::vector<Point>& q) {
+      return measure([&] { for (const Point& p : q) sink += f.distance(to_eigen(p)); }, 5);
+    };
     // the hint: the closest points of the queries moved by 0.01
     std::vector<Point> hints;
     for (const Point& p : qs.near_random) hints.push_back(acc.closest_point(p + Vector(0.01, 0.01, 0)));
@@ -168,20 +201,62 @@ int main(int argc, char** argv) {
     }, 5);
     const Timing t_plain = run(plain, qs.near_random), t_acc = run(acc, qs.near_random), t_acc_sorted = run(acc, qs.near_sorted);
     const Timing t_uni = run(acc, qs.uniform_random), t_uni_sorted = run(acc, qs.uniform_sorted);
+    const MeshDistance ffit_aabb(geometry);
+    const Timing t_ffit = run_field(ffit_aabb, qs.near_random);
+    std::string e_build = "-", e_near = "-", e_sorted = "-", e_uni = "-", ratio_embree = "-";
+    if (embree) {
+      e_build = num(measure([&] { EmbreeMeshDistance e(geometry); }, 5).median * 1e3);
+      const EmbreeMeshDistance e(geometry);
+      const Timing near = run_field(e, qs.near_random);
+      e_near = ns(near, Q), e_sorted = ns(run_field(e, qs.near_sorted), Q), e_uni = ns(run_field(e, qs.uniform_random), Q);
+      ratio_embree = num(t_acc.median / near.median);
+    }
     const std::size_t brute_q = tris.size() > 5000 ? 100 : 2000;
-    const Timing brute = measure([&] {
-      for (std::size_t i = 0; i < brute_q; ++i) {
-        double best = 1e300;
-        for (const Triangle& t : tris) best = std::min(best, CGAL::squared_distance(t, qs.near_random[i]));
-        sink += best;
-      }
-    }, 3);
-    md << "| " << tris.size() << " | " << num(build_plain.median * 1e3) << " | " << num(build_acc.median * 1e3) << " | " << ns(t_plain, Q)
-       << " | " << ns(t_acc, Q) << " | " << ns(hinted, Q) << " | " << ns(t_acc_sorted, Q) << " | " << ns(t_uni, Q) << " | "
-       << ns(t_uni_sorted, Q) << " | " << ns(brute, brute_q) << " | " << num((brute.median / brute_q) / (t_acc.median / Q)) << " |\n";
+    const ScalarBrute scalar(corners(tris));
+    const VectorBrute vectorised(corners(tris));
+    const Timing brute = measure([&] { for (std::size_t i = 0; i < brute_q; ++i) sink += scalar.squared_distance(to_eigen(qs.near_random[i])); }, 3);
+    const Timing brute_v = measure([&] { for (std::size_t i = 0; i < brute_q; ++i) sink += vectorised.squared_distance(to_eigen(qs.near_random[i])); }, 3);
+    md << "| " << tris.size() << " | " << num(build_plain.median * 1e3) << " | " << num(build_acc.median * 1e3) << " | " << e_build << " | "
+       << ns(t_plain, Q) << " | " << ns(t_acc, Q) << " | " << ns(hinted, Q) << " | " << ns(t_acc_sorted, Q) << " | " << ns(t_ffit, Q) << " | "
+       << e_near << " | " << e_sorted << " | " << ns(t_uni, Q) << " | " << ns(t_uni_sorted, Q) << " | " << e_uni << " | " << ns(brute, brute_q) << " | "
+       << ns(brute_v, brute_q) << " | " << num((brute_v.median / brute_q) / (t_acc.median / Q)) << " | " << ratio_embree << " |\n";
     if (sink == 42) std::puts("");
     std::cerr << "mesh " << tris.size() << " done\n";
   }
+
+  // The crossover: small meshes, where a tree may not pay.
+  md << "\n## Crossover: brute force against the trees on small meshes\n\n"
+     << "The same bump digitized coarsely; near queries in random order; ns per query.\n\n"
+     << "| triangles | CGAL accelerated | Embree | brute scalar | brute vectorised | vectorised / accelerated |\n|---|---|---|---|---|---|\n";
+  std::size_t crossover = 0;
+  for (int n : {3, 4, 5, 6, 7, 8, 10, 12, 16}) {
+    const Mesh mesh = bump.digitize(n).inner;
+    std::vector<Triangle> tris;
+    for (Mesh::Face_index f : mesh.faces()) {
+      std::vector<Point> v;
+      for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
+      tris.emplace_back(v[0], v[1], v[2]);
+    }
+    Tree acc(tris.begin(), tris.end());
+    acc.accelerate_distance_queries();
+    double sink = 0;
+    const Timing t_acc = measure([&] { for (const Point& p : qs.near_random) sink += CGAL::squared_distance(acc.closest_point(p), p); }, 5);
+    std::string e_cell = "-";
+    if (embree) {
+      const EmbreeMeshDistance e(soup(tris));
+      e_cell = ns(measure([&] { for (const Point& p : qs.near_random) sink += e.distance(to_eigen(p)); }, 5), Q);
+    }
+    const ScalarBrute scalar(corners(tris));
+    const VectorBrute vectorised(corners(tris));
+    const Timing bs = measure([&] { for (const Point& p : qs.near_random) sink += scalar.squared_distance(to_eigen(p)); }, 5);
+    const Timing bv = measure([&] { for (const Point& p : qs.near_random) sink += vectorised.squared_distance(to_eigen(p)); }, 5);
+    if (bv.median < t_acc.median) crossover = tris.size();
+    md << "| " << tris.size() << " | " << ns(t_acc, Q) << " | " << e_cell << " | " << ns(bs, Q) << " | " << ns(bv, Q) << " | "
+       << num(bv.median / t_acc.median) << " |\n";
+    if (sink == 42) std::puts("");
+  }
+  md << "\nCrossover on this machine: the vectorised brute force is faster than CGAL's accelerated tree up to "
+     << crossover << " triangles (the largest size above where it won).\n";
 
   md << "\n## Nearest point in a point set\n\n"
      << "Points: samples of the bump surface. CGAL: `Orthogonal_k_neighbor_search` with K = 1 on a `Kd_tree` built once. "
@@ -243,8 +318,6 @@ int main(int argc, char** argv) {
         "(cache), uniform queries far from the surface cost several times near ones, and without its internal kd-tree "
         "CGAL's tree is slow on large meshes. For point sets CGAL's kd-tree and nanoflann are within a few percent up to "
         "100,000 points; at 1,000,000 CGAL's answers faster here, nanoflann builds faster.\n";
-  md << "\nStill to come (issue 6): Embree 3's `rtcPointQuery`, a vectorised brute force, the crossover table, and ffit's "
-        "own evaluator against the best engine for each size.\n";
   std::ofstream(report_path) << md.str();
   std::cout << md.str();
   return 0;

@@ -6,6 +6,8 @@
 #include <random>
 
 #include "ffit/distance/distance.h"
+#include "ffit/distance/embree.h"
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
@@ -168,4 +170,36 @@ TEST_CASE("a real mesh against a perturbed copy of itself", "[distance][data]") 
   CHECK(m_ab >= 0.5 * delta);
   CHECK(hausdorff(knot, moved) == Approx(delta).epsilon(0.05));
   CHECK(outward > 900);
+}
+
+TEST_CASE("the Embree back end answers as the CGAL AABB tree does, far from the origin too", "[distance][embree]") {
+  Geometry mesh = read_geometry(test::data_file("cgal/three_peaks.off"));
+  if (!EmbreeMeshDistance::available()) {
+    // built without FFIT_WITH_EMBREE: the back end says so rather than answering
+    CHECK_THROWS_AS(EmbreeMeshDistance(mesh), InvalidArgument);
+    return;
+  }
+  for (const double offset : {0.0, 1e7}) {
+    CAPTURE(offset);
+    for (Point& p : mesh.points) p = p + Vector(offset, -offset, 0.5 * offset);
+    const MeshDistance cgal(mesh);
+    const EmbreeMeshDistance embree(mesh);
+    CHECK(embree.face_count() == cgal.face_count());
+    Vec3 lo = to_eigen(mesh.points[0]), hi = lo;
+    for (const Point& p : mesh.points) lo = lo.cwiseMin(to_eigen(p)), hi = hi.cwiseMax(to_eigen(p));
+    const double size = (hi - lo).norm();
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-0.2, 1.2);
+    double worst = 0;
+    for (int i = 0; i < 2000; ++i) {
+      // near the surface (a vertex moved a little) and anywhere in the box
+      const Vec3 q = i % 2 ? to_eigen(mesh.points[rng() % mesh.points.size()]) + 0.01 * size * Vec3(u(rng), u(rng), u(rng))
+                           : Vec3(lo + (hi - lo).cwiseProduct(Vec3(u(rng), u(rng), u(rng))));
+      const Closest a = cgal.closest(q), b = embree.closest(q);
+      worst = std::max(worst, std::abs(a.distance - b.distance));
+      CHECK(std::abs((b.point - q).norm() - b.distance) <= 1e-9 * size);
+    }
+    CHECK(worst <= 1e-6 * size);
+    for (Point& p : mesh.points) p = p - Vector(offset, -offset, 0.5 * offset);
+  }
 }
