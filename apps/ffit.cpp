@@ -22,6 +22,7 @@
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/parallel.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/roi.h"
@@ -68,10 +69,23 @@ void write_report(const json& report, const std::string& target) {
   }
 }
 
+// --threads N: every command's loops on at most N threads (0, the default: one per core). The
+// answers do not depend on it (the parallel loops write by index and reduce in order).
+std::unique_ptr<ffit::ThreadLimit> thread_limit;
+void add_threads_flag(po::options_description& flags) {
+  flags.add_options()("threads", po::value<int>()->default_value(0), "use at most N threads (0: one per core)");
+}
+void apply_threads(const po::variables_map& vm) {
+  const int n = vm["threads"].as<int>();
+  if (n < 0) throw ffit::InvalidArgument("--threads: expected 0 or a positive count, got " + std::to_string(n));
+  thread_limit = std::make_unique<ffit::ThreadLimit>(n);
+}
+
 // Parses a command's flags; returns false if --help was asked (and printed).
 bool parse(const std::string& command, int argc, char** argv, po::options_description& flags,
            const po::positional_options_description& positional, po::variables_map& vm,
            const std::string& synopsis) {
+  add_threads_flag(flags);
   flags.add_options()("help,h", "show this help");
   po::store(po::command_line_parser(argc, argv).options(flags).positional(positional).run(), vm);
   if (vm.count("help")) {
@@ -79,6 +93,7 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
     return false;
   }
   po::notify(vm);
+  apply_threads(vm);
   return true;
 }
 
@@ -534,6 +549,7 @@ int run_deform(int argc, char** argv) {
       "straighten", po::bool_switch(), "unroll a tube's path into a straight line of the same length")(
       "out", po::value(&out_path)->required(), "the edited scan (.ply, .off or .xyz; a mesh keeps its faces)")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")("help,h", "show this help");
+  add_threads_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   // the edits in the order given: from the parsed options, not the variables map
@@ -545,6 +561,7 @@ int run_deform(int argc, char** argv) {
     return exit_ok;
   }
   po::notify(vm);
+  apply_threads(vm);
   std::vector<ffit::Edit> edits;
   json edit_list = json::array();
   for (const po::option& o : parsed.options) {

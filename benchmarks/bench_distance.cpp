@@ -18,6 +18,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
+#include "ffit/kernel/parallel.h"
 #include "report.h"
 #include "summary.h"
 
@@ -84,6 +85,7 @@ std::string fmt(double x, int precision = 3) {
 } // namespace
 
 int main(int argc, char** argv) {
+  const ThreadLimit one_thread(1); // the single-core figures (report.h says so)
   const std::string report_path = argc > 1 ? argv[1] : "REPORT.md";
   std::ostringstream md;
   md << "# ffit distance benchmarks\n\n"

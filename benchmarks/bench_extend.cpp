@@ -16,6 +16,7 @@
 #include "ffit/extend/track.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/kernel/parallel.h"
 #include "report.h"
 #include "summary.h"
 
@@ -86,6 +87,7 @@ double arc_ridge(double x, double y) {
 } // namespace
 
 int main(int argc, char** argv) {
+  const ThreadLimit one_thread(1); // the single-core figures (report.h says so)
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-extend.md";
   const std::string plot_dir = argc > 2 ? argv[2] : ".";
   const int repeats = 5;

@@ -14,12 +14,14 @@
 #include <ctime>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
 
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/kernel/parallel.h"
 #include "report.h"
 #include "summary.h"
 
@@ -40,6 +42,9 @@ BumpTemplate truth() {
 } // namespace
 
 int main(int argc, char** argv) {
+  // the single-core figures (report.h says so); lifted for the threads table (TBB takes the
+  // smallest of the limits alive)
+  std::optional<ThreadLimit> one_thread(std::in_place, 1);
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-fit.md";
   std::ostringstream md;
   md << "# ffit fitting benchmarks\n\n" << bench::header() << "\n"
@@ -142,7 +147,51 @@ int main(int argc, char** argv) {
       md << "| " << to_string(t) << " | " << s.name << " | " << s.density << " | " << s.points << " | " << s.robust_scale << " | " << s.iterations << " | "
          << s.evaluations << " | " << s.time_s * 1e3 << " |\n";
     }
+    double staged = 0;
+    for (const StageReport& s : r.stages) staged += s.time_s;
+    md << "| " << to_string(t) << " | start, exact sigma and M (dense T^I, density " << FitOptions{}.sigma_density << ") | | "
+       << region.points.size() << " | | | | " << (r.time_s - staged) * 1e3 << " |\n";
   }
+
+  // 1 against 2 threads: the parallel loops are the set-up's neighbour pass, the reverse term's
+  // distances and Jacobians, and the final distances to the dense template
+  md << "\n## Threads: recognition on 1 and 2 threads\n\n"
+     << "The same scans, with `ThreadLimit(1)` and `ThreadLimit(2)` (the rest of this report runs on one thread). Median of 3 "
+        "runs [min, max], ms. The answers are the same on any number of threads (the loops write by index and reduce in "
+        "order; the CLI test checks the JSON byte for byte).\n\n"
+     << "| points | set-up, 1 thread | set-up, 2 threads | recognition, 1 thread | recognition, 2 threads | total speed-up |\n|---|---|---|---|---|---|\n";
+  for (std::size_t n : {10000, 100000}) {
+    ScanOptions so;
+    so.points = n, so.noise = 0.05, so.seed = 5, so.with_normals = false;
+    const Geometry scan = sample_template(bump, so, 90);
+    double med[2][2], lo[2][2], hi[2][2];
+    one_thread.reset();
+    for (int threads = 1; threads <= 2; ++threads) {
+      const ThreadLimit limit(threads);
+      std::vector<double> setup, rec;
+      for (int r = 0; r < 3; ++r) {
+        const auto t0 = Clock::now();
+        const Region reg = prepare_region(scan);
+        const auto t1 = Clock::now();
+        recognize(reg);
+        setup.push_back(std::chrono::duration<double>(t1 - t0).count());
+        rec.push_back(std::chrono::duration<double>(Clock::now() - t1).count());
+      }
+      std::sort(setup.begin(), setup.end());
+      std::sort(rec.begin(), rec.end());
+      med[threads - 1][0] = setup[1], lo[threads - 1][0] = setup[0], hi[threads - 1][0] = setup[2];
+      med[threads - 1][1] = rec[1], lo[threads - 1][1] = rec[0], hi[threads - 1][1] = rec[2];
+    }
+    auto cell = [&](int t, int k) {
+      char c[80];
+      std::snprintf(c, sizeof c, "%.3g [%.3g, %.3g]", med[t][k] * 1e3, lo[t][k] * 1e3, hi[t][k] * 1e3);
+      return std::string(c);
+    };
+    md << "| " << n << " | " << cell(0, 0) << " | " << cell(1, 0) << " | " << cell(0, 1) << " | " << cell(1, 1) << " | "
+       << (med[0][0] + med[0][1]) / (med[1][0] + med[1][1]) << " |\n";
+    std::cerr << "threads " << n << " done\n";
+  }
+  one_thread.emplace(1);
 
   md << "\n## Reverse (default) against the paper's forward objective, same scan\n\n"
      << "| objective | height | radius_u | radius_v | worst error | ms | evaluations |\n|---|---|---|---|---|---|---|\n";

@@ -32,6 +32,7 @@
 #include "ffit/distance/embree.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
+#include "ffit/kernel/parallel.h"
 #include "report.h"
 
 using namespace ffit;
@@ -134,6 +135,7 @@ using Nanoflann = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adapt
 } // namespace
 
 int main(int argc, char** argv) {
+  const ThreadLimit one_thread(1); // the single-core figures (report.h says so)
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-queries.md";
   const BumpTemplate bump = test_bump(12);
   const std::size_t Q = 20000;

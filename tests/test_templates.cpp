@@ -226,6 +226,33 @@ TEST_CASE("analytic parameter derivatives match central finite differences", "[t
   }
 }
 
+// The batch evaluation the fits use: the same values and derivatives as one sample at a time.
+void check_batch(const FeatureTemplate& t, const PartLayout& part) {
+  std::vector<Vec3> points;
+  Eigen::MatrixXd J;
+  t.points(part.samples, points, J);
+  REQUIRE(points.size() == part.samples.size());
+  REQUIRE(J.rows() == 3 * static_cast<Eigen::Index>(points.size()));
+  double worst = 0, worst_j = 0;
+  for (std::size_t i = 0; i < part.samples.size(); ++i) {
+    Eigen::Matrix3Xd Ji;
+    const Vec3 p = t.point(part.samples[i], Ji);
+    worst = std::max(worst, (p - points[i]).cwiseAbs().maxCoeff());
+    worst_j = std::max(worst_j, (Ji - J.middleRows<3>(3 * static_cast<Eigen::Index>(i))).cwiseAbs().maxCoeff());
+  }
+  CHECK(worst == 0.0);
+  CHECK(worst_j == 0.0);
+}
+
+TEST_CASE("points(samples) gives point(sample, J) for every sample, bit for bit", "[templates][derivatives]") {
+  const FourTemplates x = four_templates();
+  check_batch(x.bump, x.bump.layout(9).inner);
+  check_batch(x.ridge, x.ridge.layout(9).inner);
+  check_batch(x.hole, x.hole.layout(9).inner);
+  check_batch(x.hole, x.hole.layout(9).outer);
+  check_batch(x.tube, x.tube.layout(9).inner);
+}
+
 TEST_CASE("digitized templates are valid oriented meshes without self-intersections", "[templates][digitize]") {
   const FourTemplates x = four_templates();
   const Vec3 normal = tilted_pose().normal();

@@ -11,6 +11,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
+#include "ffit/kernel/parallel.h"
 
 namespace ffit {
 namespace {
@@ -266,9 +267,10 @@ private:
   double forward_inner_term(Eigen::VectorXd& g) {
     const double cap = 0.1 * patch_size(region_.patch);
     double f = 0;
-    Eigen::Matrix3Xd J;
+    tmpl_->points(layout_.inner.samples, sample_points_, sample_jacobians_);
     for (std::size_t i = 0; i < layout_.inner.samples.size(); ++i) {
-      const Vec3 p = tmpl_->point(layout_.inner.samples[i], J);
+      const Vec3& p = sample_points_[i];
+      const auto J = sample_jacobians_.middleRows<3>(3 * static_cast<Eigen::Index>(i));
       const Closest c = closest_data(p);
       const double w = weights_inner_[i];
       if (c.distance < cap) {
@@ -293,9 +295,10 @@ private:
     const double tau = reverse ? void_full(region_) : b;
     double m = 0;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
-    Eigen::Matrix3Xd J;
+    tmpl_->points(layout_.outer.samples, sample_points_, sample_jacobians_);
     for (std::size_t i = 0; i < layout_.outer.samples.size(); ++i) {
-      const Vec3 p = tmpl_->point(layout_.outer.samples[i], J);
+      const Vec3& p = sample_points_[i];
+      const auto J = sample_jacobians_.middleRows<3>(3 * static_cast<Eigen::Index>(i));
       const Closest c = closest_data(p);
       const double w = weights_outer_[i];
       if (c.distance <= 0) continue;
@@ -329,6 +332,8 @@ private:
   std::vector<Vec3> points_;
   Layout layout_;
   std::vector<double> weights_inner_, weights_outer_;
+  std::vector<Vec3> sample_points_;   // a part's samples at the current parameters (reused)
+  Eigen::MatrixXd sample_jacobians_;  // and their 3 x P Jacobians, stacked
   double patch_area_ = 1;
   double start_radius_ = 1;
 };
@@ -759,23 +764,29 @@ Region prepare_region(const Geometry& g, const std::string& source) {
   // Spacing and isolated points from the k nearest neighbours.
   const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
   std::vector<double> kth(r.points.size()), first(r.points.size());
-  std::vector<double> residuals;
   const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
-  for (std::size_t i = 0; i < r.points.size(); ++i) {
-    const std::vector<std::size_t> nn = r.tree->nearest(r.points[i], k + 1);
-    first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
-    kth[i] = (r.points[nn.back()] - r.points[i]).norm();
-    if (i % probe_stride == 0 && nn.size() >= 6) {
-      // residual of the point from the plane of its neighbours
-      Vec3 m = Vec3::Zero();
-      for (std::size_t j : nn) m += r.points[j];
-      m /= static_cast<double>(nn.size());
-      Mat3 C = Mat3::Zero();
-      for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
-      const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
-      residuals.push_back(std::abs((r.points[i] - m).dot(es.eigenvectors().col(0))));
+  std::vector<double> probe_residual((r.points.size() + probe_stride - 1) / probe_stride, -1.0); // -1: none
+  // every point's neighbours, independently: in parallel, results by index
+  parallel_for(r.points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::vector<std::size_t> nn = r.tree->nearest(r.points[i], k + 1);
+      first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
+      kth[i] = (r.points[nn.back()] - r.points[i]).norm();
+      if (i % probe_stride == 0 && nn.size() >= 6) {
+        // residual of the point from the plane of its neighbours
+        Vec3 m = Vec3::Zero();
+        for (std::size_t j : nn) m += r.points[j];
+        m /= static_cast<double>(nn.size());
+        Mat3 C = Mat3::Zero();
+        for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
+        const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+        probe_residual[i / probe_stride] = std::abs((r.points[i] - m).dot(es.eigenvectors().col(0)));
+      }
     }
-  }
+  }, 64);
+  std::vector<double> residuals;
+  for (double x : probe_residual)
+    if (x >= 0) residuals.push_back(x);
   r.spacing = median(first);
   const double typical = median(kth);
   r.outlier.assign(r.points.size(), 0);
@@ -937,10 +948,14 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   const Digitized dense = current->digitize(options.sigma_density);
   const MeshDistance to_template(dense.inner);
   const double cap = sigma_cap(region);
+  std::vector<double> to_dense(region.points.size());
+  parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) to_dense[i] = to_template.distance(region.points[i]);
+  });
   std::vector<double> capped;
   double reverse_sum = 0;
   for (std::size_t i = 0; i < region.points.size(); ++i) {
-    const double d = to_template.distance(region.points[i]);
+    const double d = to_dense[i];
     reverse_sum += d;
     if (!region.outlier[i]) capped.push_back(std::min(d, cap));
   }

@@ -18,6 +18,7 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/parallel.h"
 
 namespace ffit {
 namespace {
@@ -85,27 +86,37 @@ template <class T> T profile_sq(const T& t2) {
   return a * a * a;
 }
 
-template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp) {
+// The pose and the patch frame: what every sample of a bump, ridge or hole shares.
+template <class T> struct FrameT {
+  PoseT<T> p;
+  PatchFrameT<T> f;
+};
+template <class T, class Q> FrameT<T> frame_t(const Q& q, const Patch& patch) {
   const PoseT<T> p = pose_t<T>(q);
-  const PatchFrameT<T> f = patch_frame_t(patch, p);
+  return {p, patch_frame_t(patch, p)};
+}
+
+template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   const V3<T> d = b - p.o;
   const T x = d.dot(p.u) / q[7], y = d.dot(p.v) / q[8];
   return b + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp) {
-  const PoseT<T> p = pose_t<T>(q);
-  const PatchFrameT<T> f = patch_frame_t(patch, p);
+template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   const T y = (b - p.o).dot(p.v) / q[7];
   return b + (q[6] * profile_sq<T>(y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp) {
+template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
   using std::sqrt;
-  const PoseT<T> p = pose_t<T>(q);
-  const PatchFrameT<T> f = patch_frame_t(patch, p);
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
   const V3<T> S = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   V3<T> dir = S - p.o;
   dir /= sqrt(dir.squaredNorm());
@@ -117,6 +128,16 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, con
   case 1: return E - (T(smp.w) * q[8]) * p.n;
   default: return p.o + (T(smp.w) * rim) * dir;
   }
+}
+
+template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return bump_point<T>(q, frame_t<T>(q, patch), smp);
+}
+template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return ridge_point<T>(q, frame_t<T>(q, patch), smp);
+}
+template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return hole_point<T>(q, frame_t<T>(q, patch), smp);
 }
 
 template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
@@ -229,8 +250,10 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
   M3<double> Rt;
   Rt.row(0) = p.u.transpose(), Rt.row(1) = p.v.transpose(), Rt.row(2) = p.n.transpose();
   if (!J) {
-    for (std::size_t i = 0; i < points.size(); ++i)
-      d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), q0.tail<N - 6>().eval());
+    const Eigen::Matrix<double, N - 6, 1> intrinsic = q0.tail<N - 6>();
+    parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), intrinsic);
+    });
     return;
   }
   // dR^T / dw_j, exactly, by differentiating the rotation in its three parameters
@@ -245,18 +268,21 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
   Eigen::Matrix<AD, K, 1> q;
   for (int k = 0; k < K; ++k) q[k] = AD(q0[6 + k], 3 + K, 3 + k);
   J->resize(static_cast<Eigen::Index>(points.size()), N);
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    const Vec3 x = points[i] - p.o;
-    const Vec3 l = Rt * x;
-    const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
-    const AD value = f(la, q);
-    const Eigen::Index row = static_cast<Eigen::Index>(i);
-    d[row] = value.value();
-    const Vec3 gl = value.derivatives().template head<3>();
-    J->row(row).head<3>() = -(Rt.transpose() * gl).transpose();
-    for (int j = 0; j < 3; ++j) (*J)(row, 3 + j) = gl.dot(dRt[j] * x);
-    J->row(row).tail<K>() = value.derivatives().template tail<K>().transpose();
-  }
+  // one row per point: the points are independent, in parallel
+  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec3 x = points[i] - p.o;
+      const Vec3 l = Rt * x;
+      const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
+      const AD value = f(la, q);
+      const Eigen::Index row = static_cast<Eigen::Index>(i);
+      d[row] = value.value();
+      const Vec3 gl = value.derivatives().template head<3>();
+      J->row(row).head<3>() = -(Rt.transpose() * gl).transpose();
+      for (int j = 0; j < 3; ++j) (*J)(row, 3 + j) = gl.dot(dRt[j] * x);
+      J->row(row).tail<K>() = value.derivatives().template tail<K>().transpose();
+    }
+  });
 }
 
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
@@ -273,6 +299,27 @@ template <int N, class F> Vec3 with_jacobian(const Eigen::VectorXd& q0, F f, Eig
     J.row(r) = p[r].derivatives().transpose();
   }
   return value;
+}
+
+// `with_jacobian` for many samples of a patch template: the frame (pose and patch frame, the
+// costly part: a rotation and a projection in N-dimensional dual numbers) once, then
+// `f(q, frame, sample)` per sample.
+template <int N, class F>
+void patch_points_with_jacobian(const Eigen::VectorXd& q0, const Patch& patch, const std::vector<Sample>& samples, F f,
+                                std::vector<Vec3>& out, Eigen::MatrixXd& J) {
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, N, 1>>;
+  Eigen::Matrix<AD, N, 1> q;
+  for (int i = 0; i < N; ++i) q[i] = AD(q0[i], N, i);
+  const FrameT<AD> frame = frame_t<AD>(q, patch);
+  out.resize(samples.size());
+  J.resize(3 * static_cast<Eigen::Index>(samples.size()), N);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const V3<AD> p = f(q, frame, samples[i]);
+    for (int r = 0; r < 3; ++r) {
+      out[i][r] = p[r].value();
+      J.row(3 * static_cast<Eigen::Index>(i) + r) = p[r].derivatives().transpose();
+    }
+  }
 }
 
 std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic) {
@@ -443,6 +490,16 @@ template <class P> void canonicalize_axes(P& params) {
 void canonicalize(BumpParams& params) { canonicalize_axes(params); }
 void canonicalize(HoleParams& params) { canonicalize_axes(params); }
 
+void FeatureTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  out.resize(samples.size());
+  J.resize(3 * static_cast<Eigen::Index>(samples.size()), static_cast<Eigen::Index>(parameters().size()));
+  Eigen::Matrix3Xd Ji;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    out[i] = point(samples[i], Ji);
+    J.middleRows<3>(3 * static_cast<Eigen::Index>(i)) = Ji;
+  }
+}
+
 Digitized FeatureTemplate::digitize(const Layout& layout) const {
   Digitized d;
   d.inner = build_mesh(*this, layout.inner);
@@ -470,6 +527,12 @@ Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<9>(parameters(), [&](const auto& q) {
     return bump_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
+}
+void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return bump_point<T>(q, frame, s);
+  }, out, J);
 }
 void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
@@ -506,6 +569,12 @@ Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<8>(parameters(), [&](const auto& q) {
     return ridge_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
+}
+void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<8>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return ridge_point<T>(q, frame, s);
+  }, out, J);
 }
 void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
@@ -548,6 +617,12 @@ Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
   return with_jacobian<9>(parameters(), [&](const auto& q) {
     return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
   }, J);
+}
+void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return hole_point<T>(q, frame, s);
+  }, out, J);
 }
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {

@@ -130,6 +130,10 @@ public:
   /// The surface point and its 3 x P derivative with respect to `parameters()` (exact: forward
   /// automatic differentiation of the same formula).
   virtual Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const = 0;
+  /// `point(sample, J)` for every sample at once: `points[i]`, and its 3 x P derivative in rows
+  /// `3 i .. 3 i + 2` of `jacobians` (bump, ridge and hole differentiate their pose and patch
+  /// frame once for all the samples; the values are those of `point`, bit for bit).
+  virtual void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const;
 
   /// Distances from points to `T^I` (the reverse direction, data to template): for bump and
   /// ridge the distance to the height field in the local frame, its foot point found by two
@@ -164,6 +168,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
 };
@@ -184,6 +189,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
 };
@@ -206,6 +212,7 @@ public:
   Layout layout(int n) const override;
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
 };

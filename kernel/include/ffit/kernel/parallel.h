@@ -1,0 +1,35 @@
+/// \file
+/// ffit's parallel loops, on TBB (Debian's libtbb-dev), behind a plain interface so that no
+/// public header includes TBB. Loops that use it write one result per index and reduce in index
+/// order afterwards, so a run gives the same answer on any number of threads.
+#pragma once
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+
+namespace ffit {
+
+/// Calls `body(begin, end)` on disjoint ranges that cover `[0, n)`, on TBB's worker threads
+/// (or inline when `n` is below `grain` or one thread is allowed). `body` must be safe to run
+/// concurrently on disjoint ranges.
+void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body, std::size_t grain = 256);
+
+/// While it lives, ffit's loops use at most `threads` threads (0: no limit, TBB's default of one
+/// per core). Wraps `tbb::global_control`.
+class ThreadLimit {
+public:
+  explicit ThreadLimit(int threads);
+  ~ThreadLimit();
+  ThreadLimit(const ThreadLimit&) = delete;
+  ThreadLimit& operator=(const ThreadLimit&) = delete;
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The number of threads ffit's loops may use now.
+int max_threads();
+
+} // namespace ffit

@@ -1,0 +1,33 @@
+#include "ffit/kernel/parallel.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+namespace ffit {
+
+void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& body, std::size_t grain) {
+  if (n == 0) return;
+  if (n <= grain || max_threads() <= 1) {
+    body(0, n);
+    return;
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
+                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+}
+
+struct ThreadLimit::Impl {
+  tbb::global_control control;
+  explicit Impl(int threads) : control(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads)) {}
+};
+
+ThreadLimit::ThreadLimit(int threads) {
+  if (threads > 0) impl_ = std::make_unique<Impl>(threads);
+}
+ThreadLimit::~ThreadLimit() = default;
+
+int max_threads() {
+  return static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+} // namespace ffit
