@@ -170,6 +170,16 @@ double void_full(const Region& region) { return 3 * region.noise + 2 * region.sp
 // 20% too large, at 1 the disk outgrew the hole).
 constexpr double void_weight = 0.25;
 
+// A part of a template as a triangle soup: its samples evaluated, the layout's faces (what
+// `digitize` would turn into a Surface_mesh, in the same vertex and face order).
+Geometry part_geometry(const FeatureTemplate& t, const PartLayout& part) {
+  Geometry g;
+  g.points.reserve(part.samples.size());
+  for (const Sample& s : part.samples) g.points.push_back(to_point(t.point(s)));
+  g.faces = part.faces;
+  return g;
+}
+
 // The objective of one stage, in the start frame (the start's pose is the identity there).
 class StageObjective {
 public:
@@ -183,10 +193,9 @@ public:
     layout_ = tmpl_->layout(setup_.density);
     // A hole's T^O needs fewer samples than its T^I: its void term is a mean over a flat disk.
     if (tmpl_->type() == TemplateType::hole) layout_.outer = tmpl_->layout(std::min(setup_.density, 12)).outer;
-    // frozen quadrature weights: the vertex areas of the stage's first digitizing, normalized
-    const Digitized d = tmpl_->digitize(layout_);
-    weights_inner_ = vertex_weights(d.inner);
-    weights_outer_ = vertex_weights(d.outer);
+    // frozen quadrature weights: the vertex areas at the stage's start, normalized
+    weights_inner_ = vertex_weights(*tmpl_, layout_.inner);
+    weights_outer_ = vertex_weights(*tmpl_, layout_.outer);
     patch_area_ = region.patch.length_x * region.patch.length_y;
     if (tmpl_->type() == TemplateType::hole) start_radius_ = tmpl_->parameters()[6];
   }
@@ -229,9 +238,10 @@ public:
   }
 
 private:
-  // The vertex-area quadrature weights of a digitized part, normalized to sum 1.
-  static std::vector<double> vertex_weights(const Mesh& mesh) {
-    std::vector<double> w = vertex_areas(to_geometry(mesh));
+  // The vertex-area quadrature weights of a part, one per sample (0 for a sample on no face),
+  // normalized to sum 1.
+  static std::vector<double> vertex_weights(const FeatureTemplate& t, const PartLayout& part) {
+    std::vector<double> w = vertex_areas(part_geometry(t, part));
     const double total = std::accumulate(w.begin(), w.end(), 0.0);
     if (total > 0)
       for (double& x : w) x /= total;
@@ -944,9 +954,11 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   }
   canonical_result(*current, region);
 
-  // Exact measures against the dense T^I (local units, reported in world units).
-  const Digitized dense = current->digitize(options.sigma_density);
-  const MeshDistance to_template(dense.inner);
+  // Exact measures against the dense T^I (local units, reported in world units), from the
+  // samples and faces of the layout (the digitized mesh's soup, without building the mesh).
+  const Layout dense = current->layout(options.sigma_density);
+  const Geometry dense_inner = part_geometry(*current, dense.inner);
+  const MeshDistance to_template(dense_inner);
   const double cap = sigma_cap(region);
   std::vector<double> to_dense(region.points.size());
   parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
@@ -962,8 +974,8 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   result.sigma = (capped.size() >= 2 ? sigma(capped) : 0.0) * region.scale;
   result.robust_cap = cap * region.scale;
   result.mdhd_reverse = reverse_sum / static_cast<double>(region.points.size()) * region.scale;
-  result.mdhd = mdhd(dense.inner, *region.tree) * region.scale;
-  if (type == TemplateType::hole) result.void_distance = mdhd(dense.outer, *region.inlier_tree) * region.scale;
+  result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
+  if (type == TemplateType::hole) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
   result.time_s = seconds_since(t0);
   return result;
