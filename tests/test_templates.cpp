@@ -242,9 +242,14 @@ void check_batch(const FeatureTemplate& t, const PartLayout& part) {
   }
   CHECK(worst == 0.0);
   CHECK(worst_j == 0.0);
+  std::vector<Vec3> plain;
+  t.points(part.samples, plain);
+  double worst_plain = 0;
+  for (std::size_t i = 0; i < part.samples.size(); ++i) worst_plain = std::max(worst_plain, (t.point(part.samples[i]) - plain[i]).cwiseAbs().maxCoeff());
+  CHECK(worst_plain == 0.0);
 }
 
-TEST_CASE("points(samples) gives point(sample, J) for every sample, bit for bit", "[templates][derivatives]") {
+TEST_CASE("points(samples) gives point(sample) and point(sample, J) for every sample, bit for bit", "[templates][derivatives]") {
   const FourTemplates x = four_templates();
   check_batch(x.bump, x.bump.layout(9).inner);
   check_batch(x.ridge, x.ridge.layout(9).inner);

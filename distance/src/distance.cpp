@@ -214,8 +214,7 @@ QuadratureRule quadrature(const Mesh& A, Quadrature rule) {
 
 QuadratureRule quadrature(const FeatureTemplate& tmpl, const PartLayout& part) {
   std::vector<Vec3> p;
-  p.reserve(part.samples.size());
-  for (const Sample& s : part.samples) p.push_back(tmpl.point(s));
+  tmpl.points(part.samples, p);
   std::vector<double> w(p.size(), 0.0);
   for (const Face& f : part.faces) {
     const double third = 0.5 * (p[f[1]] - p[f[0]]).cross(p[f[2]] - p[f[0]]).norm() / 3;

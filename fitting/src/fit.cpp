@@ -173,9 +173,11 @@ constexpr double void_weight = 0.25;
 // A part of a template as a triangle soup: its samples evaluated, the layout's faces (what
 // `digitize` would turn into a Surface_mesh, in the same vertex and face order).
 Geometry part_geometry(const FeatureTemplate& t, const PartLayout& part) {
+  std::vector<Vec3> points;
+  t.points(part.samples, points);
   Geometry g;
-  g.points.reserve(part.samples.size());
-  for (const Sample& s : part.samples) g.points.push_back(to_point(t.point(s)));
+  g.points.reserve(points.size());
+  for (const Vec3& p : points) g.points.push_back(to_point(p));
   g.faces = part.faces;
   return g;
 }

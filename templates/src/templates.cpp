@@ -406,7 +406,9 @@ Mesh build_mesh(const FeatureTemplate& tmpl, const PartLayout& part) {
   Mesh mesh;
   mesh.reserve(static_cast<Mesh::size_type>(part.samples.size()), 0,
                static_cast<Mesh::size_type>(part.faces.size()));
-  for (const Sample& s : part.samples) mesh.add_vertex(to_point(tmpl.point(s)));
+  std::vector<Vec3> points;
+  tmpl.points(part.samples, points);
+  for (const Vec3& p : points) mesh.add_vertex(to_point(p));
   for (const Face& f : part.faces)
     mesh.add_face(Mesh::Vertex_index(f[0]), Mesh::Vertex_index(f[1]), Mesh::Vertex_index(f[2]));
   return mesh;
@@ -500,6 +502,11 @@ void FeatureTemplate::points(const std::vector<Sample>& samples, std::vector<Vec
   }
 }
 
+void FeatureTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = point(samples[i]);
+}
+
 Digitized FeatureTemplate::digitize(const Layout& layout) const {
   Digitized d;
   d.inner = build_mesh(*this, layout.inner);
@@ -533,6 +540,12 @@ void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
     using T = typename std::decay_t<decltype(q)>::Scalar;
     return bump_point<T>(q, frame, s);
   }, out, J);
+}
+void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = bump_point<double>(q, frame, samples[i]);
 }
 void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
@@ -575,6 +588,12 @@ void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>
     using T = typename std::decay_t<decltype(q)>::Scalar;
     return ridge_point<T>(q, frame, s);
   }, out, J);
+}
+void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = ridge_point<double>(q, frame, samples[i]);
 }
 void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
@@ -623,6 +642,12 @@ void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
     using T = typename std::decay_t<decltype(q)>::Scalar;
     return hole_point<T>(q, frame, s);
   }, out, J);
+}
+void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i]);
 }
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {

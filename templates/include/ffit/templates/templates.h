@@ -134,6 +134,9 @@ public:
   /// `3 i .. 3 i + 2` of `jacobians` (bump, ridge and hole differentiate their pose and patch
   /// frame once for all the samples; the values are those of `point`, bit for bit).
   virtual void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const;
+  /// `point(sample)` for every sample at once (the pose and patch frame computed once; the
+  /// values are those of `point`, bit for bit).
+  virtual void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const;
 
   /// Distances from points to `T^I` (the reverse direction, data to template): for bump and
   /// ridge the distance to the height field in the local frame, its foot point found by two
@@ -169,6 +172,7 @@ public:
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
 };
@@ -190,6 +194,7 @@ public:
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
 };
@@ -213,6 +218,7 @@ public:
   Vec3 point(const Sample& sample) const override;
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
 };
