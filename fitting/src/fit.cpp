@@ -991,7 +991,11 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   for (std::size_t i = 0; i < region.points.size(); ++i)
     if (!region.outlier[i]) plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
   out.plane_sigma = sigma(plane) * region.scale;
-  for (TemplateType t : options.types) out.candidates.push_back(fit_template(region, t, options.fit));
+  // the types' fits are independent: side by side (each candidate in its own slot, in order)
+  out.candidates.resize(options.types.size());
+  parallel_for(options.types.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = fit_template(region, options.types[i], options.fit);
+  }, 1);
   out.type = "none";
   double best = options.plane_margin * out.plane_sigma;
   for (const FitResult& c : out.candidates) {
