@@ -2,6 +2,8 @@
 // against bspline, warm-started BFGS or not), the figure-eight tube through its crossing (per-step
 // time and objective, plotted), and a curved ridge (its start against its steps).
 // usage: bench_extend [REPORT.md [PLOT-DIRECTORY]]
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -170,6 +172,9 @@ int main(int argc, char** argv) {
                 "The target was about a second for 80 steps; the whole track, start included, takes %.1f ms.\n",
                 headline.steps, headline.total_ms, headline.step_median_ms, headline.total_ms);
   md << text;
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  md << "\nPeak RSS of this whole program (every scan above held at once): " << ru.ru_maxrss / 1024.0 << " MB.\n";
   bench::summary("80-step tube, 30,000 points, one core (whole track)", headline.total_ms, "ms", 1000);
   std::ofstream(report_path) << md.str();
   std::cout << md.str();

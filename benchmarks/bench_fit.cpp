@@ -135,6 +135,15 @@ int main(int argc, char** argv) {
     md << " " << growth[k - 1].first << " to " << growth[k].first << ": "
        << std::log(growth[k].second / growth[k - 1].second) / std::log(growth[k].first / growth[k - 1].first) << (k + 1 < growth.size() ? ";" : ".\n");
   bench::summary("recognition of 3 types, 10,000 points, one core", total_10k * 1e3, "ms", 50);
+  if (growth.size() >= 2) {
+    // n log n's log-log slope over the last decade measured
+    const auto& [n0, t0] = growth[growth.size() - 2];
+    const auto& [n1, t1] = growth.back();
+    const double slope = std::log(t1 / t0) / std::log(n1 / n0);
+    const double nlogn = 1 + std::log(std::log(n1) / std::log(n0)) / std::log(n1 / n0);
+    bench::summary("growth of recognition with the region (log-log slope, " + std::to_string(static_cast<long>(n0)) + " to " +
+                   std::to_string(static_cast<long>(n1)) + " points; goal: n log n's)", slope, "", nlogn);
+  }
 
   md << "\n## Where recognition's time goes (10,000 points): the stages of each fit\n\n| type | stage | density | points | robust scale | iterations | evaluations | ms |\n|---|---|---|---|---|---|---|---|\n";
   ScanOptions o;
