@@ -82,6 +82,11 @@ std::string fmt(double x, int precision = 3) {
   return s.str();
 }
 
+// A timing scaled to a unit (1e6: microseconds per run; 1e9 / n: ns per query): median [q1, q3].
+std::string spread(const Timing& t, double scale) {
+  return fmt(t.median * scale) + " [" + fmt(t.q1 * scale) + ", " + fmt(t.q3 * scale) + "]";
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -125,7 +130,7 @@ int main(int argc, char** argv) {
     const double brute_ns = brute.median / static_cast<double>(brute_queries) * 1e9;
     md << "| " << tris.size() << " | " << fmt(build.median * 1e3) << " [" << fmt(build.q1 * 1e3) << ", " << fmt(build.q3 * 1e3)
        << "] | " << fmt(aabb_ns) << " [" << fmt(aabb.q1 / queries.size() * 1e9) << ", " << fmt(aabb.q3 / queries.size() * 1e9)
-       << "] | " << fmt(brute_ns) << " | " << fmt(brute_ns / aabb_ns) << " |\n";
+       << "] | " << spread(brute, 1e9 / static_cast<double>(brute_queries)) << " | " << fmt(brute_ns / aabb_ns) << " |\n";
     if (sink == 42) std::puts("");
     std::cerr << "mesh " << tris.size() << " triangles done\n";
   }
@@ -152,8 +157,8 @@ int main(int argc, char** argv) {
     }, 3);
     const double kd_ns = kd.median / static_cast<double>(queries.size()) * 1e9;
     const double brute_ns = brute.median / static_cast<double>(brute_queries) * 1e9;
-    md << "| " << n << " | " << fmt(build.median * 1e3) << " | " << fmt(kd_ns) << " [" << fmt(kd.q1 / queries.size() * 1e9)
-       << ", " << fmt(kd.q3 / queries.size() * 1e9) << "] | " << fmt(brute_ns) << " | " << fmt(brute_ns / kd_ns) << " |\n";
+    md << "| " << n << " | " << spread(build, 1e3) << " | " << fmt(kd_ns) << " [" << fmt(kd.q1 / queries.size() * 1e9)
+       << ", " << fmt(kd.q3 / queries.size() * 1e9) << "] | " << spread(brute, 1e9 / static_cast<double>(brute_queries)) << " | " << fmt(brute_ns / kd_ns) << " |\n";
     if (sink == 42) std::puts("");
     std::cerr << "point set " << n << " done\n";
   }
@@ -178,8 +183,8 @@ int main(int argc, char** argv) {
       const Timing m = measure([&] { sink += mdhd(inner, R); }, 21);
       const Timing direct = measure([&] { sink += mdhd(quadrature(bump, layout.inner), R); }, 21);
       const double raw_us = raw_per_query * static_cast<double>(inner.number_of_vertices()) * 1e6;
-      md << "| " << n << " | " << inner.number_of_vertices() << " | " << fmt(dig.median * 1e6) << " | " << fmt(m.median * 1e6)
-         << " | " << fmt(raw_us) << " | " << fmt((dig.median + m.median) * 1e6 / raw_us) << " | " << fmt(direct.median * 1e6) << " | "
+      md << "| " << n << " | " << inner.number_of_vertices() << " | " << spread(dig, 1e6) << " | " << spread(m, 1e6)
+         << " | " << fmt(raw_us) << " | " << fmt((dig.median + m.median) * 1e6 / raw_us) << " | " << spread(direct, 1e6) << " | "
          << fmt(direct.median * 1e6 / raw_us) << " |\n";
     }
     if (sink == 42) std::puts("");
@@ -219,8 +224,8 @@ int main(int argc, char** argv) {
       for (const Vec3& q : quadrature(hole, layout.outer).points) same.push_back(q);
       const Timing raw_same = measure([&] { for (const Vec3& q : same) sink += R.distance(q); }, 21);
       worst_ratio = std::max(worst_ratio, t.median / raw_same.median);
-      md << "| " << n << " | " << ni << " | " << no << " | " << fmt(t.median * 1e6) << " | " << fmt(raw_us) << " | "
-         << fmt(t.median * 1e6 / raw_us) << " | " << fmt(raw_same.median * 1e6) << " | " << fmt(t.median / raw_same.median) << " |\n";
+      md << "| " << n << " | " << ni << " | " << no << " | " << spread(t, 1e6) << " | " << fmt(raw_us) << " | "
+         << fmt(t.median * 1e6 / raw_us) << " | " << spread(raw_same, 1e6) << " | " << fmt(t.median / raw_same.median) << " |\n";
     }
     if (sink == 42) std::puts("");
   }

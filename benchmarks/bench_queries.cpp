@@ -71,6 +71,12 @@ std::string ns(const Timing& t, std::size_t queries) {
   std::snprintf(text, sizeof text, "%.0f [%.0f, %.0f]", t.median * per, t.q1 * per, t.q3 * per);
   return text;
 }
+// Milliseconds for one run: median [first quartile, third quartile].
+std::string ms(const Timing& t) {
+  char text[80];
+  std::snprintf(text, sizeof text, "%.3g [%.3g, %.3g]", t.median * 1e3, t.q1 * 1e3, t.q3 * 1e3);
+  return text;
+}
 std::string num(double x) {
   char text[40];
   std::snprintf(text, sizeof text, "%.3g", x);
@@ -207,7 +213,7 @@ int main(int argc, char** argv) {
     const Timing t_ffit = run_field(ffit_aabb, qs.near_random);
     std::string e_build = "-", e_near = "-", e_sorted = "-", e_uni = "-", ratio_embree = "-";
     if (embree) {
-      e_build = num(measure([&] { EmbreeMeshDistance e(geometry); }, 5).median * 1e3);
+      e_build = ms(measure([&] { EmbreeMeshDistance e(geometry); }, 5));
       const EmbreeMeshDistance e(geometry);
       const Timing near = run_field(e, qs.near_random);
       e_near = ns(near, Q), e_sorted = ns(run_field(e, qs.near_sorted), Q), e_uni = ns(run_field(e, qs.uniform_random), Q);
@@ -218,7 +224,7 @@ int main(int argc, char** argv) {
     const VectorBrute vectorised(corners(tris));
     const Timing brute = measure([&] { for (std::size_t i = 0; i < brute_q; ++i) sink += scalar.squared_distance(to_eigen(qs.near_random[i])); }, 3);
     const Timing brute_v = measure([&] { for (std::size_t i = 0; i < brute_q; ++i) sink += vectorised.squared_distance(to_eigen(qs.near_random[i])); }, 3);
-    md << "| " << tris.size() << " | " << num(build_plain.median * 1e3) << " | " << num(build_acc.median * 1e3) << " | " << e_build << " | "
+    md << "| " << tris.size() << " | " << ms(build_plain) << " | " << ms(build_acc) << " | " << e_build << " | "
        << ns(t_plain, Q) << " | " << ns(t_acc, Q) << " | " << ns(hinted, Q) << " | " << ns(t_acc_sorted, Q) << " | " << ns(t_ffit, Q) << " | "
        << e_near << " | " << e_sorted << " | " << ns(t_uni, Q) << " | " << ns(t_uni_sorted, Q) << " | " << e_uni << " | " << ns(brute, brute_q) << " | "
        << ns(brute_v, brute_q) << " | " << num((brute_v.median / brute_q) / (t_acc.median / Q)) << " | " << ratio_embree << " |\n";
@@ -290,7 +296,7 @@ int main(int argc, char** argv) {
       }, 5);
     };
     const Timing c_near = cgal_run(qs.near_random), c_sorted = cgal_run(qs.near_sorted), c_uni = cgal_run(qs.uniform_random);
-    md << "| " << n << " | " << num(cgal_build.median * 1e3);
+    md << "| " << n << " | " << ms(cgal_build);
 #ifdef FFIT_HAVE_NANOFLANN
     Cloud data{cloud};
     const Timing nf_build = measure([&] { Nanoflann t(3, data, nanoflann::KDTreeSingleIndexAdaptorParams(10)); }, 3);
@@ -307,7 +313,7 @@ int main(int argc, char** argv) {
       }, 5);
     };
     const Timing n_near = nf_run(qs.near_random), n_sorted = nf_run(qs.near_sorted), n_uni = nf_run(qs.uniform_random);
-    md << " | " << num(nf_build.median * 1e3) << " | " << ns(c_near, Q) << " | " << ns(n_near, Q) << " | " << ns(c_sorted, Q) << " | "
+    md << " | " << ms(nf_build) << " | " << ns(c_near, Q) << " | " << ns(n_near, Q) << " | " << ns(c_sorted, Q) << " | "
        << ns(n_sorted, Q) << " | " << ns(c_uni, Q) << " | " << ns(n_uni, Q) << " | " << num(c_near.median / n_near.median) << " |\n";
 #else
     md << " | - | " << ns(c_near, Q) << " | - | " << ns(c_sorted, Q) << " | - | " << ns(c_uni, Q) << " | - | - |\n";

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <unordered_map>
 
 #include <CGAL/AABB_traits.h>
@@ -13,6 +14,8 @@
 #include <CGAL/Search_traits_3.h>
 #include <CGAL/Search_traits_adapter.h>
 #include <CGAL/property_map.h>
+#include <CGAL/spatial_sort.h>
+#include <CGAL/Spatial_sort_traits_adapter_3.h>
 #include <boost/iterator/counting_iterator.hpp>
 
 #include "ffit/kernel/error.h"
@@ -119,6 +122,19 @@ Closest MeshDistance::closest(const Vec3& q) const {
   c.distance = (c.point - q).norm();
   c.index = impl_->face_of[static_cast<std::size_t>(hit.second - impl_->triangles.cbegin())];
   return c;
+}
+
+std::vector<std::size_t> hilbert_order(const std::vector<Vec3>& points) {
+  std::vector<std::size_t> order(points.size());
+  std::iota(order.begin(), order.end(), std::size_t(0));
+  // sort the indices by their points (a property map from index to point)
+  std::vector<Point> p;
+  p.reserve(points.size());
+  for (const Vec3& x : points) p.push_back(to_point(x));
+  using Map = CGAL::Pointer_property_map<Point>::type;
+  using Traits = CGAL::Spatial_sort_traits_adapter_3<Kernel, Map>;
+  CGAL::spatial_sort(order.begin(), order.end(), Traits(CGAL::make_property_map(p)));
+  return order;
 }
 
 std::unique_ptr<DistanceField> make_distance_field(const Geometry& g) {

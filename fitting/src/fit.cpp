@@ -778,9 +778,12 @@ Region prepare_region(const Geometry& g, const std::string& source) {
   std::vector<double> kth(r.points.size()), first(r.points.size());
   const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
   std::vector<double> probe_residual((r.points.size() + probe_stride - 1) / probe_stride, -1.0); // -1: none
-  // every point's neighbours, independently: in parallel, results by index
+  // every point's neighbours, independently: in parallel, results by index, asked in Hilbert
+  // order (at 1,000,000 points random order cost the pass half again as much)
+  const std::vector<std::size_t> order = hilbert_order(r.points);
   parallel_for(r.points.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
+    for (std::size_t at = begin; at < end; ++at) {
+      const std::size_t i = order[at];
       const std::vector<std::size_t> nn = r.tree->nearest(r.points[i], k + 1);
       first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
       kth[i] = (r.points[nn.back()] - r.points[i]).norm();

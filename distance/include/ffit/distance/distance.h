@@ -82,6 +82,10 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+/// The indices of `points` in Hilbert order (CGAL::spatial_sort): queries asked in this order
+/// find the tree's nodes still in cache (bench_queries: a fifth to a half cheaper than random order).
+std::vector<std::size_t> hilbert_order(const std::vector<Vec3>& points);
+
 /// The distance field of a geometry: the mesh back end if it has non-degenerate faces, else
 /// the point-set back end.
 std::unique_ptr<DistanceField> make_distance_field(const Geometry& geometry);
