@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "../distance/src/triangle.h" // the closest point on a triangle ffit's back ends use
 #include "ffit/distance/distance.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
@@ -43,27 +44,6 @@ Timing measure(const std::function<void()>& f, int repeats) {
   std::sort(t.begin(), t.end());
   auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
   return {at(0.5), at(0.25), at(0.75)};
-}
-
-// Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5).
-Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
-  const Vec3 ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0 && d2 <= 0) return a;
-  const Vec3 bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0 && d4 <= d3) return b;
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
-  const Vec3 cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0 && d5 <= d6) return c;
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  const double denom = 1 / (va + vb + vc);
-  return a + ab * (vb * denom) + ac * (vc * denom);
 }
 
 BumpTemplate test_bump() {
@@ -122,7 +102,7 @@ int main(int argc, char** argv) {
     const Timing brute = measure([&] {
       for (std::size_t i = 0; i < brute_queries; ++i) {
         double best = 1e300;
-        for (const auto& t : tris) best = std::min(best, (closest_on_triangle(queries[i], t[0], t[1], t[2]) - queries[i]).squaredNorm());
+        for (const auto& t : tris) best = std::min(best, (detail::closest_on_triangle(queries[i], t[0], t[1], t[2]) - queries[i]).squaredNorm());
         sink += best;
       }
     }, 3);

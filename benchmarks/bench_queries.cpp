@@ -112,6 +112,16 @@ QuerySets make_queries(const BumpTemplate& bump, std::size_t n) {
   return q;
 }
 
+std::vector<Triangle> triangles(const Mesh& mesh) {
+  std::vector<Triangle> tris;
+  for (Mesh::Face_index f : mesh.faces()) {
+    std::vector<Point> v;
+    for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
+    tris.emplace_back(v[0], v[1], v[2]);
+  }
+  return tris;
+}
+
 std::vector<Vec3> corners(const std::vector<Triangle>& tris) {
   std::vector<Vec3> c;
   for (const Triangle& t : tris) c.insert(c.end(), {to_eigen(t[0]), to_eigen(t[1]), to_eigen(t[2])});
@@ -170,12 +180,7 @@ int main(int argc, char** argv) {
   const bool embree = EmbreeMeshDistance::available();
   for (int n : {6, 23, 101, 317}) {
     const Mesh mesh = bump.digitize(n).inner;
-    std::vector<Triangle> tris;
-    for (Mesh::Face_index f : mesh.faces()) {
-      std::vector<Point> v;
-      for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
-      tris.emplace_back(v[0], v[1], v[2]);
-    }
+    const std::vector<Triangle> tris = triangles(mesh);
     const Geometry geometry = soup(tris);
     // CGAL builds the internal kd-tree of reference points by default (`accelerate_distance_queries`);
     // "plain" turns it off, so the search starts from the hint or a primitive's reference point
@@ -239,12 +244,7 @@ int main(int argc, char** argv) {
   std::size_t crossover = 0;
   for (int n : {3, 4, 5, 6, 7, 8, 10, 12, 16}) {
     const Mesh mesh = bump.digitize(n).inner;
-    std::vector<Triangle> tris;
-    for (Mesh::Face_index f : mesh.faces()) {
-      std::vector<Point> v;
-      for (Mesh::Vertex_index x : mesh.vertices_around_face(mesh.halfedge(f))) v.push_back(mesh.point(x));
-      tris.emplace_back(v[0], v[1], v[2]);
-    }
+    const std::vector<Triangle> tris = triangles(mesh);
     Tree acc(tris.begin(), tris.end());
     acc.accelerate_distance_queries();
     double sink = 0;
