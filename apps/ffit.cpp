@@ -2,6 +2,8 @@
 // (Boost.Program_options), call the library, write the JSON report (nlohmann-json).
 // Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input.
 #include <chrono>
+#include <csignal>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <cmath>
@@ -26,7 +28,9 @@
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/kernel/stop.h"
 #include "ffit/templates/shapes.h"
+#include "fit_report.h"
 
 namespace po = boost::program_options;
 using nlohmann::json;
@@ -36,6 +40,7 @@ namespace {
 constexpr int exit_ok = 0;
 constexpr int exit_failed = 1;
 constexpr int exit_bad_input = 2;
+constexpr int exit_interrupted = 130; // 128 + SIGINT, as shells report it
 
 const char* const usage_text =
     "usage: ffit COMMAND [ARGS]\n"
@@ -59,33 +64,74 @@ const char* const usage_text =
     "\n"
     "Run 'ffit COMMAND --help' for the flags of a command.\n";
 
-// Writes the report to FILE, or to stdout for "-" (the default).
-void write_report(const json& report, const std::string& target) {
-  const std::string text = report.dump(2) + "\n";
-  if (target.empty() || target == "-") {
-    std::cout << text << std::flush;
-  } else {
-    ffit::write_text_file(target, text);
+// A command's output files, written together at its end (all or none, OutputFiles), and its report:
+// into the batch for --json FILE, or to stdout for "-" (the default) once the files are in place.
+class Outputs {
+public:
+  ffit::OutputFiles& files() { return files_; }
+  void report(const json& report, const std::string& target) {
+    const std::string text = report.dump(2) + "\n";
+    if (target.empty() || target == "-")
+      stdout_text_ = text;
+    else
+      ffit::write_text_file(files_, target, text);
+  }
+  void commit() {
+    files_.commit();
+    std::cout << stdout_text_ << std::flush;
+  }
+
+private:
+  ffit::OutputFiles files_;
+  std::string stdout_text_;
+};
+
+// Refuses, before any work, two outputs to one file and an output over an input: FLAG=PATH pairs.
+void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
+                 const std::vector<std::pair<std::string, std::string>>& outputs) {
+  namespace fs = std::filesystem;
+  const auto same = [](const std::string& a, const std::string& b) {
+    std::error_code ea, eb;
+    const fs::path pa = fs::weakly_canonical(a, ea), pb = fs::weakly_canonical(b, eb);
+    return (ea || eb) ? a == b : pa == pb;
+  };
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    const auto& [flag, path] = outputs[i];
+    if (path.empty() || path == "-") continue;
+    for (std::size_t j = 0; j < i; ++j)
+      if (!outputs[j].second.empty() && outputs[j].second != "-" && same(outputs[j].second, path))
+        throw ffit::InvalidArgument(outputs[j].first + " and " + flag + " name the same file '" + path + "'");
+    for (const auto& [in_flag, in_path] : inputs)
+      if (same(in_path, path))
+        throw ffit::InvalidArgument(flag + " '" + path + "' is the input " + in_flag + ": ffit does not overwrite its inputs");
   }
 }
 
-// --threads N: every command's loops on at most N threads (0, the default: one per core). The
-// answers do not depend on it (the parallel loops write by index and reduce in order).
+// Flags of every command. --threads N: loops on at most N threads (0, the default: one per core);
+// the answers do not depend on it (the parallel loops write by index and reduce in order).
+// --max-points N: inputs with more points are refused before they are read.
 std::unique_ptr<ffit::ThreadLimit> thread_limit;
-void add_threads_flag(po::options_description& flags) {
-  flags.add_options()("threads", po::value<int>()->default_value(0), "use at most N threads (0: one per core)");
+ffit::ReadOptions read_options;
+void add_common_flags(po::options_description& flags) {
+  flags.add_options()("threads", po::value<int>()->default_value(0), "use at most N threads (0: one per core)")(
+      "max-points", po::value<double>()->default_value(static_cast<double>(ffit::default_max_points)),
+      "refuse inputs of more points than this");
 }
-void apply_threads(const po::variables_map& vm) {
+void apply_common_flags(const po::variables_map& vm) {
   const int n = vm["threads"].as<int>();
   if (n < 0) throw ffit::InvalidArgument("--threads: expected 0 or a positive count, got " + std::to_string(n));
   thread_limit = std::make_unique<ffit::ThreadLimit>(n);
+  const double max_points = vm["max-points"].as<double>();
+  if (!(max_points >= 1) || max_points > 1e12 || max_points != std::floor(max_points))
+    throw ffit::InvalidArgument("--max-points: expected a positive whole number up to 1e12");
+  read_options.max_points = static_cast<std::size_t>(max_points);
 }
 
 // Parses a command's flags; returns false if --help was asked (and printed).
 bool parse(const std::string& command, int argc, char** argv, po::options_description& flags,
            const po::positional_options_description& positional, po::variables_map& vm,
            const std::string& synopsis) {
-  add_threads_flag(flags);
+  add_common_flags(flags);
   flags.add_options()("help,h", "show this help");
   po::store(po::command_line_parser(argc, argv).options(flags).positional(positional).run(), vm);
   if (vm.count("help")) {
@@ -93,7 +139,7 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
     return false;
   }
   po::notify(vm);
-  apply_threads(vm);
+  apply_common_flags(vm);
   return true;
 }
 
@@ -117,11 +163,12 @@ int run_distance(int argc, char** argv) {
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
   if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]")) return exit_ok;
+  check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path}});
 
   const auto start = std::chrono::steady_clock::now();
-  ffit::Geometry A = ffit::read_geometry(a_path);
+  ffit::Geometry A = ffit::read_geometry(a_path, read_options);
   if (!roi_text.empty()) A = ffit::select_region(A, ffit::Roi::parse(roi_text), a_path);
-  const ffit::Geometry B = ffit::read_geometry(b_path);
+  const ffit::Geometry B = ffit::read_geometry(b_path, read_options);
   const auto field_a = ffit::make_distance_field(A);
   const auto field_b = ffit::make_distance_field(B);
   if (!(spacing > 0)) spacing = ffit::default_hausdorff_spacing(A, B);
@@ -136,7 +183,9 @@ int run_distance(int argc, char** argv) {
       {"b", describe(b_path, B)},
       {"hausdorff_spacing", spacing},
       {"time_s", ffit::seconds_since(start)}};
-  write_report(report, json_path);
+  Outputs out;
+  out.report(report, json_path);
+  out.commit();
   return exit_ok;
 }
 
@@ -192,7 +241,7 @@ json region_json(const std::string& path, const ffit::Region& region) {
 
 // The region of INPUT that --roi selects (the whole input without it).
 ffit::Geometry read_region(const std::string& path, const std::string& roi_text) {
-  const ffit::Geometry input = ffit::read_geometry(path);
+  const ffit::Geometry input = ffit::read_geometry(path, read_options);
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
 }
 
@@ -210,7 +259,7 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
 }
 
 // The fitted T^I and T^O as one mesh, with a vertex property `part` (0 for T^I, 1 for T^O).
-void write_template_mesh(const std::string& path, const ffit::FeatureTemplate& t, int density) {
+void write_template_mesh(ffit::OutputFiles& files, const std::string& path, const ffit::FeatureTemplate& t, int density) {
   const ffit::Digitized d = t.digitize(density);
   ffit::Geometry g = ffit::to_geometry(d.inner);
   const ffit::Geometry outer = ffit::to_geometry(d.outer);
@@ -222,16 +271,16 @@ void write_template_mesh(const std::string& path, const ffit::FeatureTemplate& t
     part.push_back(1.0);
   }
   for (ffit::Face f : outer.faces) g.faces.push_back({f[0] + offset, f[1] + offset, f[2] + offset});
-  ffit::write_geometry(path, g, {{"part", part}});
+  ffit::write_geometry(files, path, g, {{"part", part}});
 }
 
 // The region's points with their exact distance to the fitted T^I (a heat map).
-void write_distances(const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density) {
+void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density) {
   const ffit::MeshDistance field(t.digitize(density).inner);
   ffit::Geometry points;
   points.points = region.points;
   points.normals = region.normals;
-  ffit::write_geometry(path, points, {{"distance", ffit::point_distances(region.points, field)}});
+  ffit::write_geometry(files, path, points, {{"distance", ffit::point_distances(region.points, field)}});
 }
 
 int run_fit(int argc, char** argv) {
@@ -245,7 +294,8 @@ int run_fit(int argc, char** argv) {
       "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
       "distances", po::value(&distances_path), "write the region's points with their 'distance' to T^I to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
-      "density", po::value(&options.fine_density)->default_value(options.fine_density), "density of the fine stage");
+      "density", po::value(&options.fine_density)->default_value(options.fine_density), "density of the fine stage")(
+      "max-iterations", po::value(&options.max_iterations)->default_value(options.max_iterations), "BFGS iterations per stage");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
@@ -254,15 +304,23 @@ int run_fit(int argc, char** argv) {
   if (type == ffit::TemplateType::tube) throw ffit::InvalidArgument("--template tube: tubes are fitted by 'ffit extend'");
   options.direction = ffit::direction_from_string(direction);
   if (options.fine_density < 5 || options.fine_density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
+  if (options.max_iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}, {"--distances", distances_path}});
+  if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
+  if (!distances_path.empty()) ffit::check_geometry_ending(distances_path);
 
   const ffit::Geometry region_geometry = read_region(input, roi_text);
   const ffit::Region region = ffit::prepare_region(region_geometry, input);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
   json report = fit_json(result);
   report["region"] = region_json(input, region);
-  if (!mesh_path.empty()) write_template_mesh(mesh_path, *result.fitted, options.sigma_density);
-  if (!distances_path.empty()) write_distances(distances_path, region_geometry, *result.fitted, options.sigma_density);
-  write_report(report, json_path);
+  Outputs out;
+  if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density);
+  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density);
+  out.report(report, json_path);
+  out.commit();
+  if (!result.converged)
+    std::cerr << "fit: did not converge (" << ffit::to_string(result.status) << " after " << result.iterations << " iterations)\n";
   return result.converged ? exit_ok : exit_failed;
 }
 
@@ -275,13 +333,17 @@ int run_recognize(int argc, char** argv) {
       "types", po::value(&types)->default_value(types), "the template types to try")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
-      "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward");
+      "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward")(
+      "max-iterations", po::value(&options.fit.max_iterations)->default_value(options.fit.max_iterations), "BFGS iterations per stage");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
   if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]")) return exit_ok;
   options.types = parse_types(types);
   options.fit.direction = ffit::direction_from_string(direction);
+  if (options.fit.max_iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}});
+  if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
   const ffit::Region region = ffit::prepare_region(read_region(input, roi_text), input);
   const ffit::Recognition rec = ffit::recognize(region, options);
@@ -289,11 +351,13 @@ int run_recognize(int argc, char** argv) {
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
   json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma},
                  {"region", region_json(input, region)}, {"time_s", rec.time_s}};
+  Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
-      if (ffit::to_string(c.type) == rec.type) write_template_mesh(mesh_path, *c.fitted, options.fit.sigma_density);
+      if (ffit::to_string(c.type) == rec.type) write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density);
   }
-  write_report(report, json_path);
+  out.report(report, json_path);
+  out.commit();
   std::cerr << "recognized: " << rec.type << "\n";
   return exit_ok;
 }
@@ -363,7 +427,8 @@ int run_extend(int argc, char** argv) {
     std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
   };
 
-  if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work, so that nothing is half written
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
+  if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
   const ffit::Geometry region = read_region(input, roi_text);
   const ffit::PointSetDistance data(region.points);
   const ffit::Track track = ridge ? ffit::track_ridge(data, start, options, input) : ffit::track_tube(data, start, options, input);
@@ -411,132 +476,16 @@ int run_extend(int argc, char** argv) {
   if (!plot_path.empty()) plot_text = ffit::steps_svg(track, input);
   ffit::Geometry swept;
   if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) swept = ffit::to_geometry(ffit::swept_surface(track));
-  if (!csv_path.empty()) ffit::write_text_file(csv_path, csv_text);
-  if (!plot_path.empty()) ffit::write_text_file(plot_path, plot_text);
-  if (!swept.points.empty()) ffit::write_geometry(mesh_path, swept);
-  write_report(report, json_path);
+  Outputs out;
+  if (!csv_path.empty()) ffit::write_text_file(out.files(), csv_path, csv_text);
+  if (!plot_path.empty()) ffit::write_text_file(out.files(), plot_path, plot_text);
+  if (!swept.points.empty()) ffit::write_geometry(out.files(), mesh_path, swept);
+  out.report(report, json_path);
+  out.commit();
   return track.steps.size() >= 2 ? exit_ok : exit_failed;
 }
 
 // ---- deform ------------------------------------------------------------------------------------
-
-// What a fit report describes: a template with its patch (`fit`, or the type `recognize` chose),
-// or a track (`extend`).
-struct FittedFeature {
-  std::unique_ptr<ffit::FeatureTemplate> single;
-  ffit::Track track;
-  bool is_track = false;
-};
-
-ffit::Vec3 json_vec3(const json& j, const std::string& key, const std::string& path) {
-  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) throw ffit::InvalidInput(path, "has no three-number '" + key + "'");
-  ffit::Vec3 v;
-  for (int k = 0; k < 3; ++k) {
-    if (!j[key][static_cast<std::size_t>(k)].is_number()) throw ffit::InvalidInput(path, "'" + key + "' holds something that is not a number");
-    v[k] = j[key][static_cast<std::size_t>(k)].get<double>();
-  }
-  if (!v.allFinite()) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
-  return v;
-}
-
-double json_number(const json& j, const std::string& key, const std::string& path) {
-  if (!j.contains(key) || !j[key].is_number()) throw ffit::InvalidInput(path, "has no number '" + key + "'");
-  const double x = j[key].get<double>();
-  if (!std::isfinite(x)) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
-  return x;
-}
-
-FittedFeature read_fit(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ffit::InvalidInput(path, "cannot be opened");
-  json r;
-  try {
-    in >> r;
-  } catch (const json::exception&) {
-    throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
-  }
-  if (!r.is_object()) throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
-  if (r.contains("candidates") && r.contains("type") && r["type"].is_string()) { // recognize: the chosen candidate
-    const std::string type = r["type"].get<std::string>();
-    json chosen;
-    if (!r["candidates"].is_array()) throw ffit::InvalidInput(path, "'candidates' is not a list");
-    for (const json& c : r["candidates"])
-      if (c.is_object() && c.contains("template") && c["template"].is_string() && c["template"].get<std::string>() == type) chosen = c;
-    if (chosen.is_null()) throw ffit::InvalidInput(path, "recognized '" + type + "': no feature to deform");
-    r = chosen;
-  }
-  if (!r.contains("template") || !r["template"].is_string()) throw ffit::InvalidInput(path, "has no 'template'");
-  const std::string type = r["template"].get<std::string>();
-  ffit::TemplateType t;
-  try {
-    t = ffit::template_type_from_string(type);
-  } catch (const ffit::InvalidArgument&) {
-    throw ffit::InvalidInput(path, "names an unknown template '" + type + "'");
-  }
-  FittedFeature f;
-  if (r.contains("steps")) {
-    if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
-    if (r.contains("closed") && !r["closed"].is_boolean()) throw ffit::InvalidInput(path, "'closed' is not true or false");
-    f.is_track = true;
-    f.track.type = t;
-    f.track.closed = r.value("closed", false);
-    for (const json& s : r["steps"]) {
-      ffit::TrackStep step;
-      step.center = json_vec3(s, "center", path);
-      step.axis = json_vec3(s, "axis", path);
-      if (f.track.type == ffit::TemplateType::ridge) {
-        step.normal = json_vec3(s, "normal", path);
-        step.height = json_number(s, "height", path);
-        step.half_width = json_number(s, "half_width", path);
-      } else {
-        step.radius = json_number(s, "radius", path);
-        if (!(step.radius > 0)) throw ffit::InvalidInput(path, "a step's radius is not positive");
-      }
-      f.track.steps.push_back(step);
-    }
-    const std::vector<ffit::TrackStep>& st = f.track.steps;
-    const std::size_t n = st.size();
-    if (n < (f.track.closed ? 3u : 2u)) throw ffit::InvalidInput(path, "holds too few steps to deform along");
-    // a path through the centers needs consecutive centers apart, and no step straight back
-    for (std::size_t i = 0; i < n; ++i) {
-      if (!f.track.closed && i + 1 >= n) break;
-      if (!((st[(i + 1) % n].center - st[i].center).norm() > 0)) throw ffit::InvalidInput(path, "holds two consecutive steps at the same center");
-      if ((f.track.closed || (i >= 1 && i + 1 < n)) && !((st[(i + 1) % n].center - st[(i + n - 1) % n].center).norm() > 0))
-        throw ffit::InvalidInput(path, "holds a step that goes straight back to the one before");
-    }
-    return f;
-  }
-  if (!r.contains("params") || !r["params"].is_object()) throw ffit::InvalidInput(path, "has no 'params'");
-  if (!r.contains("patch") || !r["patch"].is_object()) throw ffit::InvalidInput(path, "has no 'patch'");
-  const json& p = r["params"];
-  const json& q = r["patch"];
-  const ffit::Vec3 normal = json_vec3(p, "normal", path), axis = json_vec3(p, "axis", path);
-  if (!(normal.norm() > 0) || !(normal.normalized().cross(axis).norm() > 1e-9)) throw ffit::InvalidInput(path, "'normal' and 'axis' do not make a frame");
-  const ffit::Pose pose = ffit::Pose::from_axes(json_vec3(p, "center", path), normal.normalized(), axis);
-  ffit::Patch patch;
-  patch.center = json_vec3(q, "center", path);
-  patch.reference = json_vec3(q, "reference", path);
-  patch.length_x = json_number(q, "length_x", path);
-  patch.length_y = json_number(q, "length_y", path);
-  if (!(patch.length_x > 0) || !(patch.length_y > 0)) throw ffit::InvalidInput(path, "the patch's sides are not positive");
-  const auto positive = [&](const std::string& key) {
-    const double x = json_number(p, key, path);
-    if (!(x > 0)) throw ffit::InvalidInput(path, "'" + key + "' is not positive");
-    return x;
-  };
-  if (t == ffit::TemplateType::bump) {
-    f.single = std::make_unique<ffit::BumpTemplate>(ffit::BumpParams{pose, json_number(p, "height", path), positive("radius_u"), positive("radius_v")}, patch);
-  } else if (t == ffit::TemplateType::ridge) {
-    f.single = std::make_unique<ffit::RidgeTemplate>(ffit::RidgeParams{pose, json_number(p, "height", path), positive("half_width")}, patch);
-  } else if (t == ffit::TemplateType::hole) {
-    const double depth = json_number(p, "depth", path);
-    if (!(depth >= 0)) throw ffit::InvalidInput(path, "'depth' is negative");
-    f.single = std::make_unique<ffit::HoleTemplate>(ffit::HoleParams{pose, positive("radius_u"), positive("radius_v"), depth}, patch);
-  } else {
-    throw ffit::InvalidInput(path, "template '" + type + "' without steps: a tube is deformed from its 'extend' report");
-  }
-  return f;
-}
 
 int run_deform(int argc, char** argv) {
   std::string input, fit_path, out_path, json_path;
@@ -549,7 +498,7 @@ int run_deform(int argc, char** argv) {
       "straighten", po::bool_switch(), "unroll a tube's path into a straight line of the same length")(
       "out", po::value(&out_path)->required(), "the edited scan (.ply, .off or .xyz; a mesh keeps its faces)")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")("help,h", "show this help");
-  add_threads_flag(flags);
+  add_common_flags(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   // the edits in the order given: from the parsed options, not the variables map
@@ -561,7 +510,7 @@ int run_deform(int argc, char** argv) {
     return exit_ok;
   }
   po::notify(vm);
-  apply_threads(vm);
+  apply_common_flags(vm);
   std::vector<ffit::Edit> edits;
   json edit_list = json::array();
   for (const po::option& o : parsed.options) {
@@ -585,10 +534,11 @@ int run_deform(int argc, char** argv) {
   }
   if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
 
+  check_paths({{"INPUT", input}, {"--fit", fit_path}}, {{"--out", out_path}, {"--json", json_path}});
   ffit::check_geometry_ending(out_path); // before any work
   const auto t0 = std::chrono::steady_clock::now();
-  const FittedFeature feature = read_fit(fit_path);
-  ffit::Geometry geometry = ffit::read_geometry(input);
+  const ffit::cli::FittedFeature feature = ffit::cli::read_fit(fit_path);
+  ffit::Geometry geometry = ffit::read_geometry(input, read_options);
   std::vector<ffit::Vec3> points, normals;
   for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p));
   if (geometry.has_normals())
@@ -612,8 +562,10 @@ int run_deform(int argc, char** argv) {
   json report = {{"input", describe(input, geometry)}, {"fit", fit_path}, {"template", ffit::to_string(feature.is_track ? feature.track.type : feature.single->type())},
                  {"edits", edit_list}, {"moved", count}, {"largest_move", largest}, {"out", out_path},
                  {"time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
-  ffit::write_geometry(out_path, geometry);
-  write_report(report, json_path);
+  Outputs out;
+  ffit::write_geometry(out.files(), out_path, geometry);
+  out.report(report, json_path);
+  out.commit();
   std::cerr << "deform: moved " << count << " of " << points.size() << " points\n";
   return exit_ok;
 }
@@ -634,7 +586,9 @@ int run_sample(int argc, char** argv) {
   if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]")) return exit_ok;
   if (!(options.noise >= 0) || !(options.outlier_fraction >= 0) || options.outlier_fraction > 10)
     throw ffit::InvalidArgument("--noise must be >= 0 and --outliers in [0, 10]");
-  const ffit::Geometry mesh = ffit::read_geometry(mesh_path);
+  check_paths({{"MESH", mesh_path}}, {{"--out", out_path}});
+  ffit::check_geometry_ending(out_path);
+  const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
   if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
   const ffit::Geometry scan = ffit::sample_surface(ffit::to_mesh(mesh), options);
   ffit::write_geometry(out_path, scan);
@@ -643,7 +597,16 @@ int run_sample(int argc, char** argv) {
 
 } // namespace
 
+// Ctrl-C (SIGINT) or SIGTERM: the work stops at its next step and nothing is written (exit 130);
+// a second signal ends the process at once (still without touching any output's target).
+extern "C" void on_stop_signal(int signal_number) {
+  ffit::request_stop();
+  std::signal(signal_number, SIG_DFL);
+}
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
   if (argc < 2) {
     std::cerr << usage_text;
     return exit_bad_input;
@@ -667,6 +630,9 @@ int main(int argc, char** argv) {
     if (command == "deform") return run_deform(argc - 1, argv + 1);
     std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
     return exit_bad_input;
+  } catch (const ffit::Interrupted&) {
+    std::cerr << "ffit " << command << ": interrupted; no output written\n";
+    return exit_interrupted;
   } catch (const po::error& e) {
     std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
     return exit_bad_input;

@@ -11,6 +11,7 @@
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/kernel/stop.h"
 #include "support.h"
 
 using namespace ffit;
@@ -171,7 +172,20 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
   check(write_file(dir / "mixed.xyz", "0 0 0\n1 0 0 0 0 1\n"), "line 2 has 6 numbers");
   check(write_file(dir / "quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"),
         "face 0 has 4 vertices");
-  check(write_file(dir / "garbage.off", "OFF\n3 1 0\n0 0 0\nbanana\n"), "cannot be parsed as off");
+  check(write_file(dir / "garbage.off", "OFF\n3 1 0\n0 0 0\nbanana banana banana\n"), "line 4 should hold vertex 1 as 'x y z'");
+  check(write_file(dir / "short.off", "OFF\n300 1 0\n0 0 0\n1 0 0\n"), "is truncated: its header declares 300 vertices and 1 face");
+  check(write_file(dir / "cut.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "is truncated: it ends after 1 of its 2 faces");
+  check(write_file(dir / "negative.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-10 0 1 2\n"), "line 6 should hold face 0");
+  check(write_file(dir / "noheader.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "has no OFF header");
+  check(write_file(dir / "early.ply", "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n"),
+        "PLY header: a property comes before any element");
+  check(write_file(dir / "off-content.ply", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "holds an OFF file, not PLY");
+  check(write_file(dir / "ply-content.off", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                                           "property float z\nend_header\n0 0 0\n"),
+        "holds a PLY file, not OFF");
+  check(write_file(dir / "off-content.xyz", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "holds an OFF file, not XYZ");
+  check(write_file(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
+        "property 'x' has an unknown type 'quaternion'");
   check(write_file(dir / "notply.ply", "hello\n"), "not a PLY file");
   {
     // binary PLY with a NaN coordinate
@@ -187,9 +201,74 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
                        "property double y\nproperty double z\nend_header\n";
     const double values[3] = {0, 0, 0};
     text.append(reinterpret_cast<const char*>(values), sizeof values);
-    const std::string message = input_error([&] { read_geometry(write_file(dir / "short.ply", text)); });
-    CHECK(!message.empty());
+    check(write_file(dir / "short.ply", text), "is truncated: its header declares 100 vertices and 0 faces, at least 2400 bytes");
   }
+  {
+    // truncated binary STL: 10 triangles declared, 2 there
+    std::string text(80, ' ');
+    const std::uint32_t count = 10;
+    text.append(reinterpret_cast<const char*>(&count), 4);
+    text.append(100, '\0');
+    check(write_file(dir / "short.stl", text), "is truncated: its header declares 10 triangles (584 bytes), the file has 184");
+    check(write_file(dir / "tiny.stl", "abc"), "is truncated: a binary STL file has an 84-byte header");
+  }
+}
+
+TEST_CASE("inputs above the point limit are refused before they are read", "[kernel][io][errors][limits]") {
+  const auto dir = test::temp_dir("limits");
+  ReadOptions options;
+  options.max_points = 4;
+  const auto message = [&](const std::string& path) { return input_error([&] { read_geometry(path, options); }); };
+  const std::string five = write_file(dir / "five.xyz", "0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n");
+  CHECK(message(five) == five + ": holds more than the limit of 4 points (--max-points)");
+  const std::string ply = write_file(dir / "five.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\n"
+                                                        "property float y\nproperty float z\nend_header\n");
+  CHECK(message(ply) == ply + ": declares 5 vertices, more than the limit of 4 points (--max-points)");
+  // a header that claims far more than any file holds is refused at once, allocating nothing
+  const std::string claim = write_file(dir / "claim.off", "OFF\n4000000000000 1 0\n0 0 0\n");
+  CHECK(message(claim).find("declares 4000000000000 vertices, more than the limit") != std::string::npos);
+  CHECK(input_error([&] { read_geometry(claim); }).find("more than the limit of 20000000 points") != std::string::npos);
+  const std::string short_claim = write_file(dir / "short.off", "OFF\n4000 1 0\n0 0 0\n");
+  CHECK(input_error([&] { read_geometry(short_claim); }).find("is truncated") != std::string::npos);
+  options.max_points = 5;
+  CHECK(read_geometry(five, options).points.size() == 5);
+}
+
+TEST_CASE("output files appear together on commit, or not at all", "[kernel][io][outputs]") {
+  const auto dir = test::temp_dir("outputs");
+  const auto a = (dir / "a.txt").string(), b = (dir / "b.off").string();
+  const auto files_in_dir = [&] {
+    std::size_t n = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) n += entry.is_regular_file();
+    return n;
+  };
+  {
+    OutputFiles outputs;
+    write_text_file(outputs, a, "first");
+    write_geometry(outputs, b, test::plane_grid(3, 1.0));
+    CHECK(!std::filesystem::exists(a));
+    CHECK(files_in_dir() == 2); // the temporary files
+  } // not committed: both removed
+  CHECK(files_in_dir() == 0);
+  write_file(dir / "a.txt", "kept");
+  {
+    OutputFiles outputs;
+    write_text_file(outputs, a, "second");
+    request_stop();
+    CHECK_THROWS_AS(outputs.commit(), Interrupted);
+    clear_stop_request();
+  }
+  CHECK(test::read_text(a) == "kept");
+  CHECK(files_in_dir() == 1);
+  {
+    OutputFiles outputs;
+    write_text_file(outputs, a, "third");
+    write_geometry(outputs, b, test::plane_grid(3, 1.0));
+    outputs.commit();
+  }
+  CHECK(test::read_text(a) == "third");
+  CHECK(read_geometry(b).faces.size() == 8);
+  CHECK(files_in_dir() == 2);
 }
 
 TEST_CASE("a region of interest parses, selects and refuses too few points", "[kernel][roi]") {

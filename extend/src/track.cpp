@@ -17,6 +17,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 namespace {
@@ -425,6 +426,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
   WarmStart warm;
   const std::size_t first_core = model.core_ahead(model.region(first, model.half_length_per_step * step), first);
   for (int k = 0; k < o.max_steps; ++k) {
+    throw_if_stop_requested();
     const auto t0 = Clock::now();
     const TrackStep pred = predict(so_far, step, o.estimator, o.bspline_window);
     const TrackStep& last = so_far.back();

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ffit/kernel/stop.h"
+
 namespace ffit {
 
 std::string to_string(BfgsStatus status) {
@@ -124,6 +126,7 @@ BfgsResult bfgs_minimize(const Objective& f, const Eigen::VectorXd& x0, const Bf
   };
   r.status = BfgsStatus::max_iterations;
   for (r.iterations = 0; r.iterations < o.max_iterations; ++r.iterations) {
+    throw_if_stop_requested();
     if (converged(r.gradient, r.x)) {
       r.status = BfgsStatus::converged;
       break;

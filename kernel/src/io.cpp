@@ -5,12 +5,15 @@
 #include <algorithm>
 #include <cctype>
 #include <charconv>
+#include <cstring>
+#include <limits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <string_view>
 #include <system_error>
 #include <unistd.h>
 
@@ -19,6 +22,7 @@
 #include <CGAL/property_map.h>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 namespace {
@@ -41,6 +45,10 @@ public:
     text.erase(0, text.find_first_not_of(" \t\r\n"));
     const std::size_t end = text.find_first_of("\r\n");
     if (end != std::string::npos) text.resize(end);
+    // CGAL quotes the offending line, which may be binary garbage: keep the message printable and short
+    for (char& c : text)
+      if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
+    if (text.size() > 100) text = text.substr(0, 97) + "...";
     return text;
   }
 
@@ -65,6 +73,58 @@ void check_not_empty(const std::string& path) {
   if (probe.peek() == std::ifstream::traits_type::eof()) throw InvalidInput(path, "file is empty");
 }
 
+std::string upper(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  return text;
+}
+
+std::uintmax_t size_of(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  return ec ? 0 : size;
+}
+
+// The first `n` bytes of a file.
+std::string head_of(const std::string& path, std::size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes(n, '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(n));
+  bytes.resize(static_cast<std::size_t>(in.gcount()));
+  return bytes;
+}
+
+// What a file that one reader refused holds, judged by its first bytes ("" when nothing known).
+std::string sniff_format(const std::string& path) {
+  const std::string head = head_of(path, 512);
+  const std::uintmax_t size = size_of(path);
+  if (head.rfind("ply", 0) == 0 && head.size() > 3 && (head[3] == '\n' || head[3] == '\r')) return "ply";
+  const std::size_t first = head.find_first_not_of(" \t\r\n");
+  if (first != std::string::npos) {
+    const std::string word = head.substr(first, head.find_first_of(" \t\r\n", first) - first);
+    if (word.size() >= 3 && word.size() <= 6 && word.compare(word.size() - 3, 3, "OFF") == 0) return "off";
+    if (word == "solid" && head.find("facet") != std::string::npos) return "stl";
+  }
+  if (size >= 84 && head.size() >= 84) {
+    std::uint32_t triangles = 0;
+    std::memcpy(&triangles, head.data() + 80, 4);
+    if (84 + 50ull * triangles == size) return "stl";
+  }
+  return {};
+}
+
+// "a PLY file", "an OFF file", ...
+std::string holds_text(const std::string& format) {
+  return std::string(format == "ply" ? "a " : "an ") + upper(format) + " file";
+}
+
+// Refuses a file whose content is another format than its ending says, when it is.
+void check_not_other_format(const std::string& path, const std::string& ending) {
+  const std::string holds = sniff_format(path);
+  if (!holds.empty() && holds != ending)
+    throw InvalidInput(path, "holds " + holds_text(holds) + ", not " + upper(ending) + " (its ending says ." + ending +
+                                 "; rename it to ." + holds + ")");
+}
+
 bool parse_double(const char*& cursor, const char* end, double& value) {
   while (cursor < end && (*cursor == ' ' || *cursor == '\t' || *cursor == ',')) ++cursor;
   if (cursor == end) return false;
@@ -80,7 +140,7 @@ bool parse_double(const char*& cursor, const char* end, double& value) {
   return true;
 }
 
-Geometry read_xyz(const std::string& path) {
+Geometry read_xyz(const std::string& path, const ReadOptions& options) {
   std::ifstream in(path, std::ios::binary);
   Geometry g;
   std::string line;
@@ -88,6 +148,7 @@ Geometry read_xyz(const std::string& path) {
   int columns = 0; // 3 or 6, fixed by the first data line
   while (std::getline(in, line)) {
     ++line_number;
+    if ((line_number & 0xffff) == 0) throw_if_stop_requested();
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const std::size_t first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
@@ -101,6 +162,7 @@ Geometry read_xyz(const std::string& path) {
     if (cursor != end || (count != 3 && count != 6)) {
       // A lone integer on the first line is the optional point count of some XYZ writers.
       if (g.points.empty() && count == 1 && cursor == end) continue;
+      if (g.points.empty()) check_not_other_format(path, "xyz");
       throw InvalidInput(path, where + " is malformed (expected 'x y z' or 'x y z nx ny nz')");
     }
     if (columns == 0) columns = count;
@@ -109,6 +171,8 @@ Geometry read_xyz(const std::string& path) {
                                    std::to_string(columns));
     for (int k = 0; k < count; ++k)
       if (!std::isfinite(v[k])) throw InvalidInput(path, where + " has a non-finite number (NaN or Inf)");
+    if (g.points.size() == options.max_points)
+      throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (--max-points)");
     g.points.emplace_back(v[0], v[1], v[2]);
     if (count == 6) {
       Vec3 n(v[3], v[4], v[5]);
@@ -119,43 +183,279 @@ Geometry read_xyz(const std::string& path) {
   return g;
 }
 
-// Whether a PLY header declares vertex normals (nx ny nz) and how many faces it declares.
+// "1 face", "2 faces", "1 vertex", "3 vertices"
+std::string count_text(std::uintmax_t n, const std::string& what) {
+  if (n == 1) return "1 " + what;
+  return std::to_string(n) + " " + (what == "vertex" ? std::string("vertices") : what + "s");
+}
+
+// `what` says how the count is known: "declares 5 vertices", "holds 7 points", ...
+void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options, const std::string& what) {
+  if (points > options.max_points)
+    throw InvalidInput(path, what + ", more than the limit of " +
+                                 std::to_string(options.max_points) + " points (--max-points)");
+}
+
+// What a PLY header declares: the format, whether the vertices have normals (nx ny nz), the
+// elements' counts, and the least number of bytes their data takes.
 struct PlyHeader {
   bool has_normals = false;
-  long faces = 0;
+  bool binary = false;
+  std::uintmax_t vertices = 0;
+  std::uintmax_t faces = 0;
+  std::uintmax_t header_bytes = 0;
+  std::uintmax_t min_data_bytes = 0;
 };
+
+std::uintmax_t ply_type_size(const std::string& type) {
+  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
+  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
+  if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" || type == "float32") return 4;
+  if (type == "double" || type == "float64") return 8;
+  return 0;
+}
 
 PlyHeader read_ply_header(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   PlyHeader header;
-  std::string element;
-  if (!std::getline(in, line) || line.rfind("ply", 0) != 0)
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) {
+    check_not_other_format(path, "ply");
     throw InvalidInput(path, "is not a PLY file (no 'ply' magic line)");
+  }
+  std::string element;
+  std::uintmax_t count = 0, element_bytes = 0;
+  const auto close_element = [&] {
+    // each element at least its fixed-size properties (binary) or one character and a separator per property (ASCII)
+    if (count > 0 && element_bytes > 0 && count > std::numeric_limits<std::uintmax_t>::max() / 8 / element_bytes)
+      throw InvalidInput(path, "PLY header declares " + std::to_string(count) + " " + element + " elements, more than any file holds");
+    header.min_data_bytes += count * element_bytes;
+  };
+  const auto bad = [&](const std::string& what) { throw InvalidInput(path, "PLY header: " + what); };
   for (int guard = 0; guard < 10000 && std::getline(in, line); ++guard) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream words(line);
     std::string keyword;
     words >> keyword;
-    if (keyword == "end_header") return header;
-    if (keyword == "element") {
-      long count = 0;
-      words >> element >> count;
+    if (keyword == "end_header") {
+      close_element();
+      // the last ASCII value may end the file without a separator
+      if (!header.binary && header.min_data_bytes > 0) --header.min_data_bytes;
+      header.header_bytes = static_cast<std::uintmax_t>(in.tellg());
+      return header;
+    }
+    if (keyword == "format") {
+      std::string format;
+      words >> format;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        bad("unknown format '" + format.substr(0, 40) + "'");
+      header.binary = format != "ascii";
+    } else if (keyword == "element") {
+      close_element();
+      std::string number;
+      words >> element >> number;
+      std::size_t used = 0;
+      const bool digits = !number.empty() && number.find_first_not_of("0123456789") == std::string::npos;
+      try {
+        count = digits && number.size() <= 18 ? std::stoull(number, &used) : 0;
+      } catch (const std::exception&) {
+        used = 0;
+      }
+      if (used == 0) bad("element '" + element.substr(0, 40) + "' has no count");
+      element_bytes = 0;
+      if (element == "vertex") header.vertices = count;
       if (element == "face") header.faces = count;
-    } else if (keyword == "property" && element == "vertex") {
+    } else if (keyword == "property") {
+      if (element.empty()) bad("a property comes before any element");
       std::string type, name;
-      words >> type >> name;
-      if (name == "nx") header.has_normals = true;
+      words >> type;
+      if (type == "list") {
+        std::string count_type, item_type;
+        words >> count_type >> item_type >> name;
+        if (ply_type_size(count_type) == 0 || ply_type_size(item_type) == 0) bad("a list property has an unknown type");
+        element_bytes += header.binary ? ply_type_size(count_type) : 2;
+      } else {
+        words >> name;
+        if (ply_type_size(type) == 0) bad("property '" + name.substr(0, 40) + "' has an unknown type '" + type.substr(0, 40) + "'");
+        element_bytes += header.binary ? ply_type_size(type) : 2;
+      }
+      if (element == "vertex" && name == "nx") header.has_normals = true;
+    } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
+      std::string shown = keyword.substr(0, 40);
+      for (char& c : shown)
+        if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
+      bad("unknown keyword '" + shown + "'");
     }
   }
   throw InvalidInput(path, "PLY header has no end_header line");
 }
 
-Geometry read_with_cgal(const std::string& path, const std::string& ending) {
+// Checks what the file's header declares against the file's size and the point limit, before a
+// reader allocates for it: a truncated file, or a header that claims more than the file holds.
+void check_declared_sizes(const std::string& path, const std::string& ending, const ReadOptions& options) {
+  const std::uintmax_t size = size_of(path);
+  if (ending == "ply") {
+    const PlyHeader h = read_ply_header(path);
+    check_point_limit(path, h.vertices, options, "declares " + count_text(h.vertices, "vertex"));
+    if (h.faces / 4 > options.max_points) check_point_limit(path, h.faces / 4, options, "declares " + count_text(h.faces, "face"));
+    const std::uintmax_t data = size - std::min(size, h.header_bytes);
+    if (data < h.min_data_bytes)
+      throw InvalidInput(path, "is truncated: its header declares " + count_text(h.vertices, "vertex") + " and " +
+                                   count_text(h.faces, "face") + ", at least " + std::to_string(h.min_data_bytes) +
+                                   " bytes of data, but " + std::to_string(data) + " follow the header");
+  } else if (ending == "off") {
+    // "OFF" (or COFF, NOFF, ...), comments, then "vertices faces edges"
+    std::ifstream in(path, std::ios::binary);
+    std::string word;
+    std::vector<std::uintmax_t> counts;
+    bool magic = false;
+    for (int guard = 0; guard < 1000 && counts.size() < 2 && in >> word; ++guard) {
+      if (word[0] == '#') {
+        std::string rest;
+        std::getline(in, rest);
+        continue;
+      }
+      if (!magic && word.size() >= 3 && word.compare(word.size() - 3, 3, "OFF") == 0) {
+        if (word.find('n') != std::string::npos) return; // nOFF: a dimension comes first
+        magic = true;
+        continue;
+      }
+      if (word.find_first_not_of("0123456789") != std::string::npos || word.size() > 18) return; // let CGAL's reader say what is wrong
+      counts.push_back(std::stoull(word));
+    }
+    if (counts.size() < 2) return;
+    check_point_limit(path, counts[0], options, "declares " + count_text(counts[0], "vertex"));
+    if (counts[1] / 4 > options.max_points) check_point_limit(path, counts[1] / 4, options, "declares " + count_text(counts[1], "face"));
+    // a vertex takes at least "0 0 0\n", a face "3 0 1 2\n" (binary OFF: 12 and 16 bytes)
+    if (counts[0] * 6 + counts[1] * 8 > size + 1) // the last line may lack its newline
+      throw InvalidInput(path, "is truncated: its header declares " + count_text(counts[0], "vertex") + " and " +
+                                   count_text(counts[1], "face") + ", more than its " + std::to_string(size) + " bytes hold");
+  } else if (ending == "stl") {
+    const std::string head = head_of(path, 84);
+    const bool ascii = head.rfind("solid", 0) == 0 && head.find('\0') == std::string::npos;
+    if (ascii) {
+      if (size / 30 > options.max_points) { // a facet's vertex takes at least 30 bytes: count them
+        std::ifstream in(path, std::ios::binary);
+        std::string word;
+        std::uintmax_t vertices = 0;
+        while (in >> word) vertices += word == "vertex";
+        check_point_limit(path, vertices, options, "holds " + count_text(vertices, "vertex"));
+      }
+      return;
+    }
+    if (head.size() < 84)
+      throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " + std::to_string(head.size()) + " bytes");
+    std::uint32_t triangles = 0;
+    std::memcpy(&triangles, head.data() + 80, 4); // little-endian, as the format is
+    check_point_limit(path, 3ull * triangles, options, "declares " + count_text(triangles, "triangle"));
+    const std::uintmax_t need = 84 + 50ull * triangles;
+    if (size < need)
+      throw InvalidInput(path, "is truncated: its header declares " + count_text(triangles, "triangle") + " (" +
+                                   std::to_string(need) + " bytes), the file has " + std::to_string(size));
+  } else if (ending == "obj") {
+    if (size / 8 > options.max_points) { // a vertex line takes at least "v 0 0 0\n": count them
+      std::ifstream in(path, std::ios::binary);
+      std::string line;
+      std::uintmax_t vertices = 0;
+      while (std::getline(in, line))
+        if (line.size() > 1 && line[0] == 'v' && (line[1] == ' ' || line[1] == '\t')) ++vertices;
+      check_point_limit(path, vertices, options, "holds " + count_text(vertices, "vertex"));
+    }
+  }
+}
+
+// Geomview's OFF (ASCII), line by line: a header keyword ([ST][C][N]OFF), the counts, one vertex
+// a line (x y z, then colours or normals, ignored), one face a line (k, then k indices, then an
+// optional colour). Our own parser: CGAL 5.5's scanner converts a face's vertex count to an
+// unsigned integer unchecked, undefined behaviour that fuzzing found on malformed files.
+void read_off(const std::string& path, std::vector<Point>& points, std::vector<std::vector<std::size_t>>& polygons) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::size_t line_number = 0;
+  std::vector<std::string_view> words;
+  // the next line with something on it, split into words (comments dropped); false at the end
+  const auto next_line = [&]() {
+    while (std::getline(in, line)) {
+      ++line_number;
+      if ((line_number & 0xffff) == 0) throw_if_stop_requested();
+      const std::size_t hash = line.find('#');
+      if (hash != std::string::npos) line.resize(hash);
+      words.clear();
+      std::size_t at = 0;
+      while ((at = line.find_first_not_of(" \t\r", at)) != std::string::npos) {
+        const std::size_t end = std::min(line.find_first_of(" \t\r", at), line.size());
+        words.emplace_back(line.data() + at, end - at);
+        at = end;
+      }
+      if (!words.empty()) return true;
+    }
+    return false;
+  };
+  const auto where = [&] { return "line " + std::to_string(line_number); };
+  const auto integer = [&](std::string_view word, long long& value) {
+    const auto [end, ec] = std::from_chars(word.data(), word.data() + word.size(), value);
+    return ec == std::errc() && end == word.data() + word.size();
+  };
+  if (!next_line()) throw InvalidInput(path, "holds no points");
+  const std::string_view magic = words[0];
+  const bool has_magic = magic.size() >= 3 && magic.size() <= 7 && magic.substr(magic.size() - 3) == "OFF" &&
+                         magic.substr(0, magic.size() - 3).find_first_not_of("STCN4n") == std::string_view::npos;
+  if (!has_magic) {
+    check_not_other_format(path, "off");
+    throw InvalidInput(path, "has no OFF header (its first line should be 'OFF')");
+  }
+  if (magic.find_first_of("4n") != std::string_view::npos)
+    throw InvalidInput(path, "is a " + std::string(magic) + " file (not three-dimensional); ffit reads OFF of points in 3-D");
+  std::size_t first_count = 1;
+  if (words.size() > 1 && words[1] == "BINARY") throw InvalidInput(path, "is a binary OFF file; ffit reads ASCII OFF");
+  if (words.size() == 1) {
+    if (!next_line()) throw InvalidInput(path, "holds no points");
+    first_count = 0;
+  }
+  long long counts[2] = {0, 0};
+  if (words.size() < first_count + 2 || !integer(words[first_count], counts[0]) || !integer(words[first_count + 1], counts[1]) ||
+      counts[0] < 0 || counts[1] < 0)
+    throw InvalidInput(path, where() + " should give the counts of vertices and faces");
+  const auto vertices = static_cast<std::size_t>(counts[0]), faces = static_cast<std::size_t>(counts[1]);
+  points.reserve(std::min<std::size_t>(vertices, 1u << 20));
+  for (std::size_t i = 0; i < vertices; ++i) {
+    if (!next_line())
+      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + std::to_string(vertices) + " vertices");
+    double v[3];
+    for (int k = 0; k < 3; ++k) {
+      const char* cursor = k < static_cast<int>(words.size()) ? words[k].data() : nullptr;
+      if (!cursor || !parse_double(cursor, words[k].data() + words[k].size(), v[k]) || cursor != words[k].data() + words[k].size())
+        throw InvalidInput(path, where() + " should hold vertex " + std::to_string(i) + " as 'x y z'");
+    }
+    points.emplace_back(v[0], v[1], v[2]);
+  }
+  polygons.reserve(std::min<std::size_t>(faces, 1u << 20));
+  for (std::size_t i = 0; i < faces; ++i) {
+    if (!next_line())
+      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + std::to_string(faces) + " faces");
+    long long k = 0;
+    if (!integer(words[0], k) || k < 0 || static_cast<std::size_t>(k) >= words.size())
+      throw InvalidInput(path, where() + " should hold face " + std::to_string(i) + " as 'k i1 ... ik'");
+    std::vector<std::size_t> polygon(static_cast<std::size_t>(k));
+    for (std::size_t j = 0; j < polygon.size(); ++j) {
+      long long index = 0;
+      if (!integer(words[j + 1], index) || index < 0)
+        throw InvalidInput(path, where() + ": face " + std::to_string(i) + " has a vertex index that is not a whole number >= 0");
+      polygon[j] = static_cast<std::size_t>(index);
+    }
+    polygons.push_back(std::move(polygon));
+  }
+}
+
+Geometry read_polygons(const std::string& path, const std::string& ending, const ReadOptions& options) {
   std::vector<Point> points;
   std::vector<std::vector<std::size_t>> polygons;
   PlyHeader header;
+  check_declared_sizes(path, ending, options);
   if (ending == "ply") header = read_ply_header(path);
-  {
+  if (ending == "off") {
+    read_off(path, points, polygons);
+  } else {
     CerrCapture capture;
     bool ok = false;
     try {
@@ -164,11 +464,13 @@ Geometry read_with_cgal(const std::string& path, const std::string& ending) {
       throw InvalidInput(path, std::string("cannot be parsed as ") + ending + ": " + e.what());
     }
     if (!ok) {
+      check_not_other_format(path, ending);
       const std::string detail = capture.first_line();
       throw InvalidInput(path, "cannot be parsed as " + ending +
                                    (detail.empty() ? std::string() : " (" + detail + ")"));
     }
   }
+  check_point_limit(path, points.size(), options, "holds " + count_text(points.size(), "point"));
   Geometry g;
   g.points = std::move(points);
   g.faces.reserve(polygons.size());
@@ -216,42 +518,6 @@ void validate(const std::string& path, Geometry& g) {
   }
 }
 
-// A temporary file beside `path`, renamed over it on commit() and removed otherwise.
-class AtomicFile {
-public:
-  explicit AtomicFile(std::string path)
-      : path_(std::move(path)), temp_(path_ + ".tmp-" + std::to_string(::getpid())) {
-    out_.open(temp_, std::ios::binary | std::ios::trunc);
-    if (!out_) throw IOError(path_ + ": cannot be written");
-  }
-  ~AtomicFile() {
-    if (!committed_) {
-      out_.close();
-      std::remove(temp_.c_str());
-    }
-  }
-  AtomicFile(const AtomicFile&) = delete;
-  AtomicFile& operator=(const AtomicFile&) = delete;
-  std::ofstream& stream() { return out_; }
-  void commit() {
-    out_.flush();
-    const bool good = static_cast<bool>(out_);
-    out_.close();
-    if (!good || std::rename(temp_.c_str(), path_.c_str()) != 0) {
-      std::remove(temp_.c_str());
-      committed_ = true;
-      throw IOError(path_ + ": writing failed");
-    }
-    committed_ = true;
-  }
-
-private:
-  std::string path_;
-  std::string temp_;
-  std::ofstream out_;
-  bool committed_ = false;
-};
-
 template <class T>
 void put(std::ostream& out, T value) {
   static_assert(std::is_trivially_copyable_v<T>);
@@ -270,24 +536,69 @@ std::string file_ending(const std::string& path) {
   return ending;
 }
 
-Geometry read_geometry(const std::string& path) {
+Geometry read_geometry(const std::string& path, const ReadOptions& options) {
   check_readable_file(path);
   const std::string ending = file_ending(path);
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
     throw InvalidInput(path, "unknown file ending '" + ending + "' (expected .xyz .ply .off .obj .stl)");
   check_not_empty(path);
-  Geometry g = ending == "xyz" ? read_xyz(path) : read_with_cgal(path, ending);
+  Geometry g = ending == "xyz" ? read_xyz(path, options) : read_polygons(path, ending, options);
   validate(path, g);
   return g;
 }
 
-void write_ply(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+struct OutputFiles::Impl {
+  struct File {
+    std::string path, temp;
+    std::ofstream out;
+  };
+  std::vector<std::unique_ptr<File>> files;
+  bool committed = false;
+};
+
+OutputFiles::OutputFiles() : impl_(std::make_unique<Impl>()) {}
+
+OutputFiles::~OutputFiles() {
+  if (impl_->committed) return;
+  for (auto& f : impl_->files) {
+    f->out.close();
+    std::remove(f->temp.c_str());
+  }
+}
+
+std::ostream& OutputFiles::add(const std::string& path) {
+  auto f = std::make_unique<Impl::File>();
+  f->path = path;
+  f->temp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(impl_->files.size());
+  f->out.open(f->temp, std::ios::binary | std::ios::trunc);
+  if (!f->out) throw IOError(path + ": cannot be written");
+  impl_->files.push_back(std::move(f));
+  return impl_->files.back()->out;
+}
+
+void OutputFiles::commit() {
+  for (auto& f : impl_->files) {
+    f->out.flush();
+    const bool good = static_cast<bool>(f->out);
+    f->out.close();
+    if (!good) throw IOError(f->path + ": writing failed");
+  }
+  throw_if_stop_requested(); // the last moment to stop: after it, every target is replaced
+  impl_->committed = true;
+  for (auto& f : impl_->files)
+    if (std::rename(f->temp.c_str(), f->path.c_str()) != 0) {
+      for (auto& g : impl_->files) std::remove(g->temp.c_str());
+      throw IOError(f->path + ": writing failed");
+    }
+}
+
+namespace {
+
+void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& properties) {
   for (const auto& [name, values] : properties)
     if (values.size() != g.points.size())
       throw InvalidArgument("property '" + name + "' has " + std::to_string(values.size()) +
                             " values for " + std::to_string(g.points.size()) + " points");
-  AtomicFile file(path);
-  std::ostream& out = file.stream();
   out << "ply\nformat binary_little_endian 1.0\ncomment written by ffit\n";
   out << "element vertex " << g.points.size() << "\n";
   out << "property double x\nproperty double y\nproperty double z\n";
@@ -304,22 +615,16 @@ void write_ply(const std::string& path, const Geometry& g, const ScalarPropertie
     put(out, static_cast<unsigned char>(3));
     for (std::uint32_t v : f) put(out, static_cast<std::int32_t>(v));
   }
-  file.commit();
 }
 
-void write_off(const std::string& path, const Geometry& g) {
-  AtomicFile file(path);
-  std::ostream& out = file.stream();
+void write_off(std::ostream& out, const Geometry& g) {
   out.precision(17);
   out << "OFF\n" << g.points.size() << ' ' << g.faces.size() << " 0\n";
   for (const Point& p : g.points) out << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
   for (const Face& f : g.faces) out << "3 " << f[0] << ' ' << f[1] << ' ' << f[2] << '\n';
-  file.commit();
 }
 
-void write_xyz(const std::string& path, const Geometry& g) {
-  AtomicFile file(path);
-  std::ostream& out = file.stream();
+void write_xyz(std::ostream& out, const Geometry& g) {
   out.precision(17);
   for (std::size_t i = 0; i < g.points.size(); ++i) {
     const Point& p = g.points[i];
@@ -327,7 +632,26 @@ void write_xyz(const std::string& path, const Geometry& g) {
     if (g.has_normals()) out << ' ' << g.normals[i].x() << ' ' << g.normals[i].y() << ' ' << g.normals[i].z();
     out << '\n';
   }
-  file.commit();
+}
+
+} // namespace
+
+void write_ply(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+  OutputFiles outputs;
+  write_ply(outputs.add(path), g, properties);
+  outputs.commit();
+}
+
+void write_off(const std::string& path, const Geometry& g) {
+  OutputFiles outputs;
+  write_off(outputs.add(path), g);
+  outputs.commit();
+}
+
+void write_xyz(const std::string& path, const Geometry& g) {
+  OutputFiles outputs;
+  write_xyz(outputs.add(path), g);
+  outputs.commit();
 }
 
 void check_geometry_ending(const std::string& path) {
@@ -336,18 +660,29 @@ void check_geometry_ending(const std::string& path) {
     throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
 }
 
-void write_geometry(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+  check_geometry_ending(path);
   const std::string ending = file_ending(path);
-  if (ending == "ply") return write_ply(path, g, properties);
-  if (ending == "off") return write_off(path, g);
-  if (ending == "xyz") return write_xyz(path, g);
-  throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
+  std::ostream& out = outputs.add(path);
+  if (ending == "ply") return write_ply(out, g, properties);
+  if (ending == "off") return write_off(out, g);
+  write_xyz(out, g);
+}
+
+void write_geometry(const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+  OutputFiles outputs;
+  write_geometry(outputs, path, g, properties);
+  outputs.commit();
+}
+
+void write_text_file(OutputFiles& outputs, const std::string& path, const std::string& text) {
+  outputs.add(path) << text;
 }
 
 void write_text_file(const std::string& path, const std::string& text) {
-  AtomicFile file(path);
-  file.stream() << text;
-  file.commit();
+  OutputFiles outputs;
+  write_text_file(outputs, path, text);
+  outputs.commit();
 }
 
 } // namespace ffit

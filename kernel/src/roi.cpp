@@ -73,7 +73,7 @@ Geometry select_region(const Geometry& geometry, const Roi& roi, const std::stri
   }
   if (region.points.size() < min_region_points)
     throw InvalidInput(source, (roi.kind == Roi::Kind::all ? "the region holds " : "the region of interest selects ") +
-                                   std::to_string(region.points.size()) + " points; at least " +
+                                   std::to_string(region.points.size()) + (region.points.size() == 1 ? " point" : " points") + "; at least " +
                                    std::to_string(min_region_points) + " are needed");
   for (const Face& f : geometry.faces) {
     const Face g{remap[f[0]], remap[f[1]], remap[f[2]]};

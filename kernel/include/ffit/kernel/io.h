@@ -5,13 +5,27 @@
 /// renamed over the target only when complete, so a failed run never leaves a truncated file.
 #pragma once
 
+#include <cstddef>
 #include <map>
+#include <memory>
+#include <ostream>
 #include <string>
 #include <vector>
 
 #include "ffit/kernel/types.h"
 
 namespace ffit {
+
+/// The largest input read by default: 20 million points (a region set-up takes ~225 bytes a
+/// point, benchmarks/REPORT.md, so about 4.5 GB at the limit).
+constexpr std::size_t default_max_points = 20'000'000;
+
+/// Limits of `read_geometry`.
+struct ReadOptions {
+  /// Inputs with more points (for a file with a header, as its header declares) are refused
+  /// before they are read.
+  std::size_t max_points = default_max_points;
+};
 
 /// Reads a point set or a triangle mesh.
 ///
@@ -22,11 +36,44 @@ namespace ffit {
 ///
 /// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a
 ///   folder, has an unknown ending, is empty, holds no points, has a malformed line or header,
-///   a non-finite coordinate, a face index out of range, or a face that is not a triangle.
-Geometry read_geometry(const std::string& path);
+///   a non-finite coordinate, a face index out of range, or a face that is not a triangle; when
+///   its header declares more data than the file holds (truncated) or more points than
+///   `options.max_points`; and, when its ending's reader fails, names the format the content has
+///   if it is another one ffit reads.
+Geometry read_geometry(const std::string& path, const ReadOptions& options = {});
 
 /// Per-vertex scalar properties to write with a PLY file (name -> one value per point).
 using ScalarProperties = std::map<std::string, std::vector<double>>;
+
+/// Output files that appear together or not at all. Each is written to a temporary file beside
+/// its target (`TARGET.tmp-PID`); `commit()` renames them all over their targets. Until then no
+/// target is touched, and the temporary files of a batch that is not committed (an error, a stop)
+/// are removed when it is destroyed.
+class OutputFiles {
+public:
+  OutputFiles();
+  ~OutputFiles();
+  OutputFiles(const OutputFiles&) = delete;
+  OutputFiles& operator=(const OutputFiles&) = delete;
+
+  /// A stream to the temporary file for `path`. 	hrow IOError when it cannot be created.
+  std::ostream& add(const std::string& path);
+
+  /// Renames every file over its target. 	hrow Interrupted (stop.h), leaving every target as it
+  /// was, when a stop was requested; IOError when a file could not be written.
+  void commit();
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Adds `geometry` to a batch of outputs, written by the ending of `path` (`write_geometry`).
+void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& geometry,
+                    const ScalarProperties& properties = {});
+
+/// Adds `text` to a batch of outputs.
+void write_text_file(OutputFiles& outputs, const std::string& path, const std::string& text);
 
 /// Writes `geometry` (points, normals if present, faces if any) to `path` as binary little-endian
 /// PLY, with every entry of `properties` as a `double` vertex property of that name.

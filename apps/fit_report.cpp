@@ -1,0 +1,137 @@
+// Reading back the JSON reports of fit, recognize and extend (nlohmann-json), checking every value
+// a deformation depends on.
+#include "fit_report.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/pose.h"
+
+namespace ffit::cli {
+namespace {
+
+using nlohmann::json;
+
+ffit::Vec3 json_vec3(const json& j, const std::string& key, const std::string& path) {
+  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) throw ffit::InvalidInput(path, "has no three-number '" + key + "'");
+  ffit::Vec3 v;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[key][static_cast<std::size_t>(k)].is_number()) throw ffit::InvalidInput(path, "'" + key + "' holds something that is not a number");
+    v[k] = j[key][static_cast<std::size_t>(k)].get<double>();
+  }
+  if (!v.allFinite()) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
+  return v;
+}
+
+double json_number(const json& j, const std::string& key, const std::string& path) {
+  if (!j.contains(key) || !j[key].is_number()) throw ffit::InvalidInput(path, "has no number '" + key + "'");
+  const double x = j[key].get<double>();
+  if (!std::isfinite(x)) throw ffit::InvalidInput(path, "'" + key + "' is not finite");
+  return x;
+}
+
+} // namespace
+
+FittedFeature read_fit(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ffit::InvalidInput(path, "cannot be opened");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse_fit(text.str(), path);
+}
+
+FittedFeature parse_fit(const std::string& text, const std::string& path) {
+  json r;
+  try {
+    r = json::parse(text);
+  } catch (const json::exception&) {
+    throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  }
+  if (!r.is_object()) throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  if (r.contains("candidates") && r.contains("type") && r["type"].is_string()) { // recognize: the chosen candidate
+    const std::string type = r["type"].get<std::string>();
+    json chosen;
+    if (!r["candidates"].is_array()) throw ffit::InvalidInput(path, "'candidates' is not a list");
+    for (const json& c : r["candidates"])
+      if (c.is_object() && c.contains("template") && c["template"].is_string() && c["template"].get<std::string>() == type) chosen = c;
+    if (chosen.is_null()) throw ffit::InvalidInput(path, "recognized '" + type + "': no feature to deform");
+    r = chosen;
+  }
+  if (!r.contains("template") || !r["template"].is_string()) throw ffit::InvalidInput(path, "has no 'template'");
+  const std::string type = r["template"].get<std::string>();
+  ffit::TemplateType t;
+  try {
+    t = ffit::template_type_from_string(type);
+  } catch (const ffit::InvalidArgument&) {
+    throw ffit::InvalidInput(path, "names an unknown template '" + type + "'");
+  }
+  FittedFeature f;
+  if (r.contains("steps")) {
+    if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
+    if (r.contains("closed") && !r["closed"].is_boolean()) throw ffit::InvalidInput(path, "'closed' is not true or false");
+    f.is_track = true;
+    f.track.type = t;
+    f.track.closed = r.value("closed", false);
+    for (const json& s : r["steps"]) {
+      ffit::TrackStep step;
+      step.center = json_vec3(s, "center", path);
+      step.axis = json_vec3(s, "axis", path);
+      if (f.track.type == ffit::TemplateType::ridge) {
+        step.normal = json_vec3(s, "normal", path);
+        step.height = json_number(s, "height", path);
+        step.half_width = json_number(s, "half_width", path);
+      } else {
+        step.radius = json_number(s, "radius", path);
+        if (!(step.radius > 0)) throw ffit::InvalidInput(path, "a step's radius is not positive");
+      }
+      f.track.steps.push_back(step);
+    }
+    const std::vector<ffit::TrackStep>& st = f.track.steps;
+    const std::size_t n = st.size();
+    if (n < (f.track.closed ? 3u : 2u)) throw ffit::InvalidInput(path, "holds too few steps to deform along");
+    // a path through the centers needs consecutive centers apart, and no step straight back
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!f.track.closed && i + 1 >= n) break;
+      if (!((st[(i + 1) % n].center - st[i].center).norm() > 0)) throw ffit::InvalidInput(path, "holds two consecutive steps at the same center");
+      if ((f.track.closed || (i >= 1 && i + 1 < n)) && !((st[(i + 1) % n].center - st[(i + n - 1) % n].center).norm() > 0))
+        throw ffit::InvalidInput(path, "holds a step that goes straight back to the one before");
+    }
+    return f;
+  }
+  if (!r.contains("params") || !r["params"].is_object()) throw ffit::InvalidInput(path, "has no 'params'");
+  if (!r.contains("patch") || !r["patch"].is_object()) throw ffit::InvalidInput(path, "has no 'patch'");
+  const json& p = r["params"];
+  const json& q = r["patch"];
+  const ffit::Vec3 normal = json_vec3(p, "normal", path), axis = json_vec3(p, "axis", path);
+  if (!(normal.norm() > 0) || !(normal.normalized().cross(axis).norm() > 1e-9)) throw ffit::InvalidInput(path, "'normal' and 'axis' do not make a frame");
+  const ffit::Pose pose = ffit::Pose::from_axes(json_vec3(p, "center", path), normal.normalized(), axis);
+  ffit::Patch patch;
+  patch.center = json_vec3(q, "center", path);
+  patch.reference = json_vec3(q, "reference", path);
+  patch.length_x = json_number(q, "length_x", path);
+  patch.length_y = json_number(q, "length_y", path);
+  if (!(patch.length_x > 0) || !(patch.length_y > 0)) throw ffit::InvalidInput(path, "the patch's sides are not positive");
+  const auto positive = [&](const std::string& key) {
+    const double x = json_number(p, key, path);
+    if (!(x > 0)) throw ffit::InvalidInput(path, "'" + key + "' is not positive");
+    return x;
+  };
+  if (t == ffit::TemplateType::bump) {
+    f.single = std::make_unique<ffit::BumpTemplate>(ffit::BumpParams{pose, json_number(p, "height", path), positive("radius_u"), positive("radius_v")}, patch);
+  } else if (t == ffit::TemplateType::ridge) {
+    f.single = std::make_unique<ffit::RidgeTemplate>(ffit::RidgeParams{pose, json_number(p, "height", path), positive("half_width")}, patch);
+  } else if (t == ffit::TemplateType::hole) {
+    const double depth = json_number(p, "depth", path);
+    if (!(depth >= 0)) throw ffit::InvalidInput(path, "'depth' is negative");
+    f.single = std::make_unique<ffit::HoleTemplate>(ffit::HoleParams{pose, positive("radius_u"), positive("radius_v"), depth}, patch);
+  } else {
+    throw ffit::InvalidInput(path, "template '" + type + "' without steps: a tube is deformed from its 'extend' report");
+  }
+  return f;
+}
+
+} // namespace ffit::cli

@@ -1,0 +1,27 @@
+// Reading back the JSON report of `ffit fit`, `recognize` or `extend` (the input of `ffit deform`).
+// Shared by the command-line tool and the fuzz target that feeds it arbitrary bytes.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "ffit/extend/track.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit::cli {
+
+/// What a fit report describes: a template with its patch (`fit`, or the type `recognize` chose),
+/// or a track (`extend`).
+struct FittedFeature {
+  std::unique_ptr<FeatureTemplate> single;
+  Track track;
+  bool is_track = false;
+};
+
+/// Reads the report at `path`. \throw InvalidInput naming `path` and what is missing or wrong.
+FittedFeature read_fit(const std::string& path);
+
+/// The same from the report's text; `path` names it in messages.
+FittedFeature parse_fit(const std::string& text, const std::string& path);
+
+} // namespace ffit::cli

@@ -1,0 +1,30 @@
+/// \file
+/// Stopping long work on request (Ctrl-C): a signal handler, or any thread, asks for a stop;
+/// the long loops (BFGS iterations, track steps, reading and setting up large inputs) ask
+/// `throw_if_stop_requested()` between steps, and `OutputFiles::commit` refuses to write once a
+/// stop is asked, so that an interrupted run leaves no output behind.
+#pragma once
+
+#include "ffit/kernel/error.h"
+
+namespace ffit {
+
+/// The work was stopped on request.
+class Interrupted : public Error {
+public:
+  Interrupted() : Error("interrupted") {}
+};
+
+/// Asks the running work to stop. Async-signal-safe (it sets a lock-free atomic flag).
+void request_stop() noexcept;
+
+/// Whether a stop was asked.
+bool stop_requested() noexcept;
+
+/// \throw Interrupted when a stop was asked.
+void throw_if_stop_requested();
+
+/// Forgets an earlier request (for tests and long-lived applications).
+void clear_stop_request() noexcept;
+
+} // namespace ffit
