@@ -590,7 +590,11 @@ int run_sample(int argc, char** argv) {
   ffit::check_geometry_ending(out_path);
   const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
   if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
-  const ffit::Geometry scan = ffit::sample_surface(ffit::to_mesh(mesh), options);
+  double area = 0;
+  for (const ffit::Face& f : mesh.faces)
+    area += std::sqrt(CGAL::squared_area(mesh.points[f[0]], mesh.points[f[1]], mesh.points[f[2]]));
+  if (!(area > 0)) throw ffit::InvalidInput(mesh_path, "has no face with an area to sample");
+  const ffit::Geometry scan = ffit::sample_surface(mesh, options); // a soup: Klein bottles and non-manifold meshes too
   ffit::write_geometry(out_path, scan);
   return exit_ok;
 }

@@ -286,6 +286,206 @@ assert json.load(open(sys.argv[4]))["moved"] > 0
 assert all(p == q for p, q in zip(a, b) if math.dist(p, patch["center"]) > reach * 1.0001 + 1e-9)
 PY
 
+# --- the bad-input catalogue (README "Reliability"): each through the CLI ------------------------
+# unreadable: as root, permissions do not stop reads, so the run drops to 'nobody'
+printf '0 0 0\n1 0 0\n0 1 0\n' >"$work/locked.xyz"
+chmod 000 "$work/locked.xyz"
+if [ "$(id -u)" -eq 0 ] && command -v setpriv >/dev/null && id nobody >/dev/null 2>&1; then
+  chmod 755 "$work"
+  setpriv --reuid=nobody --regid=nogroup --clear-groups "$ffit" distance "$work/locked.xyz" "$good" --json - >"$work/stdout" 2>"$work/stderr"
+  status=$?
+  chmod 700 "$work"
+  [ $status -eq 2 ] && grep -q "$work/locked.xyz: cannot be opened for reading" "$work/stderr" && [ "$(wc -l <"$work/stderr")" -eq 1 ] \
+    && pass || fail "unreadable file: status $status, $(cat "$work/stderr")"
+else
+  expect_error "unreadable file" "$work/locked.xyz: cannot be opened for reading" distance "$work/locked.xyz" "$good"
+fi
+for e in ply off stl obj; do : >"$work/empty.$e"; expect_error "empty .$e" "$work/empty.$e: file is empty" distance "$work/empty.$e" "$good"; done
+# truncated binary PLY (a scan ffit wrote) and binary STL (vmtk's aorta)
+"$ffit" sample "$good" --out "$work/knot-scan.ply" --points 2000 2>/dev/null
+head -c 20000 "$work/knot-scan.ply" >"$work/cut.ply"
+expect_error "truncated binary PLY" "$work/cut.ply: is truncated: its header declares 2000 vertices and 0 faces" distance "$work/cut.ply" "$good"
+head -c 30000 "$data/vmtk/aorta-surface.stl" >"$work/cut.stl"
+expect_error "truncated binary STL" "$work/cut.stl: is truncated: its header declares" distance "$work/cut.stl" "$good"
+head -c 50 "$data/vmtk/aorta-surface.stl" >"$work/stub.stl"
+expect_error "binary STL shorter than its header" "$work/stub.stl: is truncated: a binary STL file has an 84-byte header" distance "$work/stub.stl" "$good"
+# the wrong ending for the content
+cp "$good" "$work/knot.ply"
+expect_error "OFF named .ply" "$work/knot.ply: holds an OFF file, not PLY" distance "$work/knot.ply" "$good"
+cp "$work/knot-scan.ply" "$work/scan.off"
+expect_error "PLY named .off" "$work/scan.off: holds a PLY file, not OFF" distance "$work/scan.off" "$good"
+cp "$data/vmtk/aorta-surface.stl" "$work/aorta.obj"
+expect_error "binary STL named .obj" "$work/aorta.obj: holds an STL file, not OBJ" distance "$work/aorta.obj" "$good"
+cp "$good" "$work/knot.xyz"
+expect_error "OFF named .xyz" "$work/knot.xyz: holds an OFF file, not XYZ" distance "$work/knot.xyz" "$good"
+# garbage bytes (fixed seed), under every ending
+for e in xyz ply off obj stl; do
+  python3 -c "import random, sys; random.seed(3); sys.stdout.buffer.write(bytes(random.randrange(256) for _ in range(4096)))" >"$work/garbage.$e"
+  expect_error "garbage .$e" "$work/garbage.$e: " distance "$work/garbage.$e" "$good"
+done
+printf 'OFF\n3 1 0\n0 0 0\nnan 1 0\n0 1 0\n3 0 1 2\n' >"$work/nan.off"
+expect_error "NaN in an OFF" "$work/nan.off: point 1 has a non-finite coordinate" distance "$work/nan.off" "$good"
+printf 'v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n' >"$work/inf.obj"
+expect_error "Inf in an OBJ" "$work/inf.obj: " distance "$work/inf.obj" "$good"
+printf '1 2 3\n' >"$work/one.xyz"
+expect_error "a single point" "$work/one.xyz: the region holds 1 point; at least 10 are needed" recognize "$work/one.xyz"
+expect_error "a single point to extend" "$work/one.xyz: " extend "$work/one.xyz" --template tube --start 1,2,3
+# polygon faces in OBJ and PLY too
+printf 'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n' >"$work/quad.obj"
+expect_error "polygon face in an OBJ" "$work/quad.obj: face 0 has 4 vertices" distance "$work/quad.obj" "$good"
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n' >"$work/quad.ply"
+expect_error "polygon face in a PLY" "$work/quad.ply: face 0 has 4 vertices" distance "$work/quad.ply" "$good"
+printf 'OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n' >"$work/index.off"
+expect_error "face index out of range" "$work/index.off: face 0 refers to vertex 5 of 3" distance "$work/index.off" "$good"
+printf 'ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nproperty float x\nproperty float y\nproperty float z\nend_header\n' >"$work/claim.ply"
+expect_error "a header claiming more than the limit" "$work/claim.ply: declares 99999999999 vertices, more than the limit of 20000000 points" distance "$work/claim.ply" "$good"
+expect_error "above --max-points" "$good: declares 2080 vertices, more than the limit of 1000 points (--max-points)" distance "$good" "$good" --max-points 1000
+expect_error "a bad --max-points" "--max-points: expected a positive whole number" distance "$good" "$good" --max-points 0
+
+# merely unusual input: a correct result
+# a Klein bottle (non-orientable, ../shared/data/mfem) is at distance 0 from itself, and sampled
+klein="$data/mfem/klein_bottle.off"
+"$ffit" distance "$klein" "$klein" --json "$work/klein.json" 2>/dev/null
+[ $? -eq 0 ] && grep -Eq '"mdhd_ab": 0(\.0+)?(e[-+0-9]+)?,' "$work/klein.json" && pass || fail "a Klein bottle is not at distance 0 from itself"
+"$ffit" sample "$klein" --out "$work/klein.xyz" --points 3000 2>"$work/stderr"
+[ $? -eq 0 ] && [ "$(wc -l <"$work/klein.xyz")" -eq 3000 ] && pass || fail "a Klein bottle is not sampled: $(cat "$work/stderr")"
+"$ffit" distance "$work/klein.xyz" "$klein" --json "$work/klein-scan.json" 2>/dev/null
+python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['mdhd_ab'] < 1e-9, r" "$work/klein-scan.json" \
+  && pass || fail "the Klein bottle's samples are off its surface"
+# non-manifold: three triangles on one edge (a book) and two fans sharing one vertex (a bow tie)
+printf 'OFF\n7 5 0\n0 0 0\n0 0 1\n1 0 0\n-1 0 0\n0 1 0\n1 1 1\n1 1 2\n3 0 1 2\n3 1 0 3\n3 0 1 4\n3 1 5 6\n3 1 6 5\n' >"$work/book.off"
+printf '0 0 0.5\n0.5 0 0.5\n0 0.3 0.5\n1 1 1.5\n' >"$work/near-book.xyz"
+"$ffit" distance "$work/near-book.xyz" "$work/book.off" --json "$work/book.json" 2>"$work/stderr"
+python3 -c "
+import json, sys
+r = json.load(open(sys.argv[1]))
+# the points lie on the book's pages, the last on the doubled triangle
+assert r['mdhd_ab'] < 1e-12, r
+assert r['b']['faces'] == 5, r" "$work/book.json" && pass || fail "distance to a non-manifold mesh is wrong: $(cat "$work/stderr")"
+# degenerate faces (a repeated index, three collinear corners) change no distance
+python3 - "$good" "$work/degenerate.off" <<'PY'
+import sys
+t = open(sys.argv[1]).read().split()
+nv, nf = int(t[1]), int(t[2])
+v = t[4:4 + 3 * nv]
+f = [t[4 + 3 * nv + 4 * i:4 + 3 * nv + 4 * i + 4] for i in range(nf)]
+with open(sys.argv[2], "w") as out:
+    out.write("OFF\n%d %d 0\n" % (nv + 1, nf + 2))
+    for i in range(nv):
+        out.write(" ".join(v[3 * i:3 * i + 3]) + "\n")
+    a = [float(x) for x in v[0:3]]; b = [float(x) for x in v[3:6]]
+    out.write("%r %r %r\n" % tuple((a[k] + b[k]) / 2 for k in range(3)))  # the midpoint of vertices 0 and 1
+    for face in f:
+        out.write(" ".join(face) + "\n")
+    out.write("3 0 0 1\n3 0 1 %d\n" % nv)
+PY
+"$ffit" distance "$good" "$work/degenerate.off" --json "$work/degenerate.json" 2>"$work/stderr"
+python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['mdhd_ab'] < 1e-12 and r['mdhd_ba'] < 1e-12, r" "$work/degenerate.json" \
+  && pass || fail "degenerate faces changed a distance: $(cat "$work/stderr")"
+# coordinates 1e7 from the origin: the same recognition, the same parameters moved along
+python3 - "$peak" "$work/far-peaks.off" <<'PY'
+import sys
+t = open(sys.argv[1]).read().split()
+nv, nf = int(t[1]), int(t[2])
+with open(sys.argv[2], "w") as out:
+    out.write("OFF\n%d %d 0\n" % (nv, nf))
+    for i in range(nv):
+        out.write(" ".join("%.17g" % (float(t[4 + 3 * i + k]) + 1e7) for k in range(3)) + "\n")
+    at = 4 + 3 * nv
+    for i in range(nf):
+        out.write(" ".join(t[at:at + 4]) + "\n")
+        at += 4
+PY
+"$ffit" recognize "$work/far-peaks.off" --roi sphere:9999995.5,10000006,10000013,5.5 --json "$work/far.json" 2>/dev/null
+[ $? -eq 0 ] && python3 - "$work/rec.json" "$work/far.json" <<'PY' && pass || fail "coordinates 1e7 from the origin change the recognition"
+import json, sys
+near, far = (json.load(open(p)) for p in sys.argv[1:3])
+assert near["type"] == far["type"] == "bump", far["type"]
+a = [c for c in near["candidates"] if c["template"] == "bump"][0]["params"]
+b = [c for c in far["candidates"] if c["template"] == "bump"][0]["params"]
+assert all(abs(b["center"][k] - 1e7 - a["center"][k]) < 1e-3 for k in range(3)), (a["center"], b["center"])
+for key in ("height", "radius_u", "radius_v"):
+    assert abs(b[key] / a[key] - 1) < 1e-3, (key, a[key], b[key])
+PY
+# every point of the peak twice: the same bump
+python3 - "$peak" "$work/twice.xyz" <<'PY'
+import sys
+t = open(sys.argv[1]).read().split()
+with open(sys.argv[2], "w") as out:
+    for i in range(int(t[1])):
+        line = " ".join(t[4 + 3 * i:7 + 3 * i]) + "\n"
+        out.write(line + line)
+PY
+"$ffit" recognize "$work/twice.xyz" --roi "$roi" --json "$work/twice.json" 2>/dev/null
+[ $? -eq 0 ] && python3 - "$work/rec.json" "$work/twice.json" <<'PY' && pass || fail "duplicated points change the recognized bump"
+import json, sys
+once, twice = (json.load(open(p)) for p in sys.argv[1:3])
+assert twice["type"] == "bump", twice["type"]
+a = [c for c in once["candidates"] if c["template"] == "bump"][0]["params"]
+b = [c for c in twice["candidates"] if c["template"] == "bump"][0]["params"]
+for key in ("height", "radius_u", "radius_v"):
+    assert abs(b[key] / a[key] - 1) < 0.02, (key, a[key], b[key])
+PY
+# coplanar only: a plane holds no feature, and no tube to track
+for i in $(seq 0 19); do for j in $(seq 0 19); do echo "$i $j 5"; done; done >"$work/plane.xyz"
+"$ffit" recognize "$work/plane.xyz" --json "$work/plane.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"type": "none"' "$work/plane.json" && pass || fail "a plane is not recognized as none"
+"$ffit" extend "$work/plane.xyz" --template tube --start 10,10,5 --json "$work/plane-tube.json" 2>/dev/null
+[ $? -eq 1 ] && grep -q '"stopped_because": "left_region"' "$work/plane-tube.json" && pass || fail "a tube tracked on a plane does not fail with a reason"
+# no feature: uniform noise in a box is none, not a confident bump
+python3 -c "
+import random
+random.seed(1)
+print('\n'.join('%.6f %.6f %.6f' % tuple(random.uniform(-5, 5) for _ in range(3)) for _ in range(3000)))" >"$work/cloud.xyz"
+"$ffit" recognize "$work/cloud.xyz" --json "$work/cloud.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"type": "none"' "$work/cloud.json" && pass || fail "a cloud of noise is recognized as a feature: $(grep -m1 '"type"' "$work/cloud.json")"
+
+# contradictory flags
+expect_error "two outputs to one file" "--mesh and --distances name the same file" fit "$peak" --roi "$roi" --template bump --mesh "$work/same.ply" --distances "$work/same.ply"
+cp "$peak" "$work/input.off"
+expect_error "an output over the input" "--out '$work/input.off' is the input INPUT" deform "$work/input.off" --fit "$work/peak.json" --scale height=2 --out "$work/input.off"
+cmp -s "$peak" "$work/input.off" && pass || fail "deform touched its input"
+expect_error "a flag given twice" "option '--roi' cannot be specified more than once" fit "$peak" --template bump --roi "$roi" --roi "$roi"
+expect_error "no iterations" "--max-iterations must be at least 1" fit "$peak" --roi "$roi" --template bump --max-iterations 0
+
+# --- degenerate fits ----------------------------------------------------------------------------
+# the iteration limit: the report says converged: false, and the status is 1
+"$ffit" fit "$peak" --roi "$roi" --template bump --max-iterations 2 --json "$work/limit.json" 2>"$work/stderr"
+status=$?
+[ $status -eq 1 ] && grep -q '"converged": false' "$work/limit.json" && grep -q '"status": "max_iterations"' "$work/limit.json" \
+  && grep -q "did not converge" "$work/stderr" && pass || fail "a fit at its iteration limit: status $status, $(grep converged "$work/limit.json")"
+# determinism: fit and extend give the same JSON, but for the times, on 1 and 2 threads and run again
+for t in 1 2 2; do "$ffit" fit "$peak" --roi "$roi" --template hole --threads $t --json "$work/det-fit$t.json" 2>/dev/null; done
+cmp -s <(grep -v time_s "$work/det-fit1.json") <(grep -v time_s "$work/det-fit2.json") && pass || fail "fit answers differently on 1 and 2 threads"
+for t in 1 2; do "$ffit" extend "$tube" --template tube --start 17,0,0 --threads $t --json "$work/det-ext$t.json" 2>/dev/null; done
+cmp -s <(grep -v time_s "$work/det-ext1.json") <(grep -v time_s "$work/det-ext2.json") && pass || fail "extend answers differently on 1 and 2 threads"
+
+# Ctrl-C (SIGINT) at any moment of an extend: either the run completes (status 0, every output
+# there) or it stops (status 130, one line, no output file, not even a temporary one). Sent early,
+# the signal must stop it; the stop in the middle of tracking is tested in test_robustness.cpp.
+interrupted=0
+for delay in 0.02 0.05 0.1 0.2 0.4 0.8; do
+  rm -f "$work"/stop.*
+  "$ffit" extend "$tube" --template tube --start 17,0,0 --step 0.1 --max-steps 100000 --json "$work/stop.json" \
+    --steps-csv "$work/stop.csv" --mesh "$work/stop.ply" --plot "$work/stop.svg" 2>"$work/stop.err" &
+  pid=$!
+  sleep $delay
+  kill -INT $pid 2>/dev/null
+  wait $pid
+  status=$?
+  left=$(ls "$work" | grep '^stop\.' | grep -v '^stop.err$' | tr '\n' ' ')
+  if [ $status -eq 130 ]; then
+    interrupted=$((interrupted + 1))
+    [ "$(tail -1 "$work/stop.err")" = "ffit extend: interrupted; no output written" ] && [ -z "$left" ] && pass \
+      || fail "Ctrl-C after $delay s: $(tail -1 "$work/stop.err"), left $left"
+  elif [ $status -eq 0 ]; then
+    [ "$left" = "stop.csv stop.json stop.ply stop.svg " ] && pass || fail "a run that completed after a late Ctrl-C wrote $left"
+  else
+    fail "Ctrl-C after $delay s: status $status, $(tail -1 "$work/stop.err")"
+  fi
+done
+[ $interrupted -ge 1 ] && pass || fail "no Ctrl-C stopped an extend"
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

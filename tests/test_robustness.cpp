@@ -8,6 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "ffit/extend/track.h"
+#include "ffit/kernel/io.h"
+#include "ffit/kernel/stop.h"
 #include "fuzz/entries.h"
 
 namespace {
@@ -56,4 +59,20 @@ TEST_CASE("the fuzz targets take empty, tiny and hostile inputs", "[robustness][
   run("report", "{\"template\": \"bump\", \"params\": {\"center\": [0, 0, 0], \"normal\": [0, 0, 1], \"axis\": [0, 0, 1]}}");
   run("report", "{\"template\": \"tube\", \"steps\": [{\"center\": [0, 0, 0], \"axis\": [1, 0, 0], \"radius\": 1}]}");
   run("region", std::string(1, '\x03') + std::string(600, '\0')); // recognize 100 identical points
+}
+
+TEST_CASE("a stop requested in the middle of a track ends it with Interrupted", "[robustness][stop]") {
+  const ffit::Geometry tube = ffit::read_geometry(std::string(FFIT_DATA_DIR) + "/samples/figure-eight-tube.off");
+  const ffit::PointSetDistance data(tube.points);
+  ffit::TrackOptions options;
+  int steps = 0;
+  options.progress = [&](const ffit::TrackStep&, int count) {
+    steps = count;
+    if (count == 20) ffit::request_stop(); // as the CLI's SIGINT handler does
+  };
+  CHECK_THROWS_AS(ffit::track_tube(data, ffit::Vec3(17, 0, 0), options), ffit::Interrupted);
+  CHECK(steps == 20);
+  ffit::clear_stop_request();
+  options.progress = nullptr;
+  CHECK(ffit::track_tube(data, ffit::Vec3(17, 0, 0), options).steps.size() > 100);
 }

@@ -1,5 +1,7 @@
-// Readers (CGAL's IO for PLY/OFF/OBJ/STL; our own line parser for XYZ, so a malformed line is
-// reported with its number) and writers (binary PLY with double vertex properties, ASCII OFF).
+// Readers (our own for XYZ, PLY and OFF, so that a malformed line is reported with its number and
+// malformed files cannot reach the undefined behaviour fuzzing found in CGAL 5.5's PLY and OFF
+// readers; CGAL's IO for OBJ and STL) and writers (binary PLY with double vertex properties, ASCII
+// OFF, XYZ), all through temporary files committed together (OutputFiles).
 #include "ffit/kernel/io.h"
 
 #include <algorithm>
@@ -11,6 +13,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <iostream>
 #include <sstream>
 #include <string_view>
@@ -18,8 +21,6 @@
 #include <unistd.h>
 
 #include <CGAL/IO/polygon_soup_io.h>
-#include <CGAL/IO/read_ply_points.h>
-#include <CGAL/property_map.h>
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/stop.h"
@@ -196,15 +197,29 @@ void check_point_limit(const std::string& path, std::uintmax_t points, const Rea
                                  std::to_string(options.max_points) + " points (--max-points)");
 }
 
-// What a PLY header declares: the format, whether the vertices have normals (nx ny nz), the
-// elements' counts, and the least number of bytes their data takes.
+// What a PLY header declares: the format, the elements with their properties, and the least
+// number of bytes their data takes.
+struct PlyProperty {
+  std::string name;
+  std::string type;       // of the value, or of a list's items
+  std::string count_type; // a list's count; empty for a single value
+};
+
+struct PlyElement {
+  std::string name;
+  std::uintmax_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
 struct PlyHeader {
   bool has_normals = false;
   bool binary = false;
+  bool big_endian = false;
   std::uintmax_t vertices = 0;
   std::uintmax_t faces = 0;
   std::uintmax_t header_bytes = 0;
   std::uintmax_t min_data_bytes = 0;
+  std::vector<PlyElement> elements;
 };
 
 std::uintmax_t ply_type_size(const std::string& type) {
@@ -223,23 +238,31 @@ PlyHeader read_ply_header(const std::string& path) {
     check_not_other_format(path, "ply");
     throw InvalidInput(path, "is not a PLY file (no 'ply' magic line)");
   }
-  std::string element;
-  std::uintmax_t count = 0, element_bytes = 0;
-  const auto close_element = [&] {
-    // each element at least its fixed-size properties (binary) or one character and a separator per property (ASCII)
-    if (count > 0 && element_bytes > 0 && count > std::numeric_limits<std::uintmax_t>::max() / 8 / element_bytes)
-      throw InvalidInput(path, "PLY header declares " + std::to_string(count) + " " + element + " elements, more than any file holds");
-    header.min_data_bytes += count * element_bytes;
-  };
   const auto bad = [&](const std::string& what) { throw InvalidInput(path, "PLY header: " + what); };
+  const auto shown = [](std::string text) {
+    text = text.substr(0, 40);
+    for (char& c : text)
+      if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
+    return text;
+  };
+  bool has_format = false;
   for (int guard = 0; guard < 10000 && std::getline(in, line); ++guard) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream words(line);
     std::string keyword;
     words >> keyword;
     if (keyword == "end_header") {
-      close_element();
-      // the last ASCII value may end the file without a separator
+      if (!has_format) bad("no format line");
+      // each element takes at least its fixed-size properties (binary) or a character and a
+      // separator per property (ASCII; the last value may end the file without one)
+      for (const PlyElement& e : header.elements) {
+        if (e.count > 0 && e.properties.empty()) bad("element '" + shown(e.name) + "' has no properties");
+        std::uintmax_t bytes = 0;
+        for (const PlyProperty& p : e.properties) bytes += header.binary ? ply_type_size(p.count_type.empty() ? p.type : p.count_type) : 2;
+        if (bytes > 0 && e.count > std::numeric_limits<std::uintmax_t>::max() / 16 / bytes)
+          bad("element '" + shown(e.name) + "' has a count larger than any file holds");
+        header.min_data_bytes += e.count * bytes;
+      }
       if (!header.binary && header.min_data_bytes > 0) --header.min_data_bytes;
       header.header_bytes = static_cast<std::uintmax_t>(in.tellg());
       return header;
@@ -248,46 +271,155 @@ PlyHeader read_ply_header(const std::string& path) {
       std::string format;
       words >> format;
       if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
-        bad("unknown format '" + format.substr(0, 40) + "'");
+        bad("unknown format '" + shown(format) + "'");
       header.binary = format != "ascii";
+      header.big_endian = format == "binary_big_endian";
+      has_format = true;
     } else if (keyword == "element") {
-      close_element();
+      PlyElement e;
       std::string number;
-      words >> element >> number;
-      std::size_t used = 0;
-      const bool digits = !number.empty() && number.find_first_not_of("0123456789") == std::string::npos;
-      try {
-        count = digits && number.size() <= 18 ? std::stoull(number, &used) : 0;
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0) bad("element '" + element.substr(0, 40) + "' has no count");
-      element_bytes = 0;
-      if (element == "vertex") header.vertices = count;
-      if (element == "face") header.faces = count;
+      words >> e.name >> number;
+      const bool digits = !number.empty() && number.size() <= 18 && number.find_first_not_of("0123456789") == std::string::npos;
+      if (!digits) bad("element '" + shown(e.name) + "' has no count");
+      e.count = std::stoull(number);
+      for (const PlyElement& other : header.elements)
+        if (other.name == e.name) bad("element '" + shown(e.name) + "' is declared twice");
+      if (e.name == "vertex") header.vertices = e.count;
+      if (e.name == "face") header.faces = e.count;
+      header.elements.push_back(e);
     } else if (keyword == "property") {
-      if (element.empty()) bad("a property comes before any element");
-      std::string type, name;
-      words >> type;
-      if (type == "list") {
-        std::string count_type, item_type;
-        words >> count_type >> item_type >> name;
-        if (ply_type_size(count_type) == 0 || ply_type_size(item_type) == 0) bad("a list property has an unknown type");
-        element_bytes += header.binary ? ply_type_size(count_type) : 2;
-      } else {
-        words >> name;
-        if (ply_type_size(type) == 0) bad("property '" + name.substr(0, 40) + "' has an unknown type '" + type.substr(0, 40) + "'");
-        element_bytes += header.binary ? ply_type_size(type) : 2;
+      if (header.elements.empty()) bad("a property comes before any element");
+      PlyProperty p;
+      words >> p.type;
+      if (p.type == "list") {
+        words >> p.count_type >> p.type;
+        if (ply_type_size(p.count_type) == 0 || ply_type_size(p.type) == 0) bad("a list property has an unknown type");
+        if (p.count_type == "float" || p.count_type == "float32" || p.count_type == "double" || p.count_type == "float64")
+          bad("a list's count has a floating-point type");
+      } else if (ply_type_size(p.type) == 0) {
+        words >> p.name;
+        bad("property '" + shown(p.name) + "' has an unknown type '" + shown(p.type) + "'");
       }
-      if (element == "vertex" && name == "nx") header.has_normals = true;
+      words >> p.name;
+      if (p.name.empty()) bad("a property has no name");
+      header.elements.back().properties.push_back(p);
+      if (header.elements.back().name == "vertex" && p.name == "nx") header.has_normals = true;
     } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
-      std::string shown = keyword.substr(0, 40);
-      for (char& c : shown)
-        if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = '?';
-      bad("unknown keyword '" + shown + "'");
+      bad("unknown keyword '" + shown(keyword) + "'");
     }
   }
   throw InvalidInput(path, "PLY header has no end_header line");
+}
+
+// The data of a PLY file after its header, value by value: ASCII words, or binary values of the
+// header's types in its byte order.
+class PlyValues {
+public:
+  PlyValues(std::string data, bool binary, bool big_endian) : data_(std::move(data)), binary_(binary), big_endian_(big_endian) {}
+  // false at the end of the data or at a word that is not a number
+  bool next(const std::string& type, double& value) {
+    if (!binary_) {
+      while (at_ < data_.size() && std::isspace(static_cast<unsigned char>(data_[at_]))) ++at_;
+      if (at_ == data_.size()) return false;
+      const char* cursor = data_.data() + at_;
+      const char* end = data_.data() + data_.size();
+      if (!parse_double(cursor, end, value)) return false;
+      at_ = static_cast<std::size_t>(cursor - data_.data());
+      return at_ == data_.size() || std::isspace(static_cast<unsigned char>(data_[at_]));
+    }
+    const std::size_t size = static_cast<std::size_t>(ply_type_size(type));
+    if (data_.size() - at_ < size) return false;
+    unsigned char bytes[8];
+    std::memcpy(bytes, data_.data() + at_, size);
+    at_ += size;
+    const bool swap = big_endian_ != (__BYTE_ORDER__ == __ORDER_BIG_ENDIAN__);
+    if (swap) std::reverse(bytes, bytes + size);
+    const auto as = [&](auto v) {
+      std::memcpy(&v, bytes, sizeof v);
+      return static_cast<double>(v);
+    };
+    if (type == "char" || type == "int8") value = as(std::int8_t{});
+    else if (type == "uchar" || type == "uint8") value = as(std::uint8_t{});
+    else if (type == "short" || type == "int16") value = as(std::int16_t{});
+    else if (type == "ushort" || type == "uint16") value = as(std::uint16_t{});
+    else if (type == "int" || type == "int32") value = as(std::int32_t{});
+    else if (type == "uint" || type == "uint32") value = as(std::uint32_t{});
+    else if (type == "float" || type == "float32") value = as(float{});
+    else value = as(double{});
+    return true;
+  }
+  std::size_t left() const { return data_.size() - at_; }
+
+private:
+  std::string data_;
+  std::size_t at_ = 0;
+  bool binary_, big_endian_;
+};
+
+// PLY, ASCII or binary of either byte order: x, y, z (and nx, ny, nz) of the vertices, of any
+// numeric type, and the faces' vertex_indices (or vertex_index) lists; other elements and
+// properties are read past. Our own reader: CGAL 5.5's dereferences a failed cast when a
+// coordinate has an integer type, and reads past a property declared before any element (both
+// found by fuzzing).
+void read_ply(const std::string& path, const PlyHeader& header, std::vector<Point>& points, std::vector<Vector>& normals,
+              std::vector<std::vector<std::size_t>>& polygons) {
+  std::ifstream in(path, std::ios::binary);
+  in.seekg(static_cast<std::streamoff>(header.header_bytes));
+  std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  PlyValues values(std::move(data), header.binary, header.big_endian);
+  for (const PlyElement& e : header.elements) {
+    const auto find = [&](const char* name) {
+      for (std::size_t k = 0; k < e.properties.size(); ++k)
+        if (e.properties[k].name == name && e.properties[k].count_type.empty()) return static_cast<int>(k);
+      return -1;
+    };
+    const bool is_vertex = e.name == "vertex", is_face = e.name == "face";
+    const int x = find("x"), y = find("y"), z = find("z"), nx = find("nx"), ny = find("ny"), nz = find("nz");
+    if (is_vertex && (x < 0 || y < 0 || z < 0)) throw InvalidInput(path, "PLY vertices have no x, y and z");
+    const bool with_normals = is_vertex && nx >= 0 && ny >= 0 && nz >= 0;
+    if (is_vertex) points.reserve(static_cast<std::size_t>(e.count)), normals.reserve(with_normals ? static_cast<std::size_t>(e.count) : 0);
+    std::vector<double> v(e.properties.size());
+    for (std::uintmax_t i = 0; i < e.count; ++i) {
+      if ((i & 0xffff) == 0) throw_if_stop_requested();
+      const std::string where = e.name.substr(0, 40) + " " + std::to_string(i);
+      std::vector<std::size_t> polygon;
+      for (std::size_t k = 0; k < e.properties.size(); ++k) {
+        const PlyProperty& p = e.properties[k];
+        const auto value = [&](const std::string& type, double& out) {
+          if (values.next(type, out)) return;
+          if (values.left() == 0) throw InvalidInput(path, "is truncated: it ends in " + where + " of " + std::to_string(e.count));
+          throw InvalidInput(path, where + " has a value that is not a number");
+        };
+        if (p.count_type.empty()) {
+          value(p.type, v[k]);
+          continue;
+        }
+        double count = 0;
+        value(p.count_type, count);
+        if (!(count >= 0) || count != std::floor(count) || count > static_cast<double>(values.left()))
+          throw InvalidInput(path, where + " has a list of " + std::to_string(count) + " items, not a count the file can hold");
+        const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+        for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
+          double item = 0;
+          value(p.type, item);
+          if (indices) {
+            if (!(item >= 0) || item != std::floor(item) || item > 4e18)
+              throw InvalidInput(path, where + " has a vertex index that is not a whole number >= 0");
+            polygon.push_back(static_cast<std::size_t>(item));
+          }
+        }
+        if (indices) polygons.push_back(std::move(polygon));
+      }
+      if (is_vertex) {
+        points.emplace_back(v[static_cast<std::size_t>(x)], v[static_cast<std::size_t>(y)], v[static_cast<std::size_t>(z)]);
+        if (with_normals) {
+          const Vector n(v[static_cast<std::size_t>(nx)], v[static_cast<std::size_t>(ny)], v[static_cast<std::size_t>(nz)]);
+          const double len = std::sqrt(n.squared_length());
+          normals.push_back(len > 0 && std::isfinite(len) ? n / len : CGAL::NULL_VECTOR);
+        }
+      }
+    }
+  }
 }
 
 // Checks what the file's header declares against the file's size and the point limit, before a
@@ -320,7 +452,7 @@ void check_declared_sizes(const std::string& path, const std::string& ending, co
         magic = true;
         continue;
       }
-      if (word.find_first_not_of("0123456789") != std::string::npos || word.size() > 18) return; // let CGAL's reader say what is wrong
+      if (word.find_first_not_of("0123456789") != std::string::npos || word.size() > 18) return; // let the reader say what is wrong
       counts.push_back(std::stoull(word));
     }
     if (counts.size() < 2) return;
@@ -450,10 +582,11 @@ void read_off(const std::string& path, std::vector<Point>& points, std::vector<s
 Geometry read_polygons(const std::string& path, const std::string& ending, const ReadOptions& options) {
   std::vector<Point> points;
   std::vector<std::vector<std::size_t>> polygons;
-  PlyHeader header;
   check_declared_sizes(path, ending, options);
-  if (ending == "ply") header = read_ply_header(path);
-  if (ending == "off") {
+  std::vector<Vector> normals;
+  if (ending == "ply") {
+    read_ply(path, read_ply_header(path), points, normals, polygons);
+  } else if (ending == "off") {
     read_off(path, points, polygons);
   } else {
     CerrCapture capture;
@@ -461,7 +594,10 @@ Geometry read_polygons(const std::string& path, const std::string& ending, const
     try {
       ok = CGAL::IO::read_polygon_soup(path, points, polygons, CGAL::parameters::verbose(true));
     } catch (const std::exception& e) {
-      throw InvalidInput(path, std::string("cannot be parsed as ") + ending + ": " + e.what());
+      std::string what = e.what(); // CGAL's assertion messages span lines
+      for (char& c : what)
+        if (static_cast<unsigned char>(c) < 32 || static_cast<unsigned char>(c) > 126) c = ' ';
+      throw InvalidInput(path, "cannot be parsed as " + ending + ": " + what.substr(0, 160));
     }
     if (!ok) {
       check_not_other_format(path, ending);
@@ -488,20 +624,7 @@ Geometry read_polygons(const std::string& path, const std::string& ending, const
     }
     g.faces.push_back(f);
   }
-  if (ending == "ply" && header.has_normals && g.faces.empty()) {
-    using PointWithNormal = std::pair<Point, Vector>;
-    std::vector<PointWithNormal> pwn;
-    CerrCapture capture;
-    if (CGAL::IO::read_PLY(path, std::back_inserter(pwn),
-                           CGAL::parameters::point_map(CGAL::First_of_pair_property_map<PointWithNormal>())
-                               .normal_map(CGAL::Second_of_pair_property_map<PointWithNormal>())) &&
-        pwn.size() == g.points.size()) {
-      for (const auto& [p, n] : pwn) {
-        const double len = std::sqrt(n.squared_length());
-        g.normals.push_back(len > 0 && std::isfinite(len) ? n / len : CGAL::NULL_VECTOR);
-      }
-    }
-  }
+  if (g.faces.empty() && normals.size() == g.points.size()) g.normals = std::move(normals);
   return g;
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 #include <string>
 
@@ -10,15 +11,16 @@
 
 namespace ffit {
 
-Geometry sample_surface(const Mesh& mesh, const ScanOptions& o) {
-  const Geometry soup = to_geometry(mesh);
+Geometry sample_surface(const Mesh& mesh, const ScanOptions& o) { return sample_surface(to_geometry(mesh), o); }
+
+Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
   std::vector<double> areas;
   areas.reserve(soup.faces.size());
   for (const Face& f : soup.faces) {
     const Vec3 a = to_eigen(soup.points[f[0]]), b = to_eigen(soup.points[f[1]]), c = to_eigen(soup.points[f[2]]);
     areas.push_back(0.5 * (b - a).cross(c - a).norm());
   }
-  if (areas.empty()) throw InvalidArgument("cannot sample a mesh without faces");
+  if (!(std::accumulate(areas.begin(), areas.end(), 0.0) > 0)) throw InvalidArgument("cannot sample a surface without area");
   std::mt19937_64 rng(o.seed);
   std::discrete_distribution<std::size_t> pick(areas.begin(), areas.end());
   std::uniform_real_distribution<double> unit(0.0, 1.0);

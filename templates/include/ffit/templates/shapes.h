@@ -24,6 +24,10 @@ struct ScanOptions {
 /// Samples a triangle mesh by area into a point set.
 Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 
+/// The same for a triangle soup: it need not be manifold or orientable (a Klein bottle); faces
+/// without area are never drawn. 	hrow InvalidArgument when no face has an area.
+Geometry sample_surface(const Geometry& soup, const ScanOptions& options);
+
 /// A scan of a template: `T^I` digitized at `density` and sampled by area.
 Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options, int density = 60);
 
