@@ -1,6 +1,6 @@
 // ffit: the command-line tool (INTERFACE.md). A thin layer over the library: parse the flags
 // (Boost.Program_options), call the library, write the JSON report (nlohmann-json).
-// Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input.
+// Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input, 130 interrupted.
 #include <chrono>
 #include <csignal>
 #include <filesystem>
@@ -49,7 +49,7 @@ const char* const usage_text =
     "  distance A B [--roi ...] [--json FILE]\n"
     "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
     "  fit INPUT --template bump|ridge|hole [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
-    "      [--distances FILE.ply] [--direction reverse|forward]\n"
+    "      [--distances FILE.ply] [--direction reverse|forward] [--max-iterations N]\n"
     "      fit one template to the region from an automatic start\n"
     "  recognize INPUT [--roi ...] [--types bump,ridge,hole] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
@@ -62,7 +62,7 @@ const char* const usage_text =
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
-    "Run 'ffit COMMAND --help' for the flags of a command.\n";
+    "Every command takes --threads N and --max-points N. Run 'ffit COMMAND --help' for the flags of a command.\n";
 
 // A command's output files, written together at its end (all or none, OutputFiles), and its report:
 // into the batch for --json FILE, or to stdout for "-" (the default) once the files are in place.
@@ -320,7 +320,7 @@ int run_fit(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   if (!result.converged)
-    std::cerr << "fit: did not converge (" << ffit::to_string(result.status) << " after " << result.iterations << " iterations)\n";
+    std::cerr << "ffit fit: did not converge (status " << ffit::to_string(result.status) << "; the report says converged: false)\n";
   return result.converged ? exit_ok : exit_failed;
 }
 

@@ -1,6 +1,7 @@
 // Fitting speed: recognition (bump, ridge, hole) on bump scans of 1k to 1M points, time per type
 // and per stage, objective evaluations, peak memory (each size in a child process of its own) and
-// the growth exponent; and the reverse (default) against the paper's forward objective on the
+// the growth exponent; a 5,000,000-point input read from a file and recognized, with its peak
+// memory per point; and the reverse (default) against the paper's forward objective on the
 // same scan: time and accuracy; and the paper's figures beside ours.
 // usage: bench_fit [REPORT.md]
 #include <sys/resource.h>
@@ -12,7 +13,9 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <sstream>
@@ -21,6 +24,7 @@
 
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/kernel/io.h"
 #include "ffit/kernel/parallel.h"
 #include "report.h"
 #include "summary.h"
@@ -37,6 +41,28 @@ BumpTemplate truth() {
   Patch patch;
   patch.length_x = patch.length_y = 16;
   return BumpTemplate(p, patch);
+}
+
+// Runs `work` in a child process of its own (so that its peak RSS is its own) and returns the
+// text it returned ("" when the child failed).
+std::string in_child(const std::function<std::string()>& work) {
+  int fd[2];
+  if (pipe(fd) != 0) return {};
+  const pid_t child = fork();
+  if (child == 0) {
+    close(fd[0]);
+    const std::string text = work();
+    if (write(fd[1], text.data(), text.size()) < 0) _exit(1);
+    _exit(0);
+  }
+  close(fd[1]);
+  std::string text;
+  char buf[512];
+  for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<std::size_t>(k));
+  close(fd[0]);
+  int status = 0;
+  waitpid(child, &status, 0);
+  return text;
 }
 
 } // namespace
@@ -61,11 +87,7 @@ int main(int argc, char** argv) {
   double total_10k = 0;
   for (std::size_t n : {1000, 10000, 100000, 1000000}) {
     // a child per size: its peak RSS is this size's
-    int fd[2];
-    if (pipe(fd) != 0) return 1;
-    const pid_t child = fork();
-    if (child == 0) {
-      close(fd[0]);
+    const std::string text = in_child([&] {
       ScanOptions o;
       o.points = n, o.noise = 0.05, o.seed = 5, o.with_normals = false;
       const Geometry scan = sample_template(bump, o, 90);
@@ -96,17 +118,8 @@ int main(int argc, char** argv) {
       }
       for (int e : evals) line << e << ' ';
       line << ru.ru_maxrss << ' ' << type << '\n';
-      const std::string text = line.str();
-      if (write(fd[1], text.data(), text.size()) < 0) _exit(1);
-      _exit(0);
-    }
-    close(fd[1]);
-    std::string text;
-    char buf[512];
-    for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<std::size_t>(k));
-    close(fd[0]);
-    int status = 0;
-    waitpid(child, &status, 0);
+      return line.str();
+    });
     std::istringstream in(text);
     double m[5][3];
     int e[3];
@@ -143,6 +156,61 @@ int main(int argc, char** argv) {
     const double nlogn = 1 + std::log(std::log(n1) / std::log(n0)) / std::log(n1 / n0);
     bench::summary("growth of recognition with the region (log-log slope, " + std::to_string(static_cast<long>(n0)) + " to " +
                    std::to_string(static_cast<long>(n1)) + " points; goal: n log n's)", slope, "", nlogn);
+  }
+
+  // 5,000,000 points through the reader, as the CLI takes them: written as a binary PLY file, then
+  // read, set up and recognized in a child of its own (read_geometry, prepare_region, recognize)
+  {
+    const std::size_t n = 5000000;
+    const std::string path = (std::filesystem::temp_directory_path() / ("ffit-bench-5m-" + std::to_string(getpid()) + ".ply")).string();
+    {
+      ScanOptions o;
+      o.points = n, o.noise = 0.05, o.seed = 7, o.with_normals = false;
+      write_ply(path, sample_template(bump, o, 90));
+    }
+    const double file_mb = static_cast<double>(std::filesystem::file_size(path)) / (1024.0 * 1024.0);
+    const std::string text = in_child([&] {
+      const auto t0 = Clock::now();
+      const Geometry scan = read_geometry(path);
+      const auto t1 = Clock::now();
+      const Region region = prepare_region(scan, path);
+      const auto t2 = Clock::now();
+      const Recognition rec = recognize(region);
+      const auto t3 = Clock::now();
+      rusage ru{};
+      getrusage(RUSAGE_SELF, &ru);
+      std::ostringstream line;
+      const auto s = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+      line << scan.points.size() << ' ' << s(t0, t1) << ' ' << s(t1, t2) << ' ' << s(t2, t3) << ' ' << ru.ru_maxrss << ' ' << rec.type << '\n';
+      return line.str();
+    });
+    std::filesystem::remove(path);
+    std::istringstream in(text);
+    std::size_t points = 0;
+    double read_s = 0, setup_s = 0, rec_s = 0;
+    long rss_kb = 0;
+    std::string type;
+    in >> points >> read_s >> setup_s >> rec_s >> rss_kb >> type;
+    md << "\n## A 5,000,000-point input: read and recognized\n\n"
+       << "The bump scan above at 5,000,000 points, written as a binary PLY file (" << std::lround(file_mb)
+       << " MB, doubles) and taken as the CLI takes it, in a child process of its own: `read_geometry`, `prepare_region`, "
+          "`recognize` (one run, one thread). Peak RSS is the child's, the whole input included.\n\n"
+       << "| points | read (s) | set-up (s) | recognition (s) | total (s) | peak RSS (MB) | bytes per point | recognized |\n|---|---|---|---|---|---|---|---|\n";
+    if (!in || points != n) {
+      md << "| " << n << " | the child failed |\n";
+    } else {
+      const double per_point = rss_kb * 1024.0 / static_cast<double>(n);
+      md << "| " << n << " | " << read_s << " | " << setup_s << " | " << rec_s << " | " << read_s + setup_s + rec_s << " | "
+         << rss_kb / 1024.0 << " | " << std::lround(per_point) << " | " << type << " |\n\n"
+         << "At the default input limit of " << default_max_points << " points (`--max-points`, refused above it before "
+         << "reading) this is about " << std::lround(per_point * static_cast<double>(default_max_points) / 1e9 * 10) / 10.0
+         << " GB.\n";
+      // the limit must fit the machines this runs on (24 GiB)
+      bench::summary("peak memory per point, a 5,000,000-point input read and recognized (goal: the " +
+                         std::to_string(default_max_points / 1000000) + "M-point limit within 24 GiB)",
+                     per_point, "bytes", 24.0 * 1024 * 1024 * 1024 / static_cast<double>(default_max_points));
+    }
+    std::cerr << "5,000,000 points done\n";
   }
 
   md << "\n## Where recognition's time goes (10,000 points): the stages of each fit\n\n| type | stage | density | points | robust scale | iterations | evaluations | ms |\n|---|---|---|---|---|---|---|---|\n";

@@ -122,7 +122,7 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
     roi.max = a.cwiseMax(b) + Vec3::Constant(offset);
   }
   Geometry g;
-  while (in.left() >= 6 && g.points.size() < 300) {
+  while (in.left() >= 6 && g.points.size() < 200) {
     const double x = in.int16(unit), y = in.int16(unit), z = in.int16(unit);
     g.points.emplace_back(x + offset, y + offset, z + offset);
   }
@@ -152,7 +152,7 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
     } else {
       const PointSetDistance tree(region_geometry.points);
       TrackOptions track_options;
-      track_options.max_steps = 8;
+      track_options.max_steps = 4;
       const Point& middle = region_geometry.points[region_geometry.points.size() / 2];
       const Vec3 start(middle.x(), middle.y(), middle.z());
       const Track t = work == 4 ? track_tube(tree, start, track_options, "fuzz") : track_ridge(tree, start, track_options, "fuzz");

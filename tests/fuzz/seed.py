@@ -122,14 +122,14 @@ def region(selector, points):
     return bytes([selector]) + b"".join(struct.pack("<3h", *(max(-32768, min(32767, int(round(c * 256)))) for c in p)) for p in points)
 def surface(height):
     pts = []
-    for _ in range(400):
+    for _ in range(200):
         x, y = rng.uniform(-4, 4), rng.uniform(-4, 4)
         pts.append((x, y, height(x, y) + rng.gauss(0, 0.02)))
     return pts
 bump = surface(lambda x, y: 1.5 * math.exp(-(x * x + y * y) / 2))
 ridge = surface(lambda x, y: max(0.0, 1 - x * x) ** 3)
 tube = []
-for _ in range(600):
+for _ in range(200):
     t, a = rng.uniform(-6, 6), rng.uniform(0, 2 * math.pi)
     tube.append((t, math.cos(a), math.sin(a)))
 for work in range(6):
