@@ -86,7 +86,8 @@ private:
   std::string stdout_text_;
 };
 
-// Refuses, before any work, two outputs to one file and an output over an input: FLAG=PATH pairs.
+// Refuses, before any work, an output into a folder that is not there or onto a folder, two outputs
+// to one file, and an output over an input: FLAG=PATH pairs.
 void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
                  const std::vector<std::pair<std::string, std::string>>& outputs) {
   namespace fs = std::filesystem;
@@ -98,6 +99,11 @@ void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
   for (std::size_t i = 0; i < outputs.size(); ++i) {
     const auto& [flag, path] = outputs[i];
     if (path.empty() || path == "-") continue;
+    std::error_code ec;
+    const fs::path folder = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
+    if (!fs::is_directory(folder, ec))
+      throw ffit::InvalidArgument(flag + " '" + path + "': its folder '" + folder.string() + "' does not exist");
+    if (fs::is_directory(path, ec)) throw ffit::InvalidArgument(flag + " '" + path + "' is a folder");
     for (std::size_t j = 0; j < i; ++j)
       if (!outputs[j].second.empty() && outputs[j].second != "-" && same(outputs[j].second, path))
         throw ffit::InvalidArgument(outputs[j].first + " and " + flag + " name the same file '" + path + "'");

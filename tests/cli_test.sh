@@ -445,6 +445,9 @@ expect_error "two outputs to one file" "--mesh and --distances name the same fil
 cp "$peak" "$work/input.off"
 expect_error "an output over the input" "--out '$work/input.off' is the input INPUT" deform "$work/input.off" --fit "$work/peak.json" --scale height=2 --out "$work/input.off"
 cmp -s "$peak" "$work/input.off" && pass || fail "deform touched its input"
+expect_error "an output in a folder that is not there" "--mesh '$work/nowhere/fit.ply': its folder '$work/nowhere' does not exist" fit "$peak" --roi "$roi" --template bump --mesh "$work/nowhere/fit.ply"
+mkdir -p "$work/a-folder.ply"
+expect_error "an output onto a folder" "--mesh '$work/a-folder.ply' is a folder" fit "$peak" --roi "$roi" --template bump --mesh "$work/a-folder.ply"
 expect_error "a flag given twice" "option '--roi' cannot be specified more than once" fit "$peak" --template bump --roi "$roi" --roi "$roi"
 expect_error "no iterations" "--max-iterations must be at least 1" fit "$peak" --roi "$roi" --template bump --max-iterations 0
 

@@ -2,6 +2,7 @@
 // (tests/fuzz/regressions/<target>/) and on a few hand-made ones: each must return normally.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -10,6 +11,7 @@
 
 #include "ffit/extend/track.h"
 #include "ffit/kernel/io.h"
+#include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
 #include "fuzz/entries.h"
 
@@ -75,4 +77,27 @@ TEST_CASE("a stop requested in the middle of a track ends it with Interrupted", 
   ffit::clear_stop_request();
   options.progress = nullptr;
   CHECK(ffit::track_tube(data, ffit::Vec3(17, 0, 0), options).steps.size() > 100);
+}
+
+TEST_CASE("parallel loops stop between ranges when a stop is requested", "[robustness][stop]") {
+  std::vector<int> done(200000, 0);
+  const auto body = [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) done[i] = 1;
+    if (begin == 0) ffit::request_stop(); // after the first range
+  };
+  for (int threads : {1, 2}) {
+    INFO(threads << " threads");
+    std::fill(done.begin(), done.end(), 0);
+    {
+      const ffit::ThreadLimit limit(threads);
+      CHECK_THROWS_AS(ffit::parallel_for(done.size(), body), ffit::Interrupted);
+    }
+    ffit::clear_stop_request();
+    CHECK(std::count(done.begin(), done.end(), 1) < static_cast<long>(done.size()));
+  }
+  std::fill(done.begin(), done.end(), 0);
+  ffit::parallel_for(done.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) done[i] = 1;
+  });
+  CHECK(std::count(done.begin(), done.end(), 1) == static_cast<long>(done.size()));
 }

@@ -1,19 +1,31 @@
 #include "ffit/kernel/parallel.h"
 
+#include <algorithm>
+
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
 
+#include "ffit/kernel/stop.h"
+
 namespace ffit {
 
+// Both paths ask for a stop (Ctrl-C) between ranges: a loop over millions of points ends within
+// one range of the request (TBB cancels the other tasks and rethrows Interrupted here).
 void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& body, std::size_t grain) {
   if (n == 0) return;
   if (n <= grain || max_threads() <= 1) {
-    body(0, n);
+    constexpr std::size_t chunk = 65536;
+    for (std::size_t begin = 0; begin < n; begin += chunk) {
+      throw_if_stop_requested();
+      body(begin, std::min(n, begin + chunk));
+    }
     return;
   }
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
-                    [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
+    throw_if_stop_requested();
+    body(r.begin(), r.end());
+  });
 }
 
 struct ThreadLimit::Impl {

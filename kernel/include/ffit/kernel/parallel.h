@@ -12,7 +12,8 @@ namespace ffit {
 
 /// Calls `body(begin, end)` on disjoint ranges that cover `[0, n)`, on TBB's worker threads
 /// (or inline when `n` is below `grain` or one thread is allowed). `body` must be safe to run
-/// concurrently on disjoint ranges.
+/// concurrently on disjoint ranges. \throw Interrupted (stop.h) when a stop is requested: the
+/// loop asks between ranges (inline, ranges of 65,536 indices).
 void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body, std::size_t grain = 256);
 
 /// While it lives, ffit's loops use at most `threads` threads (0: no limit, TBB's default of one
