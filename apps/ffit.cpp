@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include <unistd.h>
+
 #include <boost/program_options.hpp>
 #include <nlohmann/json.hpp>
 
@@ -70,7 +72,8 @@ class Outputs {
 public:
   ffit::OutputFiles& files() { return files_; }
   void report(const json& report, const std::string& target) {
-    const std::string text = report.dump(2) + "\n";
+    // file names that are not UTF-8 are written with U+FFFD rather than failing the run
+    const std::string text = report.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
     if (target.empty() || target == "-")
       stdout_text_ = text;
     else
@@ -104,6 +107,8 @@ void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
     if (!fs::is_directory(folder, ec))
       throw ffit::InvalidArgument(flag + " '" + path + "': its folder '" + folder.string() + "' does not exist");
     if (fs::is_directory(path, ec)) throw ffit::InvalidArgument(flag + " '" + path + "' is a folder");
+    if (::access(folder.c_str(), W_OK) != 0)
+      throw ffit::InvalidArgument(flag + " '" + path + "': its folder '" + folder.string() + "' is not writable");
     for (std::size_t j = 0; j < i; ++j)
       if (!outputs[j].second.empty() && outputs[j].second != "-" && same(outputs[j].second, path))
         throw ffit::InvalidArgument(outputs[j].first + " and " + flag + " name the same file '" + path + "'");
@@ -128,8 +133,8 @@ void apply_common_flags(const po::variables_map& vm) {
   if (n < 0) throw ffit::InvalidArgument("--threads: expected 0 or a positive count, got " + std::to_string(n));
   thread_limit = std::make_unique<ffit::ThreadLimit>(n);
   const double max_points = vm["max-points"].as<double>();
-  if (!(max_points >= 1) || max_points > 1e12 || max_points != std::floor(max_points))
-    throw ffit::InvalidArgument("--max-points: expected a positive whole number up to 1e12");
+  if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) || max_points != std::floor(max_points))
+    throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " + std::to_string(ffit::max_points_limit));
   read_options.max_points = static_cast<std::size_t>(max_points);
 }
 
@@ -609,9 +614,10 @@ int run_sample(int argc, char** argv) {
 
 // Ctrl-C (SIGINT) or SIGTERM: the work stops at its next step and nothing is written (exit 130);
 // a second signal ends the process at once (still without touching any output's target).
-extern "C" void on_stop_signal(int signal_number) {
+extern "C" void on_stop_signal(int) {
   ffit::request_stop();
-  std::signal(signal_number, SIG_DFL);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
 }
 
 int main(int argc, char** argv) {

@@ -316,6 +316,8 @@ cp "$work/knot-scan.ply" "$work/scan.off"
 expect_error "PLY named .off" "$work/scan.off: holds a PLY file, not OFF" distance "$work/scan.off" "$good"
 cp "$data/vmtk/aorta-surface.stl" "$work/aorta.obj"
 expect_error "binary STL named .obj" "$work/aorta.obj: holds an STL file, not OBJ" distance "$work/aorta.obj" "$good"
+cp "$good" "$work/knot.stl"
+expect_error "OFF named .stl" "$work/knot.stl: holds an OFF file, not STL" distance "$work/knot.stl" "$good"
 cp "$good" "$work/knot.xyz"
 expect_error "OFF named .xyz" "$work/knot.xyz: holds an OFF file, not XYZ" distance "$work/knot.xyz" "$good"
 # garbage bytes (fixed seed), under every ending

@@ -177,6 +177,13 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
   check(write_file(dir / "cut.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "is truncated: it ends after 1 of its 2 faces");
   check(write_file(dir / "negative.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-10 0 1 2\n"), "line 6 should hold face 0");
   check(write_file(dir / "noheader.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "has no OFF header");
+  {
+    // element sizes that sum past 2^64 must not wrap around to a size the file holds
+    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 20000000\nproperty float x\nproperty float y\nproperty float z\n";
+    for (int i = 0; i < 16; ++i) text += "element e" + std::to_string(i) + " 144115188075855871\nproperty double d\n";
+    text += "end_header\n";
+    check(write_file(dir / "wrap.ply", text), "is truncated: its header declares 20000000 vertices");
+  }
   check(write_file(dir / "early.ply", "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n"),
         "PLY header: a property comes before any element");
   check(write_file(dir / "off-content.ply", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "holds an OFF file, not PLY");

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <charconv>
 #include <cstring>
 #include <limits>
@@ -190,11 +191,33 @@ std::string count_text(std::uintmax_t n, const std::string& what) {
   return std::to_string(n) + " " + (what == "vertex" ? std::string("vertices") : what + "s");
 }
 
+// A mesh has about twice as many faces as vertices: four times the point limit is refused.
+void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options) {
+  if (faces / 4 > options.max_points)
+    throw InvalidInput(path, "declares " + count_text(faces, "face") + ", more than four times the limit of " +
+                                 std::to_string(options.max_points) + " points (--max-points)");
+}
+
 // `what` says how the count is known: "declares 5 vertices", "holds 7 points", ...
 void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options, const std::string& what) {
   if (points > options.max_points)
     throw InvalidInput(path, what + ", more than the limit of " +
                                  std::to_string(options.max_points) + " points (--max-points)");
+}
+
+[[noreturn]] void throw_not_triangle(const std::string& path, std::size_t face, double corners) {
+  throw InvalidInput(path, "face " + std::to_string(face) + " has " + std::to_string(static_cast<long long>(corners)) +
+                               " vertices; ffit reads triangle meshes only");
+}
+
+// A face's vertex index as a Face holds it (below 2^32, beyond any input the point limit lets in).
+std::uint32_t face_index(const std::string& path, std::size_t face, double index) {
+  if (!(index >= 0) || index != std::floor(index))
+    throw InvalidInput(path, "face " + std::to_string(face) + " has a vertex index that is not a whole number >= 0");
+  if (index > static_cast<double>(std::numeric_limits<std::uint32_t>::max() - 1))
+    throw InvalidInput(path, "face " + std::to_string(face) + " refers to vertex " + std::to_string(static_cast<long long>(std::min(index, 9e18))) +
+                                 ", beyond the " + std::to_string(max_points_limit) + " points ffit reads at most");
+  return static_cast<std::uint32_t>(index);
 }
 
 // What a PLY header declares: the format, the elements with their properties, and the least
@@ -259,9 +282,12 @@ PlyHeader read_ply_header(const std::string& path) {
         if (e.count > 0 && e.properties.empty()) bad("element '" + shown(e.name) + "' has no properties");
         std::uintmax_t bytes = 0;
         for (const PlyProperty& p : e.properties) bytes += header.binary ? ply_type_size(p.count_type.empty() ? p.type : p.count_type) : 2;
-        if (bytes > 0 && e.count > std::numeric_limits<std::uintmax_t>::max() / 16 / bytes)
-          bad("element '" + shown(e.name) + "' has a count larger than any file holds");
-        header.min_data_bytes += e.count * bytes;
+        // saturating at 2^62, far beyond any file: no sum of elements can wrap around
+        constexpr std::uintmax_t most = std::uintmax_t{1} << 62;
+        if (bytes > 0 && e.count > (most - header.min_data_bytes) / bytes)
+          header.min_data_bytes = most;
+        else
+          header.min_data_bytes += e.count * bytes;
       }
       if (!header.binary && header.min_data_bytes > 0) --header.min_data_bytes;
       header.header_bytes = static_cast<std::uintmax_t>(in.tellg());
@@ -362,7 +388,7 @@ private:
 // coordinate has an integer type, and reads past a property declared before any element (both
 // found by fuzzing).
 void read_ply(const std::string& path, const PlyHeader& header, std::vector<Point>& points, std::vector<Vector>& normals,
-              std::vector<std::vector<std::size_t>>& polygons) {
+              std::vector<Face>& faces) {
   std::ifstream in(path, std::ios::binary);
   in.seekg(static_cast<std::streamoff>(header.header_bytes));
   std::string data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -382,7 +408,6 @@ void read_ply(const std::string& path, const PlyHeader& header, std::vector<Poin
     for (std::uintmax_t i = 0; i < e.count; ++i) {
       if ((i & 0xffff) == 0) throw_if_stop_requested();
       const std::string where = e.name.substr(0, 40) + " " + std::to_string(i);
-      std::vector<std::size_t> polygon;
       for (std::size_t k = 0; k < e.properties.size(); ++k) {
         const PlyProperty& p = e.properties[k];
         const auto value = [&](const std::string& type, double& out) {
@@ -399,16 +424,14 @@ void read_ply(const std::string& path, const PlyHeader& header, std::vector<Poin
         if (!(count >= 0) || count != std::floor(count) || count > static_cast<double>(values.left()))
           throw InvalidInput(path, where + " has a list of " + std::to_string(count) + " items, not a count the file can hold");
         const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
+        if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), count);
+        Face f{};
         for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
           double item = 0;
           value(p.type, item);
-          if (indices) {
-            if (!(item >= 0) || item != std::floor(item) || item > 4e18)
-              throw InvalidInput(path, where + " has a vertex index that is not a whole number >= 0");
-            polygon.push_back(static_cast<std::size_t>(item));
-          }
+          if (indices) f[j] = face_index(path, static_cast<std::size_t>(i), item);
         }
-        if (indices) polygons.push_back(std::move(polygon));
+        if (indices) faces.push_back(f);
       }
       if (is_vertex) {
         points.emplace_back(v[static_cast<std::size_t>(x)], v[static_cast<std::size_t>(y)], v[static_cast<std::size_t>(z)]);
@@ -429,7 +452,7 @@ void check_declared_sizes(const std::string& path, const std::string& ending, co
   if (ending == "ply") {
     const PlyHeader h = read_ply_header(path);
     check_point_limit(path, h.vertices, options, "declares " + count_text(h.vertices, "vertex"));
-    if (h.faces / 4 > options.max_points) check_point_limit(path, h.faces / 4, options, "declares " + count_text(h.faces, "face"));
+    check_face_limit(path, h.faces, options);
     const std::uintmax_t data = size - std::min(size, h.header_bytes);
     if (data < h.min_data_bytes)
       throw InvalidInput(path, "is truncated: its header declares " + count_text(h.vertices, "vertex") + " and " +
@@ -457,16 +480,17 @@ void check_declared_sizes(const std::string& path, const std::string& ending, co
     }
     if (counts.size() < 2) return;
     check_point_limit(path, counts[0], options, "declares " + count_text(counts[0], "vertex"));
-    if (counts[1] / 4 > options.max_points) check_point_limit(path, counts[1] / 4, options, "declares " + count_text(counts[1], "face"));
+    check_face_limit(path, counts[1], options);
     // a vertex takes at least "0 0 0\n", a face "3 0 1 2\n" (binary OFF: 12 and 16 bytes)
     if (counts[0] * 6 + counts[1] * 8 > size + 1) // the last line may lack its newline
       throw InvalidInput(path, "is truncated: its header declares " + count_text(counts[0], "vertex") + " and " +
                                    count_text(counts[1], "face") + ", more than its " + std::to_string(size) + " bytes hold");
   } else if (ending == "stl") {
+    check_not_other_format(path, "stl"); // an OFF or PLY named .stl would read as a binary STL's header
     const std::string head = head_of(path, 84);
     const bool ascii = head.rfind("solid", 0) == 0 && head.find('\0') == std::string::npos;
     if (ascii) {
-      if (size / 30 > options.max_points) { // a facet's vertex takes at least 30 bytes: count them
+      if (size / 28 > options.max_points) { // a facet's vertex takes at least 28 bytes (86 a facet): count them
         std::ifstream in(path, std::ios::binary);
         std::string word;
         std::uintmax_t vertices = 0;
@@ -500,7 +524,7 @@ void check_declared_sizes(const std::string& path, const std::string& ending, co
 // a line (x y z, then colours or normals, ignored), one face a line (k, then k indices, then an
 // optional colour). Our own parser: CGAL 5.5's scanner converts a face's vertex count to an
 // unsigned integer unchecked, undefined behaviour that fuzzing found on malformed files.
-void read_off(const std::string& path, std::vector<Point>& points, std::vector<std::vector<std::size_t>>& polygons) {
+void read_off(const std::string& path, std::vector<Point>& points, std::vector<Face>& triangles) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   std::size_t line_number = 0;
@@ -561,34 +585,36 @@ void read_off(const std::string& path, std::vector<Point>& points, std::vector<s
     }
     points.emplace_back(v[0], v[1], v[2]);
   }
-  polygons.reserve(std::min<std::size_t>(faces, 1u << 20));
+  triangles.reserve(std::min<std::size_t>(faces, 1u << 20));
   for (std::size_t i = 0; i < faces; ++i) {
     if (!next_line())
       throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + std::to_string(faces) + " faces");
     long long k = 0;
     if (!integer(words[0], k) || k < 0 || static_cast<std::size_t>(k) >= words.size())
       throw InvalidInput(path, where() + " should hold face " + std::to_string(i) + " as 'k i1 ... ik'");
-    std::vector<std::size_t> polygon(static_cast<std::size_t>(k));
-    for (std::size_t j = 0; j < polygon.size(); ++j) {
+    if (k != 3) throw_not_triangle(path, i, static_cast<double>(k));
+    Face f{};
+    for (std::size_t j = 0; j < 3; ++j) {
       long long index = 0;
-      if (!integer(words[j + 1], index) || index < 0)
+      if (!integer(words[j + 1], index))
         throw InvalidInput(path, where() + ": face " + std::to_string(i) + " has a vertex index that is not a whole number >= 0");
-      polygon[j] = static_cast<std::size_t>(index);
+      f[j] = face_index(path, i, static_cast<double>(index));
     }
-    polygons.push_back(std::move(polygon));
+    triangles.push_back(f);
   }
 }
 
 Geometry read_polygons(const std::string& path, const std::string& ending, const ReadOptions& options) {
   std::vector<Point> points;
-  std::vector<std::vector<std::size_t>> polygons;
+  std::vector<Face> faces;
   check_declared_sizes(path, ending, options);
   std::vector<Vector> normals;
   if (ending == "ply") {
-    read_ply(path, read_ply_header(path), points, normals, polygons);
+    read_ply(path, read_ply_header(path), points, normals, faces);
   } else if (ending == "off") {
-    read_off(path, points, polygons);
+    read_off(path, points, faces);
   } else {
+    std::vector<std::vector<std::size_t>> polygons;
     CerrCapture capture;
     bool ok = false;
     try {
@@ -605,25 +631,23 @@ Geometry read_polygons(const std::string& path, const std::string& ending, const
       throw InvalidInput(path, "cannot be parsed as " + ending +
                                    (detail.empty() ? std::string() : " (" + detail + ")"));
     }
+    faces.reserve(polygons.size());
+    for (std::size_t i = 0; i < polygons.size(); ++i) {
+      const auto& poly = polygons[i];
+      if (poly.size() != 3) throw_not_triangle(path, i, static_cast<double>(poly.size()));
+      faces.push_back({face_index(path, i, static_cast<double>(poly[0])), face_index(path, i, static_cast<double>(poly[1])),
+                       face_index(path, i, static_cast<double>(poly[2]))});
+    }
   }
   check_point_limit(path, points.size(), options, "holds " + count_text(points.size(), "point"));
   Geometry g;
   g.points = std::move(points);
-  g.faces.reserve(polygons.size());
-  for (std::size_t i = 0; i < polygons.size(); ++i) {
-    const auto& poly = polygons[i];
-    if (poly.size() != 3)
-      throw InvalidInput(path, "face " + std::to_string(i) + " has " + std::to_string(poly.size()) +
-                                   " vertices; ffit reads triangle meshes only");
-    Face f{};
-    for (int k = 0; k < 3; ++k) {
-      if (poly[k] >= g.points.size())
-        throw InvalidInput(path, "face " + std::to_string(i) + " refers to vertex " +
-                                     std::to_string(poly[k]) + " of " + std::to_string(g.points.size()));
-      f[k] = static_cast<std::uint32_t>(poly[k]);
-    }
-    g.faces.push_back(f);
-  }
+  g.faces = std::move(faces);
+  for (std::size_t i = 0; i < g.faces.size(); ++i)
+    for (std::uint32_t v : g.faces[i])
+      if (v >= g.points.size())
+        throw InvalidInput(path, "face " + std::to_string(i) + " refers to vertex " + std::to_string(v) + " of " +
+                                     std::to_string(g.points.size()));
   if (g.faces.empty() && normals.size() == g.points.size()) g.normals = std::move(normals);
   return g;
 }
@@ -694,7 +718,7 @@ std::ostream& OutputFiles::add(const std::string& path) {
   f->path = path;
   f->temp = path + ".tmp-" + std::to_string(::getpid()) + "-" + std::to_string(impl_->files.size());
   f->out.open(f->temp, std::ios::binary | std::ios::trunc);
-  if (!f->out) throw IOError(path + ": cannot be written");
+  if (!f->out) throw IOError(path + ": cannot be written (" + std::strerror(errno) + ")");
   impl_->files.push_back(std::move(f));
   return impl_->files.back()->out;
 }
@@ -710,8 +734,11 @@ void OutputFiles::commit() {
   impl_->committed = true;
   for (auto& f : impl_->files)
     if (std::rename(f->temp.c_str(), f->path.c_str()) != 0) {
+      // the files renamed before this one stay renamed: a rename fails only on a folder that
+      // changed under the run (CLI checks the folders before any work)
+      const std::string reason = std::strerror(errno);
       for (auto& g : impl_->files) std::remove(g->temp.c_str());
-      throw IOError(f->path + ": writing failed");
+      throw IOError(f->path + ": writing failed (" + reason + ")");
     }
 }
 

@@ -53,7 +53,7 @@ void read_file(const std::uint8_t* data, std::size_t size, const std::string& en
   try {
     g = read_geometry(file.path());
   } catch (const InvalidInput& e) {
-    check(std::strchr(e.what(), '\n') == nullptr, "an error message spans lines");
+    check(one_line(e.what()) == e.what(), "an error message spans lines or holds control characters");
     return;
   }
   check(!g.points.empty(), "a successful read holds no points");
@@ -68,8 +68,9 @@ void read_report(const std::uint8_t* data, std::size_t size) {
     const cli::FittedFeature f = cli::parse_fit(std::string(reinterpret_cast<const char*>(data), size), "report.json");
     check(f.is_track ? !f.track.steps.empty() : f.single != nullptr, "a successful read describes no feature");
   } catch (const InvalidInput& e) {
-    check(std::strchr(e.what(), '\n') == nullptr, "an error message spans lines");
-  } catch (const InvalidArgument&) {
+    check(one_line(e.what()) == e.what(), "an error message spans lines or holds control characters");
+  } catch (const InvalidArgument& e) {
+    check(one_line(e.what()) == e.what(), "an error message spans lines or holds control characters");
   }
 }
 
@@ -160,7 +161,7 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
       check(!t.stopped_because.empty(), "a track does not say why it stopped");
     }
   } catch (const InvalidInput& e) {
-    check(std::strchr(e.what(), '\n') == nullptr, "an error message spans lines");
+    check(one_line(e.what()) == e.what(), "an error message spans lines or holds control characters");
   }
 }
 

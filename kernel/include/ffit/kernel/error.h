@@ -8,10 +8,18 @@
 
 namespace ffit {
 
-/// Base of every exception ffit throws on purpose.
+/// `text` with every control character (a newline, an escape sequence quoted from a file) as '?':
+/// error messages stay one line.
+inline std::string one_line(std::string text) {
+  for (char& c : text)
+    if (static_cast<unsigned char>(c) < 32 || c == 127) c = '?';
+  return text;
+}
+
+/// Base of every exception ffit throws on purpose. Its message is one line (`one_line`).
 class Error : public std::runtime_error {
 public:
-  using std::runtime_error::runtime_error;
+  explicit Error(const std::string& message) : std::runtime_error(one_line(message)) {}
 };
 
 /// The input cannot be used: unreadable or malformed file, no points, non-finite coordinates,

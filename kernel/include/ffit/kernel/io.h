@@ -20,10 +20,14 @@ namespace ffit {
 /// point, benchmarks/REPORT.md, so about 4.5 GB at the limit).
 constexpr std::size_t default_max_points = 20'000'000;
 
+/// The largest `ReadOptions::max_points` (face indices are 32-bit, the PLY writer's signed).
+constexpr std::size_t max_points_limit = 2'000'000'000;
+
 /// Limits of `read_geometry`.
 struct ReadOptions {
   /// Inputs with more points (for a file with a header, as its header declares) are refused
-  /// before they are read.
+  /// before they are read; meshes with more than four times as many faces too. At most
+  /// `max_points_limit`.
   std::size_t max_points = default_max_points;
 };
 
