@@ -235,7 +235,6 @@ struct PlyElement {
 };
 
 struct PlyHeader {
-  bool has_normals = false;
   bool binary = false;
   bool big_endian = false;
   std::uintmax_t vertices = 0;
@@ -329,7 +328,6 @@ PlyHeader read_ply_header(const std::string& path) {
       words >> p.name;
       if (p.name.empty()) bad("a property has no name");
       header.elements.back().properties.push_back(p);
-      if (header.elements.back().name == "vertex" && p.name == "nx") header.has_normals = true;
     } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
       bad("unknown keyword '" + shown(keyword) + "'");
     }
