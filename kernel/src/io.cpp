@@ -443,47 +443,35 @@ void read_ply(const std::string& path, const PlyHeader& header, std::vector<Poin
   }
 }
 
-// Checks what the file's header declares against the file's size and the point limit, before a
-// reader allocates for it: a truncated file, or a header that claims more than the file holds.
+// Checks what a PLY header declares against the point limit and the file's size.
+void check_ply_sizes(const std::string& path, const PlyHeader& h, const ReadOptions& options) {
+  check_point_limit(path, h.vertices, options, "declares " + count_text(h.vertices, "vertex"));
+  check_face_limit(path, h.faces, options);
+  const std::uintmax_t size = size_of(path);
+  const std::uintmax_t data = size - std::min(size, h.header_bytes);
+  if (data < h.min_data_bytes)
+    throw InvalidInput(path, "is truncated: its header declares " + count_text(h.vertices, "vertex") + " and " +
+                                 count_text(h.faces, "face") + ", at least " + std::to_string(h.min_data_bytes) +
+                                 " bytes of data, but " + std::to_string(data) + " follow the header");
+}
+
+// Checks the counts an OFF header declares against the point limit and the file's size.
+void check_off_counts(const std::string& path, std::uintmax_t vertices, std::uintmax_t faces, const ReadOptions& options) {
+  check_point_limit(path, vertices, options, "declares " + count_text(vertices, "vertex"));
+  check_face_limit(path, faces, options);
+  // a vertex takes at least "0 0 0\n", a face "3 0 1 2\n"; the last line may lack its newline
+  const std::uintmax_t size = size_of(path);
+  if (vertices * 6 + faces * 8 > size + 1)
+    throw InvalidInput(path, "is truncated: its header declares " + count_text(vertices, "vertex") + " and " +
+                                 count_text(faces, "face") + ", more than its " + std::to_string(size) + " bytes hold");
+}
+
+// For the files CGAL reads (STL, OBJ): checks what the header declares (or the vertex lines
+// count) against the file's size and the point limit, before CGAL allocates for it. Our PLY and
+// OFF readers check their own headers (check_ply_sizes, check_off_counts).
 void check_declared_sizes(const std::string& path, const std::string& ending, const ReadOptions& options) {
   const std::uintmax_t size = size_of(path);
-  if (ending == "ply") {
-    const PlyHeader h = read_ply_header(path);
-    check_point_limit(path, h.vertices, options, "declares " + count_text(h.vertices, "vertex"));
-    check_face_limit(path, h.faces, options);
-    const std::uintmax_t data = size - std::min(size, h.header_bytes);
-    if (data < h.min_data_bytes)
-      throw InvalidInput(path, "is truncated: its header declares " + count_text(h.vertices, "vertex") + " and " +
-                                   count_text(h.faces, "face") + ", at least " + std::to_string(h.min_data_bytes) +
-                                   " bytes of data, but " + std::to_string(data) + " follow the header");
-  } else if (ending == "off") {
-    // "OFF" (or COFF, NOFF, ...), comments, then "vertices faces edges"
-    std::ifstream in(path, std::ios::binary);
-    std::string word;
-    std::vector<std::uintmax_t> counts;
-    bool magic = false;
-    for (int guard = 0; guard < 1000 && counts.size() < 2 && in >> word; ++guard) {
-      if (word[0] == '#') {
-        std::string rest;
-        std::getline(in, rest);
-        continue;
-      }
-      if (!magic && word.size() >= 3 && word.compare(word.size() - 3, 3, "OFF") == 0) {
-        if (word.find('n') != std::string::npos) return; // nOFF: a dimension comes first
-        magic = true;
-        continue;
-      }
-      if (word.find_first_not_of("0123456789") != std::string::npos || word.size() > 18) return; // let the reader say what is wrong
-      counts.push_back(std::stoull(word));
-    }
-    if (counts.size() < 2) return;
-    check_point_limit(path, counts[0], options, "declares " + count_text(counts[0], "vertex"));
-    check_face_limit(path, counts[1], options);
-    // a vertex takes at least "0 0 0\n", a face "3 0 1 2\n" (binary OFF: 12 and 16 bytes)
-    if (counts[0] * 6 + counts[1] * 8 > size + 1) // the last line may lack its newline
-      throw InvalidInput(path, "is truncated: its header declares " + count_text(counts[0], "vertex") + " and " +
-                                   count_text(counts[1], "face") + ", more than its " + std::to_string(size) + " bytes hold");
-  } else if (ending == "stl") {
+  if (ending == "stl") {
     check_not_other_format(path, "stl"); // an OFF or PLY named .stl would read as a binary STL's header
     const std::string head = head_of(path, 84);
     const bool ascii = head.rfind("solid", 0) == 0 && head.find('\0') == std::string::npos;
@@ -522,7 +510,7 @@ void check_declared_sizes(const std::string& path, const std::string& ending, co
 // a line (x y z, then colours or normals, ignored), one face a line (k, then k indices, then an
 // optional colour). Our own parser: CGAL 5.5's scanner converts a face's vertex count to an
 // unsigned integer unchecked, undefined behaviour that fuzzing found on malformed files.
-void read_off(const std::string& path, std::vector<Point>& points, std::vector<Face>& triangles) {
+void read_off(const std::string& path, const ReadOptions& options, std::vector<Point>& points, std::vector<Face>& triangles) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   std::size_t line_number = 0;
@@ -571,6 +559,7 @@ void read_off(const std::string& path, std::vector<Point>& points, std::vector<F
       counts[0] < 0 || counts[1] < 0)
     throw InvalidInput(path, where() + " should give the counts of vertices and faces");
   const auto vertices = static_cast<std::size_t>(counts[0]), faces = static_cast<std::size_t>(counts[1]);
+  check_off_counts(path, vertices, faces, options); // before anything is allocated for them
   points.reserve(std::min<std::size_t>(vertices, 1u << 20));
   for (std::size_t i = 0; i < vertices; ++i) {
     if (!next_line())
@@ -608,9 +597,11 @@ Geometry read_polygons(const std::string& path, const std::string& ending, const
   check_declared_sizes(path, ending, options);
   std::vector<Vector> normals;
   if (ending == "ply") {
-    read_ply(path, read_ply_header(path), points, normals, faces);
+    const PlyHeader header = read_ply_header(path);
+    check_ply_sizes(path, header, options);
+    read_ply(path, header, points, normals, faces);
   } else if (ending == "off") {
-    read_off(path, points, faces);
+    read_off(path, options, points, faces);
   } else {
     std::vector<std::vector<std::size_t>> polygons;
     CerrCapture capture;
