@@ -1,20 +1,18 @@
 // ffit: the command-line tool (INTERFACE.md). A thin layer over the library: parse the flags
-// (Boost.Program_options), call the library, write the JSON report (nlohmann-json).
+// (Boost.Program_options), check every output and number before any work, call the library,
+// write the JSON report (nlohmann-json).
 // Exit status: 0 done, 1 the work ran but failed, 2 bad usage or bad input, 130 interrupted.
-#include <chrono>
-#include <csignal>
-#include <filesystem>
-#include <fstream>
-#include <memory>
-#include <cmath>
-#include <cstdio>
 #include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
 #include <iostream>
+#include <limits>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <unistd.h>
 
 #include <boost/program_options.hpp>
 #include <nlohmann/json.hpp>
@@ -26,9 +24,10 @@
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
-#include "ffit/kernel/parallel.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/numeric.h"
+#include "ffit/kernel/parallel.h"
 #include "ffit/kernel/roi.h"
 #include "ffit/kernel/stop.h"
 #include "ffit/templates/shapes.h"
@@ -43,6 +42,10 @@ constexpr int exit_ok = 0;
 constexpr int exit_failed = 1;
 constexpr int exit_bad_input = 2;
 constexpr int exit_interrupted = 130; // 128 + SIGINT, as shells report it
+
+// The bounds every count flag is checked against before any work.
+constexpr long long max_threads = 1024;
+constexpr long long max_iterations_limit = 100000;
 
 const char* const usage_text =
     "usage: ffit COMMAND [ARGS]\n"
@@ -66,55 +69,67 @@ const char* const usage_text =
     "\n"
     "Every command takes --threads N and --max-points N. Run 'ffit COMMAND --help' for the flags of a command.\n";
 
-// A command's output files, written together at its end (all or none, OutputFiles), and its report:
-// into the batch for --json FILE, or to stdout for "-" (the default) once the files are in place.
+// A number of a result that is not finite: an overflow somewhere, never written as null.
+class Overflow : public ffit::Error {
+public:
+  using Error::Error;
+};
+
+// Refuses a report holding a number that is not finite (JSON would write it as null).
+void check_finite(const json& j, const std::string& key) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>()))
+    throw Overflow("the result's '" + key + "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
+  if (j.is_object())
+    for (const auto& [k, v] : j.items()) check_finite(v, key.empty() ? k : key + "." + k);
+  if (j.is_array())
+    for (std::size_t i = 0; i < j.size(); ++i) check_finite(j[i], key + "[" + std::to_string(i) + "]");
+}
+
+// A command's outputs, written together at its end (all or none, OutputFiles): the report to
+// --json FILE, or to stdout for "-" (the default), among them.
 class Outputs {
 public:
   ffit::OutputFiles& files() { return files_; }
   void report(const json& report, const std::string& target) {
+    check_finite(report, "");
     // file names that are not UTF-8 are written with U+FFFD rather than failing the run
-    const std::string text = report.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
-    if (target.empty() || target == "-")
-      stdout_text_ = text;
-    else
-      ffit::write_text_file(files_, target, text);
+    ffit::write_text_file(files_, target.empty() ? "-" : target, report.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
   }
-  void commit() {
-    files_.commit();
-    std::cout << stdout_text_ << std::flush;
-  }
+  void commit() { files_.commit(); }
 
 private:
   ffit::OutputFiles files_;
-  std::string stdout_text_;
 };
 
-// Refuses, before any work, an output into a folder that is not there or onto a folder, two outputs
-// to one file, and an output over an input: FLAG=PATH pairs.
-void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
-                 const std::vector<std::pair<std::string, std::string>>& outputs) {
-  namespace fs = std::filesystem;
-  const auto same = [](const std::string& a, const std::string& b) {
-    std::error_code ea, eb;
-    const fs::path pa = fs::weakly_canonical(a, ea), pb = fs::weakly_canonical(b, eb);
-    return (ea || eb) ? a == b : pa == pb;
-  };
-  for (std::size_t i = 0; i < outputs.size(); ++i) {
-    const auto& [flag, path] = outputs[i];
-    if (path.empty() || path == "-") continue;
-    std::error_code ec;
-    const fs::path folder = fs::path(path).parent_path().empty() ? fs::path(".") : fs::path(path).parent_path();
-    if (!fs::is_directory(folder, ec))
-      throw ffit::InvalidArgument(flag + " '" + path + "': its folder '" + folder.string() + "' does not exist");
-    if (fs::is_directory(path, ec)) throw ffit::InvalidArgument(flag + " '" + path + "' is a folder");
-    if (::access(folder.c_str(), W_OK) != 0)
-      throw ffit::InvalidArgument(flag + " '" + path + "': its folder '" + folder.string() + "' is not writable");
-    for (std::size_t j = 0; j < i; ++j)
-      if (!outputs[j].second.empty() && outputs[j].second != "-" && same(outputs[j].second, path))
-        throw ffit::InvalidArgument(outputs[j].first + " and " + flag + " name the same file '" + path + "'");
-    for (const auto& [in_flag, in_path] : inputs)
-      if (same(in_path, path))
-        throw ffit::InvalidArgument(flag + " '" + path + "' is the input " + in_flag + ": ffit does not overwrite its inputs");
+// An output flag: its name, the path given, and whether it may be standard output ('-': text).
+struct OutputFlag {
+  std::string flag, path;
+  bool text = false;
+};
+
+// Refuses, before any work, an output that cannot be written where it names (resolve_output),
+// '-' for an output that is not text, two outputs to one target, and an output over an input.
+void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs, const std::vector<OutputFlag>& outputs) {
+  std::vector<std::pair<const OutputFlag*, ffit::OutputTarget>> seen;
+  for (const OutputFlag& o : outputs) {
+    if (o.path.empty()) continue;
+    if (o.path == "-" && !o.text)
+      throw ffit::InvalidArgument(o.flag + " '-': a mesh or point set goes to a file (FILE.ply, .off or .xyz), not to standard output");
+    const ffit::OutputTarget target = ffit::resolve_output(o.path, o.flag);
+    for (const auto& [other, t] : seen)
+      if (t.identity == target.identity && !(t.shareable && target.shareable)) {
+        if (target.kind == ffit::OutputTarget::Kind::stream)
+          throw ffit::InvalidArgument(other->flag + " and " + o.flag + " both write to " +
+                                      (target.fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(target.fd)) +
+                                      (other->flag == "--json" && other->path == "-" ? " (the report goes there unless --json names a file)" : ""));
+        throw ffit::InvalidArgument(other->flag + " and " + o.flag + " name the same file '" + o.path + "'");
+      }
+    for (const auto& [in_flag, in_path] : inputs) {
+      const std::string identity = ffit::file_identity(in_path);
+      if (!identity.empty() && identity == target.identity)
+        throw ffit::InvalidArgument(o.flag + " '" + o.path + "' is the input " + in_flag + ": ffit does not overwrite its inputs");
+    }
+    seen.emplace_back(&o, target);
   }
 }
 
@@ -124,48 +139,90 @@ void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
 std::unique_ptr<ffit::ThreadLimit> thread_limit;
 ffit::ReadOptions read_options;
 void add_common_flags(po::options_description& flags) {
-  flags.add_options()("threads", po::value<int>()->default_value(0), "use at most N threads (0: one per core)")(
+  flags.add_options()("threads", po::value<long long>()->default_value(0), "use at most N threads (0: one per core; at most 1024)")(
       "max-points", po::value<double>()->default_value(static_cast<double>(ffit::default_max_points)),
       "refuse inputs of more points than this");
 }
+
+// A whole number flag within [lo, hi].
+long long bounded(const po::variables_map& vm, const std::string& flag, long long lo, long long hi) {
+  const long long n = vm[flag].as<long long>();
+  if (n < lo || n > hi)
+    throw ffit::InvalidArgument("--" + flag + " " + std::to_string(n) + ": expected a whole number from " + std::to_string(lo) + " to " +
+                                std::to_string(hi));
+  return n;
+}
+
 void apply_common_flags(const po::variables_map& vm) {
-  const int n = vm["threads"].as<int>();
-  if (n < 0) throw ffit::InvalidArgument("--threads: expected 0 or a positive count, got " + std::to_string(n));
-  thread_limit = std::make_unique<ffit::ThreadLimit>(n);
+  for (const auto& [name, value] : vm) { // every number flag: finite (inf and nan parse as doubles)
+    const double* x = boost::any_cast<double>(&value.value());
+    if (x && !std::isfinite(*x)) throw ffit::InvalidArgument("--" + name + " " + std::to_string(*x) + ": expected a finite number");
+  }
+  const long long n = bounded(vm, "threads", 0, max_threads);
+  thread_limit = std::make_unique<ffit::ThreadLimit>(static_cast<int>(n));
   const double max_points = vm["max-points"].as<double>();
   if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) || max_points != std::floor(max_points))
     throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " + std::to_string(ffit::max_points_limit));
   read_options.max_points = static_cast<std::size_t>(max_points);
 }
 
-// Parses a command's flags; returns false if --help was asked (and printed).
+// Parses a command's flags; returns false if --help was asked (and printed). `operands` are the
+// positional operands that must be there (their flag names and what the usage calls them).
 bool parse(const std::string& command, int argc, char** argv, po::options_description& flags,
-           const po::positional_options_description& positional, po::variables_map& vm,
-           const std::string& synopsis) {
+           const po::positional_options_description& positional, po::variables_map& vm, const std::string& synopsis,
+           const std::vector<std::pair<std::string, std::string>>& operands, po::parsed_options* parsed_out = nullptr) {
   add_common_flags(flags);
   flags.add_options()("help,h", "show this help");
-  po::store(po::command_line_parser(argc, argv).options(flags).positional(positional).run(), vm);
+  const po::parsed_options parsed = po::command_line_parser(argc, argv).options(flags).positional(positional).run();
+  po::store(parsed, vm);
   if (vm.count("help")) {
     std::cout << "usage: ffit " << command << " " << synopsis << "\n\n" << flags;
     return false;
   }
+  for (const auto& [name, shown] : operands)
+    if (!vm.count(name)) throw ffit::InvalidArgument("no " + shown + " given (usage: ffit " + command + " " + synopsis + ")");
   po::notify(vm);
   apply_common_flags(vm);
+  if (parsed_out) *parsed_out = parsed;
   return true;
 }
-
 
 json describe(const std::string& path, const ffit::Geometry& g) {
   return {{"file", path}, {"points", g.points.size()}, {"faces", g.faces.size()},
           {"kind", g.is_mesh() ? "mesh" : "points"}};
 }
 
+// The whole input as read (before --roi), with its fingerprint: `deform` checks a report against it.
+json input_json(const std::string& path, const ffit::Geometry& g) {
+  json j = describe(path, g);
+  j["fingerprint"] = ffit::fingerprint(g);
+  return j;
+}
+
+// A mesh none of whose faces has an area is measured as the point set of its vertices.
+ffit::Geometry measurable(ffit::Geometry g) {
+  const bool any_area = std::any_of(g.faces.begin(), g.faces.end(), [&](const ffit::Face& f) {
+    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
+  });
+  if (!any_area) g.faces.clear();
+  return g;
+}
+
+// `g` in a frame: its points moved and scaled (normals and faces stay).
+ffit::Geometry in_frame(ffit::Geometry g, const ffit::Frame& frame) {
+  for (ffit::Point& p : g.points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));
+  return g;
+}
+
+// "1 step", "3 steps"
+std::string plural(std::size_t n, const std::string& what) { return std::to_string(n) + " " + what + (n == 1 ? "" : "s"); }
+
 int run_distance(int argc, char** argv) {
   std::string a_path, b_path, json_path, roi_text;
   double spacing = 0;
   po::options_description flags("flags");
-  flags.add_options()("a", po::value(&a_path)->required(), "first input (point set or mesh)")(
-      "b", po::value(&b_path)->required(), "second input (point set or mesh)")(
+  flags.add_options()("a", po::value(&a_path), "first input (point set or mesh)")(
+      "b", po::value(&b_path), "second input (point set or mesh)")(
       "roi", po::value(&roi_text), "measure only the part of A inside sphere:X,Y,Z,R or box:XMIN,...,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "hausdorff-spacing", po::value(&spacing)->default_value(0),
@@ -173,26 +230,42 @@ int run_distance(int argc, char** argv) {
   po::positional_options_description positional;
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
-  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]")) return exit_ok;
-  check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path}});
+  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}})) return exit_ok;
+  if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
+  const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text);
+  check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path, true}});
 
   const auto start = std::chrono::steady_clock::now();
   ffit::Geometry A = ffit::read_geometry(a_path, read_options);
-  if (!roi_text.empty()) A = ffit::select_region(A, ffit::Roi::parse(roi_text), a_path);
+  if (!roi_text.empty()) A = ffit::select_region(A, roi, a_path);
   const ffit::Geometry B = ffit::read_geometry(b_path, read_options);
-  const auto field_a = ffit::make_distance_field(A);
-  const auto field_b = ffit::make_distance_field(B);
-  if (!(spacing > 0)) spacing = ffit::default_hausdorff_spacing(A, B);
-  const double h = std::max(ffit::directed_hausdorff(A, *field_b, spacing),
-                            ffit::directed_hausdorff(B, *field_a, spacing));
+  // measured in a frame of both (the numbers scaled back): no square overflows or underflows at
+  // 1e200 or 1e-200, and a glitch far off is named rather than measured
+  std::vector<ffit::Point> both = A.points;
+  both.insert(both.end(), B.points.begin(), B.points.end());
+  ffit::Frame frame = ffit::robust_frame(both);
+  if (!(frame.scale > 0)) frame.scale = 1; // every point identical: distances are 0 in any frame
+  ffit::check_far_points(A.points, frame, a_path);
+  ffit::check_far_points(B.points, frame, b_path);
+  const ffit::Geometry a = measurable(in_frame(A, frame)), b = measurable(in_frame(B, frame));
+  const auto field_a = ffit::make_distance_field(a);
+  const auto field_b = ffit::make_distance_field(b);
+  const double asked = spacing > 0 ? spacing / frame.scale : ffit::default_hausdorff_spacing(a, b);
+  ffit::HausdorffSampling sa, sb;
+  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa), ffit::directed_hausdorff(b, *field_a, asked, &sb));
+  const double s = frame.scale;
   json report = {
-      {"mdhd_ab", ffit::mdhd(A, *field_b)},
-      {"mdhd_ba", ffit::mdhd(B, *field_a)},
-      {"hausdorff", h},
-      {"sigma_ab", A.points.size() >= 2 ? ffit::sigma(ffit::point_distances(A.points, *field_b)) : 0.0},
+      {"mdhd_ab", ffit::mdhd(a, *field_b) * s},
+      {"mdhd_ba", ffit::mdhd(b, *field_a) * s},
+      {"hausdorff", h * s},
+      {"sigma_ab", a.points.size() >= 2 ? ffit::sigma(ffit::point_distances(a.points, *field_b)) * s : 0.0},
       {"a", describe(a_path, A)},
       {"b", describe(b_path, B)},
-      {"hausdorff_spacing", spacing},
+      // the spacing the faces were sampled at (what was asked, or coarser where that would take
+      // more than the sample budget): the true Hausdorff distance lies within it above `hausdorff`
+      {"hausdorff_spacing", std::max(sa.spacing, sb.spacing) * s},
+      {"hausdorff_spacing_requested", asked * s},
+      {"hausdorff_samples", sa.samples + sb.samples},
       {"time_s", ffit::seconds_since(start)}};
   Outputs out;
   out.report(report, json_path);
@@ -225,23 +298,28 @@ json fit_json(const ffit::FitResult& r) {
     stages.push_back({{"name", s.name}, {"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
                       {"lambda", s.lambda}, {"objective", s.objective}, {"iterations", s.iterations},
                       {"evaluations", s.evaluations}, {"status", ffit::to_string(s.status)}, {"time_s", s.time_s}});
-  return {{"template", ffit::to_string(r.type)},
-          {"params", params_json(*r.fitted)},
-          {"patch", patch_json(*r.fitted)},
-          {"start", params_json(*r.start)},
-          {"direction", ffit::to_string(r.direction)},
-          {"objective", r.objective},
-          {"sigma", r.sigma},
-          {"sigma_cap", r.robust_cap},
-          {"mdhd", r.mdhd},
-          {"mdhd_reverse", r.mdhd_reverse},
-          {"void_distance", r.void_distance},
-          {"iterations", r.iterations},
-          {"evaluations", r.evaluations},
-          {"converged", r.converged},
-          {"status", ffit::to_string(r.status)},
-          {"stages", stages},
-          {"time_s", r.time_s}};
+  json j = {{"template", ffit::to_string(r.type)},
+            {"params", params_json(*r.fitted)},
+            {"patch", patch_json(*r.fitted)},
+            {"start", params_json(*r.start)},
+            {"direction", ffit::to_string(r.direction)},
+            {"objective", r.objective},
+            {"sigma", r.sigma},
+            {"sigma_cap", r.robust_cap},
+            {"plane_sigma", r.plane_sigma},
+            {"mdhd", r.mdhd},
+            {"mdhd_reverse", r.mdhd_reverse},
+            {"void_distance", r.void_distance},
+            {"iterations", r.iterations},
+            {"evaluations", r.evaluations},
+            {"converged", r.converged},
+            // "no_feature": the region holds no such feature (found: false, and why)
+            {"status", r.found || !r.converged ? ffit::to_string(r.status) : std::string("no_feature")},
+            {"found", r.found},
+            {"stages", stages},
+            {"time_s", r.time_s}};
+  if (!r.found) j["failure"] = r.failure;
+  return j;
 }
 
 json region_json(const std::string& path, const ffit::Region& region) {
@@ -250,22 +328,27 @@ json region_json(const std::string& path, const ffit::Region& region) {
           {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}};
 }
 
-// The region of INPUT that --roi selects (the whole input without it).
-ffit::Geometry read_region(const std::string& path, const std::string& roi_text) {
-  const ffit::Geometry input = ffit::read_geometry(path, read_options);
+// The region of the input that --roi selects (the whole input without it).
+ffit::Geometry select(const ffit::Geometry& input, const std::string& path, const std::string& roi_text) {
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
 }
 
 std::vector<ffit::TemplateType> parse_types(const std::string& list) {
   std::vector<ffit::TemplateType> types;
-  std::stringstream items(list);
-  std::string item;
-  while (std::getline(items, item, ',')) {
+  std::vector<std::string> names;
+  std::size_t at = 0;
+  for (;;) {
+    const std::size_t comma = list.find(',', at);
+    const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+    if (item.empty()) throw ffit::InvalidArgument("--types '" + list + "': an empty name (expected names apart by commas, e.g. bump,ridge,hole)");
     const ffit::TemplateType t = ffit::template_type_from_string(item);
     if (t == ffit::TemplateType::tube) throw ffit::InvalidArgument("--types: tubes are fitted by 'ffit extend'");
+    if (std::find(names.begin(), names.end(), item) != names.end()) throw ffit::InvalidArgument("--types '" + list + "' names '" + item + "' twice");
+    names.push_back(item);
     types.push_back(t);
+    if (comma == std::string::npos) break;
+    at = comma + 1;
   }
-  if (types.empty()) throw ffit::InvalidArgument("--types: name at least one of bump, ridge, hole");
   return types;
 }
 
@@ -297,39 +380,52 @@ void write_distances(ffit::OutputFiles& files, const std::string& path, const ff
 int run_fit(int argc, char** argv) {
   std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse";
   ffit::FitOptions options;
+  long long density = options.fine_density, iterations = options.max_iterations;
   po::options_description flags("flags");
-  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+  flags.add_options()("input", po::value(&input), "the scan (point set or mesh)")(
       "template", po::value(&template_name)->required(), "bump, ridge or hole")(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
       "distances", po::value(&distances_path), "write the region's points with their 'distance' to T^I to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
-      "density", po::value(&options.fine_density)->default_value(options.fine_density), "density of the fine stage")(
-      "max-iterations", po::value(&options.max_iterations)->default_value(options.max_iterations), "BFGS iterations per stage");
+      "density", po::value(&density)->default_value(density), "density of the fine stage (5 to 400)")(
+      "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template bump|ridge|hole [flags]")) return exit_ok;
+  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template bump|ridge|hole [flags]", {{"input", "INPUT"}})) return exit_ok;
   const ffit::TemplateType type = ffit::template_type_from_string(template_name);
   if (type == ffit::TemplateType::tube) throw ffit::InvalidArgument("--template tube: tubes are fitted by 'ffit extend'");
   options.direction = ffit::direction_from_string(direction);
-  if (options.fine_density < 5 || options.fine_density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
-  if (options.max_iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
-  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}, {"--distances", distances_path}});
+  if (density < 5 || density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
+  if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
+  options.fine_density = static_cast<int>(density);
+  options.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text); // before any work
+  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--mesh", mesh_path}, {"--distances", distances_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
   if (!distances_path.empty()) ffit::check_geometry_ending(distances_path);
 
-  const ffit::Geometry region_geometry = read_region(input, roi_text);
+  const ffit::Geometry whole = ffit::read_geometry(input, read_options);
+  const ffit::Geometry region_geometry = select(whole, input, roi_text);
   const ffit::Region region = ffit::prepare_region(region_geometry, input);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
   json report = fit_json(result);
   report["region"] = region_json(input, region);
+  report["input"] = input_json(input, whole);
   Outputs out;
   if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density);
   if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density);
   out.report(report, json_path);
   out.commit();
+  if (result.converged && !result.found) {
+    char numbers[160];
+    std::snprintf(numbers, sizeof numbers, " (sigma %.4g, the base plane's %.4g)", result.sigma, result.plane_sigma);
+    std::cerr << "ffit fit: no such feature: no " << template_name << " in the region of " << input << ": " << result.failure << numbers
+              << "; the report says found: false\n";
+    return exit_failed;
+  }
   if (!result.converged)
     std::cerr << "ffit fit: did not converge (status " << ffit::to_string(result.status) << "; the report says converged: false)\n";
   return result.converged ? exit_ok : exit_failed;
@@ -338,30 +434,34 @@ int run_fit(int argc, char** argv) {
 int run_recognize(int argc, char** argv) {
   std::string input, roi_text, json_path, mesh_path, types = "bump,ridge,hole", direction = "reverse";
   ffit::RecognizeOptions options;
+  long long iterations = options.fit.max_iterations;
   po::options_description flags("flags");
-  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+  flags.add_options()("input", po::value(&input), "the scan (point set or mesh)")(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
       "types", po::value(&types)->default_value(types), "the template types to try")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward")(
-      "max-iterations", po::value(&options.fit.max_iterations)->default_value(options.fit.max_iterations), "BFGS iterations per stage");
+      "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]")) return exit_ok;
+  if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]", {{"input", "INPUT"}})) return exit_ok;
   options.types = parse_types(types);
   options.fit.direction = ffit::direction_from_string(direction);
-  if (options.fit.max_iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
-  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}});
+  if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
+  options.fit.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text);
+  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--mesh", mesh_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
-  const ffit::Region region = ffit::prepare_region(read_region(input, roi_text), input);
+  const ffit::Geometry whole = ffit::read_geometry(input, read_options);
+  const ffit::Region region = ffit::prepare_region(select(whole, input, roi_text), input);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
   json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma},
-                 {"region", region_json(input, region)}, {"time_s", rec.time_s}};
+                 {"region", region_json(input, region)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
@@ -370,16 +470,18 @@ int run_recognize(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   std::cerr << "recognized: " << rec.type << "\n";
+  if (!mesh_path.empty() && rec.type == "none") std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   return exit_ok;
 }
 
 // `count` comma-separated finite numbers.
 std::vector<double> parse_numbers(const std::string& text, const std::string& flag, std::size_t count, const std::string& form) {
-  std::stringstream in(text);
-  std::string item;
   std::vector<double> v;
   const std::string problem = flag + " '" + text + "': expected " + form + " (" + std::to_string(count) + " finite numbers)";
-  while (std::getline(in, item, ',')) {
+  std::size_t at = 0;
+  for (;;) {
+    const std::size_t comma = text.find(',', at);
+    const std::string item = text.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
     std::size_t used = 0;
     double x = 0;
     try {
@@ -389,8 +491,10 @@ std::vector<double> parse_numbers(const std::string& text, const std::string& fl
     }
     if (used == 0 || used != item.size() || !std::isfinite(x)) throw ffit::InvalidArgument(problem);
     v.push_back(x);
+    if (comma == std::string::npos) break;
+    at = comma + 1;
   }
-  if (v.size() != count || (!text.empty() && text.back() == ',')) throw ffit::InvalidArgument(problem);
+  if (v.size() != count) throw ffit::InvalidArgument(problem);
   return v;
 }
 
@@ -400,49 +504,75 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
   return {v[0], v[1], v[2]};
 }
 
+// A track moved by a frame: `to_world` maps local coordinates to the world's.
+ffit::Track track_to_world(ffit::Track track, const ffit::Frame& frame) {
+  const double s = frame.scale;
+  for (ffit::TrackStep& step : track.steps) {
+    step.center = frame.to_world(step.center);
+    step.radius *= s, step.height *= s, step.half_width *= s, step.objective *= s, step.prediction_error *= s;
+  }
+  track.noise *= s, track.step *= s, track.gate *= s, track.length *= s;
+  return track;
+}
+
 int run_extend(int argc, char** argv) {
   std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path, mesh_path,
       plot_path;
   ffit::TrackOptions options;
+  long long max_steps = options.max_steps;
   po::options_description flags("flags");
-  flags.add_options()("input", po::value(&input)->required(), "the scan (point set or mesh)")(
+  flags.add_options()("input", po::value(&input), "the scan (point set or mesh)")(
       "template", po::value(&template_name)->required(), "tube or ridge")(
       "start", po::value(&start_text)->required(), "X,Y,Z: a point on or inside the tube (on or near the ridge's crest) where tracking begins")(
       "direction", po::value(&direction_text), "DX,DY,DZ: track this way only (default: both ways from the start)")(
       "estimator", po::value(&estimator)->default_value(estimator), "next-pose estimator: linear or bspline")(
       "gate", po::value(&options.gate)->default_value(0.0), "stop when a step's objective exceeds G (0: 2.5 noise levels)")(
       "step", po::value(&options.step)->default_value(0.0), "advance per step (0: 0.8 radii or half-widths)")(
-      "max-steps", po::value(&options.max_steps)->default_value(options.max_steps), "steps per direction")(
+      "max-steps", po::value(&max_steps)->default_value(max_steps), "steps per direction (1 to 100000)")(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
-      "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv")(
+      "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply")(
-      "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg");
+      "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg ('-': stdout)");
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]")) return exit_ok;
+  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]", {{"input", "INPUT"}}))
+    return exit_ok;
   if (template_name != "tube" && template_name != "ridge")
     throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
   const bool ridge = template_name == "ridge";
   const ffit::Vec3 start = parse_vec3(start_text, "--start");
   if (!direction_text.empty()) {
     const ffit::Vec3 d = parse_vec3(direction_text, "--direction");
-    if (!(d.norm() > 0)) throw ffit::InvalidArgument("--direction must not be the zero vector");
-    options.direction = d;
+    if (!(d.cwiseAbs().maxCoeff() > 0)) throw ffit::InvalidArgument("--direction must not be the zero vector");
+    options.direction = d / d.cwiseAbs().maxCoeff();
   }
   options.estimator = ffit::estimator_from_string(estimator);
   if (!(options.gate >= 0) || !(options.step >= 0)) throw ffit::InvalidArgument("--gate and --step must not be negative");
-  if (options.max_steps < 1 || options.max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
-  options.progress = [](const ffit::TrackStep& s, int count) {
-    std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
-  };
-
-  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
+  if (max_steps < 1 || max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
+  options.max_steps = static_cast<int>(max_steps);
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text);
+  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--steps-csv", csv_path, true}, {"--mesh", mesh_path}, {"--plot", plot_path, true}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
-  const ffit::Geometry region = read_region(input, roi_text);
-  const ffit::PointSetDistance data(region.points);
-  const ffit::Track track = ridge ? ffit::track_ridge(data, start, options, input) : ffit::track_tube(data, start, options, input);
+  const ffit::Geometry whole = ffit::read_geometry(input, read_options);
+  const ffit::Geometry region = select(whole, input, roi_text);
+  // at magnitudes whose squares a double cannot hold (beyond 1e100 or below 1e-100) the track
+  // runs in a frame of the data, its numbers scaled back
+  ffit::Frame frame = ffit::robust_frame(region.points);
+  ffit::check_far_points(region.points, frame, input);
+  const bool moderate = frame.scale > 1e-100 && frame.scale < 1e100 && frame.offset.cwiseAbs().maxCoeff() < 1e100;
+  if (moderate || !(frame.scale > 0)) frame = ffit::Frame{};
+  std::vector<ffit::Point> points = region.points;
+  for (ffit::Point& p : points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));
+  ffit::TrackOptions local = options;
+  local.step /= frame.scale, local.gate /= frame.scale;
+  local.progress = [&](const ffit::TrackStep& s, int count) {
+    std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective * frame.scale, 1e3 * s.time_s);
+  };
+  const ffit::PointSetDistance data(points);
+  const ffit::Vec3 start_local = frame.to_local(start);
+  const ffit::Track track = track_to_world(ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input), frame);
   const auto vec = [](const ffit::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   json steps = json::array();
   for (const ffit::TrackStep& s : track.steps) {
@@ -464,7 +594,8 @@ int run_extend(int argc, char** argv) {
   json report = {{"template", template_name}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
                  {"stopped_because", track.stopped_because}, {"stopped_back", track.stopped_back}, {"closed", track.closed},
                  {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
-                 {"time_s", track.time_s}, {"region", describe(input, region)}};
+                 {"time_s", track.time_s}, {"region", describe(input, region)}, {"input", input_json(input, whole)}};
+  check_finite(report, "");
   // the outputs are made before any is written, so that a failure leaves none behind
   std::string csv_text, plot_text;
   if (!csv_path.empty()) {
@@ -493,7 +624,13 @@ int run_extend(int argc, char** argv) {
   if (!swept.points.empty()) ffit::write_geometry(out.files(), mesh_path, swept);
   out.report(report, json_path);
   out.commit();
-  return track.steps.size() >= 2 ? exit_ok : exit_failed;
+  if (track.steps.size() < 2) {
+    std::cerr << "ffit extend: tracked " << plural(track.steps.size(), "step") << " only (stopped: " << track.stopped_because
+              << (track.stopped_back.empty() ? "" : " / " + track.stopped_back) << "); a track needs at least 2"
+              << (mesh_path.empty() ? "" : ", so no --mesh written") << "\n";
+    return exit_failed;
+  }
+  return exit_ok;
 }
 
 // ---- deform ------------------------------------------------------------------------------------
@@ -501,27 +638,24 @@ int run_extend(int argc, char** argv) {
 int run_deform(int argc, char** argv) {
   std::string input, fit_path, out_path, json_path;
   std::vector<std::string> scales, waves;
+  bool other_input = false;
   po::options_description flags("flags");
-  flags.add_options()("input", po::value(&input)->required(), "the scan to edit (point set or mesh)")(
+  flags.add_options()("input", po::value(&input), "the scan to edit (point set or mesh)")(
       "fit", po::value(&fit_path)->required(), "FIT.json: the report of 'ffit fit', 'recognize' or 'extend' on INPUT")(
       "scale", po::value(&scales)->composing(), "NAME=FACTOR: multiply a parameter (radius, height, radius_u, radius_v, half_width, depth)")(
       "wave", po::value(&waves)->composing(), "AMPLITUDE,WAVELENGTH: displace a tube's path sideways by a sine of its arc length")(
       "straighten", po::bool_switch(), "unroll a tube's path into a straight line of the same length")(
       "out", po::value(&out_path)->required(), "the edited scan (.ply, .off or .xyz; a mesh keeps its faces)")(
-      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")("help,h", "show this help");
-  add_common_flags(flags);
+      "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
+      "allow-other-input", po::bool_switch(&other_input), "edit INPUT even if the report was made from another scan");
   po::positional_options_description positional;
   positional.add("input", 1);
   // the edits in the order given: from the parsed options, not the variables map
-  const po::parsed_options parsed = po::command_line_parser(argc, argv).options(flags).positional(positional).run();
+  po::parsed_options parsed(&flags);
   po::variables_map vm;
-  po::store(parsed, vm);
-  if (vm.count("help")) {
-    std::cout << "usage: ffit deform INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE\n\n" << flags;
+  if (!parse("deform", argc, argv, flags, positional, vm,
+             "INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE", {{"input", "INPUT"}}, &parsed))
     return exit_ok;
-  }
-  po::notify(vm);
-  apply_common_flags(vm);
   std::vector<ffit::Edit> edits;
   json edit_list = json::array();
   for (const po::option& o : parsed.options) {
@@ -545,22 +679,36 @@ int run_deform(int argc, char** argv) {
   }
   if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
 
-  check_paths({{"INPUT", input}, {"--fit", fit_path}}, {{"--out", out_path}, {"--json", json_path}});
+  check_paths({{"INPUT", input}, {"--fit", fit_path}}, {{"--out", out_path}, {"--json", json_path, true}});
   ffit::check_geometry_ending(out_path); // before any work
   const auto t0 = std::chrono::steady_clock::now();
   const ffit::cli::FittedFeature feature = ffit::cli::read_fit(fit_path);
   ffit::Geometry geometry = ffit::read_geometry(input, read_options);
+  // the report says what it was made from: another scan would be edited by a feature it lacks
+  if (!other_input && !feature.source.fingerprint.empty() && feature.source.fingerprint != ffit::fingerprint(geometry))
+    throw ffit::InvalidInput(fit_path, "was made from '" + feature.source.file + "' (" + plural(feature.source.points, "point") +
+                                           "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
+                                           ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
   std::vector<ffit::Vec3> points, normals;
   for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p));
   if (geometry.has_normals())
     for (const ffit::Vector& n : geometry.normals) normals.push_back(ffit::to_eigen(n));
-  const std::vector<ffit::Vec3> moved = feature.is_track ? ffit::deform(points, feature.track, edits, {}, normals)
-                                                         : ffit::deform(points, *feature.single, edits);
+  std::vector<ffit::Vec3> moved;
+  try {
+    moved = feature.is_track ? ffit::deform(points, feature.track, edits, {}, normals) : ffit::deform(points, *feature.single, edits);
+  } catch (const ffit::InvalidArgument& e) {
+    // a problem of an edit names its flag; any other is the report's
+    const std::string what = e.what();
+    if (what.rfind("--", 0) == 0) throw;
+    throw ffit::InvalidInput(fit_path, what.rfind("deform: ", 0) == 0 ? what.substr(8) : what);
+  }
   std::size_t count = 0;
   double largest = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    if (!moved[i].allFinite()) throw ffit::InvalidInput(fit_path, "does not describe a feature of " + input + " (an edit gave a point that is not finite)");
-    const double d = (moved[i] - points[i]).norm();
+    if (!moved[i].allFinite())
+      throw ffit::InvalidArgument("the edits move point " + std::to_string(i) + " of " + input +
+                                  " beyond the numbers a double holds; nothing written");
+    const double d = ffit::safe_distance(moved[i], points[i]);
     count += d > 0;
     largest = std::max(largest, d);
     geometry.points[i] = ffit::to_point(moved[i]);
@@ -584,50 +732,85 @@ int run_deform(int argc, char** argv) {
 int run_sample(int argc, char** argv) {
   std::string mesh_path, out_path;
   ffit::ScanOptions options;
+  long long points = static_cast<long long>(options.points), seed = options.seed;
   po::options_description flags("flags");
-  flags.add_options()("mesh", po::value(&mesh_path)->required(), "the surface to sample (a triangle mesh)")(
+  flags.add_options()("mesh", po::value(&mesh_path), "the surface to sample (a triangle mesh)")(
       "out", po::value(&out_path)->required(), "the scan to write (.xyz, .ply or .off)")(
-      "points", po::value(&options.points)->default_value(options.points), "samples drawn by area")(
+      "points", po::value(&points)->default_value(points), "samples drawn by area (1 to --max-points)")(
       "noise", po::value(&options.noise)->default_value(0), "Gaussian noise along the normal (standard deviation, data units)")(
-      "outliers", po::value(&options.outlier_fraction)->default_value(0), "extra uniform outliers, as a fraction of --points")(
-      "seed", po::value(&options.seed)->default_value(options.seed), "random seed");
+      "outliers", po::value(&options.outlier_fraction)->default_value(0), "extra uniform outliers, as a fraction of --points (0 to 10)")(
+      "seed", po::value(&seed)->default_value(seed), "random seed (0 to 4294967295)");
   po::positional_options_description positional;
   positional.add("mesh", 1);
   po::variables_map vm;
-  if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]")) return exit_ok;
+  if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]", {{"mesh", "MESH"}})) return exit_ok;
   if (!(options.noise >= 0) || !(options.outlier_fraction >= 0) || options.outlier_fraction > 10)
     throw ffit::InvalidArgument("--noise must be >= 0 and --outliers in [0, 10]");
+  options.points = static_cast<std::size_t>(bounded(vm, "points", 1, static_cast<long long>(read_options.max_points)));
+  options.seed = static_cast<unsigned>(bounded(vm, "seed", 0, 4294967295LL));
+  if (static_cast<double>(options.points) * (1 + options.outlier_fraction) > static_cast<double>(read_options.max_points))
+    throw ffit::InvalidArgument("--points with --outliers make more than the limit of " + std::to_string(read_options.max_points) +
+                                " points (--max-points)");
   check_paths({{"MESH", mesh_path}}, {{"--out", out_path}});
   ffit::check_geometry_ending(out_path);
   const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
   if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
+  // sampled in a frame of the mesh where its magnitude would overflow an area, scaled back
+  ffit::Frame frame = ffit::robust_frame(mesh.points);
+  const bool moderate = frame.scale > 1e-100 && frame.scale < 1e100 && frame.offset.cwiseAbs().maxCoeff() < 1e100;
+  if (moderate || !(frame.scale > 0)) frame = ffit::Frame{};
+  const ffit::Geometry local = in_frame(mesh, frame);
   double area = 0;
-  for (const ffit::Face& f : mesh.faces)
-    area += std::sqrt(CGAL::squared_area(mesh.points[f[0]], mesh.points[f[1]], mesh.points[f[2]]));
+  for (const ffit::Face& f : local.faces)
+    area += std::sqrt(CGAL::squared_area(local.points[f[0]], local.points[f[1]], local.points[f[2]]));
   if (!(area > 0)) throw ffit::InvalidInput(mesh_path, "has no face with an area to sample");
-  const ffit::Geometry scan = ffit::sample_surface(mesh, options); // a soup: Klein bottles and non-manifold meshes too
-  ffit::write_geometry(out_path, scan);
+  ffit::ScanOptions local_options = options;
+  local_options.noise /= frame.scale;
+  ffit::Geometry scan = ffit::sample_surface(local, local_options); // a soup: Klein bottles and non-manifold meshes too
+  for (ffit::Point& p : scan.points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
+  for (const ffit::Point& p : scan.points)
+    if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
+      throw ffit::InvalidArgument("--noise " + std::to_string(options.noise) + " moves points beyond the numbers a double holds");
+  Outputs out;
+  ffit::write_geometry(out.files(), out_path, scan);
+  out.commit();
   return exit_ok;
 }
 
 } // namespace
 
 // Ctrl-C (SIGINT) or SIGTERM: the work stops at its next step and nothing is written (exit 130);
-// a second signal ends the process at once (still without touching any output's target).
+// a second signal ends the process at once (still without touching any output's target). The
+// handler interrupts system calls (no SA_RESTART), so that a read from a pipe without a writer
+// stops too.
 extern "C" void on_stop_signal(int) {
   ffit::request_stop();
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  struct sigaction plain {};
+  plain.sa_handler = SIG_DFL;
+  sigaction(SIGINT, &plain, nullptr);
+  sigaction(SIGTERM, &plain, nullptr);
 }
 
 int main(int argc, char** argv) {
-  std::signal(SIGINT, on_stop_signal);
-  std::signal(SIGTERM, on_stop_signal);
+  struct sigaction stop {};
+  stop.sa_handler = on_stop_signal;
+  sigemptyset(&stop.sa_mask);
+  stop.sa_flags = 0; // no SA_RESTART
+  sigaction(SIGINT, &stop, nullptr);
+  sigaction(SIGTERM, &stop, nullptr);
+  // a closed pipe or a file over the size limit is a failed write (with its reason), not a
+  // silent death that leaves a temporary file behind
+  std::signal(SIGPIPE, SIG_IGN);
+  std::signal(SIGXFSZ, SIG_IGN);
   if (argc < 2) {
     std::cerr << usage_text;
     return exit_bad_input;
   }
   const std::string command = argv[1];
+  const auto interrupted = [&] {
+    std::cerr << "ffit " << command << ": interrupted; no output written\n";
+    return exit_interrupted;
+  };
   try {
     if (command == "--help" || command == "-h" || command == "help") {
       std::cout << usage_text;
@@ -644,25 +827,31 @@ int main(int argc, char** argv) {
     if (command == "recognize") return run_recognize(argc - 1, argv + 1);
     if (command == "extend") return run_extend(argc - 1, argv + 1);
     if (command == "deform") return run_deform(argc - 1, argv + 1);
-    std::cerr << "ffit: error: unknown command '" << command << "' (try 'ffit --help')\n";
+    std::cerr << "ffit: error: unknown command '" << ffit::one_line(command) << "' (try 'ffit --help')\n";
     return exit_bad_input;
   } catch (const ffit::Interrupted&) {
-    std::cerr << "ffit " << command << ": interrupted; no output written\n";
-    return exit_interrupted;
+    return interrupted();
   } catch (const po::error& e) {
-    std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
+    std::cerr << "ffit " << command << ": error: " << ffit::one_line(e.what()) << "\n";
     return exit_bad_input;
   } catch (const ffit::InvalidInput& e) {
+    if (ffit::stop_requested()) return interrupted(); // a read cut short by the signal
     std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
     return exit_bad_input;
   } catch (const ffit::InvalidArgument& e) {
+    if (ffit::stop_requested()) return interrupted();
     std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
     return exit_bad_input;
   } catch (const ffit::IOError& e) {
+    if (ffit::stop_requested()) return interrupted();
+    std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
+    return exit_failed;
+  } catch (const Overflow& e) {
     std::cerr << "ffit " << command << ": error: " << e.what() << "\n";
     return exit_failed;
   } catch (const std::exception& e) {
-    std::cerr << "ffit " << command << ": internal error: " << e.what() << "\n";
+    if (ffit::stop_requested()) return interrupted();
+    std::cerr << "ffit " << command << ": internal error: " << ffit::one_line(e.what()) << "\n";
     return exit_failed;
   }
 }

@@ -52,6 +52,16 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
     throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
   }
   if (!r.is_object()) throw ffit::InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  FittedFeature::Source source;
+  if (r.contains("input")) {
+    const json& in = r["input"];
+    if (!in.is_object() || !in.contains("fingerprint") || !in["fingerprint"].is_string() || !in.contains("points") ||
+        !in["points"].is_number_unsigned())
+      throw ffit::InvalidInput(path, "'input' does not say which scan the report was made from (file, points, fingerprint)");
+    source.fingerprint = in["fingerprint"].get<std::string>();
+    source.points = in["points"].get<std::size_t>();
+    source.file = in.contains("file") && in["file"].is_string() ? in["file"].get<std::string>() : std::string("?");
+  }
   if (r.contains("candidates") && r.contains("type") && r["type"].is_string()) { // recognize: the chosen candidate
     const std::string type = r["type"].get<std::string>();
     json chosen;
@@ -70,6 +80,7 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
     throw ffit::InvalidInput(path, "names an unknown template '" + type + "'");
   }
   FittedFeature f;
+  f.source = source;
   if (r.contains("steps")) {
     if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
     if (r.contains("closed") && !r["closed"].is_boolean()) throw ffit::InvalidInput(path, "'closed' is not true or false");

@@ -16,6 +16,12 @@ struct FittedFeature {
   std::unique_ptr<FeatureTemplate> single;
   Track track;
   bool is_track = false;
+  /// The scan the report was made from (its `input`); an empty fingerprint when the report does
+  /// not say (reports of ffit before 0.1.1).
+  struct Source {
+    std::string file, fingerprint;
+    std::size_t points = 0;
+  } source;
 };
 
 /// Reads the report at `path`. \throw InvalidInput naming `path` and what is missing or wrong.

@@ -74,8 +74,16 @@ grep -q '"converged": true' "$work/fit.json" && pass || fail "the fit did not co
 for key in center normal axis; do grep -q "\"$key\": \[" "$work/fit.json" && pass || fail "fit report lacks $key"; done
 head -c 400 "$work/dist.ply" | grep -q "property double distance" && pass || fail "--distances has no distance property"
 head -c 400 "$work/fit.ply" | grep -q "element face" && pass || fail "--mesh wrote no mesh"
-"$ffit" fit "$peak" --roi "$roi" --template ridge --direction forward --json "$work/forward.json" 2>/dev/null
-[ $? -eq 0 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
+# (on this peak the forward objective's bump explains the points 0.82 times as well as the plane:
+# short of recognition's margin of 0.75, so the fit says found: false and exits 1)
+"$ffit" fit "$peak" --roi "$roi" --template bump --direction forward --json "$work/forward.json" 2>/dev/null
+[ $? -le 1 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
+# a type that is not there: the fit runs, says so (found: false, status no_feature) and exits 1
+"$ffit" fit "$peak" --roi "$roi" --template ridge --json "$work/noridge.json" 2>"$work/stderr"
+status=$?
+[ $status -eq 1 ] && grep -q '"found": false' "$work/noridge.json" && grep -q '"status": "no_feature"' "$work/noridge.json" \
+  && grep -q "no such feature: no ridge in the region" "$work/stderr" && [ "$(wc -l <"$work/stderr")" -eq 1 ] \
+  && pass || fail "a ridge fitted to a bump: status $status, $(cat "$work/stderr")"
 
 # --- bad input ----------------------------------------------------------------------------------
 expect_error "missing file" "$work/missing.xyz: no such file" distance "$work/missing.xyz" "$good"
@@ -97,7 +105,7 @@ expect_error "non-triangle face" "$work/quad.off: face 0 has 4 vertices" distanc
 expect_error "ROI with too few points" "$good: the region of interest selects 0 points" distance "$good" "$good" --roi "sphere:100,100,100,1"
 expect_error "malformed ROI" "--roi 'sphere:1,2': a sphere takes 4 numbers" distance "$good" "$good" --roi "sphere:1,2"
 expect_error "a folder" "$work: is a directory" distance "$work" "$good"
-expect_error "missing operand" "the option '--b' is required" distance "$good"
+expect_error "missing operand" "no B given (usage: ffit distance A B" distance "$good"
 expect_error "unknown flag" "unrecognised option '--frobnicate'" distance "$good" "$good" --frobnicate
 
 expect_error "unknown template" "unknown template 'blob'" fit "$good" --template blob

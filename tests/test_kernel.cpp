@@ -166,7 +166,7 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
         "holds no points");
   check(write_file(dir / "nan.xyz", "0 0 0\n1 nan 0\n"), "line 2 has a non-finite number");
   check(write_file(dir / "inf.xyz", "0 0 0\n1 0 inf\n"), "line 2 has a non-finite number");
-  check(write_file(dir / "huge.xyz", "0 0 0\n1 0 1e999\n"), "line 2 has a non-finite number");
+  check(write_file(dir / "huge.xyz", "0 0 0\n1 0 1e999\n"), "line 2 has a number too large for a double");
   check(write_file(dir / "malformed.xyz", "0 0 0\n1 0 zero\n"), "line 2 is malformed");
   check(write_file(dir / "four.xyz", "0 0 0\n1 0 0 1\n"), "line 2 is malformed");
   check(write_file(dir / "mixed.xyz", "0 0 0\n1 0 0 0 0 1\n"), "line 2 has 6 numbers");

@@ -19,6 +19,7 @@
 #include <boost/iterator/counting_iterator.hpp>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 
@@ -310,9 +311,52 @@ std::vector<Vec3> surface_samples(const Geometry& A, double spacing) {
   return samples;
 }
 
-double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing) {
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing, HausdorffSampling* sampling, std::size_t budget) {
   double h = 0;
-  for (const Vec3& p : surface_samples(A, spacing)) h = std::max(h, B.distance(p));
+  std::size_t taken = 0;
+  const auto sample = [&](const Vec3& p) {
+    h = std::max(h, B.distance(p));
+    if ((++taken & 0xffff) == 0) throw_if_stop_requested();
+  };
+  for (const Point& p : A.points) sample(to_eigen(p));
+  double achieved = 0;
+  if (A.is_mesh() && spacing > 0) {
+    std::vector<double> longest(A.faces.size());
+    for (std::size_t f = 0; f < A.faces.size(); ++f) {
+      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]), c = to_eigen(A.points[A.faces[f][2]]);
+      longest[f] = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    }
+    // a face of k subdivisions an edge takes (k + 1)(k + 2)/2 - 3 samples besides its corners
+    const auto subdivisions = [](double edge, double h) {
+      return std::max(1.0, std::min(std::ceil(edge / h), 1e6));
+    };
+    const double room = static_cast<double>(budget > A.points.size() ? budget - A.points.size() : 0);
+    double h_face = spacing;
+    for (int round = 0; round < 60; ++round) {
+      double total = 0;
+      for (double e : longest) {
+        const double k = subdivisions(e, h_face);
+        total += (k + 1) * (k + 2) / 2 - 3;
+      }
+      if (total <= room) break;
+      h_face *= std::max(1.01, std::sqrt(total / std::max(room, 1.0)));
+    }
+    for (std::size_t f = 0; f < A.faces.size(); ++f) {
+      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]), c = to_eigen(A.points[A.faces[f][2]]);
+      const int k = static_cast<int>(subdivisions(longest[f], h_face));
+      achieved = std::max(achieved, longest[f] / k);
+      // a grid of edge length longest/k leaves no point farther than longest/k from a sample
+      for (int i = 0; i <= k; ++i)
+        for (int j = 0; i + j <= k; ++j) {
+          if ((i == 0 && j == 0) || (i == k && j == 0) || (i == 0 && j == k)) continue; // corners
+          sample(a + (b - a) * (static_cast<double>(i) / k) + (c - a) * (static_cast<double>(j) / k));
+        }
+    }
+  }
+  if (sampling) {
+    sampling->spacing = achieved;
+    sampling->samples = taken;
+  }
   return h;
 }
 

@@ -4,12 +4,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 #include <Eigen/Eigenvalues>
 #include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 
@@ -32,23 +34,6 @@ Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3*
   const Eigen::SelfAdjointEigenSolver<Mat3> es(C / std::max(n, 1.0));
   if (eig) *eig = es.eigenvalues();
   return Pose::from_axes(c, es.eigenvectors().col(0), es.eigenvectors().col(2));
-}
-
-// A similarity transform of a template: world = o + s R local.
-std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat3& R, const Vec3& o, double s) {
-  auto out = t.clone();
-  Eigen::VectorXd q = t.parameters();
-  q.head<3>() = o + s * R * q.head<3>();
-  q.segment<3>(3) = rotation_vector(R * rotation_matrix(q.segment<3>(3)));
-  q.tail(q.size() - 6) *= s;
-  out->set_parameters(q);
-  if (Patch* p = out->base_patch()) {
-    p->center = o + s * R * p->center;
-    p->reference = R * p->reference;
-    p->length_x *= s, p->length_y *= s;
-  }
-  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length *= s;
-  return out;
 }
 
 // The bounded positive parameters of each type (index in the parameter vector); they are
@@ -494,8 +479,9 @@ Moments plane_moments(const Region& region, const std::vector<double>& w) {
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
   out.center = base.center + m.x() * e1 + m.y() * e2;
   out.major = es.eigenvectors()(0, 1) * e1 + es.eigenvectors()(1, 1) * e2;
-  out.var_major = es.eigenvalues()(1);
-  out.var_minor = es.eigenvalues()(0);
+  // (a single weighted point, or points on a line, can leave a rounding error below 0)
+  out.var_major = std::max(es.eigenvalues()(1), 0.0);
+  out.var_minor = std::max(es.eigenvalues()(0), 0.0);
   return out;
 }
 
@@ -741,6 +727,22 @@ bool enclosed(const Region& region, const HoleParams& world) {
   return found >= 12;
 }
 
+// Whether a soup has a face with an area (a template whose radius went to 0 has none).
+bool has_area(const Geometry& g) {
+  return std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
+    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
+  });
+}
+
+// Robust sigma of the region's points (isolated ones left out) against its base plane, world units.
+double base_plane_sigma(const Region& region) {
+  const double cap = sigma_cap(region);
+  std::vector<double> plane;
+  for (std::size_t i = 0; i < region.points.size(); ++i)
+    if (!region.outlier[i]) plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
+  return (plane.size() >= 2 ? sigma(plane) : 0.0) * region.scale;
+}
+
 } // namespace
 
 std::string to_string(Direction d) { return d == Direction::reverse ? "reverse" : "forward"; }
@@ -754,16 +756,34 @@ Direction direction_from_string(const std::string& name) {
 Region prepare_region(const Geometry& g, const std::string& source) {
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
+  // The frame: the centroid and RMS radius of the points near the middle (within 100 median
+  // distances of the median), so that a glitch far off neither moves nor stretches it; formed
+  // in units of the median distance where the data's magnitude could overflow a square.
+  const Frame robust = robust_frame(g.points);
+  if (!(robust.scale > 0)) throw InvalidInput(source, "all points of the region are identical");
+  check_far_points(g.points, robust, source);
+  const bool moderate = robust.scale > 1e-100 && robust.scale < 1e100;
+  const double unit = moderate ? 1.0 : robust.scale;
   Vec3 c = Vec3::Zero();
-  for (const Point& p : g.points) c += to_eigen(p);
-  c /= static_cast<double>(g.points.size());
+  std::size_t near = 0;
+  std::vector<char> in_frame(g.points.size());
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    in_frame[i] = safe_distance(to_eigen(g.points[i]), robust.offset) <= 100 * robust.scale;
+    if (!in_frame[i]) continue;
+    c += moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]));
+    ++near;
+  }
+  c /= static_cast<double>(near);
   double rms = 0;
-  for (const Point& p : g.points) rms += (to_eigen(p) - c).squaredNorm();
-  rms = std::sqrt(rms / static_cast<double>(g.points.size()));
+  for (std::size_t i = 0; i < g.points.size(); ++i)
+    if (in_frame[i]) rms += ((moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]))) - c).squaredNorm();
+  rms = std::sqrt(rms / static_cast<double>(near)) * unit;
+  if (!moderate) c = robust.to_world(c);
   if (!(rms > 0) || !std::isfinite(rms)) throw InvalidInput(source, "all points of the region are identical");
   r.offset = c, r.scale = rms;
   r.points.reserve(g.points.size());
-  for (const Point& p : g.points) r.points.push_back((to_eigen(p) - c) / rms);
+  const Frame frame{c, rms};
+  for (const Point& p : g.points) r.points.push_back(frame.to_local(to_eigen(p)));
   if (g.has_normals()) {
     for (const Vector& n : g.normals) r.normals.push_back(to_eigen(n));
   }
@@ -883,13 +903,26 @@ Region prepare_region(const Geometry& g, const std::string& source) {
 }
 
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type) {
+  std::unique_ptr<FeatureTemplate> t;
   switch (type) {
   case TemplateType::bump:
-  case TemplateType::ridge: return start_bump_or_ridge(region, type);
-  case TemplateType::hole: return start_hole(region);
-  case TemplateType::tube: break;
+  case TemplateType::ridge: t = start_bump_or_ridge(region, type); break;
+  case TemplateType::hole: t = start_hole(region); break;
+  case TemplateType::tube: throw InvalidArgument("fit_template fits bump, ridge and hole; tubes are fitted by extend");
   }
-  throw InvalidArgument("fit_template fits bump, ridge and hole; tubes are fitted by extend");
+  // Where the region gives the moments nothing to go on (no point above the noise), a start in
+  // the middle of the patch, a sixth of it wide, three noise levels high: the fit decides.
+  Eigen::VectorXd q = t->parameters();
+  if (!q.allFinite()) {
+    const double width = patch_size(region.patch) / 6;
+    q.head<3>() = region.patch.center;
+    q.segment<3>(3) = region.base.rotation;
+    for (Eigen::Index k = 6; k < q.size(); ++k) q[k] = width;
+    if (type != TemplateType::hole) q[6] = 3 * region.noise;
+    else q[8] = std::isfinite(q[8]) ? q[8] : 0;
+    t->set_parameters(q);
+  }
+  return t;
 }
 
 Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options, int stage,
@@ -905,6 +938,7 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   result.type = type;
   result.direction = options.direction;
   std::unique_ptr<FeatureTemplate> current = start_template(region, type);
+  const std::unique_ptr<FeatureTemplate> start_local = current->clone();
   result.start = transformed(*current, Mat3::Identity(), region.offset, region.scale);
   Eigen::MatrixXd H;
   for (int stage = 0; stage < stage_count; ++stage) {
@@ -918,7 +952,13 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
     const BfgsResult r = bfgs_minimize([&](const Eigen::VectorXd& x, Eigen::VectorXd& g) { return objective(x, g); },
                                        objective.x0(), bo);
     H = r.inverse_hessian;
-    current = objective.result(r.x);
+    std::unique_ptr<FeatureTemplate> next = objective.result(r.x);
+    if (!next->parameters().allFinite()) { // kept from the stage before: the objective went off
+      result.failure = "the " + current->name() + " fit left the finite numbers";
+      result.status = BfgsStatus::non_finite;
+      break;
+    }
+    current = std::move(next);
     StageReport report;
     report.name = stage == 0 ? "coarse" : stage == 1 ? "fine" : "final";
     report.density = objective.setup().density;
@@ -961,8 +1001,16 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
 
   // Exact measures against the dense T^I (local units, reported in world units), from the
   // samples and faces of the layout (the digitized mesh's soup, without building the mesh).
-  const Layout dense = current->layout(options.sigma_density);
-  const Geometry dense_inner = part_geometry(*current, dense.inner);
+  Layout dense = current->layout(options.sigma_density);
+  Geometry dense_inner = part_geometry(*current, dense.inner);
+  if (!has_area(dense_inner)) {
+    // the template shrank to nothing (a radius at 0): there is no such feature to measure; the
+    // numbers are the start's
+    result.failure = "the " + current->name() + " shrank to a surface without area";
+    current = start_local->clone();
+    dense = current->layout(options.sigma_density);
+    dense_inner = part_geometry(*current, dense.inner);
+  }
   const MeshDistance to_template(dense_inner);
   const double cap = sigma_cap(region);
   std::vector<double> to_dense(region.points.size());
@@ -982,6 +1030,24 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (type == TemplateType::hole) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
+  // Whether the feature is there (Algorithm 1's flat null hypothesis): a bump or a ridge explains
+  // the points better than the base plane by the margin; a hole's T^O lies in a void the data
+  // surrounds, and the hole explains the points about as well as the plane does.
+  result.plane_sigma = base_plane_sigma(region);
+  const double margin = options.plane_margin;
+  if (!result.failure.empty()) {
+    result.found = false;
+  } else if (type == TemplateType::hole) {
+    const auto& h = dynamic_cast<const HoleTemplate&>(*result.fitted).params;
+    const bool void_found = result.void_distance >= options.void_fraction * h.radius_v &&
+                            h.radius_v >= 5 * region.spacing * region.scale && enclosed(region, h);
+    result.found = void_found && result.sigma <= result.plane_sigma / margin;
+    if (!result.found)
+      result.failure = void_found ? "it explains the points worse than the flat base plane" : "its T^O lies on the data, not in a void it surrounds";
+  } else {
+    result.found = result.sigma < margin * result.plane_sigma;
+    if (!result.found) result.failure = "it explains the points no better than the flat base plane";
+  }
   result.time_s = seconds_since(t0);
   return result;
 }
@@ -989,35 +1055,20 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
 Recognition recognize(const Region& region, const RecognizeOptions& options) {
   const auto t0 = Clock::now();
   Recognition out;
-  const double cap = sigma_cap(region);
-  std::vector<double> plane;
-  for (std::size_t i = 0; i < region.points.size(); ++i)
-    if (!region.outlier[i]) plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
-  out.plane_sigma = sigma(plane) * region.scale;
+  out.plane_sigma = base_plane_sigma(region);
+  FitOptions fit = options.fit;
+  fit.plane_margin = options.plane_margin;
+  fit.void_fraction = options.void_fraction;
   // the types' fits are independent: side by side (each candidate in its own slot, in order)
   out.candidates.resize(options.types.size());
   parallel_for(options.types.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = fit_template(region, options.types[i], options.fit);
+    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = fit_template(region, options.types[i], fit);
   }, 1);
+  // the feature that is there (FitResult::found) with the smallest sigma; none when none is
   out.type = "none";
-  double best = options.plane_margin * out.plane_sigma;
-  for (const FitResult& c : out.candidates) {
-    if (c.type == TemplateType::hole) continue;
-    if (c.sigma < best) best = c.sigma, out.type = to_string(c.type);
-  }
-  if (out.type == "none") {
-    // The plane explains the points as well as any shape: a hole shows only as a void.
-    for (const FitResult& c : out.candidates) {
-      if (c.type != TemplateType::hole) continue;
-      const auto& h = dynamic_cast<const HoleTemplate&>(*c.fitted).params;
-      const bool void_found = c.void_distance >= options.void_fraction * h.radius_v &&
-                              h.radius_v >= 5 * region.spacing * region.scale && enclosed(region, h);
-      if (void_found && c.sigma <= out.plane_sigma / options.plane_margin) out.type = "hole";
-    }
-  } else {
-    for (const FitResult& c : out.candidates)
-      if (c.type == TemplateType::hole && c.sigma < best) out.type = "hole"; // a hole with a wall
-  }
+  double best = std::numeric_limits<double>::infinity();
+  for (const FitResult& c : out.candidates)
+    if (c.found && c.sigma < best) best = c.sigma, out.type = to_string(c.type);
   out.time_s = seconds_since(t0);
   return out;
 }

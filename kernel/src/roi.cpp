@@ -5,20 +5,24 @@
 #include <sstream>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 
 namespace ffit {
 namespace {
 
 std::vector<double> parse_numbers(const std::string& roi, const std::string& list) {
   std::vector<double> values;
-  std::stringstream items(list);
-  std::string item;
-  while (std::getline(items, item, ',')) {
+  std::size_t at = 0;
+  for (;;) { // every item, the empty one after a trailing comma too
+    const std::size_t comma = list.find(',', at);
+    const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
     char* end = nullptr;
     const double value = std::strtod(item.c_str(), &end);
     if (item.empty() || end == item.c_str() || *end != '\0' || !std::isfinite(value))
-      throw InvalidArgument("--roi '" + roi + "': '" + item + "' is not a finite number");
+      throw InvalidArgument("--roi '" + roi + "': " + (item.empty() ? std::string("an empty number (a comma too many?)") : "'" + item + "' is not a finite number"));
     values.push_back(value);
+    if (comma == std::string::npos) break;
+    at = comma + 1;
   }
   return values;
 }
@@ -28,7 +32,7 @@ std::vector<double> parse_numbers(const std::string& roi, const std::string& lis
 bool Roi::contains(const Vec3& p) const {
   switch (kind) {
   case Kind::all: return true;
-  case Kind::sphere: return (p - center).squaredNorm() <= radius * radius;
+  case Kind::sphere: return safe_distance(p, center) <= radius; // no square to overflow at 1e300
   case Kind::box: return (p.array() >= min.array()).all() && (p.array() <= max.array()).all();
   }
   return false;

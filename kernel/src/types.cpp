@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <limits>
 
 #include "ffit/kernel/error.h"
@@ -59,18 +61,51 @@ double bounding_diagonal(const std::vector<Point>& points) {
 }
 
 std::vector<Vector> vertex_normals(const std::vector<Point>& points, const std::vector<Face>& faces) {
+  // edges in units of the longest edge component: a cross product of coordinates near 1e200 (or
+  // 1e-200) would overflow (underflow), leaving a zero normal
+  double unit = 0;
+  for (const Face& f : faces)
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 e = to_eigen(points[f[(k + 1) % 3]]) - to_eigen(points[f[k]]);
+      if (e.allFinite()) unit = std::max(unit, e.cwiseAbs().maxCoeff());
+    }
+  if (!(unit > 0)) unit = 1;
   std::vector<Vec3> sum(points.size(), Vec3::Zero());
   for (const Face& f : faces) {
     const Vec3 a = to_eigen(points[f[0]]), b = to_eigen(points[f[1]]), c = to_eigen(points[f[2]]);
-    const Vec3 n = (b - a).cross(c - a); // length = twice the area: area weighting
+    const Vec3 n = ((b - a) / unit).cross((c - a) / unit); // length = twice the area: area weighting
+    if (!n.allFinite()) continue;
     for (std::uint32_t v : f) sum[v] += n;
   }
   std::vector<Vector> normals(points.size(), CGAL::NULL_VECTOR);
   for (std::size_t i = 0; i < sum.size(); ++i) {
-    const double len = sum[i].norm();
-    if (len > 0) normals[i] = to_vector(sum[i] / len);
+    const double m = sum[i].cwiseAbs().maxCoeff();
+    if (m > 0 && std::isfinite(m)) normals[i] = to_vector((sum[i] / m).normalized());
   }
   return normals;
+}
+
+std::string fingerprint(const Geometry& g) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto mix = [&](std::uint64_t v) {
+    for (int k = 0; k < 8; ++k) {
+      h ^= (v >> (8 * k)) & 0xff;
+      h *= 1099511628211ull;
+    }
+  };
+  mix(g.points.size());
+  for (const Point& p : g.points)
+    for (int k = 0; k < 3; ++k) {
+      const double x = p[k] + 0.0; // -0 and 0 alike
+      std::uint64_t bits = 0;
+      std::memcpy(&bits, &x, sizeof bits);
+      mix(bits);
+    }
+  mix(g.faces.size());
+  for (const Face& f : g.faces) mix((static_cast<std::uint64_t>(f[0]) << 32) ^ (static_cast<std::uint64_t>(f[1]) << 16) ^ f[2]);
+  char text[17];
+  std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+  return text;
 }
 
 } // namespace ffit

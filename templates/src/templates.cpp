@@ -445,6 +445,22 @@ void add_rings(PartLayout& part, int piece, const std::vector<std::pair<double, 
 
 } // namespace
 
+std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat3& R, const Vec3& o, double s) {
+  auto out = t.clone();
+  Eigen::VectorXd q = t.parameters();
+  q.head<3>() = o + s * R * q.head<3>();
+  q.segment<3>(3) = rotation_vector(R * rotation_matrix(q.segment<3>(3)));
+  q.tail(q.size() - 6) *= s;
+  out->set_parameters(q);
+  if (Patch* p = out->base_patch()) {
+    p->center = o + s * R * p->center;
+    p->reference = R * p->reference;
+    p->length_x *= s, p->length_y *= s;
+  }
+  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length *= s;
+  return out;
+}
+
 std::string to_string(TemplateType type) {
   switch (type) {
   case TemplateType::bump: return "bump";

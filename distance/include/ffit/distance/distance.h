@@ -145,12 +145,25 @@ double sigma(const std::vector<Point>& region, const Mesh& template_inner);
 /// (at most 64 subdivisions per edge).
 std::vector<Vec3> surface_samples(const Geometry& A, double spacing);
 
-/// `max over A of d(a, B)`, over `surface_samples(A, spacing)`: a lower bound that is exact up to
-/// `spacing` (the distance is 1-Lipschitz).
-double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing);
+/// How finely `directed_hausdorff` sampled A.
+struct HausdorffSampling {
+  double spacing = 0;      ///< achieved: every point of A lies within this of a sample (0 for a point set: exact)
+  std::size_t samples = 0; ///< samples taken (A's points included)
+};
 
-/// Symmetric Hausdorff distance `max(h(A, B), h(B, A))`, exact up to `spacing`. `spacing <= 0`
-/// picks `default_hausdorff_spacing(A, B)`.
+/// The most samples of A `directed_hausdorff` takes by default: where the spacing asked would
+/// take more, it grows until they fit (and `HausdorffSampling::spacing` says by how much).
+constexpr std::size_t hausdorff_sample_budget = 10'000'000;
+
+/// `max over A of d(a, B)` over A's points and, for a mesh, a barycentric grid on each face with
+/// edges of at most `spacing` (or the coarser spacing the budget allows): a lower bound that is
+/// exact up to the achieved spacing (the distance is 1-Lipschitz), reported in `sampling`.
+/// Polls the stop flag (stop.h).
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing, HausdorffSampling* sampling = nullptr,
+                          std::size_t budget = hausdorff_sample_budget);
+
+/// Symmetric Hausdorff distance `max(h(A, B), h(B, A))`, exact up to `spacing` (or what the
+/// budget allows). `spacing <= 0` picks `default_hausdorff_spacing(A, B)`.
 double hausdorff(const Geometry& A, const Geometry& B, double spacing = 0);
 
 /// 1/200 of the larger bounding-box diagonal of A and B.

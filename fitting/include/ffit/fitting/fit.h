@@ -72,6 +72,12 @@ struct FitOptions {
   std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
   std::size_t fine_points = 20000;          ///< region points used in the later stages
   int max_iterations = 200;                 ///< BFGS iterations per stage
+  /// A bump or ridge is there (`FitResult::found`) if its sigma is below this fraction of the
+  /// flat base plane's sigma.
+  double plane_margin = 0.75;
+  /// A hole is there if its T^O lies in a void the data surrounds: M(T^O, R) at least this
+  /// fraction of its minor radius, and its sigma at most the plane's over `plane_margin`.
+  double void_fraction = 0.25;
 };
 
 /// One stage of a fit.
@@ -105,6 +111,12 @@ struct FitResult {
   bool converged = false;
   BfgsStatus status = BfgsStatus::converged; ///< of the last stage
   std::vector<StageReport> stages;
+  double plane_sigma = 0;   ///< robust sigma of the region's points against its base plane (world units)
+  /// The feature is there (Algorithm 1's null hypothesis rejected, FitOptions::plane_margin and
+  /// void_fraction); false also when the template shrank to nothing, whose numbers are then the
+  /// automatic start's. `recognize` chooses among the found candidates.
+  bool found = true;
+  std::string failure;      ///< why not found ("" when found)
   double time_s = 0;
 };
 
@@ -123,14 +135,16 @@ Objective stage_objective(const Region& region, const FeatureTemplate& start, co
 struct RecognizeOptions {
   std::vector<TemplateType> types = {TemplateType::bump, TemplateType::ridge, TemplateType::hole};
   FitOptions fit;
-  /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma.
+  /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma
+  /// (it replaces `fit.plane_margin`).
   double plane_margin = 0.75;
   /// A hole is recognized only if its T^O lies in a void: M(T^O, R) at least this fraction of
-  /// its minor radius.
+  /// its minor radius (it replaces `fit.void_fraction`).
   double void_fraction = 0.25;
 };
 
-/// Algorithm 1: fit every type, pick the smallest sigma, with a flat null hypothesis ("none").
+/// Algorithm 1: fit every type, pick the smallest sigma among the features that are there
+/// (`FitResult::found`), with a flat null hypothesis ("none" when none is).
 struct Recognition {
   std::string type;                ///< "bump", "ridge", "hole" or "none"
   std::vector<FitResult> candidates;

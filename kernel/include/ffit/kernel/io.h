@@ -31,28 +31,64 @@ struct ReadOptions {
   std::size_t max_points = default_max_points;
 };
 
-/// Reads a point set or a triangle mesh.
+/// Reads a point set or a triangle mesh. The file is opened once and read forward once, so a
+/// named pipe or a device reads as a stream (at most 256 bytes a point of the limit).
 ///
-/// `.xyz`: `x y z` or `x y z nx ny nz` per line; blank lines and lines starting with `#` are
-/// skipped. `.ply` (ASCII or binary, faces optional, normals `nx ny nz` read when present),
-/// `.off`, `.obj`, `.stl` are read with CGAL's IO. A file with faces gives a mesh, whose
-/// `normals` are the faces' vertex normals (or the file's normals for a PLY that has them).
+/// `.xyz`: `x y z`, `x y z nx ny nz` or `x y z r g b` per line (numbers apart by spaces, tabs,
+/// commas or semicolons; colours, whole numbers 0-255, are read past); blank lines and lines
+/// starting with `#` are skipped, and a first line of one whole number is the point count the file
+/// must hold. `.ply` (ASCII, one element a line, or binary; faces optional, normals `nx ny nz`
+/// read when present), `.off`, `.obj` (a file without faces is a point set), `.stl` (binary or
+/// ASCII; corners at one position are one vertex). A UTF-8 byte-order mark is skipped. A file
+/// with faces gives a mesh, whose `normals` are the faces' vertex normals (a point set keeps the
+/// file's normals).
 ///
-/// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a
-///   folder, has an unknown ending, is empty, holds no points, has a malformed line or header,
-///   a non-finite coordinate, a face index out of range, or a face that is not a triangle; when
-///   its header declares more data than the file holds (truncated) or more points than
-///   `options.max_points`; and, when its ending's reader fails, names the format the content has
-///   if it is another one ffit reads.
+/// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a folder
+///   or a socket, has an unknown ending, is empty, holds no points, has a malformed line or
+///   header (with its line), a number a double cannot hold, a non-finite coordinate, a
+///   placeholder coordinate (the largest float or double), a face index out of range, or a face
+///   that is not a triangle; when it holds less or more than its header declares (truncated, or
+///   data after the last element), or more points than `options.max_points`; and, when its
+///   ending's reader fails, names the format the content has if it is another one ffit reads.
 Geometry read_geometry(const std::string& path, const ReadOptions& options = {});
 
 /// Per-vertex scalar properties to write with a PLY file (name -> one value per point).
 using ScalarProperties = std::map<std::string, std::vector<double>>;
 
-/// Output files that appear together or not at all. Each is written to a temporary file beside
-/// its target (`TARGET.tmp-PID`); `commit()` renames them all over their targets. Until then no
-/// target is touched, and the temporary files of a batch that is not committed (an error, a stop)
-/// are removed when it is destroyed.
+/// Where an output goes, resolved before any work by `resolve_output`.
+struct OutputTarget {
+  enum class Kind {
+    file,   ///< a regular file (new, or replaced through a temporary file renamed over it)
+    stream, ///< a descriptor of this process: "-" (standard output), /dev/stdout, /dev/fd/N
+    device  ///< a character device or a named pipe, written in place
+  };
+  Kind kind = Kind::file;
+  std::string given;    ///< the name as given
+  std::string path;     ///< the file or device written (a symbolic link's target), "stdout" for "-"
+  int fd = -1;          ///< a stream's descriptor
+  std::string identity; ///< the same for two names of one target (and for an input, file_identity)
+  bool shareable = false; ///< a character device: two outputs may both go there (/dev/null)
+};
+
+/// Where `path` would be written, checked before any work: "-" is standard output; a descriptor
+/// of this process (/dev/stdout, /dev/fd/N) is written to; a symbolic link is followed to its
+/// target (which may be new); a character device or named pipe is written in place; anything
+/// else must be a regular file or a new name in a folder that exists and takes new files.
+/// \throw InvalidArgument, `LABEL 'PATH': problem`, for a missing folder, a folder, a socket, a
+///   block device, a closed descriptor, a folder that is not writable or on a kernel file system
+///   (/proc, /sys), a name longer than its file system takes, a loop of links.
+OutputTarget resolve_output(const std::string& path, const std::string& label = "output");
+
+/// The identity of an existing file (its device and inode) to compare with an output's; "" when
+/// it does not exist.
+std::string file_identity(const std::string& path);
+
+/// Output files that appear together or not at all. A regular file is written to a temporary
+/// file beside its target (`NAME.tmp-PID-K`) that `commit()` renames over it; a stream or device
+/// output is held in memory and written at `commit()`, before any rename, so that a failure
+/// there (a full device, a closed pipe) leaves every target as it was. Until then no target is
+/// touched, and the temporary files of a batch that is not committed (an error, a stop) are
+/// removed when it is destroyed.
 class OutputFiles {
 public:
   OutputFiles();
@@ -60,11 +96,12 @@ public:
   OutputFiles(const OutputFiles&) = delete;
   OutputFiles& operator=(const OutputFiles&) = delete;
 
-  /// A stream to the temporary file for `path`. 	hrow IOError when it cannot be created.
+  /// A stream to the output `path` ("-": standard output). \throw IOError when it cannot be made.
   std::ostream& add(const std::string& path);
 
-  /// Renames every file over its target. 	hrow Interrupted (stop.h), leaving every target as it
-  /// was, when a stop was requested; IOError when a file could not be written.
+  /// Writes the streams and devices, then renames every file over its target. \throw
+  /// Interrupted (stop.h), leaving every target as it was, when a stop was requested; IOError,
+  /// with the system's reason, when an output could not be written.
   void commit();
 
 private:

@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <CGAL/Exact_predicates_exact_constructions_kernel.h>
@@ -62,8 +63,13 @@ Mesh to_mesh(const Geometry& geometry);
 /// Axis-aligned bounding box diagonal length (0 for fewer than two distinct points).
 double bounding_diagonal(const std::vector<Point>& points);
 
+/// A fingerprint of a geometry's points and faces (64-bit FNV-1a of their values, as 16 hex
+/// digits): equal for the same scan under another name or format, different for another scan.
+std::string fingerprint(const Geometry& geometry);
+
 /// Per-vertex normals of a soup: the area-weighted sum of incident face normals, normalized
-/// (a zero vector for a vertex used by no face or only by degenerate faces).
+/// (a zero vector for a vertex used by no face or only by degenerate faces), formed in units of
+/// the longest edge so that no product overflows or underflows at any size.
 std::vector<Vector> vertex_normals(const std::vector<Point>& points, const std::vector<Face>& faces);
 
 } // namespace ffit

@@ -259,4 +259,8 @@ struct PatchFrame {
 };
 PatchFrame patch_frame(const Patch& patch, const Pose& pose);
 
+/// A template moved by a similarity transform, `world = o + s R local`: its pose, its lengths
+/// (radii, widths, heights, depth, a tube's length) and its patch.
+std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat3& R, const Vec3& o, double s);
+
 } // namespace ffit
