@@ -499,6 +499,204 @@ for delay in 0.02 0.05 0.1 0.2 0.4 0.8; do
 done
 [ $interrupted -ge 1 ] && pass || fail "no Ctrl-C stopped an extend"
 
+# --- the bad-input catalogue, round two (issue 13: an adversarial probe's classes) -------------
+# expect_refused NAME SUBSTRING ARGS...: exit 2, one stderr line containing SUBSTRING, nothing on
+# stdout; the caller checks its own output files.
+expect_refused() {
+  local name=$1 substring=$2
+  shift 2
+  "$ffit" "$@" >"$work/stdout" 2>"$work/stderr"
+  local status=$?
+  if [ "$status" -ne 2 ]; then fail "$name: exit status $status, expected 2: $(cat "$work/stderr")"; return; fi
+  if [ "$(wc -l <"$work/stderr")" -ne 1 ]; then fail "$name: not one line on stderr: $(cat "$work/stderr")"; return; fi
+  if ! grep -qF -- "$substring" "$work/stderr"; then fail "$name: stderr lacks '$substring': $(cat "$work/stderr")"; return; fi
+  if [ -s "$work/stdout" ]; then fail "$name: printed on stdout"; return; fi
+  pass
+}
+scan="$data/samples/paraboloid-scan.xyz"
+mesh="$data/cgal/paraboloid_2x2_plus_y2.off"
+# 1. outputs onto special files are written to, not replaced (a device, a pipe, a link, stdout)
+if [ "$(id -u)" -eq 0 ]; then
+  mknod "$work/null" c 1 3
+  "$ffit" distance "$scan" "$mesh" --json "$work/null" 2>/dev/null
+  [ $? -eq 0 ] && [ -c "$work/null" ] && pass || fail "an output onto a character device replaced it"
+fi
+ln -s /dev/null "$work/to-null.json"
+"$ffit" distance "$scan" "$mesh" --json "$work/to-null.json" 2>/dev/null
+[ $? -eq 0 ] && [ -L "$work/to-null.json" ] && [ -c /dev/null ] && pass || fail "an output through a link to /dev/null replaced something"
+"$ffit" distance "$scan" "$mesh" --json /dev/full 2>"$work/stderr"
+[ $? -eq 1 ] && grep -q "/dev/full: writing failed (No space left on device)" "$work/stderr" && pass || fail "a report onto /dev/full: $(cat "$work/stderr")"
+"$ffit" distance "$scan" "$mesh" --json /dev/stdout >"$work/via-stdout.json" 2>/dev/null
+[ $? -eq 0 ] && python3 -c "import json,sys; json.load(open(sys.argv[1]))" "$work/via-stdout.json" && [ -c /dev/null ] && pass || fail "--json /dev/stdout"
+echo "before" >"$work/appended.log"
+"$ffit" distance "$scan" "$mesh" --json /dev/stdout >>"$work/appended.log" 2>/dev/null
+[ "$(head -1 "$work/appended.log")" = before ] && grep -q mdhd_ab "$work/appended.log" && pass || fail "--json /dev/stdout >> a log did not append"
+mkfifo "$work/report.fifo"
+cat "$work/report.fifo" >"$work/from-fifo.json" &
+reader=$!
+"$ffit" distance "$scan" "$mesh" --json "$work/report.fifo" 2>/dev/null
+status=$?
+wait $reader
+[ $status -eq 0 ] && [ -p "$work/report.fifo" ] && grep -q mdhd_ab "$work/from-fifo.json" && pass || fail "an output onto a named pipe"
+echo old >"$work/real.json"
+ln -s real.json "$work/link.json"
+"$ffit" distance "$scan" "$mesh" --json "$work/link.json" 2>/dev/null
+[ -L "$work/link.json" ] && grep -q mdhd_ab "$work/real.json" && pass || fail "an output through a symbolic link replaced the link"
+expect_refused "an output on /proc" "--json '/proc/ffit.json': its folder '/proc' is on /proc, a kernel file system" distance "$scan" "$mesh" --json /proc/ffit.json
+expect_refused "an output on /sys" "is on /sys, a kernel file system" distance "$scan" "$mesh" --json /sys/kernel/ffit.json
+long=$(printf 'n%.0s' $(seq 1 250))
+"$ffit" distance "$scan" "$mesh" --json "$work/$long.json" 2>"$work/stderr"
+[ $? -eq 0 ] && [ -s "$work/$long.json" ] && pass || fail "an output name of 255 bytes: $(cat "$work/stderr")"
+rm -f "$work/$long.json"
+expect_refused "an output name too long" "cannot be written (File name too long)" distance "$scan" "$mesh" --json "$work/${long}xx.json"
+# 2. featureless regions: none, and a fit of a type that is not there exits 1 (never 2)
+python3 - "$work" <<'PY'
+import random, sys
+for seed in range(3):
+    for k, noise in enumerate([0.0001, 0.003, 0.03]):
+        random.seed(seed * 10 + k)
+        with open("%s/plate-%d-%d.xyz" % (sys.argv[1], seed, k), "w") as f:
+            for i in range(1600):
+                f.write("%.6f %.6f %.6f\n" % (random.uniform(-8, 8), random.uniform(-8, 8), random.gauss(0, noise)))
+PY
+plates_ok=1
+for f in "$work"/plate-*.xyz; do
+  "$ffit" recognize "$f" --json "$work/plate.json" 2>/dev/null
+  [ $? -eq 0 ] && grep -q '"type": "none"' "$work/plate.json" || plates_ok=0
+  for t in bump ridge hole; do
+    "$ffit" fit "$f" --template $t --json "$work/plate-fit.json" 2>/dev/null
+    [ $? -eq 1 ] && grep -q '"found": false' "$work/plate-fit.json" || plates_ok=0
+  done
+done
+[ $plates_ok -eq 1 ] && pass || fail "a flat plate is not none, or a fit on it does not fail as no feature"
+# 3. a report to stdout that cannot be written fails (exit 1), for every command that prints one
+"$ffit" recognize "$peak" --roi "$roi" >/dev/full 2>"$work/stderr"
+[ $? -eq 1 ] && grep -q "stdout: writing failed (No space left on device)" "$work/stderr" && pass || fail "recognize > /dev/full: $(cat "$work/stderr")"
+"$ffit" distance "$scan" "$mesh" >&- 2>"$work/stderr"
+[ $? -eq 2 ] && grep -q "standard output is not open" "$work/stderr" && pass || fail "distance with stdout closed: $(cat "$work/stderr")"
+# 4. one far point: the same fit; a placeholder coordinate is named
+python3 - "$work" <<'PY'
+import math, random, sys
+random.seed(4)
+pts = []
+for i in range(3000):
+    x, y = random.uniform(-8, 8), random.uniform(-8, 8)
+    r2 = (x * x + y * y) / 9
+    pts.append("%.6f %.6f %.6f" % (x, y, (1.5 * (1 - r2) ** 3 if r2 < 1 else 0) + random.gauss(0, 0.01)))
+for name, extra in [("bump", None), ("glitch", "160000 0 0"), ("sentinel", "3.40282347e+38 0 0"), ("far", "1e30 6 13")]:
+    with open("%s/%s.xyz" % (sys.argv[1], name), "w") as f:
+        f.write("\n".join(pts + ([extra] if extra else [])) + "\n")
+PY
+"$ffit" fit "$work/glitch.xyz" --template bump --json "$work/glitch.json" 2>/dev/null
+"$ffit" fit "$work/bump.xyz" --template bump --json "$work/noglitch.json" 2>/dev/null
+python3 - "$work/noglitch.json" "$work/glitch.json" <<'PY' && pass || fail "a point 1e4 region sizes off spoils the fit"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert b["region"]["isolated"] == a["region"]["isolated"] + 1 and b["converged"], b["region"]
+for k in ("height", "radius_u", "radius_v"):
+    assert abs(b["params"][k] / a["params"][k] - 1) < 1e-3, (k, a["params"][k], b["params"][k])
+PY
+expect_refused "a placeholder coordinate" "$work/sentinel.xyz: point 3000 has the coordinate 3.40282e+38 (the largest float, FLT_MAX)" recognize "$work/sentinel.xyz"
+expect_refused "a point 1e29 region sizes off" "$work/far.xyz: point 3000 (1e+30, 6, 13) lies" recognize "$work/far.xyz"
+# 5. malformed text
+printf -- '-4,88 -4,87 0,003\n-4,80 -4,87 0,004\n' >"$work/comma.xyz"
+expect_refused "decimal commas" "$work/comma.xyz: line 1 writes a number with a decimal comma ('-4,88')" distance "$work/comma.xyz" "$mesh"
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0 1\n1 0 0 1\n0 1 0 1\n' >"$work/extra.ply"
+expect_refused "a PLY line with a value too many" "$work/extra.ply: line 8 (vertex 0) holds 4 values, more than the 3 its header declares" distance "$work/extra.ply" "$mesh"
+printf '\xef\xbb\xbf0 0 0\n1 0 0\n0 1 0\n' >"$work/bom.xyz"
+"$ffit" distance "$work/bom.xyz" "$mesh" --json "$work/bom.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"points": 3' "$work/bom.json" && pass || fail "a UTF-8 BOM is not skipped"
+printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n' >"$work/points.obj"
+"$ffit" distance "$work/points.obj" "$mesh" --json "$work/obj.json" 2>/dev/null
+[ $? -eq 0 ] && grep -q '"kind": "points"' "$work/obj.json" && pass || fail "a points-only OBJ is not a point set"
+# 6. one output under two spellings; '-' only for text outputs, once
+mkdir -p "$work/sub"
+expect_refused "./x and x" "--mesh and --distances name the same file" fit "$peak" --roi "$roi" --template bump --mesh "$work/./twice.ply" --distances "$work/sub/../twice.ply"
+expect_refused "--steps-csv - beside the report on stdout" "--json and --steps-csv both write to standard output" extend "$tube" --template tube --start 17,0,0 --steps-csv -
+expect_refused "--mesh -" "--mesh '-': a mesh or point set goes to a file" fit "$peak" --roi "$roi" --template bump --mesh -
+"$ffit" extend "$tube" --template tube --start 17,0,0 --steps-csv - --json "$work/csv.json" >"$work/steps.csv" 2>/dev/null
+[ $? -eq 0 ] && head -1 "$work/steps.csv" | grep -q "^index,x,y,z" && [ ! -e ./- ] && pass || fail "--steps-csv - does not write the CSV to stdout"
+ln -s "$(realpath "$peak")" "$work/peak-link.off"
+expect_refused "an output through a link onto the input" "is the input INPUT: ffit does not overwrite its inputs" deform "$peak" --fit "$work/peak.json" --scale height=2 --out "$work/peak-link.off"
+# 7. deform with the report of another input
+expect_refused "deform with another input's report" "$work/tube.json: was made from '$tube'" deform "$work/bom.xyz" --fit "$work/tube.json" --scale radius=2 --out "$work/other.xyz"
+[ ! -e "$work/other.xyz" ] && pass || fail "a refused deform wrote its output"
+cp "$tube" "$work/renamed.off"
+"$ffit" deform "$work/renamed.off" --fit "$work/tube.json" --scale radius=1.2 --out "$work/renamed-out.off" --json /dev/null 2>/dev/null
+[ $? -eq 0 ] && pass || fail "deform refuses a renamed copy of its input"
+# 8. a named pipe as input: read once, nothing lost; with no writer it stops on SIGTERM
+mkfifo "$work/in.xyz"
+cat "$scan" >"$work/in.xyz" &
+"$ffit" distance "$work/in.xyz" "$mesh" --json "$work/fifo-in.json" 2>/dev/null
+"$ffit" distance "$scan" "$mesh" --json "$work/file-in.json" 2>/dev/null
+cmp -s <(grep -v -e time_s -e '"file"' "$work/fifo-in.json") <(grep -v -e time_s -e '"file"' "$work/file-in.json") && pass || fail "a named pipe as input reads differently from the file"
+mkfifo "$work/silent.xyz"
+"$ffit" recognize "$work/silent.xyz" --json "$work/silent.json" 2>"$work/stderr" &
+pid=$!
+sleep 0.5
+kill -TERM $pid
+wait $pid
+status=$?
+[ $status -eq 130 ] && [ ! -e "$work/silent.json" ] && pass || fail "a pipe without a writer does not stop on SIGTERM: $status $(cat "$work/stderr")"
+# 9. every count has a bound, checked before work
+expect_refused "--points -1" "--points -1: expected a whole number from 1 to 20000000" sample "$mesh" --out "$work/s.xyz" --points -1
+expect_refused "--points 0" "--points 0: expected a whole number from 1" sample "$mesh" --out "$work/s.xyz" --points 0
+expect_refused "--threads 100000000" "--threads 100000000: expected a whole number from 0 to 1024" recognize "$peak" --threads 100000000
+expect_refused "--max-iterations 1e9" "--max-iterations 1000000000: expected a whole number from 1 to 100000" fit "$peak" --template bump --max-iterations 1000000000
+[ ! -e "$work/s.xyz" ] && pass || fail "a refused sample wrote its output"
+# 10. non-finite values in and out
+expect_refused "--noise inf" "--noise inf: expected a finite number" sample "$mesh" --out "$work/s.xyz" --noise inf
+expect_refused "--step inf" "--step inf: expected a finite number" extend "$tube" --template tube --start 17,0,0 --step inf
+expect_refused "--gate nan" "--gate nan: expected a finite number" extend "$tube" --template tube --start 17,0,0 --gate nan
+expect_refused "--hausdorff-spacing -1" "--hausdorff-spacing must be 0 (automatic) or a positive length" distance "$scan" "$mesh" --hausdorff-spacing -1
+expect_refused "--roi with a trailing comma" "--roi 'sphere:0,0,0,5,': an empty number" distance "$scan" "$mesh" --roi sphere:0,0,0,5,
+expect_refused "--roi far off" "the region of interest selects 0 points" distance "$scan" "$mesh" --roi sphere:1e300,0,0,1e200
+python3 - "$scan" "$mesh" "$work" <<'PY'
+import sys
+t = open(sys.argv[2]).read().split()
+nv, nf = int(t[1]), int(t[2])
+for s, name in [(1e200, "huge"), (1e-200, "tiny")]:
+    with open("%s/%s.xyz" % (sys.argv[3], name), "w") as f:
+        for line in open(sys.argv[1]):
+            f.write(" ".join(repr(float(x) * s) for x in line.split()[:3]) + "\n")
+    with open("%s/%s.off" % (sys.argv[3], name), "w") as f:
+        f.write("OFF\n%d %d 0\n" % (nv, nf))
+        for i in range(nv):
+            f.write(" ".join(repr(float(x) * s) for x in t[4 + 3 * i:7 + 3 * i]) + "\n")
+        f.write("".join(" ".join(t[4 + 3 * nv + 4 * i:8 + 3 * nv + 4 * i]) + "\n" for i in range(nf)))
+PY
+for s in huge tiny; do "$ffit" distance "$work/$s.xyz" "$work/$s.off" --json "$work/$s.json" 2>/dev/null; done
+python3 - "$work/file-in.json" "$work/huge.json" "$work/tiny.json" <<'PY' && pass || fail "distances at 1e200 or 1e-200 are not the same distances scaled"
+import json, sys
+a, huge, tiny = (json.load(open(p)) for p in sys.argv[1:4])
+for key in ("mdhd_ab", "mdhd_ba", "hausdorff", "sigma_ab"):
+    assert abs(huge[key] / 1e200 / a[key] - 1) < 1e-6, (key, a[key], huge[key])
+    assert abs(tiny[key] / 1e-200 / a[key] - 1) < 1e-6, (key, a[key], tiny[key])
+PY
+"$ffit" recognize "$work/huge.xyz" --json "$work/huge-rec.json" 2>/dev/null
+[ $? -eq 0 ] && ! grep -q null "$work/huge-rec.json" && pass || fail "recognize at 1e200"
+"$ffit" deform "$tube" --fit "$work/tube.json" --scale radius=1e200 --out "$work/giant.off" --json "$work/giant.json" 2>/dev/null
+[ $? -eq 0 ] && ! grep -q null "$work/giant.json" && ! grep -qi -e nan -e inf "$work/giant.off" && pass || fail "deform --scale radius=1e200 wrote null or non-finite numbers"
+# 11. the Hausdorff spacing reported is the one achieved
+"$ffit" distance "$scan" "$mesh" --hausdorff-spacing 0.001 --json "$work/fine.json" 2>/dev/null
+python3 -c "
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r['hausdorff_spacing_requested'] == 0.001 and 0 < r['hausdorff_spacing'], r
+assert r['hausdorff_samples'] <= 2 * 10**7, r" "$work/fine.json" && pass || fail "the Hausdorff spacing achieved is not reported"
+# 12. messages that say what happened
+expect_refused "a missing operand" "no INPUT given (usage: ffit recognize INPUT" recognize
+printf '1 2 3\n' >"$work/underflow.xyz"; printf '1e-400 0 0\n' >>"$work/underflow.xyz"
+expect_refused "an underflow" "line 2 has a number too small for a double to hold" distance "$work/underflow.xyz" "$mesh"
+"$ffit" extend "$work/plate-0-0.xyz" --template tube --start 0,0,0 --json "$work/short-track.json" 2>"$work/stderr"
+[ $? -eq 1 ] && grep -q "ffit extend: tracked 1 step only" "$work/stderr" && pass || fail "extend exits 1 without saying why: $(cat "$work/stderr")"
+# 13. small ones
+expect_refused "--types bump,bump" "--types 'bump,bump' names 'bump' twice" recognize "$peak" --types bump,bump
+"$ffit" recognize "$work/plate-0-0.xyz" --mesh "$work/none.ply" --json /dev/null 2>"$work/stderr"
+[ ! -e "$work/none.ply" ] && grep -q "no feature recognized, so no --mesh written" "$work/stderr" && pass || fail "recognize --mesh on none"
+(ulimit -f 20; "$ffit" sample "$good" --points 100000 --out "$work/xfsz.xyz" 2>"$work/stderr"; echo $? >"$work/xfsz.status")
+[ "$(cat "$work/xfsz.status")" -eq 1 ] && grep -q "writing failed (File too large)" "$work/stderr" && ! ls "$work" | grep -q "xfsz.xyz" && pass || fail "a write beyond ulimit -f: $(cat "$work/stderr")"
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

@@ -246,11 +246,15 @@ std::string number_problem(NumberStatus status, std::string_view word) {
 
 void split_words(std::string_view line, std::vector<std::string_view>& words) {
   words.clear();
-  std::size_t at = 0;
-  while ((at = line.find_first_not_of(" \t\r\f\v", at)) != std::string_view::npos) {
-    const std::size_t end = std::min(line.find_first_of(" \t\r\f\v", at), line.size());
-    words.push_back(line.substr(at, end - at));
-    at = end;
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; };
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  for (;;) {
+    while (p < end && blank(*p)) ++p;
+    if (p == end) return;
+    const char* word = p;
+    while (p < end && !blank(*p)) ++p;
+    words.emplace_back(word, static_cast<std::size_t>(p - word));
   }
 }
 

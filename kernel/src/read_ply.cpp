@@ -16,10 +16,27 @@
 namespace ffit::detail {
 namespace {
 
+// The numeric types of PLY, known by code once the header is read (a name compared a value
+// would cost more than reading it).
+enum class PlyType { none, i8, u8, i16, u16, i32, u32, f32, f64 };
+
+PlyType ply_type(const std::string& type) {
+  if (type == "char" || type == "int8") return PlyType::i8;
+  if (type == "uchar" || type == "uint8") return PlyType::u8;
+  if (type == "short" || type == "int16") return PlyType::i16;
+  if (type == "ushort" || type == "uint16") return PlyType::u16;
+  if (type == "int" || type == "int32") return PlyType::i32;
+  if (type == "uint" || type == "uint32") return PlyType::u32;
+  if (type == "float" || type == "float32") return PlyType::f32;
+  if (type == "double" || type == "float64") return PlyType::f64;
+  return PlyType::none;
+}
+
 struct PlyProperty {
   std::string name;
   std::string type;       // of the value, or of a list's items
   std::string count_type; // a list's count; empty for a single value
+  PlyType code = PlyType::none, count_code = PlyType::none;
 };
 
 struct PlyElement {
@@ -38,23 +55,28 @@ struct PlyHeader {
   std::vector<PlyElement> elements;
 };
 
-std::uintmax_t ply_type_size(const std::string& type) {
-  if (type == "char" || type == "uchar" || type == "int8" || type == "uint8") return 1;
-  if (type == "short" || type == "ushort" || type == "int16" || type == "uint16") return 2;
-  if (type == "int" || type == "uint" || type == "float" || type == "int32" || type == "uint32" || type == "float32") return 4;
-  if (type == "double" || type == "float64") return 8;
+std::size_t ply_type_size(PlyType t) {
+  switch (t) {
+  case PlyType::i8:
+  case PlyType::u8: return 1;
+  case PlyType::i16:
+  case PlyType::u16: return 2;
+  case PlyType::i32:
+  case PlyType::u32:
+  case PlyType::f32: return 4;
+  case PlyType::f64: return 8;
+  case PlyType::none: break;
+  }
   return 0;
 }
+std::size_t ply_type_size(const std::string& type) { return ply_type_size(ply_type(type)); }
 
-bool ply_integer_type(const std::string& type) {
-  return type != "float" && type != "float32" && type != "double" && type != "float64";
-}
+bool ply_integer_type(PlyType t) { return t != PlyType::f32 && t != PlyType::f64; }
 
-// The largest value of an integer type (for list counts read as text).
-double ply_type_max(const std::string& type) {
-  const std::uintmax_t size = ply_type_size(type);
-  const bool is_signed = type == "char" || type == "int8" || type == "short" || type == "int16" || type == "int" || type == "int32";
-  return std::ldexp(1.0, static_cast<int>(8 * size) - (is_signed ? 1 : 0)) - 1;
+// The largest value of an integer type (for list counts and indices read as text).
+double ply_type_max(PlyType t) {
+  const bool is_signed = t == PlyType::i8 || t == PlyType::i16 || t == PlyType::i32;
+  return std::ldexp(1.0, static_cast<int>(8 * ply_type_size(t)) - (is_signed ? 1 : 0)) - 1;
 }
 
 PlyHeader read_header(Input& in) {
@@ -122,12 +144,14 @@ PlyHeader read_header(Input& in) {
         p.type = word(3);
         name_at = 4;
         if (ply_type_size(p.count_type) == 0 || ply_type_size(p.type) == 0) bad("a list property has an unknown type");
-        if (!ply_integer_type(p.count_type)) bad("a list's count has a floating-point type");
+        if (!ply_integer_type(ply_type(p.count_type))) bad("a list's count has a floating-point type");
       } else if (ply_type_size(p.type) == 0) {
         bad("property '" + shown(word(2)) + "' has an unknown type '" + shown(p.type) + "'");
       }
       p.name = word(name_at);
       if (p.name.empty()) bad("a property has no name");
+      p.code = ply_type(p.type);
+      p.count_code = p.count_type.empty() ? PlyType::none : ply_type(p.count_type);
       header.elements.back().properties.push_back(p);
     } else if (keyword != "comment" && keyword != "obj_info" && !keyword.empty()) {
       bad("unknown keyword '" + shown(keyword) + "'");
@@ -151,22 +175,26 @@ void check_sizes(const Input& in, const PlyHeader& h, const ReadOptions& options
 }
 
 // One binary value of a PLY type, in the file's byte order.
-double binary_value(const char* at, const std::string& type, bool swap) {
+double binary_value(const char* at, PlyType type, bool swap) {
   unsigned char bytes[8];
-  const std::size_t size = static_cast<std::size_t>(ply_type_size(type));
+  const std::size_t size = ply_type_size(type);
   std::memcpy(bytes, at, size);
   if (swap) std::reverse(bytes, bytes + size);
   const auto as = [&](auto v) {
     std::memcpy(&v, bytes, sizeof v);
     return static_cast<double>(v);
   };
-  if (type == "char" || type == "int8") return as(std::int8_t{});
-  if (type == "uchar" || type == "uint8") return as(std::uint8_t{});
-  if (type == "short" || type == "int16") return as(std::int16_t{});
-  if (type == "ushort" || type == "uint16") return as(std::uint16_t{});
-  if (type == "int" || type == "int32") return as(std::int32_t{});
-  if (type == "uint" || type == "uint32") return as(std::uint32_t{});
-  if (type == "float" || type == "float32") return as(float{});
+  switch (type) {
+  case PlyType::i8: return as(std::int8_t{});
+  case PlyType::u8: return as(std::uint8_t{});
+  case PlyType::i16: return as(std::int16_t{});
+  case PlyType::u16: return as(std::uint16_t{});
+  case PlyType::i32: return as(std::int32_t{});
+  case PlyType::u32: return as(std::uint32_t{});
+  case PlyType::f32: return as(float{});
+  case PlyType::f64:
+  case PlyType::none: break;
+  }
   return as(double{});
 }
 
@@ -200,82 +228,83 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
     const std::string element = shown(e.name);
     for (std::uintmax_t i = 0; i < e.count; ++i) {
       if ((i & 0xffff) == 0) throw_if_stop_requested();
-      const std::string what = element + " " + std::to_string(i);
+      // (names made only for a message: a string an element would cost more than its parse)
+      const auto what = [&] { return element + " " + std::to_string(i); };
       Face f{};
       bool face_read = false;
       if (!header.binary) {
         // one element a line
         do {
           if (!in.line(line))
-            throw InvalidInput(path, "is truncated: it ends at " + what + " of its " + count_text(e.count, element));
+            throw InvalidInput(path, "is truncated: it ends at " + what() + " of its " + count_text(e.count, element));
           split_words(line, words);
         } while (words.empty());
-        const std::string where = "line " + std::to_string(in.line_number()) + " (" + what + ")";
+        const auto where = [&] { return "line " + std::to_string(in.line_number()) + " (" + what() + ")"; };
         std::size_t at = 0;
-        const auto value = [&](const std::string& type, double& out) {
+        const auto value = [&](PlyType type, double& out) {
           if (at == words.size()) {
             if (!has_list)
-              throw InvalidInput(path, where + " holds " + std::to_string(words.size()) + (words.size() == 1 ? " value" : " values") +
+              throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + (words.size() == 1 ? " value" : " values") +
                                            "; the header declares " + std::to_string(declared_values) + " for a " + element);
-            throw InvalidInput(path, where + " ends before the values its header declares");
+            throw InvalidInput(path, where() + " ends before the values its header declares");
           }
           const std::string_view word = words[at++];
           const NumberStatus status = parse_number(word, out);
           if (status == NumberStatus::ok || status == NumberStatus::non_finite) {
             if (ply_integer_type(type) && (out != std::floor(out) || std::abs(out) > ply_type_max(type) + 1))
-              throw InvalidInput(path, where + " holds '" + shown(word) + "' for a property of type " + type);
+              throw InvalidInput(path, where() + " holds '" + shown(word) + "' for a property of an integer type");
             return;
           }
-          throw InvalidInput(path, where + " " + number_problem(status, word));
+          throw InvalidInput(path, where() + " " + number_problem(status, word));
         };
         for (std::size_t k = 0; k < e.properties.size(); ++k) {
           const PlyProperty& p = e.properties[k];
           if (p.count_type.empty()) {
-            value(p.type, v[k]);
+            value(p.code, v[k]);
             continue;
           }
           double count = 0;
-          value(p.count_type, count);
-          if (!(count >= 0)) throw InvalidInput(path, where + " has a list of " + shown(words[at - 1]) + " items");
+          value(p.count_code, count);
+          if (!(count >= 0)) throw InvalidInput(path, where() + " has a list of " + shown(words[at - 1]) + " items");
           const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
           if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
           if (count > static_cast<double>(words.size() - at))
-            throw InvalidInput(path, where + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) + " items but " +
+            throw InvalidInput(path, where() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) + " items but " +
                                          std::to_string(words.size() - at) + " values follow");
           for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
             double item = 0;
-            value(p.type, item);
+            value(p.code, item);
             if (indices) f[j] = face_index(path, static_cast<std::size_t>(i), item);
           }
           face_read = face_read || indices;
         }
         if (at != words.size())
-          throw InvalidInput(path, where + " holds " + std::to_string(words.size()) + " values, more than the " +
+          throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " values, more than the " +
                                        (has_list ? std::to_string(at) : std::to_string(declared_values)) + " its header declares for a " + element);
       } else {
-        const auto value = [&](const std::string& type) {
-          const std::size_t size = static_cast<std::size_t>(ply_type_size(type));
+        const auto value = [&](PlyType type) {
+          const std::size_t size = ply_type_size(type);
           const std::string_view bytes = in.take(size);
           if (bytes.size() < size)
-            throw InvalidInput(path, "is truncated: it ends in " + what + " of its " + count_text(e.count, element));
+            throw InvalidInput(path, "is truncated: it ends in " + what() + " of its " + count_text(e.count, element));
           return binary_value(bytes.data(), type, swap);
         };
         for (std::size_t k = 0; k < e.properties.size(); ++k) {
           const PlyProperty& p = e.properties[k];
           if (p.count_type.empty()) {
-            v[k] = value(p.type);
+            v[k] = value(p.code);
             continue;
           }
-          const double count = value(p.count_type);
-          if (!(count >= 0)) throw InvalidInput(path, what + " has a list of " + std::to_string(static_cast<long long>(count)) + " items");
+          const double count = value(p.count_code);
+          if (!(count >= 0)) throw InvalidInput(path, what() + " has a list of " + std::to_string(static_cast<long long>(count)) + " items");
           const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
           if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
-          const std::uintmax_t item_size = ply_type_size(p.type);
+          const std::uintmax_t item_size = ply_type_size(p.code);
           if (in.regular() && count * static_cast<double>(item_size) > static_cast<double>(in.size() - std::min(in.size(), in.offset())))
-            throw InvalidInput(path, what + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) +
+            throw InvalidInput(path, what() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) +
                                          " items, more than the file holds");
           for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
-            const double item = value(p.type);
+            const double item = value(p.code);
             if (indices) f[j] = face_index(path, static_cast<std::size_t>(i), item);
           }
           face_read = face_read || indices;

@@ -25,9 +25,10 @@ bool decimal_comma(std::string_view word) {
 }
 
 std::string_view trimmed(std::string_view s) {
-  const std::size_t a = s.find_first_not_of(" \t\r\f\v");
-  if (a == std::string_view::npos) return {};
-  return s.substr(a, s.find_last_not_of(" \t\r\f\v") - a + 1);
+  const auto blank = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\f' || c == '\v'; };
+  while (!s.empty() && blank(s.front())) s.remove_prefix(1);
+  while (!s.empty() && blank(s.back())) s.remove_suffix(1);
+  return s;
 }
 
 } // namespace
@@ -44,15 +45,19 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
   std::size_t declared_line = 0;
   const std::string expected = "expected 'x y z', 'x y z nx ny nz' or 'x y z r g b'";
   while (in.line(line)) {
-    const std::string where = "line " + std::to_string(in.line_number());
+    // (the line's name is made only for a message: a string a line would cost more than the parse)
+    const auto where = [&] { return "line " + std::to_string(in.line_number()); };
     line = trimmed(line);
     if (line.empty() || line.front() == '#') continue;
     // the fields: apart by semicolons, or by commas, or else by spaces and tabs
-    fields.clear();
-    const char separator = line.find(';') != std::string_view::npos ? ';' : line.find(',') != std::string_view::npos ? ',' : ' ';
+    char separator = ' ';
+    for (char c : line)
+      if (c == ';') separator = ';';
+      else if (c == ',' && separator == ' ') separator = ',';
     if (separator == ' ') {
       split_words(line, fields);
     } else {
+      fields.clear();
       std::size_t at = 0;
       for (;;) {
         const std::size_t end = line.find(separator, at);
@@ -60,26 +65,26 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
         if (end == std::string_view::npos) break;
         at = end + 1;
       }
-    }
-    // decimal commas: "-4,88 -4,87 0,003", or "-4,88;-4,87;0,003"
-    if (separator == ';') {
-      words = fields;
-    } else {
-      split_words(line, words);
-      if (words.size() == 1) words.clear();
-    }
-    for (std::string_view w : words)
-      if (decimal_comma(w))
-        throw InvalidInput(path, where + " writes a number with a decimal comma ('" + shown(w) +
-                                     "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
-    bool fields_whole = true; // every field one word
-    for (std::string_view f : fields) {
-      split_words(f, words);
-      if (words.size() != 1) fields_whole = false;
-    }
-    if (!fields_whole) {
-      if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-      throw InvalidInput(path, where + " is malformed (" + expected + ", apart by spaces, commas or semicolons)");
+      // decimal commas: "-4,88 -4,87 0,003", or "-4,88;-4,87;0,003"
+      if (separator == ';') {
+        words = fields;
+      } else {
+        split_words(line, words);
+        if (words.size() == 1) words.clear();
+      }
+      for (std::string_view w : words)
+        if (decimal_comma(w))
+          throw InvalidInput(path, where() + " writes a number with a decimal comma ('" + shown(w) +
+                                       "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
+      bool fields_whole = true; // every field one word
+      for (std::string_view f : fields) {
+        split_words(f, words);
+        if (words.size() != 1) fields_whole = false;
+      }
+      if (!fields_whole) {
+        if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
+        throw InvalidInput(path, where() + " is malformed (" + expected + ", apart by spaces, commas or semicolons)");
+      }
     }
     double v[6];
     const std::size_t count = fields.size();
@@ -88,24 +93,24 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
       if (status == NumberStatus::ok) continue;
       if (status == NumberStatus::not_a_number) {
         if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-        throw InvalidInput(path, where + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
+        throw InvalidInput(path, where() + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
       }
-      throw InvalidInput(path, where + " " + number_problem(status, fields[k]));
+      throw InvalidInput(path, where() + " " + number_problem(status, fields[k]));
     }
     // a lone whole number on the first line: the point count of some XYZ writers
     if (g.points.empty() && declared < 0 && count == 1 && v[0] >= 0 && v[0] == std::floor(v[0]) && v[0] < 9e18) {
       declared = static_cast<long long>(v[0]);
       declared_line = in.line_number();
-      check_point_limit(path, static_cast<std::uintmax_t>(declared), options, where + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point"));
+      check_point_limit(path, static_cast<std::uintmax_t>(declared), options, where() + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point"));
       continue;
     }
     if (count != 3 && count != 6) {
       if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-      throw InvalidInput(path, where + " is malformed: it holds " + std::to_string(count) + (count == 1 ? " number" : " numbers") + " (" + expected + ")");
+      throw InvalidInput(path, where() + " is malformed: it holds " + std::to_string(count) + (count == 1 ? " number" : " numbers") + " (" + expected + ")");
     }
     if (columns == 0) columns = static_cast<int>(count);
     if (static_cast<int>(count) != columns)
-      throw InvalidInput(path, where + " has " + std::to_string(count) + " numbers, earlier lines " + std::to_string(columns));
+      throw InvalidInput(path, where() + " has " + std::to_string(count) + " numbers, earlier lines " + std::to_string(columns));
     if (g.points.size() == options.max_points)
       throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (--max-points)");
     g.points.emplace_back(v[0], v[1], v[2]);
