@@ -54,6 +54,8 @@ std::string holds_text(const std::string& format) {
   return std::string(format == "ply" ? "a " : "an ") + upper(format) + " file";
 }
 
+} // namespace
+
 // Whether `path` exists as something ffit can open for reading; the message says what it is if not.
 void check_input_file(const std::string& path) {
   struct stat st {};
@@ -71,10 +73,8 @@ void check_input_file(const std::string& path) {
   if (S_ISSOCK(st.st_mode)) throw InvalidInput(path, "is a socket, not a file");
 }
 
-} // namespace
-
 Input::Input(const std::string& path, const ReadOptions& options) : path_(path) {
-  check_input_file(path);
+  // (read_geometry has said what a path that is not there or not a file is: check_input_file)
   // a named pipe without a writer blocks here until one comes, or until a stop (the CLI's signal
   // handlers interrupt system calls)
   for (;;) {
@@ -120,7 +120,16 @@ bool Input::fill(std::size_t n) {
       buffer_.erase(0, at_);
       at_ = 0;
     }
-    const std::size_t chunk = std::max<std::size_t>(std::size_t{1} << 20, std::min<std::size_t>(n - buffer_.size(), std::size_t{64} << 20));
+    // what is asked for, and at least 64 KB (a stream) or the rest of the file up to 1 MB (a small
+    // file takes no more than itself: fuzzing reads thousands of them a second)
+    const std::size_t want = n - buffer_.size();
+    std::size_t chunk = std::size_t{64} << 10;
+    if (regular_) {
+      const std::uintmax_t read = consumed_ + buffer_.size();
+      const std::uintmax_t rest = size_ > read ? size_ - read : 0;
+      chunk = static_cast<std::size_t>(std::min<std::uintmax_t>(std::uintmax_t{1} << 20, rest + 1));
+    }
+    chunk = std::max(chunk, std::min(want, std::size_t{64} << 20));
     const std::size_t old = buffer_.size();
     buffer_.resize(old + chunk);
     ssize_t got = 0;

@@ -19,7 +19,8 @@ namespace ffit::detail {
 /// of them. Reads poll the stop flag and give way to a signal (EINTR) when a stop was asked.
 class Input {
 public:
-  /// Opens `path`. \throw InvalidInput naming it when it is missing, a folder, a socket or unreadable.
+  /// Opens `path` (which `check_input_file` found there). \throw InvalidInput naming it when it
+  /// cannot be opened or read.
   Input(const std::string& path, const ReadOptions& options);
   ~Input();
   Input(const Input&) = delete;
@@ -73,6 +74,9 @@ private:
   std::size_t line_number_ = 0;
   std::string sniffed_;
 };
+
+/// \throw InvalidInput naming `path` when it is missing, a folder, a socket, or not readable.
+void check_input_file(const std::string& path);
 
 /// What is wrong with a number, if anything.
 enum class NumberStatus { ok, not_a_number, non_finite, too_large, too_small };

@@ -330,7 +330,7 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
                                      " holds data after the last element its header declares (are its counts too small?)");
     }
   } else {
-    in.read_all();
+    if (!in.regular()) in.read_all(); // a file's size says what is left without reading it
     const std::uintmax_t left = in.size() - std::min(in.size(), in.offset());
     const std::string_view rest = in.take(static_cast<std::size_t>(std::min<std::uintmax_t>(left, 64)));
     const bool blank = left <= 64 && rest.find_first_not_of(std::string_view(" \t\r\n\0", 5)) == std::string_view::npos;
