@@ -101,20 +101,17 @@ private:
   ffit::OutputFiles files_;
 };
 
-// An output flag: its name, the path given, and whether it may be standard output ('-': text).
+// An output flag: its name and the path given ('-': standard output).
 struct OutputFlag {
   std::string flag, path;
-  bool text = false;
 };
 
 // Refuses, before any work, an output that cannot be written where it names (resolve_output),
-// '-' for an output that is not text, two outputs to one target, and an output over an input.
+// two outputs to one target, and an output over an input.
 void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs, const std::vector<OutputFlag>& outputs) {
   std::vector<std::pair<const OutputFlag*, ffit::OutputTarget>> seen;
   for (const OutputFlag& o : outputs) {
     if (o.path.empty()) continue;
-    if (o.path == "-" && !o.text)
-      throw ffit::InvalidArgument(o.flag + " '-': a mesh or point set goes to a file (FILE.ply, .off or .xyz), not to standard output");
     const ffit::OutputTarget target = ffit::resolve_output(o.path, o.flag);
     for (const auto& [other, t] : seen)
       if (t.identity == target.identity && !(t.shareable && target.shareable)) {
@@ -233,7 +230,7 @@ int run_distance(int argc, char** argv) {
   if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}})) return exit_ok;
   if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
   const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text);
-  check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path, true}});
+  check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path}});
 
   const auto start = std::chrono::steady_clock::now();
   ffit::Geometry A = ffit::read_geometry(a_path, read_options);
@@ -403,7 +400,7 @@ int run_fit(int argc, char** argv) {
   options.fine_density = static_cast<int>(density);
   options.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
   if (!roi_text.empty()) ffit::Roi::parse(roi_text); // before any work
-  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--mesh", mesh_path}, {"--distances", distances_path}});
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}, {"--distances", distances_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
   if (!distances_path.empty()) ffit::check_geometry_ending(distances_path);
 
@@ -452,7 +449,7 @@ int run_recognize(int argc, char** argv) {
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fit.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
   if (!roi_text.empty()) ffit::Roi::parse(roi_text);
-  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--mesh", mesh_path}});
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
@@ -553,7 +550,7 @@ int run_extend(int argc, char** argv) {
   if (max_steps < 1 || max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
   options.max_steps = static_cast<int>(max_steps);
   if (!roi_text.empty()) ffit::Roi::parse(roi_text);
-  check_paths({{"INPUT", input}}, {{"--json", json_path, true}, {"--steps-csv", csv_path, true}, {"--mesh", mesh_path}, {"--plot", plot_path, true}});
+  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   const ffit::Geometry region = select(whole, input, roi_text);
@@ -679,7 +676,7 @@ int run_deform(int argc, char** argv) {
   }
   if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
 
-  check_paths({{"INPUT", input}, {"--fit", fit_path}}, {{"--out", out_path}, {"--json", json_path, true}});
+  check_paths({{"INPUT", input}, {"--fit", fit_path}}, {{"--out", out_path}, {"--json", json_path}});
   ffit::check_geometry_ending(out_path); // before any work
   const auto t0 = std::chrono::steady_clock::now();
   const ffit::cli::FittedFeature feature = ffit::cli::read_fit(fit_path);

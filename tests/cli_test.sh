@@ -613,7 +613,14 @@ printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\n' >"$work/points.obj"
 mkdir -p "$work/sub"
 expect_refused "./x and x" "--mesh and --distances name the same file" fit "$peak" --roi "$roi" --template bump --mesh "$work/./twice.ply" --distances "$work/sub/../twice.ply"
 expect_refused "--steps-csv - beside the report on stdout" "--json and --steps-csv both write to standard output" extend "$tube" --template tube --start 17,0,0 --steps-csv -
-expect_refused "--mesh -" "--mesh '-': a mesh or point set goes to a file" fit "$peak" --roi "$roi" --template bump --mesh -
+expect_refused "--mesh - beside the report on stdout" "--json and --mesh both write to standard output" fit "$peak" --roi "$roi" --template bump --mesh -
+"$ffit" fit "$peak" --roi "$roi" --template bump --mesh - --json /dev/null 2>/dev/null | head -c 3 | grep -q ply && pass || fail "--mesh - does not write a PLY to stdout"
+"$ffit" fit "$peak" --roi "$roi" --template bump --mesh /dev/null --distances /dev/null --json /dev/null 2>/dev/null
+[ $? -eq 0 ] && [ -c /dev/null ] && pass || fail "--mesh /dev/null (a device without an ending: binary PLY)"
+echo old >"$work/linked.json"
+ln "$work/linked.json" "$work/other-name.json"
+"$ffit" distance "$scan" "$mesh" --json "$work/linked.json" 2>/dev/null
+grep -q mdhd_ab "$work/other-name.json" && pass || fail "a hard-linked output was replaced: its other name keeps the old content"
 "$ffit" extend "$tube" --template tube --start 17,0,0 --steps-csv - --json "$work/csv.json" >"$work/steps.csv" 2>/dev/null
 [ $? -eq 0 ] && head -1 "$work/steps.csv" | grep -q "^index,x,y,z" && [ ! -e ./- ] && pass || fail "--steps-csv - does not write the CSV to stdout"
 ln -s "$(realpath "$peak")" "$work/peak-link.off"

@@ -284,6 +284,18 @@ TEST_CASE("outputs onto devices, pipes and links are written to, never replaced"
   const std::string loop = (dir / "loop.json").string();
   std::filesystem::create_symlink("loop.json", loop);
   CHECK(argument_error([&] { resolve_output(loop, "--json"); }).find("a loop of symbolic links") != std::string::npos);
+  // a file with another hard link is rewritten in place: both names see the new content
+  const std::string first = write_file(dir / "first.json", "old");
+  const std::string second = (dir / "second.json").string();
+  std::filesystem::create_hard_link(first, second);
+  CHECK(resolve_output(first).kind == OutputTarget::Kind::linked);
+  write_text_file(first, "new content");
+  CHECK(test::read_text(second) == "new content");
+  // a mesh to a device or a descriptor without an ending goes as binary PLY
+  CHECK(geometry_format("/dev/null") == "ply");
+  CHECK(geometry_format("-") == "ply");
+  CHECK(geometry_format((dir / "x.off").string()) == "off");
+  CHECK_THROWS_AS(geometry_format((dir / "x.stl").string()), InvalidArgument);
   // a replaced file keeps its permissions
   const std::string locked = write_file(dir / "mode.txt", "a");
   ::chmod(locked.c_str(), 0640);

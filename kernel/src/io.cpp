@@ -77,18 +77,28 @@ void write_xyz(const std::string& path, const Geometry& g) {
   outputs.commit();
 }
 
-void check_geometry_ending(const std::string& path) {
+std::string geometry_format(const std::string& path) {
   const std::string ending = file_ending(path);
-  if (ending != "ply" && ending != "off" && ending != "xyz")
-    throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
+  if (ending == "ply" || ending == "off" || ending == "xyz") return ending;
+  // a device, a pipe or a descriptor (standard output) without an ending gets binary PLY
+  if (ending.empty() || path == "-") {
+    bool special = path == "-";
+    try {
+      special = special || resolve_output(path).kind != OutputTarget::Kind::file;
+    } catch (const InvalidArgument&) {
+    }
+    if (special) return "ply";
+  }
+  throw InvalidArgument(path + ": unknown output ending '" + ending + "' (expected .ply, .off or .xyz)");
 }
 
+void check_geometry_ending(const std::string& path) { geometry_format(path); }
+
 void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& g, const ScalarProperties& properties) {
-  check_geometry_ending(path);
-  const std::string ending = file_ending(path);
+  const std::string format = geometry_format(path);
   std::ostream& out = outputs.add(path);
-  if (ending == "ply") return write_ply(out, g, properties);
-  if (ending == "off") return write_off(out, g);
+  if (format == "ply") return write_ply(out, g, properties);
+  if (format == "off") return write_off(out, g);
   write_xyz(out, g);
 }
 

@@ -196,6 +196,13 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
         if (::access(full.c_str(), W_OK) != 0) throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
         return t;
       }
+      if (st.st_nlink > 1) { // replaced, its other names would keep the old content
+        if (::access(full.c_str(), W_OK) != 0) throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
+        t.kind = OutputTarget::Kind::linked;
+        t.path = full;
+        t.identity = "inode:" + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+        return t;
+      }
       exists = true;
     } else if (errno != ENOENT) {
       throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
@@ -290,9 +297,13 @@ void OutputFiles::commit() {
     f->fd = -1;
     if (::close(fd) != 0) fail(*f, errno);
   }
-  // devices and named pipes are opened now (a pipe waits for its reader, or for a stop)
+  // devices, named pipes and hard-linked files are opened now (a pipe waits for its reader, or
+  // for a stop); a linked file is cut only once it is written
+  const auto in_place = [](const Impl::File& f) {
+    return f.target.kind == OutputTarget::Kind::device || f.target.kind == OutputTarget::Kind::linked;
+  };
   for (auto& f : files) {
-    if (f->target.kind != OutputTarget::Kind::device) continue;
+    if (!in_place(*f)) continue;
     for (;;) {
       f->fd = ::open(f->target.path.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
       if (f->fd >= 0) break;
@@ -312,8 +323,9 @@ void OutputFiles::commit() {
     if (f->target.kind == OutputTarget::Kind::file) continue;
     const std::string bytes = f->memory.str();
     const int fd = f->target.kind == OutputTarget::Kind::stream ? f->target.fd : f->fd;
+    if (f->target.kind == OutputTarget::Kind::linked && ::ftruncate(fd, 0) != 0) fail(*f, errno);
     if (!write_all(fd, bytes.data(), bytes.size())) fail(*f, errno);
-    if (f->target.kind == OutputTarget::Kind::device) {
+    if (in_place(*f)) {
       const int own = f->fd;
       f->fd = -1;
       if (::close(own) != 0) fail(*f, errno);

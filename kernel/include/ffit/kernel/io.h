@@ -60,7 +60,9 @@ struct OutputTarget {
   enum class Kind {
     file,   ///< a regular file (new, or replaced through a temporary file renamed over it)
     stream, ///< a descriptor of this process: "-" (standard output), /dev/stdout, /dev/fd/N
-    device  ///< a character device or a named pipe, written in place
+    device, ///< a character device or a named pipe, written in place
+    linked  ///< a regular file with other names (hard links), rewritten in place so that every
+            ///< name sees the new content (not atomically: a failure while writing it leaves it cut)
   };
   Kind kind = Kind::file;
   std::string given;    ///< the name as given
@@ -72,8 +74,9 @@ struct OutputTarget {
 
 /// Where `path` would be written, checked before any work: "-" is standard output; a descriptor
 /// of this process (/dev/stdout, /dev/fd/N) is written to; a symbolic link is followed to its
-/// target (which may be new); a character device or named pipe is written in place; anything
-/// else must be a regular file or a new name in a folder that exists and takes new files.
+/// target (which may be new); a character device or named pipe is written in place, and so is a
+/// file with other hard links; anything else must be a regular file or a new name in a folder
+/// that exists and takes new files.
 /// \throw InvalidArgument, `LABEL 'PATH': problem`, for a missing folder, a folder, a socket, a
 ///   block device, a closed descriptor, a folder that is not writable or on a kernel file system
 ///   (/proc, /sys), a name longer than its file system takes, a loop of links.
@@ -109,7 +112,7 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
-/// Adds `geometry` to a batch of outputs, written by the ending of `path` (`write_geometry`).
+/// Adds `geometry` to a batch of outputs, written in `geometry_format(path)`.
 void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});
 
@@ -129,11 +132,16 @@ void write_off(const std::string& path, const Geometry& geometry);
 /// digits. Faces and properties are not written. \throw IOError.
 void write_xyz(const std::string& path, const Geometry& geometry);
 
-/// Checks that `write_geometry` can write `path` (its ending), before any work is done.
-/// \throw InvalidArgument for an ending other than `.ply`, `.off` or `.xyz`.
+/// The format `write_geometry` writes `path` in: its ending (`ply`, `off` or `xyz`), or binary
+/// `ply` for a device, a named pipe or a descriptor without one (`/dev/null`, `-`, `/dev/stdout`).
+/// \throw InvalidArgument for any other ending.
+std::string geometry_format(const std::string& path);
+
+/// Checks that `write_geometry` can write `path` (`geometry_format`), before any work is done.
+/// \throw InvalidArgument for an ending other than `.ply`, `.off` or `.xyz` on a file.
 void check_geometry_ending(const std::string& path);
 
-/// Writes by the file ending (`.ply`, `.off` or `.xyz`). \throw InvalidArgument for any other ending.
+/// Writes in `geometry_format(path)`. \throw InvalidArgument for an ending it does not write.
 void write_geometry(const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});
 
