@@ -109,6 +109,14 @@ struct OutputFlag {
 // Refuses, before any work, an output that cannot be written where it names (resolve_output),
 // two outputs to one target, and an output over an input.
 void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs, const std::vector<OutputFlag>& outputs) {
+  // a named pipe is read once: it cannot be two inputs
+  for (std::size_t i = 0; i < inputs.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      const std::string identity = ffit::file_identity(inputs[i].second);
+      if (!identity.empty() && identity == ffit::file_identity(inputs[j].second) && ffit::is_stream(inputs[i].second))
+        throw ffit::InvalidArgument(inputs[j].first + " and " + inputs[i].first + " are the same named pipe or device '" + inputs[i].second +
+                                    "', which can be read only once");
+    }
   std::vector<std::pair<const OutputFlag*, ffit::OutputTarget>> seen;
   for (const OutputFlag& o : outputs) {
     if (o.path.empty()) continue;
@@ -178,6 +186,15 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
   }
   for (const auto& [name, shown] : operands)
     if (!vm.count(name)) throw ffit::InvalidArgument("no " + shown + " given (usage: ffit " + command + " " + synopsis + ")");
+  // an empty value given is a mistake (a shell variable unset), never "no such output"
+  for (const auto& [name, value] : vm) {
+    const std::string* text = boost::any_cast<std::string>(&value.value());
+    if (text && text->empty() && !value.defaulted()) {
+      for (const auto& [operand, shown] : operands)
+        if (operand == name) throw ffit::InvalidArgument(shown + " is an empty file name");
+      throw ffit::InvalidArgument("--" + name + " is empty (give a value, or leave the flag out)");
+    }
+  }
   po::notify(vm);
   apply_common_flags(vm);
   if (parsed_out) *parsed_out = parsed;
@@ -203,6 +220,22 @@ ffit::Geometry measurable(ffit::Geometry g) {
   });
   if (!any_area) g.faces.clear();
   return g;
+}
+
+// The frame to compute in for points of this magnitude: the identity where their squares fit a
+// double with room to spare (within 1e100), else a frame of the points (frame.h), so that no
+// distance tree meets a square it cannot hold.
+ffit::Frame working_frame(const std::vector<ffit::Point>& points) {
+  const ffit::Frame frame = ffit::robust_frame(points);
+  double largest = 0;
+  for (const ffit::Point& p : points) largest = std::max({largest, std::abs(p.x()), std::abs(p.y()), std::abs(p.z())});
+  const bool moderate = largest < 1e100 && (!(frame.scale > 0) || frame.scale > 1e-100);
+  return moderate || !(frame.scale > 0) ? ffit::Frame{} : frame;
+}
+
+// A template moved into a frame (`world = frame.offset + frame.scale * local`), and back.
+std::unique_ptr<ffit::FeatureTemplate> template_to_local(const ffit::FeatureTemplate& t, const ffit::Frame& frame) {
+  return ffit::transformed(t, ffit::Mat3::Identity(), -frame.offset / frame.scale, 1 / frame.scale);
 }
 
 // `g` in a frame: its points moved and scaled (normals and faces stay).
@@ -322,7 +355,7 @@ json fit_json(const ffit::FitResult& r) {
 json region_json(const std::string& path, const ffit::Region& region) {
   return {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
           {"spacing", region.spacing * region.scale},
-          {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}};
+          {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached}};
 }
 
 // The region of the input that --roi selects (the whole input without it).
@@ -349,11 +382,15 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
   return types;
 }
 
-// The fitted T^I and T^O as one mesh, with a vertex property `part` (0 for T^I, 1 for T^O).
-void write_template_mesh(ffit::OutputFiles& files, const std::string& path, const ffit::FeatureTemplate& t, int density) {
-  const ffit::Digitized d = t.digitize(density);
+// The fitted T^I and T^O as one mesh, with a vertex property `part` (0 for T^I, 1 for T^O),
+// digitized in `frame` (the region's working frame) and moved back.
+void write_template_mesh(ffit::OutputFiles& files, const std::string& path, const ffit::FeatureTemplate& t, int density,
+                         const ffit::Frame& frame) {
+  const ffit::Digitized d = template_to_local(t, frame)->digitize(density);
   ffit::Geometry g = ffit::to_geometry(d.inner);
-  const ffit::Geometry outer = ffit::to_geometry(d.outer);
+  ffit::Geometry outer = ffit::to_geometry(d.outer);
+  for (ffit::Geometry* part : {&g, &outer})
+    for (ffit::Point& p : part->points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
   const auto offset = static_cast<std::uint32_t>(g.points.size());
   std::vector<double> part(g.points.size(), 0.0);
   for (std::size_t i = 0; i < outer.points.size(); ++i) {
@@ -365,13 +402,17 @@ void write_template_mesh(ffit::OutputFiles& files, const std::string& path, cons
   ffit::write_geometry(files, path, g, {{"part", part}});
 }
 
-// The region's points with their exact distance to the fitted T^I (a heat map).
-void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density) {
-  const ffit::MeshDistance field(t.digitize(density).inner);
+// The region's points with their exact distance to the fitted T^I (a heat map), measured in
+// `frame` (the region's working frame).
+void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density,
+                     const ffit::Frame& frame) {
+  const ffit::MeshDistance field(template_to_local(t, frame)->digitize(density).inner);
+  std::vector<double> d = ffit::point_distances(in_frame(region, frame).points, field);
+  for (double& x : d) x *= frame.scale;
   ffit::Geometry points;
   points.points = region.points;
   points.normals = region.normals;
-  ffit::write_geometry(files, path, points, {{"distance", ffit::point_distances(region.points, field)}});
+  ffit::write_geometry(files, path, points, {{"distance", d}});
 }
 
 int run_fit(int argc, char** argv) {
@@ -412,15 +453,17 @@ int run_fit(int argc, char** argv) {
   report["region"] = region_json(input, region);
   report["input"] = input_json(input, whole);
   Outputs out;
-  if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density);
-  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density);
+  const ffit::Frame frame = working_frame(region_geometry.points);
+  if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density, frame);
+  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame);
   out.report(report, json_path);
   out.commit();
   if (result.converged && !result.found) {
     char numbers[160];
     std::snprintf(numbers, sizeof numbers, " (sigma %.4g, the base plane's %.4g)", result.sigma, result.plane_sigma);
-    std::cerr << "ffit fit: no such feature: no " << template_name << " in the region of " << input << ": " << result.failure << numbers
-              << "; the report says found: false\n";
+    std::cerr << ffit::one_line("ffit fit: no such feature: no " + template_name + " in the region of " + input + ": " + result.failure +
+                                numbers + "; the report says found: false")
+              << "\n";
     return exit_failed;
   }
   if (!result.converged)
@@ -453,21 +496,31 @@ int run_recognize(int argc, char** argv) {
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
-  const ffit::Region region = ffit::prepare_region(select(whole, input, roi_text), input);
+  const ffit::Geometry region_geometry = select(whole, input, roi_text);
+  const ffit::Region region = ffit::prepare_region(region_geometry, input);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
-  json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma},
+  // a choice among fits that did not all converge is not one to trust: said, and exit status 1
+  std::string unconverged;
+  for (const ffit::FitResult& c : rec.candidates)
+    if (!c.converged) unconverged += (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
+  json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
                  {"region", region_json(input, region)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
-      if (ffit::to_string(c.type) == rec.type) write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density);
+      if (ffit::to_string(c.type) == rec.type)
+        write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density, working_frame(region_geometry.points));
   }
   out.report(report, json_path);
   out.commit();
   std::cerr << "recognized: " << rec.type << "\n";
   if (!mesh_path.empty() && rec.type == "none") std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
+  if (!unconverged.empty()) {
+    std::cerr << "ffit recognize: the fits of " << unconverged << " did not converge, so the choice may be wrong; the report says converged: false\n";
+    return exit_failed;
+  }
   return exit_ok;
 }
 
@@ -479,14 +532,8 @@ std::vector<double> parse_numbers(const std::string& text, const std::string& fl
   for (;;) {
     const std::size_t comma = text.find(',', at);
     const std::string item = text.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-    std::size_t used = 0;
     double x = 0;
-    try {
-      x = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != item.size() || !std::isfinite(x)) throw ffit::InvalidArgument(problem);
+    if (!ffit::parse_decimal(item, x)) throw ffit::InvalidArgument(problem);
     v.push_back(x);
     if (comma == std::string::npos) break;
     at = comma + 1;
@@ -556,10 +603,8 @@ int run_extend(int argc, char** argv) {
   const ffit::Geometry region = select(whole, input, roi_text);
   // at magnitudes whose squares a double cannot hold (beyond 1e100 or below 1e-100) the track
   // runs in a frame of the data, its numbers scaled back
-  ffit::Frame frame = ffit::robust_frame(region.points);
-  ffit::check_far_points(region.points, frame, input);
-  const bool moderate = frame.scale > 1e-100 && frame.scale < 1e100 && frame.offset.cwiseAbs().maxCoeff() < 1e100;
-  if (moderate || !(frame.scale > 0)) frame = ffit::Frame{};
+  ffit::check_far_points(region.points, ffit::robust_frame(region.points), input);
+  const ffit::Frame frame = working_frame(region.points);
   std::vector<ffit::Point> points = region.points;
   for (ffit::Point& p : points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));
   ffit::TrackOptions local = options;
@@ -569,7 +614,8 @@ int run_extend(int argc, char** argv) {
   };
   const ffit::PointSetDistance data(points);
   const ffit::Vec3 start_local = frame.to_local(start);
-  const ffit::Track track = track_to_world(ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input), frame);
+  const ffit::Track local_track = ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
+  const ffit::Track track = track_to_world(local_track, frame);
   const auto vec = [](const ffit::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   json steps = json::array();
   for (const ffit::TrackStep& s : track.steps) {
@@ -614,7 +660,10 @@ int run_extend(int argc, char** argv) {
   }
   if (!plot_path.empty()) plot_text = ffit::steps_svg(track, input);
   ffit::Geometry swept;
-  if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) swept = ffit::to_geometry(ffit::swept_surface(track));
+  if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) { // swept in the frame
+    swept = ffit::to_geometry(ffit::swept_surface(local_track));
+    for (ffit::Point& p : swept.points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
+  }
   Outputs out;
   if (!csv_path.empty()) ffit::write_text_file(out.files(), csv_path, csv_text);
   if (!plot_path.empty()) ffit::write_text_file(out.files(), plot_path, plot_text);
@@ -681,18 +730,37 @@ int run_deform(int argc, char** argv) {
   const auto t0 = std::chrono::steady_clock::now();
   const ffit::cli::FittedFeature feature = ffit::cli::read_fit(fit_path);
   ffit::Geometry geometry = ffit::read_geometry(input, read_options);
+  if (!feature.found)
+    throw ffit::InvalidInput(fit_path, "is the report of a fit that found no such feature (found: false): nothing to edit");
   // the report says what it was made from: another scan would be edited by a feature it lacks
-  if (!other_input && !feature.source.fingerprint.empty() && feature.source.fingerprint != ffit::fingerprint(geometry))
+  if (!other_input && feature.source.fingerprint.empty())
+    throw ffit::InvalidInput(fit_path, "does not say which scan it was made from (no 'input': a report of an older ffit?); "
+                                       "give --allow-other-input to edit INPUT with it anyway");
+  if (!other_input && feature.source.fingerprint != ffit::fingerprint(geometry))
     throw ffit::InvalidInput(fit_path, "was made from '" + feature.source.file + "' (" + plural(feature.source.points, "point") +
                                            "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
                                            ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
-  std::vector<ffit::Vec3> points, normals;
-  for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p));
+  // edited in a frame of the scan where its magnitude would overflow a square (frame.h)
+  const ffit::Frame frame = working_frame(geometry.points);
+  std::vector<ffit::Vec3> points, local, normals;
+  for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p)), local.push_back(frame.to_local(points.back()));
   if (geometry.has_normals())
     for (const ffit::Vector& n : geometry.normals) normals.push_back(ffit::to_eigen(n));
+  std::vector<ffit::Edit> local_edits = edits;
+  for (ffit::Edit& e : local_edits) e.amplitude /= frame.scale, e.wavelength /= frame.scale;
   std::vector<ffit::Vec3> moved;
   try {
-    moved = feature.is_track ? ffit::deform(points, feature.track, edits, {}, normals) : ffit::deform(points, *feature.single, edits);
+    if (feature.is_track) {
+      ffit::Track track = feature.track;
+      for (ffit::TrackStep& step : track.steps) {
+        step.center = frame.to_local(step.center);
+        step.radius /= frame.scale, step.height /= frame.scale, step.half_width /= frame.scale;
+      }
+      moved = ffit::deform(local, track, local_edits, {}, normals);
+    } else {
+      moved = ffit::deform(local, *template_to_local(*feature.single, frame), local_edits);
+    }
+    for (ffit::Vec3& p : moved) p = frame.to_world(p);
   } catch (const ffit::InvalidArgument& e) {
     // a problem of an edit names its flag; any other is the report's
     const std::string what = e.what();
@@ -753,9 +821,7 @@ int run_sample(int argc, char** argv) {
   const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
   if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
   // sampled in a frame of the mesh where its magnitude would overflow an area, scaled back
-  ffit::Frame frame = ffit::robust_frame(mesh.points);
-  const bool moderate = frame.scale > 1e-100 && frame.scale < 1e100 && frame.offset.cwiseAbs().maxCoeff() < 1e100;
-  if (moderate || !(frame.scale > 0)) frame = ffit::Frame{};
+  const ffit::Frame frame = working_frame(mesh.points);
   const ffit::Geometry local = in_frame(mesh, frame);
   double area = 0;
   for (const ffit::Face& f : local.faces)
@@ -800,7 +866,7 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   std::signal(SIGXFSZ, SIG_IGN);
   if (argc < 2) {
-    std::cerr << usage_text;
+    std::cerr << "ffit: error: no command given (usage: ffit COMMAND [ARGS]; 'ffit --help' lists the commands)\n";
     return exit_bad_input;
   }
   const std::string command = argv[1];
@@ -809,23 +875,36 @@ int main(int argc, char** argv) {
     return exit_interrupted;
   };
   try {
+    int status = -1;
     if (command == "--help" || command == "-h" || command == "help") {
       std::cout << usage_text;
-      return exit_ok;
-    }
-    if (command == "--version") {
+      status = exit_ok;
+    } else if (command == "--version") {
       std::cout << "ffit 0.1.0\n";
-      return exit_ok;
+      status = exit_ok;
+    } else if (command == "distance") { // the command's own flags start after its name
+      status = run_distance(argc - 1, argv + 1);
+    } else if (command == "sample") {
+      status = run_sample(argc - 1, argv + 1);
+    } else if (command == "fit") {
+      status = run_fit(argc - 1, argv + 1);
+    } else if (command == "recognize") {
+      status = run_recognize(argc - 1, argv + 1);
+    } else if (command == "extend") {
+      status = run_extend(argc - 1, argv + 1);
+    } else if (command == "deform") {
+      status = run_deform(argc - 1, argv + 1);
+    } else {
+      std::cerr << "ffit: error: unknown command '" << ffit::one_line(command) << "' (try 'ffit --help')\n";
+      return exit_bad_input;
     }
-    // The command's own flags start after the command name.
-    if (command == "distance") return run_distance(argc - 1, argv + 1);
-    if (command == "sample") return run_sample(argc - 1, argv + 1);
-    if (command == "fit") return run_fit(argc - 1, argv + 1);
-    if (command == "recognize") return run_recognize(argc - 1, argv + 1);
-    if (command == "extend") return run_extend(argc - 1, argv + 1);
-    if (command == "deform") return run_deform(argc - 1, argv + 1);
-    std::cerr << "ffit: error: unknown command '" << ffit::one_line(command) << "' (try 'ffit --help')\n";
-    return exit_bad_input;
+    // what went to std::cout (--help, --version) must have arrived (reports are written and checked by OutputFiles)
+    std::cout.flush();
+    if (!std::cout) {
+      std::cerr << "ffit " << ffit::one_line(command) << ": error: stdout: writing failed\n";
+      return exit_failed;
+    }
+    return status;
   } catch (const ffit::Interrupted&) {
     return interrupted();
   } catch (const po::error& e) {

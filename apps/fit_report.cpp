@@ -2,7 +2,9 @@
 // a deformation depends on.
 #include "fit_report.h"
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -10,6 +12,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit::cli {
 namespace {
@@ -38,10 +41,17 @@ double json_number(const json& j, const std::string& key, const std::string& pat
 
 FittedFeature read_fit(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw ffit::InvalidInput(path, "cannot be opened");
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_fit(text.str(), path);
+  if (!in) throw ffit::InvalidInput(path, std::string("cannot be opened (") + std::strerror(errno) + ")");
+  // read once (a named pipe too), at most what a report of the longest track takes
+  constexpr std::size_t most = std::size_t{256} << 20;
+  std::string text;
+  char chunk[1 << 16];
+  while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
+    text.append(chunk, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > most) throw ffit::InvalidInput(path, "holds more than 256 MB: not a report of ffit");
+    ffit::throw_if_stop_requested();
+  }
+  return parse_fit(text, path);
 }
 
 FittedFeature parse_fit(const std::string& text, const std::string& path) {
@@ -72,6 +82,8 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
     r = chosen;
   }
   if (!r.contains("template") || !r["template"].is_string()) throw ffit::InvalidInput(path, "has no 'template'");
+  if (r.contains("found") && !r["found"].is_boolean()) throw ffit::InvalidInput(path, "'found' is not true or false");
+  const bool found = r.value("found", true);
   const std::string type = r["template"].get<std::string>();
   ffit::TemplateType t;
   try {
@@ -81,6 +93,7 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
   }
   FittedFeature f;
   f.source = source;
+  f.found = found;
   if (r.contains("steps")) {
     if (!r["steps"].is_array()) throw ffit::InvalidInput(path, "'steps' is not a list");
     if (r.contains("closed") && !r["closed"].is_boolean()) throw ffit::InvalidInput(path, "'closed' is not true or false");

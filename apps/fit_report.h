@@ -16,6 +16,8 @@ struct FittedFeature {
   std::unique_ptr<FeatureTemplate> single;
   Track track;
   bool is_track = false;
+  /// Whether the fit found its feature (`found`; true in reports that do not say).
+  bool found = true;
   /// The scan the report was made from (its `input`); an empty fingerprint when the report does
   /// not say (reports of ffit before 0.1.1).
   struct Source {

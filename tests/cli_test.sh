@@ -592,7 +592,7 @@ PY
 python3 - "$work/noglitch.json" "$work/glitch.json" <<'PY' && pass || fail "a point 1e4 region sizes off spoils the fit"
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
-assert b["region"]["isolated"] == a["region"]["isolated"] + 1 and b["converged"], b["region"]
+assert b["region"]["detached"] == a["region"]["detached"] + 1 and b["converged"], b["region"]
 for k in ("height", "radius_u", "radius_v"):
     assert abs(b["params"][k] / a["params"][k] - 1) < 1e-3, (k, a["params"][k], b["params"][k])
 PY
@@ -697,6 +697,67 @@ printf '1 2 3\n' >"$work/underflow.xyz"; printf '1e-400 0 0\n' >>"$work/underflo
 expect_refused "an underflow" "line 2 has a number too small for a double to hold" distance "$work/underflow.xyz" "$mesh"
 "$ffit" extend "$work/plate-0-0.xyz" --template tube --start 0,0,0 --json "$work/short-track.json" 2>"$work/stderr"
 [ $? -eq 1 ] && grep -q "ffit extend: tracked 1 step only" "$work/stderr" && pass || fail "extend exits 1 without saying why: $(cat "$work/stderr")"
+# a second round of probing: clusters of glitches, found: false reports, old reports, unconverged
+# recognition, empty flags, the same pipe twice, streams of devices, tiny spacings, blocked writes
+python3 - "$work" <<'PY'
+import math, random, sys
+random.seed(1)
+pts = []
+for i in range(3000):
+    x, y = random.uniform(-8, 8), random.uniform(-8, 8)
+    pts.append("%.3f %.3f %.4f" % (x + 5e5, y + 5.4e6, 2 * math.exp(-(x * x + y * y) / 4.5) + random.gauss(0, 0.01) + 300))
+open(sys.argv[1] + "/utm.xyz", "w").write("\n".join(pts) + "\n")
+open(sys.argv[1] + "/utm-glitches.xyz", "w").write("\n".join(pts) + "\n" + "0 0 0\n" * 300)
+PY
+"$ffit" fit "$work/utm.xyz" --template bump --json "$work/utm.json" 2>/dev/null
+"$ffit" fit "$work/utm-glitches.xyz" --template bump --json "$work/utm-glitches.json" 2>/dev/null
+python3 - "$work/utm.json" "$work/utm-glitches.json" <<'PY' && pass || fail "300 copies of a 0,0,0 glitch spoil the fit"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert b["region"]["detached"] == 300, b["region"]
+for k in ("height", "radius_u", "radius_v"):
+    assert abs(b["params"][k] / a["params"][k] - 1) < 1e-6, (k, a["params"][k], b["params"][k])
+PY
+"$ffit" fit "$work/plate-0-0.xyz" --template bump --json "$work/nobump.json" 2>/dev/null
+expect_refused "deform with a found: false report" "$work/nobump.json: is the report of a fit that found no such feature" deform "$work/plate-0-0.xyz" --fit "$work/nobump.json" --scale height=3 --out "$work/never.xyz"
+python3 -c "import json, sys; d = json.load(open(sys.argv[1])); d.pop('input'); json.dump(d, open(sys.argv[2], 'w'))" "$work/peak.json" "$work/old.json"
+expect_refused "deform with a report that does not say its input" "$work/old.json: does not say which scan it was made from" deform "$peak" --fit "$work/old.json" --scale height=0.5 --out "$work/never.off"
+"$ffit" deform "$peak" --fit "$work/old.json" --scale height=0.5 --out "$work/old-out.off" --allow-other-input --json /dev/null 2>/dev/null
+[ $? -eq 0 ] && pass || fail "--allow-other-input does not take an old report"
+"$ffit" recognize "$peak" --roi "$roi" --max-iterations 5 --json "$work/unconverged.json" 2>"$work/stderr"
+[ $? -eq 1 ] && grep -q '"converged": false' "$work/unconverged.json" && grep -q "did not converge, so the choice may be wrong" "$work/stderr" \
+  && pass || fail "recognize from fits that did not converge: $(cat "$work/stderr")"
+expect_refused "an empty flag" "--mesh is empty" fit "$peak" --template bump --mesh ""
+expect_refused "an empty operand" "INPUT is an empty file name" fit "" --template bump
+expect_refused "a folder's name" "--json '$work/nosub/' names a folder" distance "$scan" "$mesh" --json "$work/nosub/"
+mkfifo "$work/twice.off"
+expect_refused "one named pipe as both inputs" "are the same named pipe or device" distance "$work/twice.off" "$work/twice.off"
+ln -s /dev/zero "$work/zero.stl"
+expect_refused "a stream of zeros as an STL" "$work/zero.stl: holds more bytes than the 0 triangles its header declares" distance "$work/zero.stl" "$mesh"
+expect_refused "a stream of zeros as a report" "/dev/zero: holds more than 256 MB: not a report of ffit" deform "$peak" --fit /dev/zero --scale height=2 --out "$work/never.off"
+printf '0 0 0\r1 0 0\r0 1 0\r' >"$work/cr.xyz"
+expect_refused "line ends of CR alone" "line 1 holds a carriage return: its lines end in '\\r' alone" distance "$work/cr.xyz" "$mesh"
+timeout 60 "$ffit" distance "$good" "$good" --hausdorff-spacing 1e-300 --json "$work/tiny-spacing.json" 2>/dev/null
+[ $? -eq 0 ] && python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['hausdorff_spacing'] > 1e-6 and r['hausdorff_samples'] <= 2 * 10**7, r" "$work/tiny-spacing.json" \
+  && pass || fail "--hausdorff-spacing 1e-300 does not end with the spacing the budget allows"
+"$ffit" extend "$tube" --template tube --start 17,0,0 --max-steps 20 --gate 1.7976931348623157e308 --plot "$work/huge-gate.svg" --json /dev/null 2>/dev/null
+[ $? -eq 0 ] && ! grep -qi -e nan -e inf "$work/huge-gate.svg" && pass || fail "a gate of 1.8e308 puts NaN or Inf in the plot"
+mkfifo "$work/stall.xyz"
+sleep 30 <"$work/stall.xyz" &
+sleeper=$!
+"$ffit" sample "$good" --points 200000 --out "$work/stall.xyz" 2>/dev/null &
+pid=$!
+sleep 2
+kill -TERM $pid
+wait $pid
+status=$?
+kill $sleeper 2>/dev/null
+[ $status -eq 130 ] && pass || fail "a write blocked on a pipe whose reader does not read does not stop on SIGTERM: $status"
+"$ffit" >/dev/null 2>"$work/stderr"
+[ $? -eq 2 ] && [ "$(wc -l <"$work/stderr")" -eq 1 ] && pass || fail "no command: not one line"
+"$ffit" --help >/dev/full 2>/dev/null
+[ $? -eq 1 ] && pass || fail "--help > /dev/full exits 0"
+
 # 13. small ones
 expect_refused "--types bump,bump" "--types 'bump,bump' names 'bump' twice" recognize "$peak" --types bump,bump
 "$ffit" recognize "$work/plate-0-0.xyz" --mesh "$work/none.ply" --json /dev/null 2>"$work/stderr"

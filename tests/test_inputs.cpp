@@ -212,6 +212,26 @@ TEST_CASE("an input is opened once and read as a stream: a named pipe loses noth
   const Geometry back = read_geometry(pipe_ply);
   ply_writer.join();
   CHECK(back.faces == mesh.faces);
+  // and STL, binary and ASCII, whose size is not known: told apart by their first bytes
+  std::string binary(80, ' ');
+  const std::uint32_t count = 2;
+  binary.append(reinterpret_cast<const char*>(&count), 4);
+  const float tris[2][12] = {{0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0}, {0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 0}};
+  for (const auto& t : tris) binary.append(reinterpret_cast<const char*>(t), sizeof t), binary.append(2, '\0');
+  const std::string ascii = "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid s\n";
+  for (const std::string* bytes : std::vector<const std::string*>{&binary, &ascii}) {
+    const std::string pipe_stl = (dir / (bytes == &binary ? "binary.stl" : "ascii.stl")).string();
+    REQUIRE(::mkfifo(pipe_stl.c_str(), 0600) == 0);
+    std::thread stl_writer([&] {
+      const int fd = ::open(pipe_stl.c_str(), O_WRONLY);
+      CHECK(::write(fd, bytes->data(), bytes->size()) == static_cast<ssize_t>(bytes->size()));
+      ::close(fd);
+    });
+    const Geometry stl = read_geometry(pipe_stl);
+    stl_writer.join();
+    CHECK(stl.faces.size() == (bytes == &binary ? 2u : 1u));
+    CHECK(stl.points.size() == (bytes == &binary ? 4u : 3u)); // shared corners merged
+  }
 }
 
 TEST_CASE("outputs onto devices, pipes and links are written to, never replaced", "[io][outputs][robustness]") {
@@ -344,7 +364,7 @@ TEST_CASE("a glitch far off neither moves nor stretches the fit; a placeholder i
     const auto& p = dynamic_cast<const BumpTemplate&>(*r.fitted).params;
     INFO("a point " << far << " region sizes away");
     CHECK(r.converged);
-    CHECK(region.outlier.back() == 1);
+    CHECK(region.detached == 1);
     CHECK(p.height == Approx(p0.height).epsilon(1e-3));
     CHECK(p.radius_u == Approx(p0.radius_u).epsilon(1e-3));
     CHECK(p.radius_v == Approx(p0.radius_v).epsilon(1e-3));
@@ -361,6 +381,18 @@ TEST_CASE("a glitch far off neither moves nor stretches the fit; a placeholder i
   CHECK(b.height == Approx(a.height).epsilon(1e-3));
   CHECK(b.radius_u == Approx(a.radius_u).epsilon(1e-3));
   CHECK((b.pose.center - a.pose.center).norm() < 1e-3);
+  // twenty to a thousand copies of the glitch (each other's neighbours, a third of the scan at
+  // most): detached from the region, which is fitted as if they were not there
+  for (int copies : {20, 300, 1000}) {
+    Geometry many = utm;
+    for (int k = 1; k < copies; ++k) many.points.emplace_back(0, 0, 0);
+    const Region region = prepare_region(many, "utm.xyz");
+    CHECK(region.detached == static_cast<std::size_t>(copies));
+    const auto& m = dynamic_cast<const BumpTemplate&>(*fit_template(region, TemplateType::bump).fitted).params;
+    INFO(copies << " copies");
+    CHECK(m.height == Approx(a.height).epsilon(1e-6));
+    CHECK(m.radius_u == Approx(a.radius_u).epsilon(1e-6));
+  }
   Geometry sentinel = clean;
   sentinel.points.emplace_back(1e30, 0, 0);
   CHECK(input_error([&] { prepare_region(sentinel, "bump.xyz"); }).find("bump.xyz: point 3000 (1e+30, 0, 0) lies") == 0);

@@ -22,6 +22,22 @@
 #include "ffit/kernel/stop.h"
 
 namespace ffit {
+namespace {
+
+// Beyond this magnitude the constructions of CGAL's trees (a point projected on a triangle takes
+// products of three coordinates) overflow a double, and their exact fallback aborts (GMP cannot
+// take an infinity): refused instead (work in a frame, frame.h). Below the smallest size a mesh
+// may have, the same products underflow to 0 and 0/0.
+constexpr double largest_coordinate = 1e100;
+constexpr double smallest_mesh = 1e-90;
+
+void check_range(const Vec3& p, const char* what) {
+  if (!(p.cwiseAbs().maxCoeff() < largest_coordinate))
+    throw InvalidArgument(std::string(what) + " has a coordinate beyond 1e100 in magnitude, where the distance trees' products overflow; "
+                                              "measure in a frame of the data (ffit/kernel/frame.h)");
+}
+
+} // namespace
 
 // ---- point sets -------------------------------------------------------------------------------
 
@@ -45,12 +61,14 @@ struct PointSetDistance::Impl {
 
 PointSetDistance::PointSetDistance(std::vector<Point> points) {
   if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
+  for (const Point& p : points) check_range(to_eigen(p), "a point of a point-set distance");
   impl_ = std::make_unique<Impl>(std::move(points));
 }
 PointSetDistance::~PointSetDistance() = default;
 
 Closest PointSetDistance::closest(const Vec3& q) const {
   count_query();
+  check_range(q, "a distance query");
   Impl::Search::Distance metric(impl_->map);
   Impl::Search search(impl_->tree, to_point(q), 1, 0, true, metric);
   const auto& hit = *search.begin();
@@ -62,6 +80,7 @@ Closest PointSetDistance::closest(const Vec3& q) const {
 }
 
 std::vector<std::size_t> PointSetDistance::nearest(const Vec3& q, std::size_t k) const {
+  check_range(q, "a neighbour query");
   Impl::Search::Distance metric(impl_->map);
   Impl::Search search(impl_->tree, to_point(q), static_cast<unsigned int>(k), 0, true, metric);
   std::vector<std::size_t> out;
@@ -70,6 +89,7 @@ std::vector<std::size_t> PointSetDistance::nearest(const Vec3& q, std::size_t k)
 }
 
 std::vector<std::size_t> PointSetDistance::within(const Vec3& q, double radius) const {
+  check_range(q, "a neighbour query");
   const CGAL::Fuzzy_sphere<Impl::Traits> sphere(to_point(q), radius, 0.0, Impl::Traits(impl_->map));
   std::vector<std::size_t> out;
   impl_->tree.search(std::back_inserter(out), sphere);
@@ -98,11 +118,18 @@ struct MeshDistance::Impl {
     for (std::size_t i = 0; i < g.faces.size(); ++i) {
       const Face& f = g.faces[i];
       const Point &a = g.points[f[0]], &b = g.points[f[1]], &c = g.points[f[2]];
+      for (const Point* p : {&a, &b, &c}) check_range(to_eigen(*p), "a vertex of a mesh distance");
       if (CGAL::collinear(a, b, c)) continue;
       triangles.emplace_back(a, b, c);
       face_of.push_back(i);
     }
     if (triangles.empty()) throw InvalidArgument("a mesh distance needs at least one non-degenerate face");
+    double size = 0;
+    for (const Triangle& t : triangles)
+      for (int k = 0; k < 3; ++k) size = std::max(size, (to_eigen(t[(k + 1) % 3]) - to_eigen(t[k])).cwiseAbs().maxCoeff());
+    if (size < smallest_mesh)
+      throw InvalidArgument("a mesh distance's triangles are all below 1e-90 in size, where the distance tree's products underflow; "
+                            "measure in a frame of the data (ffit/kernel/frame.h)");
     tree.insert(triangles.cbegin(), triangles.cend());
     tree.build();
     tree.accelerate_distance_queries();
@@ -116,6 +143,7 @@ std::size_t MeshDistance::face_count() const { return impl_->triangles.size(); }
 
 Closest MeshDistance::closest(const Vec3& q) const {
   count_query();
+  check_range(q, "a distance query");
   const Point query = to_point(q);
   const auto hit = impl_->tree.closest_point_and_primitive(query);
   Closest c;
@@ -331,8 +359,11 @@ double directed_hausdorff(const Geometry& A, const DistanceField& B, double spac
       return std::max(1.0, std::min(std::ceil(edge / h), 1e6));
     };
     const double room = static_cast<double>(budget > A.points.size() ? budget - A.points.size() : 0);
-    double h_face = spacing;
-    for (int round = 0; round < 60; ++round) {
+    // a face of edge e takes about (e / h)^2 / 2 samples: the spacing the budget allows, to start
+    double area_units = 0;
+    for (double e : longest) area_units += 0.5 * e * e;
+    double h_face = std::max(spacing, std::sqrt(area_units / std::max(room, 1.0)) * 0.5);
+    for (int round = 0; round < 200; ++round) {
       double total = 0;
       for (double e : longest) {
         const double k = subdivisions(e, h_face);

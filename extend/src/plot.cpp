@@ -32,10 +32,13 @@ std::string escape(const std::string& s) {
 // One panel: y over the step index in the box (x0, y0, width, height), with ticks at 0, max/2, max.
 void panel(std::ostringstream& svg, const std::vector<double>& y, double limit, const std::string& label, const std::string& colour,
            double x0, double y0, double width, double height) {
-  double top = limit;
+  double top = 0;
   for (double v : y) top = std::max(top, v);
-  if (!(top > 0)) top = 1;
-  top *= 1.1;
+  // a gate far above the values (--gate 1e308) is named at the top rather than drawn off scale
+  const bool gate_drawn = limit > 0 && (!(top > 0) || limit <= 10 * top);
+  if (gate_drawn) top = std::max(top, limit);
+  if (!(top > 0) || !std::isfinite(top)) top = 1;
+  top = std::min(top, 1e300) * 1.1;
   const double n = static_cast<double>(std::max<std::size_t>(y.size(), 2) - 1);
   auto X = [&](double i) { return x0 + width * i / n; };
   auto Y = [&](double v) { return y0 + height * (1 - v / top); };
@@ -48,7 +51,10 @@ void panel(std::ostringstream& svg, const std::vector<double>& y, double limit, 
         << "' stroke='#ddd'/>\n";
   }
   svg << "<text x='" << x0 + 4 << "' y='" << y0 + 14 << "' font-size='12'>" << escape(label) << "</text>\n";
-  if (limit > 0)
+  if (limit > 0 && !gate_drawn)
+    svg << "<text x='" << x0 + width - 4 << "' y='" << y0 + 14 << "' font-size='11' text-anchor='end' fill='#c00'>gate " << number(limit)
+        << " (above the plot)</text>\n";
+  if (gate_drawn)
     svg << "<line x1='" << x0 << "' y1='" << Y(limit) << "' x2='" << x0 + width << "' y2='" << Y(limit)
         << "' stroke='#c00' stroke-dasharray='6,4'/><text x='" << x0 + width - 4 << "' y='" << Y(limit) - 4
         << "' font-size='11' text-anchor='end' fill='#c00'>gate " << number(limit) << "</text>\n";

@@ -53,8 +53,9 @@ struct CylinderFit {
 };
 
 // Fits a cylinder to points from `start` with Welsch's loss of scale `c`, over 5 parameters:
-// the center's offsets across the axis (it does not slide along it), the axis's tilt and the
-// log of the radius. `warm` (optional) is read and updated.
+// the center's offsets across the axis (it does not slide along it) in units of the start's
+// radius, the axis's tilt and the log of the radius (all of them of the size 1 at any scale of the
+// data, as BFGS's tolerances expect). `warm` (optional) is read and updated.
 CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, double c, WarmStart* warm = nullptr) {
   const Vec3 u0 = start.axis.normalized();
   Vec3 e1 = any_perpendicular(u0);
@@ -68,7 +69,7 @@ CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, do
     const AD x0(x[0], 5, 0), x1(x[1], 5, 1), x2(x[2], 5, 2), x3(x[3], 5, 3), x4(x[4], 5, 4);
     Eigen::Matrix<AD, 3, 1> o, u;
     for (int k = 0; k < 3; ++k) {
-      o[k] = AD(start.center[k]) + x0 * e1[k] + x1 * e2[k];
+      o[k] = AD(start.center[k]) + start.radius * (x0 * e1[k] + x1 * e2[k]);
       u[k] = AD(u0[k]) + x2 * e1[k] + x3 * e2[k];
     }
     const AD un = sqrt(u.squaredNorm());
@@ -96,7 +97,7 @@ CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, do
   const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(5), bo);
   if (warm) *warm = {e1, r.inverse_hessian};
   CylinderFit out;
-  out.cylinder.center = start.center + r.x[0] * e1 + r.x[1] * e2;
+  out.cylinder.center = start.center + start.radius * (r.x[0] * e1 + r.x[1] * e2);
   out.cylinder.axis = (u0 + r.x[2] * e1 + r.x[3] * e2).normalized();
   out.cylinder.radius = start.radius * std::exp(r.x[4]);
   out.loss = r.f;
@@ -214,8 +215,9 @@ std::vector<double> ridge_distances(const std::vector<Vec3>& pts, const TrackSte
 
 // Refits a ridge instance to points with Welsch's loss of scale `c` over 7 parameters, in the
 // frame of `start`: the origin's offsets across the ridge and along its normal (it does not slide
-// along the crest), a small rotation, the height and the log of the half-width. `warm`
-// (optional) is read and updated.
+// along the crest), a small rotation, the height and the log of the half-width, lengths in units
+// of the start's half-width (of the size 1 at any scale of the data). `warm` (optional) is read
+// and updated.
 TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, double c, WarmStart* warm = nullptr) {
   const Pose frame = Pose::from_axes(start.center, start.normal, start.axis);
   std::vector<Vec3> pts;
@@ -224,7 +226,8 @@ TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, doub
   RidgeTemplate local(RidgeParams{Pose{}, start.height, start.half_width}, Patch{});
   const auto q_of = [&](const Eigen::VectorXd& x) {
     Eigen::VectorXd q(8);
-    q << 0, x[0], x[1], x[2], x[3], x[4], start.height + x[5], start.half_width * std::exp(x[6]);
+    const double w = start.half_width;
+    q << 0, w * x[0], w * x[1], x[2], x[3], x[4], start.height + w * x[5], w * std::exp(x[6]);
     return q;
   };
   const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
@@ -238,7 +241,8 @@ TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, doub
     // d loss / d q for loss = 1 - exp(-d^2 / c^2)
     const Eigen::VectorXd gq = J.transpose() * (2 / (c * c) * d.array() * e).matrix();
     g.resize(7);
-    g << gq[1], gq[2], gq[3], gq[4], gq[5], gq[6], gq[7] * q[7];
+    const double w = start.half_width;
+    g << w * gq[1], w * gq[2], gq[3], gq[4], gq[5], w * gq[6], gq[7] * q[7];
     g /= n;
     return (1 - e).sum() / n;
   };

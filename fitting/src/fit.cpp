@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numeric>
 
@@ -753,12 +754,17 @@ Direction direction_from_string(const std::string& name) {
   throw InvalidArgument("unknown objective direction '" + name + "' (expected reverse or forward)");
 }
 
+// Points farther than this many median distances from the region's median are detached from it:
+// glitches, sentinels, another object; they neither set the frame nor count as the region's.
+constexpr double detached_distance = 20;
+
 Region prepare_region(const Geometry& g, const std::string& source) {
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
-  // The frame: the centroid and RMS radius of the points near the middle (within 100 median
-  // distances of the median), so that a glitch far off neither moves nor stretches it; formed
-  // in units of the median distance where the data's magnitude could overflow a square.
+  // The frame: the centroid and RMS radius of the points near the middle (within
+  // `detached_distance` median distances of the median), so that glitches far off neither move
+  // nor stretch it; formed in units of the median distance where the data's magnitude could
+  // overflow a square.
   const Frame robust = robust_frame(g.points);
   if (!(robust.scale > 0)) throw InvalidInput(source, "all points of the region are identical");
   check_far_points(g.points, robust, source);
@@ -768,7 +774,7 @@ Region prepare_region(const Geometry& g, const std::string& source) {
   std::size_t near = 0;
   std::vector<char> in_frame(g.points.size());
   for (std::size_t i = 0; i < g.points.size(); ++i) {
-    in_frame[i] = safe_distance(to_eigen(g.points[i]), robust.offset) <= 100 * robust.scale;
+    in_frame[i] = safe_distance(to_eigen(g.points[i]), robust.offset) <= detached_distance * robust.scale;
     if (!in_frame[i]) continue;
     c += moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]));
     ++near;
@@ -781,12 +787,16 @@ Region prepare_region(const Geometry& g, const std::string& source) {
   if (!moderate) c = robust.to_world(c);
   if (!(rms > 0) || !std::isfinite(rms)) throw InvalidInput(source, "all points of the region are identical");
   r.offset = c, r.scale = rms;
-  r.points.reserve(g.points.size());
+  // the region is its attached points: the detached ones are counted, and take no part
+  r.points.reserve(near);
   const Frame frame{c, rms};
-  for (const Point& p : g.points) r.points.push_back(frame.to_local(to_eigen(p)));
-  if (g.has_normals()) {
-    for (const Vector& n : g.normals) r.normals.push_back(to_eigen(n));
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    if (!in_frame[i]) continue;
+    r.points.push_back(frame.to_local(to_eigen(g.points[i])));
+    if (g.has_normals()) r.normals.push_back(to_eigen(g.normals[i]));
   }
+  r.detached = g.points.size() - near;
+  if (r.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(r.points.size()) + " together");
   r.tree = std::make_shared<PointSetDistance>([&] {
     std::vector<Point> pts;
     for (const Vec3& p : r.points) pts.push_back(to_point(p));
@@ -819,6 +829,8 @@ Region prepare_region(const Geometry& g, const std::string& source) {
       }
     }
   }, 64);
+  // noise, spacing and the typical neighbour distance of the region's own points (detached ones,
+  // a cluster of copies of a glitch among them, have neighbours at 0 and would shrink all three)
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
@@ -1020,13 +1032,13 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   std::vector<double> capped;
   double reverse_sum = 0;
   for (std::size_t i = 0; i < region.points.size(); ++i) {
-    const double d = to_dense[i];
-    reverse_sum += d;
-    if (!region.outlier[i]) capped.push_back(std::min(d, cap));
+    if (region.outlier[i]) continue; // an isolated point's distance says nothing of the fit
+    reverse_sum += to_dense[i];
+    capped.push_back(std::min(to_dense[i], cap));
   }
   result.sigma = (capped.size() >= 2 ? sigma(capped) : 0.0) * region.scale;
   result.robust_cap = cap * region.scale;
-  result.mdhd_reverse = reverse_sum / static_cast<double>(region.points.size()) * region.scale;
+  result.mdhd_reverse = reverse_sum / static_cast<double>(std::max<std::size_t>(capped.size(), 1)) * region.scale;
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (type == TemplateType::hole) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
@@ -1043,10 +1055,16 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
                             h.radius_v >= 5 * region.spacing * region.scale && enclosed(region, h);
     result.found = void_found && result.sigma <= result.plane_sigma / margin;
     if (!result.found)
-      result.failure = void_found ? "it explains the points worse than the flat base plane" : "its T^O lies on the data, not in a void it surrounds";
+      result.failure = void_found ? "it explains the points worse than the flat base plane by more than the margin"
+                                  : "its T^O lies on the data, not in a void the data surrounds";
   } else {
     result.found = result.sigma < margin * result.plane_sigma;
-    if (!result.found) result.failure = "it explains the points no better than the flat base plane";
+    if (!result.found) {
+      char text[160];
+      std::snprintf(text, sizeof text, "its sigma is %.3g times the flat base plane's, where a feature takes less than %.3g times",
+                    result.sigma / std::max(result.plane_sigma, 1e-300), margin);
+      result.failure = text;
+    }
   }
   result.time_s = seconds_since(t0);
   return result;

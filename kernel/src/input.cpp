@@ -102,6 +102,7 @@ Input::Input(const std::string& path, const ReadOptions& options) : path_(path) 
   size_ = regular_ ? static_cast<std::uintmax_t>(st.st_size) : 0;
   // a stream's size is not known: it may bring at most what the point limit could need
   byte_limit_ = std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
+  ending_ = file_ending(path);
   try {
     sniffed_ = sniff_format(peek(512), size_);
   } catch (...) {
@@ -182,6 +183,7 @@ bool Input::line(std::string_view& out) {
       length = static_cast<std::size_t>(static_cast<const char*>(newline) - begin);
       used = length + 1;
     } else if (available > max_line) {
+      check_not_other_format(ending_);
       throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) + " is longer than " + std::to_string(max_line) +
                                     " bytes (not a text file of this format)");
     } else if (!ended_) {
@@ -198,6 +200,12 @@ bool Input::line(std::string_view& out) {
                                     " bytes (not a text file of this format)");
     out = std::string_view(begin, length);
     if (!out.empty() && out.back() == '\r') out.remove_suffix(1);
+    if (std::memchr(out.data(), '\r', out.size())) {
+      check_not_other_format(ending_);
+      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) +
+                                    " holds a carriage return: its lines end in '\\r' alone (as old Mac OS wrote them); "
+                                    "ffit reads lines that end in '\\n' or '\\r\\n'");
+    }
     at_ += used;
     consumed_ += used;
     ++line_number_;

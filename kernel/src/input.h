@@ -73,6 +73,7 @@ private:
   bool ended_ = false;            // the input gave its last byte
   std::size_t line_number_ = 0;
   std::string sniffed_;
+  std::string ending_; // the reader's format, for the message when the content is another's
 };
 
 /// \throw InvalidInput naming `path` when it is missing, a folder, a socket, or not readable.

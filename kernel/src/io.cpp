@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 namespace {
@@ -30,6 +31,7 @@ void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& pro
   out << "element face " << g.faces.size() << "\nproperty list uchar int vertex_indices\n";
   out << "end_header\n";
   for (std::size_t i = 0; i < g.points.size(); ++i) {
+    if ((i & 0xffff) == 0) throw_if_stop_requested();
     put(out, g.points[i].x()), put(out, g.points[i].y()), put(out, g.points[i].z());
     if (g.has_normals()) put(out, g.normals[i].x()), put(out, g.normals[i].y()), put(out, g.normals[i].z());
     for (const auto& entry : properties) put(out, entry.second[i]);
@@ -43,13 +45,20 @@ void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& pro
 void write_off(std::ostream& out, const Geometry& g) {
   out.precision(17);
   out << "OFF\n" << g.points.size() << ' ' << g.faces.size() << " 0\n";
-  for (const Point& p : g.points) out << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
-  for (const Face& f : g.faces) out << "3 " << f[0] << ' ' << f[1] << ' ' << f[2] << '\n';
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    if ((i & 0xffff) == 0) throw_if_stop_requested();
+    out << g.points[i].x() << ' ' << g.points[i].y() << ' ' << g.points[i].z() << '\n';
+  }
+  for (std::size_t i = 0; i < g.faces.size(); ++i) {
+    if ((i & 0xffff) == 0) throw_if_stop_requested();
+    out << "3 " << g.faces[i][0] << ' ' << g.faces[i][1] << ' ' << g.faces[i][2] << '\n';
+  }
 }
 
 void write_xyz(std::ostream& out, const Geometry& g) {
   out.precision(17);
   for (std::size_t i = 0; i < g.points.size(); ++i) {
+    if ((i & 0xffff) == 0) throw_if_stop_requested();
     const Point& p = g.points[i];
     out << p.x() << ' ' << p.y() << ' ' << p.z();
     if (g.has_normals()) out << ' ' << g.normals[i].x() << ' ' << g.normals[i].y() << ' ' << g.normals[i].z();

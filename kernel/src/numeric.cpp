@@ -1,6 +1,8 @@
 #include "ffit/kernel/numeric.h"
 
 #include <algorithm>
+#include <charconv>
+#include <cmath>
 #include <cstddef>
 
 namespace ffit {
@@ -19,6 +21,15 @@ double quantile(std::vector<double> v, double q) {
   const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
   std::nth_element(v.begin(), v.begin() + k, v.end());
   return v[static_cast<std::size_t>(k)];
+}
+
+bool parse_decimal(const std::string& text, double& value) {
+  const char* begin = text.data();
+  const char* const end = begin + text.size();
+  if (begin != end && *begin == '+') ++begin; // std::from_chars takes no '+'
+  if (begin == end || *begin == '+' || (*begin == '-' && end - begin > 1 && begin[1] == '+')) return false;
+  const auto [stop, ec] = std::from_chars(begin, end, value);
+  return ec == std::errc() && stop == end && std::isfinite(value);
 }
 
 } // namespace ffit

@@ -64,9 +64,14 @@ int create_temp(const std::string& folder, const std::string& name, std::string&
   return -1;
 }
 
-// Writes all of `data` to `fd`; false with errno on a failure.
+// Writes all of `data` to `fd`; false with errno on a failure, and with EINTR when a stop was
+// asked (a write blocked on a pipe whose reader does not read gives way to the signal).
 bool write_all(int fd, const char* data, std::size_t size) {
   while (size > 0) {
+    if (stop_requested()) {
+      errno = EINTR;
+      return false;
+    }
     const ssize_t n = ::write(fd, data, size);
     if (n < 0) {
       if (errno == EINTR) continue;
@@ -136,6 +141,11 @@ std::string file_identity(const std::string& path) {
   return "inode:" + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
 }
 
+bool is_stream(const std::string& path) {
+  struct stat st {};
+  return ::stat(path.c_str(), &st) == 0 && (S_ISFIFO(st.st_mode) || S_ISCHR(st.st_mode));
+}
+
 OutputTarget resolve_output(const std::string& given, const std::string& label) {
   std::string quoted = label + " '" + given + "'";
   OutputTarget t;
@@ -159,7 +169,11 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
     const fs::path p(path);
     const std::string name = p.filename().string();
     const std::string folder_text = p.parent_path().empty() ? "." : p.parent_path().string();
-    if (name.empty() || name == "." || name == "..") throw InvalidArgument(quoted + " is a folder");
+    if (name.empty() || name == "." || name == "..") {
+      std::error_code ec;
+      if (fs::is_directory(path, ec)) throw InvalidArgument(quoted + " is a folder");
+      throw InvalidArgument(quoted + " names a folder (it ends in '" + (name.empty() ? "/" : name) + "'), not a file");
+    }
     std::error_code ec;
     const fs::path real = fs::canonical(folder_text, ec);
     if (ec) {
@@ -286,6 +300,7 @@ void OutputFiles::commit() {
     const std::string name = f.target.given == "-" ? "stdout" : f.target.given;
     impl_->discard();
     impl_->done = true;
+    if (stop_requested()) throw Interrupted(); // a write cut short by a stop
     throw IOError(name + ": writing failed (" + reason(e) + ")");
   };
   for (auto& f : files) {

@@ -78,6 +78,9 @@ Geometry read_off(Input& in, const ReadOptions& options) {
     if (!next_line())
       throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(vertices, "vertex"));
     double v[3];
+    if (words.size() > 12) // x y z, a normal, a colour of 4, texture coordinates
+      throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " numbers, more than vertex " + std::to_string(i) +
+                                   " takes (x y z and at most a normal, a colour and texture coordinates: one vertex a line)");
     for (std::size_t k = 0; k < words.size(); ++k) {
       double& out = k < 3 ? v[k] : extra;
       const NumberStatus status = parse_number(words[k], out);
@@ -91,9 +94,14 @@ Geometry read_off(Input& in, const ReadOptions& options) {
     g.points.emplace_back(v[0], v[1], v[2]);
   }
   g.faces.reserve(std::min<std::size_t>(faces, std::size_t{1} << 20));
+  std::size_t last_words = 0; // of the last face line: a line of many faces reads as one with a colour
   for (std::size_t i = 0; i < faces; ++i) {
     if (!next_line())
-      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(faces, "face"));
+      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(faces, "face") +
+                                   (last_words > 4 ? " (the last face's line held " + std::to_string(last_words) +
+                                                         " numbers, its colour among them: one face a line?)"
+                                                   : std::string()));
+    last_words = words.size();
     long long k = 0;
     if (!whole_number(words[0], k) || k < 0 || static_cast<std::size_t>(k) >= words.size())
       throw InvalidInput(path, where() + " should hold face " + std::to_string(i) + " as 'k i1 ... ik'");
@@ -105,6 +113,9 @@ Geometry read_off(Input& in, const ReadOptions& options) {
         throw InvalidInput(path, where() + ": face " + std::to_string(i) + " has a vertex index that is not a whole number >= 0");
       f[j] = face_index(path, i, static_cast<double>(index));
     }
+    if (words.size() > 8)
+      throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " numbers, more than face " + std::to_string(i) +
+                                   " takes ('3 i1 i2 i3' and a colour of at most 4: one face a line)");
     for (std::size_t j = 4; j < words.size(); ++j) // a colour: numbers only
       if (parse_number(words[j], extra) != NumberStatus::ok)
         throw InvalidInput(path, where() + " should hold face " + std::to_string(i) + " as '3 i1 i2 i3' and a colour, not '" +

@@ -73,10 +73,11 @@ std::size_t ply_type_size(const std::string& type) { return ply_type_size(ply_ty
 
 bool ply_integer_type(PlyType t) { return t != PlyType::f32 && t != PlyType::f64; }
 
-// The largest value of an integer type (for list counts and indices read as text).
-double ply_type_max(PlyType t) {
+// Whether a value read as text fits an integer type: whole, and within its range.
+bool fits_integer_type(PlyType t, double v) {
   const bool is_signed = t == PlyType::i8 || t == PlyType::i16 || t == PlyType::i32;
-  return std::ldexp(1.0, static_cast<int>(8 * ply_type_size(t)) - (is_signed ? 1 : 0)) - 1;
+  const double top = std::ldexp(1.0, static_cast<int>(8 * ply_type_size(t)) - (is_signed ? 1 : 0)); // 2^bits or 2^(bits-1)
+  return v == std::floor(v) && v <= top - 1 && v >= (is_signed ? -top : 0.0);
 }
 
 PlyHeader read_header(Input& in) {
@@ -165,7 +166,7 @@ void check_sizes(const Input& in, const PlyHeader& h, const ReadOptions& options
   const std::string& path = in.path();
   check_point_limit(path, h.vertices, options, "declares " + count_text(h.vertices, "vertex"));
   check_face_limit(path, h.faces, options);
-  if (!in.regular()) return; // a stream's end tells
+  if (!in.regular() || !h.binary) return; // a stream's end tells, and an ASCII file's lines
   const std::uintmax_t size = in.size();
   const std::uintmax_t data = size - std::min(size, h.header_bytes);
   if (data < h.min_data_bytes)
@@ -219,7 +220,9 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
     const int x = find("x"), y = find("y"), z = find("z"), nx = find("nx"), ny = find("ny"), nz = find("nz");
     if (is_vertex && (x < 0 || y < 0 || z < 0)) throw InvalidInput(path, "PLY vertices have no x, y and z");
     const bool with_normals = is_vertex && nx >= 0 && ny >= 0 && nz >= 0;
-    if (is_vertex) g.points.reserve(static_cast<std::size_t>(e.count)), normals.reserve(with_normals ? static_cast<std::size_t>(e.count) : 0);
+    // (no more than the file can hold: an ASCII header's counts are checked by its lines)
+    const std::size_t room = static_cast<std::size_t>(std::min<std::uintmax_t>(e.count, in.regular() ? in.size() / 2 + 1 : std::uintmax_t{1} << 20));
+    if (is_vertex) g.points.reserve(room), normals.reserve(with_normals ? room : 0);
     if (is_face) g.faces.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(e.count, std::uintmax_t{1} << 24)));
     std::size_t declared_values = 0; // an ASCII line's values when the element has no list
     bool has_list = false;
@@ -251,7 +254,7 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
           const std::string_view word = words[at++];
           const NumberStatus status = parse_number(word, out);
           if (status == NumberStatus::ok || status == NumberStatus::non_finite) {
-            if (ply_integer_type(type) && (out != std::floor(out) || std::abs(out) > ply_type_max(type) + 1))
+            if (ply_integer_type(type) && !fits_integer_type(type, out))
               throw InvalidInput(path, where() + " holds '" + shown(word) + "' for a property of an integer type");
             return;
           }
@@ -267,10 +270,12 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
           value(p.count_code, count);
           if (!(count >= 0)) throw InvalidInput(path, where() + " has a list of " + shown(words[at - 1]) + " items");
           const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
-          if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
+          // (a count that the line does not hold first: a vertex line read as a face, when the
+          // header's vertex count is too small, is named as such rather than as a polygon)
           if (count > static_cast<double>(words.size() - at))
             throw InvalidInput(path, where() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) + " items but " +
                                          std::to_string(words.size() - at) + " values follow");
+          if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
           for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
             double item = 0;
             value(p.code, item);

@@ -140,36 +140,38 @@ Geometry read_ascii(Input& in, const ReadOptions& options) {
 
 Geometry read_stl(Input& in, const ReadOptions& options) {
   const std::string& path = in.path();
-  if (!in.regular()) in.read_all(); // a stream's size tells a binary file from an ASCII one
-  const std::uintmax_t size = in.size();
   const std::string_view head = in.peek(512);
   std::uint32_t triangles = 0;
   if (head.size() >= 84) std::memcpy(&triangles, head.data() + 80, 4); // little-endian, as the format is
   const std::uintmax_t need = 84 + 50ull * triangles;
-  const bool sized_binary = head.size() >= 84 && need == size;
+  // a file is binary when its size is what its count says (a binary header may begin "solid");
+  // a stream, whose size is not known, when its first bytes are not all text
+  const bool sized_binary = in.regular() && head.size() >= 84 && need == in.size();
   std::string_view text = head.substr(0, 3) == "\xEF\xBB\xBF" ? head.substr(3) : head;
   text.remove_prefix(std::min(text.size(), text.find_first_not_of(" \t\r\n")));
   const bool ascii = !sized_binary && text.size() >= 5 && lower(text.substr(0, 5)) == "solid" && head.find('\0') == std::string_view::npos;
   if (ascii) return read_ascii(in, options);
   in.check_not_other_format("stl"); // an OFF or PLY named .stl would read as a binary STL's header
   if (head.size() < 84)
-    throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " + std::to_string(size) + " bytes");
+    throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " + std::to_string(head.size()) + " bytes");
   if (triangles / 4 > options.max_points)
     throw InvalidInput(path, "declares " + count_text(triangles, "triangle") + ", more than four times the limit of " +
                                  std::to_string(options.max_points) + " points (--max-points)");
-  if (size < need)
+  if (in.regular() && in.size() < need)
     throw InvalidInput(path, "is truncated: its header declares " + count_text(triangles, "triangle") + " (" + std::to_string(need) +
-                                 " bytes), the file has " + std::to_string(size));
-  if (size > need)
-    throw InvalidInput(path, "holds " + std::to_string(size - need) + " bytes more than the " + count_text(triangles, "triangle") +
+                                 " bytes), the file has " + std::to_string(in.size()));
+  if (in.regular() && in.size() > need)
+    throw InvalidInput(path, "holds " + std::to_string(in.size() - need) + " bytes more than the " + count_text(triangles, "triangle") +
                                  " its header declares (84 + 50 bytes a triangle): its triangle count is wrong");
   Corners corners(path, options);
-  corners.g.faces.reserve(triangles);
+  corners.g.faces.reserve(std::min<std::uint32_t>(triangles, 1u << 20));
   in.take(84);
   for (std::uint32_t t = 0; t < triangles; ++t) {
     if ((t & 0xffff) == 0) throw_if_stop_requested();
     const std::string_view record = in.take(50);
-    if (record.size() < 50) throw InvalidInput(path, "is truncated: it ends in triangle " + std::to_string(t));
+    if (record.size() < 50)
+      throw InvalidInput(path, "is truncated: it ends in triangle " + std::to_string(t) + " of the " + count_text(triangles, "triangle") +
+                                   " its header declares");
     Face f{};
     for (int k = 0; k < 3; ++k) {
       float v[3];
@@ -178,6 +180,9 @@ Geometry read_stl(Input& in, const ReadOptions& options) {
     }
     corners.face(f);
   }
+  if (!in.regular() && !in.at_end())
+    throw InvalidInput(path, "holds more bytes than the " + count_text(triangles, "triangle") +
+                                 " its header declares (84 + 50 bytes a triangle): its triangle count is wrong");
   return std::move(corners.g);
 }
 

@@ -6,6 +6,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
+#include "ffit/kernel/numeric.h"
 
 namespace ffit {
 namespace {
@@ -16,9 +17,8 @@ std::vector<double> parse_numbers(const std::string& roi, const std::string& lis
   for (;;) { // every item, the empty one after a trailing comma too
     const std::size_t comma = list.find(',', at);
     const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-    char* end = nullptr;
-    const double value = std::strtod(item.c_str(), &end);
-    if (item.empty() || end == item.c_str() || *end != '\0' || !std::isfinite(value))
+    double value = 0;
+    if (!parse_decimal(item, value))
       throw InvalidArgument("--roi '" + roi + "': " + (item.empty() ? std::string("an empty number (a comma too many?)") : "'" + item + "' is not a finite number"));
     values.push_back(value);
     if (comma == std::string::npos) break;

@@ -34,6 +34,10 @@ struct Region {
   std::vector<Vec3> points;   ///< local coordinates
   std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
   std::vector<char> outlier;  ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
+  /// Points of the geometry left out as detached from the region: beyond 20 median distances of
+  /// its median (glitches, placeholders, another object: twenty copies of a 0,0,0 in a scan with
+  /// UTM coordinates are each other's neighbours, but not the region's).
+  std::size_t detached = 0;
   Vec3 offset = Vec3::Zero(); ///< the world position of the local origin (the centroid)
   double scale = 1;           ///< world units per local unit
   Pose base;                  ///< robust base plane: a point on it, its normal, the in-plane major axis
@@ -47,8 +51,9 @@ struct Region {
   Vec3 to_local(const Vec3& world) const { return (world - offset) / scale; }
 };
 
-/// Prepares a region: normalization, robust base plane (PCA refit on points within 3 MADs),
-/// patch, noise (MAD of local plane residuals) and spacing, isolated-point flags, kd-tree.
+/// Prepares a region: the points detached from it left out (`Region::detached`), normalization,
+/// robust base plane (PCA refit on points within 3 MADs), patch, noise (MAD of local plane
+/// residuals) and spacing, isolated-point flags, kd-tree.
 /// \throw InvalidInput naming `source` when the region has fewer than 10 distinct points or is
 ///   collinear.
 Region prepare_region(const Geometry& geometry, const std::string& source = "region");
@@ -103,7 +108,7 @@ struct FitResult {
   double objective = 0;     ///< the minimized objective (local units, as minimized)
   double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units)
   double mdhd = 0;          ///< M(T^I, R), area-weighted over the dense T^I (world units)
-  double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points of their exact distance (world units)
+  double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points (isolated ones left out) of their exact distance (world units)
   double void_distance = 0; ///< M(T^O, R) for a hole (world units), else 0
   double robust_cap = 0;    ///< the distance cap used in sigma (world units)
   int iterations = 0;

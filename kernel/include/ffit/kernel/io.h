@@ -86,6 +86,9 @@ OutputTarget resolve_output(const std::string& path, const std::string& label = 
 /// it does not exist.
 std::string file_identity(const std::string& path);
 
+/// Whether `path` is a named pipe or a character device: a stream, which can be read only once.
+bool is_stream(const std::string& path);
+
 /// Output files that appear together or not at all. A regular file is written to a temporary
 /// file beside its target (`NAME.tmp-PID-K`) that `commit()` renames over it; a stream or device
 /// output is held in memory and written at `commit()`, before any rename, so that a failure
