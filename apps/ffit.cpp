@@ -215,10 +215,7 @@ json input_json(const std::string& path, const ffit::Geometry& g) {
 
 // A mesh none of whose faces has an area is measured as the point set of its vertices.
 ffit::Geometry measurable(ffit::Geometry g) {
-  const bool any_area = std::any_of(g.faces.begin(), g.faces.end(), [&](const ffit::Face& f) {
-    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
-  });
-  if (!any_area) g.faces.clear();
+  if (!ffit::has_area(g)) g.faces.clear();
   return g;
 }
 

@@ -167,12 +167,7 @@ std::vector<std::size_t> hilbert_order(const std::vector<Vec3>& points) {
 }
 
 std::unique_ptr<DistanceField> make_distance_field(const Geometry& g) {
-  if (g.is_mesh()) {
-    const bool any_area = std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
-      return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
-    });
-    if (any_area) return std::make_unique<MeshDistance>(g);
-  }
+  if (g.is_mesh() && has_area(g)) return std::make_unique<MeshDistance>(g);
   return std::make_unique<PointSetDistance>(g.points);
 }
 

@@ -728,13 +728,6 @@ bool enclosed(const Region& region, const HoleParams& world) {
   return found >= 12;
 }
 
-// Whether a soup has a face with an area (a template whose radius went to 0 has none).
-bool has_area(const Geometry& g) {
-  return std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
-    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
-  });
-}
-
 // Robust sigma of the region's points (isolated ones left out) against its base plane, world units.
 double base_plane_sigma(const Region& region) {
   const double cap = sigma_cap(region);
@@ -796,7 +789,9 @@ Region prepare_region(const Geometry& g, const std::string& source) {
     if (g.has_normals()) r.normals.push_back(to_eigen(g.normals[i]));
   }
   r.detached = g.points.size() - near;
-  if (r.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(r.points.size()) + " together");
+  if (r.points.size() < 10)
+    throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " + std::to_string(r.detached) +
+                                   " detached from it; at least 10 are needed");
   r.tree = std::make_shared<PointSetDistance>([&] {
     std::vector<Point> pts;
     for (const Vec3& p : r.points) pts.push_back(to_point(p));
@@ -829,8 +824,6 @@ Region prepare_region(const Geometry& g, const std::string& source) {
       }
     }
   }, 64);
-  // noise, spacing and the typical neighbour distance of the region's own points (detached ones,
-  // a cluster of copies of a glitch among them, have neighbours at 0 and would shrink all three)
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
@@ -1015,7 +1008,7 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   // samples and faces of the layout (the digitized mesh's soup, without building the mesh).
   Layout dense = current->layout(options.sigma_density);
   Geometry dense_inner = part_geometry(*current, dense.inner);
-  if (!has_area(dense_inner)) {
+  if (!has_area(dense_inner)) { // (types.h)
     // the template shrank to nothing (a radius at 0): there is no such feature to measure; the
     // numbers are the start's
     result.failure = "the " + current->name() + " shrank to a surface without area";

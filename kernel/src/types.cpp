@@ -49,6 +49,12 @@ Mesh to_mesh(const Geometry& geometry) {
   return mesh;
 }
 
+bool has_area(const Geometry& g) {
+  return std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
+    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
+  });
+}
+
 double bounding_diagonal(const std::vector<Point>& points) {
   if (points.empty()) return 0;
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());

@@ -60,6 +60,10 @@ Geometry to_geometry(const Mesh& mesh);
 /// template and every mesh ffit writes is). \throw InvalidInput when it is not.
 Mesh to_mesh(const Geometry& geometry);
 
+/// Whether a soup has a face with an area (corners not collinear, an exact predicate): a mesh
+/// of only degenerate faces is measured as its vertices, a template shrunk to nothing has none.
+bool has_area(const Geometry& geometry);
+
 /// Axis-aligned bounding box diagonal length (0 for fewer than two distinct points).
 double bounding_diagonal(const std::vector<Point>& points);
 
