@@ -5,6 +5,7 @@
 // written with decimal commas (as European locales export) are named as such rather than read
 // as more columns.
 #include <array>
+#include <charconv>
 #include <cmath>
 
 #include "ffit/kernel/error.h"
@@ -31,6 +32,28 @@ std::string_view trimmed(std::string_view s) {
   return s;
 }
 
+// The common line, read at the speed of parsing its numbers: up to six finite numbers apart by
+// spaces or tabs. False for anything else (a comma, a word, a seventh number, NaN, an
+// overflow), which the careful path then reads or names.
+bool plain_numbers(std::string_view line, double* v, std::size_t& count) {
+  const char* p = line.data();
+  const char* const end = p + line.size();
+  count = 0;
+  for (;;) {
+    while (p < end && (*p == ' ' || *p == '\t')) ++p;
+    if (p == end) return true;
+    if (count == 6) return false;
+    if (*p == '+') {
+      ++p;
+      if (p == end || *p == '+' || *p == '-') return false;
+    }
+    const auto [next, ec] = std::from_chars(p, end, v[count]);
+    if (ec != std::errc() || !std::isfinite(v[count]) || (next < end && *next != ' ' && *next != '\t')) return false;
+    ++count;
+    p = next;
+  }
+}
+
 } // namespace
 
 Geometry read_xyz(Input& in, const ReadOptions& options) {
@@ -49,53 +72,56 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
     const auto where = [&] { return "line " + std::to_string(in.line_number()); };
     line = trimmed(line);
     if (line.empty() || line.front() == '#') continue;
-    // the fields: apart by semicolons, or by commas, or else by spaces and tabs
-    char separator = ' ';
-    for (char c : line)
-      if (c == ';') separator = ';';
-      else if (c == ',' && separator == ' ') separator = ',';
-    if (separator == ' ') {
-      split_words(line, fields);
-    } else {
-      fields.clear();
-      std::size_t at = 0;
-      for (;;) {
-        const std::size_t end = line.find(separator, at);
-        fields.push_back(trimmed(line.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at)));
-        if (end == std::string_view::npos) break;
-        at = end + 1;
-      }
-      // decimal commas: "-4,88 -4,87 0,003", or "-4,88;-4,87;0,003"
-      if (separator == ';') {
-        words = fields;
-      } else {
-        split_words(line, words);
-        if (words.size() == 1) words.clear();
-      }
-      for (std::string_view w : words)
-        if (decimal_comma(w))
-          throw InvalidInput(path, where() + " writes a number with a decimal comma ('" + shown(w) +
-                                       "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
-      bool fields_whole = true; // every field one word
-      for (std::string_view f : fields) {
-        split_words(f, words);
-        if (words.size() != 1) fields_whole = false;
-      }
-      if (!fields_whole) {
-        if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-        throw InvalidInput(path, where() + " is malformed (" + expected + ", apart by spaces, commas or semicolons)");
-      }
-    }
     double v[6];
-    const std::size_t count = fields.size();
-    for (std::size_t k = 0; k < count && k < 6; ++k) {
-      const NumberStatus status = parse_number(fields[k], v[k]);
-      if (status == NumberStatus::ok) continue;
-      if (status == NumberStatus::not_a_number) {
-        if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-        throw InvalidInput(path, where() + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
+    std::size_t count = 0;
+    if (!plain_numbers(line, v, count)) {
+      // the fields: apart by semicolons, or by commas, or else by spaces and tabs
+      char separator = ' ';
+      for (char c : line)
+        if (c == ';') separator = ';';
+        else if (c == ',' && separator == ' ') separator = ',';
+      if (separator == ' ') {
+        split_words(line, fields);
+      } else {
+        fields.clear();
+        std::size_t at = 0;
+        for (;;) {
+          const std::size_t end = line.find(separator, at);
+          fields.push_back(trimmed(line.substr(at, end == std::string_view::npos ? std::string_view::npos : end - at)));
+          if (end == std::string_view::npos) break;
+          at = end + 1;
+        }
+        // decimal commas: "-4,88 -4,87 0,003", or "-4,88;-4,87;0,003"
+        if (separator == ';') {
+          words = fields;
+        } else {
+          split_words(line, words);
+          if (words.size() == 1) words.clear();
+        }
+        for (std::string_view w : words)
+          if (decimal_comma(w))
+            throw InvalidInput(path, where() + " writes a number with a decimal comma ('" + shown(w) +
+                                         "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
+        bool fields_whole = true; // every field one word
+        for (std::string_view f : fields) {
+          split_words(f, words);
+          if (words.size() != 1) fields_whole = false;
+        }
+        if (!fields_whole) {
+          if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
+          throw InvalidInput(path, where() + " is malformed (" + expected + ", apart by spaces, commas or semicolons)");
+        }
       }
-      throw InvalidInput(path, where() + " " + number_problem(status, fields[k]));
+      count = fields.size();
+      for (std::size_t k = 0; k < count && k < 6; ++k) {
+        const NumberStatus status = parse_number(fields[k], v[k]);
+        if (status == NumberStatus::ok) continue;
+        if (status == NumberStatus::not_a_number) {
+          if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
+          throw InvalidInput(path, where() + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
+        }
+        throw InvalidInput(path, where() + " " + number_problem(status, fields[k]));
+      }
     }
     // a lone whole number on the first line: the point count of some XYZ writers
     if (g.points.empty() && declared < 0 && count == 1 && v[0] >= 0 && v[0] == std::floor(v[0]) && v[0] < 9e18) {
