@@ -28,8 +28,8 @@
 namespace ffit {
 
 /// A region prepared for fitting. All geometry is held in a centred, scaled frame
-/// (`world = offset + scale * local`, RMS radius 1), so fits are equally conditioned at any size
-/// and far from the origin.
+/// (`world = offset + scale * local`, RMS radius 1 over the points not detached), so fits are
+/// equally conditioned at any size and far from the origin.
 struct Region {
   std::vector<Vec3> points;   ///< local coordinates
   std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
