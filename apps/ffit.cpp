@@ -247,18 +247,22 @@ std::string plural(std::size_t n, const std::string& what) { return std::to_stri
 int run_distance(int argc, char** argv) {
   std::string a_path, b_path, json_path, roi_text;
   double spacing = 0;
+  long long samples = static_cast<long long>(ffit::hausdorff_sample_budget);
   po::options_description flags("flags");
   flags.add_options()("a", po::value(&a_path), "first input (point set or mesh)")(
       "b", po::value(&b_path), "second input (point set or mesh)")(
       "roi", po::value(&roi_text), "measure only the part of A inside sphere:X,Y,Z,R or box:XMIN,...,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "hausdorff-spacing", po::value(&spacing)->default_value(0),
-      "sample faces this finely for the Hausdorff distance (data units; 0: 1/200 of the bounding diagonal)");
+      "sample faces this finely for the Hausdorff distance (data units; 0: 1/200 of the bounding diagonal)")(
+      "hausdorff-samples", po::value(&samples)->default_value(samples),
+      "at most this many samples a direction for the Hausdorff distance (1000 to 1000000000; the spacing grows to fit)");
   po::positional_options_description positional;
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
   if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}})) return exit_ok;
   if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
+  const auto budget = static_cast<std::size_t>(bounded(vm, "hausdorff-samples", 1000, 1000000000));
   const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text);
   check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path}});
 
@@ -279,7 +283,7 @@ int run_distance(int argc, char** argv) {
   const auto field_b = ffit::make_distance_field(b);
   const double asked = spacing > 0 ? spacing / frame.scale : ffit::default_hausdorff_spacing(a, b);
   ffit::HausdorffSampling sa, sb;
-  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa), ffit::directed_hausdorff(b, *field_a, asked, &sb));
+  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa, budget), ffit::directed_hausdorff(b, *field_a, asked, &sb, budget));
   const double s = frame.scale;
   json report = {
       {"mdhd_ab", ffit::mdhd(a, *field_b) * s},

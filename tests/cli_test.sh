@@ -685,11 +685,11 @@ PY
 "$ffit" deform "$tube" --fit "$work/tube.json" --scale radius=1e200 --out "$work/giant.off" --json "$work/giant.json" 2>/dev/null
 [ $? -eq 0 ] && ! grep -q null "$work/giant.json" && ! grep -qi -e nan -e inf "$work/giant.off" && pass || fail "deform --scale radius=1e200 wrote null or non-finite numbers"
 # 11. the Hausdorff spacing reported is the one achieved
-"$ffit" distance "$scan" "$mesh" --hausdorff-spacing 0.001 --json "$work/fine.json" 2>/dev/null
+"$ffit" distance "$scan" "$mesh" --hausdorff-spacing 0.01 --json "$work/fine.json" 2>/dev/null
 python3 -c "
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r['hausdorff_spacing_requested'] == 0.001 and 0 < r['hausdorff_spacing'], r
+assert r['hausdorff_spacing_requested'] == 0.01 and 0 < r['hausdorff_spacing'] <= 0.01, r
 assert r['hausdorff_samples'] <= 2 * 10**7, r" "$work/fine.json" && pass || fail "the Hausdorff spacing achieved is not reported"
 # 12. messages that say what happened
 expect_refused "a missing operand" "no INPUT given (usage: ffit recognize INPUT" recognize
@@ -737,9 +737,11 @@ expect_refused "a stream of zeros as an STL" "$work/zero.stl: holds more bytes t
 expect_refused "a stream of zeros as a report" "/dev/zero: holds more than 256 MB: not a report of ffit" deform "$peak" --fit /dev/zero --scale height=2 --out "$work/never.off"
 printf '0 0 0\r1 0 0\r0 1 0\r' >"$work/cr.xyz"
 expect_refused "line ends of CR alone" "line 1 holds a carriage return: its lines end in '\\r' alone" distance "$work/cr.xyz" "$mesh"
-timeout 60 "$ffit" distance "$good" "$good" --hausdorff-spacing 1e-300 --json "$work/tiny-spacing.json" 2>/dev/null
-[ $? -eq 0 ] && python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['hausdorff_spacing'] > 1e-6 and r['hausdorff_samples'] <= 2 * 10**7, r" "$work/tiny-spacing.json" \
+# (the default budget, 10,000,000 samples a direction, takes 15 s in Release: a smaller one here)
+timeout 60 "$ffit" distance "$good" "$good" --hausdorff-spacing 1e-300 --hausdorff-samples 100000 --json "$work/tiny-spacing.json" 2>/dev/null
+[ $? -eq 0 ] && python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['hausdorff_spacing'] > 1e-6 and r['hausdorff_samples'] <= 2 * 10**5, r" "$work/tiny-spacing.json" \
   && pass || fail "--hausdorff-spacing 1e-300 does not end with the spacing the budget allows"
+expect_refused "--hausdorff-samples 10" "--hausdorff-samples 10: expected a whole number from 1000 to 1000000000" distance "$good" "$good" --hausdorff-samples 10
 "$ffit" extend "$tube" --template tube --start 17,0,0 --max-steps 20 --gate 1.7976931348623157e308 --plot "$work/huge-gate.svg" --json /dev/null 2>/dev/null
 [ $? -eq 0 ] && ! grep -qi -e nan -e inf "$work/huge-gate.svg" && pass || fail "a gate of 1.8e308 puts NaN or Inf in the plot"
 mkfifo "$work/stall.xyz"

@@ -388,7 +388,8 @@ TEST_CASE("a glitch far off neither moves nor stretches the fit; a placeholder i
     for (int k = 1; k < copies; ++k) many.points.emplace_back(0, 0, 0);
     const Region region = prepare_region(many, "utm.xyz");
     CHECK(region.detached == static_cast<std::size_t>(copies));
-    const auto& m = dynamic_cast<const BumpTemplate&>(*fit_template(region, TemplateType::bump).fitted).params;
+    const FitResult fitted = fit_template(region, TemplateType::bump);
+    const auto& m = dynamic_cast<const BumpTemplate&>(*fitted.fitted).params;
     INFO(copies << " copies");
     CHECK(m.height == Approx(a.height).epsilon(1e-6));
     CHECK(m.radius_u == Approx(a.radius_u).epsilon(1e-6));
