@@ -209,7 +209,7 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
     TrackOptions o;
     o.estimator = e;
     const Track t = track_tube(data, start, o);
-    double worst_center = 0, worst_radius = 0, travelled = 0;
+    double worst_center = 0, worst_radius = 0, travelled = 0, sense = 0;
     bool monotone = true;
     for (std::size_t i = 0; i < t.steps.size(); ++i) {
       const OnCurve on = project(c, true, t.steps[i].center);
@@ -219,6 +219,8 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
         double advance = on.arc - project(c, true, t.steps[i - 1].center).arc;
         if (advance < -L / 2) advance += L; // across the curve's seam
         if (advance > L / 2) advance -= L;
+        if (sense == 0) sense = advance > 0 ? 1 : -1; // the loop is tracked either way round
+        advance *= sense;
         monotone = monotone && advance > 0 && advance < 3 * t.step; // no jump to the other branch
         travelled += advance;
       }

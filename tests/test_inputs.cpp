@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include "ffit/distance/distance.h"
+#include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
@@ -460,4 +461,27 @@ TEST_CASE("the Hausdorff distance reports the spacing it achieved", "[distance][
   CHECK(coarse.samples <= 10000);
   CHECK(coarse.spacing > 1.0);
   CHECK(h >= truth - coarse.spacing);
+}
+
+TEST_CASE("a track is the same at any scale of the data", "[extend][robustness]") {
+  // the bundled figure-eight tube (radius 1) at 1e-9, 1 and 1e9: before the refits took their
+  // center offsets in units of the radius, BFGS's absolute tolerances lost it at both ends
+  const Geometry tube = read_geometry(test::data_file("samples/figure-eight-tube.off"));
+  std::vector<Track> tracks;
+  for (double s : {1e-9, 1.0, 1e9}) {
+    std::vector<Point> points;
+    for (const Point& p : tube.points) points.emplace_back(p.x() * s, p.y() * s, p.z() * s);
+    const PointSetDistance data(points);
+    tracks.push_back(track_tube(data, Vec3(17 * s, 0, 0)));
+    Track& t = tracks.back();
+    for (TrackStep& step : t.steps) step.center /= s, step.radius /= s;
+  }
+  for (const Track& t : tracks) {
+    CHECK(t.stopped_because == "closed_loop");
+    REQUIRE(t.steps.size() == tracks[1].steps.size());
+    for (std::size_t i = 0; i < t.steps.size(); ++i) {
+      CHECK(t.steps[i].radius == Approx(tracks[1].steps[i].radius).epsilon(1e-6));
+      CHECK((t.steps[i].center - tracks[1].steps[i].center).norm() < 1e-6);
+    }
+  }
 }

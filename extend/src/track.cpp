@@ -551,7 +551,13 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   int counter = 1;
   if (o.progress) o.progress(first, counter);
 
+  // ahead: the given direction's side, else the side where the axis's largest component is
+  // positive (the fitted axis's sign is arbitrary: a rounding decided it, and a closed loop
+  // went round the other way at another scale of the data)
   Vec3 ahead = first.axis;
+  Eigen::Index largest = 0;
+  ahead.cwiseAbs().maxCoeff(&largest);
+  if (ahead[largest] < 0) ahead = -ahead;
   if (o.direction && o.direction->norm() > 0 && o.direction->dot(ahead) < 0) ahead = -ahead;
   first.axis = ahead;
   const Direction1 forward = track_one_way(model, first, ahead, track.step, noise, track.gate, o, counter);
