@@ -138,7 +138,8 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
     options.max_iterations = 25;
     if (work <= 3) {
       const Region region = prepare_region(region_geometry, "fuzz");
-      check(region.points.size() == region_geometry.points.size(), "the region lost points");
+      check(region.points.size() + region.detached == region_geometry.points.size(), "the region lost points");
+      check(region.points.size() >= region.detached, "the region left out most of its points as detached");
       check(std::isfinite(region.scale) && region.scale > 0, "the region's scale is not positive");
       if (work < 3) {
         check_fit(fit_template(region, static_cast<TemplateType>(work), options));
