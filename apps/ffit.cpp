@@ -30,6 +30,7 @@
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/roi.h"
 #include "ffit/kernel/stop.h"
+#include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
 #include "fit_report.h"
 
@@ -53,10 +54,10 @@ const char* const usage_text =
     "commands:\n"
     "  distance A B [--roi ...] [--json FILE]\n"
     "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
-    "  fit INPUT --template bump|ridge|hole [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
+    "  fit INPUT --template bump|ridge|hole|step [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
     "      [--distances FILE.ply] [--direction reverse|forward] [--max-iterations N]\n"
     "      fit one template to the region from an automatic start\n"
-    "  recognize INPUT [--roi ...] [--types bump,ridge,hole] [--json FILE] [--mesh FILE.ply]\n"
+    "  recognize INPUT [--roi ...] [--types bump,ridge,hole,step] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
     "  extend INPUT --template tube|ridge --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
@@ -364,6 +365,13 @@ ffit::Geometry select(const ffit::Geometry& input, const std::string& path, cons
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
 }
 
+// The types fitted in a region, apart by commas: "bump,ridge,hole,step".
+std::string region_type_names(const char* separator = ",") {
+  std::string names;
+  for (ffit::TemplateType t : ffit::region_types()) names += (names.empty() ? "" : separator) + ffit::to_string(t);
+  return names;
+}
+
 std::vector<ffit::TemplateType> parse_types(const std::string& list) {
   std::vector<ffit::TemplateType> types;
   std::vector<std::string> names;
@@ -373,7 +381,8 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
     const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
     if (item.empty()) throw ffit::InvalidArgument("--types '" + list + "': an empty name (expected names apart by commas, e.g. bump,ridge,hole)");
     const ffit::TemplateType t = ffit::template_type_from_string(item);
-    if (t == ffit::TemplateType::tube) throw ffit::InvalidArgument("--types: tubes are fitted by 'ffit extend'");
+    if (!ffit::template_kind(t).fitted_in_region())
+      throw ffit::InvalidArgument("--types: " + item + "s are not fitted in a region" + (t == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
     if (std::find(names.begin(), names.end(), item) != names.end()) throw ffit::InvalidArgument("--types '" + list + "' names '" + item + "' twice");
     names.push_back(item);
     types.push_back(t);
@@ -422,7 +431,7 @@ int run_fit(int argc, char** argv) {
   long long density = options.fine_density, iterations = options.max_iterations;
   po::options_description flags("flags");
   flags.add_options()("input", po::value(&input), "the scan (point set or mesh)")(
-      "template", po::value(&template_name)->required(), "bump, ridge or hole")(
+      "template", po::value(&template_name)->required(), region_type_names(", ").c_str())(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
@@ -433,9 +442,11 @@ int run_fit(int argc, char** argv) {
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template bump|ridge|hole [flags]", {{"input", "INPUT"}})) return exit_ok;
+  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template " + region_type_names("|") + " [flags]", {{"input", "INPUT"}})) return exit_ok;
   const ffit::TemplateType type = ffit::template_type_from_string(template_name);
-  if (type == ffit::TemplateType::tube) throw ffit::InvalidArgument("--template tube: tubes are fitted by 'ffit extend'");
+  if (!ffit::template_kind(type).fitted_in_region())
+    throw ffit::InvalidArgument("--template " + template_name + ": " + template_name + "s are not fitted in a region" +
+                                (type == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
   options.direction = ffit::direction_from_string(direction);
   if (density < 5 || density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
@@ -473,7 +484,7 @@ int run_fit(int argc, char** argv) {
 }
 
 int run_recognize(int argc, char** argv) {
-  std::string input, roi_text, json_path, mesh_path, types = "bump,ridge,hole", direction = "reverse";
+  std::string input, roi_text, json_path, mesh_path, types = region_type_names(), direction = "reverse";
   ffit::RecognizeOptions options;
   long long iterations = options.fit.max_iterations;
   po::options_description flags("flags");

@@ -13,6 +13,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
+#include "ffit/templates/kind.h"
 
 namespace ffit::cli {
 namespace {
@@ -139,22 +140,19 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
   patch.length_x = json_number(q, "length_x", path);
   patch.length_y = json_number(q, "length_y", path);
   if (!(patch.length_x > 0) || !(patch.length_y > 0)) throw ffit::InvalidInput(path, "the patch's sides are not positive");
-  const auto positive = [&](const std::string& key) {
-    const double x = json_number(p, key, path);
-    if (!(x > 0)) throw ffit::InvalidInput(path, "'" + key + "' is not positive");
-    return x;
-  };
-  if (t == ffit::TemplateType::bump) {
-    f.single = std::make_unique<ffit::BumpTemplate>(ffit::BumpParams{pose, json_number(p, "height", path), positive("radius_u"), positive("radius_v")}, patch);
-  } else if (t == ffit::TemplateType::ridge) {
-    f.single = std::make_unique<ffit::RidgeTemplate>(ffit::RidgeParams{pose, json_number(p, "height", path), positive("half_width")}, patch);
-  } else if (t == ffit::TemplateType::hole) {
-    const double depth = json_number(p, "depth", path);
-    if (!(depth >= 0)) throw ffit::InvalidInput(path, "'depth' is negative");
-    f.single = std::make_unique<ffit::HoleTemplate>(ffit::HoleParams{pose, positive("radius_u"), positive("radius_v"), depth}, patch);
-  } else {
-    throw ffit::InvalidInput(path, "template '" + type + "' without steps: a tube is deformed from its 'extend' report");
+  // the intrinsics by name, each checked against its role
+  const ffit::TemplateKind& kind = ffit::template_kind(t);
+  if (!kind.fitted_in_region())
+    throw ffit::InvalidInput(path, "template '" + type + "' without steps: a " + type + " is deformed from its 'extend' report");
+  const std::vector<ffit::ParameterSpec>& specs = kind.intrinsics();
+  Eigen::VectorXd intrinsic(static_cast<Eigen::Index>(specs.size()));
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const double x = json_number(p, specs[i].name, path);
+    if (specs[i].role == ffit::ParameterRole::extent && !(x > 0)) throw ffit::InvalidInput(path, "'" + specs[i].name + "' is not positive");
+    if (specs[i].role == ffit::ParameterRole::depth && !(x >= 0)) throw ffit::InvalidInput(path, "'" + specs[i].name + "' is negative");
+    intrinsic[static_cast<Eigen::Index>(i)] = x;
   }
+  f.single = kind.make(pose, intrinsic, patch);
   return f;
 }
 

@@ -1,1 +1,1 @@
-ffit_library(fitting SOURCES src/bfgs.cpp src/fit.cpp DEPENDS ffit_distance)
+ffit_library(fitting SOURCES src/fit.cpp DEPENDS ffit_distance)

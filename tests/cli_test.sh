@@ -62,7 +62,7 @@ roi="sphere:-4.5,6,13,5.5"
 [ $? -eq 0 ] && pass || fail "recognize failed: $(cat "$work/stderr")"
 grep -q '"type": "bump"' "$work/rec.json" && pass || fail "the peak is not recognized as a bump: $(grep '"type"' "$work/rec.json" | tail -1)"
 grep -q "recognized: bump" "$work/stderr" && pass || fail "recognize does not print the recognized type"
-[ "$(grep -c '"template":' "$work/rec.json")" -eq 3 ] && pass || fail "recognize does not report three candidates"
+[ "$(grep -c '"template":' "$work/rec.json")" -eq 4 ] && pass || fail "recognize does not report a candidate for each of bump, ridge, hole and step"
 # the same answer on 1 and 2 threads: the JSON byte for byte but for the times
 for t in 1 2; do "$ffit" recognize "$peak" --roi "$roi" --threads $t --json "$work/rec$t.json" 2>/dev/null; done
 cmp -s <(grep -v time_s "$work/rec1.json") <(grep -v time_s "$work/rec2.json") && pass || fail "recognize answers differently on 1 and 2 threads"

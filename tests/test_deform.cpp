@@ -11,6 +11,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/templates/step.h"
 
 using namespace ffit;
 
@@ -196,7 +197,7 @@ std::size_t moved_outside(const std::vector<Vec3>& a, const std::vector<Vec3>& b
 
 } // namespace
 
-TEST_CASE("deforming a bump and a hole through their parameters", "[deform][patch]") {
+TEST_CASE("deforming a bump, a hole and a step through their parameters", "[deform][patch]") {
   const double L = 16;
   const Pose pose = Pose::from_axes(Vec3(1, -2, 0.5), Vec3(0.2, -0.1, 1).normalized(), Vec3(1, 0.4, 0));
   Patch wide;
@@ -255,6 +256,32 @@ TEST_CASE("deforming a bump and a hole through their parameters", "[deform][patc
     std::printf("deform hole depth x2: %zu wall points, depth ratio within %.4f of 2\n", wall, worst);
     CHECK(wall > 500);
     CHECK(worst < 0.02);
+  }
+  SECTION("step height x0.5, half-width x1.5 (issue 14: through its kind alone)") {
+    StepParams p;
+    p.pose = pose, p.height = -1.6, p.half_width = 1.5;
+    const PatchCase pc = patch_scan(StepTemplate(p, wide), pose, L, 55);
+    const FitResult fit = fit_template(prepare_region(geometry_of(pc.all, pc.region)), TemplateType::step);
+    REQUIRE(fit.found);
+    const auto& before = dynamic_cast<const StepTemplate&>(*fit.fitted).params;
+    CHECK(largest_move(pc.all, deform(pc.all, *fit.fitted, {})) <= 1e-9 * L);
+    const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("height", 0.5), Edit::scale("half_width", 1.5)});
+    // the step runs on past the patch, where the edit fades out: refitted inside the band that
+    // the falloff leaves alone
+    std::vector<std::size_t> inner;
+    for (std::size_t i : pc.region) {
+      const Vec3 l = pose.to_local(pc.all[i]);
+      if (std::abs(l.x()) <= 0.34 * L && std::abs(l.y()) <= 0.34 * L) inner.push_back(i);
+    }
+    const FitResult refit = fit_template(prepare_region(geometry_of(edited, inner)), TemplateType::step);
+    const auto& after = dynamic_cast<const StepTemplate&>(*refit.fitted).params;
+    std::printf("deform step height x0.5, half-width x1.5: %.4f, %.4f -> %.4f, %.4f (%.2f%%, %.2f%% off); %zu points outside the patch moved\n",
+                before.height, before.half_width, after.height, after.half_width, 100 * (after.height / (0.5 * before.height) - 1),
+                100 * (after.half_width / (1.5 * before.half_width) - 1), moved_outside(pc.all, edited, *fit.fitted));
+    CHECK(std::abs(after.height / (0.5 * before.height) - 1) <= 0.02);
+    CHECK(std::abs(after.half_width / (1.5 * before.half_width) - 1) <= 0.02);
+    CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
+    CHECK_THROWS_AS(deform({}, *fit.fitted, {Edit::scale("radius", 2)}), InvalidArgument);
   }
   SECTION("edits a template does not have") {
     BumpParams p;

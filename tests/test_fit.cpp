@@ -11,7 +11,9 @@
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/templates/step.h"
 #include "support.h"
 
 using namespace ffit;
@@ -137,6 +139,27 @@ std::vector<Case> make_suite() {
     c.scan = sample_surface(height_field(pose, L, f), options(L, degraded, pose, a, a, false));
     suite.push_back(std::move(c));
   }
+  // Steps (issue 14), up and down, with the ridges' sizes: drawn after the others, from their
+  // own seed, so that the cases above stay what they were.
+  rng.seed(20261216);
+  for (int k = 0; k < 9; ++k) {
+    const bool degraded = k % 3 == 2;
+    const double L = 10 + 10 * u(rng);
+    const Pose pose = random_pose(L);
+    Case c;
+    c.L = L, c.degraded = degraded;
+    StepParams p;
+    p.pose = pose;
+    p.half_width = (0.08 + 0.1 * u(rng)) * L;
+    p.height = (u(rng) < 0.5 ? -1 : 1) * (0.06 + 0.1 * u(rng)) * L;
+    c.truth = std::make_unique<StepTemplate>(p, patch_for(pose, L));
+    c.type = "step";
+    c.scan = sample_template(*c.truth, options(L, degraded, pose, p.half_width, p.half_width, false), 90);
+    // the truth in the canonical form the fit reports (its axis's sign sets the height's)
+    template_kind(TemplateType::step).canonicalize(*c.truth, false);
+    c.name = std::string("step") + (degraded ? " degraded " : " clean ") + std::to_string(k);
+    suite.push_back(std::move(c));
+  }
   return suite;
 }
 
@@ -150,10 +173,13 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
   patch.length_x = patch.length_y = 12;
   HoleParams h;
   h.pose = b.pose, h.radius_u = 2.5, h.radius_v = 1.6;
-  for (int type = 0; type < 2; ++type) {
+  StepParams st;
+  st.pose = b.pose, st.height = -1.1, st.half_width = 1.8;
+  for (int type = 0; type < 3; ++type) {
     std::unique_ptr<FeatureTemplate> truth;
     if (type == 0) truth = std::make_unique<BumpTemplate>(b, patch);
-    else truth = std::make_unique<HoleTemplate>(h, patch);
+    else if (type == 1) truth = std::make_unique<HoleTemplate>(h, patch);
+    else truth = std::make_unique<StepTemplate>(st, patch);
     ScanOptions o;
     o.points = 3000, o.noise = 0.05, o.seed = 3;
     const Region region = prepare_region(sample_template(*truth, o));
@@ -230,9 +256,9 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
                 angle_deg(fp.axis(), tp.axis(), true), fit->sigma, 1e3 * rec.time_s);
     CHECK(angle_deg(fp.normal(), tp.normal(), c.type == "hole") <= 2.0); // a hole has no up
     const Vec3 offset = fp.center - tp.center;
-    if (c.type == "ridge") {
+    if (c.type == "ridge" || c.type == "step") {
       CHECK(angle_deg(fp.axis(), tp.axis(), true) <= t.axis_deg);
-      // a ridge's center may slide along its axis
+      // a ridge's or step's center may slide along its axis
       CHECK((offset - offset.dot(tp.axis()) * tp.axis()).norm() <= 0.02 * c.L);
     } else {
       CHECK(offset.norm() <= 0.02 * c.L);
@@ -244,9 +270,10 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
   }
   std::printf("\nConfusion matrix (rows: truth, columns: recognized), %zu shapes, %d correct, %.2f s recognizing:\n",
               suite.size(), correct, total_time);
-  std::printf("%8s %6s %6s %6s %6s\n", "", "bump", "ridge", "hole", "none");
-  for (const char* t : {"bump", "ridge", "hole", "none"})
-    std::printf("%8s %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"], confusion[t]["none"]);
+  std::printf("%8s %6s %6s %6s %6s %6s\n", "", "bump", "ridge", "hole", "step", "none");
+  for (const char* t : {"bump", "ridge", "hole", "step", "none"})
+    std::printf("%8s %6d %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"], confusion[t]["step"],
+                confusion[t]["none"]);
 }
 
 TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times the ridge's smaller", "[fitting][paper]") {
@@ -260,7 +287,10 @@ TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times t
   const Region region = prepare_region(sample_template(BumpTemplate(p, patch), o));
   const Recognition rec = recognize(region);
   double bump = 0, ridge = 0;
-  for (const FitResult& c : rec.candidates) (c.type == TemplateType::bump ? bump : c.type == TemplateType::ridge ? ridge : bump) += c.type == TemplateType::hole ? 0 : c.sigma;
+  for (const FitResult& c : rec.candidates) {
+    if (c.type == TemplateType::bump) bump = c.sigma;
+    if (c.type == TemplateType::ridge) ridge = c.sigma;
+  }
   std::printf("\npaper's experiment: sigma bump %.4f, ridge %.4f, ratio %.1f (paper: 0.857 vs 4.311, 5.0)\n", bump, ridge, ridge / bump);
   CHECK(rec.type == "bump");
   CHECK(ridge / bump >= 3.0);
@@ -282,4 +312,30 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is recognized as a bump", "
   CHECK(std::abs(p.pose.center.x() + 4.3) < 0.5);
   CHECK(std::abs(p.pose.center.z() - 12.85) < 0.5);
   CHECK(bump->sigma < 0.6 * rec.plane_sigma);
+}
+
+// A step's start: the slope of the points' least-squares plane ran along this step's axis (the
+// robust base plane lay across both levels at a tilt of its own), and the fit ended flat with a
+// half-width of 6 (issue 14); the start searches the directions instead.
+TEST_CASE("a step up and a step down on a tilted plate are fitted from their starts", "[fitting][step]") {
+  for (double h : {1.5, -1.5}) {
+    StepParams p;
+    p.pose = Pose::from_axes(Vec3(1, 2, 3), Vec3(0.2, 0.1, 1).normalized(), Vec3(1, 0.3, 0));
+    p.height = h, p.half_width = 1.2;
+    Patch patch;
+    patch.center = p.pose.center, patch.reference = p.pose.axis(), patch.length_x = patch.length_y = 14;
+    ScanOptions o;
+    o.points = 20000, o.noise = 0.05, o.seed = 3, o.with_normals = false;
+    const Region region = prepare_region(sample_template(StepTemplate(p, patch), o));
+    const FitResult r = fit_template(region, TemplateType::step);
+    StepTemplate truth(p, patch);
+    template_kind(TemplateType::step).canonicalize(truth, false);
+    const auto& f = dynamic_cast<const StepTemplate&>(*r.fitted).params;
+    INFO("truth height " << truth.params.height << " fitted " << f.height << ", half-width " << f.half_width);
+    CHECK(r.found);
+    CHECK(std::abs(f.height / truth.params.height - 1) < 0.02);
+    CHECK(std::abs(f.half_width / truth.params.half_width - 1) < 0.02);
+    CHECK(angle_deg(f.pose.normal(), truth.params.pose.normal(), false) < 1);
+    CHECK(angle_deg(f.pose.axis(), truth.params.pose.axis(), false) < 1);
+  }
 }

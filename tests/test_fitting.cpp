@@ -6,7 +6,7 @@
 #include <Eigen/Dense>
 
 #include "ffit/extend/bspline.h"
-#include "ffit/fitting/bfgs.h"
+#include "ffit/kernel/bfgs.h"
 
 using namespace ffit;
 

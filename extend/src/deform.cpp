@@ -10,18 +10,12 @@
 #include "ffit/distance/distance.h"
 #include "ffit/extend/path.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/templates/kind.h"
 
 namespace ffit {
 namespace {
-
-// 0 below 0, 1 above 1, C2 in between (the quintic smoothstep).
-double smooth(double x) {
-  if (x <= 0) return 0;
-  if (x >= 1) return 1;
-  return x * x * x * (10 + x * (-15 + 6 * x));
-}
-double smooth_slope(double x) { return x <= 0 || x >= 1 ? 0 : 30 * x * x * (1 - x) * (1 - x); }
 
 std::string format(double x) {
   char text[32];
@@ -29,103 +23,33 @@ std::string format(double x) {
   return text;
 }
 
-// The product of the scale factors per parameter name, checked against the names a template has.
-std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, const std::vector<std::string>& names,
-                                            const std::string& what) {
+// The factor of every intrinsic parameter of a kind: the product of the edits' factors on it,
+// by its own name or an alias of the kind (a bump's "radius" scales both radii); an edit of a
+// name the kind does not have is refused, naming the ones it has.
+std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, const TemplateKind& kind) {
   std::map<std::string, double> f;
-  for (const std::string& n : names) f[n] = 1;
+  std::map<std::string, std::vector<std::string>> names;
+  std::string list;
+  for (const ParameterSpec& p : kind.intrinsics()) {
+    f[p.name] = 1, names[p.name] = {p.name};
+    list += (list.empty() ? "" : ", ") + p.name;
+  }
+  for (const auto& [alias, scaled] : kind.scale_aliases()) {
+    names[alias] = scaled;
+    list += ", " + alias;
+  }
+  const std::string what = "a " + kind.name();
   for (const Edit& e : edits) {
     if (e.kind != Edit::Kind::scale)
       throw InvalidArgument(std::string(e.kind == Edit::Kind::wave ? "--wave" : "--straighten") + ": " + what +
                             " has no path to bend; waves and straightening apply to an extended tube");
     if (!(e.factor > 0) || !std::isfinite(e.factor))
       throw InvalidArgument("--scale " + e.parameter + "=" + format(e.factor) + ": the factor must be a positive number");
-    if (!f.count(e.parameter)) {
-      std::string list;
-      for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
-      throw InvalidArgument("--scale " + e.parameter + ": " + what + " has no parameter '" + e.parameter + "' (" + list + ")");
-    }
-    f[e.parameter] *= e.factor;
+    const auto n = names.find(e.parameter);
+    if (n == names.end()) throw InvalidArgument("--scale " + e.parameter + ": " + what + " has no parameter '" + e.parameter + "' (" + list + ")");
+    for (const std::string& name : n->second) f[name] *= e.factor;
   }
   return f;
-}
-
-// The weight of a point in a patch: 1 inside, falling smoothly to 0 over a band at the patch's
-// border and at half the patch's smaller side from the base plane.
-double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff) {
-  const Vec3 d = p - frame.c;
-  const double s = d.dot(frame.e1), t = d.dot(frame.e2), z = d.dot(normal);
-  const double side = std::min(patch.length_x, patch.length_y);
-  return smooth((patch.length_x / 2 - std::abs(s)) / (falloff * patch.length_x)) *
-         smooth((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smooth((side / 2 - std::abs(z)) / (falloff * side));
-}
-
-std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Pose& pose, const Patch& patch, double falloff,
-                                      double (*height)(const Eigen::VectorXd&, double, double), const Eigen::VectorXd& before,
-                                      const Eigen::VectorXd& after) {
-  const PatchFrame frame = patch_frame(patch, pose);
-  const Vec3 n = pose.normal();
-  std::vector<Vec3> out(points);
-  for (Vec3& p : out) {
-    const double w = patch_weight(frame, patch, n, p, falloff);
-    if (w == 0) continue;
-    const Vec3 l = pose.to_local(p);
-    p += w * (height(after, l.x(), l.y()) - height(before, l.x(), l.y())) * n;
-  }
-  return out;
-}
-
-// z_T of a bump (h, a, b) and of a ridge (h, w).
-double bump_height(const Eigen::VectorXd& q, double x, double y) { return q[0] * profile(std::hypot(x / q[1], y / q[2])); }
-double ridge_height(const Eigen::VectorXd& q, double x, double y) {
-  (void)x;
-  return q[0] * profile(y / q[1]);
-}
-
-std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole, const std::map<std::string, double>& f,
-                              double falloff) {
-  const HoleParams& h = hole.params;
-  const double ka = f.at("radius_u") * f.at("radius"), kb = f.at("radius_v") * f.at("radius"), kd = f.at("depth");
-  const PatchFrame frame = patch_frame(hole.patch, h.pose);
-  // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
-  // elliptic radius under rho_out lie within rho_out a of the center.
-  const Vec3 c = h.pose.center - frame.c;
-  const double room = std::min(hole.patch.length_x / 2 - std::abs(c.dot(frame.e1)), hole.patch.length_y / 2 - std::abs(c.dot(frame.e2)));
-  const double a_max = std::max({h.radius_u, h.radius_v, ka * h.radius_u, kb * h.radius_v});
-  const double rho_out = room * (1 - falloff) / a_max;
-  // along a ray the plate's map rho -> rho (1 + (k - 1) sigma(rho)) must not fold: its slope
-  // 1 + (k - 1) (sigma + rho sigma') stays positive
-  if (!(rho_out > 1.05))
-    throw InvalidArgument("the hole's patch leaves no room around its rim to move the plate; fit it with a larger region");
-  for (double k : {ka, kb})
-    for (int i = 0; i <= 200; ++i) {
-      const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
-      const double slope = 1 + (k - 1) * (smooth(x) - rho * smooth_slope(x) / (rho_out - 1));
-      if (!(slope > 0.1))
-        throw InvalidArgument("the hole cannot change by a factor " + format(k) +
-                              " within its patch (the plate around it would fold over); fit it with a larger region");
-    }
-  const Vec3 n = h.pose.normal();
-  std::vector<Vec3> out(points);
-  for (Vec3& p : out) {
-    const double w = patch_weight(frame, hole.patch, n, p, falloff);
-    if (w == 0) continue;
-    const Vec3 l = h.pose.to_local(p);
-    const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
-    Vec3 moved = l;
-    if (rho <= 1) { // the hole and its wall scale with it
-      moved.x() *= ka, moved.y() *= kb;
-    } else if (rho < rho_out) {
-      const double sigma = smooth((rho_out - rho) / (rho_out - 1));
-      moved.x() *= 1 + (ka - 1) * sigma;
-      moved.y() *= 1 + (kb - 1) * sigma;
-    }
-    // the depth: below the plate, at the rim and inside it, fading out over a quarter of the
-    // radius beyond (the wall's points scatter to either side of the rim)
-    if (l.z() < 0 && kd != 1) moved.z() *= 1 + (kd - 1) * smooth((1.25 - rho) / 0.25);
-    p += w * (h.pose.to_world(moved) - h.pose.to_world(l));
-  }
-  return out;
 }
 
 // ---- tubes ---------------------------------------------------------------------------------------
@@ -189,27 +113,9 @@ struct TubeCoordinates {
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
                          const DeformOptions& o) {
   if (!(o.falloff > 0) || !(o.falloff < 0.5)) throw InvalidArgument("deform: the falloff must lie in (0, 0.5)");
-  const Patch* patch = fitted.base_patch();
-  if (patch == nullptr) throw InvalidArgument("deform: a " + to_string(fitted.type()) + " instance has no patch; deform its track");
-  if (const auto* bump = dynamic_cast<const BumpTemplate*>(&fitted)) {
-    const std::map<std::string, double> f = scale_factors(edits, {"height", "radius_u", "radius_v", "radius"}, "a bump");
-    const BumpParams& b = bump->params;
-    Eigen::VectorXd before(3), after(3);
-    before << b.height, b.radius_u, b.radius_v;
-    after << b.height * f.at("height"), b.radius_u * f.at("radius_u") * f.at("radius"), b.radius_v * f.at("radius_v") * f.at("radius");
-    return deform_height_field(points, b.pose, *patch, o.falloff, bump_height, before, after);
-  }
-  if (const auto* ridge = dynamic_cast<const RidgeTemplate*>(&fitted)) {
-    const std::map<std::string, double> f = scale_factors(edits, {"height", "half_width"}, "a ridge");
-    const RidgeParams& r = ridge->params;
-    Eigen::VectorXd before(2), after(2);
-    before << r.height, r.half_width;
-    after << r.height * f.at("height"), r.half_width * f.at("half_width");
-    return deform_height_field(points, r.pose, *patch, o.falloff, ridge_height, before, after);
-  }
-  if (const auto* hole = dynamic_cast<const HoleTemplate*>(&fitted))
-    return deform_hole(points, *hole, scale_factors(edits, {"radius_u", "radius_v", "radius", "depth"}, "a hole"), o.falloff);
-  throw InvalidArgument("deform: unknown template");
+  const TemplateKind& kind = fitted.kind();
+  if (fitted.base_patch() == nullptr) throw InvalidArgument("deform: a " + kind.name() + " instance has no patch; deform its track");
+  return kind.deform(points, fitted, scale_factors(edits, kind), o.falloff);
 }
 
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o,
@@ -229,7 +135,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   std::vector<double> end_weight(old.c.size(), 1.0);
   if (!old.closed)
     for (std::size_t i = 0; i < old.c.size(); ++i)
-      end_weight[i] = smooth(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.r[i]));
+      end_weight[i] = smoothstep(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.r[i]));
   for (const Edit& e : edits) {
     if (e.kind == Edit::Kind::scale) {
       if (e.parameter != "radius") throw InvalidArgument("--scale " + e.parameter + ": a tube has one parameter, 'radius'");
@@ -299,7 +205,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
     // the tube's region: within 1.6 local radii of the path, fading out by 2.2; beyond an open
     // path's ends (where the data runs on past the last instance's center), a radius past them,
     // fading out by two
-    const double w = smooth((2.2 - rel) / 0.6) * smooth(2 - std::abs(best.along) / r_old(best));
+    const double w = smoothstep((2.2 - rel) / 0.6) * smoothstep(2 - std::abs(best.along) / r_old(best));
     if (w == 0) continue;
     Vec3 t, n, b;
     now.frame_at(best.segment, best.f, t, n, b);

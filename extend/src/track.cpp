@@ -12,7 +12,7 @@
 #include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/extend/bspline.h"
-#include "ffit/fitting/bfgs.h"
+#include "ffit/kernel/bfgs.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"

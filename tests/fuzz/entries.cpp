@@ -98,13 +98,13 @@ void check_fit(const FitResult& r) {
 }
 
 // Points decoded from the bytes: a selector byte, ROI numbers, then int16 coordinate triples. The
-// selector's bits 0-2 pick the work (a fit of each type, recognition, a tube or ridge track; modulo
-// 6), bit 3 the forward objective, bits 4-5 the ROI (sphere, box, or all), bit 6 a tiny frame
-// (1e-6), bit 7 a far one (1e7 from the origin).
+// selector's bits 0-2 pick the work (0-2 a fit of a bump, ridge or hole, 3 recognition, 4 and 5
+// a tube or ridge track, 6 and 7 a fit of a step), bit 3 the forward objective, bits 4-5 the ROI
+// (sphere, box, or all), bit 6 a tiny frame (1e-6), bit 7 a far one (1e7 from the origin).
 void fit_region(const std::uint8_t* data, std::size_t size) {
   Bytes in(data, size);
   const std::uint8_t selector = in.byte();
-  const int work = (selector & 7) % 6;
+  const int work = selector & 7;
   const bool forward = selector & 8;
   const int roi_kind = (selector >> 4) & 3; // 1 sphere, 2 box, else all
   const double unit = (selector & 64) ? 1e-6 / 256 : 1.0 / 256;
@@ -136,18 +136,20 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
     options.coarse_points = 100;
     options.fine_points = 300;
     options.max_iterations = 25;
-    if (work <= 3) {
+    if (work <= 3 || work >= 6) {
       const Region region = prepare_region(region_geometry, "fuzz");
       check(region.points.size() + region.detached == region_geometry.points.size(), "the region lost points");
       check(region.points.size() >= region.detached, "the region left out most of its points as detached");
       check(std::isfinite(region.scale) && region.scale > 0, "the region's scale is not positive");
-      if (work < 3) {
-        check_fit(fit_template(region, static_cast<TemplateType>(work), options));
+      if (work != 3) {
+        check_fit(fit_template(region, work < 3 ? static_cast<TemplateType>(work) : TemplateType::step, options));
       } else {
         RecognizeOptions recognize_options;
         recognize_options.fit = options;
         const Recognition r = recognize(region, recognize_options);
-        check(r.type == "none" || r.type == "bump" || r.type == "ridge" || r.type == "hole", "recognize named no type");
+        bool named = r.type == "none";
+        for (TemplateType t : region_types()) named = named || r.type == to_string(t);
+        check(named, "recognize named no type");
         for (const FitResult& c : r.candidates) check_fit(c);
       }
     } else {

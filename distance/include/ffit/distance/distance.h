@@ -15,34 +15,11 @@
 #include <memory>
 #include <vector>
 
+#include "ffit/kernel/distance_field.h"
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 
 namespace ffit {
-
-/// The answer to a closest-point query.
-struct Closest {
-  Vec3 point = Vec3::Zero();  ///< the nearest point of B
-  double distance = 0;        ///< |query - point|
-  std::size_t index = 0;      ///< the nearest point's index (point set) or the face's (mesh)
-};
-
-/// The distance to a fixed geometry B. Queries are const and safe to run from several threads.
-class DistanceField {
-public:
-  virtual ~DistanceField() = default;
-  /// The nearest point of B to `query`.
-  virtual Closest closest(const Vec3& query) const = 0;
-  double distance(const Vec3& query) const { return closest(query).distance; }
-  /// Number of queries answered so far (for benchmarks and reports).
-  std::size_t queries() const { return queries_.load(std::memory_order_relaxed); }
-
-protected:
-  void count_query() const { queries_.fetch_add(1, std::memory_order_relaxed); }
-
-private:
-  mutable std::atomic<std::size_t> queries_{0};
-};
 
 /// Distance to the nearest point of a point set (CGAL kd-tree, sliding-midpoint splits).
 class PointSetDistance final : public DistanceField {

@@ -20,36 +20,14 @@
 #include <vector>
 
 #include "ffit/distance/distance.h"
-#include "ffit/fitting/bfgs.h"
+#include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/types.h"
+#include "ffit/templates/kind.h"
+#include "ffit/templates/region.h"
 #include "ffit/templates/templates.h"
 
 namespace ffit {
-
-/// A region prepared for fitting. All geometry is held in a centred, scaled frame
-/// (`world = offset + scale * local`, RMS radius 1 over the points not detached), so fits are
-/// equally conditioned at any size and far from the origin.
-struct Region {
-  std::vector<Vec3> points;   ///< local coordinates
-  std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
-  std::vector<char> outlier;  ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
-  /// Points of the geometry left out as detached from the region: beyond 20 median distances of
-  /// its median (glitches, placeholders, another object: twenty copies of a 0,0,0 in a scan with
-  /// UTM coordinates are each other's neighbours, but not the region's).
-  std::size_t detached = 0;
-  Vec3 offset = Vec3::Zero(); ///< the world position of the local origin (the centroid)
-  double scale = 1;           ///< world units per local unit
-  Pose base;                  ///< robust base plane: a point on it, its normal, the in-plane major axis
-  Patch patch;                ///< the region's footprint in the base plane (local units)
-  double noise = 0;           ///< estimated noise (standard deviation, local units)
-  double spacing = 0;         ///< median nearest-neighbour spacing (local units)
-  std::shared_ptr<PointSetDistance> tree;         ///< kd-tree over `points`
-  std::shared_ptr<PointSetDistance> inlier_tree;  ///< kd-tree over the points not `outlier`
-
-  Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
-  Vec3 to_local(const Vec3& world) const { return (world - offset) / scale; }
-};
 
 /// Prepares a region: the points detached from it left out (`Region::detached`), normalization,
 /// robust base plane (PCA refit on points within 3 MADs), patch, noise (MAD of local plane
@@ -57,14 +35,6 @@ struct Region {
 /// \throw InvalidInput naming `source` when the region has fewer than 10 distinct points or is
 ///   collinear.
 Region prepare_region(const Geometry& geometry, const std::string& source = "region");
-
-enum class Direction {
-  reverse, ///< data to template, M(R, T^I) (the default: unbiased, FITTING-NOTES.md)
-  forward  ///< the paper's M(T^I, R) - lambda M(T^O, R)
-};
-std::string to_string(Direction d);
-/// \throw InvalidArgument for anything but "reverse" or "forward".
-Direction direction_from_string(const std::string& name);
 
 /// Options of `fit_template`.
 struct FitOptions {
@@ -125,10 +95,15 @@ struct FitResult {
   double time_s = 0;
 };
 
-/// The automatic start of a template in the region (local units).
+/// The automatic start of a type in the region (local units): its kind's start, with what the
+/// region gave nothing to go on for (no point above the noise) set from the parameters' roles
+/// (a start in the middle of the patch, a sixth of it wide, three noise levels high).
+/// \throw InvalidArgument for a type not fitted in a region (a tube).
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type);
 
-/// Fits a template of `type` (bump, ridge or hole) to the region from the automatic start.
+/// Fits a template of a type fitted in a region (bump, ridge, hole, step: `region_types()`)
+/// to the region from the automatic start: the stages, the type's own term and refinement,
+/// its canonical form, the measures, and its kind's verdict whether the feature is there.
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options = {});
 
 /// The objective of one stage, as BFGS sees it, for tests: x = the template's parameters with
@@ -138,7 +113,9 @@ Objective stage_objective(const Region& region, const FeatureTemplate& start, co
 
 /// Options of `recognize`.
 struct RecognizeOptions {
-  std::vector<TemplateType> types = {TemplateType::bump, TemplateType::ridge, TemplateType::hole};
+  /// The types fitted and compared; empty: every type of the registry fitted in a region
+  /// (`region_types()`: bump, ridge, hole, step).
+  std::vector<TemplateType> types;
   FitOptions fit;
   /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma
   /// (it replaces `fit.plane_margin`).
@@ -151,7 +128,7 @@ struct RecognizeOptions {
 /// Algorithm 1: fit every type, pick the smallest sigma among the features that are there
 /// (`FitResult::found`), with a flat null hypothesis ("none" when none is).
 struct Recognition {
-  std::string type;                ///< "bump", "ridge", "hole" or "none"
+  std::string type;                ///< the chosen type's name ("bump", "ridge", "hole", "step"), or "none"
   std::vector<FitResult> candidates;
   double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
   double time_s = 0;

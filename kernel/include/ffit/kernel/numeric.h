@@ -20,6 +20,15 @@ double quantile(std::vector<double> v, double q);
 /// every number on ffit's command line, as its readers read numbers in files.
 bool parse_decimal(const std::string& text, double& value);
 
+/// The quintic smoothstep: 0 below 0, 1 above 1, `x^3 (10 - 15 x + 6 x^2)` between (C2).
+inline double smoothstep(double x) {
+  if (x <= 0) return 0;
+  if (x >= 1) return 1;
+  return x * x * x * (10 + x * (-15 + 6 * x));
+}
+/// The derivative of `smoothstep`.
+inline double smoothstep_slope(double x) { return x <= 0 || x >= 1 ? 0 : 30 * x * x * (1 - x) * (1 - x); }
+
 /// Seconds of the steady clock since `start`.
 inline double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -21,9 +21,13 @@
 
 namespace ffit {
 
-enum class TemplateType { bump, ridge, hole, tube };
+/// The template types. Each has its home, a `TemplateKind` (`ffit/templates/kind.h`), in the
+/// registry; a new type is a value here and a line there.
+enum class TemplateType { bump, ridge, hole, tube, step };
 
-/// "bump", "ridge", "hole", "tube".
+class TemplateKind;
+
+/// The type's name in TEMPLATES.md: "bump", "ridge", "hole", "tube", "step".
 std::string to_string(TemplateType type);
 /// Inverse of `to_string`. \throw InvalidArgument for any other name.
 TemplateType template_type_from_string(const std::string& name);
@@ -107,6 +111,8 @@ public:
 
   virtual TemplateType type() const = 0;
   std::string name() const { return to_string(type()); }
+  /// The type's home: its parameters' roles, start, canonical form, objective terms, edits.
+  const TemplateKind& kind() const;
 
   /// Names of the entries of `parameters()`: "center_x" ... "rotation_z", then the intrinsic
   /// names of TEMPLATES.md ("height", "radius_u", ...).
@@ -148,6 +154,10 @@ public:
                                  Eigen::MatrixXd* jacobian = nullptr) const = 0;
 
   virtual std::unique_ptr<FeatureTemplate> clone() const = 0;
+
+  /// Moves what the template is laid out on, not among its parameters, by the similarity
+  /// `world = o + s R local`: a patch (its center, reference and sides), a tube's segment length.
+  virtual void move_support(const Mat3& R, const Vec3& o, double s);
 
   /// `T^I` and `T^O` at density `n`: `digitize(layout(n))`.
   Digitized digitize(int n) const { return digitize(layout(n)); }
@@ -241,6 +251,7 @@ public:
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<TubeTemplate>(*this); }
+  void move_support(const Mat3&, const Vec3&, double s) override { length *= s; }
 };
 
 /// The profile `phi(t) = (1 - t^2)^3` for `|t| < 1`, else 0.

@@ -1,4 +1,4 @@
-#include "ffit/fitting/bfgs.h"
+#include "ffit/kernel/bfgs.h"
 
 #include <algorithm>
 #include <cmath>

@@ -1,0 +1,172 @@
+/// \file
+/// A template type's home. Everything particular to one type of TEMPLATES.md is a
+/// `TemplateKind`: its intrinsic parameters (names, what they are, how the optimizer sees them),
+/// its surface (the `FeatureTemplate` it makes), the automatic start in a region, the canonical
+/// form, the terms it adds to the objective (a hole's void) and the refinement after the staged
+/// fit (a hole's rim), whether a fit found it, and what `deform` does to the points it covers.
+/// The kinds are found by type or name in one registry (`template_kind`, `template_kinds`);
+/// fitting, recognition, the report reader and writer and `deform` go through it and name no
+/// type. A kind depends only on the kernel's interfaces (distance fields, BFGS), not on an
+/// engine.
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "ffit/kernel/bfgs.h"
+#include "ffit/kernel/distance_field.h"
+#include "ffit/templates/region.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// What an intrinsic parameter is: how the optimizer maps it onto an interval, how a report's
+/// value is checked, and how an automatic start that found nothing sets it.
+enum class ParameterRole {
+  extent, ///< a length > 0 of the footprint (radius, width): at most half the patch's smaller side L/2
+  height, ///< a signed length along the normal: within 2L
+  depth   ///< a length >= 0 below the base (a hole's wall): within L, or 0 kept 0 (a hole in a sheet)
+};
+
+/// One intrinsic parameter: its name in TEMPLATES.md and reports, and its role.
+struct ParameterSpec {
+  std::string name;
+  ParameterRole role = ParameterRole::extent;
+};
+
+/// How BFGS sees a template's parameters: x with `q = bound / (1 + exp(-x))` for the positive
+/// ones (logistic onto (0, bound)), `q = bound tanh(x / bound)` for the signed ones, the frozen
+/// ones held at a value, the rest (the pose) as they are.
+struct ParameterMap {
+  std::vector<std::pair<int, double>> positive;  ///< index and upper bound
+  std::vector<std::pair<int, double>> symmetric; ///< index and bound
+  std::vector<std::pair<int, double>> frozen;    ///< index and the value it keeps
+
+  /// q of x, and `dq/dx` per entry (the maps are diagonal).
+  Eigen::VectorXd to_q(const Eigen::VectorXd& x, Eigen::VectorXd* dq_dx = nullptr) const;
+  /// x of q (q clamped into the open intervals).
+  Eigen::VectorXd to_x(const Eigen::VectorXd& q) const;
+};
+
+/// What a type's own objective term sees in one stage of a fit. The stage works in the frame
+/// of its start (the start's pose is the identity there).
+struct StageContext {
+  const Region& region;
+  Direction direction = Direction::reverse;
+  int density = 5;   ///< the stage's template density
+  double scale = 1;  ///< the robust scale c of the stage's loss (local units)
+  double lambda = 1; ///< the stage's weight of the T^O term
+  /// The nearest of the region's inlier points to a point given in the stage's frame, in that frame.
+  std::function<Closest(const Vec3&)> closest;
+};
+
+/// A term a type adds to the objective of each stage.
+class ObjectiveTerm {
+public:
+  virtual ~ObjectiveTerm() = default;
+  /// Adds the term at the template's current parameters `q` (stage frame) into the objective
+  /// `f`, and its derivative with respect to q into `grad`.
+  virtual void add_to(const FeatureTemplate& t, const Eigen::VectorXd& q, double& f, Eigen::VectorXd& grad) = 0;
+};
+
+/// A stage a type runs after the staged fit (a hole's rim), for the report.
+struct Refinement {
+  std::string name;         ///< the stage's name in the report ("rim")
+  std::size_t points = 0;   ///< region points used
+  double robust_scale = 0;  ///< its scale (local units)
+  double objective = 0;
+  int iterations = 0;
+  int evaluations = 0;
+  BfgsStatus status = BfgsStatus::converged;
+  double time_s = 0;
+};
+
+/// What a fit measured, for the decision whether its feature is there (world units).
+struct Evidence {
+  double sigma = 0;          ///< robust sigma of the points against the fitted T^I
+  double plane_sigma = 0;    ///< the same against the flat base plane
+  double void_distance = 0;  ///< M(T^O, R) (0 for a type without T^O)
+  double plane_margin = 0.75;
+  double void_fraction = 0.25;
+};
+
+/// Whether a fitted feature is there, and why not.
+struct Verdict {
+  bool found = true;
+  std::string failure; ///< "" when found
+};
+
+/// A template type (see the file's comment).
+class TemplateKind {
+public:
+  virtual ~TemplateKind() = default;
+
+  virtual TemplateType type() const = 0;
+  /// The name of TEMPLATES.md and of reports ("bump", ...).
+  virtual std::string name() const = 0;
+  /// The intrinsic parameters, in the order of TEMPLATES.md (after the six of the pose).
+  virtual const std::vector<ParameterSpec>& intrinsics() const = 0;
+  /// Names `deform --scale` takes beside the parameters' own, and the parameters each scales
+  /// (a bump's "radius": both radii).
+  virtual std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const { return {}; }
+  /// Whether `fit_template` and `recognize` fit it in a region (it has a base patch); a tube is
+  /// tracked instead.
+  virtual bool fitted_in_region() const { return true; }
+
+  /// A template of this type: its pose, intrinsics in the order of `intrinsics()`, and its
+  /// patch (for a type without one, `length_x` is the segment length). \pre the sizes match.
+  virtual std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& intrinsic, const Patch& patch) const = 0;
+  /// The automatic start in a region (local units). It may hold non-finite numbers where the
+  /// region gives nothing to go on; the fitter replaces them from the roles.
+  /// \throw InvalidArgument for a type not `fitted_in_region`.
+  virtual std::unique_ptr<FeatureTemplate> start(const Region& region) const;
+  /// Puts a fitted template into the canonical form of TEMPLATES.md (sign and axis
+  /// conventions). `oriented`: the input carries oriented normals (the height's sign is data).
+  virtual void canonicalize(FeatureTemplate& t, bool oriented) const;
+  /// The optimizer's maps for a template of this type in a patch (by default from the roles).
+  virtual ParameterMap parameter_map(const FeatureTemplate& t, const Patch& patch) const;
+  /// The type's own term of a stage's objective (a hole's void), or null.
+  virtual std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context, const FeatureTemplate& stage_start) const;
+  /// A refinement after the stages, on the fitted template in local units; none by default.
+  virtual std::optional<Refinement> refine(const Region& region, FeatureTemplate& local, Direction direction) const;
+  /// Whether the fitted feature (world units) is there: by default, it explains the points
+  /// better than the flat base plane by the margin (`sigma < plane_margin * plane_sigma`).
+  virtual Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& evidence) const;
+  /// The points moved by an edit of the fitted template: `factors` holds, for every intrinsic
+  /// parameter, the new value over the fitted one (aliases folded in, 1 where unchanged).
+  /// Points in the patch follow the surface, fading out over `falloff` of the patch at its
+  /// border. \throw InvalidArgument where the type cannot be edited so.
+  virtual std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                                   const std::map<std::string, double>& factors, double falloff) const;
+};
+
+/// The kind of a type.
+const TemplateKind& template_kind(TemplateType type);
+/// The kind of a name. \throw InvalidArgument naming the known types for any other name.
+const TemplateKind& template_kind(const std::string& name);
+/// Every kind, in the order of `TemplateType`.
+const std::vector<const TemplateKind*>& template_kinds();
+/// The types `fit_template` and `recognize` fit in a region, in registry order.
+std::vector<TemplateType> region_types();
+
+/// The fitted template with its intrinsics multiplied by `factors` (by name; missing ones 1).
+std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std::map<std::string, double>& factors);
+
+/// The points of a scan moved by a height-field template's edit: each point in the patch moves
+/// along the normal by `w (z_after(x, y) - z_before(x, y))`, `(x, y)` its local coordinates in
+/// the pose of `before` and `w` the patch falloff weight. For the kinds of bump, ridge and step.
+std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,
+                                      const std::function<double(double x, double y)>& z_before,
+                                      const std::function<double(double x, double y)>& z_after);
+
+/// The weight of a point in a patch: 1 inside, falling smoothly to 0 over a band of `falloff`
+/// of the patch's sides at its border, and at half the patch's smaller side from the base plane.
+double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff);
+
+} // namespace ffit

@@ -1,0 +1,48 @@
+/// \file
+/// The step of TEMPLATES.md: a smooth step of height `h` across the whole patch, rising over a
+/// band of half-width `w`. Its profile is the integral of the bump's and ridge's profile, so a
+/// step-up and a step-down are one type by the sign of `h`. Its kind (start, canonical form,
+/// edits) is in step.cpp with it; generic code finds it in the registry (`kind.h`).
+#pragma once
+
+#include <memory>
+
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// step: `z(x, y) = height * S(y / half_width)`, `S` the normalized integral of the profile.
+struct StepParams {
+  Pose pose;              ///< a point of the step's middle line on its lower base (z = 0 side), normal, axis (the step's direction)
+  double height = 1;      ///< h, signed: the surface rises by h along v = normal x axis (h < 0: it falls)
+  double half_width = 1;  ///< w, half the width of the band over which it rises (> 0)
+};
+
+/// `S(t) = 0` for `t <= -1`, `1` for `t >= 1`, and between `1/2 + 35/32 (t - t^3 + 3 t^5 / 5 - t^7 / 7)`:
+/// the integral of `phi` normalized to 1 (C3, `S(-t) = 1 - S(t)`, `S' = 35/32 phi`).
+double step_profile(double t);
+
+class StepTemplate final : public FeatureTemplate {
+public:
+  StepParams params;
+  Patch patch;
+
+  StepTemplate() = default;
+  StepTemplate(const StepParams& p, const Patch& patch) : params(p), patch(patch) {}
+  TemplateType type() const override { return TemplateType::step; }
+  const Patch* base_patch() const override { return &patch; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  /// The grid graded across the band `|y| < w`, as a ridge's.
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<StepTemplate>(*this); }
+};
+
+} // namespace ffit

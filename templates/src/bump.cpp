@@ -1,0 +1,157 @@
+// The bump of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// coordinates.
+#include "ffit/templates/kind.h"
+
+#include <cmath>
+
+#include "starts.h"
+#include "surface.h"
+
+namespace ffit {
+namespace {
+
+using namespace surface;
+
+template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
+  const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
+  const V3<T> d = b - p.o;
+  const T x = d.dot(p.u) / q[7], y = d.dot(p.v) / q[8];
+  return b + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
+}
+
+template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return bump_point<T>(q, frame_t<T>(q, patch), smp);
+}
+
+// z = h phi(rho) of the bump and its slopes, in any scalar type S.
+template <class S> void bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
+  const S u = x / a, v = y / b;
+  const S r2 = u * u + v * v;
+  if (value_of(r2) >= 1.0) {
+    f = fx = fy = S(0);
+    return;
+  }
+  const S g = S(1) - r2;
+  f = h * g * g * g;
+  const S k = S(-6) * h * g * g; // d f / d(r2); d(r2)/dx = 2 u / a
+  fx = k * u / a, fy = k * v / b;
+}
+
+template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
+  return height_field_distance<T>(l, [&](const T& x, const T& y, T& f, T& fx, T& fy) { bump_field<T>(h, a, b, x, y, f, fx, fy); });
+}
+
+} // namespace
+
+std::vector<std::string> BumpTemplate::parameter_names() const {
+  return with_pose_names({"height", "radius_u", "radius_v"});
+}
+Eigen::VectorXd BumpTemplate::parameters() const {
+  return pack(params.pose, {params.height, params.radius_u, params.radius_v});
+}
+void BumpTemplate::set_parameters(const Eigen::VectorXd& q) {
+  params.pose = unpack_pose(q, 9, "bump");
+  params.height = q[6], params.radius_u = q[7], params.radius_v = q[8];
+}
+Vec3 BumpTemplate::point(const Sample& s) const {
+  return bump_point<double>(parameters(), patch, s);
+}
+Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
+  return with_jacobian<9>(parameters(), [&](const auto& q) {
+    return bump_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
+  }, J);
+}
+void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return bump_point<T>(q, frame, s);
+  }, out, J);
+}
+void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = bump_point<double>(q, frame, samples[i]);
+}
+void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return bump_distance<T>(l, q[0], q[1], q[2]);
+  }, d, J);
+}
+Layout BumpTemplate::layout(int n) const {
+  check_density(n);
+  const InPatch at = in_patch(patch, params.pose);
+  const double a = params.radius_u, b = params.radius_v;
+  const double ex = std::sqrt(a * a * at.cos_a * at.cos_a + b * b * at.sin_a * at.sin_a);
+  const double ey = std::sqrt(a * a * at.sin_a * at.sin_a + b * b * at.cos_a * at.cos_a);
+  const double X = patch.length_x / 2, Y = patch.length_y / 2;
+  return {grid_layout(graded_positions(n, -X, X, at.s, ex), graded_positions(n, -Y, Y, at.t, ey)), {}};
+}
+
+
+// ---- the kind ---------------------------------------------------------------------------------
+
+namespace {
+
+class BumpKind final : public TemplateKind {
+public:
+  TemplateType type() const override { return TemplateType::bump; }
+  std::string name() const override { return "bump"; }
+  const std::vector<ParameterSpec>& intrinsics() const override {
+    static const std::vector<ParameterSpec> specs{
+        {"height", ParameterRole::height}, {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}};
+    return specs;
+  }
+  std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const override {
+    return {{"radius", {"radius_u", "radius_v"}}};
+  }
+  std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
+    return std::make_unique<BumpTemplate>(BumpParams{pose, q[0], q[1], q[2]}, patch);
+  }
+
+  // The footprint's moments of the points on the feature's side; the least-squares height.
+  std::unique_ptr<FeatureTemplate> start(const Region& region) const override {
+    const std::vector<double> z = starts::heights(region);
+    const int sign = starts::feature_sign(region, z);
+    const starts::Moments m = starts::footprint(region, z, sign, false);
+    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    BumpParams p;
+    p.pose = Pose::from_axes(m.center, region.base.normal(), m.major);
+    p.radius_u = std::clamp(std::sqrt(10 * m.var_major), floor, 0.9 * bound);
+    p.radius_v = std::clamp(std::sqrt(10 * m.var_minor), floor, 0.9 * bound);
+    const double a = p.radius_u, b = p.radius_v;
+    p.height = starts::fit_height(p.pose, region, z, sign, [&](const Vec3& l) { return profile(std::hypot(l.x() / a, l.y() / b)); });
+    return std::make_unique<BumpTemplate>(p, region.patch);
+  }
+
+  // height >= 0 on bare point sets; a >= b, the axis's largest component positive
+  void canonicalize(FeatureTemplate& t, bool oriented) const override {
+    BumpParams& b = static_cast<BumpTemplate&>(t).params;
+    if (!oriented && b.height < 0) b.height = -b.height, flip_normal(b.pose);
+    ffit::canonicalize(b);
+  }
+
+  // z_T changes; the points move along the normal
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
+                           double falloff) const override {
+    const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
+    const BumpParams& b = static_cast<const BumpTemplate&>(fitted).params;
+    const BumpParams& a = static_cast<const BumpTemplate&>(*after).params;
+    const auto z = [](const BumpParams& p) {
+      return [p](double x, double y) { return p.height * profile(std::hypot(x / p.radius_u, y / p.radius_v)); };
+    };
+    return deform_height_field(points, fitted, falloff, z(b), z(a));
+  }
+};
+
+} // namespace
+
+const TemplateKind& bump_kind() {
+  static const BumpKind kind;
+  return kind;
+}
+
+} // namespace ffit

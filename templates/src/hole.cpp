@@ -1,0 +1,576 @@
+// The hole of TEMPLATES.md: its surface, its kind.
+//
+// Domain coordinates: piece 0 (T^I ring): (s, t) a point S on the patch boundary, w in [0, 1]
+// from the rim E (w = 0) to S (w = 1) along the ray o -> S; piece 1 (T^I wall): (s, t) as above,
+// w in [0, 1] from the rim down to depth d; piece 2 (T^O disk): (s, t) as above, w in [0, 1] from
+// o (w = 0) to the rim.
+#include "ffit/templates/kind.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include <Eigen/Eigenvalues>
+
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/numeric.h"
+#include "starts.h"
+#include "surface.h"
+
+namespace ffit {
+namespace {
+
+using namespace surface;
+
+template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  using std::sqrt;
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
+  const V3<T> S = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
+  V3<T> dir = S - p.o;
+  dir /= sqrt(dir.squaredNorm());
+  const T du = dir.dot(p.u) / q[6], dv = dir.dot(p.v) / q[7];
+  const T rim = T(1) / sqrt(du * du + dv * dv); // polar radius of the ellipse along dir
+  const V3<T> E = p.o + rim * dir;
+  switch (smp.piece) {
+  case 0: return E + T(smp.w) * (S - E);
+  case 1: return E - (T(smp.w) * q[8]) * p.n;
+  default: return p.o + (T(smp.w) * rim) * dir;
+  }
+}
+
+template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return hole_point<T>(q, frame_t<T>(q, patch), smp);
+}
+
+// Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
+template <class T> T hole_distance(const V3<T>& l, const T& a, const T& b, const T& depth) {
+  using std::sqrt;
+  const T x = l.x() / a, y = l.y() / b;
+  const T r2 = x * x + y * y;
+  const T rho = sqrt(r2 + T(1e-300));
+  // horizontal distance to the rim along the ray from the center, to first order
+  const T horizontal = sqrt(l.x() * l.x() + l.y() * l.y() + T(1e-300)) * (T(1) - T(1) / rho);
+  const T dz_wall = value_of(l.z()) > 0 ? l.z() : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
+  const T to_wall = sqrt(horizontal * horizontal + dz_wall * dz_wall + T(1e-300));
+  if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
+    const T up = l.z() < T(0) ? -l.z() : l.z();
+    return value_of(to_wall) < value_of(up) ? to_wall : up;
+  }
+  return to_wall;
+}
+
+} // namespace
+
+std::vector<std::string> HoleTemplate::parameter_names() const {
+  return with_pose_names({"radius_u", "radius_v", "depth"});
+}
+Eigen::VectorXd HoleTemplate::parameters() const {
+  return pack(params.pose, {params.radius_u, params.radius_v, params.depth});
+}
+void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
+  params.pose = unpack_pose(q, 9, "hole");
+  params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8];
+}
+Vec3 HoleTemplate::point(const Sample& s) const {
+  return hole_point<double>(parameters(), patch, s);
+}
+Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
+  return with_jacobian<9>(parameters(), [&](const auto& q) {
+    return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
+  }, J);
+}
+void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return hole_point<T>(q, frame, s);
+  }, out, J);
+}
+void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i]);
+}
+void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return hole_distance<T>(l, q[0], q[1], q[2]);
+  }, d, J);
+}
+Layout HoleTemplate::layout(int n) const {
+  check_density(n);
+  // The patch boundary walked counter-clockwise (in s, t) with n samples per side, corners shared.
+  const double X = patch.length_x / 2, Y = patch.length_y / 2;
+  std::vector<std::pair<double, double>> boundary;
+  const double corners[5][2] = {{X, -Y}, {X, Y}, {-X, Y}, {-X, -Y}, {X, -Y}};
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i < n - 1; ++i) {
+      const double f = static_cast<double>(i) / (n - 1);
+      boundary.emplace_back(corners[side][0] + f * (corners[side + 1][0] - corners[side][0]),
+                            corners[side][1] + f * (corners[side + 1][1] - corners[side][1]));
+    }
+  // Rings graded towards the rim, where the hole's boundary is.
+  std::vector<double> w(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) w[j] = std::pow(static_cast<double>(j) / (n - 1), 1.5);
+  Layout layout;
+  add_rings(layout.inner, 0, boundary, w, false, false);
+  if (params.depth > 0) {
+    // The wall shares the rim: its row 0 would duplicate ring row 0, so it starts at row 1 and
+    // its first faces are stitched to the ring's rim.
+    PartLayout wall;
+    std::vector<double> down(static_cast<std::size_t>(n));
+    for (int j = 0; j < n; ++j) down[j] = static_cast<double>(j) / (n - 1);
+    add_rings(wall, 1, boundary, down, false, true);
+    const auto K = static_cast<std::uint32_t>(boundary.size());
+    const auto offset = static_cast<std::uint32_t>(layout.inner.samples.size()) - K; // ring rows 1.. start here
+    for (std::size_t i = K; i < wall.samples.size(); ++i) layout.inner.samples.push_back(wall.samples[i]);
+    for (Face f : wall.faces) {
+      for (std::uint32_t& v : f) v = v < K ? v : v + offset;
+      layout.inner.faces.push_back(f);
+    }
+  }
+  std::vector<double> out(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) out[j] = static_cast<double>(j) / (n - 1);
+  add_rings(layout.outer, 2, boundary, out, true, false);
+  return layout;
+}
+
+
+// ---- the kind ---------------------------------------------------------------------------------
+
+namespace {
+
+std::string format(double x) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", x);
+  return text;
+}
+
+// The forward direction's correction for the sampling gap at a hole's rim (the reverse one fits the
+// rim itself, see refine_rim), in median nearest-neighbour spacings (measured on the
+// generated suite: fitted radii exceeded the truth by 0.5 to 1 spacing).
+constexpr double hole_gap_spacings = 0.6;
+
+// Beyond this distance from the data a T^O sample counts as fully void; nearer, in proportion.
+// (Counting nothing as void within a spacing of the data, where a sampled plate leaves gaps,
+// shrank the fitted holes by 10-16%, worse than the +2-6% this way: measured on the suite.)
+double void_full(const Region& region) { return 3 * region.noise + 2 * region.spacing; }
+
+// The reverse void term's weight against the loss's scale c (chosen on the generated suite when
+// the Welsch loss came in: at 0.25 the worst hole radius was 2.6% off, at 0.5 one hole came out
+// 20% too large, at 1 the disk outgrew the hole).
+constexpr double void_weight = 0.25;
+
+// The void term of a hole, with the penalty that keeps its disk on the void the start found.
+// Reverse objective: `void_weight * c * area(T^O) / area(patch) * mean v(D)` with
+// `v(D) = min(D / void_full, 1)`, D the distance of a T^O sample to the data: the share of the
+// disk that is void, in the units of the reverse term and bounded by half of what the points the
+// disk displaces could cost there (so the disk cannot buy its way off the data). It grows to first
+// order only while the disk is inside the hole. Forward objective: the paper's M(T^O, R),
+// distances capped at the minor radius b. The objective subtracts lambda times it.
+class VoidTerm final : public ObjectiveTerm {
+public:
+  VoidTerm(const StageContext& context, const HoleTemplate& start) : c_(context) {
+    // T^O needs fewer samples than T^I: its term is a mean over a flat disk
+    outer_ = start.layout(std::min(context.density, 12)).outer;
+    weights_ = part_weights(start, outer_);
+    patch_area_ = context.region.patch.length_x * context.region.patch.length_y;
+    start_radius_ = start.params.radius_u;
+  }
+
+  void add_to(const FeatureTemplate& t, const Eigen::VectorXd& q, double& f, Eigen::VectorXd& gq) override {
+    Eigen::VectorXd gv = Eigen::VectorXd::Zero(q.size());
+    const double v = void_value(t, q, gv, c_.direction == Direction::reverse);
+    f -= c_.lambda * v;
+    gq -= c_.lambda * gv;
+    // The void the start found is the hole: a penalty (negligible within one start radius)
+    // keeps the disk from wandering to the void beyond the data's edge.
+    const double r2 = (q[0] * q[0] + q[1] * q[1]) / (start_radius_ * start_radius_);
+    f += 0.1 * c_.scale * r2 * r2;
+    gq[0] += 0.4 * c_.scale * r2 * q[0] / (start_radius_ * start_radius_);
+    gq[1] += 0.4 * c_.scale * r2 * q[1] / (start_radius_ * start_radius_);
+  }
+
+private:
+  double void_value(const FeatureTemplate& t, const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
+    const double b = q[7];
+    const double tau = reverse ? void_full(c_.region) : b;
+    double m = 0;
+    Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
+    t.points(outer_.samples, points_, jacobians_);
+    for (std::size_t i = 0; i < outer_.samples.size(); ++i) {
+      const Vec3& p = points_[i];
+      const auto J = jacobians_.middleRows<3>(3 * static_cast<Eigen::Index>(i));
+      const Closest c = c_.closest(p);
+      const double w = weights_[i];
+      if (c.distance <= 0) continue;
+      if (c.distance < tau) {
+        m += w * c.distance;
+        gm += w * J.transpose() * ((p - c.point) / c.distance);
+      } else {
+        m += w * tau;
+        if (!reverse) gm[7] += w; // the cap is b itself
+      }
+    }
+    if (!reverse) {
+      g = gm;
+      return m;
+    }
+    const double k = void_weight * c_.scale * M_PI / (patch_area_ * tau);
+    const double area = q[6] * q[7];
+    g = k * area * gm;
+    g[6] += k * q[7] * m;
+    g[7] += k * q[6] * m;
+    return k * area * m;
+  }
+
+  StageContext c_;
+  PartLayout outer_;
+  std::vector<double> weights_;
+  std::vector<Vec3> points_;     // T^O's samples at the current parameters (reused)
+  Eigen::MatrixXd jacobians_;    // and their 3 x P Jacobians, stacked
+  double patch_area_ = 1;
+  double start_radius_ = 1;
+};
+
+// ---- a hole's rim: the largest ellipse that the plate's points leave empty -----------------------
+
+
+// The plate's points are a uniform sample of the plate: the likelihood of a rim is that of no
+// point inside it, and grows with the area it frees, so the best rim is the largest ellipse the
+// points leave empty (the maximum-likelihood boundary of a uniformly sampled region). Softly, in
+// the plane of the fitted hole: `F = -density * area + sum cost(s_i)`, s_i how far point i lies
+// inside the ellipse (Sampson's distance), `cost` a softplus of s_i / tau (tau a twentieth of a
+// spacing) bounded at `rim_point_cost` points' worth of area, minimized by BFGS over center,
+// angle and both radii. The bound lets the rim pass a point that holds back more than that much
+// area: an outlier inside the hole not flagged as isolated (unbounded, one such point cost a
+// degraded hole 10%); it also lets the rim pass the odd plate point where the sampling is
+// sparse, which offsets the empty ellipse's inward bias (measured on the 8,000-point suite when
+// chosen: mean radius error +0.6%, worst 2.7%; adding the theoretical gap of
+// k / (density * perimeter) for k = 1..5 fitted parameters made the mean worse, +0.7% to +1.3%).
+// Only the plate's points count.
+constexpr double rim_point_cost = 10;
+
+std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Refinement out;
+  bool done = false;
+  const HoleParams start = hole.params;
+  const double band = 3 * region.noise + region.spacing;
+  const double tau = 0.05 * region.spacing;
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
+  HoleParams current = start;
+  // Rounds: the plate's points within twice the current ellipse, the ellipse they leave empty;
+  // again from there while it moves (a fit that ended a third of the minor radius off the
+  // hole's center needed three).
+  for (int round = 0; round < 4; ++round) {
+    const double a0 = current.radius_u, b0 = current.radius_v;
+    std::vector<Eigen::Vector2d> near;
+    std::size_t annulus = 0; // points with rho in [1, 1.6]: the plate's density
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+      if (region.outlier[i]) continue;
+      const Vec3 l = current.pose.to_local(region.points[i]);
+      if (std::abs(l.z()) > band) continue;
+      const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
+      if (rho >= 1.0 && rho <= 1.6) ++annulus;
+      if (rho <= 2.0) near.emplace_back(l.x(), l.y());
+    }
+    if (annulus < 20) break;
+    const double density = static_cast<double>(annulus) / (M_PI * a0 * b0 * (1.6 * 1.6 - 1));
+    // x = (center x / b0, center y / b0, angle, log a, log b), relative to the current ellipse's
+    // frame; F in units of the points the current ellipse would hold (both for conditioning)
+    const double unit = density * M_PI * a0 * b0;
+    const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+      const AD cx = AD(x[0], 5, 0) * b0, cy = AD(x[1], 5, 1) * b0, th(x[2], 5, 2), la(x[3], 5, 3), lb(x[4], 5, 4);
+      const AD a = exp(la), b = exp(lb), c = cos(th), s = sin(th);
+      AD F = -density * M_PI * a * b;
+      for (const Eigen::Vector2d& p : near) {
+        const AD dx = p.x() - cx, dy = p.y() - cy;
+        const AD u = c * dx + s * dy, v = c * dy - s * dx;
+        const AD e = (u * u) / (a * a) + (v * v) / (b * b) - 1.0;
+        const AD gn = 2.0 * sqrt((u * u) / (a * a * a * a) + (v * v) / (b * b * b * b) + 1e-300);
+        const AD inside = -e / gn / tau; // > 0 inside the ellipse, in units of tau
+        if (inside.value() < -40) continue; // costs nothing
+        // softplus, bounded at rim_point_cost points
+        const AD soft = inside.value() > 30 ? AD(inside) : AD(log(1.0 + exp(inside)));
+        const AD bounded = rim_point_cost * (1.0 - exp(-soft / rim_point_cost));
+        F += bounded;
+      }
+      g = F.derivatives() / unit;
+      return F.value() / unit;
+    };
+    Eigen::VectorXd x0(5);
+    x0 << 0, 0, 0, std::log(a0), std::log(b0);
+    BfgsOptions bo;
+    bo.max_iterations = 100;
+    bo.gradient_tolerance = 1e-9;
+    bo.f_tolerance = 1e-12;
+    const BfgsResult r = bfgs_minimize(f, x0, bo);
+    if (r.status == BfgsStatus::non_finite) break;
+    const Vec3 u = current.pose.axis(), v = current.pose.v();
+    const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
+    HoleParams next = current;
+    next.pose = Pose::from_axes(current.pose.center + b0 * (r.x[0] * u + r.x[1] * v), current.pose.normal(), c * u + s * v);
+    next.radius_u = std::exp(r.x[3]), next.radius_v = std::exp(r.x[4]);
+    const double moved = b0 * std::hypot(r.x[0], r.x[1]) + std::abs(next.radius_u - a0) + std::abs(next.radius_v - b0);
+    current = next;
+    done = true;
+    out.points = near.size();
+    out.objective = r.f * unit;
+    out.iterations += r.iterations;
+    out.evaluations += r.evaluations;
+    out.status = r.status;
+    if (moved < 0.1 * region.spacing) break;
+  }
+  // a rim that wandered off the fit (beyond half its radii) or out of the patch (TEMPLATES.md:
+  // radii below L/2) is not a refinement of it
+  const Vec3 shift = current.pose.center - start.pose.center;
+  const double bound = patch_size(region.patch) / 2;
+  if (!done || !(std::abs(current.radius_u / start.radius_u - 1) < 0.5 && std::abs(current.radius_v / start.radius_v - 1) < 0.5 &&
+                     shift.norm() < 0.6 * start.radius_v && std::max(current.radius_u, current.radius_v) < bound))
+    return std::nullopt;
+  hole.params = current;
+  out.name = "rim";
+  out.robust_scale = tau;
+  out.time_s = seconds_since(t0);
+  return out;
+}
+
+// ---- the automatic start ----------------------------------------------------------------------
+
+// of cells a few point spacings wide.
+std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
+  const Pose& base = region.base;
+  const PatchFrame f = patch_frame(region.patch, base);
+  const double X = region.patch.length_x / 2, Y = region.patch.length_y / 2;
+  const double cell = std::max(2.5 * region.spacing, 1e-3 * patch_size(region.patch));
+  const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200), ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
+  std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
+  const std::vector<double> z = starts::heights(region);
+  const double plate_band = 3 * region.noise + region.spacing; // the plate's points, not its wall's
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i] || std::abs(z[i]) > plate_band) continue;
+    const Vec3 d = region.points[i] - f.c;
+    const int ix = static_cast<int>((d.dot(f.e1) + X) / (2 * X) * nx), iy = static_cast<int>((d.dot(f.e2) + Y) / (2 * Y) * ny);
+    if (ix >= 0 && ix < nx && iy >= 0 && iy < ny) ++count[static_cast<std::size_t>(iy * nx + ix)];
+  }
+  // A cell is occupied with two points or more: a lone (outlier) point does not close a hole.
+  for (int& c : count) c = c >= 2 ? c : 0;
+  // The hole's center: the empty cell farthest from any occupied cell whose rays, in 16
+  // directions, meet data before the patch border in at least 12 (the void is enclosed, even
+  // with a missing sector next to it). Its rim: where 32 rays from it meet data.
+  auto occupied = [&](int x, int y) { return count[static_cast<std::size_t>(y * nx + x)] > 0; };
+  std::vector<int> dist(count.size(), -1);
+  std::vector<int> queue;
+  for (int c = 0; c < nx * ny; ++c)
+    if (count[static_cast<std::size_t>(c)]) dist[static_cast<std::size_t>(c)] = 0, queue.push_back(c);
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const int c = queue[head], cx = c % nx, cy = c / nx;
+    const int nb[4][2] = {{cx + 1, cy}, {cx - 1, cy}, {cx, cy + 1}, {cx, cy - 1}};
+    for (const auto& n : nb) {
+      if (n[0] < 0 || n[1] < 0 || n[0] >= nx || n[1] >= ny) continue;
+      const int k = n[1] * nx + n[0];
+      if (dist[static_cast<std::size_t>(k)] < 0) dist[static_cast<std::size_t>(k)] = dist[static_cast<std::size_t>(c)] + 1, queue.push_back(k);
+    }
+  }
+  // march from (x, y) along angle a: the distance (in cells) to the first occupied cell, or -1 at the border
+  auto ray = [&](double x, double y, double a) {
+    for (double t = 0.5;; t += 0.5) {
+      const int ix = static_cast<int>(std::floor(x + t * std::cos(a))), iy = static_cast<int>(std::floor(y + t * std::sin(a)));
+      if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1.0;
+      if (occupied(ix, iy)) return t;
+    }
+  };
+  std::vector<int> order;
+  for (int c = 0; c < nx * ny; ++c)
+    if (dist[static_cast<std::size_t>(c)] >= 2) order.push_back(c);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return dist[static_cast<std::size_t>(a)] > dist[static_cast<std::size_t>(b)]; });
+  int center = -1;
+  for (std::size_t i = 0; i < order.size() && center < 0; ++i) {
+    const double x = order[i] % nx + 0.5, y = order[i] / nx + 0.5;
+    int hits = 0;
+    for (int k = 0; k < 16; ++k) hits += ray(x, y, 2 * M_PI * k / 16) > 0;
+    if (hits >= 12) center = order[i];
+  }
+  auto to_patch = [&](double x, double y) { return Eigen::Vector2d(-X + x * 2 * X / nx, -Y + y * 2 * Y / ny); };
+  HoleParams p;
+  std::vector<Eigen::Vector2d> rim;
+  if (center >= 0) {
+    // Rays from an off-center point meet the rim unevenly: recast them from the rim points'
+    // mean, which moves toward the ellipse's center (three rounds; a start 0.6 minor radii off
+    // the center ended in a wrong minimum).
+    double x = center % nx + 0.5, y = center / nx + 0.5;
+    for (int round = 0; round < 3; ++round) {
+      std::vector<Eigen::Vector2d> hits;
+      Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+      for (int k = 0; k < 32; ++k) {
+        const double a = 2 * M_PI * k / 32, t = ray(x, y, a);
+        if (t > 0) hits.emplace_back(x + t * std::cos(a), y + t * std::sin(a)), mean += hits.back();
+      }
+      if (hits.size() < 8 && !rim.empty()) break;
+      rim.clear();
+      for (const auto& h : hits) rim.push_back(to_patch(h.x(), h.y()));
+      if (hits.size() < 8) break;
+      mean /= static_cast<double>(hits.size());
+      const int ix = static_cast<int>(mean.x()), iy = static_cast<int>(mean.y());
+      if (ix < 0 || iy < 0 || ix >= nx || iy >= ny || occupied(ix, iy)) break;
+      x = mean.x(), y = mean.y();
+    }
+  }
+  if (rim.size() < 8) { // no enclosed void: a small hole at the patch center (the fit will say so)
+    p.pose = Pose::from_axes(f.c, base.normal(), f.e1);
+    p.radius_u = p.radius_v = std::max(3 * region.spacing, 0.05 * patch_size(region.patch));
+  } else {
+    // an ellipse through the rim points: center and second moments. Rays evenly spread in angle
+    // put E[x^2] = a^2 b / (a + b) and E[y^2] = a b^2 / (a + b) along the axes, so
+    // a b = E[x^2] + E[y^2] and a / b = E[x^2] / E[y^2]. (Taking E[x^2] = a^2 / 2, as for
+    // points evenly spread along the rim, started a hole of aspect 2.5 at aspect 1.4.)
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    for (const auto& r : rim) m += r;
+    m /= static_cast<double>(rim.size());
+    Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+    for (const auto& r : rim) C += (r - m) * (r - m).transpose();
+    C /= static_cast<double>(rim.size());
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+    const Vec3 axis = es.eigenvectors()(0, 1) * f.e1 + es.eigenvectors()(1, 1) * f.e2;
+    p.pose = Pose::from_axes(f.c + m.x() * f.e1 + m.y() * f.e2, base.normal(), axis);
+    const double ex = es.eigenvalues()(1), ey = std::max(es.eigenvalues()(0), 1e-12 * ex + 1e-300);
+    p.radius_u = std::sqrt((ex + ey) * ex / ey);
+    p.radius_v = std::sqrt((ex + ey) * ey / ex);
+  }
+  // A wall: points below the plate inside (or at) the footprint.
+  std::vector<double> below;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i] || z[i] > -3 * region.noise - region.spacing) continue;
+    const Vec3 l = p.pose.to_local(region.points[i]);
+    if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) below.push_back(-z[i]);
+  }
+  p.depth = below.size() >= 10 ? std::min(quantile(below, 0.95), 1.8 * patch_size(region.patch) / 2) : 0.0;
+  const double bound = patch_size(region.patch) / 2;
+  p.radius_u = std::min(p.radius_u, 0.9 * bound), p.radius_v = std::min(p.radius_v, 0.9 * bound);
+  return std::make_unique<HoleTemplate>(p, region.patch);
+}
+
+// Whether data surrounds a hole: just outside its rim, in at least 12 of 16 directions, there
+// is a point of the region within a few spacings.
+bool enclosed(const Region& region, const HoleParams& world) {
+  int found = 0;
+  for (int k = 0; k < 16; ++k) {
+    const double a = 2 * M_PI * k / 16;
+    const Vec3 rim = world.pose.to_world(Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0));
+    const double d = region.inlier_tree->distance(region.to_local(rim));
+    found += d <= std::max(3 * region.spacing, 0.1 * world.radius_v / region.scale);
+  }
+  return found >= 12;
+}
+
+// ---- deform: the rim moves, the plate follows ----------------------------------------------------
+
+std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole, const std::map<std::string, double>& f,
+                              double falloff) {
+  const HoleParams& h = hole.params;
+  const double ka = f.at("radius_u"), kb = f.at("radius_v"), kd = f.at("depth");
+  const PatchFrame frame = patch_frame(hole.patch, h.pose);
+  // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
+  // elliptic radius under rho_out lie within rho_out a of the center.
+  const Vec3 c = h.pose.center - frame.c;
+  const double room = std::min(hole.patch.length_x / 2 - std::abs(c.dot(frame.e1)), hole.patch.length_y / 2 - std::abs(c.dot(frame.e2)));
+  const double a_max = std::max({h.radius_u, h.radius_v, ka * h.radius_u, kb * h.radius_v});
+  const double rho_out = room * (1 - falloff) / a_max;
+  // along a ray the plate's map rho -> rho (1 + (k - 1) sigma(rho)) must not fold: its slope
+  // 1 + (k - 1) (sigma + rho sigma') stays positive
+  if (!(rho_out > 1.05))
+    throw InvalidArgument("the hole's patch leaves no room around its rim to move the plate; fit it with a larger region");
+  for (double k : {ka, kb})
+    for (int i = 0; i <= 200; ++i) {
+      const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
+      const double slope = 1 + (k - 1) * (smoothstep(x) - rho * smoothstep_slope(x) / (rho_out - 1));
+      if (!(slope > 0.1))
+        throw InvalidArgument("the hole cannot change by a factor " + format(k) +
+                              " within its patch (the plate around it would fold over); fit it with a larger region");
+    }
+  const Vec3 n = h.pose.normal();
+  std::vector<Vec3> out(points);
+  for (Vec3& p : out) {
+    const double w = patch_weight(frame, hole.patch, n, p, falloff);
+    if (w == 0) continue;
+    const Vec3 l = h.pose.to_local(p);
+    const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+    Vec3 moved = l;
+    if (rho <= 1) { // the hole and its wall scale with it
+      moved.x() *= ka, moved.y() *= kb;
+    } else if (rho < rho_out) {
+      const double sigma = smoothstep((rho_out - rho) / (rho_out - 1));
+      moved.x() *= 1 + (ka - 1) * sigma;
+      moved.y() *= 1 + (kb - 1) * sigma;
+    }
+    // the depth: below the plate, at the rim and inside it, fading out over a quarter of the
+    // radius beyond (the wall's points scatter to either side of the rim)
+    if (l.z() < 0 && kd != 1) moved.z() *= 1 + (kd - 1) * smoothstep((1.25 - rho) / 0.25);
+    p += w * (h.pose.to_world(moved) - h.pose.to_world(l));
+  }
+  return out;
+}
+
+class HoleKind final : public TemplateKind {
+public:
+  TemplateType type() const override { return TemplateType::hole; }
+  std::string name() const override { return "hole"; }
+  const std::vector<ParameterSpec>& intrinsics() const override {
+    static const std::vector<ParameterSpec> specs{
+        {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}, {"depth", ParameterRole::depth}};
+    return specs;
+  }
+  std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const override {
+    return {{"radius", {"radius_u", "radius_v"}}};
+  }
+  std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
+    return std::make_unique<HoleTemplate>(HoleParams{pose, q[0], q[1], q[2]}, patch);
+  }
+  std::unique_ptr<FeatureTemplate> start(const Region& region) const override { return start_hole(region); }
+  // a >= b, the axis's largest component positive (a hole has no up: its normal stays the base's)
+  void canonicalize(FeatureTemplate& t, bool) const override { ffit::canonicalize(static_cast<HoleTemplate&>(t).params); }
+  std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context, const FeatureTemplate& start) const override {
+    return std::make_unique<VoidTerm>(context, static_cast<const HoleTemplate&>(start));
+  }
+  // The reverse direction fits the rim itself; without that (the forward direction, or a rim
+  // that did not refine the fit), the sampled plate's nearest points lie beyond the true rim,
+  // so the void the fit finds is larger than the hole by about the sampling gap: it comes off
+  // both radii.
+  std::optional<Refinement> refine(const Region& region, FeatureTemplate& local, Direction direction) const override {
+    HoleTemplate& hole = static_cast<HoleTemplate&>(local);
+    if (direction == Direction::reverse)
+      if (std::optional<Refinement> rim = refine_rim(region, hole)) return rim;
+    const double gap = hole_gap_spacings * region.spacing;
+    HoleParams& p = hole.params;
+    p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u), p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
+    return std::nullopt;
+  }
+  // T^O lies in a void the data surrounds, and the hole explains the points about as well as
+  // the plane does
+  Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& e) const override {
+    const HoleParams& h = static_cast<const HoleTemplate&>(world).params;
+    const bool void_found = e.void_distance >= e.void_fraction * h.radius_v && h.radius_v >= 5 * region.spacing * region.scale &&
+                            enclosed(region, h);
+    Verdict v;
+    v.found = void_found && e.sigma <= e.plane_sigma / e.plane_margin;
+    if (!v.found)
+      v.failure = void_found ? "it explains the points worse than the flat base plane by more than the margin"
+                             : "its T^O lies on the data, not in a void the data surrounds";
+    return v;
+  }
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
+                           double falloff) const override {
+    return deform_hole(points, static_cast<const HoleTemplate&>(fitted), factors, falloff);
+  }
+};
+
+} // namespace
+
+const TemplateKind& hole_kind() {
+  static const HoleKind kind;
+  return kind;
+}
+
+} // namespace ffit

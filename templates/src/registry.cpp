@@ -1,0 +1,185 @@
+// The registry of template types, and what the kinds share by default. A new type: its value in
+// `TemplateType` and its line below.
+#include "ffit/templates/kind.h"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/numeric.h"
+
+namespace ffit {
+
+// each type's file defines its kind
+const TemplateKind& bump_kind();
+const TemplateKind& ridge_kind();
+const TemplateKind& hole_kind();
+const TemplateKind& tube_kind();
+const TemplateKind& step_kind();
+
+const std::vector<const TemplateKind*>& template_kinds() {
+  static const std::vector<const TemplateKind*> kinds = [] {
+    std::vector<const TemplateKind*> k{&bump_kind(), &ridge_kind(), &hole_kind(), &tube_kind(), &step_kind()};
+    for (std::size_t i = 0; i < k.size(); ++i)
+      if (static_cast<std::size_t>(k[i]->type()) != i) throw std::logic_error("the registry of template types is out of order");
+    return k;
+  }();
+  return kinds;
+}
+
+const TemplateKind& template_kind(TemplateType type) {
+  const auto& kinds = template_kinds();
+  const auto i = static_cast<std::size_t>(type);
+  if (i >= kinds.size()) throw InvalidArgument("unknown template type " + std::to_string(i));
+  return *kinds[i];
+}
+
+const TemplateKind& template_kind(const std::string& name) {
+  std::string known;
+  for (const TemplateKind* k : template_kinds()) {
+    if (k->name() == name) return *k;
+    known += (known.empty() ? "" : ", ") + k->name();
+  }
+  throw InvalidArgument("unknown template '" + name + "' (expected " + known + ")");
+}
+
+std::vector<TemplateType> region_types() {
+  std::vector<TemplateType> types;
+  for (const TemplateKind* k : template_kinds())
+    if (k->fitted_in_region()) types.push_back(k->type());
+  return types;
+}
+
+std::string to_string(TemplateType type) { return template_kind(type).name(); }
+TemplateType template_type_from_string(const std::string& name) { return template_kind(name).type(); }
+const TemplateKind& FeatureTemplate::kind() const { return template_kind(type()); }
+
+std::string to_string(Direction d) { return d == Direction::reverse ? "reverse" : "forward"; }
+Direction direction_from_string(const std::string& name) {
+  if (name == "reverse") return Direction::reverse;
+  if (name == "forward") return Direction::forward;
+  throw InvalidArgument("unknown objective direction '" + name + "' (expected reverse or forward)");
+}
+
+// ---- the parameters' maps ------------------------------------------------------------------------
+
+Eigen::VectorXd ParameterMap::to_q(const Eigen::VectorXd& x, Eigen::VectorXd* dq_dx) const {
+  Eigen::VectorXd q = x;
+  if (dq_dx) dq_dx->setOnes(x.size());
+  for (const auto& [k, bound] : positive) {
+    q[k] = bound / (1 + std::exp(-x[k]));
+    if (dq_dx) (*dq_dx)[k] = q[k] * (1 - q[k] / bound);
+  }
+  for (const auto& [k, bound] : symmetric) {
+    const double t = std::tanh(x[k] / bound);
+    q[k] = bound * t;
+    if (dq_dx) (*dq_dx)[k] = 1 - t * t;
+  }
+  for (const auto& [k, value] : frozen) {
+    q[k] = value;
+    if (dq_dx) (*dq_dx)[k] = 0;
+  }
+  return q;
+}
+
+Eigen::VectorXd ParameterMap::to_x(const Eigen::VectorXd& q) const {
+  Eigen::VectorXd x = q;
+  for (const auto& [k, bound] : positive) {
+    const double f = std::clamp(q[k] / bound, 1e-9, 1 - 1e-9);
+    x[k] = std::log(f / (1 - f));
+  }
+  for (const auto& [k, bound] : symmetric) x[k] = bound * std::atanh(std::clamp(q[k] / bound, -1 + 1e-12, 1 - 1e-12));
+  return x;
+}
+
+// ---- what a kind does unless it says otherwise -----------------------------------------------------
+
+std::unique_ptr<FeatureTemplate> TemplateKind::start(const Region&) const {
+  throw InvalidArgument("a " + name() + " is not fitted in a region" + (type() == TemplateType::tube ? ": tubes are fitted by extend" : ""));
+}
+
+void TemplateKind::canonicalize(FeatureTemplate&, bool) const {}
+
+// Extents lie in (0, L/2) (TEMPLATES.md: the footprint lies inside the patch); a depth in
+// (0, L), or stays 0 for a hole in a sheet; heights in (-2L, 2L).
+ParameterMap TemplateKind::parameter_map(const FeatureTemplate& t, const Patch& patch) const {
+  ParameterMap m;
+  const double half = patch_size(patch) / 2;
+  const Eigen::VectorXd q = t.parameters();
+  const std::vector<ParameterSpec>& specs = intrinsics();
+  for (std::size_t i = 0; i < specs.size(); ++i) {
+    const int k = 6 + static_cast<int>(i);
+    switch (specs[i].role) {
+    case ParameterRole::extent: m.positive.emplace_back(k, half); break;
+    case ParameterRole::height: m.symmetric.emplace_back(k, 4 * half); break;
+    case ParameterRole::depth:
+      if (q[k] > 0) m.positive.emplace_back(k, 2 * half);
+      else m.frozen.emplace_back(k, 0.0);
+      break;
+    }
+  }
+  return m;
+}
+
+std::unique_ptr<ObjectiveTerm> TemplateKind::objective_term(const StageContext&, const FeatureTemplate&) const { return nullptr; }
+
+std::optional<Refinement> TemplateKind::refine(const Region&, FeatureTemplate&, Direction) const { return std::nullopt; }
+
+Verdict TemplateKind::judge(const Region&, const FeatureTemplate&, const Evidence& e) const {
+  Verdict v;
+  v.found = e.sigma < e.plane_margin * e.plane_sigma;
+  if (!v.found) {
+    char text[160];
+    std::snprintf(text, sizeof text, "its sigma is %.3g times the flat base plane's, where a feature takes less than %.3g times",
+                  e.sigma / std::max(e.plane_sigma, 1e-300), e.plane_margin);
+    v.failure = text;
+  }
+  return v;
+}
+
+std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTemplate&, const std::map<std::string, double>&, double) const {
+  throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" + (type() == TemplateType::tube ? "; deform its track" : ""));
+}
+
+// ---- edits ----------------------------------------------------------------------------------------
+
+std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std::map<std::string, double>& factors) {
+  auto out = fitted.clone();
+  Eigen::VectorXd q = fitted.parameters();
+  const std::vector<std::string> names = fitted.parameter_names();
+  for (std::size_t i = 6; i < names.size(); ++i) {
+    const auto f = factors.find(names[i]);
+    if (f != factors.end()) q[static_cast<Eigen::Index>(i)] *= f->second;
+  }
+  out->set_parameters(q);
+  return out;
+}
+
+double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff) {
+  const Vec3 d = p - frame.c;
+  const double s = d.dot(frame.e1), t = d.dot(frame.e2), z = d.dot(normal);
+  const double side = std::min(patch.length_x, patch.length_y);
+  return smoothstep((patch.length_x / 2 - std::abs(s)) / (falloff * patch.length_x)) *
+         smoothstep((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smoothstep((side / 2 - std::abs(z)) / (falloff * side));
+}
+
+std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,
+                                      const std::function<double(double, double)>& z_before,
+                                      const std::function<double(double, double)>& z_after) {
+  const Patch* patch = before.base_patch();
+  if (!patch) throw InvalidArgument("deform: a " + before.name() + " has no patch");
+  const Pose pose = before.pose();
+  const PatchFrame frame = patch_frame(*patch, pose);
+  const Vec3 n = pose.normal();
+  std::vector<Vec3> out(points);
+  for (Vec3& p : out) {
+    const double w = patch_weight(frame, *patch, n, p, falloff);
+    if (w == 0) continue;
+    const Vec3 l = pose.to_local(p);
+    p += w * (z_after(l.x(), l.y()) - z_before(l.x(), l.y())) * n;
+  }
+  return out;
+}
+
+} // namespace ffit

@@ -1,0 +1,140 @@
+// The ridge of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// coordinates.
+#include "ffit/templates/kind.h"
+
+#include <cmath>
+
+#include "starts.h"
+#include "surface.h"
+
+namespace ffit {
+namespace {
+
+using namespace surface;
+
+template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
+  const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
+  const T y = (b - p.o).dot(p.v) / q[7];
+  return b + (q[6] * profile_sq<T>(y * y)) * p.n;
+}
+
+template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return ridge_point<T>(q, frame_t<T>(q, patch), smp);
+}
+
+// z = h phi(y / w) of the ridge and its slopes.
+template <class S> void ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+  const S v = y / w;
+  fx = S(0);
+  if (value_of(v * v) >= 1.0) {
+    f = fy = S(0);
+    return;
+  }
+  const S g = S(1) - v * v;
+  f = h * g * g * g;
+  fy = S(-6) * h * g * g * v / w;
+}
+
+template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
+  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) { ridge_field<T>(h, w, y, f, fx, fy); });
+}
+
+} // namespace
+
+std::vector<std::string> RidgeTemplate::parameter_names() const {
+  return with_pose_names({"height", "half_width"});
+}
+Eigen::VectorXd RidgeTemplate::parameters() const {
+  return pack(params.pose, {params.height, params.half_width});
+}
+void RidgeTemplate::set_parameters(const Eigen::VectorXd& q) {
+  params.pose = unpack_pose(q, 8, "ridge");
+  params.height = q[6], params.half_width = q[7];
+}
+Vec3 RidgeTemplate::point(const Sample& s) const {
+  return ridge_point<double>(parameters(), patch, s);
+}
+Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
+  return with_jacobian<8>(parameters(), [&](const auto& q) {
+    return ridge_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
+  }, J);
+}
+void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<8>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return ridge_point<T>(q, frame, s);
+  }, out, J);
+}
+void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = ridge_point<double>(q, frame, samples[i]);
+}
+void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return ridge_distance<T>(l, q[0], q[1]);
+  }, d, J);
+}
+Layout RidgeTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
+
+// ---- the kind ---------------------------------------------------------------------------------
+
+namespace {
+
+class RidgeKind final : public TemplateKind {
+public:
+  TemplateType type() const override { return TemplateType::ridge; }
+  std::string name() const override { return "ridge"; }
+  const std::vector<ParameterSpec>& intrinsics() const override {
+    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height}, {"half_width", ParameterRole::extent}};
+    return specs;
+  }
+  std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
+    return std::make_unique<RidgeTemplate>(RidgeParams{pose, q[0], q[1]}, patch);
+  }
+
+  // The band's moments of the points on the feature's side (trimmed across it only); the
+  // least-squares height.
+  std::unique_ptr<FeatureTemplate> start(const Region& region) const override {
+    const std::vector<double> z = starts::heights(region);
+    const int sign = starts::feature_sign(region, z);
+    const starts::Moments m = starts::footprint(region, z, sign, true);
+    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    RidgeParams p;
+    p.pose = Pose::from_axes(m.center, region.base.normal(), m.major);
+    p.half_width = std::clamp(std::sqrt(9 * m.var_minor), floor, 0.9 * bound);
+    const double w = p.half_width;
+    p.height = starts::fit_height(p.pose, region, z, sign, [&](const Vec3& l) { return profile(l.y() / w); });
+    return std::make_unique<RidgeTemplate>(p, region.patch);
+  }
+
+  // height >= 0 on bare point sets; the center over the patch's center, the axis's largest
+  // component positive
+  void canonicalize(FeatureTemplate& t, bool oriented) const override {
+    RidgeTemplate& r = static_cast<RidgeTemplate&>(t);
+    if (!oriented && r.params.height < 0) r.params.height = -r.params.height, flip_normal(r.params.pose);
+    center_line_feature(r.params.pose, r.patch);
+  }
+
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
+                           double falloff) const override {
+    const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
+    const RidgeParams& b = static_cast<const RidgeTemplate&>(fitted).params;
+    const RidgeParams& a = static_cast<const RidgeTemplate&>(*after).params;
+    const auto z = [](const RidgeParams& p) { return [p](double, double y) { return p.height * profile(y / p.half_width); }; };
+    return deform_height_field(points, fitted, falloff, z(b), z(a));
+  }
+};
+
+} // namespace
+
+const TemplateKind& ridge_kind() {
+  static const RidgeKind kind;
+  return kind;
+}
+
+} // namespace ffit

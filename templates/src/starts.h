@@ -1,0 +1,44 @@
+// What the automatic starts of the height-field types (bump, ridge, step) share (internal to
+// templates/): the points' heights above the region's base plane, the feature's side, and the
+// weighted moments of the points on that side.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "ffit/templates/region.h"
+
+namespace ffit::starts {
+
+struct Moments {
+  Vec3 center = Vec3::Zero(); // in the base plane, world-local coordinates
+  Vec3 major = Vec3::UnitX();
+  double var_major = 0, var_minor = 0;
+};
+
+// Weighted centroid and second moments of in-plane positions.
+Moments plane_moments(const Region& region, const std::vector<double>& w);
+
+// Heights of the points above the base plane.
+std::vector<double> heights(const Region& region);
+
+// The sign of the feature (+1 up, -1 down).
+int feature_sign(const Region& region, const std::vector<double>& z);
+
+// Weights for moments: the height above three noise levels of points on the feature's side
+// (the excess, so that noise points just over the threshold, all over the patch, weigh little).
+std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign);
+
+// The moments of the feature's footprint. Noise points just above the threshold far from the
+// feature inflate the moments of a low feature (a bump 9 noise levels high started 2.2 times
+// too wide and stalled there): two passes keep only the points within 1.5 times the footprint
+// the moments found (`band`: across the major axis only, for a feature that runs across the patch).
+Moments footprint(const Region& region, const std::vector<double>& z, int sign, bool band);
+
+// The least-squares height for a given footprint and profile: h = sum z phi / sum phi^2, with
+// phi = `profile_at(l)` at each point's local coordinates l in `pose`; at least three noise
+// levels, of the feature's sign.
+double fit_height(const Pose& pose, const Region& region, const std::vector<double>& z, int sign,
+                  const std::function<double(const Vec3&)>& profile_at);
+
+} // namespace ffit::starts

@@ -1,0 +1,276 @@
+// The step of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// coordinates.
+#include "ffit/templates/step.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Cholesky>
+
+#include "ffit/kernel/numeric.h"
+#include "ffit/templates/kind.h"
+#include "starts.h"
+#include "surface.h"
+
+namespace ffit {
+namespace {
+
+using namespace surface;
+
+// S(t) of the step and its slope, in any scalar type: 1/2 + 35/32 (t - t^3 + 3/5 t^5 - 1/7 t^7)
+// inside the band, 0 and 1 beyond it.
+template <class S> void step_shape(const S& t, S& value, S& slope) {
+  if (value_of(t) <= -1.0) {
+    value = S(0), slope = S(0);
+    return;
+  }
+  if (value_of(t) >= 1.0) {
+    value = S(1), slope = S(0);
+    return;
+  }
+  const S t2 = t * t;
+  value = S(0.5) + S(35.0 / 32.0) * t * (S(1) + t2 * (S(-1) + t2 * (S(0.6) + t2 * S(-1.0 / 7.0))));
+  const S g = S(1) - t2;
+  slope = S(35.0 / 32.0) * g * g * g;
+}
+
+template <class T, class Q> V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+  const PoseT<T>& p = fr.p;
+  const PatchFrameT<T>& f = fr.f;
+  const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
+  T value, slope;
+  step_shape<T>((b - p.o).dot(p.v) / q[7], value, slope);
+  return b + (q[6] * value) * p.n;
+}
+
+template <class T, class Q> V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp) {
+  return step_point<T>(q, frame_t<T>(q, patch), smp);
+}
+
+// z = h S(y / w) and its slopes.
+template <class S> void step_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+  S value, slope;
+  step_shape<S>(y / w, value, slope);
+  f = h * value;
+  fx = S(0);
+  fy = h * slope / w;
+}
+
+template <class T> T step_distance(const V3<T>& l, const T& h, const T& w) {
+  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) { step_field<T>(h, w, y, f, fx, fy); });
+}
+
+} // namespace
+
+double step_profile(double t) {
+  double value, slope;
+  step_shape<double>(t, value, slope);
+  return value;
+}
+
+std::vector<std::string> StepTemplate::parameter_names() const { return with_pose_names({"height", "half_width"}); }
+Eigen::VectorXd StepTemplate::parameters() const { return pack(params.pose, {params.height, params.half_width}); }
+void StepTemplate::set_parameters(const Eigen::VectorXd& q) {
+  params.pose = unpack_pose(q, 8, "step");
+  params.height = q[6], params.half_width = q[7];
+}
+Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(parameters(), patch, s); }
+Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
+  return with_jacobian<8>(parameters(), [&](const auto& q) {
+    return step_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
+  }, J);
+}
+void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  patch_points_with_jacobian<8>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
+    using T = typename std::decay_t<decltype(q)>::Scalar;
+    return step_point<T>(q, frame, s);
+  }, out, J);
+}
+void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const FrameT<double> frame = frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = step_point<double>(q, frame, samples[i]);
+}
+void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
+  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return step_distance<T>(l, q[0], q[1]);
+  }, d, J);
+}
+Layout StepTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
+
+// ---- the kind ---------------------------------------------------------------------------------
+
+namespace {
+
+// The representation moved to the other side of the step: origin on the upper base, axis and
+// v reversed, height negated (the same surface, TEMPLATES.md).
+void reverse_axis(StepParams& p) {
+  const Mat3 R = p.pose.matrix();
+  p.pose = Pose::from_axes(p.pose.center + p.height * R.col(2), R.col(2), -R.col(0));
+  p.height = -p.height;
+}
+
+// The normal turned to the other side, the axis kept: origin on the other base, v reversed,
+// the height's sign kept (the surface rises along n x u either way).
+void reverse_normal(StepParams& p) {
+  const Mat3 R = p.pose.matrix();
+  p.pose = Pose::from_axes(p.pose.center + p.height * R.col(2), -R.col(2), R.col(0));
+}
+
+// The automatic start: the direction across the step and the split into two levels that a plane
+// plus a sharp step `z = c0 + c1 s + c2 t + H [t > t0]` (t across, s along) fits best, by least
+// squares at each split (every 10 degrees, then finer near the best), give the lower base's
+// plane, the middle line t0 and the height H; the half-width comes from how far the points
+// between the levels (20% to 80% of the way) spread about t0. (The slope of the points'
+// least-squares plane is no guide to the direction: the robust base plane may lie on either
+// level, or across both at a tilt of its own; a step 1.5 high on a 14-wide patch started along
+// its own axis that way.)
+std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
+  const Pose& base = region.base;
+  const Vec3 n0 = base.normal(), e1 = base.axis(), e2 = base.v();
+  std::vector<Eigen::Vector3d> xyz; // in-plane x, y and height, of at most 20,000 inliers
+  const std::size_t stride = std::max<std::size_t>(1, region.points.size() / 20000);
+  for (std::size_t i = 0; i < region.points.size(); i += stride) {
+    if (region.outlier[i]) continue;
+    const Vec3 d = region.points[i] - base.center;
+    xyz.emplace_back(d.dot(e1), d.dot(e2), d.dot(n0));
+  }
+  const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+  StepParams p;
+  p.pose = Pose::from_axes(region.patch.center, n0, e1);
+  p.height = 3 * region.noise;
+  p.half_width = std::clamp(0.1 * patch_size(region.patch), floor, 0.9 * bound);
+  if (xyz.size() < 10) return std::make_unique<StepTemplate>(p, region.patch);
+  // The best split of the points along a direction `across` (in-plane unit vector): the plane
+  // plus sharp step fitted at each split between quantiles lo and hi, every dq, of every k-th
+  // point.
+  struct Split {
+    Eigen::Vector2d across = Eigen::Vector2d(0, 1);
+    double t0 = 0, sse = std::numeric_limits<double>::infinity();
+    Eigen::Vector4d beta = Eigen::Vector4d::Zero();
+  };
+  auto best_split = [&](const Eigen::Vector2d& across, double lo, double hi, double dq, std::size_t k) {
+    std::vector<double> s, t, z;
+    for (std::size_t i = 0; i < xyz.size(); i += k) {
+      t.push_back(across.x() * xyz[i].x() + across.y() * xyz[i].y());
+      s.push_back(-across.y() * xyz[i].x() + across.x() * xyz[i].y());
+      z.push_back(xyz[i].z());
+    }
+    std::vector<double> sorted = t;
+    std::sort(sorted.begin(), sorted.end());
+    Split best;
+    best.across = across;
+    for (double q = lo; q <= hi + 1e-9; q += dq) {
+      const double t0 = sorted[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(sorted.size() - 1))];
+      Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+      Eigen::Vector4d r = Eigen::Vector4d::Zero();
+      double zz = 0;
+      for (std::size_t i = 0; i < t.size(); ++i) {
+        const Eigen::Vector4d x(1, s[i], t[i], t[i] > t0 ? 1.0 : 0.0);
+        M += x * x.transpose(), r += x * z[i], zz += z[i] * z[i];
+      }
+      const Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
+      if (ldlt.info() != Eigen::Success) continue;
+      const Eigen::Vector4d beta = ldlt.solve(r);
+      const double sse = zz - beta.dot(r);
+      if (beta.allFinite() && std::isfinite(sse) && sse < best.sse) best.t0 = t0, best.sse = sse, best.beta = beta;
+    }
+    return best;
+  };
+  const auto direction = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
+  // every 10 degrees on at most 2,000 points; then within 10 degrees of the best, every 2; then
+  // the split to a quarter of a percent on all of them
+  const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / 2000);
+  Split best;
+  double best_angle = 0;
+  for (int k = 0; k < 18; ++k) {
+    const Split c = best_split(direction(k * M_PI / 18), 0.05, 0.95, 0.025, coarse);
+    if (c.sse < best.sse) best = c, best_angle = k * M_PI / 18;
+  }
+  for (int k = -5; k <= 5; ++k) {
+    const double angle = best_angle + k * M_PI / 90;
+    const Split c = best_split(direction(angle), 0.05, 0.95, 0.025, coarse);
+    if (c.sse < best.sse) best = c, best_angle = angle;
+  }
+  {
+    const Split c = best_split(direction(best_angle), 0.05, 0.95, 0.005, 1);
+    if (std::isfinite(c.sse)) best = c;
+  }
+  if (!std::isfinite(best.sse)) return std::make_unique<StepTemplate>(p, region.patch);
+  const double c0 = best.beta[0], cs = best.beta[1], ct = best.beta[2], H = best.beta[3];
+  // (s, t) are coordinates along `along` and `et`; the plane's tilt along them turns the normal
+  const Eigen::Vector2d& across = best.across;
+  const Vec3 et = across.x() * e1 + across.y() * e2, along = -across.y() * e1 + across.x() * e2;
+  const Vec3 normal = (n0 - cs * along - ct * et).normalized();
+  // the middle line's point nearest the patch's center; the axis along it, so that v = n x u
+  // points up the split (H > 0 on its far side)
+  const double s_mid = (region.patch.center - base.center).dot(along);
+  const Vec3 origin = base.center + s_mid * along + best.t0 * et + (c0 + cs * s_mid + ct * best.t0) * n0;
+  p.pose = Pose::from_axes(origin, normal, et.cross(normal));
+  p.height = H * normal.dot(n0);
+  if (std::abs(p.height) < 3 * region.noise) p.height = (p.height < 0 ? -3 : 3) * region.noise;
+  // the points between the levels, near the middle line
+  std::vector<double> spread;
+  for (const Eigen::Vector3d& q : xyz) {
+    const double t = across.x() * q.x() + across.y() * q.y(), s = -across.y() * q.x() + across.x() * q.y();
+    const double f = (q.z() - (c0 + cs * s + ct * t)) / H;
+    if (f > 0.2 && f < 0.8 && std::abs(t - best.t0) < bound) spread.push_back(std::abs(t - best.t0));
+  }
+  // between 20% and 80% of the way, |t| < 0.30 w (S(0.3) = 0.80): the median is 0.15 w
+  if (spread.size() >= 5) p.half_width = std::clamp(median(spread) / 0.15, floor, 0.9 * bound);
+  return std::make_unique<StepTemplate>(p, region.patch);
+}
+
+class StepKind final : public TemplateKind {
+public:
+  TemplateType type() const override { return TemplateType::step; }
+  std::string name() const override { return "step"; }
+  const std::vector<ParameterSpec>& intrinsics() const override {
+    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height}, {"half_width", ParameterRole::extent}};
+    return specs;
+  }
+  std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
+    return std::make_unique<StepTemplate>(StepParams{pose, q[0], q[1]}, patch);
+  }
+  std::unique_ptr<FeatureTemplate> start(const Region& region) const override { return start_step(region); }
+
+  // On bare point sets the normal's largest component positive; the axis's largest component
+  // positive (the height's sign then says up or down along normal x axis); the center on the
+  // middle line nearest the patch's center.
+  void canonicalize(FeatureTemplate& t, bool oriented) const override {
+    StepTemplate& st = static_cast<StepTemplate&>(t);
+    StepParams& p = st.params;
+    Eigen::Index k = 0;
+    if (!oriented) {
+      const Vec3 n = p.pose.normal();
+      n.cwiseAbs().maxCoeff(&k);
+      if (n[k] < 0) reverse_normal(p);
+    }
+    const Vec3 u = p.pose.axis();
+    u.cwiseAbs().maxCoeff(&k);
+    if (u[k] < 0) reverse_axis(p);
+    const PatchFrame f = patch_frame(st.patch, p.pose);
+    p.pose.center += (f.c - p.pose.center).dot(p.pose.axis()) * p.pose.axis();
+  }
+
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
+                           double falloff) const override {
+    const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
+    const StepParams& b = static_cast<const StepTemplate&>(fitted).params;
+    const StepParams& a = static_cast<const StepTemplate&>(*after).params;
+    const auto z = [](const StepParams& p) { return [p](double, double y) { return p.height * step_profile(y / p.half_width); }; };
+    return deform_height_field(points, fitted, falloff, z(b), z(a));
+  }
+};
+
+} // namespace
+
+const TemplateKind& step_kind() {
+  static const StepKind kind;
+  return kind;
+}
+
+} // namespace ffit

@@ -1,0 +1,248 @@
+// The machinery the template types share (internal to templates/): poses and patch frames in
+// any scalar type, Eigen's forward-mode AutoDiffScalar for exact derivatives, the first-order
+// distance to a height field, the batched Jacobians, the parameter vector's packing and the
+// sample layouts. Each type's file (bump.cpp, ...) writes its own surface with these.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <initializer_list>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <unsupported/Eigen/AutoDiff>
+
+#include "ffit/kernel/parallel.h"
+#include "ffit/kernel/pose.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit::surface {
+
+template <class T> using V3 = Eigen::Matrix<T, 3, 1>;
+template <class T> using M3 = Eigen::Matrix<T, 3, 3>;
+
+inline double value_of(double x) { return x; }
+template <class D> double value_of(const Eigen::AutoDiffScalar<D>& x) { return x.value(); }
+
+template <class T> M3<T> skew_t(const V3<T>& a) {
+  M3<T> K;
+  K << T(0), -a.z(), a.y(), a.z(), T(0), -a.x(), -a.y(), a.x(), T(0);
+  return K;
+}
+
+// Rodrigues' formula; the truncated series near the identity keeps the derivative finite there.
+template <class T> M3<T> rotation_t(const V3<T>& w) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const T t2 = w.squaredNorm();
+  const M3<T> K = skew_t(w);
+  const M3<T> I = M3<T>::Identity();
+  if (value_of(t2) < 1e-16) return I + K + T(0.5) * K * K;
+  const T t = sqrt(t2);
+  return I + (sin(t) / t) * K + ((T(1) - cos(t)) / t2) * K * K;
+}
+
+// The pose part of a parameter vector: q[0..2] center, q[3..5] rotation vector.
+template <class T> struct PoseT {
+  V3<T> o, u, v, n;
+};
+template <class T, class Q> PoseT<T> pose_t(const Q& q) {
+  const V3<T> o(q[0], q[1], q[2]);
+  const M3<T> R = rotation_t<T>(V3<T>(q[3], q[4], q[5]));
+  return {o, R.col(0), R.col(1), R.col(2)};
+}
+
+// The base-plane frame of the patch at a pose (see PatchFrame).
+template <class T> struct PatchFrameT {
+  V3<T> c, e1, e2;
+};
+template <class T> PatchFrameT<T> patch_frame_t(const Patch& patch, const PoseT<T>& p) {
+  using std::sqrt;
+  const V3<T> ref = patch.reference.cast<T>();
+  V3<T> e1 = ref - ref.dot(p.n) * p.n;
+  T len = sqrt(e1.squaredNorm());
+  if (value_of(len) < 1e-9) { // reference along the normal: any in-plane direction
+    const Vec3 fallback = any_perpendicular(Vec3(value_of(p.n.x()), value_of(p.n.y()), value_of(p.n.z())));
+    e1 = fallback.cast<T>();
+    len = T(1);
+  }
+  e1 /= len;
+  const V3<T> e2 = p.n.cross(e1);
+  const V3<T> pc = patch.center.cast<T>();
+  const V3<T> c = pc - (pc - p.o).dot(p.n) * p.n;
+  return {c, e1, e2};
+}
+
+// phi as a function of t^2, so that no square root is needed.
+template <class T> T profile_sq(const T& t2) {
+  if (value_of(t2) >= 1.0) return T(0);
+  const T a = T(1) - t2;
+  return a * a * a;
+}
+
+// The pose and the patch frame: what every sample of a bump, ridge or hole shares.
+template <class T> struct FrameT {
+  PoseT<T> p;
+  PatchFrameT<T> f;
+};
+template <class T, class Q> FrameT<T> frame_t(const Q& q, const Patch& patch) {
+  const PoseT<T> p = pose_t<T>(q);
+  return {p, patch_frame_t(patch, p)};
+}
+
+
+// ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
+
+// Signed distance from local point l to the height field z = f(x, y) (`field(x, y, f, fx, fy)`
+// returns f and its slopes): the foot point by two Gauss-Newton steps from the vertical
+// projection (second-order accurate where the surface curves; the plain first-order distance is
+// biased on a curved top by about noise^2 * curvature / 2), signed by the side of the surface.
+// The steps are differentiated too, so the derivatives are exactly those of this value. (Holding
+// the foot fixed and differentiating only the last distance, by the envelope theorem, is right
+// only where the foot has converged: beyond a curved top's center of curvature it does not,
+// and the derivatives were off by up to 100%.)
+template <class T, class Field> T height_field_distance(const V3<T>& l, Field field) {
+  using std::sqrt;
+  T x = l.x(), y = l.y();
+  for (int step = 0; step < 2; ++step) {
+    T h, hx, hy;
+    field(x, y, h, hx, hy);
+    const T rz = h - l.z();
+    const T g0 = (x - l.x()) + hx * rz, g1 = (y - l.y()) + hy * rz; // J^T r
+    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;     // J^T J
+    const T det = a * c - b * b;
+    x -= (c * g0 - b * g1) / det;
+    y -= (a * g1 - b * g0) / det;
+  }
+  T h, hx, hy;
+  field(x, y, h, hx, hy);
+  const T dx = l.x() - x, dy = l.y() - y, dz = l.z() - h;
+  const T d = sqrt(dx * dx + dy * dy + dz * dz + T(1e-300));
+  return value_of(dz) >= 0 ? d : -d;
+}
+
+
+
+// Distances of all points and their N-parameter Jacobian (N = 6 pose + the intrinsics). The
+// pose is differentiated once per call: the distance `f(l, q)` sees the point's local
+// coordinates `l = R^T (p - o)` and is differentiated by automatic differentiation in l and the
+// N - 6 intrinsics only; the chain rule gives the pose columns, `dd/do = -R dd/dl` and
+// `dd/dw_j = dd/dl . (dR^T/dw_j (p - o))`. (Differentiating all N through the pose per point
+// cost about twice as much.)
+template <int N, class F>
+void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
+                             Eigen::MatrixXd* J) {
+  d.resize(static_cast<Eigen::Index>(points.size()));
+  const PoseT<double> p = pose_t<double>(q0);
+  M3<double> Rt;
+  Rt.row(0) = p.u.transpose(), Rt.row(1) = p.v.transpose(), Rt.row(2) = p.n.transpose();
+  if (!J) {
+    const Eigen::Matrix<double, N - 6, 1> intrinsic = q0.tail<N - 6>();
+    parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), intrinsic);
+    });
+    return;
+  }
+  // dR^T / dw_j, exactly, by differentiating the rotation in its three parameters
+  using AD3 = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3, 1>>;
+  const M3<AD3> R3 = rotation_t<AD3>(V3<AD3>(AD3(q0[3], 3, 0), AD3(q0[4], 3, 1), AD3(q0[5], 3, 2)));
+  M3<double> dRt[3];
+  for (int j = 0; j < 3; ++j)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) dRt[j](r, c) = R3(c, r).derivatives()[j];
+  constexpr int K = N - 6;
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + K, 1>>;
+  Eigen::Matrix<AD, K, 1> q;
+  for (int k = 0; k < K; ++k) q[k] = AD(q0[6 + k], 3 + K, 3 + k);
+  J->resize(static_cast<Eigen::Index>(points.size()), N);
+  // one row per point: the points are independent, in parallel
+  parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec3 x = points[i] - p.o;
+      const Vec3 l = Rt * x;
+      const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
+      const AD value = f(la, q);
+      const Eigen::Index row = static_cast<Eigen::Index>(i);
+      d[row] = value.value();
+      const Vec3 gl = value.derivatives().template head<3>();
+      J->row(row).head<3>() = -(Rt.transpose() * gl).transpose();
+      for (int j = 0; j < 3; ++j) (*J)(row, 3 + j) = gl.dot(dRt[j] * x);
+      J->row(row).tail<K>() = value.derivatives().template tail<K>().transpose();
+    }
+  });
+}
+
+// Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
+template <int N, class F> Vec3 with_jacobian(const Eigen::VectorXd& q0, F f, Eigen::Matrix3Xd& J) {
+  using Deriv = Eigen::Matrix<double, N, 1>;
+  using AD = Eigen::AutoDiffScalar<Deriv>;
+  Eigen::Matrix<AD, N, 1> q;
+  for (int i = 0; i < N; ++i) q[i] = AD(q0[i], N, i);
+  const V3<AD> p = f(q);
+  J.resize(3, N);
+  Vec3 value;
+  for (int r = 0; r < 3; ++r) {
+    value[r] = p[r].value();
+    J.row(r) = p[r].derivatives().transpose();
+  }
+  return value;
+}
+
+// `with_jacobian` for many samples of a patch template: the frame (pose and patch frame, the
+// costly part: a rotation and a projection in N-dimensional dual numbers) once, then
+// `f(q, frame, sample)` per sample.
+template <int N, class F>
+void patch_points_with_jacobian(const Eigen::VectorXd& q0, const Patch& patch, const std::vector<Sample>& samples, F f,
+                                std::vector<Vec3>& out, Eigen::MatrixXd& J) {
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, N, 1>>;
+  Eigen::Matrix<AD, N, 1> q;
+  for (int i = 0; i < N; ++i) q[i] = AD(q0[i], N, i);
+  const FrameT<AD> frame = frame_t<AD>(q, patch);
+  out.resize(samples.size());
+  J.resize(3 * static_cast<Eigen::Index>(samples.size()), N);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const V3<AD> p = f(q, frame, samples[i]);
+    for (int r = 0; r < 3; ++r) {
+      out[i][r] = p[r].value();
+      J.row(3 * static_cast<Eigen::Index>(i) + r) = p[r].derivatives().transpose();
+    }
+  }
+}
+
+std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic);
+Eigen::VectorXd pack(const Pose& pose, std::initializer_list<double> intrinsic);
+Pose unpack_pose(const Eigen::VectorXd& q, int expected, const char* name);
+void check_density(int n);
+std::vector<double> uniform_positions(int n, double lo, double hi);
+// n positions over [lo, hi] that put about 60% of the intervals inside [mid - half, mid + half]
+// (the feature), the rest spread over the flat surround in proportion to its length. With n = 5:
+// lo, mid - half, mid, mid + half, hi.
+std::vector<double> graded_positions(int n, double lo, double hi, double mid, double half);
+// A grid over (s_i, t_j), vertex (i, j) at index i * nt + j, faces oriented with e1 x e2.
+PartLayout grid_layout(const std::vector<double>& s, const std::vector<double>& t);
+// The patch coordinates of the feature's center and the angle of its axis in the patch frame.
+struct InPatch {
+  double s, t, cos_a, sin_a;
+};
+InPatch in_patch(const Patch& patch, const Pose& pose);
+// Rings of `directions.size()` samples (closed around), `rows` rows from row 0 outward; faces
+// oriented so that (outward x around) is the part's normal side (reversed with `flip`).
+void add_rings(PartLayout& part, int piece, const std::vector<std::pair<double, double>>& directions,
+               const std::vector<double>& w, bool center_vertex, bool flip);
+// Rotates a pose by pi about its axis u: n -> -n, v -> -v.
+void flip_normal(Pose& pose);
+// A feature that runs across the patch along its axis (ridge, step): its center slid along the
+// axis to the point nearest the patch's center, the axis's sign chosen so that its largest
+// component is positive.
+void center_line_feature(Pose& pose, const Patch& patch);
+// The layout of a feature that runs across the patch along the pose's axis, in a band of
+// half-width `half_width` across it: graded across the band along the patch axis closer to the
+// band's direction v (over the patch, the band covers an interval of that axis).
+Layout band_layout(int n, const Patch& patch, const Pose& pose, double half_width);
+// The vertex-area quadrature weights of a part of a template, one per sample (a third of the
+// area of its faces; 0 for a sample on no face), normalized to sum 1.
+std::vector<double> part_weights(const FeatureTemplate& t, const PartLayout& part);
+
+} // namespace ffit::surface
