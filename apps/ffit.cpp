@@ -54,10 +54,10 @@ const char* const usage_text =
     "commands:\n"
     "  distance A B [--roi ...] [--json FILE]\n"
     "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
-    "  fit INPUT --template bump|ridge|hole|step [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
+    "  fit INPUT --template TYPE [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
     "      [--distances FILE.ply] [--direction reverse|forward] [--max-iterations N]\n"
     "      fit one template to the region from an automatic start\n"
-    "  recognize INPUT [--roi ...] [--types bump,ridge,hole,step] [--json FILE] [--mesh FILE.ply]\n"
+    "  recognize INPUT [--roi ...] [--types TYPE,...] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
     "  extend INPUT --template tube|ridge --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
@@ -68,7 +68,8 @@ const char* const usage_text =
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
     "      a synthetic scan: points drawn by area over a mesh, with seeded noise and outliers\n"
     "\n"
-    "Every command takes --threads N and --max-points N. Run 'ffit COMMAND --help' for the flags of a command.\n";
+    "Every command takes --threads N and --max-points N. Run 'ffit COMMAND --help' for the flags of a command.\n"
+    "TYPE is a template type fitted in a region: ";
 
 // A number of a result that is not finite: an overflow somewhere, never written as null.
 class Overflow : public ffit::Error {
@@ -889,7 +890,7 @@ int main(int argc, char** argv) {
   try {
     int status = -1;
     if (command == "--help" || command == "-h" || command == "help") {
-      std::cout << usage_text;
+      std::cout << usage_text << region_type_names(", ") << ".\n";
       status = exit_ok;
     } else if (command == "--version") {
       std::cout << "ffit 0.1.0\n";
