@@ -562,14 +562,8 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
 }
 
 // A track moved by a frame: `to_world` maps local coordinates to the world's.
-ffit::Track track_to_world(ffit::Track track, const ffit::Frame& frame) {
-  const double s = frame.scale;
-  for (ffit::TrackStep& step : track.steps) {
-    step.center = frame.to_world(step.center);
-    step.radius *= s, step.height *= s, step.half_width *= s, step.objective *= s, step.prediction_error *= s;
-  }
-  track.noise *= s, track.step *= s, track.gate *= s, track.length *= s;
-  return track;
+ffit::Track track_to_world(const ffit::Track& track, const ffit::Frame& frame) {
+  return ffit::transformed(track, ffit::Mat3::Identity(), frame.offset, frame.scale);
 }
 
 int run_extend(int argc, char** argv) {
@@ -633,13 +627,9 @@ int run_extend(int argc, char** argv) {
   json steps = json::array();
   for (const ffit::TrackStep& s : track.steps) {
     json step = {{"index", s.index}, {"center", vec(s.center)}, {"axis", vec(s.axis)}};
-    if (ridge) {
-      step["normal"] = vec(s.normal);
-      step["height"] = s.height;
-      step["half_width"] = s.half_width;
-    } else {
-      step["radius"] = s.radius;
-    }
+    // the instance's parameters by their names; its normal where it has a base (a ridge's)
+    if (s.instance->base_patch()) step["normal"] = vec(s.normal());
+    for (const ffit::ParameterSpec& p : s.instance->kind().intrinsics()) step[p.name] = s.value(p.name);
     step["objective"] = s.objective;
     step["iterations"] = s.iterations;
     step["prediction_error"] = s.prediction_error;
@@ -656,17 +646,17 @@ int run_extend(int argc, char** argv) {
   std::string csv_text, plot_text;
   if (!csv_path.empty()) {
     std::ostringstream csv;
-    csv << (ridge ? "index,x,y,z,axis_x,axis_y,axis_z,normal_x,normal_y,normal_z,height,half_width"
-                  : "index,x,y,z,axis_x,axis_y,axis_z,radius")
-        << ",objective,iterations,prediction_error,points,time_ms\n";
+    const ffit::TemplateKind& kind = ffit::template_kind(track.type);
+    const bool with_normal = kind.fitted_in_region(); // a type with a base patch (a ridge) reports its normal
+    csv << "index,x,y,z,axis_x,axis_y,axis_z" << (with_normal ? ",normal_x,normal_y,normal_z" : "");
+    for (const ffit::ParameterSpec& p : kind.intrinsics()) csv << ',' << p.name;
+    csv << ",objective,iterations,prediction_error,points,time_ms\n";
     csv.precision(10);
     for (const ffit::TrackStep& s : track.steps) {
       csv << s.index << ',' << s.center.x() << ',' << s.center.y() << ',' << s.center.z() << ',' << s.axis.x() << ',' << s.axis.y()
           << ',' << s.axis.z() << ',';
-      if (ridge)
-        csv << s.normal.x() << ',' << s.normal.y() << ',' << s.normal.z() << ',' << s.height << ',' << s.half_width;
-      else
-        csv << s.radius;
+      if (with_normal) csv << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z() << ',';
+      for (std::size_t k = 0; k < kind.intrinsics().size(); ++k) csv << (k ? "," : "") << s.value(kind.intrinsics()[k].name);
       csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ',' << 1e3 * s.time_s << '\n';
     }
     csv_text = csv.str();
@@ -764,11 +754,9 @@ int run_deform(int argc, char** argv) {
   std::vector<ffit::Vec3> moved;
   try {
     if (feature.is_track) {
-      ffit::Track track = feature.track;
-      for (ffit::TrackStep& step : track.steps) {
-        step.center = frame.to_local(step.center);
-        step.radius /= frame.scale, step.height /= frame.scale, step.half_width /= frame.scale;
-      }
+      // moved, then scaled: (c - offset) / scale stays exact for a scan far from the origin
+      const ffit::Track track = ffit::transformed(ffit::transformed(feature.track, ffit::Mat3::Identity(), -frame.offset, 1.0),
+                                                  ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
       moved = ffit::deform(local, track, local_edits, {}, normals);
     } else {
       moved = ffit::deform(local, *template_to_local(*feature.single, frame), local_edits);

@@ -101,18 +101,31 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
     f.is_track = true;
     f.track.type = t;
     f.track.closed = r.value("closed", false);
+    // each step's instance: its pose (a normal where its type has a base, a ridge's), its
+    // intrinsics by name, each checked against its role
+    const ffit::TemplateKind& kind = ffit::template_kind(t);
+    const std::vector<ffit::ParameterSpec>& specs = kind.intrinsics();
+    const double step_length = r.contains("step") && r["step"].is_number() && r["step"].get<double>() > 0 ? r["step"].get<double>() : 1.0;
     for (const json& s : r["steps"]) {
       ffit::TrackStep step;
       step.center = json_vec3(s, "center", path);
       step.axis = json_vec3(s, "axis", path);
-      if (f.track.type == ffit::TemplateType::ridge) {
-        step.normal = json_vec3(s, "normal", path);
-        step.height = json_number(s, "height", path);
-        step.half_width = json_number(s, "half_width", path);
-      } else {
-        step.radius = json_number(s, "radius", path);
-        if (!(step.radius > 0)) throw ffit::InvalidInput(path, "a step's radius is not positive");
+      if (!(step.axis.norm() > 0)) throw ffit::InvalidInput(path, "a step's 'axis' is zero");
+      step.axis.normalize();
+      const bool with_normal = kind.fitted_in_region();
+      const ffit::Vec3 normal = with_normal ? json_vec3(s, "normal", path) : ffit::any_perpendicular(step.axis);
+      if (!(normal.cross(step.axis).norm() > 1e-9 * normal.norm())) throw ffit::InvalidInput(path, "a step's 'normal' and 'axis' do not make a frame");
+      Eigen::VectorXd q(static_cast<Eigen::Index>(specs.size()));
+      for (std::size_t i = 0; i < specs.size(); ++i) {
+        q[static_cast<Eigen::Index>(i)] = json_number(s, specs[i].name, path);
+        if (specs[i].role == ffit::ParameterRole::extent && !(q[static_cast<Eigen::Index>(i)] > 0))
+          throw ffit::InvalidInput(path, "a step's " + specs[i].name + " is not positive");
       }
+      const ffit::Vec3 n = (normal - normal.dot(step.axis) * step.axis).normalized();
+      ffit::Patch strip;
+      strip.center = step.center, strip.reference = step.axis, strip.length_x = step_length;
+      strip.length_y = 4 * (specs.empty() ? 1.0 : q.cwiseAbs().maxCoeff());
+      step.instance = kind.make(ffit::Pose::from_axes(step.center, n, step.axis), q, strip);
       f.track.steps.push_back(step);
     }
     const std::vector<ffit::TrackStep>& st = f.track.steps;

@@ -99,7 +99,7 @@ TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tub
     }
     const Track refit = track_tube(tree_of(edited), edited[0]);
     double worst_radius = 0;
-    for (const TrackStep& s : interior(refit, 4)) worst_radius = std::max(worst_radius, std::abs(s.radius / (1.8 * 1.0) - 1));
+    for (const TrackStep& s : interior(refit, 4)) worst_radius = std::max(worst_radius, std::abs(s.value("radius") / (1.8 * 1.0) - 1));
     std::printf("deform tube radius x1.8: %zu wall points, distance ratio within %.3f%% of 1.8; refit %zu steps, radius within %.2f%% of 1.8 r\n",
                 checked, 100 * worst, refit.steps.size(), 100 * worst_radius);
     CHECK(checked > 20000);
@@ -116,7 +116,7 @@ TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tub
     double deviation = 0, worst_radius = 0;
     for (const TrackStep& s : in) {
       deviation = std::max(deviation, ((s.center - a) - (s.center - a).dot(d) * d).norm());
-      worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+      worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
     }
     std::printf("deform tube straightened: refit %zu steps, length %.3f against the fitted path's %.3f (%.2f%%), largest deviation from a line %.4f r, "
                 "radius within %.2f%%\n",
@@ -148,7 +148,7 @@ TEST_CASE("deforming a tube: a wave along a straight tube", "[deform][tube]") {
     if (arc < 1.5 || arc > path.length() - 1.5) continue; // the fade at the ends
     const double want = std::sin(2 * M_PI * arc / lambda);
     num += (s.center - x0).dot(n0) * want, den += want * want;
-    worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+    worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
   }
   const double amplitude = num / den;
   std::printf("deform tube wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), radius within %.2f%%\n", A, lambda,

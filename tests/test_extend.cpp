@@ -178,7 +178,7 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
     for (const TrackStep& s : t.steps) {
       const OnCurve on = project(c, false, s.center);
       worst_center = std::max(worst_center, on.distance);
-      worst_radius = std::max(worst_radius, std::abs(s.radius / r - 1));
+      worst_radius = std::max(worst_radius, std::abs(s.value("radius") / r - 1));
       monotone = monotone && on.arc > previous;
       previous = on.arc;
     }
@@ -214,7 +214,7 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
     for (std::size_t i = 0; i < t.steps.size(); ++i) {
       const OnCurve on = project(c, true, t.steps[i].center);
       worst_center = std::max(worst_center, on.distance);
-      worst_radius = std::max(worst_radius, std::abs(t.steps[i].radius / r - 1));
+      worst_radius = std::max(worst_radius, std::abs(t.steps[i].value("radius") / r - 1));
       if (i > 0) {
         double advance = on.arc - project(c, true, t.steps[i - 1].center).arc;
         if (advance < -L / 2) advance += L; // across the curve's seam
@@ -256,7 +256,7 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
       for (std::size_t i = 1; i < c.size(); ++i)
         if ((c[i] - s.center).norm() < (c[nearest] - s.center).norm()) nearest = i;
       worst_center = std::max(worst_center, project(c, false, s.center).distance / radii[nearest]);
-      worst_radius = std::max(worst_radius, std::abs(s.radius / radii[nearest] - 1));
+      worst_radius = std::max(worst_radius, std::abs(s.value("radius") / radii[nearest] - 1));
     }
     const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
     std::printf("varying radius: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n", t.steps.size(),
@@ -277,7 +277,7 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
     double worst_center = 0, worst_radius = 0;
     for (const TrackStep& s : t.steps) {
       worst_center = std::max(worst_center, project(c, false, s.center).distance);
-      worst_radius = std::max(worst_radius, std::abs(s.radius - 1));
+      worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
     }
     const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
     std::printf("30%% missing (%.0f%% dropped), noise 3%%: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n",
@@ -321,9 +321,9 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
     for (const TrackStep& s : t.steps) {
       // the center on the crest's base: radius 10 in the plane z = 0; the angle decreases along +x
       worst_center = std::max(worst_center, std::hypot(std::hypot(s.center.x(), s.center.y()) - arc_radius, s.center.z()));
-      worst_h = std::max(worst_h, std::abs(s.height / ridge_h - 1));
-      worst_w = std::max(worst_w, std::abs(s.half_width / ridge_w - 1));
-      worst_normal = std::max(worst_normal, std::acos(std::min(1.0, std::abs(s.normal.z()))));
+      worst_h = std::max(worst_h, std::abs(s.value("height") / ridge_h - 1));
+      worst_w = std::max(worst_w, std::abs(s.value("half_width") / ridge_w - 1));
+      worst_normal = std::max(worst_normal, std::acos(std::min(1.0, std::abs(s.normal().z()))));
       const double arc = arc_radius * (arc_end - std::atan2(s.center.y(), s.center.x()));
       monotone = monotone && (previous < 0 || arc > previous);
       previous = arc;
@@ -362,7 +362,9 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       for (TrackStep& s : truth.steps) {
         const double a = std::atan2(s.center.y(), s.center.x());
         s.center = arc_radius * Vec3(std::cos(a), std::sin(a), 0);
-        s.normal = Vec3::UnitZ(), s.height = ridge_h, s.half_width = ridge_w;
+        auto ridge = std::make_shared<RidgeTemplate>(dynamic_cast<const RidgeTemplate&>(*s.instance));
+        ridge->params = RidgeParams{Pose::from_axes(s.center, Vec3::UnitZ(), s.axis), ridge_h, ridge_w};
+        s.instance = ridge;
       }
       // (the strip reaches 1.5 w across: past the scan's border at its ends, so the truth is the
       // same ridge over a larger rectangle)

@@ -473,14 +473,13 @@ TEST_CASE("a track is the same at any scale of the data", "[extend][robustness]"
     for (const Point& p : tube.points) points.emplace_back(p.x() * s, p.y() * s, p.z() * s);
     const PointSetDistance data(points);
     tracks.push_back(track_tube(data, Vec3(17 * s, 0, 0)));
-    Track& t = tracks.back();
-    for (TrackStep& step : t.steps) step.center /= s, step.radius /= s;
+    tracks.back() = transformed(tracks.back(), Mat3::Identity(), Vec3::Zero(), 1 / s);
   }
   for (const Track& t : tracks) {
     CHECK(t.stopped_because == "closed_loop");
     REQUIRE(t.steps.size() == tracks[1].steps.size());
     for (std::size_t i = 0; i < t.steps.size(); ++i) {
-      CHECK(t.steps[i].radius == Approx(tracks[1].steps[i].radius).epsilon(1e-6));
+      CHECK(t.steps[i].value("radius") == Approx(tracks[1].steps[i].value("radius")).epsilon(1e-6));
       CHECK((t.steps[i].center - tracks[1].steps[i].center).norm() < 1e-6);
     }
   }

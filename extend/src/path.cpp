@@ -7,19 +7,18 @@
 
 #include "ffit/extend/bspline.h"
 #include "ffit/kernel/error.h"
+#include "ffit/templates/kind.h"
 
 namespace ffit {
 namespace {
 
-// One row per quantity the spline carries: a tube's center and radius, a ridge's center,
-// normal, height and half-width.
-Eigen::VectorXd state_of(TemplateType type, const TrackStep& s) {
-  Eigen::VectorXd q(type == TemplateType::ridge ? 8 : 4);
-  if (type == TemplateType::ridge)
-    q << s.center, s.normal, s.height, s.half_width;
-  else
-    q << s.center, s.radius;
-  return q;
+// One row per quantity the spline carries: the instance's center, normal and intrinsics.
+Eigen::VectorXd state_of(const TrackStep& s) {
+  if (!s.instance) throw InvalidArgument("a track step without its instance has no path");
+  const Eigen::VectorXd q = s.instance->parameters();
+  Eigen::VectorXd state(6 + q.size() - 6);
+  state << s.center, s.normal(), q.tail(q.size() - 6);
+  return state;
 }
 
 } // namespace
@@ -56,11 +55,11 @@ TrackPath track_path(const Track& track, int per_step) {
   // spline is smooth across the seam; its samples then run once around.
   const std::size_t wrap = track.closed ? std::min<std::size_t>(3, n) : 0;
   const auto columns = static_cast<Eigen::Index>(n + 2 * wrap + (track.closed ? 1 : 0));
-  Eigen::MatrixXd P(state_of(track.type, track.steps[0]).size(), columns);
+  Eigen::MatrixXd P(state_of(track.steps[0]).size(), columns);
   for (Eigen::Index j = 0; j < columns; ++j) {
     const auto i = static_cast<std::ptrdiff_t>(j) - static_cast<std::ptrdiff_t>(wrap);
     const auto m = static_cast<std::ptrdiff_t>(n);
-    P.col(j) = state_of(track.type, track.steps[static_cast<std::size_t>(((i % m) + m) % m)]);
+    P.col(j) = state_of(track.steps[static_cast<std::size_t>(((i % m) + m) % m)]);
   }
   const BSplineCurve spline(P, 3);
   const double u0 = spline.parameters()[static_cast<Eigen::Index>(wrap)];
@@ -73,19 +72,19 @@ TrackPath track_path(const Track& track, int per_step) {
   for (std::size_t k = 0; k < count; ++k) {
     const Eigen::VectorXd q = spline.point(u0 + (u1 - u0) * static_cast<double>(k) / static_cast<double>(intervals));
     path.centers.push_back(q.head<3>());
-    if (track.type == TemplateType::ridge) {
-      path.normals.push_back(q.segment<3>(3));
-      path.heights.push_back(q[6]);
-      path.radii.push_back(q[7]);
-    } else {
-      path.radii.push_back(q[3]);
-    }
+    path.normals.push_back(q.segment<3>(3));
+    path.intrinsics.push_back(q.tail(q.size() - 6));
   }
+  // the width: the first extent among the intrinsics (TrackStep::width)
+  const std::vector<ParameterSpec>& specs = track.steps[0].instance->kind().intrinsics();
+  Eigen::Index width = 0;
+  while (width + 1 < static_cast<Eigen::Index>(specs.size()) && specs[static_cast<std::size_t>(width)].role != ParameterRole::extent) ++width;
   // an interpolating spline can overshoot between instances of very different widths: keep the
   // widths at least a tenth of the smallest instance's
   double smallest = std::numeric_limits<double>::infinity();
-  for (const TrackStep& s : track.steps) smallest = std::min(smallest, track.type == TemplateType::ridge ? s.half_width : s.radius);
-  for (double& r : path.radii) r = std::max(r, 0.1 * smallest);
+  for (const TrackStep& s : track.steps) smallest = std::min(smallest, s.width());
+  for (Eigen::VectorXd& q : path.intrinsics) q[width] = std::max(q[width], 0.1 * smallest);
+  for (const Eigen::VectorXd& q : path.intrinsics) path.radii.push_back(q[width]);
   path.update();
   for (std::size_t k = 0; k < path.normals.size(); ++k) {
     const Vec3 t = path.frames[k].tangent;

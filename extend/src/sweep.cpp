@@ -13,6 +13,8 @@
 
 #include "ffit/extend/path.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/pose.h"
+#include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
 
 namespace ffit {
@@ -50,31 +52,31 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
   const std::vector<Vec3>& centers = path.centers;
   const std::vector<CurveFrame>& frames = path.frames;
 
+  // every cross-section from the instance of the interpolated parameters there: its axis the
+  // path's tangent, its normal the interpolated one (or, for a tube, which turns freely about its
+  // axis, the rotation-minimizing frame's), its section's samples evaluated on it
+  const FeatureTemplate& first = *track.steps.front().instance;
+  const TemplateKind& kind = first.kind();
   std::vector<Point> points;
   std::vector<std::array<std::size_t, 3>> faces;
-  if (track.type == TemplateType::ridge) {
-    // the strip across the ridge: v = n x t, the profile h phi(y / w) along n
-    for (std::size_t i = 0; i < count; ++i) {
-      const Vec3 t = frames[i].tangent;
-      const Vec3 nrm = path.normals[i];
-      const Vec3 v = nrm.cross(t);
-      const double h = path.heights[i], w = path.radii[i];
-      for (int k = 0; k < o.across; ++k) {
-        const double y = o.extent * w * (-1 + 2.0 * k / (o.across - 1));
-        points.push_back(to_point(centers[i] + y * v + h * profile(y / w) * nrm));
-      }
-    }
-    // along x across = t x v = n: faces along the normal
-    join_rows(count, static_cast<std::size_t>(o.across), track.closed, false, false, faces);
-  } else {
-    for (std::size_t i = 0; i < count; ++i)
-      for (int k = 0; k < o.around; ++k) {
-        const double a = 2 * M_PI * k / o.around;
-        points.push_back(to_point(centers[i] + path.radii[i] * (std::cos(a) * frames[i].normal + std::sin(a) * frames[i].binormal)));
-      }
-    // along x around = t x (t x radial) = -radial: flipped, the faces point away from the axis
-    join_rows(count, static_cast<std::size_t>(o.around), track.closed, true, true, faces);
+  std::size_t width = 0;
+  bool closed_section = false;
+  std::vector<Vec3> section_points;
+  for (std::size_t i = 0; i < count; ++i) {
+    const Vec3 t = frames[i].tangent;
+    const Vec3 n = kind.turns_freely() ? frames[i].binormal : path.normals[i];
+    const Pose pose = Pose::from_axes(centers[i], n - n.dot(t) * t, t);
+    Patch patch;
+    if (const Patch* p = first.base_patch()) patch = *p;
+    patch.center = centers[i], patch.reference = t;
+    if (!first.base_patch()) patch.length_x = track.step > 0 ? track.step : 1.0;
+    const std::unique_ptr<FeatureTemplate> instance = kind.make(pose, path.intrinsics[i], patch);
+    const Section section = kind.section(*instance, kind.turns_freely() || !first.base_patch() ? o.around : o.across, o.extent);
+    instance->points(section.samples, section_points);
+    for (const Vec3& p : section_points) points.push_back(to_point(p));
+    width = section.samples.size(), closed_section = section.closed;
   }
+  join_rows(count, width, track.closed, closed_section, false, faces);
   // PMP makes the soup one consistently oriented surface (a no-op for the faces above unless the
   // path folds back on itself) and builds the mesh; a closed ring that bounds a volume faces out.
   PMP::orient_polygon_soup(points, faces);

@@ -1,5 +1,6 @@
-// Algorithm 2 for tubes and ridges: a chain of instances, each fitted by BFGS on the data near
-// its predicted pose. One driver (`track`) runs both; an `InstanceModel` holds what differs.
+// Algorithm 2 for tubes and ridges: a chain of instances (TubeTemplate and RidgeTemplate), each
+// refitted by BFGS on the data near its predicted pose through the template's own distances. One
+// driver (`track`) runs both; an `InstanceModel` holds where each finds its data.
 #include "ffit/extend/track.h"
 
 #include <algorithm>
@@ -18,96 +19,116 @@
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
+#include "ffit/templates/kind.h"
 
 namespace ffit {
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-struct Cylinder {
-  Vec3 center = Vec3::Zero();
-  Vec3 axis = Vec3::UnitX();
-  double radius = 1;
-};
+// ---- instances ----------------------------------------------------------------------------------
 
-// Signed distances of points to a cylinder's wall.
-std::vector<double> wall_distances(const std::vector<Vec3>& pts, const Cylinder& c) {
-  std::vector<double> d;
-  d.reserve(pts.size());
-  for (const Vec3& p : pts) d.push_back((p - c.center).cross(c.axis).norm() - c.radius);
-  return d;
+// A pose with `axis` as its axis exactly and the normal nearest `normal_hint` square to it.
+Pose pose_along(const Vec3& center, const Vec3& axis, const Vec3& normal_hint) {
+  const Vec3 u = axis.normalized();
+  Vec3 n = normal_hint - normal_hint.dot(u) * u;
+  n = n.norm() > 1e-9 ? Vec3(n.normalized()) : any_perpendicular(u);
+  return Pose::from_axes(center, n, u);
+}
+
+// An instance moved to a pose, its intrinsics kept; a patch (a ridge's strip) centred on it
+// along its axis.
+std::shared_ptr<FeatureTemplate> moved(const FeatureTemplate& t, const Pose& pose) {
+  std::shared_ptr<FeatureTemplate> out = t.clone();
+  Eigen::VectorXd q = t.parameters();
+  q.head<3>() = pose.center, q.segment<3>(3) = pose.rotation;
+  out->set_parameters(q);
+  if (Patch* patch = out->base_patch()) patch->center = pose.center, patch->reference = pose.axis();
+  return out;
 }
 
 // What one step's fit hands the next: BFGS's final inverse Hessian (the next local problem is
-// nearly the same, in the same coordinates) and, for a cylinder, the reference direction of
-// its coordinates across the axis, carried along the path so that they mean the same thing.
+// nearly the same, in the same coordinates: each is set in the frame of its predicted instance,
+// whose normal is carried along the path).
 struct WarmStart {
-  Vec3 reference = Vec3::Zero();
   Eigen::MatrixXd inverse_hessian;
 };
 
-struct CylinderFit {
-  Cylinder cylinder;
+struct InstanceFit {
+  std::shared_ptr<FeatureTemplate> instance;
   double loss = 0; // mean Welsch loss, in units of c/2 (0 perfect, 1 every point far)
   int iterations = 0;
 };
 
-// Fits a cylinder to points from `start` with Welsch's loss of scale `c`, over 5 parameters:
-// the center's offsets across the axis (it does not slide along it) in units of the start's
-// radius, the axis's tilt and the log of the radius (all of them of the size 1 at any scale of the
-// data, as BFGS's tolerances expect). `warm` (optional) is read and updated.
-CylinderFit fit_cylinder(const std::vector<Vec3>& pts, const Cylinder& start, double c, WarmStart* warm = nullptr) {
-  const Vec3 u0 = start.axis.normalized();
-  Vec3 e1 = any_perpendicular(u0);
-  if (warm && warm->reference.squaredNorm() > 0) {
-    const Vec3 carried = warm->reference - warm->reference.dot(u0) * u0;
-    if (carried.norm() > 0.1) e1 = carried.normalized();
-  }
-  const Vec3 e2 = u0.cross(e1);
-  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
+// Refits an instance to points with Welsch's loss `1 - exp(-d^2 / c^2)` of the instance's
+// `surface_distances`, in the frame of `start`: the origin's offsets across the axis and along the
+// normal (it does not slide along the path), a small rotation, and the intrinsics (a height as an
+// offset, an extent through its logarithm), lengths in units of the start's width (of the size 1
+// at any scale of the data, as BFGS's tolerances expect). A rotation that leaves the instance
+// the same (a tube's, about its axis) has no gradient and stays 0. `warm` (optional) is read and
+// updated.
+InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, double width, double c, WarmStart* warm = nullptr) {
+  const Pose frame = start.pose();
+  std::vector<Vec3> pts;
+  pts.reserve(world.size());
+  for (const Vec3& p : world) pts.push_back(frame.to_local(p));
+  const std::shared_ptr<FeatureTemplate> local = moved(start, Pose{});
+  const std::vector<ParameterSpec>& specs = start.kind().intrinsics();
+  const Eigen::VectorXd q0 = local->parameters();
+  const auto K = static_cast<Eigen::Index>(specs.size());
+  const Eigen::Index N = 5 + K;
+  const auto q_of = [&](const Eigen::VectorXd& x) {
+    Eigen::VectorXd q(6 + K);
+    q << 0, width * x[0], width * x[1], x[2], x[3], x[4], q0.tail(K);
+    for (Eigen::Index k = 0; k < K; ++k)
+      q[6 + k] = specs[static_cast<std::size_t>(k)].role == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
+    return q;
+  };
+  const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
   const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const AD x0(x[0], 5, 0), x1(x[1], 5, 1), x2(x[2], 5, 2), x3(x[3], 5, 3), x4(x[4], 5, 4);
-    Eigen::Matrix<AD, 3, 1> o, u;
-    for (int k = 0; k < 3; ++k) {
-      o[k] = AD(start.center[k]) + start.radius * (x0 * e1[k] + x1 * e2[k]);
-      u[k] = AD(u0[k]) + x2 * e1[k] + x3 * e2[k];
-    }
-    const AD un = sqrt(u.squaredNorm());
-    for (int k = 0; k < 3; ++k) u[k] = u[k] / un;
-    const AD r = start.radius * exp(x4);
-    AD sum(0.0);
-    for (const Vec3& p : pts) {
-      Eigen::Matrix<AD, 3, 1> d;
-      for (int k = 0; k < 3; ++k) d[k] = AD(p[k]) - o[k];
-      const AD along = d.dot(u);
-      const AD radial2 = d.squaredNorm() - along * along;
-      const AD dist = sqrt(radial2 + 1e-300) - r;
-      const AD loss = 1.0 - exp(-(dist * dist) / (c * c));
-      sum += loss;
-    }
-    const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
-    g = sum.derivatives() / n;
-    return sum.value() / n;
+    const Eigen::VectorXd q = q_of(x);
+    local->set_parameters(q);
+    Eigen::VectorXd d;
+    Eigen::MatrixXd J;
+    local->surface_distances(pts, d, &J);
+    const Eigen::ArrayXd e = (-(d.array() / c).square()).exp();
+    // d loss / d q for loss = 1 - exp(-d^2 / c^2)
+    const Eigen::VectorXd gq = J.transpose() * (2 / (c * c) * d.array() * e).matrix();
+    g.resize(N);
+    g << width * gq[1], width * gq[2], gq[3], gq[4], gq[5], gq.tail(K);
+    for (Eigen::Index k = 0; k < K; ++k)
+      g[5 + k] *= specs[static_cast<std::size_t>(k)].role == ParameterRole::height ? width : q[6 + k];
+    g /= n;
+    return (1 - e).sum() / n;
   };
   BfgsOptions bo;
   bo.max_iterations = 100;
   bo.gradient_tolerance = 1e-9;
   bo.f_tolerance = 1e-12;
-  if (warm && warm->inverse_hessian.rows() == 5) bo.inverse_hessian = warm->inverse_hessian;
-  const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(5), bo);
-  if (warm) *warm = {e1, r.inverse_hessian};
-  CylinderFit out;
-  out.cylinder.center = start.center + start.radius * (r.x[0] * e1 + r.x[1] * e2);
-  out.cylinder.axis = (u0 + r.x[2] * e1 + r.x[3] * e2).normalized();
-  out.cylinder.radius = start.radius * std::exp(r.x[4]);
+  if (warm && warm->inverse_hessian.rows() == N) bo.inverse_hessian = warm->inverse_hessian;
+  const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(N), bo);
+  if (warm) warm->inverse_hessian = r.inverse_hessian;
+  local->set_parameters(q_of(r.x));
+  InstanceFit out;
+  out.instance = std::shared_ptr<FeatureTemplate>(transformed(*local, frame.matrix(), frame.center, 1.0));
+  if (Patch* patch = out.instance->base_patch()) *patch = *start.base_patch();
   out.loss = r.f;
   out.iterations = r.iterations;
   return out;
 }
 
+// A tube instance: a cylinder segment of the step's length.
+std::shared_ptr<FeatureTemplate> tube_instance(const Vec3& center, const Vec3& axis, double radius, double length) {
+  return std::make_shared<TubeTemplate>(TubeParams{pose_along(center, axis, any_perpendicular(axis)), radius}, length);
+}
+
 // A circle through points projected across an axis (Kasa's algebraic fit): a start for
 // `fit_cylinder` from any patch of the wall.
-Cylinder circle_start(const std::vector<Vec3>& pts, const Vec3& axis, const Vec3& origin) {
+struct Circle {
+  Vec3 center = Vec3::Zero(), axis = Vec3::UnitX();
+  double radius = 1;
+};
+Circle circle_start(const std::vector<Vec3>& pts, const Vec3& axis, const Vec3& origin) {
   const Vec3 u = axis.normalized(), e1 = any_perpendicular(u), e2 = u.cross(e1);
   Eigen::MatrixXd A(static_cast<Eigen::Index>(pts.size()), 3);
   Eigen::VectorXd b(static_cast<Eigen::Index>(pts.size()));
@@ -117,7 +138,7 @@ Cylinder circle_start(const std::vector<Vec3>& pts, const Vec3& axis, const Vec3
     b[static_cast<Eigen::Index>(i)] = -(x * x + y * y);
   }
   const Eigen::Vector3d s = A.colPivHouseholderQr().solve(b);
-  Cylinder c;
+  Circle c;
   c.axis = u;
   c.center = origin - 0.5 * s[0] * e1 - 0.5 * s[1] * e2;
   c.radius = std::sqrt(std::max(0.25 * (s[0] * s[0] + s[1] * s[1]) - s[2], 1e-300));
@@ -131,27 +152,23 @@ std::vector<Vec3> gather(const PointSetDistance& data, const std::vector<std::si
   return pts;
 }
 
-// The points near a cylinder segment: within `half_length` along the axis of `center` and
-// within `reach` of the axis.
-std::vector<Vec3> local_region(const PointSetDistance& data, const Cylinder& c, double half_length, double reach) {
+// The points near a tube instance: within `half_length` along the axis of `center` and within
+// `reach` of the axis.
+std::vector<Vec3> local_region(const PointSetDistance& data, const Vec3& center, const Vec3& axis, double half_length, double reach) {
   std::vector<Vec3> out;
-  for (std::size_t i : data.within(c.center, std::hypot(half_length, reach))) {
-    const Vec3 d = data.point(i) - c.center;
-    const double along = d.dot(c.axis);
-    if (std::abs(along) <= half_length && (d - along * c.axis).norm() <= reach) out.push_back(data.point(i));
+  for (std::size_t i : data.within(center, std::hypot(half_length, reach))) {
+    const Vec3 d = data.point(i) - center;
+    const double along = d.dot(axis);
+    if (std::abs(along) <= half_length && (d - along * axis).norm() <= reach) out.push_back(data.point(i));
   }
   return out;
 }
 
-// The instance at the start: balls of growing size around the start, a cylinder from each of
-// the three principal directions of the points in it (and Kasa's circle across), the best kept;
-// done when the ball is 1.5 times the radius it finds.
-struct StartFit {
-  Cylinder cylinder;
-};
-
-StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
-  StartFit best;
+// The instance at the start: balls of growing size around the start, a tube from each of the
+// three principal directions of the points in it (from Kasa's circle across), the best kept;
+// done when the ball is 1.5 times the radius it finds. The instance's length is `length`.
+TrackStep fit_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, const std::string& source) {
+  TrackStep best;
   bool found = false;
   for (double R = 6 * spacing; R < 200 * spacing; R *= 1.6) {
     const std::vector<Vec3> pts = gather(data, data.within(start, R));
@@ -163,20 +180,23 @@ StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spaci
     Mat3 C = Mat3::Zero();
     for (const Vec3& p : pts) C += (p - m) * (p - m).transpose();
     const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
-    CylinderFit fit;
+    InstanceFit fit;
     fit.loss = std::numeric_limits<double>::infinity();
     for (int k = 0; k < 3; ++k) {
-      const Cylinder c0 = circle_start(pts, es.eigenvectors().col(k), m);
+      const Circle c0 = circle_start(pts, es.eigenvectors().col(k), m);
       if (!(c0.radius > 0.5 * spacing) || !(c0.radius < 4 * R)) continue;
-      const CylinderFit f = fit_cylinder(pts, c0, 0.2 * c0.radius);
+      const InstanceFit f = refit(pts, *tube_instance(c0.center, c0.axis, c0.radius, length), c0.radius, 0.2 * c0.radius);
       if (f.loss < fit.loss) fit = f;
     }
     if (!std::isfinite(fit.loss)) continue;
     found = true;
-    best.cylinder = fit.cylinder;
     // the center on the axis across the start (it is free to slide along the axis)
-    best.cylinder.center += (start - best.cylinder.center).dot(best.cylinder.axis) * best.cylinder.axis;
-    if (R >= 1.5 * fit.cylinder.radius && pts.size() >= 150) break;
+    const Pose pose = fit.instance->pose();
+    const Vec3 axis = pose.axis();
+    best.center = pose.center + (start - pose.center).dot(axis) * axis;
+    best.axis = axis;
+    best.instance = moved(*fit.instance, Pose{best.center, pose.rotation});
+    if (R >= 1.5 * best.width() && pts.size() >= 150) break;
   }
   if (!found) throw InvalidInput(source, "no tube fits the data near the start point");
   return best;
@@ -187,9 +207,10 @@ StartFit fit_start(const PointSetDistance& data, const Vec3& start, double spaci
 // Points near a ridge instance: within `half_length` of its center along its axis, `reach` across
 // it, and a band about the ridge's height along its normal.
 std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s, double half_length) {
-  const Pose pose = Pose::from_axes(s.center, s.normal, s.axis);
-  const double reach = 2.0 * s.half_width;
-  const double lo = std::min(0.0, s.height) - 0.75 * s.half_width, hi = std::max(0.0, s.height) + 0.75 * s.half_width;
+  const Pose pose = Pose::from_axes(s.center, s.normal(), s.axis);
+  const double w = s.width(), h = s.value("height");
+  const double reach = 2.0 * w;
+  const double lo = std::min(0.0, h) - 0.75 * w, hi = std::max(0.0, h) + 0.75 * w;
   std::vector<Vec3> out;
   for (std::size_t i : data.within(s.center, std::sqrt(half_length * half_length + reach * reach + std::max(lo * lo, hi * hi)))) {
     const Vec3 l = pose.to_local(data.point(i));
@@ -198,78 +219,10 @@ std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s,
   return out;
 }
 
-// The ridge template of an instance, in the data's frame (its patch does not enter the distances).
-RidgeTemplate ridge_of(const TrackStep& s) {
-  RidgeParams p;
-  p.pose = Pose::from_axes(s.center, s.normal, s.axis);
-  p.height = s.height;
-  p.half_width = s.half_width;
-  return RidgeTemplate(p, Patch{});
-}
-
-std::vector<double> ridge_distances(const std::vector<Vec3>& pts, const TrackStep& s) {
-  Eigen::VectorXd d;
-  ridge_of(s).surface_distances(pts, d, nullptr);
-  return {d.data(), d.data() + d.size()};
-}
-
-// Refits a ridge instance to points with Welsch's loss of scale `c` over 7 parameters, in the
-// frame of `start`: the origin's offsets across the ridge and along its normal (it does not slide
-// along the crest), a small rotation, the height and the log of the half-width, lengths in units
-// of the start's half-width (of the size 1 at any scale of the data). `warm` (optional) is read
-// and updated.
-TrackStep fit_ridge(const std::vector<Vec3>& world, const TrackStep& start, double c, WarmStart* warm = nullptr) {
-  const Pose frame = Pose::from_axes(start.center, start.normal, start.axis);
-  std::vector<Vec3> pts;
-  pts.reserve(world.size());
-  for (const Vec3& p : world) pts.push_back(frame.to_local(p));
-  RidgeTemplate local(RidgeParams{Pose{}, start.height, start.half_width}, Patch{});
-  const auto q_of = [&](const Eigen::VectorXd& x) {
-    Eigen::VectorXd q(8);
-    const double w = start.half_width;
-    q << 0, w * x[0], w * x[1], x[2], x[3], x[4], start.height + w * x[5], w * std::exp(x[6]);
-    return q;
-  };
-  const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
-  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
-    const Eigen::VectorXd q = q_of(x);
-    local.set_parameters(q);
-    Eigen::VectorXd d;
-    Eigen::MatrixXd J;
-    local.surface_distances(pts, d, &J);
-    const Eigen::ArrayXd e = (-(d.array() / c).square()).exp();
-    // d loss / d q for loss = 1 - exp(-d^2 / c^2)
-    const Eigen::VectorXd gq = J.transpose() * (2 / (c * c) * d.array() * e).matrix();
-    g.resize(7);
-    const double w = start.half_width;
-    g << w * gq[1], w * gq[2], gq[3], gq[4], gq[5], w * gq[6], gq[7] * q[7];
-    g /= n;
-    return (1 - e).sum() / n;
-  };
-  BfgsOptions bo;
-  bo.max_iterations = 100;
-  bo.gradient_tolerance = 1e-9;
-  bo.f_tolerance = 1e-12;
-  if (warm && warm->inverse_hessian.rows() == 7) bo.inverse_hessian = warm->inverse_hessian;
-  const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(7), bo);
-  if (warm) warm->inverse_hessian = r.inverse_hessian;
-  local.set_parameters(q_of(r.x));
-  TrackStep out = start;
-  const Pose& lp = local.params.pose;
-  out.center = frame.to_world(lp.center);
-  const Mat3 R = frame.matrix() * lp.matrix();
-  out.axis = R.col(0);
-  out.normal = R.col(2);
-  out.height = local.params.height;
-  out.half_width = local.params.half_width;
-  out.iterations = r.iterations;
-  return out;
-}
-
 // The first ridge instance: Algorithm 1's ridge-versus-plane test on balls of growing size
 // around the start, until the ball holds the ridge's whole foot with flat ground either side
 // (radius at least 2.5 half-widths).
-TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, const std::string& source) {
+TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, const std::string& source) {
   std::optional<TrackStep> found;
   for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
     const std::vector<std::size_t> idx = data.within(start, R);
@@ -294,15 +247,18 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     const RidgeParams& p = ridge->params;
     TrackStep s;
     s.axis = p.pose.axis();
-    s.normal = p.pose.normal();
     s.center = p.pose.center + (start - p.pose.center).dot(s.axis) * s.axis; // across the start
-    s.height = p.height;
-    s.half_width = p.half_width;
+    // the instance on the strip of its region: a step long, two half-widths either side
+    auto instance = std::make_shared<RidgeTemplate>(*ridge);
+    instance->patch.length_x = length, instance->patch.length_y = 4 * p.half_width;
+    s.instance = moved(*instance, Pose{s.center, p.pose.rotation});
     const double noise = region.noise * region.scale;
     // a ridge of the surface inside the ball, the start over its foot and near its surface
     const Vec3 l = p.pose.to_local(start);
+    Eigen::VectorXd d;
+    s.instance->surface_distances({start}, d);
     if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * noise) || !(p.half_width < R) || !(std::abs(p.height) < R) ||
-        !(std::abs(l.y()) < p.half_width) || !(std::abs(ridge_distances({start}, s)[0]) < 0.25 * p.half_width))
+        !(std::abs(l.y()) < p.half_width) || !(std::abs(d[0]) < 0.25 * p.half_width))
       continue;
     found = s;
     if (R >= 2.5 * p.half_width) break;
@@ -313,7 +269,8 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
 
 // ---- the driver -----------------------------------------------------------------------------------
 
-// What Algorithm 2 needs from a template kind.
+// What Algorithm 2 needs from the type it tracks: where an instance's data lies, and (for a
+// ridge) the part of it that must stay covered ahead. Distances and refits are the instance's.
 struct InstanceModel {
   const PointSetDistance& data;
   TemplateType type;
@@ -321,20 +278,21 @@ struct InstanceModel {
 
   std::vector<Vec3> region(const TrackStep& s, double half_length) const {
     if (type == TemplateType::ridge) return ridge_region(data, s, half_length);
-    return local_region(data, {s.center, s.axis, s.radius}, half_length, 1.6 * s.radius);
+    return local_region(data, s.center, s.axis, half_length, 1.6 * s.width());
   }
   std::vector<double> distances(const std::vector<Vec3>& pts, const TrackStep& s) const {
-    if (type == TemplateType::ridge) return ridge_distances(pts, s);
-    return wall_distances(pts, {s.center, s.axis, s.radius});
+    Eigen::VectorXd d;
+    s.instance->surface_distances(pts, d);
+    return {d.data(), d.data() + d.size()};
   }
-  // Refits `start` on `pts` with the robust scale c: pose, widths and iterations.
+  // Refits `start` on `pts` with the robust scale c: the instance, and the path's center and axis.
   TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c, WarmStart* warm = nullptr) const {
-    if (type == TemplateType::ridge) return fit_ridge(pts, start, c, warm);
-    const CylinderFit f = fit_cylinder(pts, {start.center, start.axis, start.radius}, c, warm);
+    const InstanceFit f = refit(pts, *start.instance, start.width(), c, warm);
     TrackStep s = start;
-    s.center = f.cylinder.center;
-    s.axis = f.cylinder.axis;
-    s.radius = f.cylinder.radius;
+    s.instance = f.instance;
+    const Pose pose = f.instance->pose();
+    s.center = pose.center;
+    s.axis = pose.axis().dot(start.axis) < 0 ? Vec3(-pose.axis()) : pose.axis();
     s.iterations = f.iterations;
     return s;
   }
@@ -343,9 +301,10 @@ struct InstanceModel {
   // (a ridge's region keeps most of its points while half its foot is gone); for a tube all.
   std::size_t core_ahead(const std::vector<Vec3>& pts, const TrackStep& s) const {
     std::size_t count = 0;
-    const Vec3 across = s.normal.cross(s.axis);
+    const Vec3 across = s.normal().cross(s.axis);
+    const double w = s.width();
     for (const Vec3& p : pts)
-      count += (p - s.center).dot(s.axis) > 0 && (type != TemplateType::ridge || std::abs((p - s.center).dot(across)) < s.half_width);
+      count += (p - s.center).dot(s.axis) > 0 && (type != TemplateType::ridge || std::abs((p - s.center).dot(across)) < w);
     return count;
   }
   // The mean |distance| of the points, each capped at 3 noise levels.
@@ -386,7 +345,7 @@ Continuation continue_path(const Eigen::MatrixXd& P, int degree, int spans, doub
 }
 
 // Predicts the next instance from the track so far (centers in order, the last one current): the
-// center and axis, the widths carried over, a ridge's normal kept square to the new axis.
+// center and axis, the intrinsics carried over, the normal kept square to the new axis.
 //
 // The bspline estimator fits a B-spline to the last `window` centers by least squares. How
 // smooth it should be depends on the data: an interpolant through centers that jitter across the
@@ -415,7 +374,8 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
     c.center = next.center;
     c.axis = next.axis;
   }
-  if (c.normal.squaredNorm() > 0) c.normal = (last.normal - last.normal.dot(c.axis) * c.axis).normalized();
+  // the instance moved there, along the predicted axis, its normal kept square to it
+  c.instance = moved(*last.instance, pose_along(c.center, c.axis, last.normal()));
   return c;
 }
 
@@ -424,7 +384,8 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
   Direction1 out;
   std::vector<TrackStep> so_far{first};
   so_far.back().axis = travel.normalized();
-  const double width0 = Track::width(model.type, first);
+  so_far.back().instance = moved(*first.instance, pose_along(first.center, travel, first.normal()));
+  const double width0 = first.width();
   const double c = std::max(3 * noise, 0.02 * width0);
   const std::size_t first_points = first.points;
   WarmStart warm;
@@ -462,7 +423,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     s.prediction_error = (s.center - pred.center).norm();
     s.objective = model.objective(pts, s, noise);
     s.time_s = seconds_since(t0);
-    const double width = Track::width(model.type, s);
+    const double width = s.width();
     // the gate, and a fit that is not the predicted instance: a width far from the start's, a
     // center that moved across the path by more than a width, or no advance the way the
     // estimator predicted (the last fitted axis can swing where a tube branches)
@@ -526,7 +487,7 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
             Clock::time_point t0) {
   Track track;
   track.type = model.type;
-  const double width0 = Track::width(model.type, first);
+  const double width0 = first.width();
   track.step = o.step > 0 ? o.step : 0.8 * width0;
   // noise: the MAD of the distances across the start, refitting with the scale it gives, twice
   const std::vector<Vec3> region = model.region(first, model.half_length_per_step * track.step);
@@ -541,6 +502,7 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   }
   // the first instance sits across the start
   first.center += (start - first.center).dot(first.axis) * first.axis;
+  first.instance = moved(*first.instance, pose_along(first.center, first.axis, first.normal()));
   first.index = 0;
   first.iterations = 0;
   first.points = region.size();
@@ -560,16 +522,19 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   if (ahead[largest] < 0) ahead = -ahead;
   if (o.direction && o.direction->norm() > 0 && o.direction->dot(ahead) < 0) ahead = -ahead;
   first.axis = ahead;
+  first.instance = moved(*first.instance, pose_along(first.center, ahead, first.normal()));
   const Direction1 forward = track_one_way(model, first, ahead, track.step, noise, track.gate, o, counter);
   Direction1 backward;
   if (!o.direction && !forward.closed) {
     TrackStep back = first;
     back.axis = -ahead;
+    back.instance = moved(*first.instance, pose_along(first.center, -ahead, first.normal()));
     backward = track_one_way(model, back, -ahead, track.step, noise, track.gate, o, counter, forward.steps);
   }
   for (auto it = backward.steps.rbegin(); it != backward.steps.rend(); ++it) {
     TrackStep s = *it;
     s.axis = -s.axis;
+    s.instance = moved(*s.instance, pose_along(s.center, s.axis, s.normal()));
     track.steps.push_back(s);
   }
   track.steps.push_back(first);
@@ -586,6 +551,36 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
 
 } // namespace
 
+double TrackStep::value(const std::string& name) const {
+  if (!instance) throw InvalidArgument("a track step without its instance has no '" + name + "'");
+  const std::vector<std::string> names = instance->parameter_names();
+  const Eigen::VectorXd q = instance->parameters();
+  for (std::size_t i = 6; i < names.size(); ++i)
+    if (names[i] == name) return q[static_cast<Eigen::Index>(i)];
+  throw InvalidArgument("a " + instance->name() + " has no parameter '" + name + "'");
+}
+
+double TrackStep::width() const {
+  if (!instance) return 0;
+  const std::vector<ParameterSpec>& specs = instance->kind().intrinsics();
+  const Eigen::VectorXd q = instance->parameters();
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    if (specs[i].role == ParameterRole::extent) return q[6 + static_cast<Eigen::Index>(i)];
+  return 0;
+}
+
+Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s) {
+  Track out = track;
+  for (TrackStep& step : out.steps) {
+    step.center = o + s * R * step.center;
+    step.axis = R * step.axis;
+    if (step.instance) step.instance = std::shared_ptr<FeatureTemplate>(transformed(*step.instance, R, o, s));
+    step.objective *= s, step.prediction_error *= s;
+  }
+  out.noise *= s, out.step *= s, out.gate *= s, out.length *= s;
+  return out;
+}
+
 std::string to_string(Estimator e) { return e == Estimator::linear ? "linear" : "bspline"; }
 
 Estimator estimator_from_string(const std::string& name) {
@@ -599,11 +594,11 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   if (data.size() < 30) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or inside a tube", source);
-  const StartFit sf = fit_start(data, start, spacing, source);
-  TrackStep first;
-  first.center = sf.cylinder.center;
-  first.axis = sf.cylinder.axis;
-  first.radius = sf.cylinder.radius;
+  TrackStep first = fit_start(data, start, spacing, 1.0, source);
+  // the instance's length is the step (TEMPLATES.md's segment length)
+  auto tube = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*first.instance));
+  tube->length = o.step > 0 ? o.step : 0.8 * first.width();
+  first.instance = tube;
   return track({data, TemplateType::tube, 0.5}, first, start, spacing, o, t0);
 }
 
@@ -612,7 +607,11 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   if (data.size() < 60) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or near a ridge", source);
-  const TrackStep first = fit_ridge_start(data, start, spacing, source);
+  TrackStep first = fit_ridge_start(data, start, spacing, 1.0, source);
+  // the strip is a step long (TEMPLATES.md's segment length)
+  auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
+  ridge->patch.length_x = o.step > 0 ? o.step : 0.8 * first.width();
+  first.instance = ridge;
   return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
 }
 

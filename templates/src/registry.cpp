@@ -142,6 +142,10 @@ std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTe
   throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" + (type() == TemplateType::tube ? "; deform its track" : ""));
 }
 
+Section TemplateKind::section(const FeatureTemplate&, int, double) const {
+  throw InvalidArgument("a " + name() + " has no cross-section to sweep along a path");
+}
+
 // ---- edits ----------------------------------------------------------------------------------------
 
 std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std::map<std::string, double>& factors) {

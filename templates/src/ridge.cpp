@@ -120,6 +120,9 @@ public:
     center_line_feature(r.params.pose, r.patch);
   }
 
+  Section section(const FeatureTemplate& instance, int count, double extent) const override {
+    return band_section(count, extent, static_cast<const RidgeTemplate&>(instance).params.half_width);
+  }
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);

@@ -256,6 +256,9 @@ public:
     p.pose.center += (f.c - p.pose.center).dot(p.pose.axis()) * p.pose.axis();
   }
 
+  Section section(const FeatureTemplate& instance, int count, double extent) const override {
+    return band_section(count, extent, static_cast<const StepTemplate&>(instance).params.half_width);
+  }
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);

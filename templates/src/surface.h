@@ -15,6 +15,7 @@
 
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/templates/kind.h"
 #include "ffit/templates/templates.h"
 
 namespace ffit::surface {
@@ -241,6 +242,10 @@ void center_line_feature(Pose& pose, const Patch& patch);
 // half-width `half_width` across it: graded across the band along the patch axis closer to the
 // band's direction v (over the patch, the band covers an interval of that axis).
 Layout band_layout(int n, const Patch& patch, const Pose& pose, double half_width);
+// The open cross-section across a feature that runs across its patch: `count` samples from
+// -extent w to extent w across its axis, at its center (the patch centred there along the axis).
+Section band_section(int count, double extent, double w);
+
 // The vertex-area quadrature weights of a part of a template, one per sample (a third of the
 // area of its faces; 0 for a sample on no face), normalized to sum 1.
 std::vector<double> part_weights(const FeatureTemplate& t, const PartLayout& part);

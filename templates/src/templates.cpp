@@ -148,6 +148,13 @@ Layout band_layout(int n, const Patch& patch, const Pose& pose, double w) {
   return {grid_layout(s, t), {}};
 }
 
+Section band_section(int count, double extent, double w) {
+  if (count < 2) throw InvalidArgument("a cross-section needs at least 2 samples");
+  Section out;
+  for (int k = 0; k < count; ++k) out.samples.push_back({0, 0.0, extent * w * (-1 + 2.0 * k / (count - 1)), 0});
+  return out;
+}
+
 std::vector<double> part_weights(const FeatureTemplate& t, const PartLayout& part) {
   std::vector<Vec3> points;
   t.points(part.samples, points);

@@ -4,6 +4,7 @@
 // (T^O disk): t angle, w in [0, 1] from the axis to 0.8 r.
 #include "ffit/templates/kind.h"
 
+#include "ffit/kernel/error.h"
 #include "surface.h"
 
 namespace ffit {
@@ -87,6 +88,16 @@ public:
     return specs;
   }
   bool fitted_in_region() const override { return false; }
+  bool turns_freely() const override { return true; }
+  // the circle at s = 0, walked clockwise about the axis so that rows of it joined along the
+  // path face away from the axis
+  Section section(const FeatureTemplate&, int count, double) const override {
+    if (count < 3) throw InvalidArgument("a tube's cross-section needs at least 3 samples");
+    Section out;
+    out.closed = true;
+    for (int k = 0; k < count; ++k) out.samples.push_back({0, 0.0, -2 * M_PI * k / count, 0});
+    return out;
+  }
   std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
     return std::make_unique<TubeTemplate>(TubeParams{pose, q[0]}, patch.length_x);
   }

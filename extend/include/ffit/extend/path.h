@@ -1,7 +1,6 @@
 /// \file
-/// The interpolated path of a track: its instances joined by a B-spline (a tube's centers and
-/// radii; a ridge's centers, normals, heights and half-widths), sampled densely, with
-/// rotation-minimizing frames and arc length. The swept surface is built on it, and `deform`
+/// The interpolated path of a track: its instances joined by a B-spline (their centers, normals
+/// and intrinsic parameters), sampled densely, with rotation-minimizing frames and arc length. The swept surface is built on it, and `deform`
 /// maps points to coordinates along it.
 #pragma once
 
@@ -19,9 +18,9 @@ struct TrackPath {
   TemplateType type = TemplateType::tube;
   bool closed = false;
   std::vector<Vec3> centers;
-  std::vector<double> radii;       ///< tube: r; ridge: w (the half-width)
-  std::vector<Vec3> normals;       ///< ridge: n, square to the tangent (empty for a tube)
-  std::vector<double> heights;     ///< ridge: h (empty for a tube)
+  std::vector<double> radii;       ///< the instances' width (`TrackStep::width`: a tube's r, a ridge's w)
+  std::vector<Vec3> normals;       ///< the instances' normal, square to the tangent
+  std::vector<Eigen::VectorXd> intrinsics; ///< the instances' intrinsic parameters (in their kind's order)
   std::vector<CurveFrame> frames;  ///< rotation-minimizing frames of the centers
   std::vector<double> arc;         ///< arc length of each sample from the first (polyline)
 

@@ -1,7 +1,8 @@
 /// \file
 /// The swept surface of a track (issue 4, point 3): the instances interpolated by a B-spline
-/// (a tube's centers and radii; a ridge's centers, normals, heights and half-widths) and swept
-/// into one triangle mesh, assembled and oriented by CGAL's Polygon Mesh Processing.
+/// (their centers, normals and intrinsic parameters) and swept into one triangle mesh: at each
+/// sample of the path the instance of the interpolated parameters, and its kind's cross-section
+/// evaluated on it, assembled and oriented by CGAL's Polygon Mesh Processing.
 #pragma once
 
 #include "ffit/extend/track.h"
@@ -12,9 +13,9 @@ namespace ffit {
 /// How densely the swept surface samples the track.
 struct SweepOptions {
   int per_step = 4;     ///< cross-sections per step of the track
-  int around = 32;      ///< tube: vertices around each circle
-  int across = 25;      ///< ridge: vertices across each cross-section
-  double extent = 1.5;  ///< ridge: the cross-section spans this many half-widths either side of the crest
+  int around = 32;      ///< vertices around a closed cross-section (a tube's circle)
+  int across = 25;      ///< vertices across an open one (a ridge's)
+  double extent = 1.5;  ///< an open cross-section spans this many widths either side of the path (a ridge's crest)
 };
 
 /// The swept surface through a track's instances. A tube is its wall (circles in

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,22 +26,29 @@ std::string to_string(Estimator e);
 /// \throw InvalidArgument for anything but "linear" or "bspline".
 Estimator estimator_from_string(const std::string& name);
 
-/// One instance of the track. A tube instance is a cylinder (`center` on its axis, `radius`); a
-/// ridge instance is the ridge template of TEMPLATES.md (`center` on the crest line's base,
-/// `normal`, `height`, `half_width`).
+/// One instance of the track: the template fitted there (a `TubeTemplate` whose length is the
+/// step, or a `RidgeTemplate` on the strip it was fitted on), in the data's units, and how its
+/// fit went. `center` and `axis` are the track's path (the instance's center, and its axis turned
+/// the way the track runs); every other number is the instance's, by its parameter names.
 struct TrackStep {
   int index = 0;           ///< position along the track, 0 at its first end
   Vec3 center = Vec3::Zero();
   Vec3 axis = Vec3::UnitX(); ///< unit, pointing along the track
-  double radius = 0;       ///< tube: r (0 for a ridge)
-  Vec3 normal = Vec3::Zero(); ///< ridge: n, the base surface's normal (zero for a tube)
-  double height = 0;       ///< ridge: h, signed along `normal`
-  double half_width = 0;   ///< ridge: w
+  std::shared_ptr<const FeatureTemplate> instance; ///< the fitted instance (world units)
   double objective = 0;    ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
   int iterations = 0;      ///< BFGS iterations of this instance's fit
   double prediction_error = 0; ///< distance from the estimator's predicted center to the refitted one
   std::size_t points = 0;  ///< data points in its local region
   double time_s = 0;
+
+  /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius", a
+  /// ridge's "height" and "half_width"). \throw InvalidArgument for a name it does not have.
+  double value(const std::string& name) const;
+  /// The width that sets the step and the region: the instance's first extent (a tube's radius,
+  /// a ridge's half-width).
+  double width() const;
+  /// The instance's normal (a ridge's base normal; a tube's, the direction its frame carries).
+  Vec3 normal() const { return instance ? instance->pose().normal() : Vec3::UnitZ(); }
 };
 
 /// Options of `track_tube`.
@@ -68,9 +76,10 @@ struct Track {
   double gate = 0;               ///< the gate used
   double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
   double time_s = 0;
-  /// The width that sets the step: a tube's radius, a ridge's half-width.
-  static double width(TemplateType type, const TrackStep& s) { return type == TemplateType::ridge ? s.half_width : s.radius; }
 };
+
+/// A copy of a track moved by the similarity `world = o + s R local`: centers, axes and instances.
+Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s);
 
 /// Tracks a tube through `data` from `start` (a point on or inside the tube).
 /// \throw InvalidInput naming `source` when no tube can be fitted at the start (too few points

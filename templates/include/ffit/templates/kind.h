@@ -102,6 +102,14 @@ struct Verdict {
   std::string failure; ///< "" when found
 };
 
+/// A cross-section of an instance across its axis at its center (for swept surfaces): samples of
+/// its domain in order around (closed) or across (open), such that rows of them joined along the
+/// path, sample k to k + 1, face the template's normal side.
+struct Section {
+  std::vector<Sample> samples;
+  bool closed = false;
+};
+
 /// A template type (see the file's comment).
 class TemplateKind {
 public:
@@ -144,6 +152,16 @@ public:
   /// border. \throw InvalidArgument where the type cannot be edited so.
   virtual std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
                                    const std::map<std::string, double>& factors, double falloff) const;
+
+  /// The cross-section of an instance at its center: `count` samples (around a closed one, or
+  /// across an open one spanning `extent` widths either side). The instance's patch (if any) is
+  /// centred on its center along its axis. \throw InvalidArgument for a type without one (by
+  /// default: one that runs across its patch has one, a bump or hole has none).
+  virtual Section section(const FeatureTemplate& instance, int count, double extent) const;
+  /// Whether a turn about its axis leaves the surface as it is (a tube): a swept surface then
+  /// turns its sections with the path's rotation-minimizing frames, not with the instances'
+  /// normals.
+  virtual bool turns_freely() const { return false; }
 };
 
 /// The kind of a type.
