@@ -7,6 +7,10 @@ target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DI
 # The generated fitting suite is the slow part: its own test, so that ctest -j2 runs it beside the rest.
 add_test(NAME unit COMMAND ffit_tests "~[suite]")
 add_test(NAME fitting-suite COMMAND ffit_tests "[suite]")
+# Under the sanitizers (ten times slower) every second case of the suites: all of them run in Release.
+if(FFIT_SANITIZE)
+  set_tests_properties(fitting-suite PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=2")
+endif()
 if(FFIT_BUILD_APPS)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)
 endif()

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -12,6 +13,14 @@
 #include "ffit/kernel/types.h"
 
 namespace ffit::test {
+
+/// Every how many cases the generated suites run: 1 (all of them) unless `FFIT_SUITE_EVERY` says
+/// otherwise (CI's sanitizer build runs every second: the whole suite runs in Release).
+inline std::size_t suite_every() {
+  const char* text = std::getenv("FFIT_SUITE_EVERY");
+  const long k = text ? std::strtol(text, nullptr, 10) : 1;
+  return k >= 1 ? static_cast<std::size_t>(k) : 1;
+}
 
 /// A regular n x n grid mesh of the square [-L/2, L/2]^2 in the plane z = height.
 inline Geometry plane_grid(int n, double L, double height = 0) {

@@ -225,7 +225,9 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
   std::map<std::string, std::map<std::string, int>> confusion;
   int correct = 0;
   double total_time = 0;
-  for (const Case& c : suite) {
+  const std::size_t every = test::suite_every();
+  for (std::size_t index = 0; index < suite.size(); index += every) {
+    const Case& c = suite[index];
     const Region region = prepare_region(c.scan);
     const Recognition rec = recognize(region);
     total_time += rec.time_s;
@@ -269,7 +271,7 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     }
   }
   std::printf("\nConfusion matrix (rows: truth, columns: recognized), %zu shapes, %d correct, %.2f s recognizing:\n",
-              suite.size(), correct, total_time);
+              (suite.size() + every - 1) / every, correct, total_time);
   std::printf("%8s %6s %6s %6s %6s %6s\n", "", "bump", "ridge", "hole", "step", "none");
   for (const char* t : {"bump", "ridge", "hole", "step", "none"})
     std::printf("%8s %6d %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"], confusion[t]["step"],

@@ -413,7 +413,8 @@ TEST_CASE("a featureless region is none, and a fit of a type that is not there f
   // 72 noisy flat plates (12 seeds, noise 0.0001 to 0.03 of a 16 x 16 plate): one in five used to
   // throw "a mesh distance needs at least one non-degenerate face" from a bump start of NaN width
   int found = 0, regions = 0;
-  for (unsigned seed = 0; seed < 12; ++seed)
+  const auto every = static_cast<unsigned>(test::suite_every());
+  for (unsigned seed = 0; seed < 12; seed += every)
     for (double noise : {0.0001, 0.001, 0.003, 0.01, 0.02, 0.03}) {
       const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)), "plate.xyz");
       const Recognition rec = recognize(region);
@@ -427,7 +428,7 @@ TEST_CASE("a featureless region is none, and a fit of a type that is not there f
       }
       ++regions;
     }
-  CHECK(regions == 72);
+  CHECK(regions == 6 * static_cast<int>((12 + every - 1) / every));
   CHECK(found == 0);
   // a tilted plate far from the origin, and a tiny one
   Geometry tilted = plate(2000, 0.005, 7);
