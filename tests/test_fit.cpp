@@ -246,15 +246,16 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     const std::vector<std::string> names = c.truth->parameter_names();
     const Pose tp = c.truth->pose(), fp = fit->fitted->pose();
     double worst = 0;
+    std::string worst_name;
     for (std::size_t i = 6; i < names.size(); ++i) {
       if (names[i] == "depth") continue;
       const double error = got[static_cast<Eigen::Index>(i)] / truth[static_cast<Eigen::Index>(i)] - 1;
-      worst = std::max(worst, std::abs(error));
+      if (std::abs(error) > worst) worst = std::abs(error), worst_name = names[i];
       INFO(names[i] << ": truth " << truth[static_cast<Eigen::Index>(i)] << " fitted " << got[static_cast<Eigen::Index>(i)]);
       CHECK(std::abs(error) <= tol);
     }
-    std::printf("%-22s recognized %-5s  worst parameter error %5.2f%%  normal %5.2f deg  axis %5.2f deg  sigma %.4f  %.0f ms\n",
-                c.name.c_str(), rec.type.c_str(), 100 * worst, angle_deg(fp.normal(), tp.normal(), c.type == "hole"),
+    std::printf("%-22s recognized %-5s  worst parameter error %5.2f%% (%-10s)  normal %5.2f deg  axis %5.2f deg  sigma %.4f  %.0f ms\n",
+                c.name.c_str(), rec.type.c_str(), 100 * worst, worst_name.c_str(), angle_deg(fp.normal(), tp.normal(), c.type == "hole"),
                 angle_deg(fp.axis(), tp.axis(), true), fit->sigma, 1e3 * rec.time_s);
     CHECK(angle_deg(fp.normal(), tp.normal(), c.type == "hole") <= 2.0); // a hole has no up
     const Vec3 offset = fp.center - tp.center;

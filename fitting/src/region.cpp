@@ -1,0 +1,198 @@
+// Preparing a region for fitting: the points detached from it left out, a centred frame, the
+// isolated points, noise and spacing, the robust base plane and the patch.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Eigenvalues>
+
+#include "ffit/distance/distance.h"
+#include "ffit/fitting/fit.h"
+#include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
+#include "ffit/kernel/numeric.h"
+#include "ffit/kernel/parallel.h"
+
+namespace ffit {
+namespace {
+
+// Least-squares plane through the selected points: centroid and the normal (smallest eigenvector),
+// with the in-plane major axis. Returns the eigenvalues in ascending order through `eig`.
+Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3* eig = nullptr) {
+  Vec3 c = Vec3::Zero();
+  double n = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (use[i]) c += pts[i], n += 1;
+  c /= std::max(n, 1.0);
+  Mat3 C = Mat3::Zero();
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (use[i]) C += (pts[i] - c) * (pts[i] - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(C / std::max(n, 1.0));
+  if (eig) *eig = es.eigenvalues();
+  return Pose::from_axes(c, es.eigenvectors().col(0), es.eigenvectors().col(2));
+}
+
+} // namespace
+
+// Points farther than this many median distances from the region's median are detached from it:
+// glitches, sentinels, another object; they neither set the frame nor count as the region's.
+constexpr double detached_distance = 20;
+
+Region prepare_region(const Geometry& g, const std::string& source) {
+  if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
+  Region r;
+  // The frame: the centroid and RMS radius of the points near the middle (within
+  // `detached_distance` median distances of the median), so that glitches far off neither move
+  // nor stretch it; formed in units of the median distance where the data's magnitude could
+  // overflow a square.
+  const Frame robust = robust_frame(g.points);
+  if (!(robust.scale > 0)) throw InvalidInput(source, "all points of the region are identical");
+  check_far_points(g.points, robust, source);
+  const bool moderate = robust.scale > 1e-100 && robust.scale < 1e100;
+  const double unit = moderate ? 1.0 : robust.scale;
+  Vec3 c = Vec3::Zero();
+  std::size_t near = 0;
+  std::vector<char> in_frame(g.points.size());
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    in_frame[i] = safe_distance(to_eigen(g.points[i]), robust.offset) <= detached_distance * robust.scale;
+    if (!in_frame[i]) continue;
+    c += moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]));
+    ++near;
+  }
+  c /= static_cast<double>(near);
+  double rms = 0;
+  for (std::size_t i = 0; i < g.points.size(); ++i)
+    if (in_frame[i]) rms += ((moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]))) - c).squaredNorm();
+  rms = std::sqrt(rms / static_cast<double>(near)) * unit;
+  if (!moderate) c = robust.to_world(c);
+  if (!(rms > 0) || !std::isfinite(rms)) throw InvalidInput(source, "all points of the region are identical");
+  r.offset = c, r.scale = rms;
+  // the region is its attached points: the detached ones are counted, and take no part
+  r.points.reserve(near);
+  const Frame frame{c, rms};
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    if (!in_frame[i]) continue;
+    r.points.push_back(frame.to_local(to_eigen(g.points[i])));
+    if (g.has_normals()) r.normals.push_back(to_eigen(g.normals[i]));
+  }
+  r.detached = g.points.size() - near;
+  if (r.points.size() < 10)
+    throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " + std::to_string(r.detached) +
+                                   " detached from it; at least 10 are needed");
+  const auto kd = std::make_shared<PointSetDistance>([&] {
+    std::vector<Point> pts;
+    for (const Vec3& p : r.points) pts.push_back(to_point(p));
+    return pts;
+  }());
+
+  // Spacing and isolated points from the k nearest neighbours.
+  const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
+  std::vector<double> kth(r.points.size()), first(r.points.size());
+  const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
+  std::vector<double> probe_residual((r.points.size() + probe_stride - 1) / probe_stride, -1.0); // -1: none
+  // every point's neighbours, independently: in parallel, results by index, asked in Hilbert
+  // order (at 1,000,000 points random order cost the pass half again as much)
+  const std::vector<std::size_t> order = hilbert_order(r.points);
+  parallel_for(r.points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t at = begin; at < end; ++at) {
+      const std::size_t i = order[at];
+      const std::vector<std::size_t> nn = kd->nearest(r.points[i], k + 1);
+      first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
+      kth[i] = (r.points[nn.back()] - r.points[i]).norm();
+      if (i % probe_stride == 0 && nn.size() >= 6) {
+        // residual of the point from the plane of its neighbours
+        Vec3 m = Vec3::Zero();
+        for (std::size_t j : nn) m += r.points[j];
+        m /= static_cast<double>(nn.size());
+        Mat3 C = Mat3::Zero();
+        for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
+        const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+        probe_residual[i / probe_stride] = std::abs((r.points[i] - m).dot(es.eigenvectors().col(0)));
+      }
+    }
+  }, 64);
+  std::vector<double> residuals;
+  for (double x : probe_residual)
+    if (x >= 0) residuals.push_back(x);
+  r.spacing = median(first);
+  const double typical = median(kth);
+  r.outlier.assign(r.points.size(), 0);
+  std::vector<Point> inliers;
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
+    if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
+  }
+  r.tree = kd;
+  r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
+  const double kk = static_cast<double>(k + 1);
+  r.noise = 1.4826 * median(residuals) * std::sqrt(kk / (kk - 3));
+
+  // Robust base plane: PCA, then refits on the points within 3 MADs of the plane.
+  std::vector<char> use(r.points.size());
+  for (std::size_t i = 0; i < use.size(); ++i) use[i] = !r.outlier[i];
+  Vec3 eig;
+  Pose plane = pca_plane(r.points, use, &eig);
+  if (!(eig(1) > 1e-12 * eig(2))) throw InvalidInput(source, "the region's points are collinear");
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    std::vector<double> res;
+    for (std::size_t i = 0; i < r.points.size(); ++i)
+      if (!r.outlier[i]) res.push_back((r.points[i] - plane.center).dot(plane.normal()));
+    const double med = median(res);
+    std::vector<double> dev;
+    for (double x : res) dev.push_back(std::abs(x - med));
+    const double mad = std::max(1.4826 * median(dev), r.noise);
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < r.points.size(); ++i) {
+      const double x = (r.points[i] - plane.center).dot(plane.normal());
+      use[i] = !r.outlier[i] && std::abs(x - med) <= 3 * mad;
+      kept += use[i];
+    }
+    if (kept < 10) break;
+    plane = pca_plane(r.points, use);
+  }
+  // Orientation: with normals, the side they point to; else PCA's.
+  if (!r.normals.empty()) {
+    double agree = 0;
+    for (std::size_t i = 0; i < r.normals.size(); ++i)
+      if (use[i]) agree += r.normals[i].dot(plane.normal());
+    if (agree < 0) plane = Pose::from_axes(plane.center, -plane.normal(), plane.axis());
+  }
+  r.base = plane;
+
+  // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
+  // of the in-plane coordinates), turned to the in-plane direction of least area.
+  std::vector<Eigen::Vector2d> flat;
+  for (std::size_t i = 0; i < r.points.size(); ++i) {
+    if (r.outlier[i]) continue;
+    const Vec3 d = r.points[i] - plane.center;
+    flat.emplace_back(d.dot(plane.axis()), d.dot(plane.v()));
+  }
+  double best_area = std::numeric_limits<double>::infinity(), best_angle = 0;
+  for (int step = 0; step < 90; step += 2) {
+    const double a = step * M_PI / 180, c = std::cos(a), s = std::sin(a);
+    double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+    for (const auto& p : flat) {
+      const double x = c * p.x() + s * p.y(), y = -s * p.x() + c * p.y();
+      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+    if ((x1 - x0) * (y1 - y0) < best_area) best_area = (x1 - x0) * (y1 - y0), best_angle = a;
+  }
+  const Vec3 e1 = std::cos(best_angle) * plane.axis() + std::sin(best_angle) * plane.v();
+  const Vec3 e2 = plane.normal().cross(e1);
+  std::vector<double> xs, ys;
+  for (const auto& p : flat) {
+    const Vec3 d = p.x() * plane.axis() + p.y() * plane.v();
+    xs.push_back(d.dot(e1));
+    ys.push_back(d.dot(e2));
+  }
+  const double x0 = quantile(xs, 0.005), x1 = quantile(xs, 0.995), y0 = quantile(ys, 0.005), y1 = quantile(ys, 0.995);
+  r.patch.center = plane.center + 0.5 * (x0 + x1) * e1 + 0.5 * (y0 + y1) * e2;
+  r.patch.reference = e1;
+  r.patch.length_x = std::max(x1 - x0, 1e-6);
+  r.patch.length_y = std::max(y1 - y0, 1e-6);
+  r.noise = std::max(r.noise, 1e-6 * patch_size(r.patch));
+  return r;
+}
+
+} // namespace ffit

@@ -1,0 +1,87 @@
+// The pieces of a staged fit that its files share (internal to fitting/): the robust loss, the
+// stages' setup, one stage's objective as BFGS sees it, and the measures against a flat plane.
+#pragma once
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "ffit/distance/distance.h"
+#include "ffit/fitting/fit.h"
+#include "ffit/templates/kind.h"
+
+namespace ffit::staged {
+
+// Welsch's bounded robust loss in length units: `c/2 (1 - exp(-d^2 / c^2))`, about d^2 / (2c) for
+// |d| << c (least squares, efficient under Gaussian noise), tending to c/2; the pull of a point
+// (the derivative) falls off beyond c. (An L1-like loss `c (1 - exp(-|d| / c))` was used before:
+// it left noise-dependent biases of up to 2.6% in bump heights and radii on the generated suite
+// at 1% noise, against 1.0% for this one.)
+struct RobustLoss {
+  double c = 1;
+  double value(double d) const { return 0.5 * c * (1 - std::exp(-d * d / (c * c))); }
+  double derivative(double d) const { return std::exp(-d * d / (c * c)) * d / c; }
+};
+
+
+struct StageSetup {
+  int density = 5;
+  std::size_t points = 1500;
+  double scale = 1;
+  double lambda = 1;
+};
+
+
+StageSetup stage_setup(const Region& region, const FitOptions& o, int stage);
+
+constexpr int stage_count = 3;
+
+// A part of a template as a triangle soup: its samples evaluated, the layout's faces (what
+// `digitize` would turn into a Surface_mesh, in the same vertex and face order).
+Geometry part_geometry(const FeatureTemplate& t, const PartLayout& part);
+
+// The patch of a template with one. \throw InvalidArgument for one without (a tube).
+const Patch& patch_of(const FeatureTemplate& t);
+
+// The objective of one stage, in the start frame (the start's pose is the identity there): the
+// distance term of the direction, and the type's own term (a hole's void).
+class StageObjective {
+public:
+  StageObjective(const Region& region, const FeatureTemplate& start_local, const FitOptions& o, int stage);
+
+  Eigen::VectorXd x0() const { return map_.to_x(tmpl_->parameters()); }
+  const StageSetup& setup() const { return setup_; }
+  double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
+  // The fitted template of this stage, back in the region's local frame.
+  std::unique_ptr<FeatureTemplate> result(const Eigen::VectorXd& x) const;
+
+private:
+  // Mean robust loss of the points' first-order distances to T^I.
+  double reverse_term(Eigen::VectorXd& g);
+  // The paper's M(T^I, R), distances capped at a tenth of the patch.
+  double forward_inner_term(Eigen::VectorXd& g);
+  // Closest data point of a template point given in the start frame.
+  Closest closest_data(const Vec3& p) const;
+
+  const Region& region_;
+  const FitOptions& o_;
+  StageSetup setup_;
+  Mat3 R0_;
+  Vec3 o0_;
+  std::unique_ptr<FeatureTemplate> tmpl_;
+  ParameterMap map_;
+  std::vector<Vec3> points_;
+  PartLayout inner_;                  // T^I's layout (the forward direction)
+  std::vector<double> weights_inner_;
+  std::unique_ptr<ObjectiveTerm> term_;
+  std::vector<Vec3> sample_points_;   // a part's samples at the current parameters (reused)
+  Eigen::MatrixXd sample_jacobians_;  // and their 3 x P Jacobians, stacked
+};
+
+// Distances beyond this count as this in sigma (isolated points are left out of sigma).
+double sigma_cap(const Region& region);
+
+// Robust sigma of the region's points (isolated ones left out) against its base plane, world units.
+double base_plane_sigma(const Region& region);
+
+} // namespace ffit::staged
