@@ -35,6 +35,7 @@ public:
   std::vector<std::size_t> within(const Vec3& query, double radius) const;
   /// The point with index `i`.
   Vec3 point(std::size_t i) const;
+  /// The number of points.
   std::size_t size() const;
 
 private:
@@ -48,6 +49,7 @@ class MeshDistance final : public DistanceField {
 public:
   /// \pre `geometry` has at least one non-degenerate face.
   explicit MeshDistance(const Geometry& geometry);
+  /// \pre `mesh` has at least one non-degenerate face.
   explicit MeshDistance(const Mesh& mesh);
   ~MeshDistance() override;
   Closest closest(const Vec3& query) const override;
@@ -76,16 +78,19 @@ enum class Quadrature {
 /// Points of A and their weights. For a mesh the weights are areas and sum to A's area; for a
 /// point set every point weighs 1 (a plain mean: a point set has no area).
 struct QuadratureRule {
-  std::vector<Vec3> points;
-  std::vector<double> weights;
+  std::vector<Vec3> points; ///< the rule's points
+  std::vector<double> weights; ///< their weights
+  /// The sum of the weights.
   double total_weight() const;
 };
 
+/// The rule of a geometry.
 QuadratureRule quadrature(const Geometry& A, Quadrature rule = Quadrature::vertices);
 
 /// A third of the area of each vertex's faces, one value per point of A (0 for a vertex on no
 /// face): the weights of the `vertices` rule, in A's vertex order.
 std::vector<double> vertex_areas(const Geometry& A);
+/// The rule of a mesh.
 QuadratureRule quadrature(const Mesh& A, Quadrature rule = Quadrature::vertices);
 /// The vertex rule of one part of a template digitized by `part`, straight from the template's
 /// samples: the same points and weights as `quadrature(tmpl.digitize(...).inner)` without
@@ -103,7 +108,9 @@ struct MdhdOptions {
 /// \pre `A` has a positive total weight.
 double mdhd(const QuadratureRule& A, const DistanceField& B, double cap = std::numeric_limits<double>::infinity(),
             std::vector<Closest>* closest = nullptr);
+/// `M(A, B)` of a geometry A (point set: a plain mean; mesh: area-weighted).
 double mdhd(const Geometry& A, const DistanceField& B, const MdhdOptions& options = {});
+/// `M(A, B)` of a mesh A.
 double mdhd(const Mesh& A, const DistanceField& B, const MdhdOptions& options = {});
 /// One-off `M(A, B)`: builds B's field for this one call.
 double mdhd(const Geometry& A, const Geometry& B, const MdhdOptions& options = {});

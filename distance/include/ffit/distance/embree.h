@@ -27,6 +27,7 @@ public:
   explicit EmbreeMeshDistance(const Geometry& geometry);
   ~EmbreeMeshDistance() override;
   Closest closest(const Vec3& query) const override;
+  /// Number of triangles in the BVH (the non-degenerate faces).
   std::size_t face_count() const;
   /// Whether this build of ffit has the Embree back end (`FFIT_WITH_EMBREE`).
   static bool available();

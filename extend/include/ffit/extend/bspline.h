@@ -24,10 +24,14 @@ public:
   /// \throw InvalidArgument with fewer points than control points or coincident consecutive points.
   static BSplineCurve least_squares(const Eigen::MatrixXd& points, int degree, int spans);
   ~BSplineCurve();
+  /// A copy.
   BSplineCurve(const BSplineCurve&);
+  /// Assigns a copy.
   BSplineCurve& operator=(const BSplineCurve&);
 
+  /// The dimension of its points.
   int dimension() const;
+  /// Its degree.
   int degree() const;
   /// The parameter of each interpolated point (0 for the first, 1 for the last).
   const Eigen::VectorXd& parameters() const;

@@ -15,15 +15,16 @@ namespace ffit {
 /// Samples of a track's path. A closed path's samples run once around; the segment from the
 /// last sample back to the first closes it.
 struct TrackPath {
-  TemplateType type = TemplateType::tube;
-  bool closed = false;
-  std::vector<Vec3> centers;
+  TemplateType type = TemplateType::tube; ///< the tracked type
+  bool closed = false; ///< the track closed
+  std::vector<Vec3> centers; ///< the path's samples
   std::vector<double> radii;       ///< the instances' width (`TrackStep::width`: a tube's r, a ridge's w)
   std::vector<Vec3> normals;       ///< the instances' normal, square to the tangent
   std::vector<Eigen::VectorXd> intrinsics; ///< the instances' intrinsic parameters (in their kind's order)
   std::vector<CurveFrame> frames;  ///< rotation-minimizing frames of the centers
   std::vector<double> arc;         ///< arc length of each sample from the first (polyline)
 
+  /// The number of samples.
   std::size_t size() const { return centers.size(); }
   /// The length of the polyline (closed: with the closing segment).
   double length() const;

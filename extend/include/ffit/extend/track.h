@@ -22,6 +22,7 @@ enum class Estimator {
   linear, ///< the last instance moved one step along its axis
   bspline ///< a B-spline through the last centers, continued to second order; its tangent is the axis
 };
+/// "linear" or "bspline".
 std::string to_string(Estimator e);
 /// \throw InvalidArgument for anything but "linear" or "bspline".
 Estimator estimator_from_string(const std::string& name);
@@ -32,14 +33,14 @@ Estimator estimator_from_string(const std::string& name);
 /// the way the track runs); every other number is the instance's, by its parameter names.
 struct TrackStep {
   int index = 0;           ///< position along the track, 0 at its first end
-  Vec3 center = Vec3::Zero();
+  Vec3 center = Vec3::Zero(); ///< the instance's center, on the path
   Vec3 axis = Vec3::UnitX(); ///< unit, pointing along the track
   std::shared_ptr<const FeatureTemplate> instance; ///< the fitted instance (world units)
   double objective = 0;    ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
   int iterations = 0;      ///< BFGS iterations of this instance's fit
   double prediction_error = 0; ///< distance from the estimator's predicted center to the refitted one
   std::size_t points = 0;  ///< data points in its local region
-  double time_s = 0;
+  double time_s = 0; ///< the step's time
 
   /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius", a
   /// ridge's "height" and "half_width"). \throw InvalidArgument for a name it does not have.
@@ -53,7 +54,7 @@ struct TrackStep {
 
 /// Options of `track_tube`.
 struct TrackOptions {
-  Estimator estimator = Estimator::bspline;
+  Estimator estimator = Estimator::bspline; ///< how the next pose is predicted
   std::optional<Vec3> direction; ///< the direction to track in from the start; none: both ways
   double step = 0;               ///< advance per step; 0: 0.8 times the radius (ridge: half-width) found at the start
   double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
@@ -75,7 +76,7 @@ struct Track {
   double step = 0;               ///< the advance per step used
   double gate = 0;               ///< the gate used
   double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
-  double time_s = 0;
+  double time_s = 0; ///< the whole track's time
 };
 
 /// A copy of a track moved by the similarity `world = o + s R local`: centers, axes and instances.

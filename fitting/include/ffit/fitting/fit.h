@@ -5,10 +5,11 @@
 /// density and shrinking robust scale.
 ///
 /// Objectives (FITTING-NOTES.md):
-/// - `Direction::reverse` (the default): the mean over the region's points of a bounded, L1-like
-///   loss of their distance to `T^I` (data to template, `M(R, T^I)`), minus, for a hole,
-///   `lambda` times the share of the patch its `T^O` disk covers in void (each disk sample
-///   counting `min(D / tau, 1)`, D its distance to the data), scaled by the loss's scale.
+/// - `Direction::reverse` (the default): the mean over the region's points of Welsch's bounded
+///   loss `c/2 (1 - exp(-d^2 / c^2))` of their distance d to `T^I` (data to template,
+///   `M(R, T^I)`), plus the type's own term (a hole: minus `lambda` times the share of the patch
+///   its `T^O` disk covers in void, each disk sample counting `min(D / tau, 1)`, D its distance to
+///   the data, scaled by the loss's scale; then its rim refined).
 /// - `Direction::forward`: the paper's `M(T^I, R) - lambda * M(T^O, R)` over the digitized
 ///   template against the region's points (kd-tree), distances capped at the robust scale for
 ///   `T^I` and at the template's size for `T^O`.
@@ -61,38 +62,38 @@ struct StageReport {
   int density = 0;          ///< template density (0 for "rim")
   std::size_t points = 0;   ///< region points used
   double robust_scale = 0;  ///< c of the robust loss (local units)
-  double lambda = 0;
+  double lambda = 0; ///< the stage's weight of the T^O term
   double objective = 0;     ///< at the stage's optimum
-  int iterations = 0;
-  int evaluations = 0;
-  BfgsStatus status = BfgsStatus::converged;
-  double time_s = 0;
+  int iterations = 0; ///< BFGS iterations
+  int evaluations = 0; ///< objective evaluations
+  BfgsStatus status = BfgsStatus::converged; ///< why BFGS stopped
+  double time_s = 0; ///< the stage's time
 };
 
 /// The result of one fit. Geometry is in world units.
 struct FitResult {
-  TemplateType type = TemplateType::bump;
+  TemplateType type = TemplateType::bump; ///< the type fitted
   std::unique_ptr<FeatureTemplate> fitted; ///< the fitted template, in world coordinates
   std::unique_ptr<FeatureTemplate> start;  ///< the automatic start, in world coordinates
-  Direction direction = Direction::reverse;
+  Direction direction = Direction::reverse; ///< the objective minimized
   double objective = 0;     ///< the minimized objective (local units, as minimized)
   double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units)
   double mdhd = 0;          ///< M(T^I, R), area-weighted over the dense T^I (world units)
   double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points (isolated ones left out) of their exact distance (world units)
   double void_distance = 0; ///< M(T^O, R) for a hole (world units), else 0
   double robust_cap = 0;    ///< the distance cap used in sigma (world units)
-  int iterations = 0;
-  int evaluations = 0;
-  bool converged = false;
+  int iterations = 0; ///< BFGS iterations, all stages
+  int evaluations = 0; ///< objective evaluations, all stages
+  bool converged = false; ///< the last stage converged (or stalled at its optimum)
   BfgsStatus status = BfgsStatus::converged; ///< of the last stage
-  std::vector<StageReport> stages;
+  std::vector<StageReport> stages; ///< the stages, in order (with a type's refinement)
   double plane_sigma = 0;   ///< robust sigma of the region's points against its base plane (world units)
   /// The feature is there (Algorithm 1's null hypothesis rejected, FitOptions::plane_margin and
   /// void_fraction); false also when the template shrank to nothing, whose numbers are then the
   /// automatic start's. `recognize` chooses among the found candidates.
   bool found = true;
   std::string failure;      ///< why not found ("" when found)
-  double time_s = 0;
+  double time_s = 0; ///< the fit's time
 };
 
 /// The automatic start of a type in the region (local units): its kind's start, with what the
@@ -106,8 +107,10 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
 /// its canonical form, the measures, and its kind's verdict whether the feature is there.
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options = {});
 
-/// The objective of one stage, as BFGS sees it, for tests: x = the template's parameters with
-/// radii and widths as logarithms. Exposed so the gradient can be checked against differences.
+/// The objective of one stage, as BFGS sees it, for tests: x = the template's parameters in the
+/// start's frame, extents and depths through a logistic map onto their intervals and heights
+/// through `tanh` (`ParameterMap`, by the kind's roles). Exposed so the gradient can be checked
+/// against differences.
 Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options,
                           int stage, Eigen::VectorXd& x0);
 
@@ -116,7 +119,7 @@ struct RecognizeOptions {
   /// The types fitted and compared; empty: every type of the registry fitted in a region
   /// (`region_types()`: bump, ridge, hole, step).
   std::vector<TemplateType> types;
-  FitOptions fit;
+  FitOptions fit; ///< the fits' options
   /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma
   /// (it replaces `fit.plane_margin`).
   double plane_margin = 0.75;
@@ -129,10 +132,11 @@ struct RecognizeOptions {
 /// (`FitResult::found`), with a flat null hypothesis ("none" when none is).
 struct Recognition {
   std::string type;                ///< the chosen type's name ("bump", "ridge", "hole", "step"), or "none"
-  std::vector<FitResult> candidates;
+  std::vector<FitResult> candidates; ///< one fit a type, in the order of the types
   double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
-  double time_s = 0;
+  double time_s = 0; ///< the whole recognition's time
 };
+/// Fits every type and chooses (see `Recognition`).
 Recognition recognize(const Region& region, const RecognizeOptions& options = {});
 
 } // namespace ffit

@@ -22,6 +22,7 @@ enum class BfgsStatus {
   non_finite          ///< the objective or its gradient became NaN or infinite
 };
 
+/// "converged", "max_iterations", "line_search_stall", "non_finite".
 std::string to_string(BfgsStatus status);
 
 /// Options of `bfgs_minimize`.
@@ -44,7 +45,7 @@ struct BfgsResult {
   Eigen::VectorXd gradient;        ///< the gradient at x
   int iterations = 0;              ///< outer iterations done
   int evaluations = 0;             ///< objective evaluations (each with its gradient)
-  BfgsStatus status = BfgsStatus::max_iterations;
+  BfgsStatus status = BfgsStatus::max_iterations; ///< why it stopped
   Eigen::MatrixXd inverse_hessian; ///< the final inverse-Hessian approximation
 };
 

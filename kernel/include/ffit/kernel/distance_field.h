@@ -25,11 +25,13 @@ public:
   virtual ~DistanceField() = default;
   /// The nearest point of B to `query`.
   virtual Closest closest(const Vec3& query) const = 0;
+  /// The distance from `query` to B.
   double distance(const Vec3& query) const { return closest(query).distance; }
   /// Number of queries answered so far (for benchmarks and reports).
   std::size_t queries() const { return queries_.load(std::memory_order_relaxed); }
 
 protected:
+  /// Counts one query (an engine calls it once per `closest`).
   void count_query() const { queries_.fetch_add(1, std::memory_order_relaxed); }
 
 private:

@@ -19,6 +19,7 @@ inline std::string one_line(std::string text) {
 /// Base of every exception ffit throws on purpose. Its message is one line (`one_line`).
 class Error : public std::runtime_error {
 public:
+  /// An error with this message (made one line).
   explicit Error(const std::string& message) : std::runtime_error(one_line(message)) {}
 };
 
@@ -26,9 +27,12 @@ public:
 /// a region of interest with too few points. The message is one line, `FILE: problem`.
 class InvalidInput : public Error {
 public:
+  /// The problem with a file (an empty `file`: the message is the problem alone).
   InvalidInput(const std::string& file, const std::string& problem)
       : Error(file.empty() ? problem : file + ": " + problem), file_(file), problem_(problem) {}
+  /// The file named.
   const std::string& file() const { return file_; }
+  /// What is wrong with it.
   const std::string& problem() const { return problem_; }
 
 private:
@@ -39,13 +43,13 @@ private:
 /// Bad usage: an unknown flag value, contradictory options, a malformed `--roi`.
 class InvalidArgument : public Error {
 public:
-  using Error::Error;
+  using Error::Error; ///< an error with a message
 };
 
 /// Writing an output file failed.
 class IOError : public Error {
 public:
-  using Error::Error;
+  using Error::Error; ///< an error with a message
 };
 
 } // namespace ffit

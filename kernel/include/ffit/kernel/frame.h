@@ -12,14 +12,17 @@
 
 namespace ffit {
 
+/// A centred, scaled frame: `world = offset + scale * local`.
 struct Frame {
   Vec3 offset = Vec3::Zero(); ///< the world position of the local origin
   double scale = 1;           ///< world units per local unit (> 0)
 
+  /// A world point in the frame (exact for points near the origin, as far from it as they may be).
   Vec3 to_local(const Vec3& world) const {
     const Vec3 d = world - offset; // exact for nearby points, as far from the origin as they may be
     return d.allFinite() ? Vec3(d / scale) : Vec3(world / scale - offset / scale);
   }
+  /// A local point in the world.
   Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
 };
 

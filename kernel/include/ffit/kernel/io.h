@@ -1,7 +1,8 @@
 /// \file
 /// Reading scans and writing results. Readers pick the format by the file ending
-/// (`.xyz .ply .off .obj .stl`, case-insensitive); writers write `.ply` (with per-vertex scalar
-/// properties), `.off` and `.xyz`. Every write goes to a temporary file in the target's folder that is
+/// (`.xyz .ply .off .obj .stl`, case-insensitive); they are ffit's own (one file a format in
+/// kernel/src/, each reading its input once, forward, by lines for the text formats), not CGAL's.
+/// Writers write `.ply` (with per-vertex scalar properties), `.off` and `.xyz`. Every write goes to a temporary file in the target's folder that is
 /// renamed over the target only when complete, so a failed run never leaves a truncated file.
 #pragma once
 
@@ -57,6 +58,7 @@ using ScalarProperties = std::map<std::string, std::vector<double>>;
 
 /// Where an output goes, resolved before any work by `resolve_output`.
 struct OutputTarget {
+  /// What kind of thing the output is.
   enum class Kind {
     file,   ///< a regular file (new, or replaced through a temporary file renamed over it)
     stream, ///< a descriptor of this process: "-" (standard output), /dev/stdout, /dev/fd/N
@@ -64,7 +66,7 @@ struct OutputTarget {
     linked  ///< a regular file with other names (hard links), rewritten in place so that every
             ///< name sees the new content (not atomically: a failure while writing it leaves it cut)
   };
-  Kind kind = Kind::file;
+  Kind kind = Kind::file; ///< what it is
   std::string given;    ///< the name as given
   std::string path;     ///< the file or device written (a symbolic link's target), "stdout" for "-"
   int fd = -1;          ///< a stream's descriptor
@@ -105,9 +107,9 @@ public:
   /// A stream to the output `path` ("-": standard output). \throw IOError when it cannot be made.
   std::ostream& add(const std::string& path);
 
-  /// Writes the streams and devices, then renames every file over its target. \throw
-  /// Interrupted (stop.h), leaving every target as it was, when a stop was requested; IOError,
-  /// with the system's reason, when an output could not be written.
+  /// Writes the streams and devices, then renames every file over its target.
+  /// \throw Interrupted (stop.h), leaving every target as it was, when a stop was requested;
+  ///   IOError, with the system's reason, when an output could not be written.
   void commit();
 
 private:

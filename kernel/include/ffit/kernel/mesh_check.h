@@ -21,7 +21,9 @@ struct SurfaceCheck {
   /// For a closed mesh: its faces point away from the enclosed volume (exact orientation test
   /// at the extreme vertex). Always false for an open mesh.
   bool outward_oriented = false;
+  /// It has no open rim.
   bool closed() const { return boundary_loops == 0; }
+  /// Valid, without degenerate faces or self-intersections.
   bool ok() const { return valid && degenerate_faces == 0 && self_intersections == 0; }
 };
 

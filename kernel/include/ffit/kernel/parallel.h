@@ -20,6 +20,7 @@ void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std
 /// per core). Wraps `tbb::global_control`.
 class ThreadLimit {
 public:
+  /// At most `threads` threads while it lives (0: one per core).
   explicit ThreadLimit(int threads);
   ~ThreadLimit();
   ThreadLimit(const ThreadLimit&) = delete;

@@ -22,6 +22,7 @@ struct Pose {
   Eigen::Vector3d center = Eigen::Vector3d::Zero();   ///< o, in the data's units
   Eigen::Vector3d rotation = Eigen::Vector3d::Zero(); ///< rotation vector of R, radians
 
+  /// R, its columns u, v, n.
   Eigen::Matrix3d matrix() const { return rotation_matrix(rotation); }
   Eigen::Vector3d axis() const { return matrix().col(0); }   ///< u
   Eigen::Vector3d v() const { return matrix().col(1); }      ///< v = n x u

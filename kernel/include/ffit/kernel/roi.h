@@ -13,8 +13,9 @@ namespace ffit {
 
 /// A region of interest. The default selects everything.
 struct Roi {
+  /// Its shape.
   enum class Kind { all, sphere, box };
-  Kind kind = Kind::all;
+  Kind kind = Kind::all; ///< everything, a sphere or a box
   Vec3 center = Vec3::Zero(); ///< sphere center
   double radius = 0;          ///< sphere radius (> 0)
   Vec3 min = Vec3::Zero();    ///< box corner with the smallest coordinates

@@ -21,21 +21,30 @@ using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
 /// The exact kernel (GMP/MPFR), for constructions whose result decides something and must be exact.
 using ExactKernel = CGAL::Exact_predicates_exact_constructions_kernel;
 
+/// A point of a scan or mesh (double coordinates).
 using Point = Kernel::Point_3;
+/// A vector, a normal.
 using Vector = Kernel::Vector_3;
+/// A triangle of three points.
 using Triangle = Kernel::Triangle_3;
 /// Templates are digitized into this mesh type (halfedge data structure, consistently oriented).
 using Mesh = CGAL::Surface_mesh<Point>;
 
+/// The numeric code's vector (Eigen).
 using Vec3 = Eigen::Vector3d;
+/// The numeric code's 3 x 3 matrix (Eigen).
 using Mat3 = Eigen::Matrix3d;
 
 /// A triangle as three vertex indices into a point array.
 using Face = std::array<std::uint32_t, 3>;
 
+/// A CGAL point as an Eigen vector.
 inline Vec3 to_eigen(const Point& p) { return {p.x(), p.y(), p.z()}; }
+/// A CGAL vector as an Eigen vector.
 inline Vec3 to_eigen(const Vector& v) { return {v.x(), v.y(), v.z()}; }
+/// An Eigen vector as a CGAL point.
 inline Point to_point(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
+/// An Eigen vector as a CGAL vector.
 inline Vector to_vector(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 /// Scan geometry as read from a file: a point set, or a triangle soup when `faces` is not empty.
@@ -48,8 +57,11 @@ struct Geometry {
                                ///< normals of the faces, area-weighted, oriented as the faces are)
   std::vector<Face> faces;     ///< triangles; empty for a point set
 
+  /// It has faces.
   bool is_mesh() const { return !faces.empty(); }
+  /// It has one normal per point.
   bool has_normals() const { return !normals.empty() && normals.size() == points.size(); }
+  /// The number of points.
   std::size_t size() const { return points.size(); }
 };
 

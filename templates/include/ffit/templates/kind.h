@@ -36,8 +36,8 @@ enum class ParameterRole {
 
 /// One intrinsic parameter: its name in TEMPLATES.md and reports, and its role.
 struct ParameterSpec {
-  std::string name;
-  ParameterRole role = ParameterRole::extent;
+  std::string name; ///< its name
+  ParameterRole role = ParameterRole::extent; ///< what it is
 };
 
 /// How BFGS sees a template's parameters: x with `q = bound / (1 + exp(-x))` for the positive
@@ -57,8 +57,8 @@ struct ParameterMap {
 /// What a type's own objective term sees in one stage of a fit. The stage works in the frame
 /// of its start (the start's pose is the identity there).
 struct StageContext {
-  const Region& region;
-  Direction direction = Direction::reverse;
+  const Region& region; ///< the region fitted
+  Direction direction = Direction::reverse; ///< the objective minimized
   int density = 5;   ///< the stage's template density
   double scale = 1;  ///< the robust scale c of the stage's loss (local units)
   double lambda = 1; ///< the stage's weight of the T^O term
@@ -80,11 +80,11 @@ struct Refinement {
   std::string name;         ///< the stage's name in the report ("rim")
   std::size_t points = 0;   ///< region points used
   double robust_scale = 0;  ///< its scale (local units)
-  double objective = 0;
-  int iterations = 0;
-  int evaluations = 0;
-  BfgsStatus status = BfgsStatus::converged;
-  double time_s = 0;
+  double objective = 0; ///< its objective at the end
+  int iterations = 0; ///< BFGS iterations
+  int evaluations = 0; ///< objective evaluations
+  BfgsStatus status = BfgsStatus::converged; ///< why it stopped
+  double time_s = 0; ///< its time
 };
 
 /// What a fit measured, for the decision whether its feature is there (world units).
@@ -92,13 +92,13 @@ struct Evidence {
   double sigma = 0;          ///< robust sigma of the points against the fitted T^I
   double plane_sigma = 0;    ///< the same against the flat base plane
   double void_distance = 0;  ///< M(T^O, R) (0 for a type without T^O)
-  double plane_margin = 0.75;
-  double void_fraction = 0.25;
+  double plane_margin = 0.75; ///< a bump, ridge or step beats the plane below this fraction of its sigma
+  double void_fraction = 0.25; ///< a hole's T^O lies this fraction of its minor radius off the data
 };
 
 /// Whether a fitted feature is there, and why not.
 struct Verdict {
-  bool found = true;
+  bool found = true; ///< the feature is there
   std::string failure; ///< "" when found
 };
 
@@ -106,8 +106,8 @@ struct Verdict {
 /// its domain in order around (closed) or across (open), such that rows of them joined along the
 /// path, sample k to k + 1, face the template's normal side.
 struct Section {
-  std::vector<Sample> samples;
-  bool closed = false;
+  std::vector<Sample> samples; ///< the samples, in order
+  bool closed = false; ///< around (the last joins the first), or across
 };
 
 /// A template type (see the file's comment).
@@ -115,6 +115,7 @@ class TemplateKind {
 public:
   virtual ~TemplateKind() = default;
 
+  /// The type.
   virtual TemplateType type() const = 0;
   /// The name of TEMPLATES.md and of reports ("bump", ...).
   virtual std::string name() const = 0;

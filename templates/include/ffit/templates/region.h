@@ -37,13 +37,16 @@ struct Region {
   std::shared_ptr<const DistanceField> tree;         ///< the distance to `points`
   std::shared_ptr<const DistanceField> inlier_tree;  ///< the distance to the points not `outlier`
 
+  /// A local point in the world.
   Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
+  /// A world point in the region's frame.
   Vec3 to_local(const Vec3& world) const { return (world - offset) / scale; }
 };
 
 /// The smaller side of a patch.
 inline double patch_size(const Patch& p) { return std::min(p.length_x, p.length_y); }
 
+/// Which objective a fit minimizes (FITTING-NOTES.md).
 enum class Direction {
   reverse, ///< data to template, M(R, T^I) (the default: unbiased, FITTING-NOTES.md)
   forward  ///< the paper's M(T^I, R) - lambda M(T^O, R)

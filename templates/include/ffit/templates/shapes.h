@@ -25,7 +25,7 @@ struct ScanOptions {
 Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 
 /// The same for a triangle soup: it need not be manifold or orientable (a Klein bottle); faces
-/// without area are never drawn. 	hrow InvalidArgument when no face has an area.
+/// without area are never drawn. \throw InvalidArgument when no face has an area.
 Geometry sample_surface(const Geometry& soup, const ScanOptions& options);
 
 /// A scan of a template: `T^I` digitized at `density` and sampled by area.
@@ -33,7 +33,9 @@ Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options
 
 /// An orthonormal frame along a path: the unit tangent and two unit normals, `binormal = tangent x normal`.
 struct CurveFrame {
-  Vec3 tangent = Vec3::UnitX(), normal = Vec3::UnitY(), binormal = Vec3::UnitZ();
+  Vec3 tangent = Vec3::UnitX();  ///< along the path
+  Vec3 normal = Vec3::UnitY();   ///< across it
+  Vec3 binormal = Vec3::UnitZ(); ///< `tangent x normal`
 };
 
 /// Rotation-minimizing frames along a polyline (double reflection, Wang, Juettler, Zheng and

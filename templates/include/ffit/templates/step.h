@@ -22,12 +22,14 @@ struct StepParams {
 /// the integral of `phi` normalized to 1 (C3, `S(-t) = 1 - S(t)`, `S' = 35/32 phi`).
 double step_profile(double t);
 
+/// A step on its patch (TEMPLATES-ADDED.md).
 class StepTemplate final : public FeatureTemplate {
 public:
-  StepParams params;
-  Patch patch;
+  StepParams params; ///< its parameters
+  Patch patch;       ///< the patch it runs across
 
   StepTemplate() = default;
+  /// A step of these parameters across this patch.
   StepTemplate(const StepParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::step; }
   const Patch* base_patch() const override { return &patch; }

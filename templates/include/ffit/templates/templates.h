@@ -77,16 +77,16 @@ struct TubeParams {
 /// the coordinates (documented per template in templates.cpp); for patch pieces `(s, t)` are
 /// patch coordinates.
 struct Sample {
-  int piece = 0;
-  double s = 0;
-  double t = 0;
-  double w = 0;
+  int piece = 0; ///< which part of the surface (per template, in its file's comment)
+  double s = 0;  ///< first domain coordinate (a patch's s, a tube's axial position)
+  double t = 0;  ///< second domain coordinate (a patch's t, a tube's angle)
+  double w = 0;  ///< third, where a piece has one (a hole's ring or wall fraction)
 };
 
 /// Samples and triangles of one part (`T^I` or `T^O`); face indices refer to `samples`.
 struct PartLayout {
-  std::vector<Sample> samples;
-  std::vector<Face> faces;
+  std::vector<Sample> samples; ///< where the vertices sit in the template's domain
+  std::vector<Face> faces;     ///< triangles, by sample index
 };
 
 /// The digitizing of a template: where its samples lie in its domain.
@@ -100,7 +100,7 @@ struct Layout {
 struct Digitized {
   Mesh inner; ///< T^I, consistently oriented (normal side = the template's `normal` side)
   Mesh outer; ///< T^O
-  Layout layout;
+  Layout layout; ///< where the vertices sit in the domain
 };
 
 /// The template interface. Parameter vector layout: `[center (3), rotation vector (3),
@@ -109,7 +109,9 @@ class FeatureTemplate {
 public:
   virtual ~FeatureTemplate() = default;
 
+  /// The template's type.
   virtual TemplateType type() const = 0;
+  /// The type's name ("bump", ...).
   std::string name() const { return to_string(type()); }
   /// The type's home: its parameters' roles, start, canonical form, objective terms, edits.
   const TemplateKind& kind() const;
@@ -117,13 +119,16 @@ public:
   /// Names of the entries of `parameters()`: "center_x" ... "rotation_z", then the intrinsic
   /// names of TEMPLATES.md ("height", "radius_u", ...).
   virtual std::vector<std::string> parameter_names() const = 0;
+  /// The parameter vector: center (3), rotation vector (3), the intrinsics in the order of TEMPLATES.md.
   virtual Eigen::VectorXd parameters() const = 0;
   /// \pre `q.size() == parameters().size()`.
   virtual void set_parameters(const Eigen::VectorXd& q) = 0;
+  /// The template's pose (center, rotation).
   virtual Pose pose() const = 0;
 
   /// The patch of the template's base surface (bump, ridge, hole), or null for a tube.
   virtual const Patch* base_patch() const { return nullptr; }
+  /// The patch, to change it.
   Patch* base_patch() { return const_cast<Patch*>(static_cast<const FeatureTemplate*>(this)->base_patch()); }
 
   /// The sample layout at density `n` (>= 2) for the current parameters: an `n x n` grid over
@@ -153,6 +158,7 @@ public:
   virtual void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d,
                                  Eigen::MatrixXd* jacobian = nullptr) const = 0;
 
+  /// A copy of the template.
   virtual std::unique_ptr<FeatureTemplate> clone() const = 0;
 
   /// Moves what the template is laid out on, not among its parameters, by the similarity
@@ -165,12 +171,14 @@ public:
   Digitized digitize(const Layout& layout) const;
 };
 
+/// A bump on its patch (TEMPLATES.md).
 class BumpTemplate final : public FeatureTemplate {
 public:
-  BumpParams params;
-  Patch patch;
+  BumpParams params; ///< its parameters
+  Patch patch;   ///< the patch it covers
 
   BumpTemplate() = default;
+  /// A bump of these parameters on this patch.
   BumpTemplate(const BumpParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::bump; }
   const Patch* base_patch() const override { return &patch; }
@@ -187,12 +195,14 @@ public:
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
 };
 
+/// A ridge on its patch (TEMPLATES.md).
 class RidgeTemplate final : public FeatureTemplate {
 public:
-  RidgeParams params;
-  Patch patch;
+  RidgeParams params; ///< its parameters
+  Patch patch;   ///< the patch it covers
 
   RidgeTemplate() = default;
+  /// A ridge of these parameters on this patch.
   RidgeTemplate(const RidgeParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::ridge; }
   const Patch* base_patch() const override { return &patch; }
@@ -209,12 +219,14 @@ public:
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
 };
 
+/// A hole on its patch (TEMPLATES.md).
 class HoleTemplate final : public FeatureTemplate {
 public:
-  HoleParams params;
-  Patch patch;
+  HoleParams params; ///< its parameters
+  Patch patch;   ///< the patch it covers
 
   HoleTemplate() = default;
+  /// A hole of these parameters on this patch.
   HoleTemplate(const HoleParams& p, const Patch& patch) : params(p), patch(patch) {}
   TemplateType type() const override { return TemplateType::hole; }
   const Patch* base_patch() const override { return &patch; }
@@ -233,12 +245,14 @@ public:
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
 };
 
+/// One tube instance: a cylinder segment of a track (TEMPLATES.md).
 class TubeTemplate final : public FeatureTemplate {
 public:
-  TubeParams params;
+  TubeParams params; ///< its parameters
   double length = 1; ///< l, the segment length (the extension step), fixed per run (> 0)
 
   TubeTemplate() = default;
+  /// A segment of these parameters and length.
   TubeTemplate(const TubeParams& p, double length) : params(p), length(length) {}
   TemplateType type() const override { return TemplateType::tube; }
   std::vector<std::string> parameter_names() const override;
@@ -261,13 +275,17 @@ double profile(double t);
 /// axis by 90 degrees about the normal), and the axis sign chosen so that its largest
 /// component is positive.
 void canonicalize(BumpParams& params);
+/// The same for a hole.
 void canonicalize(HoleParams& params);
 
 /// The base-plane frame of a patch at a pose: the projected patch center `c`, in-plane axes
 /// `e1`, `e2` (`e1 x e2 = normal`). A patch point `(s, t)` sits at `c + s e1 + t e2`.
 struct PatchFrame {
-  Vec3 c, e1, e2;
+  Vec3 c;  ///< the projected patch center
+  Vec3 e1; ///< the first in-plane axis
+  Vec3 e2; ///< the second, `normal x e1`
 };
+/// The patch's base-plane frame at a pose.
 PatchFrame patch_frame(const Patch& patch, const Pose& pose);
 
 /// A template moved by a similarity transform, `world = o + s R local`: its pose, its lengths
