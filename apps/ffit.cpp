@@ -518,18 +518,18 @@ int run_recognize(int argc, char** argv) {
   std::string unconverged;
   for (const ffit::FitResult& c : rec.candidates)
     if (!c.converged) unconverged += (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
-  json report = {{"type", rec.type}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
+  json report = {{"type", ffit::to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
                  {"region", region_json(input, region)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
-      if (ffit::to_string(c.type) == rec.type)
+      if (rec.type == c.type)
         write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density, working_frame(region_geometry.points));
   }
   out.report(report, json_path);
   out.commit();
-  std::cerr << "recognized: " << rec.type << "\n";
-  if (!mesh_path.empty() && rec.type == "none") std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
+  std::cerr << "recognized: " << ffit::to_string(rec.type) << "\n";
+  if (!mesh_path.empty() && !rec.type) std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   if (!unconverged.empty()) {
     std::cerr << "ffit recognize: the fits of " << unconverged << " did not converge, so the choice may be wrong; the report says converged: false\n";
     return exit_failed;
@@ -638,7 +638,7 @@ int run_extend(int argc, char** argv) {
     steps.push_back(step);
   }
   json report = {{"template", template_name}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
-                 {"stopped_because", track.stopped_because}, {"stopped_back", track.stopped_back}, {"closed", track.closed},
+                 {"stopped_because", ffit::to_string(track.stopped_because)}, {"stopped_back", ffit::to_string(track.stopped_back)}, {"closed", track.closed},
                  {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
                  {"time_s", track.time_s}, {"region", describe(input, region)}, {"input", input_json(input, whole)}};
   check_finite(report, "");
@@ -674,8 +674,8 @@ int run_extend(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   if (track.steps.size() < 2) {
-    std::cerr << "ffit extend: tracked " << plural(track.steps.size(), "step") << " only (stopped: " << track.stopped_because
-              << (track.stopped_back.empty() ? "" : " / " + track.stopped_back) << "); a track needs at least 2"
+    std::cerr << "ffit extend: tracked " << plural(track.steps.size(), "step") << " only (stopped: " << ffit::to_string(track.stopped_because)
+              << (track.stopped_back == ffit::TrackStop::none ? "" : " / " + ffit::to_string(track.stopped_back)) << "); a track needs at least 2"
               << (mesh_path.empty() ? "" : ", so no --mesh written") << "\n";
     return exit_failed;
   }

@@ -66,7 +66,7 @@ Summary run(const PointSetDistance& data, const Vec3& start, const TrackOptions&
   s.step_median_ms = median(ms);
   s.step_q1_ms = quantile(ms, 0.25);
   s.step_q3_ms = quantile(ms, 0.75);
-  s.stopped = t.stopped_because + (t.stopped_back.empty() ? "" : " / " + t.stopped_back);
+  s.stopped = to_string(t.stopped_because) + (t.stopped_back == TrackStop::none ? "" : " / " + to_string(t.stopped_back));
   return s;
 }
 

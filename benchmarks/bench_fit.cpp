@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
         for (const FitResult& c : rec.candidates) row.push_back(c.time_s), evals.push_back(c.evaluations);
         row.push_back(setup + rec.time_s);
         rows.push_back(row);
-        type = rec.type;
+        type = to_string(rec.type);
       }
       rusage ru{};
       getrusage(RUSAGE_SELF, &ru);
@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
       getrusage(RUSAGE_SELF, &ru);
       std::ostringstream line;
       const auto s = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-      line << scan.points.size() << ' ' << s(t0, t1) << ' ' << s(t1, t2) << ' ' << s(t2, t3) << ' ' << ru.ru_maxrss << ' ' << rec.type << '\n';
+      line << scan.points.size() << ' ' << s(t0, t1) << ' ' << s(t1, t2) << ' ' << s(t2, t3) << ' ' << ru.ru_maxrss << ' ' << to_string(rec.type) << '\n';
       return line.str();
     });
     std::filesystem::remove(path);

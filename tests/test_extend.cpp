@@ -186,13 +186,13 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
     cmp.add(e, t);
     std::printf("helix, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
                 to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
-                worst_center / r, 100 * worst_radius, 100 * covered, 1e3 * t.time_s, t.stopped_because.c_str(), t.stopped_back.c_str());
+                worst_center / r, 100 * worst_radius, 100 * covered, 1e3 * t.time_s, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05 * r);
     CHECK(worst_radius <= 0.03);
     CHECK(monotone);
     CHECK(covered >= 0.95);
-    CHECK(t.stopped_because == "left_region");
-    CHECK(t.stopped_back == "left_region");
+    CHECK(t.stopped_because == TrackStop::left_region);
+    CHECK(t.stopped_back == TrackStop::left_region);
     CHECK_FALSE(t.closed);
   }
   cmp.check();
@@ -228,9 +228,9 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
     cmp.add(e, t);
     std::printf("figure eight, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s\n",
                 to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
-                worst_center / r, 100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, t.stopped_because.c_str());
+                worst_center / r, 100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, to_string(t.stopped_because).c_str());
     CHECK(t.closed);
-    CHECK(t.stopped_because == "closed_loop");
+    CHECK(t.stopped_because == TrackStop::closed_loop);
     CHECK(monotone);
     CHECK(worst_center <= 0.05 * r);
     CHECK(worst_radius <= 0.03);
@@ -260,7 +260,7 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
     }
     const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
     std::printf("varying radius: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n", t.steps.size(),
-                worst_center, 100 * worst_radius, 100 * covered, t.stopped_because.c_str(), t.stopped_back.c_str());
+                worst_center, 100 * worst_radius, 100 * covered, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05);
     CHECK(worst_radius <= 0.03);
     CHECK(covered >= 0.95);
@@ -281,7 +281,7 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
     }
     const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
     std::printf("30%% missing (%.0f%% dropped), noise 3%%: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n",
-                100 * missing, t.steps.size(), worst_center, 100 * worst_radius, 100 * covered, t.stopped_because.c_str(), t.stopped_back.c_str());
+                100 * missing, t.steps.size(), worst_center, 100 * worst_radius, 100 * covered, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(missing > 0.25);
     CHECK(missing < 0.35);
     CHECK(worst_center <= 0.05);
@@ -344,14 +344,14 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
     std::printf("curved ridge, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f w, center within %.3f w, height within %.2f%%, "
                 "half-width within %.2f%%, normal within %.2f deg, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
                 to_string(e).c_str(), t.steps.size(), iterations / n, predicted / n / ridge_w, worst_center / ridge_w, 100 * worst_h,
-                100 * worst_w, worst_normal * 180 / M_PI, 100 * covered, 1e3 * t.time_s, t.stopped_because.c_str(), t.stopped_back.c_str());
+                100 * worst_w, worst_normal * 180 / M_PI, 100 * covered, 1e3 * t.time_s, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05 * ridge_w);
     CHECK(worst_h <= 0.03);
     CHECK(worst_w <= 0.03);
     CHECK(monotone);
     CHECK(covered >= 0.95);
-    CHECK(t.stopped_because == "left_region");
-    CHECK(t.stopped_back == "left_region");
+    CHECK(t.stopped_because == TrackStop::left_region);
+    CHECK(t.stopped_back == TrackStop::left_region);
     if (e == Estimator::bspline) {
       // the swept strip against the truth: the surface itself, and the true strip over the arc covered
       const Mesh strip = swept_surface(t);
@@ -392,7 +392,7 @@ TEST_CASE("tracking survives duplicated points, and a track that cannot close ah
     for (std::size_t i = 0; i < n; ++i) g.points.push_back(g.points[i]);
     const Track t = track_tube(PointSetDistance(g.points), to_eigen(g.points[0]));
     CHECK(t.steps.size() > 60);
-    CHECK(t.stopped_because == "left_region");
+    CHECK(t.stopped_because == TrackStop::left_region);
   }
   SECTION("short steps on the bundled figure eight: the way ahead stops at the crossing, the way back meets it") {
     const Geometry g = read_geometry(std::string(FFIT_DATA_DIR) + "/samples/figure-eight-tube.off");
@@ -401,7 +401,7 @@ TEST_CASE("tracking survives duplicated points, and a track that cannot close ah
     const Track t = track_tube(PointSetDistance(g.points), Vec3(17, 0, 0), o);
     const double L = polyline_length(figure_eight_centerline(16, 0.5, 4000), true);
     std::printf("figure eight, step 0.2 r: %zu steps, length %.1f of %.1f, closed %d; stopped: %s / %s\n", t.steps.size(), t.length, L, t.closed,
-                t.stopped_because.c_str(), t.stopped_back.c_str());
+                to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(t.closed);
     CHECK(t.length < 1.02 * L); // no stretch tracked twice
     CHECK(t.length > 0.98 * L);

@@ -231,10 +231,10 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     const Region region = prepare_region(c.scan);
     const Recognition rec = recognize(region);
     total_time += rec.time_s;
-    confusion[c.type][rec.type]++;
-    correct += rec.type == c.type;
+    confusion[c.type][to_string(rec.type)]++;
+    correct += to_string(rec.type) == c.type;
     INFO(c.name);
-    CHECK(rec.type == c.type);
+    CHECK(to_string(rec.type) == c.type);
     if (!c.truth) continue;
     const FitResult* fit = nullptr;
     for (const FitResult& r : rec.candidates)
@@ -255,7 +255,7 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
       CHECK(std::abs(error) <= tol);
     }
     std::printf("%-22s recognized %-5s  worst parameter error %5.2f%% (%-10s)  normal %5.2f deg  axis %5.2f deg  sigma %.4f  %.0f ms\n",
-                c.name.c_str(), rec.type.c_str(), 100 * worst, worst_name.c_str(), angle_deg(fp.normal(), tp.normal(), c.type == "hole"),
+                c.name.c_str(), to_string(rec.type).c_str(), 100 * worst, worst_name.c_str(), angle_deg(fp.normal(), tp.normal(), c.type == "hole"),
                 angle_deg(fp.axis(), tp.axis(), true), fit->sigma, 1e3 * rec.time_s);
     CHECK(angle_deg(fp.normal(), tp.normal(), c.type == "hole") <= 2.0); // a hole has no up
     const Vec3 offset = fp.center - tp.center;
@@ -295,7 +295,7 @@ TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times t
     if (c.type == TemplateType::ridge) ridge = c.sigma;
   }
   std::printf("\npaper's experiment: sigma bump %.4f, ridge %.4f, ratio %.1f (paper: 0.857 vs 4.311, 5.0)\n", bump, ridge, ridge / bump);
-  CHECK(rec.type == "bump");
+  CHECK(to_string(rec.type) == "bump");
   CHECK(ridge / bump >= 3.0);
 }
 
@@ -304,7 +304,7 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is recognized as a bump", "
   const Geometry region_geometry = select_region(peaks, Roi::parse("sphere:-4.5,6,13,5.5"), "three_peaks.off");
   const Region region = prepare_region(region_geometry);
   const Recognition rec = recognize(region);
-  REQUIRE(rec.type == "bump");
+  REQUIRE(to_string(rec.type) == "bump");
   const FitResult* bump = &rec.candidates[0];
   const auto& p = dynamic_cast<const BumpTemplate&>(*bump->fitted).params;
   // Measured on 2026-12-13: center (-4.28, 6.13, 12.85), normal (-0.075, -0.997, 0.002)

@@ -419,7 +419,7 @@ TEST_CASE("a featureless region is none, and a fit of a type that is not there f
       const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)), "plate.xyz");
       const Recognition rec = recognize(region);
       INFO("seed " << seed << ", noise " << noise);
-      CHECK(rec.type == "none");
+      CHECK(to_string(rec.type) == "none");
       for (const FitResult& c : rec.candidates) {
         CHECK(c.fitted->parameters().allFinite());
         CHECK(std::isfinite(c.sigma));
@@ -433,10 +433,10 @@ TEST_CASE("a featureless region is none, and a fit of a type that is not there f
   // a tilted plate far from the origin, and a tiny one
   Geometry tilted = plate(2000, 0.005, 7);
   for (Point& p : tilted.points) p = Point(1e5 + p.x(), p.y() * 0.8 - p.z() * 0.6, 300 + p.y() * 0.6 + p.z() * 0.8);
-  CHECK(recognize(prepare_region(tilted, "tilted.xyz")).type == "none");
+  CHECK(to_string(recognize(prepare_region(tilted, "tilted.xyz")).type) == "none");
   Geometry tiny = plate(400, 0.01, 3);
   for (Point& p : tiny.points) p = Point(p.x() * 1e-6, p.y() * 1e-6, p.z() * 1e-6);
-  CHECK(recognize(prepare_region(tiny, "tiny.xyz")).type == "none");
+  CHECK(to_string(recognize(prepare_region(tiny, "tiny.xyz")).type) == "none");
 }
 
 TEST_CASE("the Hausdorff distance reports the spacing it achieved", "[distance][robustness]") {
@@ -477,7 +477,7 @@ TEST_CASE("a track is the same at any scale of the data", "[extend][robustness]"
     tracks.back() = transformed(tracks.back(), Mat3::Identity(), Vec3::Zero(), 1 / s);
   }
   for (const Track& t : tracks) {
-    CHECK(t.stopped_because == "closed_loop");
+    CHECK(t.stopped_because == TrackStop::closed_loop);
     REQUIRE(t.steps.size() == tracks[1].steps.size());
     for (std::size_t i = 0; i < t.steps.size(); ++i) {
       CHECK(t.steps[i].value("radius") == Approx(tracks[1].steps[i].value("radius")).epsilon(1e-6));

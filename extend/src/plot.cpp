@@ -78,8 +78,8 @@ std::string steps_svg(const Track& track, const std::string& title) {
   svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << ' ' << H
       << "' font-family='sans-serif'>\n<rect width='100%' height='100%' fill='white'/>\n";
   std::string heading = title.empty() ? std::string("ffit extend") : title;
-  heading += ": " + std::to_string(track.steps.size()) + " steps, stopped: " + track.stopped_because;
-  if (!track.stopped_back.empty()) heading += " / " + track.stopped_back;
+  heading += ": " + std::to_string(track.steps.size()) + " steps, stopped: " + to_string(track.stopped_because);
+  if (track.stopped_back != TrackStop::none) heading += " / " + to_string(track.stopped_back);
   svg << "<text x='" << left << "' y='22' font-size='14'>" << escape(heading) << "</text>\n";
   panel(svg, objective, track.gate, "objective (mean capped |distance|, data units)", "#1f5fbf", left, 36, width, height);
   panel(svg, ms, 0, "time per step (ms)", "#2a8a2a", left, 36 + height + 40, width, height);

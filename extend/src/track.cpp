@@ -241,7 +241,7 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     RecognizeOptions ro;
     ro.types = {TemplateType::ridge};
     const Recognition rec = recognize(region, ro);
-    if (rec.type != "ridge") continue;
+    if (rec.type != TemplateType::ridge) continue;
     const auto* ridge = dynamic_cast<const RidgeTemplate*>(rec.candidates.front().fitted.get());
     if (ridge == nullptr) continue;
     const RidgeParams& p = ridge->params;
@@ -318,7 +318,7 @@ struct InstanceModel {
 
 struct Direction1 {
   std::vector<TrackStep> steps; // after the start, in tracking order
-  std::string stopped_because;
+  TrackStop stopped_because = TrackStop::none;
   bool closed = false;
 };
 
@@ -414,7 +414,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       if (!(ends = data_ends(pts, widen))) break;
     }
     if (ends) {
-      out.stopped_because = "left_region";
+      out.stopped_because = TrackStop::left_region;
       return out;
     }
     TrackStep s = model.fit(pts, pred, c, o.warm_start ? &warm : nullptr);
@@ -429,7 +429,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // estimator predicted (the last fitted axis can swing where a tube branches)
     if (!(s.objective <= gate) || !(width < 3 * width0) || !(width > width0 / 3) || !(s.prediction_error < width) ||
         (s.center - last.center).dot(pred.axis) < 0.25 * step) {
-      out.stopped_because = "gate";
+      out.stopped_because = TrackStop::gate;
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
@@ -440,7 +440,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       for (const TrackStep& f : other) // (not the way ahead's first steps, next to the start)
         meets = meets || ((f.center - first.center).norm() > 2 * near && (s.center - f.center).norm() < near && std::abs(s.axis.dot(f.axis)) > 0.5);
     if ((so_far.size() >= 6 && (s.center - first.center).norm() < near && s.axis.dot(so_far.front().axis) > 0.5) || meets) {
-      out.stopped_because = "closed_loop";
+      out.stopped_because = TrackStop::closed_loop;
       out.closed = true;
       return out;
     }
@@ -449,7 +449,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     ++counter;
     if (o.progress) o.progress(s, counter);
   }
-  out.stopped_because = "max_steps";
+  out.stopped_because = TrackStop::max_steps;
   return out;
 }
 
@@ -579,6 +579,17 @@ Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s) {
   }
   out.noise *= s, out.step *= s, out.gate *= s, out.length *= s;
   return out;
+}
+
+std::string to_string(TrackStop stop) {
+  switch (stop) {
+  case TrackStop::none: return "";
+  case TrackStop::gate: return "gate";
+  case TrackStop::left_region: return "left_region";
+  case TrackStop::max_steps: return "max_steps";
+  case TrackStop::closed_loop: return "closed_loop";
+  }
+  return "";
 }
 
 std::string to_string(Estimator e) { return e == Estimator::linear ? "linear" : "bspline"; }

@@ -23,12 +23,13 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
     for (std::size_t i = begin; i < end; ++i) out.candidates[i] = fit_template(region, types[i], fit);
   }, 1);
   // the feature that is there (FitResult::found) with the smallest sigma; none when none is
-  out.type = "none";
   double best = std::numeric_limits<double>::infinity();
   for (const FitResult& c : out.candidates)
-    if (c.found && c.sigma < best) best = c.sigma, out.type = to_string(c.type);
+    if (c.found && c.sigma < best) best = c.sigma, out.type = c.type;
   out.time_s = seconds_since(t0);
   return out;
 }
+
+std::string to_string(const std::optional<TemplateType>& type) { return type ? to_string(*type) : std::string("none"); }
 
 } // namespace ffit

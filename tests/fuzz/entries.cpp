@@ -147,8 +147,8 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
         RecognizeOptions recognize_options;
         recognize_options.fit = options;
         const Recognition r = recognize(region, recognize_options);
-        bool named = r.type == "none";
-        for (TemplateType t : region_types()) named = named || r.type == to_string(t);
+        bool named = !r.type;
+        for (TemplateType t : region_types()) named = named || r.type == t;
         check(named, "recognize named no type");
         for (const FitResult& c : r.candidates) check_fit(c);
       }
@@ -160,7 +160,7 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
       const Vec3 start(middle.x(), middle.y(), middle.z());
       const Track t = work == 4 ? track_tube(tree, start, track_options, "fuzz") : track_ridge(tree, start, track_options, "fuzz");
       for (const TrackStep& s : t.steps) check(finite(s.center) && finite(s.axis), "a track step is not finite");
-      check(!t.stopped_because.empty(), "a track does not say why it stopped");
+      check(t.stopped_because != TrackStop::none, "a track does not say why it stopped");
     }
   } catch (const InvalidInput& e) {
     check(one_line(e.what()) == e.what(), "an error message spans lines or holds control characters");

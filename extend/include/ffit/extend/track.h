@@ -65,12 +65,23 @@ struct TrackOptions {
   std::function<void(const TrackStep&, int)> progress;
 };
 
+/// Why a track ended at one end.
+enum class TrackStop {
+  none,        ///< it was not tracked that way (a track with a direction, or one that closed ahead)
+  gate,        ///< a step's objective passed the gate, or its refit was not the predicted instance
+  left_region, ///< the data ended (few points ahead, even in a longer region)
+  max_steps,   ///< the step limit
+  closed_loop  ///< the path came back to its start (or onto the way ahead)
+};
+/// "", "gate", "left_region", "max_steps", "closed_loop" (the reports' words).
+std::string to_string(TrackStop stop);
+
 /// A tracked tube or ridge.
 struct Track {
   TemplateType type = TemplateType::tube; ///< tube or ridge
   std::vector<TrackStep> steps;  ///< in order along the path
-  std::string stopped_because;      ///< "gate", "left_region", "max_steps" or "closed_loop": why the track ended ahead
-  std::string stopped_back;         ///< the same for the way back from the start (empty when tracked one way)
+  TrackStop stopped_because = TrackStop::none; ///< why the track ended ahead
+  TrackStop stopped_back = TrackStop::none;    ///< the same for the way back from the start (none when tracked one way)
   bool closed = false;           ///< the path closed on its start
   double noise = 0;              ///< noise estimated at the start (data units)
   double step = 0;               ///< the advance per step used

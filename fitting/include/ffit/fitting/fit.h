@@ -17,6 +17,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -131,12 +132,15 @@ struct RecognizeOptions {
 /// Algorithm 1: fit every type, pick the smallest sigma among the features that are there
 /// (`FitResult::found`), with a flat null hypothesis ("none" when none is).
 struct Recognition {
-  std::string type;                ///< the chosen type's name ("bump", "ridge", "hole", "step"), or "none"
+  std::optional<TemplateType> type; ///< the chosen type; none when no feature is there (`to_string`: "none")
   std::vector<FitResult> candidates; ///< one fit a type, in the order of the types
   double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
   double time_s = 0; ///< the whole recognition's time
 };
 /// Fits every type and chooses (see `Recognition`).
 Recognition recognize(const Region& region, const RecognizeOptions& options = {});
+
+/// A recognized type's name, or "none".
+std::string to_string(const std::optional<TemplateType>& type);
 
 } // namespace ffit
