@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "ffit/distance/distance.h"
+#include "ffit/distance/engine.h"
 #include "ffit/extend/deform.h"
 #include "ffit/extend/plot.h"
 #include "ffit/extend/sweep.h"
@@ -160,6 +161,17 @@ long long bounded(const po::variables_map& vm, const std::string& flag, long lon
   return n;
 }
 
+// --engine on the commands that measure distances: cgal (the default) or embree where built.
+void add_engine_flag(po::options_description& flags) {
+  flags.add_options()("engine", po::value<std::string>()->default_value("cgal"),
+                      "distance engine: cgal, or embree where ffit was built with it");
+}
+ffit::Engine engine_of(const po::variables_map& vm) {
+  const ffit::Engine engine = ffit::engine_from_string(vm["engine"].as<std::string>());
+  ffit::require_engine(engine);
+  return engine;
+}
+
 void apply_common_flags(const po::variables_map& vm) {
   for (const auto& [name, value] : vm) { // every number flag: finite (inf and nan parse as doubles)
     const double* x = boost::any_cast<double>(&value.value());
@@ -259,10 +271,12 @@ int run_distance(int argc, char** argv) {
       "sample faces this finely for the Hausdorff distance (data units; 0: 1/200 of the bounding diagonal)")(
       "hausdorff-samples", po::value(&samples)->default_value(samples),
       "at most this many samples a direction for the Hausdorff distance (1000 to 1000000000; the spacing grows to fit)");
+  add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
   if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}})) return exit_ok;
+  const ffit::Engine engine = engine_of(vm);
   if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
   const auto budget = static_cast<std::size_t>(bounded(vm, "hausdorff-samples", 1000, 1000000000));
   const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text);
@@ -281,8 +295,8 @@ int run_distance(int argc, char** argv) {
   ffit::check_far_points(A.points, frame, a_path);
   ffit::check_far_points(B.points, frame, b_path);
   const ffit::Geometry a = measurable(in_frame(A, frame)), b = measurable(in_frame(B, frame));
-  const auto field_a = ffit::make_distance_field(a);
-  const auto field_b = ffit::make_distance_field(b);
+  const auto field_a = ffit::make_distance_field(a, engine);
+  const auto field_b = ffit::make_distance_field(b, engine);
   const double asked = spacing > 0 ? spacing / frame.scale : ffit::default_hausdorff_spacing(a, b);
   ffit::HausdorffSampling sa, sb;
   const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa, budget), ffit::directed_hausdorff(b, *field_a, asked, &sb, budget));
@@ -416,9 +430,9 @@ void write_template_mesh(ffit::OutputFiles& files, const std::string& path, cons
 // The region's points with their exact distance to the fitted T^I (a heat map), measured in
 // `frame` (the region's working frame).
 void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density,
-                     const ffit::Frame& frame) {
-  const ffit::MeshDistance field(template_to_local(t, frame)->digitize(density).inner);
-  std::vector<double> d = ffit::point_distances(in_frame(region, frame).points, field);
+                     const ffit::Frame& frame, ffit::Engine engine) {
+  const auto field = ffit::mesh_distance(ffit::to_geometry(template_to_local(t, frame)->digitize(density).inner), engine);
+  std::vector<double> d = ffit::point_distances(in_frame(region, frame).points, *field);
   for (double& x : d) x *= frame.scale;
   ffit::Geometry points;
   points.points = region.points;
@@ -440,6 +454,7 @@ int run_fit(int argc, char** argv) {
       "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
       "density", po::value(&density)->default_value(density), "density of the fine stage (5 to 400)")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
+  add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
@@ -449,6 +464,7 @@ int run_fit(int argc, char** argv) {
     throw ffit::InvalidArgument("--template " + template_name + ": " + template_name + "s are not fitted in a region" +
                                 (type == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
   options.direction = ffit::direction_from_string(direction);
+  options.engine = engine_of(vm);
   if (density < 5 || density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fine_density = static_cast<int>(density);
@@ -460,7 +476,7 @@ int run_fit(int argc, char** argv) {
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   const ffit::Geometry region_geometry = select(whole, input, roi_text);
-  const ffit::Region region = ffit::prepare_region(region_geometry, input);
+  const ffit::Region region = ffit::prepare_region(region_geometry, input, options.engine);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
   json report = fit_json(result);
   report["region"] = region_json(input, region);
@@ -468,7 +484,7 @@ int run_fit(int argc, char** argv) {
   Outputs out;
   const ffit::Frame frame = working_frame(region_geometry.points);
   if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density, frame);
-  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame);
+  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame, options.engine);
   out.report(report, json_path);
   out.commit();
   if (result.converged && !result.found) {
@@ -496,12 +512,14 @@ int run_recognize(int argc, char** argv) {
       "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
+  add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
   if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]", {{"input", "INPUT"}})) return exit_ok;
   options.types = parse_types(types);
   options.fit.direction = ffit::direction_from_string(direction);
+  options.fit.engine = engine_of(vm);
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fit.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
   if (!roi_text.empty()) ffit::Roi::parse(roi_text);
@@ -510,7 +528,7 @@ int run_recognize(int argc, char** argv) {
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   const ffit::Geometry region_geometry = select(whole, input, roi_text);
-  const ffit::Region region = ffit::prepare_region(region_geometry, input);
+  const ffit::Region region = ffit::prepare_region(region_geometry, input, options.fit.engine);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
@@ -585,6 +603,7 @@ int run_extend(int argc, char** argv) {
       "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply")(
       "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg ('-': stdout)");
+  add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
@@ -593,6 +612,7 @@ int run_extend(int argc, char** argv) {
   if (template_name != "tube" && template_name != "ridge")
     throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
   const bool ridge = template_name == "ridge";
+  options.engine = engine_of(vm);
   const ffit::Vec3 start = parse_vec3(start_text, "--start");
   if (!direction_text.empty()) {
     const ffit::Vec3 d = parse_vec3(direction_text, "--direction");

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ffit/extend/plot.h"
+#include "ffit/distance/engine.h"
 #include "ffit/extend/track.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/templates/shapes.h"
@@ -162,6 +163,19 @@ int main(int argc, char** argv) {
     TrackOptions o;
     o.estimator = e;
     md << row(to_string(e), run(ridge, Vec3(0.3, 10, 0.5), o, repeats, track_ridge));
+  }
+
+  // the two engines side by side: the ridge's start is Algorithm 1 on balls (the region's fields
+  // and the measures on the engine); the steps' local regions are kd-tree range searches and the
+  // refits the instances' own distances, the same on either
+  md << "\n## Engines: the curved ridge tracked with CGAL's and Embree's fields\n\n";
+  if (!engine_available(Engine::embree)) md << "Embree is not built here (libembree-dev not installed): CGAL alone.\n\n";
+  md << table_head;
+  for (Engine engine : {Engine::cgal, Engine::embree}) {
+    if (!engine_available(engine)) continue;
+    TrackOptions o;
+    o.engine = engine;
+    md << row("bspline, " + to_string(engine), run(ridge, Vec3(0.3, 10, 0.5), o, repeats, track_ridge));
   }
 
   char text[600];

@@ -22,6 +22,7 @@
 #include <string>
 #include <thread>
 
+#include "ffit/distance/engine.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/kernel/io.h"
@@ -228,6 +229,46 @@ int main(int argc, char** argv) {
     for (const StageReport& s : r.stages) staged += s.time_s;
     md << "| " << to_string(t) << " | start, exact sigma and M (dense T^I, density " << FitOptions{}.sigma_density << ") | | "
        << region.points.size() << " | | | | " << (r.time_s - staged) * 1e3 << " |\n";
+  }
+
+  // the two distance engines side by side, the same scans, the same process
+  md << "\n## Engines: recognition on CGAL's and on Embree's distance fields\n\n"
+     << "The region's fields (its points, its inliers) and the dense `T^I` of each fit's measures on each engine "
+        "(`--engine cgal|embree`; the neighbour statistics of the set-up are CGAL's kd-tree on both). One thread, median of "
+        "3 runs [min, max], ms; the answers are the same (tests/test_engines.cpp).\n\n";
+  if (!engine_available(Engine::embree)) {
+    md << "Embree is not built here (libembree-dev not installed): CGAL alone.\n\n";
+  }
+  md << "| points | engine | set-up | recognition | type | embree / cgal (recognition) |\n|---|---|---|---|---|---|\n";
+  for (std::size_t n : {10000, 100000}) {
+    ScanOptions so;
+    so.points = n, so.noise = 0.05, so.seed = 5, so.with_normals = false;
+    const Geometry scan = sample_template(bump, so, 90);
+    double cgal_rec = 0;
+    for (Engine engine : {Engine::cgal, Engine::embree}) {
+      if (!engine_available(engine)) continue;
+      std::vector<double> setup, rec;
+      std::string type;
+      for (int r = 0; r < 3; ++r) {
+        const auto t0 = Clock::now();
+        const Region reg = prepare_region(scan, "scan", engine);
+        const auto t1 = Clock::now();
+        RecognizeOptions ro;
+        ro.fit.engine = engine;
+        type = to_string(recognize(reg, ro).type);
+        setup.push_back(std::chrono::duration<double>(t1 - t0).count());
+        rec.push_back(std::chrono::duration<double>(Clock::now() - t1).count());
+      }
+      std::sort(setup.begin(), setup.end());
+      std::sort(rec.begin(), rec.end());
+      char c[200];
+      std::snprintf(c, sizeof c, "| %zu | %s | %.3g [%.3g, %.3g] | %.3g [%.3g, %.3g] | %s | ", n, to_string(engine).c_str(), setup[1] * 1e3,
+                    setup[0] * 1e3, setup[2] * 1e3, rec[1] * 1e3, rec[0] * 1e3, rec[2] * 1e3, type.c_str());
+      md << c;
+      if (engine == Engine::cgal) cgal_rec = rec[1], md << " |\n";
+      else md << rec[1] / cgal_rec << " |\n";
+    }
+    std::cerr << "engines " << n << " done\n";
   }
 
   // 1 against 2 threads: the parallel loops are the set-up's neighbour pass, the reverse term's

@@ -109,6 +109,21 @@ expect_error "missing operand" "no B given (usage: ffit distance A B" distance "
 expect_error "unknown flag" "unrecognised option '--frobnicate'" distance "$good" "$good" --frobnicate
 
 expect_error "unknown template" "unknown template 'blob'" fit "$good" --template blob
+# the distance engine (issue 14): a name it does not know, and Embree where it was not built
+expect_error "unknown engine" "unknown engine 'optix' (expected cgal or embree)" distance "$good" "$good" --engine optix
+expect_error "unknown engine on fit" "unknown engine 'optix'" fit "$good" --template bump --engine optix
+if "$ffit" distance "$good" "$good" --engine embree >/dev/null 2>"$work/stderr"; then
+  # built with Embree: the same numbers as CGAL's
+  "$ffit" distance "$good" "$good" --engine cgal --json "$work/dc.json" 2>/dev/null
+  "$ffit" distance "$good" "$good" --engine embree --json "$work/de.json" 2>/dev/null
+  python3 -c "
+import json, sys
+a, b = json.load(open('$work/dc.json')), json.load(open('$work/de.json'))
+sys.exit(0 if all(abs(a[k] - b[k]) <= 1e-9 * max(1, abs(a[k])) for k in ('mdhd_ab', 'mdhd_ba', 'hausdorff')) else 1)" \
+    && pass || fail "distance answers differently on Embree"
+else
+  expect_error "embree not built" "--engine embree: this ffit was built without it" recognize "$good" --engine embree
+fi
 expect_error "tube is not fitted by fit" "tubes are fitted by 'ffit extend'" fit "$good" --template tube
 expect_error "unknown type in --types" "unknown template 'cone'" recognize "$good" --types bump,cone
 expect_error "unknown direction" "unknown objective direction 'sideways'" fit "$good" --template bump --direction sideways

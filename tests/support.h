@@ -10,9 +10,17 @@
 #include <string>
 #include <unistd.h>
 
+#include "ffit/distance/engine.h"
 #include "ffit/kernel/types.h"
 
 namespace ffit::test {
+
+/// The distance engine the fitting suites run on: cgal unless `FFIT_TEST_ENGINE` names another
+/// (CI runs them on embree too where it is built).
+inline Engine engine() {
+  const char* text = std::getenv("FFIT_TEST_ENGINE");
+  return text ? engine_from_string(text) : Engine::cgal;
+}
 
 /// Every how many cases the generated suites run: 1 (all of them) unless `FFIT_SUITE_EVERY` says
 /// otherwise (CI's sanitizer build runs every second: the whole suite runs in Release).

@@ -228,8 +228,10 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
   const std::size_t every = test::suite_every();
   for (std::size_t index = 0; index < suite.size(); index += every) {
     const Case& c = suite[index];
-    const Region region = prepare_region(c.scan);
-    const Recognition rec = recognize(region);
+    const Region region = prepare_region(c.scan, "region", test::engine());
+    RecognizeOptions options;
+    options.fit.engine = test::engine();
+    const Recognition rec = recognize(region, options);
     total_time += rec.time_s;
     confusion[c.type][to_string(rec.type)]++;
     correct += to_string(rec.type) == c.type;

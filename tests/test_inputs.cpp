@@ -416,8 +416,10 @@ TEST_CASE("a featureless region is none, and a fit of a type that is not there f
   const auto every = static_cast<unsigned>(test::suite_every());
   for (unsigned seed = 0; seed < 12; seed += every)
     for (double noise : {0.0001, 0.001, 0.003, 0.01, 0.02, 0.03}) {
-      const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)), "plate.xyz");
-      const Recognition rec = recognize(region);
+      const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)), "plate.xyz", test::engine());
+      RecognizeOptions options;
+      options.fit.engine = test::engine();
+      const Recognition rec = recognize(region, options);
       INFO("seed " << seed << ", noise " << noise);
       CHECK(to_string(rec.type) == "none");
       for (const FitResult& c : rec.candidates) {

@@ -222,7 +222,8 @@ std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s,
 // The first ridge instance: Algorithm 1's ridge-versus-plane test on balls of growing size
 // around the start, until the ball holds the ridge's whole foot with flat ground either side
 // (radius at least 2.5 half-widths).
-TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, const std::string& source) {
+TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, Engine engine,
+                          const std::string& source) {
   std::optional<TrackStep> found;
   for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
     const std::vector<std::size_t> idx = data.within(start, R);
@@ -233,13 +234,14 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     for (std::size_t i : idx) g.points.push_back(to_point(data.point(i)));
     Region region;
     try {
-      region = prepare_region(g, source);
+      region = prepare_region(g, source, engine);
     } catch (const InvalidInput&) { // a small ball of collinear or identical points: grow it
       continue;
     }
     // a ridge only where it explains the ball clearly better than a plane (Algorithm 1's test)
     RecognizeOptions ro;
     ro.types = {TemplateType::ridge};
+    ro.fit.engine = engine;
     const Recognition rec = recognize(region, ro);
     if (rec.type != TemplateType::ridge) continue;
     const auto* ridge = dynamic_cast<const RidgeTemplate*>(rec.candidates.front().fitted.get());
@@ -618,7 +620,8 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   if (data.size() < 60) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or near a ridge", source);
-  TrackStep first = fit_ridge_start(data, start, spacing, 1.0, source);
+  require_engine(o.engine);
+  TrackStep first = fit_ridge_start(data, start, spacing, 1.0, o.engine, source);
   // the strip is a step long (TEMPLATES.md's segment length)
   auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
   ridge->patch.length_x = o.step > 0 ? o.step : 0.8 * first.width();

@@ -115,11 +115,11 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
     dense = current->layout(options.sigma_density);
     dense_inner = part_geometry(*current, dense.inner);
   }
-  const MeshDistance to_template(dense_inner);
+  const std::unique_ptr<DistanceField> to_template = mesh_distance(dense_inner, options.engine);
   const double cap = sigma_cap(region);
   std::vector<double> to_dense(region.points.size());
   parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) to_dense[i] = to_template.distance(region.points[i]);
+    for (std::size_t i = begin; i < end; ++i) to_dense[i] = to_template->distance(region.points[i]);
   });
   std::vector<double> capped;
   double reverse_sum = 0;

@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "ffit/distance/distance.h"
+#include "ffit/distance/engine.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
@@ -38,7 +39,8 @@ Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3*
 // glitches, sentinels, another object; they neither set the frame nor count as the region's.
 constexpr double detached_distance = 20;
 
-Region prepare_region(const Geometry& g, const std::string& source) {
+Region prepare_region(const Geometry& g, const std::string& source, Engine engine) {
+  require_engine(engine);
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
   // The frame: the centroid and RMS radius of the points near the middle (within
@@ -122,8 +124,17 @@ Region prepare_region(const Geometry& g, const std::string& source) {
     r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
     if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
   }
-  r.tree = kd;
-  r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  if (engine == Engine::cgal) {
+    r.tree = kd;
+    r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  } else {
+    std::vector<Point> all;
+    all.reserve(r.points.size());
+    for (const Vec3& p : r.points) all.push_back(to_point(p));
+    const bool same = inliers.size() == r.points.size();
+    r.tree = point_distance(std::move(all), engine);
+    r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(inliers), engine));
+  }
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);
   r.noise = 1.4826 * median(residuals) * std::sqrt(kk / (kk - 3));

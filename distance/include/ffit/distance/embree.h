@@ -13,6 +13,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "ffit/distance/distance.h"
 
@@ -31,6 +32,24 @@ public:
   std::size_t face_count() const;
   /// Whether this build of ffit has the Embree back end (`FFIT_WITH_EMBREE`).
   static bool available();
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Distance to the nearest point of a point set, answered by Embree's `rtcPointQuery` over its BVH
+/// of the points (each a box a little larger than its float rounding, so that the BVH's float
+/// boxes hold the double-precision point: for queries near the set, within a few of its extents,
+/// pruning never drops the nearest); the distances are computed in double precision.
+class EmbreePointSetDistance final : public DistanceField {
+public:
+  /// \pre `points` is not empty. \throw InvalidArgument if ffit was built without Embree.
+  explicit EmbreePointSetDistance(const std::vector<Point>& points);
+  ~EmbreePointSetDistance() override;
+  Closest closest(const Vec3& query) const override;
+  /// The number of points.
+  std::size_t size() const;
 
 private:
   struct Impl;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "ffit/distance/distance.h"
+#include "ffit/distance/engine.h"
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 
@@ -61,6 +62,10 @@ struct TrackOptions {
   int max_steps = 500;           ///< steps per direction
   int bspline_window = 8;        ///< centers the B-spline runs through (it needs 5; before, the linear estimator is used)
   bool warm_start = true;        ///< start each step's BFGS from the last step's inverse Hessian
+  /// The engine of the ridge start's recognition (Algorithm 1 on balls about the start); the
+  /// local regions are kd-tree range searches and the refits the instances' own distances, on
+  /// either engine.
+  Engine engine = Engine::cgal;
   /// Called after each step with the step and the number of steps so far (for progress output).
   std::function<void(const TrackStep&, int)> progress;
 };

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "ffit/distance/distance.h"
+#include "ffit/distance/engine.h"
 #include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/types.h"
@@ -36,7 +37,10 @@ namespace ffit {
 /// residuals) and spacing, isolated-point flags, kd-tree.
 /// \throw InvalidInput naming `source` when the region has fewer than 10 distinct points or is
 ///   collinear.
-Region prepare_region(const Geometry& geometry, const std::string& source = "region");
+/// `engine` answers the region's distance queries (`Region::tree`, `inlier_tree`); its
+/// neighbour statistics come from CGAL's kd-tree on either engine.
+/// \throw InvalidArgument when the engine is not built.
+Region prepare_region(const Geometry& geometry, const std::string& source = "region", Engine engine = Engine::cgal);
 
 /// Options of `fit_template`.
 struct FitOptions {
@@ -49,6 +53,9 @@ struct FitOptions {
   std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
   std::size_t fine_points = 20000;          ///< region points used in the later stages
   int max_iterations = 200;                 ///< BFGS iterations per stage
+  /// The engine of the exact measures (sigma, M(T^I, R) against the dense T^I); the region's
+  /// own queries run on the engine it was prepared with.
+  Engine engine = Engine::cgal;
   /// A bump or ridge is there (`FitResult::found`) if its sigma is below this fraction of the
   /// flat base plane's sigma.
   double plane_margin = 0.75;
