@@ -1,4 +1,4 @@
-// Fitting speed: recognition (bump, ridge, hole) on bump scans of 1k to 1M points, time per type
+// Fitting speed: recognition (every type of the registry fitted in a region) on bump scans of 1k to 1M points, time per type
 // and per stage, objective evaluations, peak memory (each size in a child process of its own) and
 // the growth exponent; a 5,000,000-point input read from a file and recognized, with its peak
 // memory per point; and the reverse (default) against the paper's forward objective on the
@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -68,6 +69,13 @@ std::string in_child(const std::function<std::string()>& work) {
 
 } // namespace
 
+// The types recognition fits, apart by `separator`.
+std::string type_list(const char* separator) {
+  std::string out;
+  for (TemplateType t : region_types()) out += (out.empty() ? "" : separator) + to_string(t);
+  return out;
+}
+
 int main(int argc, char** argv) {
   // the single-core figures (report.h says so); lifted for the threads table (TBB takes the
   // smallest of the limits alive)
@@ -75,14 +83,18 @@ int main(int argc, char** argv) {
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-fit.md";
   std::ostringstream md;
   md << "# ffit fitting benchmarks\n\n" << bench::header() << "\n"
-     << "## Recognition (bump, ridge, hole) on a bump scan: scaling\n\n"
+     << "## Recognition (" << type_list(", ") << ") on a bump scan: scaling\n\n"
      << "A tilted bump (h 1.5, radii 3 x 1.8) on a 16 x 16 patch, noise 0.05, sampled by area. Set-up is "
         "`prepare_region` (kd-tree, noise and spacing estimates, isolated points); the fits use at most "
      << FitOptions{}.fine_points << " points (a fixed subsample), so their cost levels off and the set-up grows as n log n. "
         "Each size runs in a child process of its own: *peak RSS* is that process's (`getrusage`), the scan included. "
         "Times: median of 3 runs [min, max] (1 run at 1,000,000).\n\n"
-     << "| points | set-up (ms) | bump (ms, evaluations) | ridge (ms, evaluations) | hole (ms, evaluations) | total (ms) | peak RSS (MB) | bytes per point | recognized |\n"
-     << "|---|---|---|---|---|---|---|---|---|\n";
+     << "| points | set-up (ms) | ";
+  for (TemplateType t : region_types()) md << to_string(t) << " (ms, evaluations) | ";
+  md << "total (ms) | peak RSS (MB) | bytes per point | recognized |\n|---|---|";
+  for (std::size_t k = 0; k < region_types().size(); ++k) md << "---|";
+  md << "---|---|---|---|\n";
+  const std::size_t types = region_types().size();
   const BumpTemplate bump = truth();
   std::vector<std::pair<double, double>> growth; // (points, total s)
   double total_10k = 0;
@@ -93,7 +105,7 @@ int main(int argc, char** argv) {
       o.points = n, o.noise = 0.05, o.seed = 5, o.with_normals = false;
       const Geometry scan = sample_template(bump, o, 90);
       const int runs = n >= 1000000 ? 1 : 3;
-      std::vector<std::vector<double>> rows; // setup, bump, ridge, hole, total; evaluations
+      std::vector<std::vector<double>> rows; // set-up, each type, total; evaluations
       std::string type;
       std::vector<int> evals;
       for (int r = 0; r < runs; ++r) {
@@ -122,12 +134,13 @@ int main(int argc, char** argv) {
       return line.str();
     });
     std::istringstream in(text);
-    double m[5][3];
-    int e[3];
+    std::vector<std::array<double, 3>> m(types + 2);
+    std::vector<int> e(types);
     long rss_kb = 0;
     std::string type;
     for (auto& row : m) in >> row[0] >> row[1] >> row[2];
-    in >> e[0] >> e[1] >> e[2] >> rss_kb >> type;
+    for (int& x : e) in >> x;
+    in >> rss_kb >> type;
     if (!in) {
       md << "| " << n << " | the child failed |\n";
       continue;
@@ -137,18 +150,18 @@ int main(int argc, char** argv) {
       std::snprintf(t, sizeof t, "%.3g [%.3g, %.3g]", x[0] * 1e3, x[1] * 1e3, x[2] * 1e3);
       return std::string(t);
     };
-    md << "| " << n << " | " << cell(m[0]);
-    for (int k = 0; k < 3; ++k) md << " | " << cell(m[k + 1]) << " (" << e[k] << ")";
-    md << " | " << cell(m[4]) << " | " << rss_kb / 1024.0 << " | " << std::lround(rss_kb * 1024.0 / static_cast<double>(n)) << " | " << type << " |\n";
-    growth.emplace_back(static_cast<double>(n), m[4][0]);
-    if (n == 10000) total_10k = m[4][0];
+    md << "| " << n << " | " << cell(m[0].data());
+    for (std::size_t k = 0; k < types; ++k) md << " | " << cell(m[k + 1].data()) << " (" << e[k] << ")";
+    md << " | " << cell(m[types + 1].data()) << " | " << rss_kb / 1024.0 << " | " << std::lround(rss_kb * 1024.0 / static_cast<double>(n)) << " | " << type << " |\n";
+    growth.emplace_back(static_cast<double>(n), m[types + 1][0]);
+    if (n == 10000) total_10k = m[types + 1][0];
     std::cerr << n << " points done\n";
   }
   md << "\nGrowth of the total between sizes (log-log slope; n log n is about 1.1 over a decade, n is 1):";
   for (std::size_t k = 1; k < growth.size(); ++k)
     md << " " << growth[k - 1].first << " to " << growth[k].first << ": "
        << std::log(growth[k].second / growth[k - 1].second) / std::log(growth[k].first / growth[k - 1].first) << (k + 1 < growth.size() ? ";" : ".\n");
-  bench::summary("recognition of 3 types, 10,000 points, one core", total_10k * 1e3, "ms", 50);
+  bench::summary("recognition of " + std::to_string(types) + " types, 10,000 points, one core", total_10k * 1e3, "ms", 50);
   if (growth.size() >= 2) {
     // n log n's log-log slope over the last decade measured
     const auto& [n0, t0] = growth[growth.size() - 2];
@@ -218,7 +231,7 @@ int main(int argc, char** argv) {
   ScanOptions o;
   o.points = 10000, o.noise = 0.05, o.seed = 5, o.with_normals = false;
   const Region region = prepare_region(sample_template(bump, o, 90));
-  for (TemplateType t : {TemplateType::bump, TemplateType::ridge, TemplateType::hole}) {
+  for (TemplateType t : region_types()) {
     const FitResult r = fit_template(region, t);
     for (std::size_t i = 0; i < r.stages.size(); ++i) {
       const StageReport& s = r.stages[i];
@@ -325,10 +338,10 @@ int main(int argc, char** argv) {
   md << "\n## Against the paper\n\n"
      << "The paper's figures (a 1.2 GHz Pentium III) beside ours on equivalent work, on the machine above, one core. "
         "Theirs: recognition with a 5 x 5 template, scan size not stated; 57 extendable steps. Ours: recognition of the "
-        "three types at 10,000 points (coarse 5 x 5 stage, then dense); the 80-step tube of 30,000 points is in the "
+     << types << " types (" << type_list(", ") << ") at 10,000 points (coarse 5 x 5 stage, then dense); the 80-step tube of 30,000 points is in the "
         "extendable section of this report.\n\n"
      << "| work | paper | ffit | ratio |\n|---|---|---|---|\n"
-     << "| recognition (3 types) | < 60 s | " << total_10k * 1e3 << " ms | " << 60 / total_10k << " x faster |\n";
+     << "| recognition (" << types << " types) | < 60 s | " << total_10k * 1e3 << " ms | " << 60 / total_10k << " x faster |\n";
   std::ofstream(report_path) << md.str();
   std::cout << md.str();
   return 0;

@@ -5,8 +5,8 @@
 /// form, the terms it adds to the objective (a hole's void) and the refinement after the staged
 /// fit (a hole's rim), whether a fit found it, and what `deform` does to the points it covers.
 /// The kinds are found by type or name in one registry (`template_kind`, `template_kinds`);
-/// fitting, recognition, the report reader and writer and `deform` go through it and name no
-/// type. A kind depends only on the kernel's interfaces (distance fields, BFGS), not on an
+/// fitting, recognition, tracking's instances, swept surfaces, the report reader and writer and
+/// `deform` go through it and name no type. A kind depends only on the kernel's interfaces (distance fields, BFGS), not on an
 /// engine.
 #pragma once
 
