@@ -10,7 +10,6 @@
 #include <numeric>
 
 #include <Eigen/Eigenvalues>
-#include <unsupported/Eigen/AutoDiff>
 
 #include "ffit/extend/bspline.h"
 #include "ffit/kernel/bfgs.h"
