@@ -339,6 +339,34 @@ json patch_json(const ffit::FeatureTemplate& t) {
           {"length_x", patch->length_x}, {"length_y", patch->length_y}};
 }
 
+json score_json(const ffit::Score& s) {
+  return {{"bic", s.bic}, {"log_likelihood", s.log_likelihood}, {"void_log_likelihood", s.void_log_likelihood},
+          {"parameters", s.parameters}, {"points", s.points}, {"noise", s.noise}, {"contamination", s.contamination}};
+}
+
+// INTERFACE.md's standard_errors: the pose's as a length and two angles (degrees), each intrinsic
+// parameter's by name. An error the data cannot bound (a round bump's axis) is null.
+json standard_errors_json(const ffit::FeatureTemplate& t, const ffit::StandardErrors& se) {
+  const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+  json j = {{"center", finite(se.center)}, {"normal", finite(se.normal)}, {"axis", finite(se.axis)}};
+  const std::vector<std::string> names = t.parameter_names();
+  for (std::size_t i = 6; i < names.size() && static_cast<Eigen::Index>(i - 6) < se.intrinsic.size(); ++i)
+    j[names[i]] = finite(se.intrinsic[static_cast<Eigen::Index>(i - 6)]);
+  return j;
+}
+
+json warnings_json(const std::vector<ffit::FitWarning>& warnings) {
+  json j = json::array();
+  for (const ffit::FitWarning& w : warnings) j.push_back({{"code", w.code}, {"message", w.message}});
+  return j;
+}
+
+// The surface the feature sits on: the plane of its pose (curved bases are an addition).
+json base_json(const ffit::FeatureTemplate& t) {
+  const ffit::Pose pose = t.pose();
+  return {{"type", "plane"}, {"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}};
+}
+
 json fit_json(const ffit::FitResult& r) {
   json stages = json::array();
   for (const ffit::StageReport& s : r.stages)
@@ -364,6 +392,13 @@ json fit_json(const ffit::FitResult& r) {
             {"status", r.found || !r.converged ? ffit::to_string(r.status) : std::string("no_feature")},
             {"found", r.found},
             {"stages", stages},
+            {"standard_errors", standard_errors_json(*r.fitted, r.standard_errors)},
+            {"warnings", warnings_json(r.warnings)},
+            {"base", base_json(*r.fitted)},
+            {"support", r.support},
+            {"bic", r.score.bic},
+            {"evidence", score_json(r.score)},
+            {"base_evidence", score_json(r.base_score)},
             {"time_s", r.time_s}};
   if (!r.found) j["failure"] = r.failure;
   return j;
@@ -487,6 +522,9 @@ int run_fit(int argc, char** argv) {
   if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame, options.engine);
   out.report(report, json_path);
   out.commit();
+  // (a feature that is not there needs no warnings: its one line says so)
+  for (const ffit::FitWarning& w : result.warnings)
+    if (result.found && w.code != "not_converged") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   if (result.converged && !result.found) {
     char numbers[160];
     std::snprintf(numbers, sizeof numbers, " (sigma %.4g, the base plane's %.4g)", result.sigma, result.plane_sigma);
@@ -536,7 +574,11 @@ int run_recognize(int argc, char** argv) {
   std::string unconverged;
   for (const ffit::FitResult& c : rec.candidates)
     if (!c.converged) unconverged += (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
+  const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
   json report = {{"type", ffit::to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
+                 {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", ffit::to_string(rec.margin.runner_up_type)},
+                             {"none", rec.margin.none}}},
+                 {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)},
                  {"region", region_json(input, region)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {
@@ -547,6 +589,19 @@ int run_recognize(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   std::cerr << "recognized: " << ffit::to_string(rec.type) << "\n";
+  {
+    char text[200];
+    if (rec.type)
+      std::snprintf(text, sizeof text, "margin: %.1f ahead of %s, %.1f of none (BIC)%s", rec.margin.runner_up,
+                    ffit::to_string(rec.margin.runner_up_type).c_str(), rec.margin.none, rec.ambiguous ? "; ambiguous" : "");
+    else
+      std::snprintf(text, sizeof text, "margin: %.1f ahead of %s (BIC)%s", rec.margin.runner_up, ffit::to_string(rec.margin.runner_up_type).c_str(),
+                    rec.ambiguous ? "; ambiguous" : "");
+    std::cerr << text << "\n";
+  }
+  for (const ffit::FitResult& c : rec.candidates)
+    if (rec.type == c.type)
+      for (const ffit::FitWarning& w : c.warnings) std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   if (!mesh_path.empty() && !rec.type) std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   if (!unconverged.empty()) {
     std::cerr << "ffit recognize: the fits of " << unconverged << " did not converge, so the choice may be wrong; the report says converged: false\n";

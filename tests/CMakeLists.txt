@@ -1,15 +1,17 @@
 find_package(Catch2 2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_distance.cpp test_fitting.cpp test_fit.cpp test_extend.cpp
-  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp fuzz/entries.cpp ${PROJECT_SOURCE_DIR}/apps/fit_report.cpp)
+  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp test_trust.cpp fuzz/entries.cpp ${PROJECT_SOURCE_DIR}/apps/fit_report.cpp)
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data" FFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The generated fitting suite is the slow part: its own test, so that ctest -j2 runs it beside the rest.
-add_test(NAME unit COMMAND ffit_tests "~[suite]")
+add_test(NAME unit COMMAND ffit_tests "~[suite]~[trust]")
 add_test(NAME fitting-suite COMMAND ffit_tests "[suite]")
+# Decisions over noise levels, sizes and turns, and the standard errors' coverage by simulation.
+add_test(NAME trust COMMAND ffit_tests "[trust]")
 # Under the sanitizers (ten times slower) every second case of the suites: all of them run in Release.
 if(FFIT_SANITIZE)
-  set_tests_properties(fitting-suite PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=2")
+  set_tests_properties(fitting-suite trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=2")
 endif()
 if(FFIT_BUILD_APPS)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)

@@ -63,6 +63,20 @@ roi="sphere:-4.5,6,13,5.5"
 grep -q '"type": "bump"' "$work/rec.json" && pass || fail "the peak is not recognized as a bump: $(grep '"type"' "$work/rec.json" | tail -1)"
 grep -q "recognized: bump" "$work/stderr" && pass || fail "recognize does not print the recognized type"
 [ "$(grep -c '"template":' "$work/rec.json")" -eq 4 ] && pass || fail "recognize does not report a candidate for each of bump, ridge, hole and step"
+# issue 15: the peak's bump runs to the ends of its maps (the sphere holds only its top): the
+# report and stderr say so; margins, standard errors and the base are in the report
+grep -q "^warning: at_bound: height" "$work/stderr" && pass || fail "recognize does not print the bump's at_bound warning on stderr"
+python3 - "$work/rec.json" <<'PY' && pass || fail "the recognize report lacks margin, ambiguous, standard_errors, warnings or base"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["ambiguous"] is False and r["margin"]["none"] > 10 and r["margin"]["runner_up"] > 6, r["margin"]
+for c in r["candidates"]:
+    assert set(c["standard_errors"]) >= {"center", "normal", "axis"} | (set(c["params"]) - {"center", "normal", "axis"}), c["standard_errors"]
+    assert c["base"]["type"] == "plane" and isinstance(c["warnings"], list)
+    assert all(set(w) == {"code", "message"} for w in c["warnings"])
+bump = r["candidates"][0]
+assert {w["code"] for w in bump["warnings"]} >= {"at_bound"}, bump["warnings"]
+PY
 # the same answer on 1 and 2 threads: the JSON byte for byte but for the times
 for t in 1 2; do "$ffit" recognize "$peak" --roi "$roi" --threads $t --json "$work/rec$t.json" 2>/dev/null; done
 cmp -s <(grep -v time_s "$work/rec1.json") <(grep -v time_s "$work/rec2.json") && pass || fail "recognize answers differently on 1 and 2 threads"
@@ -421,8 +435,11 @@ with open(sys.argv[2], "w") as out:
         out.write(" ".join(t[at:at + 4]) + "\n")
         at += 4
 PY
-"$ffit" recognize "$work/far-peaks.off" --roi sphere:9999995.5,10000006,10000013,5.5 --json "$work/far.json" 2>/dev/null
-[ $? -eq 0 ] && python3 - "$work/rec.json" "$work/far.json" <<'PY' && pass || fail "coordinates 1e7 from the origin change the recognition"
+# (a sphere of 7 rather than the main job's 5.5: there the bump runs to the ends of its maps, the
+# optimum is flat and BFGS's path, and with it the center, follows roundings in the last digit)
+"$ffit" recognize "$peak" --roi sphere:-4.5,6,13,7 --json "$work/near7.json" 2>/dev/null
+"$ffit" recognize "$work/far-peaks.off" --roi sphere:9999995.5,10000006,10000013,7 --json "$work/far.json" 2>/dev/null
+[ $? -eq 0 ] && python3 - "$work/near7.json" "$work/far.json" <<'PY' && pass || fail "coordinates 1e7 from the origin change the recognition"
 import json, sys
 near, far = (json.load(open(p)) for p in sys.argv[1:3])
 assert near["type"] == far["type"] == "bump", far["type"]
@@ -696,7 +713,18 @@ for key in ("mdhd_ab", "mdhd_ba", "hausdorff", "sigma_ab"):
     assert abs(tiny[key] / 1e-200 / a[key] - 1) < 1e-6, (key, a[key], tiny[key])
 PY
 "$ffit" recognize "$work/huge.xyz" --json "$work/huge-rec.json" 2>/dev/null
-[ $? -eq 0 ] && ! grep -q null "$work/huge-rec.json" && pass || fail "recognize at 1e200"
+# (null only where INTERFACE.md's standard_errors or the margin say the data bounds nothing)
+[ $? -eq 0 ] && python3 - "$work/huge-rec.json" <<'PY' && pass || fail "recognize at 1e200 wrote null where a number belongs"
+import json, sys
+def walk(x, path):
+    if x is None:
+        assert "standard_errors" in path or path[-1] == "runner_up", path
+    elif isinstance(x, dict):
+        for k, v in x.items(): walk(v, path + [k])
+    elif isinstance(x, list):
+        for v in x: walk(v, path + ["[]"])
+walk(json.load(open(sys.argv[1])), ["report"])
+PY
 "$ffit" deform "$tube" --fit "$work/tube.json" --scale radius=1e200 --out "$work/giant.off" --json "$work/giant.json" 2>/dev/null
 [ $? -eq 0 ] && ! grep -q null "$work/giant.json" && ! grep -qi -e nan -e inf "$work/giant.off" && pass || fail "deform --scale radius=1e200 wrote null or non-finite numbers"
 # 11. the Hausdorff spacing reported is the one achieved

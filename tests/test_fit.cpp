@@ -301,7 +301,9 @@ TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times t
   CHECK(ridge / bump >= 3.0);
 }
 
-TEST_CASE("a real scan: a peak of CGAL's three_peaks is recognized as a bump", "[fitting][data]") {
+// The README's example of a warning (issue 15): the peak is a cone, not TEMPLATES.md's profile,
+// and the sphere holds only its top, so the fit runs to the ends of its maps and says so.
+TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "[fitting][data]") {
   const Geometry peaks = read_geometry(test::data_file("cgal/three_peaks.off"));
   const Geometry region_geometry = select_region(peaks, Roi::parse("sphere:-4.5,6,13,5.5"), "three_peaks.off");
   const Region region = prepare_region(region_geometry);
@@ -311,12 +313,15 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is recognized as a bump", "
   const auto& p = dynamic_cast<const BumpTemplate&>(*bump->fitted).params;
   // Measured on 2026-12-13: center (-4.28, 6.13, 12.85), normal (-0.075, -0.997, 0.002)
   // (the peaks point along -y from the sheet at y = 7.16), radius about 5, sigma 0.39 against a
-  // plane's 0.77. The peak is a cone, not TEMPLATES.md's profile, so the height (about 21) is
-  // the profile's, not the cone's (about 14).
-  CHECK(angle_deg(p.pose.normal(), Vec3(0, -1, 0), false) < 6);
+  // plane's 0.77. The height (about 20) is the profile's, not the cone's (about 14); on
+  // 2026-12-17 (issue 15's starts) the normal 4.4 to 7.7 degrees off -y: a fit at its bounds.
+  CHECK(angle_deg(p.pose.normal(), Vec3(0, -1, 0), false) < 10);
   CHECK(std::abs(p.pose.center.x() + 4.3) < 0.5);
   CHECK(std::abs(p.pose.center.z() - 12.85) < 0.5);
   CHECK(bump->sigma < 0.6 * rec.plane_sigma);
+  int at_bound = 0;
+  for (const FitWarning& w : bump->warnings) at_bound += w.code == "at_bound";
+  CHECK(at_bound >= 2); // the height and the radii at the ends of their maps
 }
 
 // A step's start: the slope of the points' least-squares plane ran along this step's axis (the

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
@@ -14,6 +15,9 @@ namespace ffit {
 
 using namespace staged;
 using Clock = std::chrono::steady_clock;
+
+// The largest share of stray points (the contaminated Gaussian's e) a found feature may leave.
+constexpr double max_stray_share = 0.25;
 
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type) {
   const TemplateKind& kind = template_kind(type);
@@ -40,6 +44,14 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
 }
 
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options) {
+  const std::vector<Vec3> points = score_points(region, options.score_points);
+  return fit_scored(region, type, options, base_score(region, points), points);
+}
+
+namespace staged {
+
+FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
+                     const std::vector<Vec3>& points) {
   const auto t0 = Clock::now();
   FitResult result;
   result.type = type;
@@ -134,23 +146,52 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
+  // The decision's measure on the same points as the base's, the uncertainty, the support
+  const std::optional<VoidEvidence> void_evidence = kind.void_evidence(region, *current);
+  result.score = template_score(region, *current, points, void_evidence);
+  result.base_score = base;
+  result.standard_errors = standard_errors(region, *current, options, void_evidence);
+  for (std::size_t i = 0; i < region.points.size(); ++i) result.support += !region.outlier[i] && kind.supports(*current, region.points[i]);
   // Whether the feature is there (Algorithm 1's flat null hypothesis), as its kind decides
   result.plane_sigma = base_plane_sigma(region);
   if (!result.failure.empty()) {
     result.found = false;
   } else {
     Evidence evidence;
+    evidence.bic = result.score.bic;
+    evidence.base_bic = base.bic;
     evidence.sigma = result.sigma;
     evidence.plane_sigma = result.plane_sigma;
-    evidence.void_distance = result.void_distance;
-    evidence.plane_margin = options.plane_margin;
-    evidence.void_fraction = options.void_fraction;
     const Verdict verdict = kind.judge(region, *result.fitted, evidence);
     result.found = verdict.found;
     result.failure = verdict.failure;
+    // a scan of a surface has most of its points on it: a template that leaves more than a
+    // quarter of them as strays is no surface of the region's (a curved sheet through a cloud of
+    // uniform noise beats a plane by BIC, with 43% of the points off both)
+    if (result.found && result.score.contamination > max_stray_share) {
+      char text[160];
+      std::snprintf(text, sizeof text, "%.0f%% of the region's points lie off it (more than a quarter): the region is not a surface it explains",
+                    100 * result.score.contamination);
+      result.found = false;
+      result.failure = text;
+    }
+    // a feature is a measurement: one whose size the data does not bound is not there, unless
+    // the size ran to the end of its map (the region holds only part of it: found, with the
+    // warning)
+    const std::vector<ParameterSpec>& specs = kind.intrinsics();
+    for (std::size_t i = 0; i < specs.size() && result.found; ++i)
+      if (!std::isfinite(result.standard_errors.intrinsic[static_cast<Eigen::Index>(i)]) &&
+          !(bound_share(*current, 6 + static_cast<int>(i)) >= at_bound_share)) {
+        result.found = false;
+        result.failure = "the data does not bound its " + specs[i].name + " (its standard error is unbounded): no " + kind.name() +
+                         " is measured here";
+      }
   }
+  result.warnings = fit_warnings(region, *current, result);
   result.time_s = seconds_since(t0);
   return result;
 }
+
+} // namespace staged
 
 } // namespace ffit

@@ -10,16 +10,6 @@
 namespace ffit::staged {
 namespace {
 
-// A fixed subsample of at most `count` points: every k-th point of the region. Isolated points
-// stay in; the robust loss bounds their pull.
-std::vector<Vec3> subsample(const Region& region, std::size_t count) {
-  const double stride = std::max(1.0, static_cast<double>(region.points.size()) / static_cast<double>(count));
-  std::vector<Vec3> out;
-  for (double i = 0; i < static_cast<double>(region.points.size()); i += stride)
-    out.push_back(region.points[static_cast<std::size_t>(i)]);
-  return out;
-}
-
 // The vertex-area quadrature weights of a part, one per sample (0 for a sample on no face),
 // normalized to sum 1.
 std::vector<double> vertex_weights(const FeatureTemplate& t, const PartLayout& part) {
@@ -31,6 +21,14 @@ std::vector<double> vertex_weights(const FeatureTemplate& t, const PartLayout& p
 }
 
 } // namespace
+
+std::vector<Vec3> subsample(const Region& region, std::size_t count) {
+  const double stride = std::max(1.0, static_cast<double>(region.points.size()) / static_cast<double>(count));
+  std::vector<Vec3> out;
+  for (double i = 0; i < static_cast<double>(region.points.size()); i += stride)
+    out.push_back(region.points[static_cast<std::size_t>(i)]);
+  return out;
+}
 
 StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
   const double L = patch_size(region.patch);

@@ -1,5 +1,5 @@
-// Recognition (Algorithm 1): every type fitted, the feature that is there with the smallest
-// sigma chosen against a flat null hypothesis.
+// Recognition (Algorithm 1) with a stated model-selection rule: every type fitted, each scored
+// with its base alone on the same points, and the hypothesis with the smallest BIC chosen.
 #include <chrono>
 #include <limits>
 
@@ -13,19 +13,29 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   Recognition out;
   out.plane_sigma = staged::base_plane_sigma(region);
-  FitOptions fit = options.fit;
-  fit.plane_margin = options.plane_margin;
-  fit.void_fraction = options.void_fraction;
+  const std::vector<Vec3> points = staged::score_points(region, options.fit.score_points);
+  out.none = staged::base_score(region, points);
   const std::vector<TemplateType> types = options.types.empty() ? region_types() : options.types;
   // the types' fits are independent: side by side (each candidate in its own slot, in order)
   out.candidates.resize(types.size());
   parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = fit_template(region, types[i], fit);
+    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = staged::fit_scored(region, types[i], options.fit, out.none, points);
   }, 1);
-  // the feature that is there (FitResult::found) with the smallest sigma; none when none is
-  double best = std::numeric_limits<double>::infinity();
+  // The smallest BIC among the features that are there and the flat base. The runner-up: the
+  // next smallest among the other hypotheses, where a fit not found there counts unless it was
+  // refused for another reason than the criterion (a BIC below the base's, yet not there).
+  double best = out.none.bic;
   for (const FitResult& c : out.candidates)
-    if (c.found && c.sigma < best) best = c.sigma, out.type = c.type;
+    if (c.found && c.score.bic < best) best = c.score.bic, out.type = c.type;
+  double second = out.type ? out.none.bic : std::numeric_limits<double>::infinity();
+  for (const FitResult& c : out.candidates) {
+    const bool refused = !c.found && c.score.bic < out.none.bic;
+    if (out.type == c.type || refused) continue;
+    if (c.score.bic < second) second = c.score.bic, out.margin.runner_up_type = c.type;
+  }
+  out.margin.runner_up = second - best;
+  out.margin.none = out.none.bic - best;
+  out.ambiguous = out.margin.runner_up < options.ambiguity;
   out.time_s = seconds_since(t0);
   return out;
 }

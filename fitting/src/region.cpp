@@ -33,6 +33,83 @@ Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3*
   return Pose::from_axes(c, es.eigenvectors().col(0), es.eigenvectors().col(2));
 }
 
+// The noise across a height field: for every `stride`-th point, a least-squares quadric
+// z = f(x, y) in the base plane's frame through the points within 6 spacings of it in the plane,
+// the point itself left out, and the point's residual from it; the MAD of those residuals,
+// corrected for the quadric's own error at the point (6 coefficients from m points: a variance
+// of about 6 / m of the noise's). Near neighbours in 3-D are the ones at similar heights, which
+// is why the 3-D estimate runs low where the noise exceeds the spacing (4 times at noise 3% of a
+// 16 x 16 patch of 8,000 points); neighbours in the plane are not chosen by height. 0 where too
+// few points have neighbours enough.
+double height_field_noise(const std::vector<Vec3>& points, const std::vector<char>& outlier, const Pose& base, double spacing,
+                          std::size_t stride) {
+  const double R = 6 * spacing;
+  if (!(R > 0)) return 0;
+  const Vec3 e1 = base.axis(), e2 = base.v(), n = base.normal();
+  std::vector<Vec3> local(points.size());
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Vec3 d = points[i] - base.center;
+    local[i] = Vec3(d.dot(e1), d.dot(e2), d.dot(n));
+    if (!outlier[i]) lo = lo.cwiseMin(local[i].head<2>()), hi = hi.cwiseMax(local[i].head<2>());
+  }
+  if (!(hi.x() > lo.x() && hi.y() > lo.y())) return 0;
+  const double cell = std::max({R, (hi.x() - lo.x()) / 2048, (hi.y() - lo.y()) / 2048});
+  const int nx = static_cast<int>((hi.x() - lo.x()) / cell) + 1, ny = static_cast<int>((hi.y() - lo.y()) / cell) + 1;
+  const auto cell_of = [&](const Vec3& p) {
+    return std::pair<int, int>(std::clamp(static_cast<int>((p.x() - lo.x()) / cell), 0, nx - 1),
+                               std::clamp(static_cast<int>((p.y() - lo.y()) / cell), 0, ny - 1));
+  };
+  // the points by cell (a counting sort)
+  std::vector<std::size_t> first(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny) + 1, 0);
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (!outlier[i]) {
+      const auto [x, y] = cell_of(local[i]);
+      ++first[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x) + 1];
+    }
+  for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+  std::vector<std::size_t> members(first.back());
+  std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (!outlier[i]) {
+      const auto [x, y] = cell_of(local[i]);
+      members[fill[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)]++] = i;
+    }
+  std::vector<double> residuals, counts;
+  for (std::size_t i = 0; i < points.size(); i += stride) {
+    if (outlier[i]) continue;
+    const Vec3& p = local[i];
+    const auto [cx, cy] = cell_of(p);
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    std::size_t m = 0;
+    for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y)
+      for (int x = std::max(cx - 1, 0); x <= std::min(cx + 1, nx - 1); ++x) {
+        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x);
+        for (std::size_t k = first[c]; k < first[c + 1]; ++k) {
+          const std::size_t j = members[k];
+          if (j == i) continue;
+          const double u = (local[j].x() - p.x()) / R, v = (local[j].y() - p.y()) / R;
+          if (u * u + v * v > 1) continue;
+          Eigen::Matrix<double, 6, 1> row;
+          row << 1, u, v, u * u, u * v, v * v;
+          A += row * row.transpose();
+          b += row * local[j].z();
+          ++m;
+        }
+      }
+    if (m < 12) continue;
+    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+    if (ldlt.info() != Eigen::Success) continue;
+    const Eigen::Matrix<double, 6, 1> coef = ldlt.solve(b);
+    if (!coef.allFinite()) continue;
+    residuals.push_back(std::abs(p.z() - coef[0])); // the quadric at the point itself (u = v = 0)
+    counts.push_back(static_cast<double>(m));
+  }
+  if (residuals.size() < 20) return 0;
+  return 1.4826 * median(residuals) / std::sqrt(1 + 6 / median(counts));
+}
+
 } // namespace
 
 // Points farther than this many median distances from the region's median are detached from it:
@@ -170,6 +247,11 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     if (agree < 0) plane = Pose::from_axes(plane.center, -plane.normal(), plane.axis());
   }
   r.base = plane;
+  // The noise across the base plane where the region is a height field over it; where it is not
+  // (a ball on a tube: the plane's disks hold both walls) that is many times the 3-D estimate,
+  // which then stays.
+  const double across = height_field_noise(r.points, r.outlier, plane, r.spacing, probe_stride);
+  if (across > r.noise && across < 8 * r.noise) r.noise = across;
 
   // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
   // of the in-plane coordinates), turned to the in-plane direction of least area.

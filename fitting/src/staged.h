@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "ffit/distance/distance.h"
@@ -77,6 +78,40 @@ private:
   std::vector<Vec3> sample_points_;   // a part's samples at the current parameters (reused)
   Eigen::MatrixXd sample_jacobians_;  // and their 3 x P Jacobians, stacked
 };
+
+// A fixed subsample of at most `count` points: every k-th point of the region. Isolated points
+// stay in; the robust loss bounds their pull.
+std::vector<Vec3> subsample(const Region& region, std::size_t count);
+
+// ---- the decision's measure and the fit's uncertainty (evidence.cpp) ----
+
+// The points every hypothesis is scored on: the region's points that are not isolated, every
+// k-th of them where there are more than `count`.
+std::vector<Vec3> score_points(const Region& region, std::size_t count);
+
+// The flat base alone: the plane that maximizes the contaminated likelihood (reweighted from the
+// region's robust base plane), scored.
+Score base_score(const Region& region, const std::vector<Vec3>& points);
+
+// A fitted template (local units) scored on the points, with its void's evidence if it claims one.
+Score template_score(const Region& region, const FeatureTemplate& local, const std::vector<Vec3>& points,
+                     const std::optional<VoidEvidence>& void_evidence);
+
+// The sandwich standard errors of a fitted template (local units) in world units.
+StandardErrors standard_errors(const Region& region, const FeatureTemplate& local, const FitOptions& options,
+                               const std::optional<VoidEvidence>& void_evidence);
+
+// |q_k| over the bound of its map (0 for a parameter without one), and the share from which a
+// parameter is at its bound.
+double bound_share(const FeatureTemplate& t, int k);
+constexpr double at_bound_share = 0.95;
+
+// What to read before believing a fit's numbers (the template in local units).
+std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate& local, const FitResult& result);
+
+// The fit of one type with the base's score given (recognition scores the base once).
+FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
+                     const std::vector<Vec3>& points);
 
 // Distances beyond this count as this in sigma (isolated points are left out of sigma).
 double sigma_cap(const Region& region);

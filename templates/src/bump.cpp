@@ -134,6 +134,28 @@ public:
     ffit::canonicalize(b);
   }
 
+  // the ellipse where the bump meets its base
+  std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
+    const BumpParams& b = static_cast<const BumpTemplate&>(t).params;
+    std::vector<Vec3> out;
+    for (int k = 0; k < count; ++k) {
+      const double a = 2 * M_PI * k / count;
+      out.push_back(b.pose.to_world(Vec3(b.radius_u * std::cos(a), b.radius_v * std::sin(a), 0)));
+    }
+    return out;
+  }
+  bool supports(const FeatureTemplate& t, const Vec3& p) const override {
+    const BumpParams& b = static_cast<const BumpTemplate&>(t).params;
+    const Vec3 l = b.pose.to_local(p);
+    return std::pow(l.x() / b.radius_u, 2) + std::pow(l.y() / b.radius_v, 2) < 1;
+  }
+
+  // at the apex, across the smaller radius: z'' = -6 h / b^2
+  double curvature_radius(const FeatureTemplate& t) const override {
+    const BumpParams& b = static_cast<const BumpTemplate&>(t).params;
+    return std::pow(std::min(b.radius_u, b.radius_v), 2) / (6 * std::abs(b.height));
+  }
+
   // z_T changes; the points move along the normal
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <Eigen/Eigenvalues>
 
@@ -252,6 +253,15 @@ private:
 // Only the plate's points count.
 constexpr double rim_point_cost = 10;
 
+// The rim's standard errors in units of 1 / (lambda S) (see `boundary_variances`): the gap is
+// exponential, its mean and its deviation both 1 / (lambda S), so its root-mean-square error,
+// which the interval must cover (the rim overshoots: a bias, not only scatter), is sqrt(2) of
+// them. Measured over 30 seeds each (tests/test_trust.cpp, "experiment"): the root-mean-square
+// errors of the radii came within 0.6 to 1.6 times this over aspect ratios 1 to 2.7 and 4,000 to
+// 16,000 points; a circle's two radii are the larger and the smaller of two (a >= b), so its
+// radius_u errs high and its radius_v low.
+constexpr double rim_error_factor = 1.4142135623730951;
+
 std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
   const auto t0 = std::chrono::steady_clock::now();
   Refinement out;
@@ -439,14 +449,22 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     p.radius_u = std::sqrt((ex + ey) * ex / ey);
     p.radius_v = std::sqrt((ex + ey) * ey / ex);
   }
-  // A wall: points below the plate inside (or at) the footprint.
+  // A wall: points below the plate inside (or at) the footprint, crowded at the rim as a wall's
+  // are (twice as dense per unit area in the ring 0.8 < rho < 1.2 as inside rho < 0.7). Points
+  // spread over the inside are no wall: on a low bump (the plate's normal turned over) they
+  // grew a "chimney" about its top, a surface beside the plate that noisy points snapped to.
   std::vector<double> below;
+  double ring = 0, inside = 0;
   for (std::size_t i = 0; i < region.points.size(); ++i) {
     if (region.outlier[i] || z[i] > -3 * region.noise - region.spacing) continue;
     const Vec3 l = p.pose.to_local(region.points[i]);
-    if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) below.push_back(-z[i]);
+    const double rho2 = std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2);
+    if (rho2 < 1.5) below.push_back(-z[i]);
+    if (rho2 > 0.64 && rho2 < 1.44) ring += 1;
+    if (rho2 < 0.49) inside += 1;
   }
-  p.depth = below.size() >= 10 ? std::min(quantile(below, 0.95), 1.8 * patch_size(region.patch) / 2) : 0.0;
+  const bool wall = ring / (1.44 - 0.64) > 2 * inside / 0.49;
+  p.depth = below.size() >= 10 && wall ? std::min(quantile(below, 0.95), 1.8 * patch_size(region.patch) / 2) : 0.0;
   const double bound = patch_size(region.patch) / 2;
   p.radius_u = std::min(p.radius_u, 0.9 * bound), p.radius_v = std::min(p.radius_v, 0.9 * bound);
   return std::make_unique<HoleTemplate>(p, region.patch);
@@ -547,18 +565,73 @@ public:
     p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u), p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
     return std::nullopt;
   }
-  // T^O lies in a void the data surrounds, and the hole explains the points about as well as
-  // the plane does
+  // The data surrounds the hole (its void lies inside the region, where the base would hold
+  // points), and the hole with its void explains the points better than the base alone (the
+  // void's evidence is in its BIC: `void_evidence`).
   Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& e) const override {
     const HoleParams& h = static_cast<const HoleTemplate&>(world).params;
-    const bool void_found = e.void_distance >= e.void_fraction * h.radius_v && h.radius_v >= 5 * region.spacing * region.scale &&
-                            enclosed(region, h);
-    Verdict v;
-    v.found = void_found && e.sigma <= e.plane_sigma / e.plane_margin;
-    if (!v.found)
-      v.failure = void_found ? "it explains the points worse than the flat base plane by more than the margin"
-                             : "its T^O lies on the data, not in a void the data surrounds";
+    Verdict v = TemplateKind::judge(region, world, e);
+    if (!enclosed(region, h)) v.found = false, v.failure = "its T^O does not lie in a void the data surrounds";
     return v;
+  }
+
+  // The disk inside the rim, its blur left out: the points near the plate in it, and the plate's
+  // density in the ring 1 <= rho <= 1.6 around it (as the rim's refinement reads it).
+  std::optional<VoidEvidence> void_evidence(const Region& region, const FeatureTemplate& local) const override {
+    const HoleParams& h = static_cast<const HoleTemplate&>(local).params;
+    const double band = 3 * region.noise + region.spacing;
+    const double inner = std::max(0.5, 1 - band / h.radius_v);
+    VoidEvidence out;
+    std::size_t ring = 0;
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+      if (region.outlier[i]) continue;
+      const Vec3 l = h.pose.to_local(region.points[i]);
+      if (std::abs(l.z()) > band) continue;
+      const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+      if (rho < inner) ++out.inside;
+      else if (rho >= 1 && rho <= 1.6) ++ring;
+    }
+    out.area = M_PI * h.radius_u * h.radius_v * inner * inner;
+    out.density = static_cast<double>(ring) / (M_PI * h.radius_u * h.radius_v * (1.6 * 1.6 - 1));
+    return out;
+  }
+
+  // The rim is fitted to where the plate's points end (refine_rim), not to their distances.
+  std::vector<int> boundary_parameters() const override { return {0, 1, 5, 6, 7}; }
+  // The largest empty ellipse of a uniform sample of density lambda overshoots the true rim by a
+  // gap that is exponential: moving one parameter by x sweeps the area S x outside the rim on
+  // one side, which holds no point with probability exp(-lambda S x), so its error's standard
+  // deviation is 1 / (lambda S), with S per parameter: a center shift across a semi-axis 2 times
+  // the other semi-axis, a radius (pi / 2) times the other, a turn |a^2 - b^2| (none for a circle,
+  // whose turn is free); `rim_error_factor` makes it the root-mean-square error.
+  void boundary_variances(const Region&, const FeatureTemplate& own, const VoidEvidence* evidence, Eigen::VectorXd& variance) const override {
+    const HoleParams& h = static_cast<const HoleTemplate&>(own).params;
+    const double lambda = evidence ? evidence->density : 0.0;
+    const double a = h.radius_u, b = h.radius_v;
+    const auto var = [&](double swept) {
+      const double se = rim_error_factor / (lambda * swept);
+      return lambda > 0 && swept > 0 ? se * se : std::numeric_limits<double>::infinity();
+    };
+    variance[0] = var(2 * b), variance[1] = var(2 * a), variance[5] = var(std::abs(a * a - b * b));
+    variance[6] = var(M_PI / 2 * b), variance[7] = var(M_PI / 2 * a);
+  }
+
+  // the ring just outside the rim, where `enclosed` looks for the plate
+  std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
+    const HoleParams& h = static_cast<const HoleTemplate&>(t).params;
+    std::vector<Vec3> out;
+    for (int k = 0; k < count; ++k) {
+      const double a = 2 * M_PI * k / count;
+      out.push_back(h.pose.to_world(Vec3(1.15 * h.radius_u * std::cos(a), 1.15 * h.radius_v * std::sin(a), 0)));
+    }
+    return out;
+  }
+  // the plate about the rim, and the wall
+  bool supports(const FeatureTemplate& t, const Vec3& p) const override {
+    const HoleParams& h = static_cast<const HoleTemplate&>(t).params;
+    const Vec3 l = h.pose.to_local(p);
+    const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+    return (rho > 0.9 && rho < 1.5) || (rho < 1.1 && l.z() < 0);
   }
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "ffit/kernel/error.h"
@@ -128,15 +129,27 @@ std::optional<Refinement> TemplateKind::refine(const Region&, FeatureTemplate&, 
 
 Verdict TemplateKind::judge(const Region&, const FeatureTemplate&, const Evidence& e) const {
   Verdict v;
-  v.found = e.sigma < e.plane_margin * e.plane_sigma;
+  v.found = e.bic < e.base_bic;
   if (!v.found) {
-    char text[160];
-    std::snprintf(text, sizeof text, "its sigma is %.3g times the flat base plane's, where a feature takes less than %.3g times",
-                  e.sigma / std::max(e.plane_sigma, 1e-300), e.plane_margin);
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "it explains the points no better than its flat base alone for its extra parameters (BIC %.4g against %.4g; sigma %.4g "
+                  "against %.4g)",
+                  e.bic, e.base_bic, e.sigma, e.plane_sigma);
     v.failure = text;
   }
   return v;
 }
+
+void TemplateKind::boundary_variances(const Region&, const FeatureTemplate&, const VoidEvidence*, Eigen::VectorXd&) const {}
+
+std::optional<VoidEvidence> TemplateKind::void_evidence(const Region&, const FeatureTemplate&) const { return std::nullopt; }
+
+std::vector<Vec3> TemplateKind::footprint_border(const FeatureTemplate&, int) const { return {}; }
+
+bool TemplateKind::supports(const FeatureTemplate&, const Vec3&) const { return false; }
+
+double TemplateKind::curvature_radius(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
 
 std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTemplate&, const std::map<std::string, double>&, double) const {
   throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" + (type() == TemplateType::tube ? "; deform its track" : ""));

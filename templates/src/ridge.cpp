@@ -120,6 +120,21 @@ public:
     center_line_feature(r.params.pose, r.patch);
   }
 
+  std::vector<int> slides() const override { return {0}; }
+  std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
+    const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
+    return band_border(r.pose, r.half_width, 0.0, 0.0, count);
+  }
+  bool supports(const FeatureTemplate& t, const Vec3& p) const override {
+    const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
+    return std::abs(r.pose.to_local(p).y()) < r.half_width;
+  }
+  // at the crest: z'' = -6 h / w^2
+  double curvature_radius(const FeatureTemplate& t) const override {
+    const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
+    return r.half_width * r.half_width / (6 * std::abs(r.height));
+  }
+
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const RidgeTemplate&>(instance).params.half_width);
   }

@@ -50,24 +50,80 @@ std::vector<double> heights(const Region& region) {
   return z;
 }
 
+Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
+  const Pose& base = region.base;
+  const Vec3 e1 = base.axis(), e2 = base.v();
+  std::vector<Eigen::Vector2d> at(z.size());
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    const Vec3 d = region.points[i] - base.center;
+    at[i] = Eigen::Vector2d(d.dot(e1), d.dot(e2));
+    if (!region.outlier[i]) lo = lo.cwiseMin(at[i]), hi = hi.cwiseMax(at[i]);
+  }
+  Smoothed out;
+  out.z = z;
+  out.sd.assign(z.size(), region.noise);
+  if (!(hi.x() > lo.x() && hi.y() > lo.y())) return out;
+  // cells of 1.6 spacings (about half a point each), at most 1024 a side; windows of 5 x 5
+  const double cell = std::max({1.6 * region.spacing, (hi.x() - lo.x()) / 1024, (hi.y() - lo.y()) / 1024});
+  const int nx = static_cast<int>((hi.x() - lo.x()) / cell) + 1, ny = static_cast<int>((hi.y() - lo.y()) / cell) + 1;
+  const auto cell_of = [&](const Eigen::Vector2d& p) {
+    const int x = std::clamp(static_cast<int>((p.x() - lo.x()) / cell), 0, nx - 1);
+    const int y = std::clamp(static_cast<int>((p.y() - lo.y()) / cell), 0, ny - 1);
+    return std::pair<int, int>(x, y);
+  };
+  // the points' heights sorted by cell (a counting sort): cell c holds values [first[c], first[c + 1])
+  std::vector<std::size_t> first(static_cast<std::size_t>(nx * ny) + 1, 0);
+  for (std::size_t i = 0; i < z.size(); ++i)
+    if (!region.outlier[i]) {
+      const auto [x, y] = cell_of(at[i]);
+      ++first[static_cast<std::size_t>(y * nx + x) + 1];
+    }
+  for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
+  std::vector<double> values(first.back());
+  std::vector<std::size_t> fill(first.begin(), first.end() - 1);
+  for (std::size_t i = 0; i < z.size(); ++i)
+    if (!region.outlier[i]) {
+      const auto [x, y] = cell_of(at[i]);
+      values[fill[static_cast<std::size_t>(y * nx + x)]++] = z[i];
+    }
+  // the window's median: a stray point near the surface, many noise levels off it, moves a
+  // mean (a groove 3 noise levels deep among 5% stray points started as wide as the patch) and
+  // not a median; its noise is about 1.25 sigma / sqrt(count)
+  std::vector<double> window;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    const auto [x, y] = cell_of(at[i]);
+    window.clear();
+    for (int wy = std::max(y - 2, 0); wy <= std::min(y + 2, ny - 1); ++wy)
+      for (int wx = std::max(x - 2, 0); wx <= std::min(x + 2, nx - 1); ++wx) {
+        const std::size_t c = static_cast<std::size_t>(wy * nx + wx);
+        window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(first[c]), values.begin() + static_cast<std::ptrdiff_t>(first[c + 1]));
+      }
+    if (window.empty()) continue;
+    const auto mid = window.begin() + static_cast<std::ptrdiff_t>(window.size() / 2);
+    std::nth_element(window.begin(), mid, window.end());
+    out.z[i] = *mid;
+    out.sd[i] = 1.25 * region.noise / std::sqrt(static_cast<double>(window.size()));
+  }
+  return out;
+}
+
 int feature_sign(const Region& region, const std::vector<double>& z) {
-  const double t = 3 * region.noise;
+  const Smoothed s = smoothed_heights(region, z);
   double up = 0, down = 0;
   for (std::size_t i = 0; i < z.size(); ++i) {
     if (region.outlier[i]) continue;
-    up += std::max(z[i] - t, 0.0);
-    down += std::max(-z[i] - t, 0.0);
+    up += std::max(s.z[i] - 3 * s.sd[i], 0.0);
+    down += std::max(-s.z[i] - 3 * s.sd[i], 0.0);
   }
   return up >= down ? 1 : -1;
 }
 
-// Weights for moments: the height above three noise levels of points on the feature's side
-// (the excess, so that noise points just over the threshold, all over the patch, weigh little).
 std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign) {
+  const Smoothed s = smoothed_heights(region, z);
   std::vector<double> w(z.size(), 0.0);
-  const double t = 3 * region.noise;
   for (std::size_t i = 0; i < z.size(); ++i)
-    if (!region.outlier[i] && sign * z[i] > t) w[i] = sign * z[i] - t;
+    if (!region.outlier[i] && sign * s.z[i] > 3 * s.sd[i]) w[i] = sign * s.z[i] - 3 * s.sd[i];
   return w;
 }
 

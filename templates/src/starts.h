@@ -22,10 +22,21 @@ Moments plane_moments(const Region& region, const std::vector<double>& w);
 // Heights of the points above the base plane.
 std::vector<double> heights(const Region& region);
 
-// The sign of the feature (+1 up, -1 down).
+// Heights smoothed over each point's neighbourhood in the base plane (the median of a window
+// eight spacings wide, some fifteen points), and the noise of each (1.25 times the noise over
+// the root of its count): a feature three noise levels tall stands out of its medians' noise by
+// about ten. (On raw heights, the side of a bump three noise levels tall was a coin's toss, and
+// its start 1.6 times too wide.)
+struct Smoothed {
+  std::vector<double> z, sd;
+};
+Smoothed smoothed_heights(const Region& region, const std::vector<double>& z);
+
+// The sign of the feature (+1 up, -1 down), from the smoothed heights beyond three of their
+// noise levels.
 int feature_sign(const Region& region, const std::vector<double>& z);
 
-// Weights for moments: the height above three noise levels of points on the feature's side
+// Weights for moments: the smoothed height above three of its noise levels on the feature's side
 // (the excess, so that noise points just over the threshold, all over the patch, weigh little).
 std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign);
 

@@ -256,6 +256,22 @@ public:
     p.pose.center += (f.c - p.pose.center).dot(p.pose.axis()) * p.pose.axis();
   }
 
+  std::vector<int> slides() const override { return {0}; }
+  // the band's edges: the lower base at y = -w, the upper at y = w
+  std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
+    const StepParams& p = static_cast<const StepTemplate&>(t).params;
+    return band_border(p.pose, p.half_width, 0.0, p.height, count);
+  }
+  bool supports(const FeatureTemplate& t, const Vec3& x) const override {
+    const StepParams& p = static_cast<const StepTemplate&>(t).params;
+    return std::abs(p.pose.to_local(x).y()) < p.half_width;
+  }
+  // |z''| = h 35/32 |phi'(t)| / w^2, largest at t = 1 / sqrt(5) where |phi'| = 1.717
+  double curvature_radius(const FeatureTemplate& t) const override {
+    const StepParams& p = static_cast<const StepTemplate&>(t).params;
+    return p.half_width * p.half_width / (35.0 / 32.0 * 1.717 * std::abs(p.height));
+  }
+
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const StepTemplate&>(instance).params.half_width);
   }

@@ -242,6 +242,10 @@ void center_line_feature(Pose& pose, const Patch& patch);
 // half-width `half_width` across it: graded across the band along the patch axis closer to the
 // band's direction v (over the patch, the band covers an interval of that axis).
 Layout band_layout(int n, const Patch& patch, const Pose& pose, double half_width);
+// Points on the two edges of a band of half-width w across its axis (count in all, count / 2 a
+// side, from -w to w along the axis about the center): at height z_low on the side y = -w, z_high
+// on the side y = w, in the frame of the pose.
+std::vector<Vec3> band_border(const Pose& pose, double w, double z_low, double z_high, int count);
 // The open cross-section across a feature that runs across its patch: `count` samples from
 // -extent w to extent w across its axis, at its center (the patch centred there along the axis).
 Section band_section(int count, double extent, double w);

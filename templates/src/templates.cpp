@@ -155,6 +155,17 @@ Section band_section(int count, double extent, double w) {
   return out;
 }
 
+std::vector<Vec3> band_border(const Pose& pose, double w, double z_low, double z_high, int count) {
+  std::vector<Vec3> out;
+  const int side = std::max(count / 2, 1);
+  for (int k = 0; k < side; ++k) {
+    const double x = side == 1 ? 0.0 : w * (-1 + 2.0 * k / (side - 1));
+    out.push_back(pose.to_world(Vec3(x, -w, z_low)));
+    out.push_back(pose.to_world(Vec3(x, w, z_high)));
+  }
+  return out;
+}
+
 std::vector<double> part_weights(const FeatureTemplate& t, const PartLayout& part) {
   std::vector<Vec3> points;
   t.points(part.samples, points);

@@ -56,12 +56,51 @@ struct FitOptions {
   /// The engine of the exact measures (sigma, M(T^I, R) against the dense T^I); the region's
   /// own queries run on the engine it was prepared with.
   Engine engine = Engine::cgal;
-  /// A bump or ridge is there (`FitResult::found`) if its sigma is below this fraction of the
-  /// flat base plane's sigma.
-  double plane_margin = 0.75;
-  /// A hole is there if its T^O lies in a void the data surrounds: M(T^O, R) at least this
-  /// fraction of its minor radius, and its sigma at most the plane's over `plane_margin`.
-  double void_fraction = 0.25;
+  /// The points the decision scores every hypothesis on (`Score`): the region's points that are
+  /// not isolated, every k-th of them where there are more.
+  std::size_t score_points = 50000;
+};
+
+/// How well a hypothesis (the flat base alone, or a fitted template on it) explains the region's
+/// points: every hypothesis is scored on the same points with the same residual, the orthogonal
+/// distance to its surface (a template continuing beyond its patch as its own base). The residuals
+/// are a contaminated Gaussian, `(1 - e) N(r; 0, s^2) + e / L` (L the patch's size: stray points
+/// spread over the region), with the noise s and the share e of stray points fitted to each
+/// hypothesis by maximum likelihood; a void the template claims (a hole's) adds the Poisson
+/// log-likelihood of the points found in it against those its base predicts there. The decision
+/// is the Bayesian information criterion `BIC = -2 L + k ln n` (smaller wins; TRUST-NOTES.md).
+struct Score {
+  double log_likelihood = 0;      ///< L, all of it
+  double void_log_likelihood = 0; ///< the part of L from the void against the base's points there (0 without a void)
+  int parameters = 0;             ///< k, the hypothesis' free parameters (its noise and stray share, common to all, left out)
+  std::size_t points = 0;         ///< n, the points scored
+  double noise = 0;               ///< s at the optimum (world units)
+  double contamination = 0;       ///< e at the optimum
+  double bic = 0;                 ///< -2 L + k ln n
+};
+
+/// One standard error per parameter of a fit (world units; angles in degrees), from the sandwich
+/// covariance of its M-estimator at the optimum (TRUST-NOTES.md): `center` the length of its
+/// error where the surface fixes it (across a ridge's or step's axis and along the normal: such
+/// a feature slides along its axis), `normal` and `axis` the angles of theirs. A hole's rim (its
+/// center in the plane, its turn, its radii) from where the plate's points end. Infinite where
+/// the data does not bound it (the axis of a round bump; a length beyond ten patches, an angle
+/// beyond 90 degrees).
+struct StandardErrors {
+  double center = 0;          ///< length
+  double normal = 0;          ///< degrees
+  double axis = 0;            ///< degrees
+  Eigen::VectorXd intrinsic;  ///< one per intrinsic parameter, in the kind's order (0 for one held fixed: a sheet's depth)
+};
+
+/// A note on a fit that a person should read before believing its numbers.
+struct FitWarning {
+  /// "at_bound" (a parameter at or near a bound of its map), "leaves_region" (the footprint
+  /// reaches the edge of the data), "low_support" (few points on the feature), "not_converged",
+  /// "noise_vs_curvature" (the noise beyond a quarter of the surface's smallest radius of
+  /// curvature: the parameters may be biased beyond their errors)
+  std::string code;
+  std::string message; ///< in words, with the numbers
 };
 
 /// One stage of a fit.
@@ -96,11 +135,19 @@ struct FitResult {
   BfgsStatus status = BfgsStatus::converged; ///< of the last stage
   std::vector<StageReport> stages; ///< the stages, in order (with a type's refinement)
   double plane_sigma = 0;   ///< robust sigma of the region's points against its base plane (world units)
-  /// The feature is there (Algorithm 1's null hypothesis rejected, FitOptions::plane_margin and
-  /// void_fraction); false also when the template shrank to nothing, whose numbers are then the
-  /// automatic start's. `recognize` chooses among the found candidates.
+  /// The feature is there: its kind's verdict (`TemplateKind::judge`: by default its BIC below
+  /// its base's alone, `score` against `base_score`), at most a quarter of the points left as
+  /// strays (`Score::contamination`), and a size the data bounds (no infinite standard error on
+  /// an intrinsic parameter short of its map's bound); false also when the template shrank to
+  /// nothing, whose numbers are then the automatic start's. `recognize` chooses among the found
+  /// candidates.
   bool found = true;
   std::string failure;      ///< why not found ("" when found)
+  Score score;              ///< the fitted template's score (the decision's measure)
+  Score base_score;         ///< its base's alone on the same points (the flat hypothesis)
+  StandardErrors standard_errors; ///< of the fitted parameters
+  std::vector<FitWarning> warnings; ///< what to read before believing the numbers (empty: nothing)
+  std::size_t support = 0;  ///< the region's points on the feature (`TemplateKind::supports`)
   double time_s = 0; ///< the fit's time
 };
 
@@ -128,23 +175,32 @@ struct RecognizeOptions {
   /// (`region_types()`: bump, ridge, hole, step).
   std::vector<TemplateType> types;
   FitOptions fit; ///< the fits' options
-  /// A feature is recognized only if its sigma is below this fraction of the flat plane's sigma
-  /// (it replaces `fit.plane_margin`).
-  double plane_margin = 0.75;
-  /// A hole is recognized only if its T^O lies in a void: M(T^O, R) at least this fraction of
-  /// its minor radius (it replaces `fit.void_fraction`).
-  double void_fraction = 0.25;
+  /// The winner is `ambiguous` when it is less than this far ahead of the runner-up in BIC
+  /// (6: "strong" evidence on Kass and Raftery's scale, TRUST-NOTES.md).
+  double ambiguity = 6;
 };
 
-/// Algorithm 1: fit every type, pick the smallest sigma among the features that are there
-/// (`FitResult::found`), with a flat null hypothesis ("none" when none is).
+/// How far the winner of a recognition is ahead, in BIC (each at least 0).
+struct Margin {
+  double runner_up = 0; ///< the next best hypothesis' BIC minus the winner's (infinite when there is none)
+  std::optional<TemplateType> runner_up_type; ///< the next best hypothesis (none: the flat base)
+  double none = 0;      ///< the flat base's BIC minus the winner's (0 when the winner is none)
+};
+
+/// Algorithm 1 with a stated model-selection rule: every type fitted, and the hypothesis with the
+/// smallest BIC (`Score`) chosen among the features that are there (`FitResult::found`) and the
+/// flat base alone ("none").
 struct Recognition {
   std::optional<TemplateType> type; ///< the chosen type; none when no feature is there (`to_string`: "none")
   std::vector<FitResult> candidates; ///< one fit a type, in the order of the types
   double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
+  Score none;                      ///< the flat base alone
+  Margin margin;                   ///< how far the winner is ahead
+  bool ambiguous = false;          ///< the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up
   double time_s = 0; ///< the whole recognition's time
 };
 /// Fits every type and chooses (see `Recognition`).
+/// \throw InvalidArgument for a type not fitted in a region.
 Recognition recognize(const Region& region, const RecognizeOptions& options = {});
 
 /// A recognized type's name, or "none".

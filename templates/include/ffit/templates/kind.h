@@ -87,13 +87,22 @@ struct Refinement {
   double time_s = 0; ///< its time
 };
 
-/// What a fit measured, for the decision whether its feature is there (world units).
+/// What a fit measured, for the decision whether its feature is there: the Bayesian information
+/// criterion of the fitted template and of its base alone, on the same points with the same
+/// residual (`ffit/fitting/fit.h`, `Score`).
 struct Evidence {
-  double sigma = 0;          ///< robust sigma of the points against the fitted T^I
-  double plane_sigma = 0;    ///< the same against the flat base plane
-  double void_distance = 0;  ///< M(T^O, R) (0 for a type without T^O)
-  double plane_margin = 0.75; ///< a bump, ridge or step beats the plane below this fraction of its sigma
-  double void_fraction = 0.25; ///< a hole's T^O lies this fraction of its minor radius off the data
+  double bic = 0;         ///< the fitted template's BIC
+  double base_bic = 0;    ///< the base surface's alone (the flat hypothesis)
+  double sigma = 0;       ///< robust sigma of the points against the fitted T^I (world units), for messages
+  double plane_sigma = 0; ///< the same against the flat base plane
+};
+
+/// The void a fitted template claims in its region (a hole's disk): where its base would hold
+/// points and the template holds none (local units).
+struct VoidEvidence {
+  double area = 0;        ///< the void's area on the base, its rim's blur left out
+  std::size_t inside = 0; ///< the region's points (not isolated) in it, near the base
+  double density = 0;     ///< the points per unit area of the base around it
 };
 
 /// Whether a fitted feature is there, and why not.
@@ -145,8 +154,34 @@ public:
   /// A refinement after the stages, on the fitted template in local units; none by default.
   virtual std::optional<Refinement> refine(const Region& region, FeatureTemplate& local, Direction direction) const;
   /// Whether the fitted feature (world units) is there: by default, it explains the points
-  /// better than the flat base plane by the margin (`sigma < plane_margin * plane_sigma`).
+  /// better than its base alone by the information criterion (`bic < base_bic`).
   virtual Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& evidence) const;
+  /// Indices of parameters along which the surface does not change at all (a ridge's or step's
+  /// center slides along its axis: 0 in the template's own frame, whose axes are u, v, n). They
+  /// are not free parameters of the decision, and have no standard error.
+  virtual std::vector<int> slides() const { return {}; }
+  /// Indices of parameters (in the template's own frame) that the points' distances to the surface
+  /// do not determine, and that `boundary_variances` gives the variance of (a hole's rim: its
+  /// center in the plane, its turn about the normal, its radii, fitted to where the points end).
+  virtual std::vector<int> boundary_parameters() const { return {}; }
+  /// The variances of `boundary_parameters()` (local units; the template in its own frame, where
+  /// its pose is the identity), written into `variance` at their indices.
+  virtual void boundary_variances(const Region& region, const FeatureTemplate& own, const VoidEvidence* void_evidence,
+                                  Eigen::VectorXd& variance) const;
+  /// The void a template (local units) claims in the region, where its base would hold points;
+  /// none for a type without one.
+  virtual std::optional<VoidEvidence> void_evidence(const Region& region, const FeatureTemplate& local) const;
+  /// `count` points (in the frame of `t`) on the border of the feature's footprint on its base,
+  /// where the data must reach for the feature to lie inside the region; none by default.
+  virtual std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const;
+  /// Whether a point (in the frame of `t`) lies on the feature, off its flat surround: the
+  /// points that support the fit of its intrinsic parameters.
+  virtual bool supports(const FeatureTemplate& t, const Vec3& p) const;
+  /// The smallest radius of curvature of the feature's surface (a bump's at its apex); infinite
+  /// for one without curvature (a hole's plate). Where the noise comes near it, orthogonal
+  /// distances are biased.
+  virtual double curvature_radius(const FeatureTemplate& t) const;
+
   /// The points moved by an edit of the fitted template: `factors` holds, for every intrinsic
   /// parameter, the new value over the fitted one (aliases folded in, 1 where unchanged).
   /// Points in the patch follow the surface, fading out over `falloff` of the patch at its
