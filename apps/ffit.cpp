@@ -404,15 +404,24 @@ json fit_json(const ffit::FitResult& r) {
   return j;
 }
 
-json region_json(const std::string& path, const ffit::Region& region) {
-  return {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
-          {"spacing", region.spacing * region.scale},
-          {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached}};
+json region_json(const std::string& path, const ffit::Region& region, const ffit::RegionSampling* how = nullptr) {
+  json j = {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
+            {"spacing", region.spacing * region.scale},
+            {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached}};
+  if (how)
+    j["sampling"] = {{"method", how->method}, {"vertices", how->vertices}, {"faces", how->faces}, {"samples", how->samples},
+                     {"area", how->area}};
+  return j;
 }
 
 // The region of the input that --roi selects (the whole input without it).
 ffit::Geometry select(const ffit::Geometry& input, const std::string& path, const std::string& roi_text) {
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
+}
+
+// The region a fit sees: a point set's points, a mesh's surface sampled by area (`region_of`).
+ffit::Geometry fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text, ffit::RegionSampling& how) {
+  return ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path, 20000, &how);
 }
 
 // The types fitted in a region, apart by commas: "bump,ridge,hole,step".
@@ -510,11 +519,12 @@ int run_fit(int argc, char** argv) {
   if (!distances_path.empty()) ffit::check_geometry_ending(distances_path);
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
-  const ffit::Geometry region_geometry = select(whole, input, roi_text);
+  ffit::RegionSampling how;
+  const ffit::Geometry region_geometry = fit_region(whole, input, roi_text, how);
   const ffit::Region region = ffit::prepare_region(region_geometry, input, options.engine);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
   json report = fit_json(result);
-  report["region"] = region_json(input, region);
+  report["region"] = region_json(input, region, &how);
   report["input"] = input_json(input, whole);
   Outputs out;
   const ffit::Frame frame = working_frame(region_geometry.points);
@@ -565,7 +575,8 @@ int run_recognize(int argc, char** argv) {
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
-  const ffit::Geometry region_geometry = select(whole, input, roi_text);
+  ffit::RegionSampling how;
+  const ffit::Geometry region_geometry = fit_region(whole, input, roi_text, how);
   const ffit::Region region = ffit::prepare_region(region_geometry, input, options.fit.engine);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
@@ -579,7 +590,7 @@ int run_recognize(int argc, char** argv) {
                  {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", ffit::to_string(rec.margin.runner_up_type)},
                              {"none", rec.margin.none}}},
                  {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)},
-                 {"region", region_json(input, region)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
+                 {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)

@@ -334,3 +334,43 @@ TEST_CASE("surface checks find self-intersections and degenerate faces", "[kerne
   fan.faces = {{0, 1, 2}, {0, 1, 3}, {0, 1, 4}}; // one edge shared by three faces
   CHECK_THROWS_AS(to_mesh(fan), InvalidInput);
 }
+
+// Issue 15: a mesh's region is its surface, not its vertices. A CAD-like square of two large
+// triangles has four vertices; its region inside a sphere is a sample by area, the same on every
+// run, inside the sphere, on the plane, with the faces' normal; a dense mesh keeps its vertices.
+TEST_CASE("a mesh's region is its surface sampled by area", "[kernel][roi]") {
+  Geometry square;
+  square.points = {{-5, -5, 1}, {5, -5, 1}, {5, 5, 1}, {-5, 5, 1}};
+  square.normals = {{0, 0, 1}, {0, 0, 1}, {0, 0, 1}, {0, 0, 1}};
+  square.faces = {{0, 1, 2}, {0, 2, 3}};
+  const Roi roi = Roi::parse("sphere:1,0,1,2");
+  CHECK_THROWS_AS(select_region(square, roi, "square.off"), InvalidInput); // no vertex inside
+  RegionSampling how;
+  const Geometry g = region_of(square, roi, "square.off", 20000, &how);
+  CHECK(how.method == "area");
+  CHECK(how.faces == 2);
+  CHECK(how.area == Approx(100));
+  // 20,000 points over 100 square units, a disk of radius 2 of them: about 2,513
+  CHECK(std::abs(static_cast<double>(g.points.size()) - 200 * 4 * M_PI) < 4 * std::sqrt(200 * 4 * M_PI));
+  REQUIRE(g.has_normals());
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    CHECK(roi.contains(to_eigen(g.points[i])));
+    CHECK(g.points[i].z() == Approx(1));
+    CHECK(g.normals[i].z() == Approx(1));
+  }
+  const Geometry again = region_of(square, roi, "square.off");
+  REQUIRE(again.points.size() == g.points.size());
+  CHECK(again.points.back() == g.points.back());
+  // a dense mesh (every vertex a sample already) keeps its vertices
+  const Geometry grid = test::plane_grid(200, 10);
+  RegionSampling dense;
+  const Geometry kept = region_of(grid, Roi::parse("sphere:0,0,0,4"), "grid.off", 2000, &dense);
+  CHECK(dense.method == "vertices");
+  CHECK(kept.points.size() == dense.vertices);
+  // a point set is its points
+  Geometry cloud;
+  cloud.points = grid.points;
+  RegionSampling points;
+  CHECK(region_of(cloud, Roi::parse("sphere:0,0,0,4"), "grid.xyz", 20000, &points).points.size() == dense.vertices);
+  CHECK(points.method == "points");
+}

@@ -1,6 +1,8 @@
 #include "ffit/kernel/roi.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <sstream>
 
@@ -60,6 +62,94 @@ Roi Roi::parse(const std::string& text) {
       throw InvalidArgument("--roi '" + text + "': a minimum exceeds its maximum");
   }
   return roi;
+}
+
+namespace {
+
+// Whether a triangle's bounding box meets the region's (a superset of the faces that meet it;
+// their samples are kept only inside it).
+bool may_meet(const Roi& roi, const Vec3& a, const Vec3& b, const Vec3& c) {
+  if (roi.kind == Roi::Kind::all) return true;
+  const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+  const Vec3 rlo = roi.kind == Roi::Kind::sphere ? Vec3(roi.center - Vec3::Constant(roi.radius)) : roi.min;
+  const Vec3 rhi = roi.kind == Roi::Kind::sphere ? Vec3(roi.center + Vec3::Constant(roi.radius)) : roi.max;
+  return (lo.array() <= rhi.array()).all() && (hi.array() >= rlo.array()).all();
+}
+
+// A face's own generator: splitmix64 of its index.
+struct FaceRandom {
+  std::uint64_t state;
+  double next() {
+    std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return static_cast<double>((z ^ (z >> 31)) >> 11) * 0x1.0p-53;
+  }
+};
+
+} // namespace
+
+Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target, RegionSampling* how) {
+  RegionSampling info;
+  if (input.faces.empty()) {
+    Geometry g = select_region(input, roi, source);
+    info.vertices = g.points.size();
+    if (how) *how = info;
+    return g;
+  }
+  std::size_t inside = 0;
+  for (const Point& p : input.points) inside += roi.contains(to_eigen(p));
+  std::vector<std::size_t> meeting;
+  for (std::size_t f = 0; f < input.faces.size(); ++f) {
+    const Face& t = input.faces[f];
+    const Vec3 a = to_eigen(input.points[t[0]]), b = to_eigen(input.points[t[1]]), c = to_eigen(input.points[t[2]]);
+    if (!may_meet(roi, a, b, c)) continue;
+    const double area = 0.5 * (b - a).cross(c - a).norm();
+    if (!(area > 0) || !std::isfinite(area)) continue;
+    meeting.push_back(f);
+    info.area += area;
+  }
+  info.vertices = inside;
+  info.faces = meeting.size();
+  if (inside >= target / 2 || !(info.area > 0)) { // dense enough: the vertices are the surface's sample
+    info.method = "vertices";
+    Geometry g = select_region(input, roi, source);
+    if (how) *how = info;
+    return g;
+  }
+  info.method = "area";
+  Geometry g;
+  const bool normals = input.has_normals();
+  for (std::size_t i = 0; i < input.points.size(); ++i)
+    if (roi.contains(to_eigen(input.points[i]))) {
+      g.points.push_back(input.points[i]);
+      if (normals) g.normals.push_back(input.normals[i]);
+    }
+  const double density = static_cast<double>(target) / info.area;
+  for (std::size_t f : meeting) {
+    const Face& t = input.faces[f];
+    const Vec3 a = to_eigen(input.points[t[0]]), b = to_eigen(input.points[t[1]]), c = to_eigen(input.points[t[2]]);
+    const Vec3 cross = (b - a).cross(c - a);
+    const Vec3 n = cross.normalized();
+    FaceRandom random{static_cast<std::uint64_t>(f) * 0x2545f4914f6cdd1dull + 1};
+    const double expected = density * 0.5 * cross.norm();
+    const auto count = static_cast<std::size_t>(std::floor(expected + random.next()));
+    for (std::size_t k = 0; k < count; ++k) {
+      double u = random.next(), v = random.next();
+      if (u + v > 1) u = 1 - u, v = 1 - v;
+      const Vec3 p = a + u * (b - a) + v * (c - a);
+      if (!roi.contains(p)) continue;
+      g.points.push_back(to_point(p));
+      if (normals) g.normals.push_back(to_vector(n));
+      ++info.samples;
+    }
+  }
+  if (g.points.size() < min_region_points)
+    throw InvalidInput(source, (roi.kind == Roi::Kind::all ? "the region holds " : "the region of interest selects ") +
+                                   std::to_string(g.points.size()) + (g.points.size() == 1 ? " point" : " points") + "; at least " +
+                                   std::to_string(min_region_points) + " are needed");
+  if (how) *how = info;
+  return g;
 }
 
 Geometry select_region(const Geometry& geometry, const Roi& roi, const std::string& source,

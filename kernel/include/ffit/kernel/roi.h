@@ -40,4 +40,26 @@ constexpr std::size_t min_region_points = 10;
 Geometry select_region(const Geometry& geometry, const Roi& roi, const std::string& source,
                        std::vector<std::size_t>* indices = nullptr);
 
+/// How the region of an input was taken (`region_of`).
+struct RegionSampling {
+  /// "points" (a point set's own points), "vertices" (a mesh whose vertices are dense enough) or
+  /// "area" (a mesh's faces sampled by area, with its vertices)
+  std::string method = "points";
+  std::size_t vertices = 0; ///< the input's points in the region
+  std::size_t faces = 0;    ///< the mesh's faces that meet the region
+  std::size_t samples = 0;  ///< points drawn on them inside the region
+  double area = 0;          ///< the area of the faces that meet the region (input units)
+};
+
+/// The region of an input as a fit sees it. A point set: its points inside `roi`
+/// (`select_region`). A mesh is a surface, not its vertices (a CAD mesh's large flat triangles
+/// have vertices only along their edges and rims): its faces that meet `roi` are sampled by area,
+/// `target` points over their area (each face's share drawn from a generator seeded by its index,
+/// so the region is the same on every run), those inside `roi` kept with the vertices inside it,
+/// each with its face's normal (a vertex with its own); a mesh with at least `target / 2` vertices
+/// inside `roi` is dense enough and keeps its vertices alone. `how` (if given) says which.
+/// \throw InvalidInput naming `source` when fewer than `min_region_points` points result.
+Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target = 20000,
+                   RegionSampling* how = nullptr);
+
 } // namespace ffit
