@@ -49,8 +49,11 @@ Mixture mixture(const std::vector<double>& r, double u, double noise_start, doub
 // Stray points spread over the region: a uniform density of residuals over the patch's size.
 double stray_density(const Region& region) { return 1 / patch_size(region.patch); }
 
-// The floor of the fitted noise: far below any scanner's, above the distances' rounding.
-double noise_floor(const Region& region) { return 1e-6 * patch_size(region.patch); }
+// The floor of the fitted noise: a hundredth of the spacing (on exact data, a mesh's flat faces
+// or a template's smooth corner on a sharp one, what lies below it is the surface's own
+// discretization, not noise, and a noise fitted below it takes such points for strays), and far
+// above the distances' rounding.
+double noise_floor(const Region& region) { return std::max(1e-6 * patch_size(region.patch), 0.01 * region.spacing); }
 
 Score scored(const Region& region, const Mixture& m, int parameters, std::size_t n) {
   Score s;
