@@ -5,7 +5,10 @@ add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_dista
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2 nlohmann_json::nlohmann_json)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data" FFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The generated fitting suite is the slow part: its own test, so that ctest -j2 runs it beside the rest.
-add_test(NAME unit COMMAND ffit_tests "~[suite]~[trust]")
+# (tracking apart from the rest, so that ctest -j2 runs them side by side: under the sanitizers
+# each is long)
+add_test(NAME unit COMMAND ffit_tests "~[suite]~[trust]~[extend]")
+add_test(NAME extend COMMAND ffit_tests "[extend]")
 add_test(NAME fitting-suite COMMAND ffit_tests "[suite]")
 # Decisions over noise levels, sizes and turns, and the standard errors' coverage by simulation.
 add_test(NAME trust COMMAND ffit_tests "[trust]")
