@@ -21,16 +21,21 @@ struct Mixture {
   double contamination = 0;
 };
 
+// The Gaussian part of the mixture's density at residual x: (1 - e) N(x; 0, s^2).
+double core(double x, double s, double e) {
+  constexpr double root_2pi = 2.5066282746310002;
+  return (1 - e) * std::exp(-0.5 * x * x / (s * s)) / (root_2pi * s);
+}
+
 Mixture mixture(const std::vector<double>& r, double u, double noise_start, double noise_floor) {
   Mixture m;
   const double n = static_cast<double>(r.size());
   if (r.empty()) return m;
   double s = std::max(noise_start, noise_floor), e = 0.05;
-  constexpr double root_2pi = 2.5066282746310002;
   for (int iteration = 0; iteration < 200; ++iteration) {
     double weight = 0, weighted = 0;
     for (double x : r) {
-      const double g = (1 - e) * std::exp(-0.5 * x * x / (s * s)) / (root_2pi * s);
+      const double g = core(x, s, e);
       const double w = g / (g + e * u);
       weight += w, weighted += w * x * x;
     }
@@ -41,7 +46,7 @@ Mixture mixture(const std::vector<double>& r, double u, double noise_start, doub
     if (settled) break;
   }
   double L = 0;
-  for (double x : r) L += std::log((1 - e) * std::exp(-0.5 * x * x / (s * s)) / (root_2pi * s) + e * u);
+  for (double x : r) L += std::log(core(x, s, e) + e * u);
   m.log_likelihood = L, m.noise = s, m.contamination = e;
   return m;
 }
@@ -113,9 +118,8 @@ Score base_score(const Region& region, const std::vector<Vec3>& points) {
     Vec3 mean = Vec3::Zero();
     double total = 0;
     std::vector<double> w(points.size());
-    constexpr double root_2pi = 2.5066282746310002;
     for (std::size_t i = 0; i < points.size(); ++i) {
-      const double g = (1 - m.contamination) * std::exp(-0.5 * r[i] * r[i] / (s * s)) / (root_2pi * s);
+      const double g = core(r[i], s, m.contamination);
       w[i] = g / (g + m.contamination * u);
       mean += w[i] * points[i], total += w[i];
     }
