@@ -6,15 +6,17 @@ target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2 nlohmann_json
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data" FFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The generated fitting suite is the slow part: its own test, so that ctest -j2 runs it beside the rest.
 # (tracking apart from the rest, so that ctest -j2 runs them side by side: under the sanitizers
-# each is long)
-add_test(NAME unit COMMAND ffit_tests "~[suite]~[trust]~[extend]")
+# each is long). A spec of exclusions alone would also run the hidden experiments: "~[.]" keeps
+# them out.
+add_test(NAME unit COMMAND ffit_tests "~[.]~[suite]~[trust]~[extend]")
 add_test(NAME extend COMMAND ffit_tests "[extend]")
 add_test(NAME fitting-suite COMMAND ffit_tests "[suite]")
 # Decisions over noise levels, sizes and turns, and the standard errors' coverage by simulation.
 add_test(NAME trust COMMAND ffit_tests "[trust]")
-# Under the sanitizers (ten times slower) every second case of the suites: all of them run in Release.
+# Under the sanitizers (thirty times slower) every fourth case of the suites, a fast subset that
+# still takes every code path: all of them, and the coverage's statistics, run in Release.
 if(FFIT_SANITIZE)
-  set_tests_properties(fitting-suite trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=2")
+  set_tests_properties(fitting-suite trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=4")
 endif()
 if(FFIT_BUILD_APPS)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)
