@@ -23,7 +23,7 @@ inline Engine engine() {
 }
 
 /// Every how many cases the generated suites run: 1 (all of them) unless `FFIT_SUITE_EVERY` says
-/// otherwise (CI's sanitizer build runs every fourth: the whole suite runs in Release).
+/// otherwise (CI's sanitizer build runs every eighth: the whole suite runs in Release).
 inline std::size_t suite_every() {
   const char* text = std::getenv("FFIT_SUITE_EVERY");
   const long k = text ? std::strtol(text, nullptr, 10) : 1;

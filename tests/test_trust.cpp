@@ -183,8 +183,8 @@ TEST_CASE("two standard errors hold the truth 90-98% of the time, for each type"
     const double share = static_cast<double>(total_held) / total;
     std::printf("%-5s all        held %5.1f%% of %d\n", type.c_str(), 100 * share, total);
     INFO(type << ": two standard errors held the truth in " << 100 * share << "% of " << total);
-    // a share is a statistic of the whole run: with every k-th seed alone (the sanitizers' subset,
-    // 15 runs) its own spread (about 3%) is as wide as the band, so only the fits are checked there
+    // a share is a statistic of the whole run: over every k-th seed alone (the sanitizers' subset,
+    // 8 runs) its own spread is as wide as the band, so only the fits are checked there
     if (runs >= 30) {
       CHECK(share >= 0.90);
       CHECK(share <= 0.98);
