@@ -277,9 +277,10 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
   }
   // noise near the surface's radius of curvature: orthogonal distances are biased there (measured
   // by simulation, tests/test_trust.cpp: at noise 0.9 of a ridge's crest radius two standard
-  // errors held the truth in 48% of the seeds, at 0.45 in 93%, at 0.22 in 96%)
+  // errors held the truth in 48% of the seeds, at 0.45 in 93%, at 0.22 in 96%); not where the
+  // bend is narrower than the noise (a sharp step's edge: the biased points are a sliver about it)
   const double noise = result.score.noise / region.scale, radius = kind.curvature_radius(local);
-  if (noise > 0.25 * radius)
+  if (noise > 0.25 * radius && noise < kind.bend_width(local))
     out.push_back({"noise_vs_curvature", "the noise (" + number(result.score.noise) + ") is " + number(noise / radius) +
                                              " of the " + name + "'s smallest radius of curvature (" + number(radius * region.scale) +
                                              "): orthogonal distances are biased there, so its parameters may be off by more than "

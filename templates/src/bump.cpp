@@ -155,6 +155,10 @@ public:
     const BumpParams& b = static_cast<const BumpTemplate&>(t).params;
     return std::pow(std::min(b.radius_u, b.radius_v), 2) / (6 * std::abs(b.height));
   }
+  double bend_width(const FeatureTemplate& t) const override {
+    const BumpParams& b = static_cast<const BumpTemplate&>(t).params;
+    return std::min(b.radius_u, b.radius_v);
+  }
 
   // z_T changes; the points move along the normal
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,

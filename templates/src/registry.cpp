@@ -150,6 +150,7 @@ std::vector<Vec3> TemplateKind::footprint_border(const FeatureTemplate&, int) co
 bool TemplateKind::supports(const FeatureTemplate&, const Vec3&) const { return false; }
 
 double TemplateKind::curvature_radius(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
+double TemplateKind::bend_width(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
 
 std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTemplate&, const std::map<std::string, double>&, double) const {
   throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" + (type() == TemplateType::tube ? "; deform its track" : ""));

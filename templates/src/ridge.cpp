@@ -134,6 +134,7 @@ public:
     const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
     return r.half_width * r.half_width / (6 * std::abs(r.height));
   }
+  double bend_width(const FeatureTemplate& t) const override { return static_cast<const RidgeTemplate&>(t).params.half_width; }
 
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const RidgeTemplate&>(instance).params.half_width);

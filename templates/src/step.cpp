@@ -271,6 +271,7 @@ public:
     const StepParams& p = static_cast<const StepTemplate&>(t).params;
     return p.half_width * p.half_width / (35.0 / 32.0 * 1.717 * std::abs(p.height));
   }
+  double bend_width(const FeatureTemplate& t) const override { return static_cast<const StepTemplate&>(t).params.half_width; }
 
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const StepTemplate&>(instance).params.half_width);

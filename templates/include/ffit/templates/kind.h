@@ -181,6 +181,10 @@ public:
   /// for one without curvature (a hole's plate). Where the noise comes near it, orthogonal
   /// distances are biased.
   virtual double curvature_radius(const FeatureTemplate& t) const;
+  /// The width of the zone where the surface bends that sharply (a step's or ridge's half-width,
+  /// a bump's smaller radius); infinite by default. Where the noise is wider than it, the bend is
+  /// a sharp edge to the data: the points it biases are a sliver about the edge, not the feature.
+  virtual double bend_width(const FeatureTemplate& t) const;
 
   /// The points moved by an edit of the fitted template: `factors` holds, for every intrinsic
   /// parameter, the new value over the fitted one (aliases folded in, 1 where unchanged).
