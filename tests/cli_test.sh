@@ -12,6 +12,10 @@ failed=0
 
 fail() { echo "FAIL: $*"; failed=$((failed + 1)); }
 pass() { passed=$((passed + 1)); }
+# FFIT_CLI_QUICK=1 (CI's sanitizer build, thirty times slower) leaves out the runs that repeat a
+# fit for another answer to compare (threads, coordinates far off, duplicated points, Ctrl-C at
+# six moments): every command and every bad input is still run; Release runs them all.
+full() { [ -z "${FFIT_CLI_QUICK:-}" ]; }
 
 # expect_error NAME SUBSTRING ARGS...: exit 2, one stderr line containing SUBSTRING, no report file.
 expect_error() {
@@ -55,6 +59,24 @@ expect_keys "stdout report" "$work/stdout.json" mdhd_ab mdhd_ba hausdorff sigma_
 "$ffit" distance "$good" "$work/three.xyz" --roi "sphere:0,0,0,10" --json "$work/roi.json" 2>/dev/null
 [ $? -eq 0 ] && pass || fail "distance with an ROI that selects everything failed"
 
+# the README's main job: a real scan with a known answer (CGAL's cube.pwn, points with normals,
+# read as .xyz): a step of -0.0513 from z 0.3718 to 0.3205 at y 0.2563 along x
+"$ffit" recognize "$data/cgal/cube.pwn" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/main.json" 2>"$work/stderr"
+[ $? -eq 0 ] && grep -q "^recognized: step$" "$work/stderr" && grep -q "^margin: [0-9.]* ahead of none (BIC)$" "$work/stderr" \
+  && ! grep -q "^warning" "$work/stderr" && pass || fail "the main job: $(cat "$work/stderr")"
+python3 - "$work/main.json" <<'PY' && pass || fail "the main job's step is not the cube's edge"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["type"] == "step" and r["region"]["points"] == 382, (r["type"], r["region"])
+p = [c for c in r["candidates"] if c["template"] == "step"][0]["params"]
+lower, upper = sorted([p["center"][2], p["center"][2] + p["height"] * p["normal"][2]])
+assert abs(lower - 0.3205) < 0.0005 and abs(upper - 0.3718) < 0.0005, (lower, upper)
+assert abs(p["center"][1] - 0.2563) < 0.001 and abs(p["axis"][0]) > 0.9995 and abs(p["normal"][2]) > 0.9995, p
+PY
+cp "$data/cgal/cube.pwn" "$work/cube.PWN"
+"$ffit" recognize "$work/cube.PWN" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/main-upper.json" 2>/dev/null
+cmp -s <(grep -v 'time_s\|"file"' "$work/main.json") <(grep -v 'time_s\|"file"' "$work/main-upper.json") && pass || fail "a .PWN reads otherwise than a .pwn"
+
 # fit and recognize on a real scan: a peak of CGAL's three_peaks
 peak="$data/cgal/three_peaks.off"
 roi="sphere:-4.5,6,13,5.5"
@@ -78,8 +100,10 @@ bump = r["candidates"][0]
 assert {w["code"] for w in bump["warnings"]} >= {"at_bound"}, bump["warnings"]
 PY
 # the same answer on 1 and 2 threads: the JSON byte for byte but for the times
-for t in 1 2; do "$ffit" recognize "$peak" --roi "$roi" --threads $t --json "$work/rec$t.json" 2>/dev/null; done
-cmp -s <(grep -v time_s "$work/rec1.json") <(grep -v time_s "$work/rec2.json") && pass || fail "recognize answers differently on 1 and 2 threads"
+if full; then
+  for t in 1 2; do "$ffit" recognize "$peak" --roi "$roi" --threads $t --json "$work/rec$t.json" 2>/dev/null; done
+  cmp -s <(grep -v time_s "$work/rec1.json") <(grep -v time_s "$work/rec2.json") && pass || fail "recognize answers differently on 1 and 2 threads"
+fi
 expect_error "negative thread count" "--threads" recognize "$peak" --roi "$roi" --threads -1
 "$ffit" fit "$peak" --roi "$roi" --template bump --json "$work/fit.json" --mesh "$work/fit.ply" --distances "$work/dist.ply" 2>"$work/stderr"
 [ $? -eq 0 ] && pass || fail "fit failed: $(cat "$work/stderr")"
@@ -435,6 +459,7 @@ with open(sys.argv[2], "w") as out:
         out.write(" ".join(t[at:at + 4]) + "\n")
         at += 4
 PY
+if full; then
 # (a sphere of 7 rather than the main job's 5.5: there the bump runs to the ends of its maps, the
 # optimum is flat and BFGS's path, and with it the center, follows roundings in the last digit)
 "$ffit" recognize "$peak" --roi sphere:-4.5,6,13,7 --json "$work/near7.json" 2>/dev/null
@@ -468,6 +493,7 @@ b = [c for c in twice["candidates"] if c["template"] == "bump"][0]["params"]
 for key in ("height", "radius_u", "radius_v"):
     assert abs(b[key] / a[key] - 1) < 0.02, (key, a[key], b[key])
 PY
+fi
 # coplanar only: a plane holds no feature, and no tube to track
 for i in $(seq 0 19); do for j in $(seq 0 19); do echo "$i $j 5"; done; done >"$work/plane.xyz"
 "$ffit" recognize "$work/plane.xyz" --json "$work/plane.json" 2>/dev/null
@@ -500,16 +526,20 @@ status=$?
 [ $status -eq 1 ] && grep -q '"converged": false' "$work/limit.json" && grep -q '"status": "max_iterations"' "$work/limit.json" \
   && grep -q "did not converge" "$work/stderr" && pass || fail "a fit at its iteration limit: status $status, $(grep converged "$work/limit.json")"
 # determinism: fit and extend give the same JSON, but for the times, on 1 and 2 threads and run again
-for t in 1 2 2; do "$ffit" fit "$peak" --roi "$roi" --template hole --threads $t --json "$work/det-fit$t.json" 2>/dev/null; done
-cmp -s <(grep -v time_s "$work/det-fit1.json") <(grep -v time_s "$work/det-fit2.json") && pass || fail "fit answers differently on 1 and 2 threads"
-for t in 1 2; do "$ffit" extend "$tube" --template tube --start 17,0,0 --threads $t --json "$work/det-ext$t.json" 2>/dev/null; done
-cmp -s <(grep -v time_s "$work/det-ext1.json") <(grep -v time_s "$work/det-ext2.json") && pass || fail "extend answers differently on 1 and 2 threads"
+if full; then
+  for t in 1 2 2; do "$ffit" fit "$peak" --roi "$roi" --template hole --threads $t --json "$work/det-fit$t.json" 2>/dev/null; done
+  cmp -s <(grep -v time_s "$work/det-fit1.json") <(grep -v time_s "$work/det-fit2.json") && pass || fail "fit answers differently on 1 and 2 threads"
+  for t in 1 2; do "$ffit" extend "$tube" --template tube --start 17,0,0 --threads $t --json "$work/det-ext$t.json" 2>/dev/null; done
+  cmp -s <(grep -v time_s "$work/det-ext1.json") <(grep -v time_s "$work/det-ext2.json") && pass || fail "extend answers differently on 1 and 2 threads"
+fi
 
 # Ctrl-C (SIGINT) at any moment of an extend: either the run completes (status 0, every output
 # there) or it stops (status 130, one line, no output file, not even a temporary one). Sent early,
 # the signal must stop it; the stop in the middle of tracking is tested in test_robustness.cpp.
 interrupted=0
-for delay in 0.02 0.05 0.1 0.2 0.4 0.8; do
+delays="0.02 0.05 0.1 0.2 0.4 0.8"
+full || delays="0.05"
+for delay in $delays; do
   rm -f "$work"/stop.*
   "$ffit" extend "$tube" --template tube --start 17,0,0 --step 0.1 --max-steps 100000 --json "$work/stop.json" \
     --steps-csv "$work/stop.csv" --mesh "$work/stop.ply" --plot "$work/stop.svg" 2>"$work/stop.err" &

@@ -324,6 +324,59 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "
   CHECK(at_bound >= 2); // the height and the radii at the ends of their maps
 }
 
+// The README's main job (issue 15): a real scan whose answer is known. CGAL's cube.pwn holds
+// 50,000 points with normals sampled exactly off a machined block; its top falls from z 0.3718
+// (every upward point of the raised part) to 0.3205 (every one of the rest) at an edge along x at
+// y 0.2563 (its wall's points lie at y 0.2555 to 0.2563). Boxes of several sizes about the edge,
+// the scan itself, every second point, and noise of 0.02% of the box along the normals. (The
+// raised part is a rib 0.05 wide at x = 0: below y 0.205 its other wall comes in, and a box that
+// holds it holds two steps. A box narrower across the edge, y 0.22 to 0.29, fails: its base plane
+// lies across both levels tilted 34 degrees, the step's start with it, and a ridge wins; see the
+// README's notes.)
+TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step of -0.0513", "[fitting][data]") {
+  const Geometry cube = read_geometry(test::data_file("cgal/cube.pwn"));
+  REQUIRE(cube.points.size() == 50000);
+  int cases = 0;
+  for (double half_x : {0.06, 0.09, 0.12})
+    for (const auto& [y0, y1] : {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}})
+      for (int variant = 0; variant < 3; ++variant) {
+        Geometry scan = cube;
+        if (variant == 1) { // every second point
+          Geometry half;
+          for (std::size_t i = 0; i < cube.points.size(); i += 2) half.points.push_back(cube.points[i]), half.normals.push_back(cube.normals[i]);
+          scan = half;
+        } else if (variant == 2) { // noise 0.02% of the box's long side along the (unoriented) normals
+          std::mt19937 random(static_cast<unsigned>(100 * half_x + 1000 * y0));
+          std::normal_distribution<double> gauss(0, 0.0002 * 2 * half_x);
+          for (std::size_t i = 0; i < scan.points.size(); ++i) scan.points[i] += gauss(random) * scan.normals[i];
+        }
+        char box[120];
+        std::snprintf(box, sizeof box, "box:%g,%g,0.25,%g,%g,0.45", -half_x, y0, half_x, y1);
+        const Region region = prepare_region(select_region(scan, Roi::parse(box), "cube.pwn"), "cube.pwn");
+        const Recognition rec = recognize(region);
+        INFO(box << ", variant " << variant << ": " << region.points.size() << " points");
+        CHECK(to_string(rec.type) == "step");
+        const FitResult* step = nullptr;
+        for (const FitResult& c : rec.candidates) if (c.type == TemplateType::step) step = &c;
+        REQUIRE(step);
+        const auto& f = dynamic_cast<const StepTemplate&>(*step->fitted).params;
+        const Vec3 n = f.pose.normal();
+        const double lower = f.pose.center.z(), upper = lower + f.height * n.z();
+        std::printf("%-36s %d %5zu points: %-5s step found %d height %.5f levels %.4f %.4f y %.4f runner-up %s %.1f\n", box, variant,
+                    region.points.size(), to_string(rec.type).c_str(), step->found, f.height, lower, upper, f.pose.center.y(),
+                    to_string(rec.margin.runner_up_type).c_str(), rec.margin.runner_up);
+        INFO("levels " << lower << " and " << upper << ", height " << f.height << ", center " << f.pose.center.transpose());
+        CHECK(std::abs(std::abs(f.height) / 0.0513 - 1) < 0.02);
+        CHECK(std::abs(std::min(lower, upper) - 0.3205) < 0.001);
+        CHECK(std::abs(std::max(lower, upper) - 0.3718) < 0.001);
+        CHECK(std::abs(f.pose.center.y() - 0.2563) < 0.002);
+        CHECK(angle_deg(n, Vec3(0, 0, 1), true) < 2);
+        CHECK(angle_deg(f.pose.axis(), Vec3(1, 0, 0), true) < 2);
+        ++cases;
+      }
+  CHECK(cases == 27);
+}
+
 // A step's start: the slope of the points' least-squares plane ran along this step's axis (the
 // robust base plane lay across both levels at a tilt of its own), and the fit ended flat with a
 // half-width of 6 (issue 14); the start searches the directions instead.

@@ -103,6 +103,7 @@ Input::Input(const std::string& path, const ReadOptions& options) : path_(path) 
   // a stream's size is not known: it may bring at most what the point limit could need
   byte_limit_ = std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
   ending_ = file_ending(path);
+  if (ending_ == "pwn") ending_ = "xyz"; // CGAL's points with normals: x y z nx ny nz a line
   try {
     sniffed_ = sniff_format(peek(512), size_);
   } catch (...) {
@@ -364,9 +365,10 @@ std::string file_ending(const std::string& path) {
 
 Geometry read_geometry(const std::string& path, const ReadOptions& options) {
   detail::check_input_file(path); // before the ending: a missing file is missing, whatever its name
-  const std::string ending = file_ending(path);
+  std::string ending = file_ending(path);
+  if (ending == "pwn") ending = "xyz"; // CGAL's points with normals: x y z nx ny nz a line
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
-    throw InvalidInput(path, "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .ply .off .obj .stl)");
+    throw InvalidInput(path, "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .pwn .ply .off .obj .stl)");
   detail::Input in(path, options);
   if (in.empty()) throw InvalidInput(path, "file is empty");
   Geometry g = ending == "xyz"   ? detail::read_xyz(in, options)
