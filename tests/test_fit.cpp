@@ -330,15 +330,14 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "
 // y 0.2563 (its wall's points lie at y 0.2555 to 0.2563). Boxes of several sizes about the edge,
 // the scan itself, every second point, and noise of 0.02% of the box along the normals. (The
 // raised part is a rib 0.05 wide at x = 0: below y 0.205 its other wall comes in, and a box that
-// holds it holds two steps. A box narrower across the edge, y 0.22 to 0.29, fails: its base plane
-// lies across both levels tilted 34 degrees, the step's start with it, and a ridge wins; see the
-// README's notes.)
+// holds it holds two steps. In the narrowest box, y 0.22 to 0.29, the region's base plane lies
+// across both levels 57 degrees off: the step's start fits its plane again about its own normal.)
 TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step of -0.0513", "[fitting][data]") {
   const Geometry cube = read_geometry(test::data_file("cgal/cube.pwn"));
   REQUIRE(cube.points.size() == 50000);
   int cases = 0;
   for (double half_x : {0.06, 0.09, 0.12})
-    for (const auto& [y0, y1] : {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}})
+    for (const auto& [y0, y1] : {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}, std::pair{0.22, 0.29}})
       for (int variant = 0; variant < 3; ++variant) {
         Geometry scan = cube;
         if (variant == 1) { // every second point
@@ -374,7 +373,7 @@ TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step
         CHECK(angle_deg(f.pose.axis(), Vec3(1, 0, 0), true) < 2);
         ++cases;
       }
-  CHECK(cases == 27);
+  CHECK(cases == 36);
 }
 
 // A step's start: the slope of the points' least-squares plane ran along this step's axis (the

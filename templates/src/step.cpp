@@ -129,99 +129,110 @@ void reverse_normal(StepParams& p) {
 // level, or across both at a tilt of its own; a step 1.5 high on a 14-wide patch started along
 // its own axis that way.)
 std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
-  const Pose& base = region.base;
-  const Vec3 n0 = base.normal(), e1 = base.axis(), e2 = base.v();
-  std::vector<Eigen::Vector3d> xyz; // in-plane x, y and height, of at most 20,000 inliers
-  const std::size_t stride = std::max<std::size_t>(1, region.points.size() / 20000);
-  for (std::size_t i = 0; i < region.points.size(); i += stride) {
-    if (region.outlier[i]) continue;
-    const Vec3 d = region.points[i] - base.center;
-    xyz.emplace_back(d.dot(e1), d.dot(e2), d.dot(n0));
-  }
-  const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
-  StepParams p;
-  p.pose = Pose::from_axes(region.patch.center, n0, e1);
-  p.height = 3 * region.noise;
-  p.half_width = std::clamp(0.1 * patch_size(region.patch), floor, 0.9 * bound);
-  if (xyz.size() < 10) return std::make_unique<StepTemplate>(p, region.patch);
-  // The best split of the points along a direction `across` (in-plane unit vector): the plane
-  // plus sharp step fitted at each split between quantiles lo and hi, every dq, of every k-th
-  // point.
-  struct Split {
-    Eigen::Vector2d across = Eigen::Vector2d(0, 1);
-    double t0 = 0, sse = std::numeric_limits<double>::infinity();
-    Eigen::Vector4d beta = Eigen::Vector4d::Zero();
-  };
-  auto best_split = [&](const Eigen::Vector2d& across, double lo, double hi, double dq, std::size_t k) {
-    std::vector<double> s, t, z;
-    for (std::size_t i = 0; i < xyz.size(); i += k) {
-      t.push_back(across.x() * xyz[i].x() + across.y() * xyz[i].y());
-      s.push_back(-across.y() * xyz[i].x() + across.x() * xyz[i].y());
-      z.push_back(xyz[i].z());
+  // The plane plus step is fitted in a frame and gives a normal of its own; where that turns more
+  // than a degree from the frame's, it is fitted again in a frame about it (at most three times
+  // more). The region's base plane lies across both levels where the region is narrow across the
+  // step: on CGAL's cube.pwn a box 0.07 across an edge 0.05 high has it 57 degrees off, and one
+  // fit turned that to 34.
+  Pose base = region.base;
+  for (int round = 0;; ++round) {
+    const Vec3 n0 = base.normal(), e1 = base.axis(), e2 = base.v();
+    std::vector<Eigen::Vector3d> xyz; // in-plane x, y and height, of at most 20,000 inliers
+    const std::size_t stride = std::max<std::size_t>(1, region.points.size() / 20000);
+    for (std::size_t i = 0; i < region.points.size(); i += stride) {
+      if (region.outlier[i]) continue;
+      const Vec3 d = region.points[i] - base.center;
+      xyz.emplace_back(d.dot(e1), d.dot(e2), d.dot(n0));
     }
-    std::vector<double> sorted = t;
-    std::sort(sorted.begin(), sorted.end());
-    Split best;
-    best.across = across;
-    for (double q = lo; q <= hi + 1e-9; q += dq) {
-      const double t0 = sorted[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(sorted.size() - 1))];
-      Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
-      Eigen::Vector4d r = Eigen::Vector4d::Zero();
-      double zz = 0;
-      for (std::size_t i = 0; i < t.size(); ++i) {
-        const Eigen::Vector4d x(1, s[i], t[i], t[i] > t0 ? 1.0 : 0.0);
-        M += x * x.transpose(), r += x * z[i], zz += z[i] * z[i];
+    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    StepParams p;
+    p.pose = Pose::from_axes(region.patch.center, n0, e1);
+    p.height = 3 * region.noise;
+    p.half_width = std::clamp(0.1 * patch_size(region.patch), floor, 0.9 * bound);
+    if (xyz.size() < 10) return std::make_unique<StepTemplate>(p, region.patch);
+    // The best split of the points along a direction `across` (in-plane unit vector): the plane
+    // plus sharp step fitted at each split between quantiles lo and hi, every dq, of every k-th
+    // point.
+    struct Split {
+      Eigen::Vector2d across = Eigen::Vector2d(0, 1);
+      double t0 = 0, sse = std::numeric_limits<double>::infinity();
+      Eigen::Vector4d beta = Eigen::Vector4d::Zero();
+    };
+    auto best_split = [&](const Eigen::Vector2d& across, double lo, double hi, double dq, std::size_t k) {
+      std::vector<double> s, t, z;
+      for (std::size_t i = 0; i < xyz.size(); i += k) {
+        t.push_back(across.x() * xyz[i].x() + across.y() * xyz[i].y());
+        s.push_back(-across.y() * xyz[i].x() + across.x() * xyz[i].y());
+        z.push_back(xyz[i].z());
       }
-      const Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
-      if (ldlt.info() != Eigen::Success) continue;
-      const Eigen::Vector4d beta = ldlt.solve(r);
-      const double sse = zz - beta.dot(r);
-      if (beta.allFinite() && std::isfinite(sse) && sse < best.sse) best.t0 = t0, best.sse = sse, best.beta = beta;
+      std::vector<double> sorted = t;
+      std::sort(sorted.begin(), sorted.end());
+      Split best;
+      best.across = across;
+      for (double q = lo; q <= hi + 1e-9; q += dq) {
+        const double t0 = sorted[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(sorted.size() - 1))];
+        Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+        Eigen::Vector4d r = Eigen::Vector4d::Zero();
+        double zz = 0;
+        for (std::size_t i = 0; i < t.size(); ++i) {
+          const Eigen::Vector4d x(1, s[i], t[i], t[i] > t0 ? 1.0 : 0.0);
+          M += x * x.transpose(), r += x * z[i], zz += z[i] * z[i];
+        }
+        const Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
+        if (ldlt.info() != Eigen::Success) continue;
+        const Eigen::Vector4d beta = ldlt.solve(r);
+        const double sse = zz - beta.dot(r);
+        if (beta.allFinite() && std::isfinite(sse) && sse < best.sse) best.t0 = t0, best.sse = sse, best.beta = beta;
+      }
+      return best;
+    };
+    const auto direction = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
+    // every 10 degrees on at most 2,000 points; then within 10 degrees of the best, every 2; then
+    // the split to a quarter of a percent on all of them
+    const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / 2000);
+    Split best;
+    double best_angle = 0;
+    for (int k = 0; k < 18; ++k) {
+      const Split c = best_split(direction(k * M_PI / 18), 0.05, 0.95, 0.025, coarse);
+      if (c.sse < best.sse) best = c, best_angle = k * M_PI / 18;
     }
-    return best;
-  };
-  const auto direction = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
-  // every 10 degrees on at most 2,000 points; then within 10 degrees of the best, every 2; then
-  // the split to a quarter of a percent on all of them
-  const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / 2000);
-  Split best;
-  double best_angle = 0;
-  for (int k = 0; k < 18; ++k) {
-    const Split c = best_split(direction(k * M_PI / 18), 0.05, 0.95, 0.025, coarse);
-    if (c.sse < best.sse) best = c, best_angle = k * M_PI / 18;
+    for (int k = -5; k <= 5; ++k) {
+      const double angle = best_angle + k * M_PI / 90;
+      const Split c = best_split(direction(angle), 0.05, 0.95, 0.025, coarse);
+      if (c.sse < best.sse) best = c, best_angle = angle;
+    }
+    {
+      const Split c = best_split(direction(best_angle), 0.05, 0.95, 0.005, 1);
+      if (std::isfinite(c.sse)) best = c;
+    }
+    if (!std::isfinite(best.sse)) return std::make_unique<StepTemplate>(p, region.patch);
+    const double c0 = best.beta[0], cs = best.beta[1], ct = best.beta[2], H = best.beta[3];
+    // (s, t) are coordinates along `along` and `et`; the plane's tilt along them turns the normal
+    const Eigen::Vector2d& across = best.across;
+    const Vec3 et = across.x() * e1 + across.y() * e2, along = -across.y() * e1 + across.x() * e2;
+    const Vec3 normal = (n0 - cs * along - ct * et).normalized();
+    if (round < 3 && normal.dot(n0) < std::cos(M_PI / 180)) {
+      base = Pose::from_axes(base.center, normal, (along - along.dot(normal) * normal).normalized());
+      continue;
+    }
+    // the middle line's point nearest the patch's center; the axis along it, so that v = n x u
+    // points up the split (H > 0 on its far side)
+    const double s_mid = (region.patch.center - base.center).dot(along);
+    const Vec3 origin = base.center + s_mid * along + best.t0 * et + (c0 + cs * s_mid + ct * best.t0) * n0;
+    p.pose = Pose::from_axes(origin, normal, et.cross(normal));
+    p.height = H * normal.dot(n0);
+    if (std::abs(p.height) < 3 * region.noise) p.height = (p.height < 0 ? -3 : 3) * region.noise;
+    // the points between the levels, near the middle line
+    std::vector<double> spread;
+    for (const Eigen::Vector3d& q : xyz) {
+      const double t = across.x() * q.x() + across.y() * q.y(), s = -across.y() * q.x() + across.x() * q.y();
+      const double f = (q.z() - (c0 + cs * s + ct * t)) / H;
+      if (f > 0.2 && f < 0.8 && std::abs(t - best.t0) < bound) spread.push_back(std::abs(t - best.t0));
+    }
+    // between 20% and 80% of the way, |t| < 0.30 w (S(0.3) = 0.80): the median is 0.15 w
+    if (spread.size() >= 5) p.half_width = std::clamp(median(spread) / 0.15, floor, 0.9 * bound);
+    return std::make_unique<StepTemplate>(p, region.patch);
   }
-  for (int k = -5; k <= 5; ++k) {
-    const double angle = best_angle + k * M_PI / 90;
-    const Split c = best_split(direction(angle), 0.05, 0.95, 0.025, coarse);
-    if (c.sse < best.sse) best = c, best_angle = angle;
-  }
-  {
-    const Split c = best_split(direction(best_angle), 0.05, 0.95, 0.005, 1);
-    if (std::isfinite(c.sse)) best = c;
-  }
-  if (!std::isfinite(best.sse)) return std::make_unique<StepTemplate>(p, region.patch);
-  const double c0 = best.beta[0], cs = best.beta[1], ct = best.beta[2], H = best.beta[3];
-  // (s, t) are coordinates along `along` and `et`; the plane's tilt along them turns the normal
-  const Eigen::Vector2d& across = best.across;
-  const Vec3 et = across.x() * e1 + across.y() * e2, along = -across.y() * e1 + across.x() * e2;
-  const Vec3 normal = (n0 - cs * along - ct * et).normalized();
-  // the middle line's point nearest the patch's center; the axis along it, so that v = n x u
-  // points up the split (H > 0 on its far side)
-  const double s_mid = (region.patch.center - base.center).dot(along);
-  const Vec3 origin = base.center + s_mid * along + best.t0 * et + (c0 + cs * s_mid + ct * best.t0) * n0;
-  p.pose = Pose::from_axes(origin, normal, et.cross(normal));
-  p.height = H * normal.dot(n0);
-  if (std::abs(p.height) < 3 * region.noise) p.height = (p.height < 0 ? -3 : 3) * region.noise;
-  // the points between the levels, near the middle line
-  std::vector<double> spread;
-  for (const Eigen::Vector3d& q : xyz) {
-    const double t = across.x() * q.x() + across.y() * q.y(), s = -across.y() * q.x() + across.x() * q.y();
-    const double f = (q.z() - (c0 + cs * s + ct * t)) / H;
-    if (f > 0.2 && f < 0.8 && std::abs(t - best.t0) < bound) spread.push_back(std::abs(t - best.t0));
-  }
-  // between 20% and 80% of the way, |t| < 0.30 w (S(0.3) = 0.80): the median is 0.15 w
-  if (spread.size() >= 5) p.half_width = std::clamp(median(spread) / 0.15, floor, 0.9 * bound);
-  return std::make_unique<StepTemplate>(p, region.patch);
 }
 
 class StepKind final : public TemplateKind {
