@@ -537,8 +537,10 @@ fi
 # there) or it stops (status 130, one line, no output file, not even a temporary one). Sent early,
 # the signal must stop it; the stop in the middle of tracking is tested in test_robustness.cpp.
 interrupted=0
+# (a background job of a script starts with SIGINT ignored until ffit's main sets its handler: a
+# signal sent before that, as under the sanitizers' slow start, is lost, so there they come later)
 delays="0.02 0.05 0.1 0.2 0.4 0.8"
-full || delays="0.05"
+full || delays="0.05 1 3"
 for delay in $delays; do
   rm -f "$work"/stop.*
   "$ffit" extend "$tube" --template tube --start 17,0,0 --step 0.1 --max-steps 100000 --json "$work/stop.json" \

@@ -335,10 +335,12 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "
 TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step of -0.0513", "[fitting][data]") {
   const Geometry cube = read_geometry(test::data_file("cgal/cube.pwn"));
   REQUIRE(cube.points.size() == 50000);
-  int cases = 0;
+  int cases = 0, index = 0;
+  const auto every = static_cast<int>(test::suite_every());
   for (double half_x : {0.06, 0.09, 0.12})
     for (const auto& [y0, y1] : {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}, std::pair{0.22, 0.29}})
       for (int variant = 0; variant < 3; ++variant) {
+        if (index++ % every) continue;
         Geometry scan = cube;
         if (variant == 1) { // every second point
           Geometry half;
@@ -373,7 +375,7 @@ TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step
         CHECK(angle_deg(f.pose.axis(), Vec3(1, 0, 0), true) < 2);
         ++cases;
       }
-  CHECK(cases == 36);
+  CHECK(cases == (36 + every - 1) / every);
 }
 
 // A step's start: the slope of the points' least-squares plane ran along this step's axis (the

@@ -232,6 +232,27 @@ TEST_CASE("low-noise holes are holes", "[trust][decision]") {
   }
 }
 
+// The residuals are scored on at most FitOptions::score_points of the region's points, the void
+// counted over all of them: thinned to the same share, a hole's void weighs as much on a region
+// three times denser (it weighed three times as much before).
+TEST_CASE("a hole's void weighs the same whatever share of the region is scored", "[trust][decision]") {
+  const Pose pose = tilted(0.9);
+  const HoleTemplate truth(HoleParams{pose, 3.0, 2.0, 0.0}, square_patch(pose, 16));
+  FitOptions options;
+  options.score_points = 3000;
+  std::vector<double> void_ll;
+  for (std::size_t n : {3000, 9000}) {
+    const FitResult fit = fit_template(prepare_region(scan_of(truth, 0.05, 8, n)), TemplateType::hole, options);
+    INFO(n << " points");
+    REQUIRE(fit.found);
+    CHECK(fit.score.void_log_likelihood > 0);
+    void_ll.push_back(fit.score.void_log_likelihood);
+  }
+  INFO("the void's log-likelihood on 3,000 points " << void_ll[0] << ", on 9,000 " << void_ll[1]);
+  CHECK(void_ll[1] / void_ll[0] > 0.75);
+  CHECK(void_ll[1] / void_ll[0] < 1.33);
+}
+
 // Cavities and grooves: with oriented normals the height is negative; on a bare point set the
 // normal turns over and the height is positive (TEMPLATES.md). Sparse scans (400 points) and
 // noisy ones (5% of the height) stay right.

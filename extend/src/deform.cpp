@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <string>
 
@@ -16,12 +15,6 @@
 
 namespace ffit {
 namespace {
-
-std::string format(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%g", x);
-  return text;
-}
 
 // The factor of every intrinsic parameter of a kind: the product of the edits' factors on it,
 // by its own name or an alias of the kind (a bump's "radius" scales both radii); an edit of a
@@ -44,7 +37,7 @@ std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, cons
       throw InvalidArgument(std::string(e.kind == Edit::Kind::wave ? "--wave" : "--straighten") + ": " + what +
                             " has no path to bend; waves and straightening apply to an extended tube");
     if (!(e.factor > 0) || !std::isfinite(e.factor))
-      throw InvalidArgument("--scale " + e.parameter + "=" + format(e.factor) + ": the factor must be a positive number");
+      throw InvalidArgument("--scale " + e.parameter + "=" + message_number(e.factor) + ": the factor must be a positive number");
     const auto n = names.find(e.parameter);
     if (n == names.end()) throw InvalidArgument("--scale " + e.parameter + ": " + what + " has no parameter '" + e.parameter + "' (" + list + ")");
     for (const std::string& name : n->second) f[name] *= e.factor;
@@ -140,7 +133,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
     if (e.kind == Edit::Kind::scale) {
       if (e.parameter != "radius") throw InvalidArgument("--scale " + e.parameter + ": a tube has one parameter, 'radius'");
       if (!(e.factor > 0) || !std::isfinite(e.factor))
-        throw InvalidArgument("--scale radius=" + format(e.factor) + ": the factor must be a positive number");
+        throw InvalidArgument("--scale radius=" + message_number(e.factor) + ": the factor must be a positive number");
       for (std::size_t i = 0; i < now.r.size(); ++i) now.r[i] *= 1 + (e.factor - 1) * end_weight[i];
     } else if (e.kind == Edit::Kind::wave) {
       if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))

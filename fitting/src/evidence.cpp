@@ -3,11 +3,11 @@
 // criterion; the sandwich covariance of the M-estimator; the warnings a person reads first.
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
 
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "staged.h"
 
@@ -81,12 +81,6 @@ std::vector<int> fixed_parameters(const FeatureTemplate& t) {
 
 bool contains(const std::vector<int>& v, int k) { return std::find(v.begin(), v.end(), k) != v.end(); }
 
-std::string number(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.4g", x);
-  return text;
-}
-
 } // namespace
 
 std::vector<Vec3> score_points(const Region& region, std::size_t count) {
@@ -144,11 +138,17 @@ Score template_score(const Region& region, const FeatureTemplate& local, const s
   Score s = scored(region, m, k, points.size());
   if (void_evidence) {
     // The points in the void: Poisson with the base's mean there against the template's (its
-    // stray share of them, and half a point for a stray point or a rim that bleeds).
-    const double base = void_evidence->density * void_evidence->area;
+    // stray share of them, and half a point for a stray point or a rim that bleeds). Counted over
+    // the whole region, thinned to the share of its points the residuals were scored on (a
+    // Poisson count thinned by f is Poisson with f times its mean), so that the void weighs as
+    // much against the residuals on a region of a million points as on one of fifty thousand.
+    std::size_t inliers = 0;
+    for (char o : region.outlier) inliers += !o;
+    const double f = std::min(1.0, static_cast<double>(points.size()) / static_cast<double>(std::max<std::size_t>(inliers, 1)));
+    const double base = f * void_evidence->density * void_evidence->area;
     const double mine = 0.5 + m.contamination * base;
     if (base > mine) {
-      const double k_in = static_cast<double>(void_evidence->inside);
+      const double k_in = f * static_cast<double>(void_evidence->inside);
       s.void_log_likelihood = k_in * std::log(mine / base) - mine + base;
       s.log_likelihood += s.void_log_likelihood;
       s.bic -= 2 * s.void_log_likelihood;
@@ -256,10 +256,11 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
     const char* what = role == ParameterRole::extent ? "half the patch's smaller side"
                        : role == ParameterRole::height ? "twice the patch's smaller side"
                                                        : "the patch's smaller side";
-    out.push_back({"at_bound", names[static_cast<std::size_t>(k)] + " " + number(q[k] * region.scale) + " is at " +
-                                   number(100 * share) + "% of the most its map allows (" + number(bound * region.scale) + ", " +
-                                   what + "): it is a limit of the fit, not a measurement; the region may not hold the whole " +
-                                   name + ", or not this shape"});
+    out.push_back({"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] * region.scale, 4) + " is at " +
+                                   message_number(100 * share, 4) + "% of the most its map allows (" +
+                                   message_number(bound * region.scale, 4) + ", " + what +
+                                   "): it is a limit of the fit, not a measurement; the region may not hold the whole " + name +
+                                   ", or not this shape"});
   };
   for (const auto& [k, bound] : map.positive) at_bound(k, bound);
   for (const auto& [k, bound] : map.symmetric) at_bound(k, bound);
@@ -272,7 +273,7 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
     if (3 * off > static_cast<int>(border.size()))
       out.push_back({"leaves_region", "the " + name + "'s footprint runs out of the region's data: " + std::to_string(off) + " of " +
                                           std::to_string(border.size()) + " points of its border have no point within " +
-                                          number(reach * region.scale) +
+                                          message_number(reach * region.scale, 4) +
                                           ", so its size is a lower bound, not a measurement; a larger region would hold it"});
   }
   // noise near the surface's radius of curvature: orthogonal distances are biased there (measured
@@ -281,8 +282,9 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
   // bend is narrower than the noise (a sharp step's edge: the biased points are a sliver about it)
   const double noise = result.score.noise / region.scale, radius = kind.curvature_radius(local);
   if (noise > 0.25 * radius && noise < kind.bend_width(local))
-    out.push_back({"noise_vs_curvature", "the noise (" + number(result.score.noise) + ") is " + number(noise / radius) +
-                                             " of the " + name + "'s smallest radius of curvature (" + number(radius * region.scale) +
+    out.push_back({"noise_vs_curvature", "the noise (" + message_number(result.score.noise, 4) + ") is " +
+                                             message_number(noise / radius, 4) + " of the " + name +
+                                             "'s smallest radius of curvature (" + message_number(radius * region.scale, 4) +
                                              "): orthogonal distances are biased there, so its parameters may be off by more than "
                                              "their standard errors"});
   const auto needed = static_cast<std::size_t>(10 * std::max(result.score.parameters, 1));

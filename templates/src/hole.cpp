@@ -8,7 +8,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <limits>
 
 #include <Eigen/Eigenvalues>
@@ -141,12 +140,6 @@ Layout HoleTemplate::layout(int n) const {
 // ---- the kind ---------------------------------------------------------------------------------
 
 namespace {
-
-std::string format(double x) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%g", x);
-  return text;
-}
 
 // The forward direction's correction for the sampling gap at a hole's rim (the reverse one fits the
 // rim itself, see refine_rim), in median nearest-neighbour spacings (measured on the
@@ -505,7 +498,7 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
       const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
       const double slope = 1 + (k - 1) * (smoothstep(x) - rho * smoothstep_slope(x) / (rho_out - 1));
       if (!(slope > 0.1))
-        throw InvalidArgument("the hole cannot change by a factor " + format(k) +
+        throw InvalidArgument("the hole cannot change by a factor " + message_number(k) +
                               " within its patch (the plate around it would fold over); fit it with a larger region");
     }
   const Vec3 n = h.pose.normal();

@@ -3,6 +3,7 @@
 /// (no convergence, nothing to track) is a status value in its result, never an exception.
 #pragma once
 
+#include <cstdio>
 #include <stdexcept>
 #include <string>
 
@@ -13,6 +14,13 @@ namespace ffit {
 inline std::string one_line(std::string text) {
   for (char& c : text)
     if (static_cast<unsigned char>(c) < 32 || c == 127) c = '?';
+  return text;
+}
+
+/// A number as a message shows it: `printf`'s `%g` with `digits` significant digits.
+inline std::string message_number(double x, int digits = 6) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.*g", digits, x);
   return text;
 }
 
