@@ -602,7 +602,7 @@ int run_recognize(int argc, char** argv) {
   std::cerr << "recognized: " << ffit::to_string(rec.type) << "\n";
   {
     char text[200];
-    if (rec.type && rec.margin.runner_up_type) // (where the runner-up is none, once)
+    if (rec.type && rec.margin.runner_up_type) // (where none is the runner-up, it is named once)
       std::snprintf(text, sizeof text, "margin: %.1f ahead of %s, %.1f of none (BIC)%s", rec.margin.runner_up,
                     ffit::to_string(rec.margin.runner_up_type).c_str(), rec.margin.none, rec.ambiguous ? "; ambiguous" : "");
     else

@@ -81,11 +81,15 @@ std::vector<int> fixed_parameters(const FeatureTemplate& t) {
 
 bool contains(const std::vector<int>& v, int k) { return std::find(v.begin(), v.end(), k) != v.end(); }
 
+// The region's points that are not isolated: those the hypotheses are scored on.
+std::size_t inlier_count(const Region& region) {
+  return static_cast<std::size_t>(std::count(region.outlier.begin(), region.outlier.end(), 0));
+}
+
 } // namespace
 
 std::vector<Vec3> score_points(const Region& region, std::size_t count) {
-  std::size_t inliers = 0;
-  for (char o : region.outlier) inliers += !o;
+  const std::size_t inliers = inlier_count(region);
   const double stride = std::max(1.0, static_cast<double>(inliers) / static_cast<double>(std::max<std::size_t>(count, 1)));
   std::vector<Vec3> out;
   double next = 0;
@@ -142,9 +146,8 @@ Score template_score(const Region& region, const FeatureTemplate& local, const s
     // the whole region, thinned to the share of its points the residuals were scored on (a
     // Poisson count thinned by f is Poisson with f times its mean), so that the void weighs as
     // much against the residuals on a region of a million points as on one of fifty thousand.
-    std::size_t inliers = 0;
-    for (char o : region.outlier) inliers += !o;
-    const double f = std::min(1.0, static_cast<double>(points.size()) / static_cast<double>(std::max<std::size_t>(inliers, 1)));
+    const double inliers = static_cast<double>(std::max<std::size_t>(inlier_count(region), 1));
+    const double f = std::min(1.0, static_cast<double>(points.size()) / inliers);
     const double base = f * void_evidence->density * void_evidence->area;
     const double mine = 0.5 + m.contamination * base;
     if (base > mine) {

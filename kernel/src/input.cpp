@@ -102,8 +102,7 @@ Input::Input(const std::string& path, const ReadOptions& options) : path_(path) 
   size_ = regular_ ? static_cast<std::uintmax_t>(st.st_size) : 0;
   // a stream's size is not known: it may bring at most what the point limit could need
   byte_limit_ = std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
-  ending_ = file_ending(path);
-  if (ending_ == "pwn") ending_ = "xyz"; // CGAL's points with normals: x y z nx ny nz a line
+  ending_ = reader_ending(path);
   try {
     sniffed_ = sniff_format(peek(512), size_);
   } catch (...) {
@@ -315,6 +314,11 @@ std::uint32_t face_index(const std::string& path, std::size_t face, double index
   return static_cast<std::uint32_t>(index);
 }
 
+std::string reader_ending(const std::string& path) {
+  const std::string ending = file_ending(path);
+  return ending == "pwn" ? "xyz" : ending;
+}
+
 } // namespace detail
 
 namespace {
@@ -365,8 +369,7 @@ std::string file_ending(const std::string& path) {
 
 Geometry read_geometry(const std::string& path, const ReadOptions& options) {
   detail::check_input_file(path); // before the ending: a missing file is missing, whatever its name
-  std::string ending = file_ending(path);
-  if (ending == "pwn") ending = "xyz"; // CGAL's points with normals: x y z nx ny nz a line
+  const std::string ending = detail::reader_ending(path);
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
     throw InvalidInput(path, "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .pwn .ply .off .obj .stl)");
   detail::Input in(path, options);

@@ -96,6 +96,10 @@ void split_words(std::string_view line, std::vector<std::string_view>& words);
 /// `text` made printable and short for a message (control and non-ASCII bytes as '?').
 std::string shown(std::string_view text, std::size_t most = 40);
 
+/// The ending whose reader reads `path`: its file ending, `.pwn` (CGAL's points with normals,
+/// x y z nx ny nz a line) read as `.xyz`.
+std::string reader_ending(const std::string& path);
+
 /// "1 face", "2 faces", "1 vertex", "3 vertices".
 std::string count_text(std::uintmax_t n, const std::string& what);
 

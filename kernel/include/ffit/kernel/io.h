@@ -38,8 +38,8 @@ struct ReadOptions {
 /// `.xyz`: `x y z`, `x y z nx ny nz` or `x y z r g b` per line (numbers apart by spaces, tabs,
 /// commas or semicolons; colours, whole numbers 0-255, are read past); blank lines and lines
 /// starting with `#` are skipped, and a first line of one whole number is the point count the file
-/// must hold; `.pwn` (CGAL's points with normals) is read as `.xyz`. `.ply` (ASCII, one element a line, or binary; faces optional, normals `nx ny nz`
-/// read when present), `.off`, `.obj` (a file without faces is a point set), `.stl` (binary or
+/// must hold; `.pwn` (CGAL's points with normals) is read as `.xyz`. `.ply` (ASCII, one element a
+/// line, or binary; faces optional, normals `nx ny nz` read when present), `.off`, `.obj` (a file without faces is a point set), `.stl` (binary or
 /// ASCII; corners at one position are one vertex). A UTF-8 byte-order mark is skipped. A file
 /// with faces gives a mesh, whose `normals` are the faces' vertex normals (a point set keeps the
 /// file's normals).
