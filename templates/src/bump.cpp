@@ -12,17 +12,18 @@ namespace {
 
 using namespace surface;
 
-template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+// (on its base: the patch point lifted onto the base, the bump's height added along the normal)
+template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   const V3<T> d = b - p.o;
   const T x = d.dot(p.u) / q[7], y = d.dot(p.v) / q[8];
-  return b + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
+  return on_base<T>(base, q, 9, p, b) + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp) {
-  return bump_point<T>(q, frame_t<T>(q, patch), smp);
+template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+  return bump_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h phi(rho) of the bump and its slopes, in any scalar type S.
@@ -39,47 +40,58 @@ template <class S> void bump_field(const S& h, const S& a, const S& b, const S& 
   fx = k * u / a, fy = k * v / b;
 }
 
-template <class T> T bump_distance(const V3<T>& l, const T& h, const T& a, const T& b) {
-  return height_field_distance<T>(l, [&](const T& x, const T& y, T& f, T& fx, T& fy) { bump_field<T>(h, a, b, x, y, f, fx, fy); });
+// q: the intrinsics, then the base's entries
+template <class T, class Q> T bump_distance(const V3<T>& l, const Q& q, BaseType base) {
+  return height_field_distance<T>(l, plus_base<T>(base, q, 3, [&](const T& x, const T& y, T& f, T& fx, T& fy) {
+    bump_field<T>(q[0], q[1], q[2], x, y, f, fx, fy);
+  }));
 }
 
 } // namespace
 
 std::vector<std::string> BumpTemplate::parameter_names() const {
-  return with_pose_names({"height", "radius_u", "radius_v"});
+  return with_pose_names({"height", "radius_u", "radius_v"}, base);
 }
 Eigen::VectorXd BumpTemplate::parameters() const {
-  return pack(params.pose, {params.height, params.radius_u, params.radius_v});
+  return pack(params.pose, {params.height, params.radius_u, params.radius_v}, base);
 }
 void BumpTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 9, "bump");
+  params.pose = unpack_pose(q, 9, "bump", base);
   params.height = q[6], params.radius_u = q[7], params.radius_v = q[8];
 }
 Vec3 BumpTemplate::point(const Sample& s) const {
-  return bump_point<double>(parameters(), patch, s);
+  return bump_point<double>(parameters(), patch, s, base.type);
 }
 Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<9>(parameters(), [&](const auto& q) {
-    return bump_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
-  }, J);
+  Vec3 out;
+  with_base_size<9>(base, [&](auto n) {
+    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
+      return bump_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
+    }, J);
+  });
+  return out;
 }
 void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
-    using T = typename std::decay_t<decltype(q)>::Scalar;
-    return bump_point<T>(q, frame, s);
-  }, out, J);
+  with_base_size<9>(base, [&](auto n) {
+    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
+      using T = typename std::decay_t<decltype(q)>::Scalar;
+      return bump_point<T>(q, frame, s, base.type);
+    }, out, J);
+  });
 }
 void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
   const Eigen::VectorXd q = parameters();
   const FrameT<double> frame = frame_t<double>(q, patch);
   out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = bump_point<double>(q, frame, samples[i]);
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = bump_point<double>(q, frame, samples[i], base.type);
 }
 void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return bump_distance<T>(l, q[0], q[1], q[2]);
-  }, d, J);
+  with_base_size<9>(base, [&](auto n) {
+    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
+      using T = typename std::decay_t<decltype(l)>::Scalar;
+      return bump_distance<T>(l, q, type);
+    }, d, J);
+  });
 }
 Layout BumpTemplate::layout(int n) const {
   check_density(n);
@@ -140,7 +152,7 @@ public:
     std::vector<Vec3> out;
     for (int k = 0; k < count; ++k) {
       const double a = 2 * M_PI * k / count;
-      out.push_back(b.pose.to_world(Vec3(b.radius_u * std::cos(a), b.radius_v * std::sin(a), 0)));
+      out.push_back(b.pose.to_world(lifted(t.base, Vec3(b.radius_u * std::cos(a), b.radius_v * std::sin(a), 0))));
     }
     return out;
   }

@@ -22,7 +22,8 @@ namespace {
 
 using namespace surface;
 
-template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+// (on its base: the plate's and disk's points lifted onto the base, the wall down from the lifted rim)
+template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   using std::sqrt;
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
@@ -33,19 +34,31 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, co
   const T rim = T(1) / sqrt(du * du + dv * dv); // polar radius of the ellipse along dir
   const V3<T> E = p.o + rim * dir;
   switch (smp.piece) {
-  case 0: return E + T(smp.w) * (S - E);
-  case 1: return E - (T(smp.w) * q[8]) * p.n;
-  default: return p.o + (T(smp.w) * rim) * dir;
+  case 0: return on_base<T>(base, q, 9, p, V3<T>(E + T(smp.w) * (S - E)));
+  case 1: return on_base<T>(base, q, 9, p, E) - (T(smp.w) * q[8]) * p.n;
+  default: return on_base<T>(base, q, 9, p, V3<T>(p.o + (T(smp.w) * rim) * dir));
   }
 }
 
-template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp) {
-  return hole_point<T>(q, frame_t<T>(q, patch), smp);
+template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+  return hole_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
-template <class T> T hole_distance(const V3<T>& l, const T& a, const T& b, const T& depth) {
+// On a curved base the point's height is taken above the base, z - z_B(x, y), and the plate's
+// distance is that height over sqrt(1 + |grad z_B|^2) (exact to first order; the wall is along
+// the normal, so its horizontal distance is as on a plane). q: the intrinsics, then the base's.
+template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseType base) {
   using std::sqrt;
+  const T a = q[0], b = q[1], depth = q[2];
+  V3<T> l = at;
+  T slope = T(1);
+  if (base != BaseType::plane) {
+    T f, fx, fy;
+    base_field<T>(base, T(q[3]), T(q[4]), T(q[5]), l.x(), l.y(), f, fx, fy);
+    l.z() -= f;
+    slope = sqrt(T(1) + fx * fx + fy * fy);
+  }
   const T x = l.x() / a, y = l.y() / b;
   const T r2 = x * x + y * y;
   const T rho = sqrt(r2 + T(1e-300));
@@ -54,7 +67,7 @@ template <class T> T hole_distance(const V3<T>& l, const T& a, const T& b, const
   const T dz_wall = value_of(l.z()) > 0 ? l.z() : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
   const T to_wall = sqrt(horizontal * horizontal + dz_wall * dz_wall + T(1e-300));
   if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
-    const T up = l.z() < T(0) ? -l.z() : l.z();
+    const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
     return value_of(to_wall) < value_of(up) ? to_wall : up;
   }
   return to_wall;
@@ -63,40 +76,48 @@ template <class T> T hole_distance(const V3<T>& l, const T& a, const T& b, const
 } // namespace
 
 std::vector<std::string> HoleTemplate::parameter_names() const {
-  return with_pose_names({"radius_u", "radius_v", "depth"});
+  return with_pose_names({"radius_u", "radius_v", "depth"}, base);
 }
 Eigen::VectorXd HoleTemplate::parameters() const {
-  return pack(params.pose, {params.radius_u, params.radius_v, params.depth});
+  return pack(params.pose, {params.radius_u, params.radius_v, params.depth}, base);
 }
 void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 9, "hole");
+  params.pose = unpack_pose(q, 9, "hole", base);
   params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8];
 }
 Vec3 HoleTemplate::point(const Sample& s) const {
-  return hole_point<double>(parameters(), patch, s);
+  return hole_point<double>(parameters(), patch, s, base.type);
 }
 Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<9>(parameters(), [&](const auto& q) {
-    return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
-  }, J);
+  Vec3 out;
+  with_base_size<9>(base, [&](auto n) {
+    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
+      return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
+    }, J);
+  });
+  return out;
 }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  patch_points_with_jacobian<9>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
-    using T = typename std::decay_t<decltype(q)>::Scalar;
-    return hole_point<T>(q, frame, s);
-  }, out, J);
+  with_base_size<9>(base, [&](auto n) {
+    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
+      using T = typename std::decay_t<decltype(q)>::Scalar;
+      return hole_point<T>(q, frame, s, base.type);
+    }, out, J);
+  });
 }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
   const Eigen::VectorXd q = parameters();
   const FrameT<double> frame = frame_t<double>(q, patch);
   out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i]);
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i], base.type);
 }
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<9>(parameters(), pts, [](const auto& l, const auto& q) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return hole_distance<T>(l, q[0], q[1], q[2]);
-  }, d, J);
+  with_base_size<9>(base, [&](auto n) {
+    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
+      using T = typename std::decay_t<decltype(l)>::Scalar;
+      return hole_distance<T>(l, q, type);
+    }, d, J);
+  });
 }
 Layout HoleTemplate::layout(int n) const {
   check_density(n);
@@ -274,7 +295,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i]) continue;
       const Vec3 l = current.pose.to_local(region.points[i]);
-      if (std::abs(l.z()) > band) continue;
+      if (std::abs(above_base(hole.base, l)) > band) continue;
       const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
       if (rho >= 1.0 && rho <= 1.6) ++annulus;
       if (rho <= 2.0) near.emplace_back(l.x(), l.y());
@@ -314,7 +335,11 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     const Vec3 u = current.pose.axis(), v = current.pose.v();
     const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
     HoleParams next = current;
-    next.pose = Pose::from_axes(current.pose.center + b0 * (r.x[0] * u + r.x[1] * v), current.pose.normal(), c * u + s * v);
+    // (on a curved base the center moved in the tangent plane is lifted back onto the base; its
+    // normal is kept: the tilt is the base's slope there, k times the shift, a few thousandths)
+    const double sx = b0 * r.x[0], sy = b0 * r.x[1];
+    next.pose = Pose::from_axes(current.pose.center + sx * u + sy * v + base_height(hole.base, sx, sy) * current.pose.normal(),
+                                current.pose.normal(), c * u + s * v);
     next.radius_u = std::exp(r.x[3]), next.radius_v = std::exp(r.x[4]);
     const double moved = b0 * std::hypot(r.x[0], r.x[1]) + std::abs(next.radius_u - a0) + std::abs(next.radius_v - b0);
     current = next;
@@ -579,7 +604,7 @@ public:
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i]) continue;
       const Vec3 l = h.pose.to_local(region.points[i]);
-      if (std::abs(l.z()) > band) continue;
+      if (std::abs(above_base(local.base, l)) > band) continue;
       const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
       if (rho < inner) ++out.inside;
       else if (rho >= 1 && rho <= 1.6) ++ring;
@@ -615,7 +640,7 @@ public:
     std::vector<Vec3> out;
     for (int k = 0; k < count; ++k) {
       const double a = 2 * M_PI * k / count;
-      out.push_back(h.pose.to_world(Vec3(1.15 * h.radius_u * std::cos(a), 1.15 * h.radius_v * std::sin(a), 0)));
+      out.push_back(h.pose.to_world(lifted(t.base, Vec3(1.15 * h.radius_u * std::cos(a), 1.15 * h.radius_v * std::sin(a), 0))));
     }
     return out;
   }
@@ -624,7 +649,7 @@ public:
     const HoleParams& h = static_cast<const HoleTemplate&>(t).params;
     const Vec3 l = h.pose.to_local(p);
     const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
-    return (rho > 0.9 && rho < 1.5) || (rho < 1.1 && l.z() < 0);
+    return (rho > 0.9 && rho < 1.5) || (rho < 1.1 && above_base(t.base, l) < 0);
   }
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {

@@ -120,7 +120,33 @@ ParameterMap TemplateKind::parameter_map(const FeatureTemplate& t, const Patch& 
       break;
     }
   }
+  // a curved base: curvatures within 1 / L (a radius of at least the patch, whose corners then
+  // lie inside a cylinder's or sphere's side), the angle free; a sphere's k2 and angle, a
+  // cylinder's k2, held
+  if (t.base.type != BaseType::plane) {
+    const int b = 6 + static_cast<int>(specs.size());
+    m.symmetric.emplace_back(b, 1 / (2 * half));
+    if (t.base.type == BaseType::quadric) m.symmetric.emplace_back(b + 1, 1 / (2 * half));
+    else m.frozen.emplace_back(b + 1, t.base.type == BaseType::sphere ? q[b] : 0.0);
+    if (t.base.type == BaseType::sphere) m.frozen.emplace_back(b + 2, 0.0);
+  }
   return m;
+}
+
+bool base_keeps_slides(const FeatureTemplate& t) {
+  return t.base.type == BaseType::plane || (t.base.type == BaseType::cylinder && std::abs(std::cos(t.base.angle)) < 1e-3);
+}
+
+void carry_base(FeatureTemplate& t, const Pose& before) {
+  Base& b = t.base;
+  if (b.type == BaseType::plane) return;
+  const Pose after = t.pose();
+  const Vec3 d = std::cos(b.angle) * before.axis() + std::sin(b.angle) * before.v();
+  if (after.normal().dot(before.normal()) < 0) b.k1 = -b.k1, b.k2 = -b.k2;
+  double a = std::atan2(d.dot(after.v()), d.dot(after.axis()));
+  if (a > M_PI / 2) a -= M_PI;
+  if (a <= -M_PI / 2) a += M_PI;
+  b.angle = b.type == BaseType::sphere ? 0.0 : a;
 }
 
 std::unique_ptr<ObjectiveTerm> TemplateKind::objective_term(const StageContext&, const FeatureTemplate&) const { return nullptr; }

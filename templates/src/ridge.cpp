@@ -12,16 +12,16 @@ namespace {
 
 using namespace surface;
 
-template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   const T y = (b - p.o).dot(p.v) / q[7];
-  return b + (q[6] * profile_sq<T>(y * y)) * p.n;
+  return on_base<T>(base, q, 8, p, b) + (q[6] * profile_sq<T>(y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp) {
-  return ridge_point<T>(q, frame_t<T>(q, patch), smp);
+template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+  return ridge_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h phi(y / w) of the ridge and its slopes.
@@ -37,47 +37,58 @@ template <class S> void ridge_field(const S& h, const S& w, const S& y, S& f, S&
   fy = S(-6) * h * g * g * v / w;
 }
 
-template <class T> T ridge_distance(const V3<T>& l, const T& h, const T& w) {
-  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) { ridge_field<T>(h, w, y, f, fx, fy); });
+// q: the intrinsics, then the base's entries
+template <class T, class Q> T ridge_distance(const V3<T>& l, const Q& q, BaseType base) {
+  return height_field_distance<T>(l, plus_base<T>(base, q, 2, [&](const T&, const T& y, T& f, T& fx, T& fy) {
+    ridge_field<T>(q[0], q[1], y, f, fx, fy);
+  }));
 }
 
 } // namespace
 
 std::vector<std::string> RidgeTemplate::parameter_names() const {
-  return with_pose_names({"height", "half_width"});
+  return with_pose_names({"height", "half_width"}, base);
 }
 Eigen::VectorXd RidgeTemplate::parameters() const {
-  return pack(params.pose, {params.height, params.half_width});
+  return pack(params.pose, {params.height, params.half_width}, base);
 }
 void RidgeTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 8, "ridge");
+  params.pose = unpack_pose(q, 8, "ridge", base);
   params.height = q[6], params.half_width = q[7];
 }
 Vec3 RidgeTemplate::point(const Sample& s) const {
-  return ridge_point<double>(parameters(), patch, s);
+  return ridge_point<double>(parameters(), patch, s, base.type);
 }
 Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<8>(parameters(), [&](const auto& q) {
-    return ridge_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
-  }, J);
+  Vec3 out;
+  with_base_size<8>(base, [&](auto n) {
+    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
+      return ridge_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
+    }, J);
+  });
+  return out;
 }
 void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  patch_points_with_jacobian<8>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
-    using T = typename std::decay_t<decltype(q)>::Scalar;
-    return ridge_point<T>(q, frame, s);
-  }, out, J);
+  with_base_size<8>(base, [&](auto n) {
+    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
+      using T = typename std::decay_t<decltype(q)>::Scalar;
+      return ridge_point<T>(q, frame, s, base.type);
+    }, out, J);
+  });
 }
 void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
   const Eigen::VectorXd q = parameters();
   const FrameT<double> frame = frame_t<double>(q, patch);
   out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = ridge_point<double>(q, frame, samples[i]);
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = ridge_point<double>(q, frame, samples[i], base.type);
 }
 void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return ridge_distance<T>(l, q[0], q[1]);
-  }, d, J);
+  with_base_size<8>(base, [&](auto n) {
+    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
+      using T = typename std::decay_t<decltype(l)>::Scalar;
+      return ridge_distance<T>(l, q, type);
+    }, d, J);
+  });
 }
 Layout RidgeTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
 
@@ -117,13 +128,13 @@ public:
   void canonicalize(FeatureTemplate& t, bool oriented) const override {
     RidgeTemplate& r = static_cast<RidgeTemplate&>(t);
     if (!oriented && r.params.height < 0) r.params.height = -r.params.height, flip_normal(r.params.pose);
-    center_line_feature(r.params.pose, r.patch);
+    center_line_feature(r.params.pose, r.patch, base_keeps_slides(t));
   }
 
   std::vector<int> slides() const override { return {0}; }
   std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
     const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
-    return band_border(r.pose, r.half_width, 0.0, 0.0, count);
+    return band_border(r.pose, t.base, r.half_width, 0.0, 0.0, count);
   }
   bool supports(const FeatureTemplate& t, const Vec3& p) const override {
     const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;

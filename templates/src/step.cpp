@@ -35,17 +35,17 @@ template <class S> void step_shape(const S& t, S& value, S& slope) {
   slope = S(35.0 / 32.0) * g * g * g;
 }
 
-template <class T, class Q> V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp) {
+template <class T, class Q> V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
   T value, slope;
   step_shape<T>((b - p.o).dot(p.v) / q[7], value, slope);
-  return b + (q[6] * value) * p.n;
+  return on_base<T>(base, q, 8, p, b) + (q[6] * value) * p.n;
 }
 
-template <class T, class Q> V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp) {
-  return step_point<T>(q, frame_t<T>(q, patch), smp);
+template <class T, class Q> V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+  return step_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h S(y / w) and its slopes.
@@ -57,8 +57,11 @@ template <class S> void step_field(const S& h, const S& w, const S& y, S& f, S& 
   fy = h * slope / w;
 }
 
-template <class T> T step_distance(const V3<T>& l, const T& h, const T& w) {
-  return height_field_distance<T>(l, [&](const T&, const T& y, T& f, T& fx, T& fy) { step_field<T>(h, w, y, f, fx, fy); });
+// q: the intrinsics, then the base's entries
+template <class T, class Q> T step_distance(const V3<T>& l, const Q& q, BaseType base) {
+  return height_field_distance<T>(l, plus_base<T>(base, q, 2, [&](const T&, const T& y, T& f, T& fx, T& fy) {
+    step_field<T>(q[0], q[1], y, f, fx, fy);
+  }));
 }
 
 } // namespace
@@ -69,35 +72,43 @@ double step_profile(double t) {
   return value;
 }
 
-std::vector<std::string> StepTemplate::parameter_names() const { return with_pose_names({"height", "half_width"}); }
-Eigen::VectorXd StepTemplate::parameters() const { return pack(params.pose, {params.height, params.half_width}); }
+std::vector<std::string> StepTemplate::parameter_names() const { return with_pose_names({"height", "half_width"}, base); }
+Eigen::VectorXd StepTemplate::parameters() const { return pack(params.pose, {params.height, params.half_width}, base); }
 void StepTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 8, "step");
+  params.pose = unpack_pose(q, 8, "step", base);
   params.height = q[6], params.half_width = q[7];
 }
-Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(parameters(), patch, s); }
+Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(parameters(), patch, s, base.type); }
 Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<8>(parameters(), [&](const auto& q) {
-    return step_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s);
-  }, J);
+  Vec3 out;
+  with_base_size<8>(base, [&](auto n) {
+    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
+      return step_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
+    }, J);
+  });
+  return out;
 }
 void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  patch_points_with_jacobian<8>(parameters(), patch, samples, [](const auto& q, const auto& frame, const Sample& s) {
-    using T = typename std::decay_t<decltype(q)>::Scalar;
-    return step_point<T>(q, frame, s);
-  }, out, J);
+  with_base_size<8>(base, [&](auto n) {
+    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
+      using T = typename std::decay_t<decltype(q)>::Scalar;
+      return step_point<T>(q, frame, s, base.type);
+    }, out, J);
+  });
 }
 void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
   const Eigen::VectorXd q = parameters();
   const FrameT<double> frame = frame_t<double>(q, patch);
   out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = step_point<double>(q, frame, samples[i]);
+  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = step_point<double>(q, frame, samples[i], base.type);
 }
 void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return step_distance<T>(l, q[0], q[1]);
-  }, d, J);
+  with_base_size<8>(base, [&](auto n) {
+    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
+      using T = typename std::decay_t<decltype(l)>::Scalar;
+      return step_distance<T>(l, q, type);
+    }, d, J);
+  });
 }
 Layout StepTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
 
@@ -264,14 +275,14 @@ public:
     u.cwiseAbs().maxCoeff(&k);
     if (u[k] < 0) reverse_axis(p);
     const PatchFrame f = patch_frame(st.patch, p.pose);
-    p.pose.center += (f.c - p.pose.center).dot(p.pose.axis()) * p.pose.axis();
+    if (base_keeps_slides(t)) p.pose.center += (f.c - p.pose.center).dot(p.pose.axis()) * p.pose.axis();
   }
 
   std::vector<int> slides() const override { return {0}; }
   // the band's edges: the lower base at y = -w, the upper at y = w
   std::vector<Vec3> footprint_border(const FeatureTemplate& t, int count) const override {
     const StepParams& p = static_cast<const StepTemplate&>(t).params;
-    return band_border(p.pose, p.half_width, 0.0, p.height, count);
+    return band_border(p.pose, t.base, p.half_width, 0.0, p.height, count);
   }
   bool supports(const FeatureTemplate& t, const Vec3& x) const override {
     const StepParams& p = static_cast<const StepTemplate&>(t).params;

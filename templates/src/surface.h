@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
+#include <type_traits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -93,6 +94,73 @@ template <class T, class Q> FrameT<T> frame_t(const Q& q, const Patch& patch) {
   return {p, patch_frame_t(patch, p)};
 }
 
+
+// ---- the base a feature sits on (templates.h, Base) ---------------------------------------------
+
+// The base's height z_B at (x, y) of the template's own frame and its slopes, in any scalar type
+// (k1, k2, a: the base's parameters). Beyond a cylinder's or sphere's side (k^2 r^2 near 1) the
+// root is held at its value there: the patch of a fit lies well inside (|k| L <= 1).
+template <class S>
+void base_field(BaseType type, const S& k1, const S& k2, const S& a, const S& x, const S& y, S& f, S& fx, S& fy) {
+  using std::cos;
+  using std::sin;
+  using std::sqrt;
+  const auto root = [](const S& g) { return value_of(g) > 1e-3 ? sqrt(g) : S(std::sqrt(1e-3)); };
+  switch (type) {
+  case BaseType::plane: f = fx = fy = S(0); return;
+  case BaseType::sphere: {
+    const S r2 = x * x + y * y, q = root(S(1) - k1 * k1 * r2);
+    f = k1 * r2 / (S(1) + q);
+    const S g = k1 / q; // (d f / d r) / r
+    fx = g * x, fy = g * y;
+    return;
+  }
+  default: break;
+  }
+  const S c = cos(a), s = sin(a);
+  const S xp = c * x + s * y, yp = c * y - s * x;
+  if (type == BaseType::cylinder) {
+    const S q = root(S(1) - k1 * k1 * xp * xp);
+    f = k1 * xp * xp / (S(1) + q);
+    const S g = k1 * xp / q; // d f / d x'
+    fx = g * c, fy = g * s;
+    return;
+  }
+  f = (k1 * xp * xp + k2 * yp * yp) / S(2);
+  fx = k1 * xp * c - k2 * yp * s;
+  fy = k1 * xp * s + k2 * yp * c;
+}
+
+// The entries a base adds to a template's parameter vector: none for a plane, else k1, k2, a.
+inline int base_entries(const Base& b) { return b.type == BaseType::plane ? 0 : 3; }
+
+// `f(std::integral_constant<int, N>)` for a template of N parameters on a plane, N + 3 on a curved
+// base: the fixed sizes of the automatic differentiation.
+template <int N, class F> void with_base_size(const Base& b, F f) {
+  if (b.type == BaseType::plane) f(std::integral_constant<int, N>());
+  else f(std::integral_constant<int, N + 3>());
+}
+
+// A point b (world) of the template's plane lifted onto its base along the normal; the base's
+// parameters at q[at], q[at + 1], q[at + 2].
+template <class T, class Q> V3<T> on_base(BaseType type, const Q& q, int at, const PoseT<T>& p, const V3<T>& b) {
+  if (type == BaseType::plane) return b;
+  const V3<T> d = b - p.o;
+  T f, fx, fy;
+  base_field<T>(type, T(q[at]), T(q[at + 1]), T(q[at + 2]), d.dot(p.u), d.dot(p.v), f, fx, fy);
+  return b + f * p.n;
+}
+
+// A height field `field(x, y, f, fx, fy)` with the base's added (its parameters q[at..at + 2]).
+template <class T, class Q, class Field> auto plus_base(BaseType type, const Q& q, int at, Field field) {
+  return [type, &q, at, field](const T& x, const T& y, T& f, T& fx, T& fy) {
+    field(x, y, f, fx, fy);
+    if (type == BaseType::plane) return;
+    T b, bx, by;
+    base_field<T>(type, T(q[at]), T(q[at + 1]), T(q[at + 2]), x, y, b, bx, by);
+    f += b, fx += bx, fy += by;
+  };
+}
 
 // ---- first-order distances from a data point to T^I (local coordinates l = R^T (p - o)) -------
 
@@ -212,9 +280,12 @@ void patch_points_with_jacobian(const Eigen::VectorXd& q0, const Patch& patch, c
   }
 }
 
-std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic);
-Eigen::VectorXd pack(const Pose& pose, std::initializer_list<double> intrinsic);
-Pose unpack_pose(const Eigen::VectorXd& q, int expected, const char* name);
+std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic, const Base& base);
+// The parameter vector: the pose, the intrinsics, the base's entries (base_entries).
+Eigen::VectorXd pack(const Pose& pose, std::initializer_list<double> intrinsic, const Base& base);
+// The pose of a parameter vector of `expected` entries on a plane (3 more on a curved base, read
+// into `base`). \throw InvalidArgument for another size.
+Pose unpack_pose(const Eigen::VectorXd& q, int expected, const char* name, Base& base);
 void check_density(int n);
 std::vector<double> uniform_positions(int n, double lo, double hi);
 // n positions over [lo, hi] that put about 60% of the intervals inside [mid - half, mid + half]
@@ -237,7 +308,8 @@ void flip_normal(Pose& pose);
 // A feature that runs across the patch along its axis (ridge, step): its center slid along the
 // axis to the point nearest the patch's center, the axis's sign chosen so that its largest
 // component is positive.
-void center_line_feature(Pose& pose, const Patch& patch);
+// (`slide` false: the center kept, on a base the slide would change, base_keeps_slides)
+void center_line_feature(Pose& pose, const Patch& patch, bool slide);
 // The layout of a feature that runs across the patch along the pose's axis, in a band of
 // half-width `half_width` across it: graded across the band along the patch axis closer to the
 // band's direction v (over the patch, the band covers an interval of that axis).
@@ -245,7 +317,8 @@ Layout band_layout(int n, const Patch& patch, const Pose& pose, double half_widt
 // Points on the two edges of a band of half-width w across its axis (count in all, count / 2 a
 // side, from -w to w along the axis about the center): at height z_low on the side y = -w, z_high
 // on the side y = w, in the frame of the pose.
-std::vector<Vec3> band_border(const Pose& pose, double w, double z_low, double z_high, int count);
+// (on the base: the points raised by its height)
+std::vector<Vec3> band_border(const Pose& pose, const Base& base, double w, double z_low, double z_high, int count);
 // The open cross-section across a feature that runs across its patch: `count` samples from
 // -extent w to extent w across its axis, at its center (the patch centred there along the axis).
 Section band_section(int count, double extent, double w);

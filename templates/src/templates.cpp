@@ -14,24 +14,33 @@
 namespace ffit {
 namespace surface {
 
-std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic) {
+std::vector<std::string> with_pose_names(std::initializer_list<const char*> intrinsic, const Base& base) {
   std::vector<std::string> names{"center_x", "center_y", "center_z", "rotation_x", "rotation_y", "rotation_z"};
   for (const char* name : intrinsic) names.emplace_back(name);
+  if (base_entries(base)) names.insert(names.end(), {"base_k1", "base_k2", "base_angle"});
   return names;
 }
 
-Eigen::VectorXd pack(const Pose& pose, std::initializer_list<double> intrinsic) {
-  Eigen::VectorXd q(6 + static_cast<int>(intrinsic.size()));
-  q << pose.center, pose.rotation, Eigen::VectorXd::Zero(static_cast<int>(intrinsic.size()));
+Eigen::VectorXd pack(const Pose& pose, std::initializer_list<double> intrinsic, const Base& base) {
+  const int k = static_cast<int>(intrinsic.size());
+  Eigen::VectorXd q(6 + k + base_entries(base));
+  q.head<6>() << pose.center, pose.rotation;
   int i = 6;
   for (double x : intrinsic) q[i++] = x;
+  if (base_entries(base)) q.tail<3>() << base.k1, base.k2, base.angle;
   return q;
 }
 
-Pose unpack_pose(const Eigen::VectorXd& q, int expected, const char* name) {
-  if (q.size() != expected)
-    throw InvalidArgument(std::string(name) + " takes " + std::to_string(expected) + " parameters, got " +
-                          std::to_string(q.size()));
+Pose unpack_pose(const Eigen::VectorXd& q, int expected, const char* name, Base& base) {
+  const int entries = expected + base_entries(base);
+  if (q.size() != entries)
+    throw InvalidArgument(std::string(name) + " on a " + to_string(base.type) + " takes " + std::to_string(entries) +
+                          " parameters, got " + std::to_string(q.size()));
+  if (base_entries(base)) {
+    base.k1 = q[expected], base.k2 = q[expected + 1], base.angle = q[expected + 2];
+    if (base.type == BaseType::sphere) base.k2 = base.k1, base.angle = 0; // held: one curvature
+    if (base.type == BaseType::cylinder) base.k2 = 0;
+  }
   return Pose{q.head<3>(), q.segment<3>(3)};
 }
 
@@ -125,9 +134,9 @@ void flip_normal(Pose& pose) {
   pose.rotation = rotation_vector(R);
 }
 
-void center_line_feature(Pose& pose, const Patch& patch) {
+void center_line_feature(Pose& pose, const Patch& patch, bool slide) {
   const PatchFrame f = patch_frame(patch, pose);
-  pose.center += (f.c - pose.center).dot(pose.axis()) * pose.axis();
+  if (slide) pose.center += (f.c - pose.center).dot(pose.axis()) * pose.axis();
   Mat3 R = pose.matrix();
   Eigen::Index largest = 0;
   R.col(0).cwiseAbs().maxCoeff(&largest);
@@ -155,13 +164,13 @@ Section band_section(int count, double extent, double w) {
   return out;
 }
 
-std::vector<Vec3> band_border(const Pose& pose, double w, double z_low, double z_high, int count) {
+std::vector<Vec3> band_border(const Pose& pose, const Base& base, double w, double z_low, double z_high, int count) {
   std::vector<Vec3> out;
   const int side = std::max(count / 2, 1);
   for (int k = 0; k < side; ++k) {
     const double x = side == 1 ? 0.0 : w * (-1 + 2.0 * k / (side - 1));
-    out.push_back(pose.to_world(Vec3(x, -w, z_low)));
-    out.push_back(pose.to_world(Vec3(x, w, z_high)));
+    out.push_back(pose.to_world(lifted(base, Vec3(x, -w, z_low))));
+    out.push_back(pose.to_world(lifted(base, Vec3(x, w, z_high))));
   }
   return out;
 }
@@ -207,7 +216,9 @@ std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat
   Eigen::VectorXd q = t.parameters();
   q.head<3>() = o + s * R * q.head<3>();
   q.segment<3>(3) = rotation_vector(R * rotation_matrix(q.segment<3>(3)));
-  q.tail(q.size() - 6) *= s;
+  const Eigen::Index b = base_entries(t.base);
+  q.segment(6, q.size() - 6 - b) *= s;
+  if (b) q.segment<2>(q.size() - 3) /= s; // curvatures; the base's angle is the frame's
   out->set_parameters(q);
   out->move_support(R, o, s);
   return out;
@@ -222,6 +233,33 @@ void FeatureTemplate::move_support(const Mat3& R, const Vec3& o, double s) {
 }
 
 double profile(double t) { return profile_sq<double>(t * t); }
+
+std::string to_string(BaseType type) {
+  switch (type) {
+  case BaseType::plane: return "plane";
+  case BaseType::cylinder: return "cylinder";
+  case BaseType::sphere: return "sphere";
+  case BaseType::quadric: return "quadric";
+  }
+  return "plane";
+}
+
+BaseType base_type_from_string(const std::string& name) {
+  for (BaseType t : {BaseType::plane, BaseType::cylinder, BaseType::sphere, BaseType::quadric})
+    if (to_string(t) == name) return t;
+  throw InvalidArgument("unknown base '" + name + "' (expected plane, cylinder, sphere or quadric)");
+}
+
+double base_height(const Base& base, double x, double y, double* slope_x, double* slope_y) {
+  double f, fx, fy;
+  base_field<double>(base.type, base.k1, base.k2, base.angle, x, y, f, fx, fy);
+  if (slope_x) *slope_x = fx;
+  if (slope_y) *slope_y = fy;
+  return f;
+}
+
+Vec3 lifted(const Base& base, const Vec3& l) { return Vec3(l.x(), l.y(), l.z() + base_height(base, l.x(), l.y())); }
+double above_base(const Base& base, const Vec3& l) { return l.z() - base_height(base, l.x(), l.y()); }
 
 PatchFrame patch_frame(const Patch& patch, const Pose& pose) {
   const Mat3 R = pose.matrix();

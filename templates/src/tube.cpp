@@ -28,10 +28,10 @@ template <class T> T tube_distance(const V3<T>& l, const T& r) {
 
 } // namespace
 
-std::vector<std::string> TubeTemplate::parameter_names() const { return with_pose_names({"radius"}); }
-Eigen::VectorXd TubeTemplate::parameters() const { return pack(params.pose, {params.radius}); }
+std::vector<std::string> TubeTemplate::parameter_names() const { return with_pose_names({"radius"}, base); }
+Eigen::VectorXd TubeTemplate::parameters() const { return pack(params.pose, {params.radius}, base); }
 void TubeTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 7, "tube");
+  params.pose = unpack_pose(q, 7, "tube", base);
   params.radius = q[6];
 }
 Vec3 TubeTemplate::point(const Sample& s) const { return tube_point<double>(parameters(), s); }

@@ -213,6 +213,16 @@ const std::vector<const TemplateKind*>& template_kinds();
 /// The types `fit_template` and `recognize` fit in a region, in registry order.
 std::vector<TemplateType> region_types();
 
+/// Whether a template's slides (`TemplateKind::slides`) leave its surface as it is on its base:
+/// on a plane, or on a cylinder whose axis runs along the template's axis (a sphere, a quadric or
+/// a cylinder across it is centred where the template is).
+bool base_keeps_slides(const FeatureTemplate& t);
+
+/// The base of a template whose pose was turned or flipped from `before` (a canonical form),
+/// expressed in its new frame: the principal direction kept in space, the curvatures' signs
+/// turned with the normal, the angle in (-90, 90] degrees.
+void carry_base(FeatureTemplate& t, const Pose& before);
+
 /// The fitted template with its intrinsics multiplied by `factors` (by name; missing ones 1).
 std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std::map<std::string, double>& factors);
 

@@ -42,6 +42,42 @@ struct Patch {
   double length_y = 1;               ///< side along `normal x reference` (data units, > 0)
 };
 
+/// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"): a height field `z_B(x, y)` in
+/// the template's own frame (x along its axis, y along `normal x axis`, z along its normal), zero
+/// with zero slope at the template's center, to which the feature's own height field (or plate,
+/// for a hole) is added along the normal: heights, depths and radii are measured from the base.
+/// With `x' = cos(a) x + sin(a) y`, `y' = -sin(a) x + cos(a) y`:
+/// - plane: `z_B = 0` (the paper's);
+/// - cylinder: `z_B = k1 x'^2 / (1 + sqrt(1 - k1^2 x'^2))`, a circle of radius `1/|k1|` across
+///   its axis (the direction `y'`), `k2 = 0`;
+/// - sphere: `z_B = k1 r^2 / (1 + sqrt(1 - k1^2 r^2))`, `r^2 = x^2 + y^2`, radius `1/|k1|`, `k2 = k1`;
+/// - quadric: `z_B = (k1 x'^2 + k2 y'^2) / 2`, principal curvatures k1 along `x'` and k2 along `y'`.
+/// A curvature is positive where the base bends towards the normal (the template seen from the
+/// inside of a pipe), negative where it bends away (a feature on a pipe's outside).
+enum class BaseType { plane, cylinder, sphere, quadric };
+
+/// "plane", "cylinder", "sphere", "quadric".
+std::string to_string(BaseType type);
+/// Inverse of `to_string`. \throw InvalidArgument for any other name.
+BaseType base_type_from_string(const std::string& name);
+
+/// A template's base. A curved one adds three entries to the template's parameter vector, after
+/// its intrinsics: `base_k1`, `base_k2`, `base_angle` (a sphere's `base_k2` and `base_angle`, a
+/// cylinder's `base_k2`, are held: the fit does not move them).
+struct Base {
+  BaseType type = BaseType::plane; ///< which surface
+  double k1 = 0;    ///< the first principal curvature (1 / data units), along `x'`
+  double k2 = 0;    ///< the second, along `y'` (0 for a cylinder, k1 for a sphere)
+  double angle = 0; ///< a: the turn of the first principal direction from the axis about the normal (radians)
+};
+
+/// The base's height `z_B(x, y)` at a point of the template's own frame, and its slopes.
+double base_height(const Base& base, double x, double y, double* slope_x = nullptr, double* slope_y = nullptr);
+/// A point of the template's own frame raised by the base's height: `(x, y, z + z_B(x, y))`.
+Vec3 lifted(const Base& base, const Vec3& local);
+/// The height of a point of the template's own frame above its base: `z - z_B(x, y)`.
+double above_base(const Base& base, const Vec3& local);
+
 /// bump: `z(x, y) = height * phi(rho)`, `rho^2 = (x/radius_u)^2 + (y/radius_v)^2`.
 struct BumpParams {
   Pose pose;             ///< center on the base plane, normal, axis (long semi-axis)
@@ -108,6 +144,9 @@ struct Digitized {
 class FeatureTemplate {
 public:
   virtual ~FeatureTemplate() = default;
+
+  /// The surface the template sits on (a plane unless a fit chose a curved one). A tube has none.
+  Base base;
 
   /// The template's type.
   virtual TemplateType type() const = 0;
