@@ -56,9 +56,9 @@ const char* const usage_text =
     "  distance A B [--roi ...] [--json FILE]\n"
     "      mean directed Hausdorff distances both ways, Hausdorff distance, sigma of A to B\n"
     "  fit INPUT --template TYPE [--roi ...] [--json FILE] [--mesh FILE.ply]\n"
-    "      [--distances FILE.ply] [--direction reverse|forward] [--max-iterations N]\n"
+    "      [--distances FILE.ply] [--direction reverse|forward] [--base B] [--max-iterations N]\n"
     "      fit one template to the region from an automatic start\n"
-    "  recognize INPUT [--roi ...] [--types TYPE,...] [--json FILE] [--mesh FILE.ply]\n"
+    "  recognize INPUT [--roi ...] [--types TYPE,...] [--base B] [--json FILE] [--mesh FILE.ply]\n"
     "      fit every type and report the feature the region holds (or none)\n"
     "  extend INPUT --template tube|ridge --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
@@ -361,11 +361,32 @@ json warnings_json(const std::vector<ffit::FitWarning>& warnings) {
   return j;
 }
 
-// The surface the feature sits on: the plane of its pose (curved bases are an addition).
-json base_json(const ffit::FeatureTemplate& t) {
-  const ffit::Pose pose = t.pose();
-  return {{"type", "plane"}, {"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}};
+// --base: auto (none: chosen by the criterion) or a base's name.
+std::optional<ffit::BaseType> base_option(const std::string& name) {
+  if (name == "auto") return std::nullopt;
+  try {
+    return ffit::base_type_from_string(name);
+  } catch (const ffit::InvalidArgument&) {
+    throw ffit::InvalidArgument("--base must be auto, plane, cylinder, sphere or quadric, not '" + name + "'");
+  }
 }
+
+// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"), at the feature's center: its type,
+// center and normal; a curved one's curvatures k1, k2 (signed: > 0 bending towards the normal),
+// the first principal direction (a world vector, and its angle from the axis in degrees), and a
+// cylinder's or sphere's radius (a cylinder's axis: the second principal direction).
+json base_json(const ffit::Base& base, const ffit::Pose& pose) {
+  json j = {{"type", ffit::to_string(base.type)}, {"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}};
+  if (base.type == ffit::BaseType::plane) return j;
+  const ffit::Vec3 d1 = std::cos(base.angle) * pose.axis() + std::sin(base.angle) * pose.v();
+  j["k1"] = base.k1, j["k2"] = base.k2;
+  j["direction"] = to_array(d1);
+  j["angle"] = base.angle * 180 / M_PI;
+  if (base.type == ffit::BaseType::cylinder) j["radius"] = 1 / std::abs(base.k1), j["cylinder_axis"] = to_array(pose.normal().cross(d1));
+  if (base.type == ffit::BaseType::sphere) j["radius"] = 1 / std::abs(base.k1);
+  return j;
+}
+json base_json(const ffit::FeatureTemplate& t) { return base_json(t.base, t.pose()); }
 
 json fit_json(const ffit::FitResult& r) {
   json stages = json::array();
@@ -485,7 +506,7 @@ void write_distances(ffit::OutputFiles& files, const std::string& path, const ff
 }
 
 int run_fit(int argc, char** argv) {
-  std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse";
+  std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse", base = "auto";
   ffit::FitOptions options;
   long long density = options.fine_density, iterations = options.max_iterations;
   po::options_description flags("flags");
@@ -496,6 +517,7 @@ int run_fit(int argc, char** argv) {
       "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
       "distances", po::value(&distances_path), "write the region's points with their 'distance' to T^I to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
+      "base", po::value(&base)->default_value(base), "the surface the feature sits on: auto (chosen), plane, cylinder, sphere or quadric")(
       "density", po::value(&density)->default_value(density), "density of the fine stage (5 to 400)")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   add_engine_flag(flags);
@@ -508,6 +530,7 @@ int run_fit(int argc, char** argv) {
     throw ffit::InvalidArgument("--template " + template_name + ": " + template_name + "s are not fitted in a region" +
                                 (type == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
   options.direction = ffit::direction_from_string(direction);
+  options.base = base_option(base);
   options.engine = engine_of(vm);
   if (density < 5 || density > 400) throw ffit::InvalidArgument("--density must be in [5, 400]");
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
@@ -549,7 +572,7 @@ int run_fit(int argc, char** argv) {
 }
 
 int run_recognize(int argc, char** argv) {
-  std::string input, roi_text, json_path, mesh_path, types = region_type_names(), direction = "reverse";
+  std::string input, roi_text, json_path, mesh_path, types = region_type_names(), direction = "reverse", base = "auto";
   ffit::RecognizeOptions options;
   long long iterations = options.fit.max_iterations;
   po::options_description flags("flags");
@@ -559,6 +582,7 @@ int run_recognize(int argc, char** argv) {
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward")(
+      "base", po::value(&base)->default_value(base), "the surface features sit on: auto (chosen), plane, cylinder, sphere or quadric")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   add_engine_flag(flags);
   po::positional_options_description positional;
@@ -567,6 +591,7 @@ int run_recognize(int argc, char** argv) {
   if (!parse("recognize", argc, argv, flags, positional, vm, "INPUT [flags]", {{"input", "INPUT"}})) return exit_ok;
   options.types = parse_types(types);
   options.fit.direction = ffit::direction_from_string(direction);
+  options.fit.base = base_option(base);
   options.fit.engine = engine_of(vm);
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fit.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
@@ -589,7 +614,7 @@ int run_recognize(int argc, char** argv) {
   json report = {{"type", ffit::to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
                  {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", ffit::to_string(rec.margin.runner_up_type)},
                              {"none", rec.margin.none}}},
-                 {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)},
+                 {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)}, {"none_base", base_json(rec.none_base, rec.none_pose)},
                  {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
   Outputs out;
   if (!mesh_path.empty()) {

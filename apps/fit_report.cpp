@@ -166,6 +166,29 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
     intrinsic[static_cast<Eigen::Index>(i)] = x;
   }
   f.single = kind.make(pose, intrinsic, patch);
+  // its base (a report without one, or with a plane: the paper's plane)
+  if (r.contains("base") && r["base"].is_object() && r["base"].contains("type")) {
+    const json& b = r["base"];
+    if (!b["type"].is_string()) throw ffit::InvalidInput(path, "the base's 'type' is not a name");
+    ffit::Base base;
+    try {
+      base.type = ffit::base_type_from_string(b["type"].get<std::string>());
+    } catch (const ffit::InvalidArgument& e) {
+      throw ffit::InvalidInput(path, e.what());
+    }
+    if (base.type != ffit::BaseType::plane) {
+      base.k1 = json_number(b, "k1", path), base.k2 = json_number(b, "k2", path);
+      base.angle = json_number(b, "angle", path) * M_PI / 180;
+      const double most = 1 / std::min(patch.length_x, patch.length_y);
+      if (!(std::abs(base.k1) <= most && std::abs(base.k2) <= most))
+        throw ffit::InvalidInput(path, "the base bends more than its patch allows (a radius of curvature below the patch's side)");
+      Eigen::VectorXd q = f.single->parameters();
+      f.single->base = base;
+      Eigen::VectorXd with_base(q.size() + 3);
+      with_base << q, base.k1, base.k2, base.angle;
+      f.single->set_parameters(with_base);
+    }
+  }
   return f;
 }
 

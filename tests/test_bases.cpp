@@ -3,6 +3,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstdio>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -188,4 +190,159 @@ TEST_CASE("a template on a curved base keeps its surface through its canonical f
       CHECK((s * d0 - d1).cwiseAbs().maxCoeff() < 1e-9 * s);
     }
   }
+}
+
+// ---- fits and decisions on curved bases ----------------------------------------------------------
+
+#include "ffit/fitting/fit.h"
+#include "ffit/templates/shapes.h"
+#include "support.h"
+
+namespace {
+
+struct CurvedCase {
+  std::string name;     // what it is
+  std::string type;     // the type it is ("none": the base alone)
+  Base base;            // the truth's base (its curvature in 1 / patch units of 16)
+  double height;        // bump, ridge, step: h; hole: radius_u
+};
+
+std::string text(const Eigen::VectorXd& q) {
+  std::string out;
+  for (Eigen::Index i = 0; i < q.size(); ++i) out += std::to_string(q[i]) + " ";
+  return out;
+}
+
+std::unique_ptr<FeatureTemplate> curved_truth(const CurvedCase& c, double spin) {
+  const Vec3 n = Vec3(0.25, -0.15, 1).normalized();
+  const Vec3 u0 = any_perpendicular(n);
+  const Pose pose = Pose::from_axes(Vec3(3, -2, 5), n, std::cos(spin) * u0 + std::sin(spin) * n.cross(u0));
+  Patch patch;
+  patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = 16;
+  std::unique_ptr<FeatureTemplate> t;
+  if (c.type == "bump") t = std::make_unique<BumpTemplate>(BumpParams{pose, c.height, 3.2, 2.2}, patch);
+  else if (c.type == "ridge") t = std::make_unique<RidgeTemplate>(RidgeParams{pose, c.height, 1.6}, patch);
+  else if (c.type == "step") t = std::make_unique<StepTemplate>(StepParams{pose, c.height, 1.6}, patch);
+  else if (c.type == "hole") t = std::make_unique<HoleTemplate>(HoleParams{pose, c.height, 0.8 * c.height, 0.0}, patch);
+  else t = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, 3, 3}, patch);
+  t->base = c.base;
+  return t;
+}
+
+} // namespace
+
+// Bumps, ridges (along a pipe and around it), steps and holes on cylinders and spheres, outside
+// and inside, of radii twice and four times the patch (and the issue's panel, 25 under a patch
+// of 16), and each base alone; clean (noise 0.02% of the patch) and degraded (1%, with 5% stray
+// points and a corner of the patch missing). The type, the base's type and radius, and the
+// feature's parameters against the truth: within 2% clean, 5% degraded.
+TEST_CASE("features on cylinders and spheres: the type, the base and the sizes", "[suite][bases]") {
+  const double R2 = 32, R4 = 64; // twice and four times the patch
+  const std::vector<CurvedCase> cases = {
+      {"bump on a cylinder R 25 (the panel)", "bump", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 1.5},
+      {"bump inside a cylinder R 64", "bump", {BaseType::cylinder, 1 / R4, 0, -0.3}, 1.5},
+      {"bump on a sphere R 32", "bump", {BaseType::sphere, -1 / R2, -1 / R2, 0}, 1.5},
+      {"bump inside a sphere R 64", "bump", {BaseType::sphere, 1 / R4, 1 / R4, 0}, 1.5},
+      {"rib along a pipe R 32", "ridge", {BaseType::cylinder, -1 / R2, 0, M_PI / 2}, 1.0},
+      {"ring around a pipe R 32", "ridge", {BaseType::cylinder, -1 / R2, 0, 0}, 1.0},
+      {"ridge on a sphere R 64", "ridge", {BaseType::sphere, -1 / R4, -1 / R4, 0}, 1.0},
+      {"groove inside a pipe R 64", "ridge", {BaseType::cylinder, 1 / R4, 0, 1.0}, -1.0},
+      {"step on a pipe R 32", "step", {BaseType::cylinder, -1 / R2, 0, 0.3}, 1.0},
+      {"step on a sphere R 64", "step", {BaseType::sphere, 1 / R4, 1 / R4, 0}, 1.0},
+      {"hole through a pipe wall R 32", "hole", {BaseType::cylinder, -1 / R2, 0, 0.7}, 2.5},
+      {"hole through a pipe wall R 64, inside", "hole", {BaseType::cylinder, 1 / R4, 0, -0.2}, 3.0},
+      {"hole through a sphere R 32", "hole", {BaseType::sphere, 1 / R2, 1 / R2, 0}, 2.5},
+      {"a pipe R 25 alone", "none", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 0},
+      {"a sphere R 32 alone", "none", {BaseType::sphere, 1 / R2, 1 / R2, 0}, 0},
+  };
+  std::map<std::string, std::map<std::string, int>> confusion;
+  std::size_t count = 0;
+  for (const CurvedCase& c : cases)
+    for (bool degraded : {false, true}) {
+      if (count++ % test::suite_every()) continue;
+      const std::unique_ptr<FeatureTemplate> truth = curved_truth(c, degraded ? 2.1 : 0.5);
+      ScanOptions o;
+      o.points = 8000, o.noise = (degraded ? 0.01 : 0.0002) * 16, o.seed = 40 + static_cast<unsigned>(count);
+      o.with_normals = false, o.outlier_fraction = degraded ? 0.05 : 0.0;
+      const Pose pose = truth->pose();
+      if (degraded) // a corner of the patch
+        o.missing = [pose](const Vec3& p) { return (pose.to_local(p).head<2>() - Eigen::Vector2d(8, -8)).norm() < 4; };
+      const Region region = prepare_region(sample_template(*truth, o, 90));
+      const Recognition rec = recognize(region);
+      confusion[c.type][to_string(rec.type)]++;
+      const double tolerance = degraded ? 0.05 : 0.02;
+      INFO(c.name << (degraded ? ", degraded" : ", clean") << ": recognized " << to_string(rec.type));
+      CHECK(to_string(rec.type) == c.type);
+      if (to_string(rec.type) != c.type)
+        for (const FitResult& f : rec.candidates)
+          std::printf("    %s on a %s: found %d, bic %.1f against %.1f; %s\n", to_string(f.type).c_str(), to_string(f.fitted->base.type).c_str(),
+                      f.found, f.score.bic, rec.none.bic, f.failure.c_str()),
+          std::printf("      %s\n      start %s\n", text(f.fitted->parameters()).c_str(), text(f.start->parameters()).c_str());
+      const double R = 1 / std::abs(c.base.k1);
+      if (!rec.type) {
+        INFO("the base alone: a " << to_string(rec.none_base.type) << " of radius " << 1 / std::abs(rec.none_base.k1));
+        CHECK(rec.none_base.type == c.base.type);
+        CHECK(std::abs(1 / std::abs(rec.none_base.k1) / R - 1) < tolerance);
+        std::printf("%-40s %-8s none, on a %-8s R %.3f (truth %.1f)\n", c.name.c_str(), degraded ? "degraded" : "clean",
+                    to_string(rec.none_base.type).c_str(), 1 / std::abs(rec.none_base.k1), R);
+        continue;
+      }
+      const FitResult* fit = nullptr;
+      for (const FitResult& f : rec.candidates)
+        if (f.type == *rec.type) fit = &f;
+      REQUIRE(fit);
+      const Base& base = fit->fitted->base;
+      const double fitted_R = 1 / std::abs(base.k1);
+      const Eigen::VectorXd q = fit->fitted->parameters(), t = truth->parameters();
+      std::printf("%-40s %-8s %-5s on a %-8s R %.3f (truth %.1f):", c.name.c_str(), degraded ? "degraded" : "clean",
+                  to_string(rec.type).c_str(), to_string(base.type).c_str(), fitted_R, R);
+      double worst = 0;
+      const std::vector<ParameterSpec>& specs = fit->fitted->kind().intrinsics();
+      for (std::size_t k = 0; k < specs.size(); ++k) {
+        const double truth_k = t[6 + static_cast<Eigen::Index>(k)], got = q[6 + static_cast<Eigen::Index>(k)];
+        if (truth_k == 0) continue; // a sheet's depth
+        // (on bare points the sign of a height is the canonical form's: a groove is a ridge under a flipped normal)
+        const double e = std::abs(std::abs(got) / std::abs(truth_k) - 1);
+        std::printf(" %s %.4f (%.4f)", specs[k].name.c_str(), got, truth_k);
+        INFO(specs[k].name << " " << got << " against " << truth_k);
+        CHECK(e < tolerance);
+        worst = std::max(worst, e);
+      }
+      std::printf("  worst %.2f%%\n", 100 * worst);
+      INFO("on a " << to_string(base.type) << " of radius " << fitted_R);
+      CHECK(base.type == c.base.type);
+      CHECK(std::abs(fitted_R / R - 1) < tolerance);
+    }
+  std::printf("\nConfusion matrix on curved bases (rows: truth, columns: recognized):\n%8s", "");
+  const std::vector<std::string> names = {"bump", "ridge", "hole", "step", "none"};
+  for (const std::string& n : names) std::printf(" %6s", n.c_str());
+  std::printf("\n");
+  for (const std::string& tname : names) {
+    std::printf("%8s", tname.c_str());
+    for (const std::string& n : names) std::printf(" %6d", confusion[tname][n]);
+    std::printf("\n");
+  }
+}
+
+// One fit on a given base, in the unit tests (the sanitizers' subset of the suite above may hold
+// no hole): a hole through a pipe wall, low noise, its rim refined on the base.
+TEST_CASE("a hole through a pipe wall, fitted on a cylinder: the rim moves on the base", "[bases]") {
+  const CurvedCase c{"hole through a pipe wall R 32", "hole", {BaseType::cylinder, -1 / 32.0, 0, 0.7}, 2.5};
+  const std::unique_ptr<FeatureTemplate> truth = curved_truth(c, 0.5);
+  ScanOptions o;
+  o.points = 8000, o.noise = 0.0002 * 16, o.seed = 61, o.with_normals = false;
+  const Region region = prepare_region(sample_template(*truth, o, 90));
+  FitOptions options;
+  options.base = BaseType::cylinder;
+  const FitResult fit = fit_template(region, TemplateType::hole, options);
+  INFO(fit.failure);
+  CHECK(fit.found);
+  REQUIRE(fit.fitted->base.type == BaseType::cylinder);
+  const HoleParams& h = dynamic_cast<const HoleTemplate&>(*fit.fitted).params;
+  CHECK(std::abs(h.radius_u / 2.5 - 1) < 0.02);
+  CHECK(std::abs(h.radius_v / 2.0 - 1) < 0.02);
+  CHECK(std::abs(1 / std::abs(fit.fitted->base.k1) / 32 - 1) < 0.02);
+  // the residuals are the noise's: the base was not turned with the rim
+  CHECK(fit.score.noise < 1.2 * o.noise);
+  CHECK(fit.score.bic < fit.base_score.bic);
 }

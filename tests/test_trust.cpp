@@ -110,14 +110,17 @@ TEST_CASE("one decision from noise 0.02% to 3% of the patch", "[trust][decision]
                   rec.ambiguous ? " ambiguous" : "");
       if (std::getenv("FFIT_TRUST_DEBUG"))
         for (const FitResult& c : rec.candidates)
-          std::printf("      %-5s bic %10.1f  base %10.1f  void %8.1f  noise %.5f e %.4f  %s\n", to_string(c.type).c_str(), c.score.bic,
-                    c.base_score.bic, c.score.void_log_likelihood, c.score.noise, c.score.contamination, c.failure.c_str());
+          std::printf("      %-5s bic %10.1f  base %10.1f  void %8.1f  noise %.5f e %.4f  on a %s  %s\n", to_string(c.type).c_str(), c.score.bic,
+                    c.base_score.bic, c.score.void_log_likelihood, c.score.noise, c.score.contamination,
+                    to_string(c.fitted->base.type).c_str(), c.failure.c_str());
       if (std::getenv("FFIT_TRUST_DEBUG"))
         for (const FitResult& c : rec.candidates) {
           const Eigen::VectorXd q = c.fitted->parameters();
           std::printf("        %s:", to_string(c.type).c_str());
           for (Eigen::Index i = 0; i < q.size(); ++i) std::printf(" %.4g", q[i]);
-          std::printf("  support %zu\n", c.support);
+          std::printf("  support %zu  se", c.support);
+          for (Eigen::Index i = 0; i < c.standard_errors.intrinsic.size(); ++i) std::printf(" %.3g", c.standard_errors.intrinsic[i]);
+          std::printf("\n");
           const Eigen::VectorXd q0 = c.start->parameters();
           std::printf("        start:");
           for (Eigen::Index i = 0; i < q0.size(); ++i) std::printf(" %.4g", q0[i]);

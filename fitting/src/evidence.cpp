@@ -8,6 +8,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/numeric.h"
 #include "staged.h"
 
@@ -74,7 +75,7 @@ Score scored(const Region& region, const Mixture& m, int parameters, std::size_t
 // Indices in a template's parameter vector: its kind's frozen ones (from the map), its slides.
 std::vector<int> fixed_parameters(const FeatureTemplate& t) {
   const TemplateKind& kind = t.kind();
-  std::vector<int> out = kind.slides();
+  std::vector<int> out = base_keeps_slides(t) ? kind.slides() : std::vector<int>{};
   for (const auto& f : kind.parameter_map(t, patch_of(t)).frozen) out.push_back(f.first);
   return out;
 }
@@ -103,7 +104,9 @@ std::vector<Vec3> score_points(const Region& region, std::size_t count) {
 
 // Reweighted: the residuals' EM weights make the next plane a weighted PCA plane; a few rounds
 // from the robust base plane settle it.
-Score base_score(const Region& region, const std::vector<Vec3>& points) {
+Score base_score(const Region& region, const std::vector<Vec3>& points) { return plane_fit(region, points).score; }
+
+BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points) {
   Vec3 c = region.base.center, n = region.base.normal();
   std::vector<double> r(points.size());
   const double u = stray_density(region), floor = noise_floor(region);
@@ -129,7 +132,111 @@ Score base_score(const Region& region, const std::vector<Vec3>& points) {
     c = mean, n = es.eigenvectors().col(0);
   }
   for (std::size_t i = 0; i < points.size(); ++i) r[i] = (points[i] - c).dot(n);
-  return scored(region, mixture(r, u, s, floor), 3, points.size());
+  BaseFit out;
+  const Vec3 e1 = region.base.axis() - region.base.axis().dot(n) * n;
+  out.pose = Pose::from_axes(c, n, e1.norm() > 1e-9 ? e1 : any_perpendicular(n));
+  out.score = scored(region, mixture(r, u, s, floor), 3, points.size());
+  return out;
+}
+
+// The free entries of a curved base beyond the plane's three: a sphere's curvature, a
+// cylinder's curvature and direction, a quadric's two curvatures and direction.
+int base_parameters(BaseType type) { return type == BaseType::sphere ? 1 : type == BaseType::cylinder ? 2 : type == BaseType::quadric ? 3 : 0; }
+
+// From the plane: the quadric height field z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 over
+// it by least squares reweighted with the residuals' EM weights (its points off the surface, a
+// feature's among them, weigh nothing), its curvatures at the region's middle as the start; then
+// the mean robust loss of the orthogonal distances minimized by BFGS over the pose and the
+// base's free entries (on at most 2000 of the points: an M-estimate of three to six numbers),
+// and the base scored on all of them.
+BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const BaseFit& plane) {
+  BaseFit out;
+  out.base.type = type;
+  out.score.bic = std::numeric_limits<double>::infinity();
+  const std::size_t n = points.size();
+  if (n < 20) return out;
+  const Pose& p0 = plane.pose;
+  const double u = stray_density(region), floor = noise_floor(region);
+  std::vector<Vec3> l(n);
+  for (std::size_t i = 0; i < n; ++i) l[i] = p0.to_local(points[i]);
+  Eigen::Matrix<double, 6, 1> a = Eigen::Matrix<double, 6, 1>::Zero();
+  std::vector<double> r(n);
+  double s = std::max(plane.score.noise / region.scale, floor);
+  for (int round = 0; round < 6; ++round) {
+    for (std::size_t i = 0; i < n; ++i) {
+      const double x = l[i].x(), y = l[i].y();
+      r[i] = l[i].z() - (a[0] + a[1] * x + a[2] * y + a[3] * x * x + a[4] * x * y + a[5] * y * y);
+    }
+    const Mixture m = mixture(r, u, s, floor);
+    s = m.noise;
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double g = core(r[i], s, m.contamination), w = g / (g + m.contamination * u);
+      const double x = l[i].x(), y = l[i].y();
+      Eigen::Matrix<double, 6, 1> f;
+      f << 1, x, y, x * x, x * y, y * y;
+      A += w * f * f.transpose(), b += w * l[i].z() * f;
+    }
+    a = A.ldlt().solve(b);
+    if (!a.allFinite()) return out;
+  }
+  // the start: the pose at the middle's foot, tilted by the slopes; the curvatures of the Hessian
+  const Vec3 normal = p0.matrix() * Vec3(-a[1], -a[2], 1).normalized();
+  Pose pose = Pose::from_axes(p0.to_world(Vec3(0, 0, a[0])), normal, p0.axis());
+  Eigen::Matrix2d H;
+  H << 2 * a[3], a[4], a[4], 2 * a[5];
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(H);
+  const int big = std::abs(es.eigenvalues()[1]) >= std::abs(es.eigenvalues()[0]) ? 1 : 0;
+  const Eigen::Vector2d dir = es.eigenvectors().col(big);
+  Base start;
+  start.type = type;
+  start.k1 = type == BaseType::sphere ? es.eigenvalues().mean() : es.eigenvalues()[big];
+  start.k2 = type == BaseType::sphere ? start.k1 : type == BaseType::quadric ? es.eigenvalues()[1 - big] : 0.0;
+  start.angle = type == BaseType::sphere ? 0.0 : std::atan2(dir.y(), dir.x());
+  // BFGS in the start's frame: x = [center, rotation vector, k1, k2, angle], the held entries' gradient 0
+  const std::size_t stride = std::max<std::size_t>(1, n / 2000);
+  std::vector<Vec3> sub;
+  for (std::size_t i = 0; i < n; i += stride) sub.push_back(pose.to_local(points[i]));
+  const double c = 3 * s;
+  const RobustLoss loss{c};
+  const bool hold_k2 = type != BaseType::quadric, hold_angle = type == BaseType::sphere;
+  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    Base b = start;
+    b.k1 = x[6], b.k2 = type == BaseType::sphere ? x[6] : hold_k2 ? 0.0 : x[7], b.angle = hold_angle ? 0.0 : x[8];
+    Eigen::VectorXd d;
+    Eigen::MatrixXd J;
+    base_distances(Pose{x.head<3>(), x.segment<3>(3)}, b, sub, d, &J);
+    double total = 0;
+    g = Eigen::VectorXd::Zero(9);
+    for (Eigen::Index i = 0; i < d.size(); ++i) total += loss.value(d[i]), g += loss.derivative(d[i]) * J.row(i).transpose();
+    if (hold_k2) g[7] = 0;
+    if (hold_angle) g[8] = 0;
+    const double m = static_cast<double>(d.size());
+    g /= m;
+    return total / m;
+  };
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(9);
+  x0 << 0, 0, 0, 0, 0, 0, start.k1, start.k2, start.angle;
+  BfgsOptions bo;
+  bo.max_iterations = 100;
+  bo.gradient_tolerance = 1e-8;
+  bo.f_tolerance = 1e-12;
+  const BfgsResult fit = bfgs_minimize(f, x0, bo);
+  if (!fit.x.allFinite()) return out;
+  const Mat3 R0 = pose.matrix();
+  out.pose = Pose{pose.to_world(fit.x.head<3>()), rotation_vector(R0 * rotation_matrix(fit.x.segment<3>(3)))};
+  out.base.k1 = fit.x[6];
+  out.base.k2 = type == BaseType::sphere ? fit.x[6] : hold_k2 ? 0.0 : fit.x[7];
+  out.base.angle = hold_angle ? 0.0 : fit.x[8];
+  // a radius of curvature below the patch is no base of it (its side runs through the patch)
+  const double L = patch_size(region.patch);
+  if (!(std::max(std::abs(out.base.k1), std::abs(out.base.k2)) * L < 1)) return out;
+  Eigen::VectorXd d;
+  base_distances(out.pose, out.base, points, d);
+  std::vector<double> rd(d.data(), d.data() + d.size());
+  out.score = scored(region, mixture(rd, u, s, floor), 3 + base_parameters(type), n);
+  return out;
 }
 
 Score template_score(const Region& region, const FeatureTemplate& local, const std::vector<Vec3>& points,
@@ -215,7 +322,7 @@ StandardErrors standard_errors(const Region& region, const FeatureTemplate& loca
   for (Eigen::Index j = 0; j < F; ++j) variance[free[static_cast<std::size_t>(j)]] = std::max(C(j, j), 0.0);
   const VoidEvidence* evidence = void_evidence ? &*void_evidence : nullptr;
   kind.boundary_variances(region, *own, evidence, variance);
-  const std::vector<int> slides = kind.slides();
+  const std::vector<int> slides = base_keeps_slides(*own) ? kind.slides() : std::vector<int>{};
   // An error beyond ten patches (an angle beyond 90 degrees) is one the data does not bound.
   const double inf = std::numeric_limits<double>::infinity(), L = patch_size(region.patch);
   const auto length = [&](double var) { return std::sqrt(var) <= 10 * L ? std::sqrt(var) * region.scale : inf; };
@@ -229,6 +336,13 @@ StandardErrors standard_errors(const Region& region, const FeatureTemplate& loca
   se.axis = angle(variance[4] + variance[5]);
   se.intrinsic.resize(N - 6);
   for (Eigen::Index k = 6; k < N; ++k) se.intrinsic[k - 6] = length(variance[k]);
+  // a curved base's curvatures (1 / length: the world's are the local's over the scale) and its
+  // angle (degrees); its held entries 0
+  if (own->base.type != BaseType::plane) {
+    const Eigen::Index b = N - 3;
+    for (Eigen::Index k = b; k < b + 2; ++k) se.intrinsic[k - 6] = std::sqrt(variance[k]) <= 10 / L ? std::sqrt(variance[k]) / region.scale : inf;
+    se.intrinsic[b + 2 - 6] = angle(variance[b + 2]);
+  }
   return se;
 }
 
@@ -255,7 +369,15 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
   const auto at_bound = [&](int k, double bound) {
     const double share = std::abs(q[k]) / bound;
     if (!(share >= at_bound_share)) return;
-    const ParameterRole role = kind.intrinsics()[static_cast<std::size_t>(k - 6)].role;
+    const std::size_t i = static_cast<std::size_t>(k - 6);
+    if (i >= kind.intrinsics().size()) { // a curved base's curvature
+      out.push_back({"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] / region.scale, 4) +
+                                     " is at " + message_number(100 * share, 4) +
+                                     "% of the most its map allows (a radius of curvature of the patch's smaller side, " +
+                                     message_number(1 / bound * region.scale, 4) + "): the base bends more than a base of this region can"});
+      return;
+    }
+    const ParameterRole role = kind.intrinsics()[i].role;
     const char* what = role == ParameterRole::extent ? "half the patch's smaller side"
                        : role == ParameterRole::height ? "twice the patch's smaller side"
                                                        : "the patch's smaller side";

@@ -45,18 +45,155 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
 
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options) {
   const std::vector<Vec3> points = score_points(region, options.score_points);
-  return fit_scored(region, type, options, base_score(region, points), points);
+  const Nulls nulls = null_hypotheses(region, points, options);
+  return specialized(region, fit_on_bases(region, type, options, nulls, points), options, nulls, points);
 }
 
 namespace staged {
 
+Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, const FitOptions& options) {
+  Nulls out;
+  out.plane = plane_fit(region, points);
+  out.best = out.plane;
+  const BaseType only = options.base.value_or(BaseType::plane);
+  if (options.base && only == BaseType::plane) return out;
+  for (BaseType type : {BaseType::cylinder, BaseType::sphere, BaseType::quadric}) {
+    if (options.base && type != only) continue;
+    BaseFit fit = curved_fit(region, points, type, out.plane);
+    if (!std::isfinite(fit.score.bic)) continue;
+    if (!out.curved || fit.score.bic < out.curved->score.bic) out.curved = fit;
+  }
+  // a base given is the hypothesis; else the better one
+  if (out.curved && (options.base || out.curved->score.bic < out.plane.score.bic)) out.best = *out.curved;
+  return out;
+}
+
+namespace {
+
+// The region with its points moved along the base's normal onto its tangent plane at the middle
+// (x, y, z - z_B(x, y) in the base's frame): a feature on a curved base stands there on a plane,
+// where the types' starts look for it.
+Region flattened(const Region& region, const BaseFit& base) {
+  Region flat = region;
+  for (std::size_t i = 0; i < flat.points.size(); ++i) {
+    const Vec3 l = base.pose.to_local(region.points[i]);
+    flat.points[i] = base.pose.to_world(Vec3(l.x(), l.y(), above_base(base.base, l)));
+  }
+  flat.base = base.pose;
+  std::vector<Point> all, inliers;
+  for (std::size_t i = 0; i < flat.points.size(); ++i) {
+    all.push_back(to_point(flat.points[i]));
+    if (!flat.outlier[i]) inliers.push_back(all.back());
+  }
+  flat.tree = std::make_shared<PointSetDistance>(std::move(all));
+  flat.inlier_tree = inliers.size() == flat.points.size() ? flat.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  return flat;
+}
+
+// A type's start on a curved base: its start in the flattened region, lifted back onto the base
+// (its center raised by the base's height there, its normal the base's, its axis in the base's
+// tangent plane), with the base's curvatures and principal direction in its frame.
+std::unique_ptr<FeatureTemplate> curved_start(const Region& region, TemplateType type, const BaseFit& base) {
+  std::unique_ptr<FeatureTemplate> t = start_template(flattened(region, base), type);
+  const Pose flat = t->pose();
+  const Vec3 l = base.pose.to_local(flat.center);
+  double fx = 0, fy = 0;
+  const double z = base_height(base.base, l.x(), l.y(), &fx, &fy);
+  const Mat3 R = base.pose.matrix();
+  Vec3 normal = R * Vec3(-fx, -fy, 1).normalized();
+  const bool flipped = flat.normal().dot(base.pose.normal()) < 0;
+  if (flipped) normal = -normal;
+  Vec3 axis = flat.axis() - flat.axis().dot(normal) * normal;
+  if (axis.norm() < 1e-9) axis = any_perpendicular(normal);
+  const Pose pose = Pose::from_axes(base.pose.to_world(Vec3(l.x(), l.y(), l.z() + z)), normal, axis);
+  Eigen::VectorXd q = t->parameters();
+  q.head<3>() = pose.center, q.segment<3>(3) = pose.rotation;
+  Base b = base.base;
+  if (flipped) b.k1 = -b.k1, b.k2 = -b.k2;
+  Vec3 d = R * Vec3(std::cos(base.base.angle), std::sin(base.base.angle), 0);
+  d -= d.dot(normal) * normal;
+  b.angle = b.type == BaseType::sphere ? 0.0 : std::atan2(d.dot(pose.v()), d.dot(pose.axis()));
+  t->base = b;
+  Eigen::VectorXd with_base(q.size() + 3);
+  with_base << q, b.k1, b.k2, b.angle;
+  t->set_parameters(with_base);
+  return t;
+}
+
+// Whether a fit's base is one the data measures: a plane, or a curved base with a curvature
+// beyond two standard errors from 0. (Where the feature covers the patch, a ridge as wide as its
+// map allows, the feature's bend and the base's trade off, and a barely curved base under a wide
+// ridge took a low step for a ridge on a patch of 4.8 at noise 0.1%.)
+bool base_measured(const FitResult& r) {
+  const Base& b = r.fitted->base;
+  if (b.type == BaseType::plane) return true;
+  const Eigen::VectorXd& se = r.standard_errors.intrinsic;
+  const Eigen::Index at = se.size() - 3;
+  const bool first = std::abs(b.k1) > 2 * se[at], second = b.type == BaseType::quadric && std::abs(b.k2) > 2 * se[at + 1];
+  return first || second;
+}
+
+// The better of two fits of one type: one that is there over one that is not, one on a base the
+// data measures over one on a base it does not, then the smaller BIC.
+bool better(const FitResult& a, const FitResult& b) {
+  if (a.found != b.found) return a.found;
+  if (base_measured(a) != base_measured(b)) return base_measured(a);
+  return a.score.bic < b.score.bic;
+}
+
+} // namespace
+
+FitResult fit_on_bases(const Region& region, TemplateType type, const FitOptions& options, const Nulls& nulls,
+                       const std::vector<Vec3>& points) {
+  const bool on_plane = !options.base || *options.base == BaseType::plane;
+  // the curved fit where a curved base is given, or where the best base alone is curved
+  const bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
+  FitResult plane;
+  if (on_plane || !on_curve) plane = fit_scored(region, type, options, nulls.best.score, points);
+  if (!on_curve) return plane;
+  FitResult curved = fit_scored(region, type, options, nulls.best.score, points, curved_start(region, type, *nulls.curved).get());
+  if (!on_plane || better(curved, plane)) { // (a curved base given: the curved fit alone)
+    curved.time_s += plane.time_s;
+    return curved;
+  }
+  plane.time_s += curved.time_s;
+  return plane;
+}
+
+FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points) {
+  // a quadric that wins is tried as its special cases, a cylinder (its larger curvature) and a
+  // sphere (their mean), from where it ended: fewer parameters, chosen by the same criterion
+  // (the base alone chose the quadric with the feature in it, which a quadric bends to best)
+  if (options.base || fit.fitted->base.type != BaseType::quadric) return fit;
+  const std::unique_ptr<FeatureTemplate> local = transformed(*fit.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  for (BaseType special : {BaseType::cylinder, BaseType::sphere}) {
+    std::unique_ptr<FeatureTemplate> start = local->clone();
+    Eigen::VectorXd q = start->parameters();
+    const Eigen::Index b = q.size() - 3;
+    const double k1 = q[b], k2 = q[b + 1];
+    if (special == BaseType::cylinder) {
+      const bool second = std::abs(k2) > std::abs(k1);
+      q[b] = second ? k2 : k1, q[b + 1] = 0, q[b + 2] += second ? M_PI / 2 : 0.0;
+    } else {
+      q[b] = q[b + 1] = (k1 + k2) / 2, q[b + 2] = 0;
+    }
+    start->base.type = special;
+    start->set_parameters(q);
+    FitResult other = fit_scored(region, fit.type, options, nulls.best.score, points, start.get());
+    const double spent = fit.time_s + other.time_s;
+    if (better(other, fit)) fit = std::move(other);
+    fit.time_s = spent;
+  }
+  return fit;
+}
+
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
-                     const std::vector<Vec3>& points) {
+                     const std::vector<Vec3>& points, const FeatureTemplate* start) {
   const auto t0 = Clock::now();
   FitResult result;
   result.type = type;
   result.direction = options.direction;
-  std::unique_ptr<FeatureTemplate> current = start_template(region, type);
+  std::unique_ptr<FeatureTemplate> current = start ? start->clone() : start_template(region, type);
   const std::unique_ptr<FeatureTemplate> start_local = current->clone();
   result.start = transformed(*current, Mat3::Identity(), region.offset, region.scale);
   Eigen::MatrixXd H;
@@ -113,7 +250,9 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     result.iterations += report.iterations;
     result.evaluations += report.evaluations;
   }
+  const Pose before = current->pose();
   kind.canonicalize(*current, !region.normals.empty());
+  carry_base(*current, before);
 
   // Exact measures against the dense T^I (local units, reported in world units), from the
   // samples and faces of the layout (the digitized mesh's soup, without building the mesh).

@@ -14,12 +14,16 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   Recognition out;
   out.plane_sigma = staged::base_plane_sigma(region);
   const std::vector<Vec3> points = staged::score_points(region, options.fit.score_points);
-  out.none = staged::base_score(region, points);
+  const staged::Nulls nulls = staged::null_hypotheses(region, points, options.fit);
+  out.none = nulls.best.score;
+  out.none_base = nulls.best.base;
+  out.none_base.k1 /= region.scale, out.none_base.k2 /= region.scale;
+  out.none_pose = Pose{region.to_world(nulls.best.pose.center), nulls.best.pose.rotation};
   const std::vector<TemplateType> types = options.types.empty() ? region_types() : options.types;
   // the types' fits are independent: side by side (each candidate in its own slot, in order)
   out.candidates.resize(types.size());
   parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = staged::fit_scored(region, types[i], options.fit, out.none, points);
+    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = staged::fit_on_bases(region, types[i], options.fit, nulls, points);
   }, 1);
   // The smallest BIC among the features that are there and the flat base. The runner-up: the
   // next smallest among the other hypotheses, where a fit not found there counts unless it was
@@ -27,6 +31,9 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   double best = out.none.bic;
   for (const FitResult& c : out.candidates)
     if (c.found && c.score.bic < best) best = c.score.bic, out.type = c.type;
+  // the winner on a quadric tried as its cylinder and sphere (it can only gain)
+  for (FitResult& c : out.candidates)
+    if (out.type == c.type) c = staged::specialized(region, std::move(c), options.fit, nulls, points), best = std::min(best, c.score.bic);
   double second = out.type ? out.none.bic : std::numeric_limits<double>::infinity();
   for (const FitResult& c : out.candidates) {
     const bool refused = !c.found && c.score.bic < out.none.bic;

@@ -93,6 +93,20 @@ std::vector<Vec3> score_points(const Region& region, std::size_t count);
 // region's robust base plane), scored.
 Score base_score(const Region& region, const std::vector<Vec3>& points);
 
+// A base alone fitted to the points (local units): its pose, its surface, its score.
+struct BaseFit {
+  Pose pose;
+  Base base;
+  Score score;
+};
+// The plane, as `base_score` fits it.
+BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points);
+// A curved base of a type, from the plane's fit (its score's BIC infinite where it fails or its
+// radius of curvature is below the patch's size).
+BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const BaseFit& plane);
+// The free entries a curved base adds to the plane's three (1, 2 or 3; 0 for a plane).
+int base_parameters(BaseType type);
+
 // A fitted template (local units) scored on the points, with its void's evidence if it claims one.
 Score template_score(const Region& region, const FeatureTemplate& local, const std::vector<Vec3>& points,
                      const std::optional<VoidEvidence>& void_evidence);
@@ -109,9 +123,28 @@ constexpr double at_bound_share = 0.95;
 // What to read before believing a fit's numbers (the template in local units).
 std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate& local, const FitResult& result);
 
-// The fit of one type with the base's score given (recognition scores the base once).
+// The fit of one type with the base's score given (recognition scores the base once), from the
+// type's automatic start or from `start` (local units).
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
-                     const std::vector<Vec3>& points);
+                     const std::vector<Vec3>& points, const FeatureTemplate* start = nullptr);
+
+// The hypotheses without a feature: the plane, the best curved base (if one was fitted), and
+// the better of them (the null every type is judged against).
+struct Nulls {
+  BaseFit plane;
+  std::optional<BaseFit> curved;
+  BaseFit best;
+};
+Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, const FitOptions& options);
+
+// A fit on a quadric tried again as the quadric's cylinder and sphere (from where it ended): the
+// better by the criterion. (Only the winner's: the type's choice does not need it.)
+FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points);
+
+// A type fitted on the plane, and on the curved base where `nulls.best` is curved (or the
+// options give one): the better fit by the criterion.
+FitResult fit_on_bases(const Region& region, TemplateType type, const FitOptions& options, const Nulls& nulls,
+                       const std::vector<Vec3>& points);
 
 // Distances beyond this count as this in sigma (isolated points are left out of sigma).
 double sigma_cap(const Region& region);

@@ -285,6 +285,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
   const double tau = 0.05 * region.spacing;
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
   HoleParams current = start;
+  Base base = hole.base;
   // Rounds: the plate's points within twice the current ellipse, the ellipse they leave empty;
   // again from there while it moves (a fit that ended a third of the minor radius off the
   // hole's center needed three).
@@ -295,7 +296,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i]) continue;
       const Vec3 l = current.pose.to_local(region.points[i]);
-      if (std::abs(above_base(hole.base, l)) > band) continue;
+      if (std::abs(above_base(base, l)) > band) continue;
       const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
       if (rho >= 1.0 && rho <= 1.6) ++annulus;
       if (rho <= 2.0) near.emplace_back(l.x(), l.y());
@@ -335,11 +336,9 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     const Vec3 u = current.pose.axis(), v = current.pose.v();
     const double c = std::cos(r.x[2]), s = std::sin(r.x[2]);
     HoleParams next = current;
-    // (on a curved base the center moved in the tangent plane is lifted back onto the base; its
-    // normal is kept: the tilt is the base's slope there, k times the shift, a few thousandths)
-    const double sx = b0 * r.x[0], sy = b0 * r.x[1];
-    next.pose = Pose::from_axes(current.pose.center + sx * u + sy * v + base_height(hole.base, sx, sy) * current.pose.normal(),
-                                current.pose.normal(), c * u + s * v);
+    // (on a curved base the center moves on the base and the base stays where it is: a turn of
+    // the axis by 1 degree turned a pipe's cylinder with it, 0.036 at the patch's corners)
+    next.pose = move_on_base(current.pose, base, b0 * r.x[0], b0 * r.x[1], c * u + s * v);
     next.radius_u = std::exp(r.x[3]), next.radius_v = std::exp(r.x[4]);
     const double moved = b0 * std::hypot(r.x[0], r.x[1]) + std::abs(next.radius_u - a0) + std::abs(next.radius_v - b0);
     current = next;
@@ -359,6 +358,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
                      shift.norm() < 0.6 * start.radius_v && std::max(current.radius_u, current.radius_v) < bound))
     return std::nullopt;
   hole.params = current;
+  hole.base = base;
   out.name = "rim";
   out.robust_scale = tau;
   out.time_s = seconds_since(t0);

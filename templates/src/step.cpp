@@ -242,6 +242,36 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     }
     // between 20% and 80% of the way, |t| < 0.30 w (S(0.3) = 0.80): the median is 0.15 w
     if (spread.size() >= 5) p.half_width = std::clamp(median(spread) / 0.15, floor, 0.9 * bound);
+    // where the step is low against the noise, the points between the levels are mostly noise
+    // from both and spread over the patch (a step 3 noise levels high on a patch of 4.8 started
+    // at 4.4 times its width, and its fit stayed there, twice too high): the width is the one of
+    // that spread and of widths from the floor to the bound (twelve, evenly in log) whose smooth
+    // step, its plane and height fitted by least squares, leaves the least squared residual. (Not
+    // where the step stands well above the noise, when the spread is the rise's own: on CGAL's
+    // cube, a quarter of a narrow box's points on the vertical riser, the least squares took a
+    // width from which the fit ran to the end of its height's map.)
+    if (std::abs(H) < 10 * region.noise) {
+      std::vector<double> widths{p.half_width};
+      for (int k = 0; k < 12; ++k) widths.push_back(floor * std::pow(0.9 * bound / floor, k / 11.0));
+      double best_sse = std::numeric_limits<double>::infinity();
+      for (double w : widths) {
+        if (!(w >= floor && w <= 0.9 * bound)) continue;
+        Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+        Eigen::Vector4d r = Eigen::Vector4d::Zero();
+        double zz = 0;
+        for (std::size_t i = 0; i < xyz.size(); i += coarse) {
+          const Eigen::Vector3d& q = xyz[i];
+          const double t = across.x() * q.x() + across.y() * q.y(), s = -across.y() * q.x() + across.x() * q.y();
+          const Eigen::Vector4d x(1, s, t, step_profile((t - best.t0) / w));
+          M += x * x.transpose(), r += x * q.z(), zz += q.z() * q.z();
+        }
+        const Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
+        if (ldlt.info() != Eigen::Success) continue;
+        const Eigen::Vector4d beta = ldlt.solve(r);
+        const double sse = zz - beta.dot(r);
+        if (beta.allFinite() && sse < best_sse) best_sse = sse, p.half_width = w;
+      }
+    }
     return std::make_unique<StepTemplate>(p, region.patch);
   }
 }

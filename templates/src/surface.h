@@ -151,6 +151,12 @@ template <class T, class Q> V3<T> on_base(BaseType type, const Q& q, int at, con
   return b + f * p.n;
 }
 
+// A template's pose moved on its base by (sx, sy) in its tangent plane, its axis turned to
+// `axis` (projected): the center on the base, the normal the base's there, and `base` (its
+// angle) re-expressed in the new frame, so that the base stays where it was (exactly for a
+// cylinder or sphere, to the curvatures' change over the shift for a quadric).
+Pose move_on_base(const Pose& pose, Base& base, double sx, double sy, const Vec3& axis);
+
 // A height field `field(x, y, f, fx, fy)` with the base's added (its parameters q[at..at + 2]).
 template <class T, class Q, class Field> auto plus_base(BaseType type, const Q& q, int at, Field field) {
   return [type, &q, at, field](const T& x, const T& y, T& f, T& fx, T& fy) {

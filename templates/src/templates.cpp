@@ -258,6 +258,31 @@ double base_height(const Base& base, double x, double y, double* slope_x, double
   return f;
 }
 
+void base_distances(const Pose& pose, const Base& base, const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* J) {
+  Eigen::VectorXd q(9);
+  q << pose.center, pose.rotation, base.k1, base.k2, base.angle;
+  distances_with_jacobian<9>(q, points, [type = base.type](const auto& l, const auto& k) {
+    using T = typename std::decay_t<decltype(l)>::Scalar;
+    return height_field_distance<T>(l, plus_base<T>(type, k, 0, [](const T&, const T&, T& f, T& fx, T& fy) { f = fx = fy = T(0); }));
+  }, d, J);
+}
+
+Pose surface::move_on_base(const Pose& pose, Base& base, double sx, double sy, const Vec3& axis) {
+  double fx = 0, fy = 0;
+  const double z = base_height(base, sx, sy, &fx, &fy);
+  const Mat3 R = pose.matrix();
+  const Vec3 normal = R * Vec3(-fx, -fy, 1).normalized();
+  Vec3 a = axis - axis.dot(normal) * normal;
+  if (a.norm() < 1e-12) a = any_perpendicular(normal);
+  const Pose moved = Pose::from_axes(pose.to_world(Vec3(sx, sy, z)), normal, a);
+  if (base.type != BaseType::plane) {
+    Vec3 d = R * Vec3(std::cos(base.angle), std::sin(base.angle), 0);
+    d -= d.dot(normal) * normal;
+    base.angle = base.type == BaseType::sphere ? 0.0 : std::atan2(d.dot(moved.v()), d.dot(moved.axis()));
+  }
+  return moved;
+}
+
 Vec3 lifted(const Base& base, const Vec3& l) { return Vec3(l.x(), l.y(), l.z() + base_height(base, l.x(), l.y())); }
 double above_base(const Base& base, const Vec3& l) { return l.z() - base_height(base, l.x(), l.y()); }
 

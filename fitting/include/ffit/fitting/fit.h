@@ -59,6 +59,12 @@ struct FitOptions {
   /// The points the decision scores every hypothesis on (`Score`): the region's points that are
   /// not isolated, every k-th of them where there are more.
   std::size_t score_points = 50000;
+  /// The base the template sits on (TEMPLATES-ADDED.md, "Bases"). Empty: chosen by the same
+  /// information criterion. The region's base alone is fitted as a plane and as a cylinder, a
+  /// sphere and a quadric; where the best curved one explains the points better than the plane,
+  /// each type is fitted on the plane and on that curved base, and the better of the two kept.
+  /// A type given: on that base only (a plane: the paper's fit, at its cost).
+  std::optional<BaseType> base;
 };
 
 /// How well a hypothesis (the flat base alone, or a fitted template on it) explains the region's
@@ -144,7 +150,7 @@ struct FitResult {
   bool found = true;
   std::string failure;      ///< why not found ("" when found)
   Score score;              ///< the fitted template's score (the decision's measure)
-  Score base_score;         ///< its base's alone on the same points (the flat hypothesis)
+  Score base_score;         ///< its base's alone on the same points (the flat hypothesis: the best of the bases fitted alone)
   StandardErrors standard_errors; ///< of the fitted parameters
   std::vector<FitWarning> warnings; ///< what to read before believing the numbers (empty: nothing)
   std::size_t support = 0;  ///< the region's points on the feature (`TemplateKind::supports`)
@@ -194,7 +200,11 @@ struct Recognition {
   std::optional<TemplateType> type; ///< the chosen type; none when no feature is there (`to_string`: "none")
   std::vector<FitResult> candidates; ///< one fit a type, in the order of the types
   double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
-  Score none;                      ///< the flat base alone
+  Score none;                      ///< the flat base alone (the best of the bases fitted alone, `none_base`)
+  /// The surface of the hypothesis without a feature (world units): `none_base` at `none_pose`
+  /// (its center at the region's middle, its normal, its axis as `Base::angle` measures it).
+  Base none_base;
+  Pose none_pose; ///< where `none_base` is (world units)
   Margin margin;                   ///< how far the winner is ahead
   bool ambiguous = false;          ///< the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up
   double time_s = 0; ///< the whole recognition's time

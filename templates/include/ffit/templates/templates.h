@@ -73,6 +73,12 @@ struct Base {
 
 /// The base's height `z_B(x, y)` at a point of the template's own frame, and its slopes.
 double base_height(const Base& base, double x, double y, double* slope_x = nullptr, double* slope_y = nullptr);
+/// Signed distances of points to a base alone at a pose (the hypothesis without a feature on a
+/// curved base), positive on the normal's side, and (if `jacobian`) their derivatives with
+/// respect to `[center (3), rotation vector (3), k1, k2, angle]`. A plane's are exact; a curved
+/// base's from the foot point by two Gauss-Newton steps, as a template's.
+void base_distances(const Pose& pose, const Base& base, const std::vector<Vec3>& points, Eigen::VectorXd& d,
+                    Eigen::MatrixXd* jacobian = nullptr);
 /// A point of the template's own frame raised by the base's height: `(x, y, z + z_B(x, y))`.
 Vec3 lifted(const Base& base, const Vec3& local);
 /// The height of a point of the template's own frame above its base: `z - z_B(x, y)`.
