@@ -73,6 +73,20 @@ lower, upper = sorted([p["center"][2], p["center"][2] + p["height"] * p["normal"
 assert abs(lower - 0.3205) < 0.0005 and abs(upper - 0.3718) < 0.0005, (lower, upper)
 assert abs(p["center"][1] - 0.2563) < 0.001 and abs(p["axis"][0]) > 0.9995 and abs(p["normal"][2]) > 0.9995, p
 PY
+# its base (the cube's flat top) and the base alone, in INTERFACE.md's form; --base plane gives the same step
+python3 - "$work/main.json" <<'PY' && pass || fail "the main job's base is not reported as a plane, or none_base is missing"
+import json, sys
+r = json.load(open(sys.argv[1]))
+step = [c for c in r["candidates"] if c["template"] == "step"][0]
+assert step["base"]["type"] == "plane" and "base_k1" not in step["params"], step["base"]
+assert r["none_base"]["type"] in ("plane", "cylinder", "sphere", "quadric") and len(r["none_base"]["normal"]) == 3, r["none_base"]
+PY
+"$ffit" recognize "$data/cgal/cube.pwn" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --base plane --json "$work/main-plane.json" 2>/dev/null
+python3 -c "
+import json, sys
+a, b = [[c for c in json.load(open(f))['candidates'] if c['template'] == 'step'][0]['params'] for f in ('$work/main.json', '$work/main-plane.json')]
+sys.exit(0 if abs(a['height'] - b['height']) < 1e-9 and json.load(open('$work/main-plane.json'))['none_base']['type'] == 'plane' else 1)" \
+  && pass || fail "--base plane changes the main job's step, or its none_base is not the plane"
 cp "$data/cgal/cube.pwn" "$work/cube.PWN"
 "$ffit" recognize "$work/cube.PWN" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/main-upper.json" 2>/dev/null
 cmp -s <(grep -v 'time_s\|"file"' "$work/main.json") <(grep -v 'time_s\|"file"' "$work/main-upper.json") && pass || fail "a .PWN reads otherwise than a .pwn"
@@ -165,6 +179,7 @@ fi
 expect_error "tube is not fitted by fit" "tubes are fitted by 'ffit extend'" fit "$good" --template tube
 expect_error "unknown type in --types" "unknown template 'cone'" recognize "$good" --types bump,cone
 expect_error "unknown direction" "unknown objective direction 'sideways'" fit "$good" --template bump --direction sideways
+expect_error "unknown base" "--base must be auto, plane, cylinder, sphere or quadric, not 'torus'" recognize "$good" --base torus
 expect_error "too few points to fit" "$work/three.xyz: the region holds 3 points; at least 10" fit "$work/three.xyz" --template bump
 expect_error "ROI selects too few to recognize" "$good: the region of interest selects 0 points" recognize "$good" --roi "box:5,5,5,6,6,6"
 for i in $(seq 1 20); do echo "$i $((2 * i)) $((3 * i))"; done >"$work/line.xyz"

@@ -46,7 +46,7 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options) {
   const std::vector<Vec3> points = score_points(region, options.score_points);
   const Nulls nulls = null_hypotheses(region, points, options);
-  return specialized(region, fit_on_bases(region, type, options, nulls, points), options, nulls, points);
+  return specialized(region, std::move(fit_types(region, {type}, options, nulls, points)[0]), options, nulls, points);
 }
 
 namespace staged {
@@ -141,23 +141,58 @@ bool better(const FitResult& a, const FitResult& b) {
   return a.score.bic < b.score.bic;
 }
 
+// Whether the base is curved where the feature is not: the points off the plane fits' winner (its
+// kind's `supports`) fitted alone as a plane and as the curved base's type. The base alone takes
+// a feature on a flat base for a curved base where the feature bends it (the flanks of a bump
+// three noise levels high bent a quadric past the plane); off the feature it is flat. Without a
+// winner, or with too few points off it, the curved fits are tried.
+bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, const FitResult* winner, const Nulls& nulls) {
+  if (!winner) return true;
+  const std::unique_ptr<FeatureTemplate> local = transformed(*winner->fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  const TemplateKind& kind = local->kind();
+  std::vector<Vec3> off;
+  for (const Vec3& p : points)
+    if (!kind.supports(*local, p)) off.push_back(p);
+  if (off.size() < 200) return true;
+  const BaseFit plane = plane_fit(region, off);
+  return curved_fit(region, off, nulls.curved->base.type, plane).score.bic < plane.score.bic;
+}
+
 } // namespace
 
-FitResult fit_on_bases(const Region& region, TemplateType type, const FitOptions& options, const Nulls& nulls,
-                       const std::vector<Vec3>& points) {
+std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
+                                 const Nulls& nulls, const std::vector<Vec3>& points) {
   const bool on_plane = !options.base || *options.base == BaseType::plane;
-  // the curved fit where a curved base is given, or where the best base alone is curved
-  const bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
-  FitResult plane;
-  if (on_plane || !on_curve) plane = fit_scored(region, type, options, nulls.best.score, points);
-  if (!on_curve) return plane;
-  FitResult curved = fit_scored(region, type, options, nulls.best.score, points, curved_start(region, type, *nulls.curved).get());
-  if (!on_plane || better(curved, plane)) { // (a curved base given: the curved fit alone)
-    curved.time_s += plane.time_s;
-    return curved;
+  // the curved fits where a curved base is given, or where the best base alone is curved, also
+  // off the plane fits' winner
+  bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
+  std::vector<FitResult> plane(types.size());
+  // the types' fits are independent: side by side (each in its own slot, in order)
+  if (on_plane || !on_curve)
+    parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) plane[i] = fit_scored(region, types[i], options, nulls.best.score, points);
+    }, 1);
+  if (on_curve && on_plane) {
+    const FitResult* winner = nullptr;
+    for (const FitResult& f : plane)
+      if (f.found && (!winner || f.score.bic < winner->score.bic)) winner = &f;
+    on_curve = curved_off_feature(region, points, winner, nulls);
   }
-  plane.time_s += curved.time_s;
-  return plane;
+  if (!on_curve) return plane;
+  std::vector<FitResult> out(types.size());
+  parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(region, types[i], *nulls.curved).get());
+      if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
+        curved.time_s += plane[i].time_s;
+        out[i] = std::move(curved);
+      } else {
+        plane[i].time_s += curved.time_s;
+        out[i] = std::move(plane[i]);
+      }
+    }
+  }, 1);
+  return out;
 }
 
 FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points) {

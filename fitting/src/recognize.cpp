@@ -20,11 +20,7 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   out.none_base.k1 /= region.scale, out.none_base.k2 /= region.scale;
   out.none_pose = Pose{region.to_world(nulls.best.pose.center), nulls.best.pose.rotation};
   const std::vector<TemplateType> types = options.types.empty() ? region_types() : options.types;
-  // the types' fits are independent: side by side (each candidate in its own slot, in order)
-  out.candidates.resize(types.size());
-  parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) out.candidates[i] = staged::fit_on_bases(region, types[i], options.fit, nulls, points);
-  }, 1);
+  out.candidates = staged::fit_types(region, types, options.fit, nulls, points);
   // The smallest BIC among the features that are there and the flat base. The runner-up: the
   // next smallest among the other hypotheses, where a fit not found there counts unless it was
   // refused for another reason than the criterion (a BIC below the base's, yet not there).

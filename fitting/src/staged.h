@@ -141,10 +141,11 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
 // better by the criterion. (Only the winner's: the type's choice does not need it.)
 FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points);
 
-// A type fitted on the plane, and on the curved base where `nulls.best` is curved (or the
-// options give one): the better fit by the criterion.
-FitResult fit_on_bases(const Region& region, TemplateType type, const FitOptions& options, const Nulls& nulls,
-                       const std::vector<Vec3>& points);
+// Types fitted on the plane, and on the curved base where `nulls.best` is curved and the points
+// off the plane fits' winner are curved too (or the options give a curved base): for each, the
+// better fit by the criterion. In the order of `types`.
+std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
+                                 const Nulls& nulls, const std::vector<Vec3>& points);
 
 // Distances beyond this count as this in sigma (isolated points are left out of sigma).
 double sigma_cap(const Region& region);
