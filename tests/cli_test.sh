@@ -87,6 +87,38 @@ import json, sys
 a, b = [[c for c in json.load(open(f))['candidates'] if c['template'] == 'step'][0]['params'] for f in ('$work/main.json', '$work/main-plane.json')]
 sys.exit(0 if abs(a['height'] - b['height']) < 1e-9 and json.load(open('$work/main-plane.json'))['none_base']['type'] == 'plane' else 1)" \
   && pass || fail "--base plane changes the main job's step, or its none_base is not the plane"
+# a bump on a curved panel (issue 15: a cylinder of radius 25, the bump 1.5 high on it, noise 0.02):
+# fitted on a cylinder, its base in the report; deform reads the base back and raises the bump on it
+python3 - "$work/panel.xyz" <<'PY'
+import math, random, sys
+random.seed(1)
+R = 25.0
+phi = lambda t: (1 - t * t) ** 3 if t < 1 else 0.0
+with open(sys.argv[1], "w") as f:
+    for i in range(8000):
+        x, y = random.uniform(-8, 8), random.uniform(-8, 8)
+        z = -(R - math.sqrt(R * R - x * x)) + 1.5 * phi(math.hypot((x - 1) / 3.0, (y + 0.5) / 2.2)) + random.gauss(0, 0.02)
+        f.write("%.6f %.6f %.6f\n" % (x, y + 3, z + 5))
+PY
+"$ffit" fit "$work/panel.xyz" --template bump --json "$work/panel.json" 2>"$work/stderr"
+python3 - "$work/panel.json" <<'PY' && pass || fail "the bump on a panel is not fitted on its cylinder: $(cat "$work/stderr")"
+import json, sys
+r = json.load(open(sys.argv[1]))
+b, p = r["base"], r["params"]
+assert r["found"] and b["type"] == "cylinder" and abs(b["radius"] / 25 - 1) < 0.01 and abs(abs(b["cylinder_axis"][1]) - 1) < 1e-3, b
+assert abs(p["height"] / 1.5 - 1) < 0.02 and abs(p["radius_u"] / 3 - 1) < 0.02 and abs(p["radius_v"] / 2.2 - 1) < 0.02, p
+assert "base_k1" in p and "base_k1" in r["standard_errors"], p
+PY
+"$ffit" deform "$work/panel.xyz" --fit "$work/panel.json" --scale height=1.8 --out "$work/panel-18.xyz" 2>/dev/null && pass || fail "deform does not read a fit on a curved base"
+if full; then
+  "$ffit" fit "$work/panel-18.xyz" --template bump --json "$work/panel-18.json" 2>/dev/null
+  python3 - "$work/panel.json" "$work/panel-18.json" <<'PY' && pass || fail "the bump raised 1.8 times on its panel is not 1.8 times as high on the same cylinder"
+import json, sys
+a, b = (json.load(open(f)) for f in sys.argv[1:])
+assert abs(b["params"]["height"] / (1.8 * a["params"]["height"]) - 1) < 0.01, (a["params"]["height"], b["params"]["height"])
+assert b["base"]["type"] == "cylinder" and abs(b["base"]["radius"] / a["base"]["radius"] - 1) < 0.005, b["base"]
+PY
+fi
 cp "$data/cgal/cube.pwn" "$work/cube.PWN"
 "$ffit" recognize "$work/cube.PWN" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/main-upper.json" 2>/dev/null
 cmp -s <(grep -v 'time_s\|"file"' "$work/main.json") <(grep -v 'time_s\|"file"' "$work/main-upper.json") && pass || fail "a .PWN reads otherwise than a .pwn"
