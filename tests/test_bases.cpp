@@ -346,3 +346,34 @@ TEST_CASE("a hole through a pipe wall, fitted on a cylinder: the rim moves on th
   CHECK(fit.score.noise < 1.2 * o.noise);
   CHECK(fit.score.bic < fit.base_score.bic);
 }
+
+// A feature the region cuts, on a curved base: the panel's bump with the region ending across
+// it. Its sizes are right, or the report says its footprint leaves the region (issue 15, part 6).
+TEST_CASE("a bump on a panel cut by the region: right, or warned", "[suite][bases]") {
+  const std::unique_ptr<FeatureTemplate> truth = curved_truth({"bump", "bump", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 1.5}, 0.5);
+  const Pose pose = truth->pose();
+  std::size_t count = 0;
+  for (double cut : {2.0, 0.0, -1.0}) { // the region ends this far along u from the bump's center (its radius is 3.2)
+    if (count++ % test::suite_every()) continue;
+    ScanOptions o;
+    o.points = 8000, o.noise = 0.02, o.seed = 9, o.with_normals = false;
+    o.missing = [pose, cut](const Vec3& p) { return pose.to_local(p).x() > cut; };
+    const Region region = prepare_region(sample_template(*truth, o, 90));
+    const Recognition rec = recognize(region);
+    INFO("cut at x = " << cut << ": " << to_string(rec.type));
+    REQUIRE(to_string(rec.type) == "bump");
+    for (const FitResult& f : rec.candidates)
+      if (f.type == TemplateType::bump) {
+        const BumpParams& b = dynamic_cast<const BumpTemplate&>(*f.fitted).params;
+        bool leaves = false;
+        for (const FitWarning& w : f.warnings) leaves = leaves || w.code == "leaves_region";
+        const bool right = std::abs(b.height / 1.5 - 1) < 0.05 && std::abs(b.radius_u / 3.2 - 1) < 0.05 && std::abs(b.radius_v / 2.2 - 1) < 0.05;
+        INFO("height " << b.height << ", radii " << b.radius_u << " x " << b.radius_v << ", leaves_region " << leaves << ", on a "
+                       << to_string(f.fitted->base.type));
+        CHECK((right || leaves));
+        if (cut <= 0) CHECK(leaves); // half of its footprint or more lies outside
+        std::printf("cut at %4.1f: height %.4f radii %.4f x %.4f on a %s, leaves_region %d\n", cut, b.height, b.radius_u, b.radius_v,
+                    to_string(f.fitted->base.type).c_str(), leaves);
+      }
+  }
+}

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
@@ -57,9 +58,17 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
   out.best = out.plane;
   const BaseType only = options.base.value_or(BaseType::plane);
   if (options.base && only == BaseType::plane) return out;
-  for (BaseType type : {BaseType::cylinder, BaseType::sphere, BaseType::quadric}) {
+  // the quadric first: a cylinder's or sphere's likelihood is at most the quadric's (they are
+  // special cases of it), so their BIC is at least the quadric's less ln n for each parameter
+  // fewer (one, two); where that does not beat the plane they are not fitted
+  const double log_n = std::log(static_cast<double>(std::max<std::size_t>(points.size(), 1)));
+  double quadric_bic = -std::numeric_limits<double>::infinity();
+  for (BaseType type : {BaseType::quadric, BaseType::cylinder, BaseType::sphere}) {
     if (options.base && type != only) continue;
+    const int fewer = base_parameters(BaseType::quadric) - base_parameters(type);
+    if (!options.base && type != BaseType::quadric && !(quadric_bic - fewer * log_n < out.plane.score.bic)) continue;
     BaseFit fit = curved_fit(region, points, type, out.plane);
+    if (type == BaseType::quadric && std::isfinite(fit.score.bic)) quadric_bic = fit.score.bic; // (else the others are tried)
     if (!std::isfinite(fit.score.bic)) continue;
     if (!out.curved || fit.score.bic < out.curved->score.bic) out.curved = fit;
   }

@@ -88,15 +88,7 @@ void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
 Vec3 HoleTemplate::point(const Sample& s) const {
   return hole_point<double>(parameters(), patch, s, base.type);
 }
-Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  Vec3 out;
-  with_base_size<9>(base, [&](auto n) {
-    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
-      return hole_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
-    }, J);
-  });
-  return out;
-}
+Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<9>(base, [&](auto n) {
     patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
@@ -490,11 +482,11 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
 
 // Whether data surrounds a hole: just outside its rim, in at least 12 of 16 directions, there
 // is a point of the region within a few spacings.
-bool enclosed(const Region& region, const HoleParams& world) {
+bool enclosed(const Region& region, const HoleParams& world, const Base& base) {
   int found = 0;
   for (int k = 0; k < 16; ++k) {
     const double a = 2 * M_PI * k / 16;
-    const Vec3 rim = world.pose.to_world(Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0));
+    const Vec3 rim = world.pose.to_world(lifted(base, Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0)));
     const double d = region.inlier_tree->distance(region.to_local(rim));
     found += d <= std::max(3 * region.spacing, 0.1 * world.radius_v / region.scale);
   }
@@ -589,7 +581,7 @@ public:
   Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& e) const override {
     const HoleParams& h = static_cast<const HoleTemplate&>(world).params;
     Verdict v = TemplateKind::judge(region, world, e);
-    if (!enclosed(region, h)) v.found = false, v.failure = "its T^O does not lie in a void the data surrounds";
+    if (!enclosed(region, h, world.base)) v.found = false, v.failure = "its T^O does not lie in a void the data surrounds";
     return v;
   }
 

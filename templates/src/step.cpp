@@ -79,15 +79,7 @@ void StepTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.height = q[6], params.half_width = q[7];
 }
 Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(parameters(), patch, s, base.type); }
-Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  Vec3 out;
-  with_base_size<8>(base, [&](auto n) {
-    out = with_jacobian<decltype(n)::value>(parameters(), [&](const auto& q) {
-      return step_point<typename std::decay_t<decltype(q)>::Scalar>(q, patch, s, base.type);
-    }, J);
-  });
-  return out;
-}
+Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<8>(base, [&](auto n) {
     patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {

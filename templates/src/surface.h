@@ -151,6 +151,16 @@ template <class T, class Q> V3<T> on_base(BaseType type, const Q& q, int at, con
   return b + f * p.n;
 }
 
+// `t.point(sample, J)` as the batch `t.points({sample}, ...)` computes it (one automatic
+// differentiation of the frame and the sample; the same numbers bit for bit).
+inline Vec3 batch_point(const FeatureTemplate& t, const Sample& sample, Eigen::Matrix3Xd& J) {
+  std::vector<Vec3> out;
+  Eigen::MatrixXd JB;
+  t.points({sample}, out, JB);
+  J = JB;
+  return out[0];
+}
+
 // A template's pose moved on its base by (sx, sy) in its tangent plane, its axis turned to
 // `axis` (projected): the center on the base, the normal the base's there, and `base` (its
 // angle) re-expressed in the new frame, so that the base stays where it was (exactly for a
