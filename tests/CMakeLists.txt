@@ -17,12 +17,15 @@ if(FFIT_BUILD_APPS)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)
 endif()
 # Under the sanitizers (thirty times slower) a fast subset that still takes every code path: every
-# sixteenth case of the suites (every eighth of the real cube's 36 boxes in unit), and the CLI's checks
+# sixteenth case of trust's and every thirty-second of the fitting suite's (every eighth of the
+# real cube's 36 boxes in unit; the suite holds the curved bases' shapes, each a base and a
+# second fit a type), and the CLI's checks
 # without the runs repeated for a comparison (FFIT_CLI_QUICK, see cli_test.sh); all of them, and
 # the coverage's statistics, run in Release.
 # The longest first, so that ctest -j2 keeps both cores busy to the end.
 if(FFIT_SANITIZE)
-  set_tests_properties(fitting-suite trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=16")
+  set_tests_properties(trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=16")
+  set_tests_properties(fitting-suite PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=32")
   if(FFIT_BUILD_APPS)
     set_tests_properties(cli PROPERTIES ENVIRONMENT "FFIT_CLI_QUICK=1" COST 100)
   endif()
