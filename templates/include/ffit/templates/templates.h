@@ -46,12 +46,12 @@ struct Patch {
 /// the template's own frame (x along its axis, y along `normal x axis`, z along its normal), zero
 /// with zero slope at the template's center, to which the feature's own height field (or plate,
 /// for a hole) is added along the normal: heights, depths and radii are measured from the base.
-/// With `x' = cos(a) x + sin(a) y`, `y' = -sin(a) x + cos(a) y`:
+/// With `xa = cos(a) x + sin(a) y`, `ya = -sin(a) x + cos(a) y`:
 /// - plane: `z_B = 0` (the paper's);
-/// - cylinder: `z_B = k1 x'^2 / (1 + sqrt(1 - k1^2 x'^2))`, a circle of radius `1/|k1|` across
-///   its axis (the direction `y'`), `k2 = 0`;
+/// - cylinder: `z_B = k1 xa^2 / (1 + sqrt(1 - k1^2 xa^2))`, a circle of radius `1/|k1|` across
+///   its axis (the direction `ya`), `k2 = 0`;
 /// - sphere: `z_B = k1 r^2 / (1 + sqrt(1 - k1^2 r^2))`, `r^2 = x^2 + y^2`, radius `1/|k1|`, `k2 = k1`;
-/// - quadric: `z_B = (k1 x'^2 + k2 y'^2) / 2`, principal curvatures k1 along `x'` and k2 along `y'`.
+/// - quadric: `z_B = (k1 xa^2 + k2 ya^2) / 2`, principal curvatures k1 along `xa` and k2 along `ya`.
 /// A curvature is positive where the base bends towards the normal (the template seen from the
 /// inside of a pipe), negative where it bends away (a feature on a pipe's outside).
 enum class BaseType { plane, cylinder, sphere, quadric };
@@ -66,8 +66,8 @@ BaseType base_type_from_string(const std::string& name);
 /// cylinder's `base_k2`, are held: the fit does not move them).
 struct Base {
   BaseType type = BaseType::plane; ///< which surface
-  double k1 = 0;    ///< the first principal curvature (1 / data units), along `x'`
-  double k2 = 0;    ///< the second, along `y'` (0 for a cylinder, k1 for a sphere)
+  double k1 = 0;    ///< the first principal curvature (1 / data units), along `xa`
+  double k2 = 0;    ///< the second, along `ya` (0 for a cylinder, k1 for a sphere)
   double angle = 0; ///< a: the turn of the first principal direction from the axis about the normal (radians)
 };
 
