@@ -377,3 +377,18 @@ TEST_CASE("a bump on a panel cut by the region: right, or warned", "[suite][base
       }
   }
 }
+
+// A curved base asked for that the region's base alone cannot be fitted as (too few points): the
+// fit is on a plane, and says so.
+TEST_CASE("a base asked for that cannot be fitted is said, the fit on a plane", "[bases]") {
+  Geometry g;
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j) g.points.emplace_back(i, j, 0.01 * ((i * 7 + j * 3) % 5));
+  FitOptions options;
+  options.base = BaseType::sphere;
+  const FitResult fit = fit_template(prepare_region(g), TemplateType::bump, options);
+  CHECK(fit.fitted->base.type == BaseType::plane);
+  bool said = false;
+  for (const FitWarning& w : fit.warnings) said = said || w.code == "base_not_fitted";
+  CHECK(said);
+}

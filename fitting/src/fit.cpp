@@ -187,6 +187,12 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
       if (f.found && (!winner || f.score.bic < winner->score.bic)) winner = &f;
     on_curve = curved_off_feature(region, points, winner, nulls);
   }
+  // a curved base given that the region's base alone could not be fitted as: said, on the plane
+  if (options.base && *options.base != BaseType::plane && !nulls.curved)
+    for (FitResult& f : plane)
+      f.warnings.push_back({"base_not_fitted", "the region's base alone could not be fitted as a " + to_string(*options.base) +
+                                                   " (its radius of curvature below the patch's side, or no fit): the " +
+                                                   to_string(f.type) + " was fitted on a plane"});
   if (!on_curve) return plane;
   std::vector<FitResult> out(types.size());
   parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {

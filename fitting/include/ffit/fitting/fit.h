@@ -104,7 +104,8 @@ struct FitWarning {
   /// "at_bound" (a parameter at or near a bound of its map), "leaves_region" (the footprint
   /// reaches the edge of the data), "low_support" (few points on the feature), "not_converged",
   /// "noise_vs_curvature" (the noise beyond a quarter of the surface's smallest radius of
-  /// curvature: the parameters may be biased beyond their errors)
+  /// curvature: the parameters may be biased beyond their errors), "base_not_fitted" (the curved
+  /// base `FitOptions::base` names could not be fitted: the fit is on a plane)
   std::string code;
   std::string message; ///< in words, with the numbers
 };
