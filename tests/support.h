@@ -2,12 +2,15 @@
 #pragma once
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <random>
 #include <string>
+#include <vector>
 #include <unistd.h>
 
 #include "ffit/distance/engine.h"
@@ -28,6 +31,25 @@ inline std::size_t suite_every() {
   const char* text = std::getenv("FFIT_SUITE_EVERY");
   const long k = text ? std::strtol(text, nullptr, 10) : 1;
   return k >= 1 ? static_cast<std::size_t>(k) : 1;
+}
+
+/// Prints a confusion matrix of recognitions (rows: the truth, columns: what was recognized) under
+/// a title, over the region types and none.
+inline void print_confusion(const char* title, const std::map<std::string, std::map<std::string, int>>& confusion) {
+  const std::vector<std::string> names = {"bump", "ridge", "hole", "step", "none"};
+  std::printf("\n%s (rows: truth, columns: recognized):\n%8s", title, "");
+  for (const std::string& n : names) std::printf(" %6s", n.c_str());
+  std::printf("\n");
+  for (const std::string& t : names) {
+    std::printf("%8s", t.c_str());
+    const auto row = confusion.find(t);
+    for (const std::string& n : names) {
+      int count = 0;
+      if (row != confusion.end() && row->second.count(n)) count = row->second.at(n);
+      std::printf(" %6d", count);
+    }
+    std::printf("\n");
+  }
 }
 
 /// A regular n x n grid mesh of the square [-L/2, L/2]^2 in the plane z = height.

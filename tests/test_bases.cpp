@@ -313,15 +313,7 @@ TEST_CASE("features on cylinders and spheres: the type, the base and the sizes",
       CHECK(base.type == c.base.type);
       CHECK(std::abs(fitted_R / R - 1) < tolerance);
     }
-  std::printf("\nConfusion matrix on curved bases (rows: truth, columns: recognized):\n%8s", "");
-  const std::vector<std::string> names = {"bump", "ridge", "hole", "step", "none"};
-  for (const std::string& n : names) std::printf(" %6s", n.c_str());
-  std::printf("\n");
-  for (const std::string& tname : names) {
-    std::printf("%8s", tname.c_str());
-    for (const std::string& n : names) std::printf(" %6d", confusion[tname][n]);
-    std::printf("\n");
-  }
+  test::print_confusion("Confusion matrix on curved bases", confusion);
 }
 
 // One fit on a given base, in the unit tests (the sanitizers' subset of the suite above may hold

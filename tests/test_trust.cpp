@@ -130,15 +130,7 @@ TEST_CASE("one decision from noise 0.02% to 3% of the patch", "[trust][decision]
       CHECK(to_string(rec.type) == s.type);
     }
   }
-  std::printf("\nConfusion matrix (rows: truth, columns: recognized):\n%8s", "");
-  const std::vector<std::string> names = {"bump", "ridge", "hole", "step", "none"};
-  for (const std::string& n : names) std::printf(" %6s", n.c_str());
-  std::printf("\n");
-  for (const std::string& t : names) {
-    std::printf("%8s", t.c_str());
-    for (const std::string& n : names) std::printf(" %6d", confusion[t][n]);
-    std::printf("\n");
-  }
+  test::print_confusion("Confusion matrix", confusion);
 }
 
 // TRUST-NOTES.md: over many noise seeds of one truth, |estimate - truth| <= 2 SE should hold

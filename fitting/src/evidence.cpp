@@ -104,8 +104,6 @@ std::vector<Vec3> score_points(const Region& region, std::size_t count) {
 
 // Reweighted: the residuals' EM weights make the next plane a weighted PCA plane; a few rounds
 // from the robust base plane settle it.
-Score base_score(const Region& region, const std::vector<Vec3>& points) { return plane_fit(region, points).score; }
-
 BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points) {
   Vec3 c = region.base.center, n = region.base.normal();
   std::vector<double> r(points.size());

@@ -99,20 +99,21 @@ Region flattened(const Region& region, const BaseFit& base) {
   return flat;
 }
 
-// A type's start on a curved base: its start in the flattened region, lifted back onto the base
-// (its center raised by the base's height there, its normal the base's, its axis in the base's
-// tangent plane), with the base's curvatures and principal direction in its frame.
-std::unique_ptr<FeatureTemplate> curved_start(const Region& region, TemplateType type, const BaseFit& base) {
-  std::unique_ptr<FeatureTemplate> t = start_template(flattened(region, base), type);
-  const Pose flat = t->pose();
-  const Vec3 l = base.pose.to_local(flat.center);
+// A type's start on a curved base: its start in the region flattened onto the base (`flattened`),
+// lifted back onto the base (its center raised by the base's height there, its normal the base's,
+// its axis in the base's tangent plane), with the base's curvatures and principal direction in its
+// frame.
+std::unique_ptr<FeatureTemplate> curved_start(const Region& flat_region, TemplateType type, const BaseFit& base) {
+  std::unique_ptr<FeatureTemplate> t = start_template(flat_region, type);
+  const Pose at = t->pose();
+  const Vec3 l = base.pose.to_local(at.center);
   double fx = 0, fy = 0;
   const double z = base_height(base.base, l.x(), l.y(), &fx, &fy);
   const Mat3 R = base.pose.matrix();
   Vec3 normal = R * Vec3(-fx, -fy, 1).normalized();
-  const bool flipped = flat.normal().dot(base.pose.normal()) < 0;
+  const bool flipped = at.normal().dot(base.pose.normal()) < 0;
   if (flipped) normal = -normal;
-  Vec3 axis = flat.axis() - flat.axis().dot(normal) * normal;
+  Vec3 axis = at.axis() - at.axis().dot(normal) * normal;
   if (axis.norm() < 1e-9) axis = any_perpendicular(normal);
   const Pose pose = Pose::from_axes(base.pose.to_world(Vec3(l.x(), l.y(), l.z() + z)), normal, axis);
   Eigen::VectorXd q = t->parameters();
@@ -195,9 +196,10 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
                                                    to_string(f.type) + " was fitted on a plane"});
   if (!on_curve) return plane;
   std::vector<FitResult> out(types.size());
+  const Region flat = flattened(region, *nulls.curved); // (once for all the types' starts)
   parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
-      FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(region, types[i], *nulls.curved).get());
+      FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
       if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
         curved.time_s += plane[i].time_s;
         out[i] = std::move(curved);

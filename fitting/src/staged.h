@@ -89,17 +89,14 @@ std::vector<Vec3> subsample(const Region& region, std::size_t count);
 // k-th of them where there are more than `count`.
 std::vector<Vec3> score_points(const Region& region, std::size_t count);
 
-// The flat base alone: the plane that maximizes the contaminated likelihood (reweighted from the
-// region's robust base plane), scored.
-Score base_score(const Region& region, const std::vector<Vec3>& points);
-
 // A base alone fitted to the points (local units): its pose, its surface, its score.
 struct BaseFit {
   Pose pose;
   Base base;
   Score score;
 };
-// The plane, as `base_score` fits it.
+// The flat base alone: the plane that maximizes the contaminated likelihood (reweighted from the
+// region's robust base plane), scored.
 BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points);
 // A curved base of a type, from the plane's fit (its score's BIC infinite where it fails or its
 // radius of curvature is below the patch's size).
