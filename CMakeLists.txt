@@ -14,6 +14,7 @@ option(FFIT_BUILD_APPS "Build the ffit command-line tool" ON)
 option(FFIT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FFIT_WITH_EMBREE "Build the optional Embree 3 distance back end (libembree-dev)" OFF)
 option(FFIT_FUZZ "Build the libFuzzer targets (clang; the library instrumented, with ASan and UBSan)" OFF)
+option(FFIT_PCH "Precompile the CGAL and Eigen headers that every source includes, once a target (faster builds)" ON)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -23,16 +24,41 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
 if(FFIT_SANITIZE)
-  add_compile_options(-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # line tables only (-g1): the reports' stacks keep their files and lines; full debug information
+  # took a third of the sanitizer build's time and tripled its objects
+  add_compile_options(-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(FFIT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "FFIT_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
   endif()
-  add_compile_options(-O2 -g -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_compile_options(-O2 -g1 -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
+
+# The headers every source of ffit includes through ffit/kernel/types.h take most of the build's
+# time: a source that includes nothing else spends about 10 s on them at -O2 (Epick alone about
+# 8 s), and 57 sources do. They are precompiled once, with the kernel library, and every other
+# target reuses that header (a precompiled header serves only the flags it was built with: hence
+# position-independent code everywhere, -fPIC in the programs too, where CMake would say -fPIE).
+# A clean Release build on 2 cores: 9 minutes without, 6 with. The sources still include what they
+# use; a build with FFIT_PCH=OFF is the check that they do.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+function(ffit_precompile target)
+  if(NOT FFIT_PCH)
+  elseif(target STREQUAL "ffit_kernel")
+    target_precompile_headers(${target} PRIVATE <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+      <CGAL/Surface_mesh.h> <Eigen/Core> <Eigen/Geometry> <algorithm> <cmath> <string> <vector>)
+  else()
+    target_precompile_headers(${target} REUSE_FROM ffit_kernel)
+    get_target_property(type ${target} TYPE)
+    if(type STREQUAL "EXECUTABLE")
+      set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE OFF)
+      target_compile_options(${target} PRIVATE -fPIC)
+    endif()
+  endif()
+endfunction()
 
 # One library per folder, dependencies one way: kernel <- templates <- distance <- fitting <- extend.
 function(ffit_library name)
@@ -45,6 +71,7 @@ function(ffit_library name)
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_link_libraries(ffit_${name} PUBLIC ${ARG_DEPENDS})
   target_compile_options(ffit_${name} PRIVATE -Wall -Wextra)
+  ffit_precompile(ffit_${name})
   install(TARGETS ffit_${name} EXPORT ffitTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -4,6 +4,7 @@
 find_package(nlohmann_json 3 REQUIRED)
 add_library(ffit_fuzz_entries STATIC entries.cpp ${PROJECT_SOURCE_DIR}/apps/fit_report.cpp)
 target_link_libraries(ffit_fuzz_entries PUBLIC ffit::ffit nlohmann_json::nlohmann_json)
+ffit_precompile(ffit_fuzz_entries)
 foreach(target xyz ply off obj stl report region)
   add_executable(fuzz_${target} fuzz_main.cpp)
   target_compile_definitions(fuzz_${target} PRIVATE FFIT_FUZZ_TARGET="${target}")

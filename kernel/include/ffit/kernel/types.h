@@ -8,7 +8,6 @@
 #include <string>
 #include <vector>
 
-#include <CGAL/Exact_predicates_exact_constructions_kernel.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Surface_mesh.h>
 #include <Eigen/Core>
@@ -18,8 +17,6 @@ namespace ffit {
 
 /// The kernel of all numeric work: double constructions, exact (filtered, GMP-backed) predicates.
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
-/// The exact kernel (GMP/MPFR), for constructions whose result decides something and must be exact.
-using ExactKernel = CGAL::Exact_predicates_exact_constructions_kernel;
 
 /// A point of a scan or mesh (double coordinates).
 using Point = Kernel::Point_3;
