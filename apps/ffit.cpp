@@ -431,7 +431,9 @@ json region_json(const std::string& path, const ffit::Region& region, const ffit
             {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached}};
   if (how)
     j["sampling"] = {{"method", how->method}, {"vertices", how->vertices}, {"faces", how->faces}, {"samples", how->samples},
-                     {"area", how->area}};
+                     {"area", how->area}, {"surface_faces", how->surface_faces}, {"surface_area", how->surface_area},
+                     // what the distances to the region measure: "surface" (the mesh cut to the region) or "points"
+                     {"distances_to", region.surface_faces > 0 ? "surface" : "points"}};
   return j;
 }
 
@@ -440,9 +442,14 @@ ffit::Geometry select(const ffit::Geometry& input, const std::string& path, cons
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
 }
 
-// The region a fit sees: a point set's points, a mesh's surface sampled by area (`region_of`).
-ffit::Geometry fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text, ffit::RegionSampling& how) {
-  return ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path, 20000, &how);
+// The region a fit sees: a point set's points, a mesh's surface sampled by area with the surface
+// cut to the region for its distances (`region_of`, `prepare_region`).
+// `samples` receives the points.
+ffit::Region fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text, ffit::Engine engine,
+                        ffit::RegionSampling& how, ffit::Geometry& samples) {
+  ffit::Geometry surface;
+  samples = ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path, 20000, &how, &surface);
+  return ffit::prepare_region(samples, path, engine, &surface);
 }
 
 // The types fitted in a region, apart by commas: "bump,ridge,hole,step".
@@ -543,8 +550,8 @@ int run_fit(int argc, char** argv) {
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   ffit::RegionSampling how;
-  const ffit::Geometry region_geometry = fit_region(whole, input, roi_text, how);
-  const ffit::Region region = ffit::prepare_region(region_geometry, input, options.engine);
+  ffit::Geometry region_geometry;
+  const ffit::Region region = fit_region(whole, input, roi_text, options.engine, how, region_geometry);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
   json report = fit_json(result);
   report["region"] = region_json(input, region, &how);
@@ -601,8 +608,8 @@ int run_recognize(int argc, char** argv) {
 
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   ffit::RegionSampling how;
-  const ffit::Geometry region_geometry = fit_region(whole, input, roi_text, how);
-  const ffit::Region region = ffit::prepare_region(region_geometry, input, options.fit.engine);
+  ffit::Geometry region_geometry;
+  const ffit::Region region = fit_region(whole, input, roi_text, options.fit.engine, how, region_geometry);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
@@ -627,7 +634,10 @@ int run_recognize(int argc, char** argv) {
   std::cerr << "recognized: " << ffit::to_string(rec.type) << "\n";
   {
     char text[200];
-    if (rec.type && rec.margin.runner_up_type) // (where none is the runner-up, it is named once)
+    if (!std::isfinite(rec.margin.runner_up)) // every other hypothesis refused (each candidate's `found` says why)
+      std::snprintf(text, sizeof text, "margin: no runner-up (every other hypothesis was refused: see each candidate's found)%s",
+                    rec.ambiguous ? "; ambiguous" : "");
+    else if (rec.type && rec.margin.runner_up_type) // (where none is the runner-up, it is named once)
       std::snprintf(text, sizeof text, "margin: %.1f ahead of %s, %.1f of none (BIC)%s", rec.margin.runner_up,
                     ffit::to_string(rec.margin.runner_up_type).c_str(), rec.margin.none, rec.ambiguous ? "; ambiguous" : "");
     else

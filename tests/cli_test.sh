@@ -80,6 +80,8 @@ r = json.load(open(sys.argv[1]))
 step = [c for c in r["candidates"] if c["template"] == "step"][0]
 assert step["base"]["type"] == "plane" and "base_k1" not in step["params"], step["base"]
 assert r["none_base"]["type"] in ("plane", "cylinder", "sphere", "quadric") and len(r["none_base"]["normal"]) == 3, r["none_base"]
+s = r["region"]["sampling"]  # a point set: its points, and the distances to them
+assert s["method"] == "points" and s["distances_to"] == "points" and s["surface_faces"] == 0, s
 PY
 "$ffit" recognize "$data/cgal/cube.pwn" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --base plane --json "$work/main-plane.json" 2>/dev/null
 python3 -c "
@@ -156,6 +158,12 @@ expect_error "negative thread count" "--threads" recognize "$peak" --roi "$roi" 
 expect_keys "fit report" "$work/fit.json" objective sigma mdhd iterations time_s height radius_u radius_v
 grep -q '"converged": true' "$work/fit.json" && pass || fail "the fit did not converge"
 for key in center normal axis; do grep -q "\"$key\": \[" "$work/fit.json" && pass || fail "fit report lacks $key"; done
+# a mesh's region: sampled by area, its distances to its surface cut to the ROI (issue 15, part 4)
+python3 - "$work/fit.json" <<'PY' && pass || fail "the mesh region's sampling: $(grep -A12 '"sampling"' "$work/fit.json")"
+import json, sys
+s = json.load(open(sys.argv[1]))["region"]["sampling"]
+assert s["distances_to"] == "surface" and s["surface_faces"] > 0 and 0 < s["surface_area"] <= s["area"], s
+PY
 head -c 400 "$work/dist.ply" | grep -q "property double distance" && pass || fail "--distances has no distance property"
 head -c 400 "$work/fit.ply" | grep -q "element face" && pass || fail "--mesh wrote no mesh"
 "$ffit" fit "$peak" --roi "$roi" --template bump --direction forward --json "$work/forward.json" 2>/dev/null

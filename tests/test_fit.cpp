@@ -403,3 +403,58 @@ TEST_CASE("a step up and a step down on a tilted plate are fitted from their sta
     CHECK(angle_deg(f.pose.axis(), truth.params.pose.axis(), false) < 1);
   }
 }
+
+// Issue 15, part 4: the faces are kept for the distances. The surface a mesh's region holds is cut
+// to the region: exactly by a box (a tilted square's part inside it has the area of its
+// projection over the cosine), to a tenth of the samples' spacing by a sphere; the region's
+// distances are then to that surface, not to its samples.
+TEST_CASE("a mesh's region keeps its surface, cut to the region, for its distances", "[kernel][roi]") {
+  Geometry tilted; // z = 1 + x / 2 over [-5, 5]^2, two triangles
+  tilted.points = {{-5, -5, -1.5}, {5, -5, 3.5}, {5, 5, 3.5}, {-5, 5, -1.5}};
+  tilted.faces = {{0, 1, 2}, {0, 2, 3}};
+  RegionSampling how;
+  Geometry surface;
+  const Roi box = Roi::parse("box:-1,-2,-10,3,1,10");
+  const Geometry g = region_of(tilted, box, "tilted.off", 20000, &how, &surface);
+  CHECK(how.surface_area == Approx(12 * std::sqrt(1.25)).epsilon(1e-12));
+  CHECK(how.surface_faces == surface.faces.size());
+  for (const Point& p : surface.points) // (a corner made by one plane rounds on the others')
+    CHECK(((to_eigen(p) - box.min).minCoeff() >= -1e-12 && (box.max - to_eigen(p)).minCoeff() >= -1e-12));
+  CHECK(g.points.size() > 1000);
+  // a box that cuts the plane's heights too: z >= 1 keeps x >= 0, so x from 0 to 4 and y from -2 to 1
+  region_of(tilted, Roi::parse("box:-4,-2,1,4,1,10"), "tilted.off", 20000, &how, &surface);
+  CHECK(how.surface_area == Approx(4 * 3 * std::sqrt(1.25)).epsilon(1e-12));
+  for (const Point& p : surface.points) CHECK(p.z() >= 1 - 1e-12);
+
+  // a sphere about a point of the plane: a disk of radius 2, to the cut's tolerance
+  Geometry square;
+  square.points = {{-5, -5, 1}, {5, -5, 1}, {5, 5, 1}, {-5, 5, 1}};
+  square.faces = {{0, 1, 2}, {0, 2, 3}};
+  const Roi sphere = Roi::parse("sphere:1,0,1,2");
+  const Geometry samples = region_of(square, sphere, "square.off", 20000, &how, &surface);
+  CHECK(std::abs(how.surface_area - 4 * M_PI) < 0.01 * 4 * M_PI);
+  const double tolerance = 0.1 * std::sqrt(100.0 / 20000);
+  for (const Point& p : surface.points) CHECK((to_eigen(p) - Vec3(1, 0, 1)).norm() <= 2 + 2 * tolerance);
+
+  // the region measures to the surface: a point above it between the samples is as far from it
+  // as it is high; from the samples alone it is farther
+  const Region region = prepare_region(samples, "square.off", Engine::cgal, &surface);
+  CHECK(region.surface_faces == surface.faces.size());
+  const Region points_only = prepare_region(samples, "square.off");
+  CHECK(points_only.surface_faces == 0);
+  double worst_surface = 0, worst_points = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double r = 1.9 * (k % 7) / 7.0, a = 0.1 * k; // within the disk of radius 2
+    const Vec3 q(1 + r * std::cos(a), r * std::sin(a), 1.01);
+    worst_surface = std::max(worst_surface, std::abs(region.tree->distance(region.to_local(q)) * region.scale - 0.01));
+    worst_points = std::max(worst_points, std::abs(points_only.tree->distance(points_only.to_local(q)) * points_only.scale - 0.01));
+  }
+  CHECK(worst_surface < 1e-12);
+  CHECK(worst_points > 1e-3); // the samples are about 0.07 apart
+  // a point set has none
+  Geometry cloud;
+  cloud.points = samples.points;
+  region_of(cloud, Roi{}, "cloud.xyz", 20000, &how, &surface);
+  CHECK(surface.faces.empty());
+  CHECK(how.surface_faces == 0);
+}

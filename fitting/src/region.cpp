@@ -116,7 +116,7 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
 // glitches, sentinels, another object; they neither set the frame nor count as the region's.
 constexpr double detached_distance = 20;
 
-Region prepare_region(const Geometry& g, const std::string& source, Engine engine) {
+Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface) {
   require_engine(engine);
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
@@ -201,7 +201,18 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
     if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
   }
-  if (engine == Engine::cgal) {
+  if (surface && has_area(*surface)) {
+    // a mesh's region: the distances to its surface cut to the region, in the local frame (its
+    // samples are where the surface is, not what it is: a template's point between two samples
+    // is not off the surface)
+    Geometry local;
+    local.faces = surface->faces;
+    local.points.reserve(surface->points.size());
+    for (const Point& p : surface->points) local.points.push_back(to_point(frame.to_local(to_eigen(p))));
+    r.tree = mesh_distance(local, engine);
+    r.inlier_tree = r.tree;
+    r.surface_faces = local.faces.size();
+  } else if (engine == Engine::cgal) {
     r.tree = kd;
     r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
   } else {

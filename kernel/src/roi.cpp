@@ -87,10 +87,70 @@ struct FaceRandom {
   }
 };
 
+// A triangle soup under construction: three new corners a triangle (the distances need no sharing).
+void add_triangle(Geometry& g, const Vec3& a, const Vec3& b, const Vec3& c, double& area) {
+  const double t = 0.5 * (b - a).cross(c - a).norm();
+  if (!(t > 0) || !std::isfinite(t)) return;
+  const auto base = static_cast<std::uint32_t>(g.points.size());
+  g.points.push_back(to_point(a)), g.points.push_back(to_point(b)), g.points.push_back(to_point(c));
+  g.faces.push_back(Face{base, base + 1, base + 2});
+  area += t;
+}
+
+// The part of a triangle inside a box: the polygon clipped by its six planes (Sutherland and
+// Hodgman), in a fan of triangles.
+void clip_to_box(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, const Vec3& c, double& area) {
+  std::vector<Vec3> polygon{a, b, c}, next;
+  for (int axis = 0; axis < 3 && polygon.size() >= 3; ++axis)
+    for (int side = 0; side < 2 && polygon.size() >= 3; ++side) {
+      // inside: sign * (p[axis] - bound) <= 0
+      const double bound = side == 0 ? roi.max[axis] : roi.min[axis], sign = side == 0 ? 1 : -1;
+      next.clear();
+      for (std::size_t i = 0; i < polygon.size(); ++i) {
+        const Vec3& p = polygon[i];
+        const Vec3& q = polygon[(i + 1) % polygon.size()];
+        const double dp = sign * (p[axis] - bound), dq = sign * (q[axis] - bound);
+        if (dp <= 0) next.push_back(p);
+        if ((dp < 0 && dq > 0) || (dp > 0 && dq < 0)) {
+          Vec3 x = p + (dp / (dp - dq)) * (q - p);
+          x[axis] = bound; // on the plane, not a rounding off it
+          next.push_back(x);
+        }
+      }
+      polygon.swap(next);
+    }
+  for (std::size_t i = 2; i < polygon.size(); ++i) add_triangle(g, polygon[0], polygon[i - 1], polygon[i], area);
+}
+
+// The part of a triangle inside a sphere: a triangle inside is kept, one outside left, one that
+// crosses the sphere split in four until its sides are below `tolerance` (then kept where its
+// centroid is inside). The surface so kept differs from the exact cut by less than `tolerance`
+// along the sphere.
+void clip_to_sphere(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, const Vec3& c, double tolerance, int depth,
+                    double& area) {
+  const bool ia = roi.contains(a), ib = roi.contains(b), ic = roi.contains(c);
+  if (ia && ib && ic) return add_triangle(g, a, b, c, area); // a sphere is convex
+  const Vec3 m = (a + b + c) / 3;
+  const double reach = std::max({(a - m).norm(), (b - m).norm(), (c - m).norm()});
+  if ((m - roi.center).norm() > roi.radius + reach) return; // its bounding sphere is outside
+  const double longest = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+  if (longest <= tolerance || depth >= 12) {
+    if (roi.contains(m)) add_triangle(g, a, b, c, area);
+    return;
+  }
+  const Vec3 ab = 0.5 * (a + b), bc = 0.5 * (b + c), ca = 0.5 * (c + a);
+  clip_to_sphere(g, roi, a, ab, ca, tolerance, depth + 1, area);
+  clip_to_sphere(g, roi, ab, b, bc, tolerance, depth + 1, area);
+  clip_to_sphere(g, roi, ca, bc, c, tolerance, depth + 1, area);
+  clip_to_sphere(g, roi, ab, bc, ca, tolerance, depth + 1, area);
+}
+
 } // namespace
 
-Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target, RegionSampling* how) {
+Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target, RegionSampling* how,
+                   Geometry* surface) {
   RegionSampling info;
+  if (surface) *surface = Geometry{};
   if (input.faces.empty()) {
     Geometry g = select_region(input, roi, source);
     info.vertices = g.points.size();
@@ -111,6 +171,19 @@ Geometry region_of(const Geometry& input, const Roi& roi, const std::string& sou
   }
   info.vertices = inside;
   info.faces = meeting.size();
+  if (surface) {
+    // cut where the samples are a tenth of their spacing apart (the sphere's cut is exact to it)
+    const double tolerance = 0.1 * std::sqrt(info.area / static_cast<double>(std::max<std::size_t>(target, 1)));
+    *surface = Geometry{};
+    for (std::size_t f : meeting) {
+      const Face& t = input.faces[f];
+      const Vec3 a = to_eigen(input.points[t[0]]), b = to_eigen(input.points[t[1]]), c = to_eigen(input.points[t[2]]);
+      if (roi.kind == Roi::Kind::box) clip_to_box(*surface, roi, a, b, c, info.surface_area);
+      else if (roi.kind == Roi::Kind::sphere) clip_to_sphere(*surface, roi, a, b, c, tolerance, 0, info.surface_area);
+      else add_triangle(*surface, a, b, c, info.surface_area);
+    }
+    info.surface_faces = surface->faces.size();
+  }
   if (inside >= target / 2 || !(info.area > 0)) { // dense enough: the vertices are the surface's sample
     info.method = "vertices";
     Geometry g = select_region(input, roi, source);

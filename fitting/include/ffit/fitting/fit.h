@@ -39,8 +39,11 @@ namespace ffit {
 ///   collinear.
 /// `engine` answers the region's distance queries (`Region::tree`, `inlier_tree`); its
 /// neighbour statistics come from CGAL's kd-tree on either engine.
+/// `surface` (a mesh's surface cut to the region, `region_of`), when it has a face with an area,
+/// is what those queries measure the distance to (`Region::surface_faces`); else `geometry`'s points.
 /// \throw InvalidArgument when the engine is not built.
-Region prepare_region(const Geometry& geometry, const std::string& source = "region", Engine engine = Engine::cgal);
+Region prepare_region(const Geometry& geometry, const std::string& source = "region", Engine engine = Engine::cgal,
+                      const Geometry* surface = nullptr);
 
 /// Options of `fit_template`.
 struct FitOptions {

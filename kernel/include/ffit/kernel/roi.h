@@ -49,6 +49,9 @@ struct RegionSampling {
   std::size_t faces = 0;    ///< the mesh's faces that meet the region
   std::size_t samples = 0;  ///< points drawn on them inside the region
   double area = 0;          ///< the area of the faces that meet the region (input units)
+  /// the triangles of the surface cut to the region (`region_of`'s `surface`; 0 when not asked)
+  std::size_t surface_faces = 0;
+  double surface_area = 0;  ///< their area (input units): the region's own area
 };
 
 /// The region of an input as a fit sees it. A point set: its points inside `roi`
@@ -58,8 +61,13 @@ struct RegionSampling {
 /// so the region is the same on every run), those inside `roi` kept with the vertices inside it,
 /// each with its face's normal (a vertex with its own); a mesh with at least `target / 2` vertices
 /// inside `roi` is dense enough and keeps its vertices alone. `how` (if given) says which.
+/// `surface` (if given) receives a mesh's surface cut to `roi`, a triangle soup, for the distances
+/// to the region (`prepare_region`): a box cuts its faces exactly (each face's polygon inside
+/// the box, in triangles), a sphere to a tenth of the samples' spacing (a face across it split in
+/// four until its sides are below that; each piece kept where its centroid is inside). A point
+/// set's is empty.
 /// \throw InvalidInput naming `source` when fewer than `min_region_points` points result.
 Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target = 20000,
-                   RegionSampling* how = nullptr);
+                   RegionSampling* how = nullptr, Geometry* surface = nullptr);
 
 } // namespace ffit

@@ -34,8 +34,12 @@ struct Region {
   Patch patch;                ///< the region's footprint in the base plane (local units)
   double noise = 0;           ///< estimated noise (standard deviation, local units)
   double spacing = 0;         ///< median nearest-neighbour spacing (local units)
-  std::shared_ptr<const DistanceField> tree;         ///< the distance to `points`
-  std::shared_ptr<const DistanceField> inlier_tree;  ///< the distance to the points not `outlier`
+  /// the distance to `points`, or to the surface a mesh's region was sampled on (`surface_faces`)
+  std::shared_ptr<const DistanceField> tree;
+  /// the distance to the points not `outlier`, or to a mesh region's surface (as `tree`)
+  std::shared_ptr<const DistanceField> inlier_tree;
+  /// the triangles of the mesh's surface `tree` measures to; 0 when it measures to the points
+  std::size_t surface_faces = 0;
 
   /// A local point in the world.
   Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
