@@ -172,7 +172,7 @@ Geometry region_of(const Geometry& input, const Roi& roi, const std::string& sou
   info.vertices = inside;
   info.faces = meeting.size();
   if (surface) {
-    // cut where the samples are a tenth of their spacing apart (the sphere's cut is exact to it)
+    // a sphere cuts to a tenth of the samples' spacing (its pieces along the cut are that small)
     const double tolerance = 0.1 * std::sqrt(info.area / static_cast<double>(std::max<std::size_t>(target, 1)));
     *surface = Geometry{};
     for (std::size_t f : meeting) {
