@@ -28,11 +28,11 @@ double core(double x, double s, double e) {
   return (1 - e) * std::exp(-0.5 * x * x / (s * s)) / (root_2pi * s);
 }
 
-Mixture mixture(const std::vector<double>& r, double u, double noise_start, double noise_floor) {
+// One EM run from (s, e).
+Mixture mixture_from(const std::vector<double>& r, double u, double s, double e, double noise_floor) {
   Mixture m;
   const double n = static_cast<double>(r.size());
   if (r.empty()) return m;
-  double s = std::max(noise_start, noise_floor), e = 0.05;
   for (int iteration = 0; iteration < 200; ++iteration) {
     double weight = 0, weighted = 0;
     for (double x : r) {
@@ -50,6 +50,23 @@ Mixture mixture(const std::vector<double>& r, double u, double noise_start, doub
   for (double x : r) L += std::log(core(x, s, e) + e * u);
   m.log_likelihood = L, m.noise = s, m.contamination = e;
   return m;
+}
+
+// EM climbs to the nearest of the likelihood's modes; on exact faces of a CAD mesh there are two
+// far apart (a broad noise over every point, or the points on the surface at the noise floor with
+// the rest as strays), so it starts twice: from the given noise and from the residuals' MAD, with
+// the share beyond three MADs as strays; the better maximum is kept.
+Mixture mixture(const std::vector<double>& r, double u, double noise_start, double noise_floor) {
+  Mixture best = mixture_from(r, u, std::max(noise_start, noise_floor), 0.05, noise_floor);
+  if (r.empty()) return best;
+  std::vector<double> a(r.size());
+  for (std::size_t i = 0; i < r.size(); ++i) a[i] = std::abs(r[i]);
+  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
+  const double mad = std::max(1.4826 * a[a.size() / 2], noise_floor);
+  const double beyond = static_cast<double>(std::count_if(r.begin(), r.end(), [&](double x) { return std::abs(x) > 3 * mad; }));
+  const double e = std::clamp(beyond / static_cast<double>(r.size()), 1e-6, 0.5);
+  const Mixture robust = mixture_from(r, u, mad, e, noise_floor);
+  return robust.log_likelihood > best.log_likelihood ? robust : best;
 }
 
 // Stray points spread over the region: a uniform density of residuals over the patch's size.
