@@ -61,8 +61,7 @@ Mixture mixture(const std::vector<double>& r, double u, double noise_start, doub
   if (r.empty()) return best;
   std::vector<double> a(r.size());
   for (std::size_t i = 0; i < r.size(); ++i) a[i] = std::abs(r[i]);
-  std::nth_element(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(a.size() / 2), a.end());
-  const double mad = std::max(1.4826 * a[a.size() / 2], noise_floor);
+  const double mad = std::max(1.4826 * median(std::move(a)), noise_floor);
   const double beyond = static_cast<double>(std::count_if(r.begin(), r.end(), [&](double x) { return std::abs(x) > 3 * mad; }));
   const double e = std::clamp(beyond / static_cast<double>(r.size()), 1e-6, 0.5);
   const Mixture robust = mixture_from(r, u, mad, e, noise_floor);

@@ -174,7 +174,6 @@ Geometry region_of(const Geometry& input, const Roi& roi, const std::string& sou
   if (surface) {
     // a sphere cuts to a tenth of the samples' spacing (its pieces along the cut are that small)
     const double tolerance = 0.1 * std::sqrt(info.area / static_cast<double>(std::max<std::size_t>(target, 1)));
-    *surface = Geometry{};
     for (std::size_t f : meeting) {
       const Face& t = input.faces[f];
       const Vec3 a = to_eigen(input.points[t[0]]), b = to_eigen(input.points[t[1]]), c = to_eigen(input.points[t[2]]);
