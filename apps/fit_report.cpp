@@ -160,7 +160,7 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
   const std::vector<ffit::ParameterSpec>& specs = kind.intrinsics();
   Eigen::VectorXd intrinsic(static_cast<Eigen::Index>(specs.size()));
   for (std::size_t i = 0; i < specs.size(); ++i) {
-    const double x = json_number(p, specs[i].name, path);
+    const double x = specs[i].if_absent && !p.contains(specs[i].name) ? *specs[i].if_absent : json_number(p, specs[i].name, path);
     if (specs[i].role == ffit::ParameterRole::extent && !(x > 0)) throw ffit::InvalidInput(path, "'" + specs[i].name + "' is not positive");
     if (specs[i].role == ffit::ParameterRole::depth && !(x >= 0)) throw ffit::InvalidInput(path, "'" + specs[i].name + "' is negative");
     intrinsic[static_cast<Eigen::Index>(i)] = x;

@@ -33,7 +33,7 @@ std::vector<std::unique_ptr<FeatureTemplate>> on_base(const Base& base) {
   std::vector<std::unique_ptr<FeatureTemplate>> all;
   all.push_back(std::make_unique<BumpTemplate>(BumpParams{pose, 1.2, 2.5, 1.5}, patch));
   all.push_back(std::make_unique<RidgeTemplate>(RidgeParams{pose, -0.8, 1.7}, patch));
-  all.push_back(std::make_unique<HoleTemplate>(HoleParams{pose, 2.5, 1.6, 0.7}, patch));
+  all.push_back(std::make_unique<HoleTemplate>(HoleParams{pose, 2.5, 1.6, 0.7, 0.2}, patch));
   all.push_back(std::make_unique<StepTemplate>(StepParams{pose, 0.9, 1.3}, patch));
   for (auto& t : all) t->base = base;
   return all;

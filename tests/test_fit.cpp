@@ -251,6 +251,11 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     std::string worst_name;
     for (std::size_t i = 6; i < names.size(); ++i) {
       if (names[i] == "depth") continue;
+      if (names[i] == "chamfer") { // none in the truth: none measured (refine_wall), or one within 2% of the minor radius
+        INFO(c.name << ": chamfer " << got[static_cast<Eigen::Index>(i)] << " measured where the truth has none");
+        CHECK(got[static_cast<Eigen::Index>(i)] <= 0.02 * truth[7]);
+        continue;
+      }
       const double error = got[static_cast<Eigen::Index>(i)] / truth[static_cast<Eigen::Index>(i)] - 1;
       if (std::abs(error) > worst) worst = std::abs(error), worst_name = names[i];
       INFO(names[i] << ": truth " << truth[static_cast<Eigen::Index>(i)] << " fitted " << got[static_cast<Eigen::Index>(i)]);

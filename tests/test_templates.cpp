@@ -87,7 +87,7 @@ FourTemplates four_templates() {
   FourTemplates x;
   x.bump = BumpTemplate(BumpParams{pose, 0.6, 1.7, 1.1}, patch);
   x.ridge = RidgeTemplate(RidgeParams{pose, 0.5, 0.8}, patch);
-  x.hole = HoleTemplate(HoleParams{pose, 1.2, 0.7, 0.4}, patch);
+  x.hole = HoleTemplate(HoleParams{pose, 1.2, 0.7, 0.4, 0.13}, patch); // (the chamfer ends between two rows of the wall: at a row, the points bend there)
   x.tube = TubeTemplate(TubeParams{pose, 0.4}, 1.0);
   return x;
 }
@@ -327,7 +327,7 @@ TEST_CASE("parameter vectors pack and unpack with the names of TEMPLATES.md", "[
   CHECK(names[7] == "radius_u");
   CHECK(names[8] == "radius_v");
   CHECK(RidgeTemplate().parameter_names().back() == "half_width");
-  CHECK(HoleTemplate().parameter_names().back() == "depth");
+  CHECK(HoleTemplate().parameter_names().back() == "chamfer");
   CHECK(TubeTemplate().parameter_names().back() == "radius");
   CHECK(bump.base_patch() == &bump.patch);
   CHECK(TubeTemplate().base_patch() == nullptr);
@@ -366,7 +366,7 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
   RidgeParams r;
   r.pose = pose, r.height = -0.8, r.half_width = 1.7;
   HoleParams h;
-  h.pose = pose, h.radius_u = 2.5, h.radius_v = 1.6, h.depth = 0.7;
+  h.pose = pose, h.radius_u = 2.5, h.radius_v = 1.6, h.depth = 0.7, h.chamfer = 0.2;
   TubeParams t;
   t.pose = pose, t.radius = 1.3;
   std::vector<std::unique_ptr<FeatureTemplate>> all;
@@ -377,7 +377,7 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
   // points on and off each surface: over the feature, on its flank, over the plate, inside the
   // hole's rim and below it, around the tube
   std::vector<Vec3> local = {{0.3, 0.2, 1.4}, {1.1, -0.6, 0.5}, {-1.8, 0.9, -0.3}, {4.0, 3.0, 0.2},
-                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}};
+                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}, {2.35, 0.05, -0.1}};
   std::vector<Vec3> points;
   for (const Vec3& l : local) points.push_back(pose.to_world(l));
   for (const auto& tmpl : all) {

@@ -426,6 +426,11 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
                                              "'s smallest radius of curvature (" + message_number(radius * region.scale, 4) +
                                              "): orthogonal distances are biased there, so its parameters may be off by more than "
                                              "their standard errors"});
+  // a mesh's region whose points lie off the feature in a large share: on other faces (fit.cpp)
+  if (region.surface_faces > 0 && result.score.contamination > max_stray_share)
+    out.push_back({"other_surfaces", message_number(100 * result.score.contamination, 3) + "% of the region's points lie off the " + name +
+                                         ", on other surfaces of the mesh (more than a quarter): the region holds more than the " + name +
+                                         " and its base; its fit is of the part of the region they explain"});
   const auto needed = static_cast<std::size_t>(10 * std::max(result.score.parameters, 1));
   if (result.support < needed)
     out.push_back({"low_support", "only " + std::to_string(result.support) + " points lie on the " + name + " for its " +

@@ -17,8 +17,6 @@ namespace ffit {
 using namespace staged;
 using Clock = std::chrono::steady_clock;
 
-// The largest share of stray points (the contaminated Gaussian's e) a found feature may leave.
-constexpr double max_stray_share = 0.25;
 
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type) {
   const TemplateKind& kind = template_kind(type);
@@ -358,8 +356,12 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     result.failure = verdict.failure;
     // a scan of a surface has most of its points on it: a template that leaves more than a
     // quarter of them as strays is no surface of the region's (a curved sheet through a cloud of
-    // uniform noise beats a plane by BIC, with 43% of the points off both)
-    if (result.found && result.score.contamination > max_stray_share) {
+    // uniform noise beats a plane by BIC, with 43% of the points off both). A mesh's region is
+    // surface by construction: its points off the feature lie on the part's other faces, which a
+    // region of a real part holds (a sphere about a bolt hole in a thick flange: the bore's far
+    // wall, the flange's rim and chamfers, half the points), so there it is a warning
+    // (`other_surfaces`, fit_warnings), not a refusal.
+    if (result.found && result.score.contamination > max_stray_share && region.surface_faces == 0) {
       char text[160];
       std::snprintf(text, sizeof text, "%.0f%% of the region's points lie off it (more than a quarter): the region is not a surface it explains",
                     100 * result.score.contamination);

@@ -116,6 +116,9 @@ StandardErrors standard_errors(const Region& region, const FeatureTemplate& loca
 // parameter is at its bound.
 double bound_share(const FeatureTemplate& t, int k);
 constexpr double at_bound_share = 0.95;
+// The largest share of stray points (the contaminated Gaussian's e) a feature found in a point
+// set may leave (fit.cpp); in a mesh's region, beyond it, the warning `other_surfaces`.
+constexpr double max_stray_share = 0.25;
 
 // What to read before believing a fit's numbers (the template in local units).
 std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate& local, const FitResult& result);

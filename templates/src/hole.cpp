@@ -2,19 +2,20 @@
 //
 // Domain coordinates: piece 0 (T^I ring): (s, t) a point S on the patch boundary, w in [0, 1]
 // from the rim E (w = 0) to S (w = 1) along the ray o -> S; piece 1 (T^I wall): (s, t) as above,
-// w in [0, 1] from the rim down to depth d; piece 2 (T^O disk): (s, t) as above, w in [0, 1] from
-// o (w = 0) to the rim.
+// w in [0, 1] from the rim down to depth d (inset along the ray by the chamfer); piece 2 (T^O
+// disk): (s, t) as above, w in [0, 1] from o (w = 0) to the rim.
 #include "ffit/templates/kind.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
-#include "starts.h"
 #include "surface.h"
 
 namespace ffit {
@@ -34,9 +35,13 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, co
   const T rim = T(1) / sqrt(du * du + dv * dv); // polar radius of the ellipse along dir
   const V3<T> E = p.o + rim * dir;
   switch (smp.piece) {
-  case 0: return on_base<T>(base, q, 9, p, V3<T>(E + T(smp.w) * (S - E)));
-  case 1: return on_base<T>(base, q, 9, p, E) - (T(smp.w) * q[8]) * p.n;
-  default: return on_base<T>(base, q, 9, p, V3<T>(p.o + (T(smp.w) * rim) * dir));
+  case 0: return on_base<T>(base, q, 10, p, V3<T>(E + T(smp.w) * (S - E)));
+  case 1: { // the wall at depth t below the rim: the rim inset along the ray by min(t, chamfer)
+    const T t = T(smp.w) * q[8];
+    const T inset = value_of(t) < value_of(q[9]) ? t : T(q[9]);
+    return on_base<T>(base, q, 10, p, E) - inset * dir - t * p.n;
+  }
+  default: return on_base<T>(base, q, 10, p, V3<T>(p.o + (T(smp.w) * rim) * dir));
   }
 }
 
@@ -45,27 +50,40 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, con
 }
 
 // Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
+// In the plane of the point's ray from the center, with s its offset from the rim along the ray
+// (> 0 over the plate) and z its height, the wall is the polyline (0, 0) - (-c, -c) - (-c, -d),
+// c the chamfer (at most the depth): a 45-degree chamfer, then the bore.
 // On a curved base the point's height is taken above the base, z - z_B(x, y), and the plate's
 // distance is that height over sqrt(1 + |grad z_B|^2) (exact to first order; the wall is along
 // the normal, so its horizontal distance is as on a plane). q: the intrinsics, then the base's.
 template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseType base) {
   using std::sqrt;
   const T a = q[0], b = q[1], depth = q[2];
+  const T chamfer = value_of(q[3]) < value_of(depth) ? T(q[3]) : depth;
   V3<T> l = at;
   T slope = T(1);
   if (base != BaseType::plane) {
     T f, fx, fy;
-    base_field<T>(base, T(q[3]), T(q[4]), T(q[5]), l.x(), l.y(), f, fx, fy);
+    base_field<T>(base, T(q[4]), T(q[5]), T(q[6]), l.x(), l.y(), f, fx, fy);
     l.z() -= f;
     slope = sqrt(T(1) + fx * fx + fy * fy);
   }
   const T x = l.x() / a, y = l.y() / b;
   const T r2 = x * x + y * y;
   const T rho = sqrt(r2 + T(1e-300));
-  // horizontal distance to the rim along the ray from the center, to first order
+  // horizontal offset from the rim along the ray from the center (to first order a distance)
   const T horizontal = sqrt(l.x() * l.x() + l.y() * l.y() + T(1e-300)) * (T(1) - T(1) / rho);
-  const T dz_wall = value_of(l.z()) > 0 ? l.z() : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
-  const T to_wall = sqrt(horizontal * horizontal + dz_wall * dz_wall + T(1e-300));
+  // the bore: the vertical segment s = -c, z in [-d, -c]
+  const T ds = horizontal + chamfer;
+  const T dz_wall = value_of(l.z()) > -value_of(chamfer) ? l.z() + chamfer : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
+  T to_wall = sqrt(ds * ds + dz_wall * dz_wall + T(1e-300));
+  if (value_of(chamfer) > 0) { // the chamfer: the segment from (0, 0) along (-1, -1) / sqrt 2 for sqrt 2 c
+    const T along = -(horizontal + l.z()) / T(M_SQRT2);
+    const T at = value_of(along) < 0 ? T(0) : (value_of(along) > M_SQRT2 * value_of(chamfer) ? T(M_SQRT2) * chamfer : along);
+    const T ex = horizontal + at / T(M_SQRT2), ez = l.z() + at / T(M_SQRT2);
+    const T to_chamfer = sqrt(ex * ex + ez * ez + T(1e-300));
+    if (value_of(to_chamfer) < value_of(to_wall)) to_wall = to_chamfer;
+  }
   if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
     const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
     return value_of(to_wall) < value_of(up) ? to_wall : up;
@@ -76,21 +94,21 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
 } // namespace
 
 std::vector<std::string> HoleTemplate::parameter_names() const {
-  return with_pose_names({"radius_u", "radius_v", "depth"}, base);
+  return with_pose_names({"radius_u", "radius_v", "depth", "chamfer"}, base);
 }
 Eigen::VectorXd HoleTemplate::parameters() const {
-  return pack(params.pose, {params.radius_u, params.radius_v, params.depth}, base);
+  return pack(params.pose, {params.radius_u, params.radius_v, params.depth, params.chamfer}, base);
 }
 void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 9, "hole", base);
-  params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8];
+  params.pose = unpack_pose(q, 10, "hole", base);
+  params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8], params.chamfer = q[9];
 }
 Vec3 HoleTemplate::point(const Sample& s) const {
   return hole_point<double>(parameters(), patch, s, base.type);
 }
 Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  with_base_size<9>(base, [&](auto n) {
+  with_base_size<10>(base, [&](auto n) {
     patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
       using T = typename std::decay_t<decltype(q)>::Scalar;
       return hole_point<T>(q, frame, s, base.type);
@@ -104,7 +122,7 @@ void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
   for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i], base.type);
 }
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  with_base_size<9>(base, [&](auto n) {
+  with_base_size<10>(base, [&](auto n) {
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return hole_distance<T>(l, q, type);
@@ -275,6 +293,15 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
   const HoleParams start = hole.params;
   const double band = 3 * region.noise + region.spacing;
   const double tau = 0.05 * region.spacing;
+  // Below a walled hole's plate the band holds the wall's top, a strip of points about the rim
+  // that the empty ellipse shrinks to leave out (3 to 7% at noise 0.25 to 0.5% of a 16 x 16
+  // patch): there only the plate's points no more than a quarter of a noise level below it (three
+  // in five; their density is counted the same way), or a tenth of a spacing where that is less
+  // (on a CAD mesh, with none below it, the plate's side of the fit's tilt of 1e-5 was half the
+  // plate, and the rims of polygonal holes came out up to 3.6% small). A quarter: at a whole
+  // noise level the wall's top still narrowed the rim by 3 to 6%, at none the tilt cut the plate.
+  const bool walled = hole.params.depth > 0;
+  const double floor_below = std::max(0.25 * region.noise, 0.1 * region.spacing);
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 5, 1>>;
   HoleParams current = start;
   Base base = hole.base;
@@ -288,7 +315,8 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i]) continue;
       const Vec3 l = current.pose.to_local(region.points[i]);
-      if (std::abs(above_base(base, l)) > band) continue;
+      const double z = above_base(base, l);
+      if (std::abs(z) > band || (walled && z < -floor_below)) continue;
       const double rho = std::sqrt(std::pow(l.x() / a0, 2) + std::pow(l.y() / b0, 2));
       if (rho >= 1.0 && rho <= 1.6) ++annulus;
       if (rho <= 2.0) near.emplace_back(l.x(), l.y());
@@ -357,18 +385,207 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
   return out;
 }
 
+// ---- a hole's wall and chamfer: measured from the wall once the rim is fitted -------------------
+
+// The wall's candidates: points below the plate's band (down to 1.8 L/2, as a start's depth),
+// inset from the rim along their ray by less than half the minor radius plus `beyond` and
+// outset by less than twice the band plus `beyond`; with their depth t, inset and direction (one
+// of 16 about the center).
+struct WallPoint {
+  double t, inset;
+  int sector;
+};
+std::vector<WallPoint> wall_candidates(const Region& region, const HoleTemplate& hole, double band, double beyond) {
+  const HoleParams& h = hole.params;
+  const double deepest = 1.8 * patch_size(hole.patch) / 2;
+  std::vector<WallPoint> out;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i]) continue;
+    const Vec3 l = h.pose.to_local(region.points[i]);
+    const double t = -above_base(hole.base, l);
+    if (t < band || t > deepest) continue;
+    const double r = std::hypot(l.x(), l.y()), rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+    if (!(rho > 0.2)) continue;
+    const double inset = r * (1 / rho - 1);
+    const int sector = std::clamp(static_cast<int>((std::atan2(l.y(), l.x()) + M_PI) / (2 * M_PI) * 16), 0, 15);
+    if (inset > -2 * band - beyond && inset < h.radius_v / 2 + beyond) out.push_back({t, inset, sector});
+  }
+  return out;
+}
+
+// The wall a hole's profile (its chamfer, inset `offset` from its rim) explains: the depths of the
+// candidates within the band of it, sorted, up to the first gap of three spacings (the wall's end;
+// a region's boundary, or other faces further down, beyond it), or none where they are no wall all
+// round: in fewer than 12 of 16 directions about the center with two points or more (a bump's
+// points turned under the plate spread over the inside instead), fewer than 20, or fewer than four
+// times as many as in the shells of the same width on either side (a surface, not a slice of a
+// cloud: in a box of uniform noise they are as many, and a wall so measured took in 36% of the
+// points).
+std::vector<double> wall_depths(const Region& region, const HoleTemplate& hole, double offset) {
+  const double band = 3 * region.noise + region.spacing;
+  const double c = hole.params.chamfer;
+  std::vector<double> depths;
+  int covered[16] = {0};
+  std::size_t beside = 0;
+  for (const WallPoint& w : wall_candidates(region, hole, band, 2 * band)) {
+    const double off = std::abs(w.inset - offset - std::min(w.t, c));
+    if (off < band) depths.push_back(w.t), ++covered[w.sector];
+    else beside += off < 2 * band;
+  }
+  int around = 0;
+  for (int k : covered) around += k >= 2;
+  if (depths.size() < 20 || around < 12 || depths.size() < 4 * beside) return {};
+  std::sort(depths.begin(), depths.end());
+  std::size_t end = 1;
+  while (end < depths.size() && depths[end] - depths[end - 1] <= 3 * region.spacing) ++end;
+  depths.resize(end);
+  return depths.size() >= 20 ? depths : std::vector<double>{};
+}
+
+// Measured once the rim is fitted, as the rim is (to where the points end, not to their
+// distances: the reverse objective's distances from the data do not grow with a wall longer than
+// the data's, and a hole at noise 0.5% of its patch ran its depth to the end of its map).
+//
+// The chamfer: the wall's points are inset from the fitted rim along their ray by e + min(t, c)
+// at depth t, c the chamfer, e the rim's offset (the rim's band holds the top of a chamfer, so a
+// chamfered rim comes out inside the true one by about the band). c by a search over a grid of a
+// quarter of a spacing up to the wall's depth (at most half the minor radius), e the median for
+// each, the cost the residuals' L1 capped at the plate's band (points of other surfaces cost the
+// same for every c). A chamfer is measured where it is worth its parameter, by the residuals'
+// log-likelihood as Laplace's (n ln of the ratio of the costs above 3 ln n: a mesh's facets leave
+// a bore's points 1e-4 to 5e-4 off a circle, so a ratio of costs alone says little; a 24-gon bore
+// with a chamfer of 0.0079: 1,700 against 24), and is wider than half the band; the rim then
+// moves out by e.
+//
+// The depth: the end of the wall that profile explains (wall_depths), where there is one; a hole
+// whose start found no wall (its start's ellipse is rough, and a region that holds the bore's
+// narrower continuation or other faces below the plate fails the start's test of a wall crowded
+// at the rim) gets one here. The staged fit keeps depth and chamfer at 0 where the start found
+// none (TemplateKind::parameter_map freezes a depth role at 0); the depth's standard error is its
+// end's (boundary_variances), the chamfer's the objective's, with the rest.
+void refine_wall(const Region& region, HoleTemplate& hole) {
+  HoleParams& h = hole.params;
+  const double band = 3 * region.noise + region.spacing;
+  const std::vector<WallPoint> wall = wall_candidates(region, hole, band, 0);
+  if (wall.size() < 20) return;
+  double reach = 0;
+  for (const WallPoint& w : wall) reach = std::max(reach, w.t);
+  const double most = std::min(h.depth > 0 ? h.depth : reach, 0.5 * h.radius_v), step = 0.25 * region.spacing;
+  const double ratio = most / step; // (in doubles: a spacing of 0, all points duplicated, makes it inf)
+  const int steps = ratio >= 400 ? 400 : ratio >= 1 ? static_cast<int>(ratio) : 1;
+  std::vector<double> e(wall.size());
+  const auto cost = [&](double c, double& offset) {
+    for (std::size_t i = 0; i < wall.size(); ++i) e[i] = wall[i].inset - std::min(wall[i].t, c);
+    offset = median(e);
+    double sum = 0;
+    for (double x : e) sum += std::min(std::abs(x - offset), band);
+    return sum;
+  };
+  double offset = 0, none_offset = 0;
+  const double none = h.chamfer > 0 ? 0.0 : cost(0, none_offset);
+  double best = none, chamfer = 0, best_offset = none_offset;
+  if (!(h.chamfer > 0))
+    for (int k = 1; k <= steps; ++k) {
+      const double c = most * k / steps, f = cost(c, offset);
+      if (f < best) best = f, chamfer = c, best_offset = offset;
+    }
+  // the residuals as Laplace's: the log-likelihood ratio n ln(none / best), for one parameter more
+  const double n = static_cast<double>(wall.size());
+  const bool chamfered = !(h.chamfer > 0) && (best > 0 ? n * std::log(none / best) > 3 * std::log(n) : none > 0) && chamfer > 0.5 * band;
+  HoleTemplate measured = hole;
+  if (chamfered) measured.params.chamfer = chamfer;
+  const std::vector<double> depths = wall_depths(region, measured, chamfered ? best_offset : none_offset);
+  if (depths.empty()) return; // no wall all round: the fit's stands
+  h.depth = std::min(depths.back(), 1.8 * patch_size(hole.patch) / 2);
+  if (chamfered) {
+    h.chamfer = std::min(chamfer, h.depth);
+    h.radius_u -= best_offset, h.radius_v -= best_offset;
+  }
+}
+
 // ---- the automatic start ----------------------------------------------------------------------
 
-// of cells a few point spacings wide.
+// The plate: the region's base plane, or the plane that holds the most points near it where that
+// is a plate of the region's whole extent. A hole's wall can hold more of a region's area than
+// its plate (a sphere about a bolt hole in a thick flange: twice as much), and the base plane,
+// robust as it is against a minority, then lies across the wall, above the plate (0.027 on
+// CGAL's coupling, 5 to 12 degrees off), so that the plate's band held no plate and the start
+// found no void. The plate is found by sampling: planes through 400 triples of the points
+// (drawn with a fixed seed: the start is repeatable), within 30 degrees of the base plane, each
+// counted on at most 2,000 of the points within the plate's band; the best refitted by its
+// band's principal plane until it settles. (Seeking the densest heights along the base plane's
+// normal instead stayed at the tilt it started from where the region held two levels of a
+// part.) It replaces the base plane where its band holds half as many points again as the base
+// plane's own, and spans at least 60% of the patch both ways (on a curved base the best plane
+// is a strip along the apex).
+Pose hole_plate(const Region& region, double band) {
+  const double X = region.patch.length_x, Y = region.patch.length_y;
+  std::vector<std::size_t> use;
+  for (std::size_t i = 0; i < region.points.size(); ++i)
+    if (!region.outlier[i]) use.push_back(i);
+  if (use.size() < 10) return region.base;
+  auto within = [&](const Pose& p) {
+    std::vector<std::size_t> out;
+    for (std::size_t i : use)
+      if (std::abs((region.points[i] - p.center).dot(p.normal())) <= band) out.push_back(i);
+    return out;
+  };
+  const std::size_t own = within(region.base).size();
+  std::mt19937 random(20261218);
+  std::uniform_int_distribution<std::size_t> pick(0, use.size() - 1);
+  const std::size_t stride = std::max<std::size_t>(1, use.size() / 2000);
+  const double min_area = 1e-4 * X * Y;
+  Pose plane = region.base;
+  std::size_t best = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Vec3 &a = region.points[use[pick(random)]], &b = region.points[use[pick(random)]], &c = region.points[use[pick(random)]];
+    Vec3 n = (b - a).cross(c - a);
+    if (!(n.norm() > min_area)) continue;
+    n.normalize();
+    if (std::abs(n.dot(region.base.normal())) < std::cos(M_PI / 6)) continue;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < use.size(); k += stride) count += std::abs((region.points[use[k]] - a).dot(n)) <= band;
+    if (count > best) best = count, plane = Pose::from_axes(a, n.dot(region.base.normal()) < 0 ? -n : n, region.base.axis() - region.base.axis().dot(n) * n);
+  }
+  for (int round = 0; round < 10; ++round) {
+    const std::vector<std::size_t> on = within(plane);
+    if (on.size() < 10) return region.base;
+    Vec3 m = Vec3::Zero();
+    for (std::size_t i : on) m += region.points[i];
+    m /= static_cast<double>(on.size());
+    Mat3 C = Mat3::Zero();
+    for (std::size_t i : on) C += (region.points[i] - m) * (region.points[i] - m).transpose();
+    const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+    Vec3 n = es.eigenvectors().col(0);
+    if (n.dot(region.base.normal()) < 0) n = -n;
+    const bool settled = n.dot(plane.normal()) > std::cos(1e-4) && std::abs((m - plane.center).dot(n)) < 0.1 * band;
+    plane = Pose::from_axes(m, n, region.base.axis() - region.base.axis().dot(n) * n);
+    if (settled) break;
+  }
+  const std::vector<std::size_t> on = within(plane);
+  const PatchFrame f = patch_frame(region.patch, plane);
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i : on) {
+    const Vec3 d = region.points[i] - f.c;
+    x0 = std::min(x0, d.dot(f.e1)), x1 = std::max(x1, d.dot(f.e1)), y0 = std::min(y0, d.dot(f.e2)), y1 = std::max(y1, d.dot(f.e2));
+  }
+  const bool plate = on.size() > 1.5 * static_cast<double>(own) && x1 - x0 >= 0.6 * X && y1 - y0 >= 0.6 * Y &&
+                     plane.normal().dot(region.base.normal()) > std::cos(M_PI / 6);
+  return plate ? plane : region.base;
+}
+
+// The start: on the plate, the void its points leave, found on a grid of cells a few point
+// spacings wide; a wall below the rim; no chamfer (refine_wall measures it).
 std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
-  const Pose& base = region.base;
+  const double plate_band = 3 * region.noise + region.spacing; // the plate's points, not its wall's
+  const Pose base = hole_plate(region, plate_band);
   const PatchFrame f = patch_frame(region.patch, base);
   const double X = region.patch.length_x / 2, Y = region.patch.length_y / 2;
   const double cell = std::max(2.5 * region.spacing, 1e-3 * patch_size(region.patch));
   const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200), ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
   std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
-  const std::vector<double> z = starts::heights(region);
-  const double plate_band = 3 * region.noise + region.spacing; // the plate's points, not its wall's
+  std::vector<double> z(region.points.size());
+  for (std::size_t i = 0; i < z.size(); ++i) z[i] = (region.points[i] - base.center).dot(base.normal());
   for (std::size_t i = 0; i < region.points.size(); ++i) {
     if (region.outlier[i] || std::abs(z[i]) > plate_band) continue;
     const Vec3 d = region.points[i] - f.c;
@@ -459,6 +676,24 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     p.radius_u = std::sqrt((ex + ey) * ex / ey);
     p.radius_v = std::sqrt((ex + ey) * ey / ex);
   }
+  // The wall's side: TEMPLATES.md's wall runs along -n. A bare point set's base normal has the
+  // sign its principal axes gave it, and where that points into the plate the wall lies above it:
+  // the start found none, its points were strays, and a bump up the wall beat the hole (half of
+  // the generated holes through a plate 2 thick). With points off the plate about the rim on one
+  // side only (twice as many, ten or more), the normal turns away from them; with the file's
+  // normals it stays theirs.
+  if (region.normals.empty()) {
+    std::size_t above = 0, under = 0;
+    for (std::size_t i = 0; i < region.points.size(); ++i) {
+      if (region.outlier[i] || std::abs(z[i]) <= plate_band) continue;
+      const Vec3 l = p.pose.to_local(region.points[i]);
+      if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) (z[i] > 0 ? above : under) += 1;
+    }
+    if (above >= 10 && above > 2 * under) {
+      p.pose = Pose::from_axes(p.pose.center, -p.pose.normal(), p.pose.axis());
+      for (double& x : z) x = -x;
+    }
+  }
   // A wall: points below the plate inside (or at) the footprint, crowded at the rim as a wall's
   // are (twice as dense per unit area in the ring 0.8 < rho < 1.2 as inside rho < 0.7). Points
   // spread over the inside are no wall: on a low bump (the plate's normal turned over) they
@@ -499,6 +734,8 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
                               double falloff) {
   const HoleParams& h = hole.params;
   const double ka = f.at("radius_u"), kb = f.at("radius_v"), kd = f.at("depth");
+  if (f.at("chamfer") != 1)
+    throw InvalidArgument("--scale chamfer: a hole's chamfer is measured, not edited (scale its radius or depth; the chamfer moves with the rim)");
   const PatchFrame frame = patch_frame(hole.patch, h.pose);
   // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
   // elliptic radius under rho_out lie within rho_out a of the center.
@@ -547,14 +784,15 @@ public:
   std::string name() const override { return "hole"; }
   const std::vector<ParameterSpec>& intrinsics() const override {
     static const std::vector<ParameterSpec> specs{
-        {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}, {"depth", ParameterRole::depth}};
+        {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}, {"depth", ParameterRole::depth},
+        {"chamfer", ParameterRole::depth, 0.0}};
     return specs;
   }
   std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const override {
     return {{"radius", {"radius_u", "radius_v"}}};
   }
   std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
-    return std::make_unique<HoleTemplate>(HoleParams{pose, q[0], q[1], q[2]}, patch);
+    return std::make_unique<HoleTemplate>(HoleParams{pose, q[0], q[1], q[2], q[3]}, patch);
   }
   std::unique_ptr<FeatureTemplate> start(const Region& region) const override { return start_hole(region); }
   // a >= b, the axis's largest component positive (a hole has no up: its normal stays the base's)
@@ -565,15 +803,17 @@ public:
   // The reverse direction fits the rim itself; without that (the forward direction, or a rim
   // that did not refine the fit), the sampled plate's nearest points lie beyond the true rim,
   // so the void the fit finds is larger than the hole by about the sampling gap: it comes off
-  // both radii.
+  // both radii. Then the wall and its chamfer are measured about the rim (refine_wall).
   std::optional<Refinement> refine(const Region& region, FeatureTemplate& local, Direction direction) const override {
     HoleTemplate& hole = static_cast<HoleTemplate&>(local);
-    if (direction == Direction::reverse)
-      if (std::optional<Refinement> rim = refine_rim(region, hole)) return rim;
-    const double gap = hole_gap_spacings * region.spacing;
-    HoleParams& p = hole.params;
-    p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u), p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
-    return std::nullopt;
+    std::optional<Refinement> rim = direction == Direction::reverse ? refine_rim(region, hole) : std::nullopt;
+    if (!rim) {
+      const double gap = hole_gap_spacings * region.spacing;
+      HoleParams& p = hole.params;
+      p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u), p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
+    }
+    refine_wall(region, hole);
+    return rim;
   }
   // The data surrounds the hole (its void lies inside the region, where the base would hold
   // points), and the hole with its void explains the points better than the base alone (the
@@ -601,13 +841,15 @@ public:
       if (rho < inner) ++out.inside;
       else if (rho >= 1 && rho <= 1.6) ++ring;
     }
+    if (h.depth > 0) out.wall = wall_depths(region, static_cast<const HoleTemplate&>(local), 0).size();
     out.area = M_PI * h.radius_u * h.radius_v * inner * inner;
     out.density = static_cast<double>(ring) / (M_PI * h.radius_u * h.radius_v * (1.6 * 1.6 - 1));
     return out;
   }
 
   // The rim is fitted to where the plate's points end (refine_rim), not to their distances.
-  std::vector<int> boundary_parameters() const override { return {0, 1, 5, 6, 7}; }
+  // The depth, to where the wall's points end (refine_wall).
+  std::vector<int> boundary_parameters() const override { return {0, 1, 5, 6, 7, 8}; }
   // The largest empty ellipse of a uniform sample of density lambda overshoots the true rim by a
   // gap that is exponential: moving one parameter by x sweeps the area S x outside the rim on
   // one side, which holds no point with probability exp(-lambda S x), so its error's standard
@@ -624,6 +866,15 @@ public:
     };
     variance[0] = var(2 * b), variance[1] = var(2 * a), variance[5] = var(std::abs(a * a - b * b));
     variance[6] = var(M_PI / 2 * b), variance[7] = var(M_PI / 2 * a);
+    // the wall's end: n points over its depth d, the gap beyond the last one exponential with
+    // mean d / n (the same argument along the wall's depth); a sheet's depth is held at 0
+    if (h.depth > 0) {
+      const std::size_t n = evidence ? evidence->wall : 0;
+      const double se = rim_error_factor * h.depth / static_cast<double>(n);
+      variance[8] = n > 0 ? se * se : std::numeric_limits<double>::infinity();
+    } else {
+      variance[8] = 0;
+    }
   }
 
   // the ring just outside the rim, where `enclosed` looks for the plate

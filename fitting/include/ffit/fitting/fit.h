@@ -108,7 +108,8 @@ struct FitWarning {
   /// reaches the edge of the data), "low_support" (few points on the feature), "not_converged",
   /// "noise_vs_curvature" (the noise beyond a quarter of the surface's smallest radius of
   /// curvature: the parameters may be biased beyond their errors), "base_not_fitted" (the curved
-  /// base `FitOptions::base` names could not be fitted: the fit is on a plane)
+  /// base `FitOptions::base` names could not be fitted: the fit is on a plane), "other_surfaces"
+  /// (a mesh's region with more than a quarter of its points off the feature, on other faces)
   std::string code;
   std::string message; ///< in words, with the numbers
 };

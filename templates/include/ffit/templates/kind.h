@@ -38,6 +38,9 @@ enum class ParameterRole {
 struct ParameterSpec {
   std::string name; ///< its name
   ParameterRole role = ParameterRole::extent; ///< what it is
+  /// the value a report written without it means (a parameter added to its type later: a
+  /// hole's `chamfer`, 0), or none where a report must have it
+  std::optional<double> if_absent = std::nullopt;
 };
 
 /// How BFGS sees a template's parameters: x with `q = bound / (1 + exp(-x))` for the positive
@@ -103,6 +106,7 @@ struct VoidEvidence {
   double area = 0;        ///< the void's area on the base, its rim's blur left out
   std::size_t inside = 0; ///< the region's points (not isolated) in it, near the base
   double density = 0;     ///< the points per unit area of the base around it
+  std::size_t wall = 0;   ///< the points on a hole's wall down to its end (its depth's measure), 0 for none
 };
 
 /// Whether a fitted feature is there, and why not.

@@ -100,12 +100,14 @@ struct RidgeParams {
 };
 
 /// hole: the base plane with the elliptical hole `(x/radius_u)^2 + (y/radius_v)^2 < 1`, `T^I`
-/// the patch minus the hole plus a wall of `depth` along `-normal`, `T^O` the hole's disk.
+/// the patch minus the hole plus a wall of `depth` along `-normal` (its top `chamfer` inset at 45
+/// degrees), `T^O` the hole's disk.
 struct HoleParams {
   Pose pose;             ///< hole center on the base plane, normal, axis (long semi-axis)
   double radius_u = 1;   ///< a (> 0)
   double radius_v = 1;   ///< b (> 0; a >= b by convention)
   double depth = 0;      ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
+  double chamfer = 0;    ///< c >= 0: the wall's first c of depth runs in at 45 degrees (TEMPLATES-ADDED.md)
 };
 
 /// tube: one instance is the wall `o + s u + r cos(t) v + r sin(t) n`, `|s| <= length / 2`;
