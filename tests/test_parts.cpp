@@ -8,10 +8,12 @@
 // radius). A coupling's bolt hole is a bore of radius 0.0629 under a 45-degree chamfer that
 // meets the bottom face at radius 0.0708 (so the chamfer is 0.0079); the large hole a bore of
 // 0.1258 under one that meets it at 0.1336; the hole at (-0.4182, 0) narrows to a bore of 0.0346
-// that meets the top face square; the hub's bore (0.0818) meets its top square. The fixture's
+// that meets the top face square; the hub's bore (0.0818) meets its top square; four holes of
+// 0.0220 about the hub pass square through a web from z -0.0252 to 0.0283 (their vertices on
+// both faces lie 0.0220 from their axes). The fixture's
 // bolt holes are 22-gons of circumradius 0.1929 through flanges 0.375 thick. A polygon's rim
 // holds the largest ellipse its samples leave empty near its apothem (a 24-gon's is 0.9914 of
-// the circumradius, a 22-gon's 0.9898): the radii are checked within 2% of the circumradius.
+// the circumradius, a 14-gon's 0.9749): the radii are checked within 2% of the mean of the two.
 //
 // Each hole in spheres of 1.5 and 2 rims' radius about its rim's center, and the bolt holes in
 // a box as a user would draw one; such regions hold other faces of the part (the bore's far
@@ -45,7 +47,10 @@ struct PartCase {
   std::string truth;          // "hole", "none", "step"
   Vec3 center = Vec3::Zero(); // a hole's rim's center
   double rim = 0, chamfer = 0; // the rim's radius (circumradius), the chamfer (0: a square rim)
+  int sides = 0;               // the rim's polygon
   double height = 0;           // a step's
+  // the radius the rim is checked against: the mean of the polygon's circumradius and apothem
+  double polygon_radius() const { return rim * (1 + std::cos(M_PI / sides)) / 2; }
 };
 
 std::string sphere(const Vec3& c, double r) {
@@ -56,25 +61,28 @@ std::string sphere(const Vec3& c, double r) {
 
 std::vector<PartCase> part_cases() {
   std::vector<PartCase> out;
-  const auto hole = [&](const char* file, const Vec3& c, double rim, double chamfer) {
-    for (double k : {1.5, 2.0}) out.push_back({file, sphere(c, k * rim), "hole", c, rim, chamfer});
+  const auto hole = [&](const char* file, const Vec3& c, double rim, double chamfer, int sides) {
+    for (double k : {1.5, 2.0}) out.push_back({file, sphere(c, k * rim), "hole", c, rim, chamfer, sides});
   };
   const char* coupling = "cgal/couplingdown.off";
-  for (const Vec3& c : {Vec3(0, 0.4182, -0.1824), Vec3(0, -0.4182, -0.1824), Vec3(-0.4182, 0, -0.1824)}) hole(coupling, c, 0.0708, 0.0079);
+  for (const Vec3& c : {Vec3(0, 0.4182, -0.1824), Vec3(0, -0.4182, -0.1824), Vec3(-0.4182, 0, -0.1824)}) hole(coupling, c, 0.0708, 0.0079, 24);
   // the bolt holes in boxes: across the flange, out past its rim, up into the bore
-  out.push_back({coupling, "box:-0.1,0.33,-0.2,0.1,0.5,-0.165", "hole", Vec3(0, 0.4182, -0.1824), 0.0708, 0.0079});
-  out.push_back({coupling, "box:-0.1,-0.5,-0.2,0.1,-0.33,-0.165", "hole", Vec3(0, -0.4182, -0.1824), 0.0708, 0.0079});
-  out.push_back({coupling, "box:-0.5,-0.1,-0.2,-0.33,0.1,-0.165", "hole", Vec3(-0.4182, 0, -0.1824), 0.0708, 0.0079});
-  hole(coupling, Vec3(0.3459, 0, -0.1824), 0.1336, 0.0078);
-  hole(coupling, Vec3(-0.4182, 0, 0.1572), 0.0346, 0);
-  hole(coupling, Vec3(-0.0660, 0, 0.0535), 0.0818, 0);
+  out.push_back({coupling, "box:-0.1,0.33,-0.2,0.1,0.5,-0.165", "hole", Vec3(0, 0.4182, -0.1824), 0.0708, 0.0079, 24});
+  out.push_back({coupling, "box:-0.1,-0.5,-0.2,0.1,-0.33,-0.165", "hole", Vec3(0, -0.4182, -0.1824), 0.0708, 0.0079, 24});
+  out.push_back({coupling, "box:-0.5,-0.1,-0.2,-0.33,0.1,-0.165", "hole", Vec3(-0.4182, 0, -0.1824), 0.0708, 0.0079, 24});
+  hole(coupling, Vec3(0.3459, 0, -0.1824), 0.1336, 0.0078, 32);
+  hole(coupling, Vec3(-0.4182, 0, 0.1572), 0.0346, 0, 18);
+  hole(coupling, Vec3(-0.0660, 0, 0.0535), 0.0818, 0, 26);
+  // the four small holes about the hub, from both faces of the web they pass through
+  for (const Vec3& c : {Vec3(0.0975, 0, 0), Vec3(-0.2296, 0, 0), Vec3(-0.0660, 0.1635, 0), Vec3(-0.0660, -0.1635, 0)})
+    for (double z : {0.0283, -0.0252}) hole(coupling, Vec3(c.x(), c.y(), z), 0.0220, 0, 14);
   const char* fixture = "vtk-data/42400-IDGH.stl";
   for (const Vec3& c : {Vec3(124.0759, 89.7959, 226.4310), Vec3(126.8681, 89.1993, 226.4310), Vec3(128.1737, 90.9861, 226.4310),
                         Vec3(127.4521, 82.3002, 226.0560), Vec3(129.9091, 84.0539, 226.0560), Vec3(130.8521, 81.2407, 226.0560)})
-    hole(fixture, c, 0.1929, 0);
+    hole(fixture, c, 0.1929, 0, 22);
   for (double r : {0.05, 0.08}) out.push_back({coupling, sphere(Vec3(0.2, -0.35, -0.1824), r), "none"});
   for (const Vec3& c : {Vec3(0.2, 0.35, 0.1572), Vec3(-0.2, -0.33, 0.1572)})
-    out.push_back({coupling, sphere(c, 0.05), "step", Vec3::Zero(), 0, 0, 0.0252});
+    out.push_back({coupling, sphere(c, 0.05), "step", Vec3::Zero(), 0, 0, 0, 0.0252});
   return out;
 }
 
@@ -118,11 +126,11 @@ TEST_CASE("holes in real mechanical parts are found and measured: CGAL's couplin
       CHECK(std::abs(n.z()) > std::cos(M_PI / 180));
       CHECK((off - off.dot(n) * n).norm() < 0.02 * c.rim);
       CHECK(std::abs(off.dot(n)) < 0.02 * c.rim);
-      CHECK(std::abs(h.radius_u / c.rim - 1) < 0.02);
-      CHECK(std::abs(h.radius_v / c.rim - 1) < 0.02);
+      CHECK(std::abs(h.radius_u / c.polygon_radius() - 1) < 0.02);
+      CHECK(std::abs(h.radius_v / c.polygon_radius() - 1) < 0.02);
       if (c.chamfer > 0) {
         CHECK(std::abs(h.chamfer / c.chamfer - 1) < 0.1);
-        CHECK(std::abs(bore / (c.rim - c.chamfer) - 1) < 0.02);
+        CHECK(std::abs(bore / (c.polygon_radius() - c.chamfer) - 1) < 0.02);
       } else {
         CHECK(h.chamfer <= 0.02 * c.rim);
       }
