@@ -124,7 +124,7 @@ TEST_CASE("swept surfaces: one oriented mesh through the instances, near the tru
     const SurfaceCheck check = check_surface(swept);
     const SweptVsTruth cmp = compare_tube(swept, c, false, r, t);
     std::printf("swept helix: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections, %zu boundary loops, %zu inward faces\n",
-                swept.number_of_faces(), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, check.boundary_loops, cmp.inward_faces);
+                static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, check.boundary_loops, cmp.inward_faces);
     CHECK(check.ok());
     CHECK(check.boundary_loops == 2);
     CHECK(cmp.inward_faces == 0);
@@ -145,7 +145,7 @@ TEST_CASE("swept surfaces: one oriented mesh through the instances, near the tru
       for (std::size_t f : pair) far_from_crossing += face_centroid(swept, Mesh::Face_index(static_cast<Mesh::size_type>(f))).norm() > 3 * r;
     std::printf("swept figure eight: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections (%zu faces of them beyond 3 r of the crossing), "
                 "closed %d, outward %d, %zu inward faces\n",
-                swept.number_of_faces(), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, far_from_crossing, check.closed(),
+                static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, far_from_crossing, check.closed(),
                 check.outward_oriented, cmp.inward_faces);
     CHECK(check.valid);
     CHECK(check.degenerate_faces == 0);
@@ -371,7 +371,7 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       const Mesh wider = height_field(arc_ridge, -12, 12, 0, 13, 481, 261);
       const double to_truth = mdhd(strip, MeshDistance(wider)), from_truth = mdhd(swept_surface(truth), MeshDistance(strip));
       std::printf("swept ridge: %zu faces, MDHD to the true surface %.4f w, from the true strip %.4f w, %zu self-intersections, %zu faces facing down\n",
-                  strip.number_of_faces(), to_truth / ridge_w, from_truth / ridge_w, check.self_intersections, downward);
+                  static_cast<std::size_t>(strip.number_of_faces()), to_truth / ridge_w, from_truth / ridge_w, check.self_intersections, downward);
       CHECK(check.ok());
       CHECK(check.boundary_loops == 1);
       CHECK(downward == 0);
