@@ -19,7 +19,7 @@ if(FFIT_BUILD_APPS)
 endif()
 # Under the sanitizers (thirty times slower) a fast subset that still takes every code path: every
 # sixteenth case of trust's and every thirty-second of the fitting suite's (every eighth of the
-# real cube's 36 boxes in unit; the suite holds the curved bases' shapes, each a base and a
+# real cube's 36 boxes, of the real parts' 47 regions and of the 32 chamfered holes in unit; the suite holds the curved bases' shapes, each a base and a
 # second fit a type), and the CLI's checks
 # without the runs repeated for a comparison (FFIT_CLI_QUICK, see cli_test.sh); all of them, and
 # the coverage's statistics, run in Release.
