@@ -20,8 +20,8 @@
 // wall, the flange's rim and its chamfers, the narrower continuation of a bore): up to half the
 // points lie off the hole, which a mesh's region reports (`other_surfaces`) rather than refuses.
 // Negative and other controls: the coupling's flat bottom face away from the holes (`none`) and
-// the edge of its raised hub on the top face (a `step` of 0.0252: the hub's top at z 0.1824, the
-// flange's at 0.1572).
+// the edge of a raised part of its top face (a `step` of 0.0252: that part's top at z 0.1824 by
+// its vertices, the flange's at 0.1572).
 #include <catch2/catch.hpp>
 
 #include <cmath>

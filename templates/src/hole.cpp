@@ -679,17 +679,24 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   // The wall's side: TEMPLATES.md's wall runs along -n. A bare point set's base normal has the
   // sign its principal axes gave it, and where that points into the plate the wall lies above it:
   // the start found none, its points were strays, and a bump up the wall beat the hole (half of
-  // the generated holes through a plate 2 thick). With points off the plate about the rim on one
-  // side only (twice as many, ten or more), the normal turns away from them; with the file's
-  // normals it stays theirs.
+  // the generated holes through a plate 2 thick). Where the points off the plate above it are a
+  // wall (its middle empty: four times as dense in the ring 0.4 < rho < 1.2 as inside rho < 0.4,
+  // which a bore under a chamfer of half the minor radius still leaves empty; ten or more) and
+  // twice as many as those below, the normal turns away from them;
+  // a bump's points spread over the inside and turn nothing (turning them cost a bump's hole fit
+  // three times the evaluations); with the file's normals it stays theirs.
   if (region.normals.empty()) {
-    std::size_t above = 0, under = 0;
+    double ring[2] = {0, 0}, inner[2] = {0, 0}; // [0] above the plate, [1] below
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i] || std::abs(z[i]) <= plate_band) continue;
       const Vec3 l = p.pose.to_local(region.points[i]);
-      if (std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2) < 1.5) (z[i] > 0 ? above : under) += 1;
+      const double rho2 = std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2);
+      const int side = z[i] > 0 ? 0 : 1;
+      if (rho2 > 0.16 && rho2 < 1.44) ring[side] += 1;
+      if (rho2 <= 0.16) inner[side] += 1;
     }
-    if (above >= 10 && above > 2 * under) {
+    const bool wall_above = ring[0] >= 10 && ring[0] / (1.44 - 0.16) > 4 * inner[0] / 0.16;
+    if (wall_above && ring[0] > 2 * ring[1]) {
       p.pose = Pose::from_axes(p.pose.center, -p.pose.normal(), p.pose.axis());
       for (double& x : z) x = -x;
     }
