@@ -683,8 +683,8 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   // wall (its middle empty: four times as dense in the ring 0.4 < rho < 1.2 as inside rho < 0.4,
   // which a bore under a chamfer of half the minor radius still leaves empty; ten or more) and
   // twice as many as those below, the normal turns away from them;
-  // a bump's points spread over the inside and turn nothing (turning them cost a bump's hole fit
-  // three times the evaluations); with the file's normals it stays theirs.
+  // a bump's points fill the middle and turn nothing (a hole under a bump, fitted upside down,
+  // is no answer to ask for); with the file's normals it stays theirs.
   if (region.normals.empty()) {
     double ring[2] = {0, 0}, inner[2] = {0, 0}; // [0] above the plate, [1] below
     for (std::size_t i = 0; i < region.points.size(); ++i) {
