@@ -17,7 +17,6 @@ namespace ffit {
 using namespace staged;
 using Clock = std::chrono::steady_clock;
 
-
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type) {
   const TemplateKind& kind = template_kind(type);
   std::unique_ptr<FeatureTemplate> t = kind.start(region);
