@@ -23,21 +23,16 @@ set(CGAL_DO_NOT_WARN_ABOUT_CMAKE_BUILD_TYPE TRUE)
 find_package(CGAL 5.5 REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 
-if(FFIT_FUZZ AND NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  message(FATAL_ERROR "FFIT_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
-endif()
 if(FFIT_SANITIZE)
   # line tables only (-g1): the reports' stacks keep their files and lines; full debug information
-  # took a third of the sanitizer build's time and tripled its objects. With FFIT_FUZZ too (CI) the
-  # one build serves the tests and the fuzz targets: the coverage instrumentation costs the tests
-  # little (the sanitizer runtime answers its callbacks), and a second build of the library took
-  # CI 6 minutes
-  if(FFIT_FUZZ)
-    add_compile_options(-fsanitize=fuzzer-no-link)
-  endif()
+  # took a third of the sanitizer build's time and tripled its objects
   add_compile_options(-O1 -g1 -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
-elseif(FFIT_FUZZ)
+endif()
+if(FFIT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FFIT_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
   add_compile_options(-O2 -g1 -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
