@@ -745,23 +745,39 @@ int run_extend(int argc, char** argv) {
   const ffit::Track local_track = ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
   const ffit::Track track = track_to_world(local_track, frame);
   const auto vec = [](const ffit::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
-  json steps = json::array();
-  for (const ffit::TrackStep& s : track.steps) {
+  const auto step_json = [&](const ffit::TrackStep& s) {
     json step = {{"index", s.index}, {"center", vec(s.center)}, {"axis", vec(s.axis)}};
     // the instance's parameters by their names; its normal where it has a base (a ridge's)
     if (s.instance->base_patch()) step["normal"] = vec(s.normal());
     for (const ffit::ParameterSpec& p : s.instance->kind().intrinsics()) step[p.name] = s.value(p.name);
+    // a tube's mean radius and its section's major axis (INTERFACE.md)
+    if (track.type == ffit::TemplateType::tube) step["radius"] = s.value("radius"), step["section_axis"] = vec(s.normal());
     step["objective"] = s.objective;
     step["iterations"] = s.iterations;
     step["prediction_error"] = s.prediction_error;
     step["points"] = s.points;
     step["time_s"] = s.time_s;
-    steps.push_back(step);
-  }
+    return step;
+  };
+  json steps = json::array();
+  for (const ffit::TrackStep& s : track.steps) steps.push_back(step_json(s));
   json report = {{"template", template_name}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
                  {"stopped_because", ffit::to_string(track.stopped_because)}, {"stopped_back", ffit::to_string(track.stopped_back)}, {"closed", track.closed},
                  {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
                  {"time_s", track.time_s}, {"region", describe(input, region)}, {"input", input_json(input, whole)}};
+  // a tree (INTERFACE.md): every branch (the first is `steps`) and where they meet
+  if (!track.branches.empty()) {
+    json branches = json::array(), junctions = json::array();
+    for (const ffit::TrackBranch& b : track.branches) {
+      json bs = json::array();
+      for (const ffit::TrackStep& s : b.steps) bs.push_back(step_json(s));
+      branches.push_back({{"id", b.id}, {"parent", b.parent < 0 ? json(nullptr) : json(b.parent)}, {"steps", bs},
+                          {"stopped_because", ffit::to_string(b.stopped_because)}, {"stopped_inward", ffit::to_string(b.stopped_inward)}});
+    }
+    for (const ffit::TrackJunction& j : track.junctions) junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
+    report["branches"] = branches;
+    report["junctions"] = junctions;
+  }
   check_finite(report, "");
   // the outputs are made before any is written, so that a failure leaves none behind
   std::string csv_text, plot_text;
@@ -771,6 +787,8 @@ int run_extend(int argc, char** argv) {
     const bool with_normal = kind.fitted_in_region(); // a type with a base patch (a ridge) reports its normal
     csv << "index,x,y,z,axis_x,axis_y,axis_z" << (with_normal ? ",normal_x,normal_y,normal_z" : "");
     for (const ffit::ParameterSpec& p : kind.intrinsics()) csv << ',' << p.name;
+    const bool tube = track.type == ffit::TemplateType::tube;
+    if (tube) csv << ",radius,section_axis_x,section_axis_y,section_axis_z";
     csv << ",objective,iterations,prediction_error,points,time_ms\n";
     csv.precision(10);
     for (const ffit::TrackStep& s : track.steps) {
@@ -778,6 +796,7 @@ int run_extend(int argc, char** argv) {
           << ',' << s.axis.z() << ',';
       if (with_normal) csv << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z() << ',';
       for (std::size_t k = 0; k < kind.intrinsics().size(); ++k) csv << (k ? "," : "") << s.value(kind.intrinsics()[k].name);
+      if (tube) csv << ',' << s.value("radius") << ',' << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z();
       csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ',' << 1e3 * s.time_s << '\n';
     }
     csv_text = csv.str();

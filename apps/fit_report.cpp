@@ -2,6 +2,7 @@
 // a deformation depends on.
 #include "fit_report.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -112,12 +113,22 @@ FittedFeature parse_fit(const std::string& text, const std::string& path) {
       step.axis = json_vec3(s, "axis", path);
       if (!(step.axis.norm() > 0)) throw ffit::InvalidInput(path, "a step's 'axis' is zero");
       step.axis.normalize();
+      // a ridge's normal, a tube's section axis (a report of a round tube before issue 16 has none)
       const bool with_normal = kind.fitted_in_region();
-      const ffit::Vec3 normal = with_normal ? json_vec3(s, "normal", path) : ffit::any_perpendicular(step.axis);
-      if (!(normal.cross(step.axis).norm() > 1e-9 * normal.norm())) throw ffit::InvalidInput(path, "a step's 'normal' and 'axis' do not make a frame");
+      const ffit::Vec3 normal = with_normal                   ? json_vec3(s, "normal", path)
+                                : s.contains("section_axis") ? json_vec3(s, "section_axis", path)
+                                                             : ffit::any_perpendicular(step.axis);
+      if (!(normal.cross(step.axis).norm() > 1e-9 * normal.norm()))
+        throw ffit::InvalidInput(path, std::string("a step's '") + (with_normal ? "normal" : "section_axis") + "' and 'axis' do not make a frame");
       Eigen::VectorXd q(static_cast<Eigen::Index>(specs.size()));
       for (std::size_t i = 0; i < specs.size(); ++i) {
-        q[static_cast<Eigen::Index>(i)] = json_number(s, specs[i].name, path);
+        // a parameter a report written before it lacks, where the report holds the alias that
+        // scales it (a tube's semi-axes: its "radius"): the alias's value
+        std::string key = specs[i].name;
+        if (!s.contains(key))
+          for (const auto& [alias, members] : kind.scale_aliases())
+            if (s.contains(alias) && std::find(members.begin(), members.end(), key) != members.end()) key = alias;
+        q[static_cast<Eigen::Index>(i)] = json_number(s, key, path);
         if (specs[i].role == ffit::ParameterRole::extent && !(q[static_cast<Eigen::Index>(i)] > 0))
           throw ffit::InvalidInput(path, "a step's " + specs[i].name + " is not positive");
       }

@@ -370,7 +370,7 @@ PY
 [ $? -eq 0 ] && python3 -c "import json,sys; assert [('scale' if 'scale' in e else 'wave') if isinstance(e, dict) else e for e in json.load(open(sys.argv[1]))['edits']] == ['scale', 'wave', 'straighten']" "$work/all.json" \
   && pass || fail "deform does not take edits in the order given"
 rm -f "$work/never.off"
-expect_error "deform: a parameter the tube lacks" "a tube has one parameter, 'radius'" deform "$tube" --fit "$work/tube.json" --scale height=2 --out "$work/never.off"
+expect_error "deform: a parameter the tube lacks" "a tube has no parameter 'height' (radius_u, radius_v, radius)" deform "$tube" --fit "$work/tube.json" --scale height=2 --out "$work/never.off"
 expect_error "deform: no edit" "no edit given" deform "$tube" --fit "$work/tube.json" --out "$work/never.off"
 expect_error "deform: a bad factor" "--scale 'radius=-1': the factor must be positive" deform "$tube" --fit "$work/tube.json" --scale radius=-1 --out "$work/never.off"
 expect_error "deform: a bad wave" "--wave '1': expected AMPLITUDE,WAVELENGTH" deform "$tube" --fit "$work/tube.json" --wave 1 --out "$work/never.off"
@@ -554,7 +554,9 @@ for i in $(seq 0 19); do for j in $(seq 0 19); do echo "$i $j 5"; done; done >"$
 "$ffit" recognize "$work/plane.xyz" --json "$work/plane.json" 2>/dev/null
 [ $? -eq 0 ] && grep -q '"type": "none"' "$work/plane.json" && pass || fail "a plane is not recognized as none"
 "$ffit" extend "$work/plane.xyz" --template tube --start 10,10,5 --json "$work/plane-tube.json" 2>/dev/null
-[ $? -eq 1 ] && grep -q '"stopped_because": "left_region"' "$work/plane-tube.json" && pass || fail "a tube tracked on a plane does not fail with a reason"
+# (since issue 16 a start not seen round, 5 twelfths of the way or more, ends at the gate at once;
+# before, the tube grew along the plane until the data ran out, left_region)
+[ $? -eq 1 ] && grep -Eq '"stopped_because": "(gate|left_region)"' "$work/plane-tube.json" && pass || fail "a tube tracked on a plane does not fail with a reason"
 # no feature: uniform noise in a box is none, not a confident bump
 python3 -c "
 import random

@@ -98,6 +98,7 @@ TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tub
       ++checked;
     }
     const Track refit = track_tube(tree_of(edited), edited[0]);
+    REQUIRE(refit.steps.size() > 40);
     double worst_radius = 0;
     for (const TrackStep& s : interior(refit, 4)) worst_radius = std::max(worst_radius, std::abs(s.value("radius") / (1.8 * 1.0) - 1));
     std::printf("deform tube radius x1.8: %zu wall points, distance ratio within %.3f%% of 1.8; refit %zu steps, radius within %.2f%% of 1.8 r\n",

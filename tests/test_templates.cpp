@@ -185,10 +185,59 @@ TEST_CASE("hole: T^O is the disk of the hole's radii, T^I's rim lies on the elli
   CHECK(thin.inner.number_of_vertices() == 4 * 11 * 12);
 }
 
+TEST_CASE("tube: an elliptic section's distances against the ellipse's, its canonical form", "[templates][tube]") {
+  // aspects 1.2 to 2.5; points within 0.3 b of the wall at every angle, and the axis itself
+  for (const double aspect : {1.2, 1.6, 2.5}) {
+    const double a = 1.5, b = a / aspect;
+    const Pose pose = tilted_pose(Vec3(0.5, 2, -1));
+    const TubeTemplate tube(TubeParams{pose, a, b}, 2.0);
+    // the ellipse densely: y = b cos t along v, z = a sin t along n
+    std::vector<Eigen::Vector2d> ellipse;
+    for (int k = 0; k < 20000; ++k) ellipse.emplace_back(b * std::cos(2 * M_PI * k / 20000), a * std::sin(2 * M_PI * k / 20000));
+    std::vector<Vec3> pts;
+    std::vector<double> truth;
+    for (int k = 0; k < 48; ++k)
+      for (const double off : {-0.3, -0.1, -0.02, 0.0, 0.02, 0.1, 0.3}) {
+        const double t = 2 * M_PI * (k + 0.37) / 48;
+        const Eigen::Vector2d on(b * std::cos(t), a * std::sin(t)), normal = Eigen::Vector2d(std::cos(t) / b, std::sin(t) / a).normalized();
+        const Eigen::Vector2d q = on + off * b * normal;
+        double best = std::numeric_limits<double>::infinity();
+        for (const Eigen::Vector2d& e : ellipse) best = std::min(best, (e - q).norm());
+        truth.push_back(off < 0 ? -best : best);
+        pts.push_back(pose.to_world(Vec3(0.3, q.x(), q.y())));
+      }
+    Eigen::VectorXd d;
+    tube.surface_distances(pts, d, nullptr);
+    // within 0.1 b of the wall (where a fit's points weigh: a few noise levels of at most 3% of
+    // the feature), and out to 0.3 b
+    double near = 0, far = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const double e = std::abs(d[static_cast<Eigen::Index>(i)] - truth[i]);
+      (std::abs(truth[i]) < 0.11 * b ? near : far) = std::max(std::abs(truth[i]) < 0.11 * b ? near : far, e);
+    }
+    INFO("aspect " << aspect << ": worst error " << near << " near the wall, " << far << " out to 0.3 b, of b " << b);
+    CHECK(near < 0.002 * b);
+    CHECK(far < 0.02 * b);
+    tube.surface_distances({pose.center}, d, nullptr);
+    CHECK(d[0] == Approx(-b).epsilon(1e-9)); // the axis: the minor semi-axis inside
+  }
+  // radius_v > radius_u turns the section by 90 degrees: the same surface
+  TubeTemplate swapped(TubeParams{tilted_pose(Vec3::Zero()), 0.7, 1.1}, 1.0);
+  const TubeTemplate before = swapped;
+  canonicalize(swapped.params);
+  CHECK(swapped.params.radius_u == 1.1);
+  CHECK(swapped.params.radius_v == 0.7);
+  CHECK(swapped.params.pose.axis().dot(before.params.pose.axis()) == Approx(1));
+  std::vector<Vec3> probe{{0.3, 0.9, 0.2}, {-0.2, -0.4, 1.3}, {0.1, 0.05, -0.5}};
+  Eigen::VectorXd d0, d1;
+  before.surface_distances(probe, d0, nullptr), swapped.surface_distances(probe, d1, nullptr);
+  CHECK((d0 - d1).cwiseAbs().maxCoeff() < 1e-12);
+}
+
 TEST_CASE("tube: the wall is at radius from the axis, T^O is the 0.8 r disk", "[templates][tube]") {
   TubeParams p;
   p.pose = tilted_pose(Vec3(2, -1, 0.5));
-  p.radius = 0.35;
+  p.radius_u = p.radius_v = 0.35;
   const TubeTemplate tube(p, 1.2);
   const Digitized d = tube.digitize(9);
   const Vec3 o = p.pose.center, u = p.pose.axis();
@@ -328,7 +377,7 @@ TEST_CASE("parameter vectors pack and unpack with the names of TEMPLATES.md", "[
   CHECK(names[8] == "radius_v");
   CHECK(RidgeTemplate().parameter_names().back() == "half_width");
   CHECK(HoleTemplate().parameter_names().back() == "chamfer");
-  CHECK(TubeTemplate().parameter_names().back() == "radius");
+  CHECK(TubeTemplate().parameter_names().back() == "radius_v");
   CHECK(bump.base_patch() == &bump.patch);
   CHECK(TubeTemplate().base_patch() == nullptr);
   Eigen::VectorXd q = bump.parameters();
@@ -368,12 +417,13 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
   HoleParams h;
   h.pose = pose, h.radius_u = 2.5, h.radius_v = 1.6, h.depth = 0.7, h.chamfer = 0.2;
   TubeParams t;
-  t.pose = pose, t.radius = 1.3;
+  t.pose = pose, t.radius_u = 1.3, t.radius_v = 1.3;
   std::vector<std::unique_ptr<FeatureTemplate>> all;
   all.push_back(std::make_unique<BumpTemplate>(b, patch));
   all.push_back(std::make_unique<RidgeTemplate>(r, patch));
   all.push_back(std::make_unique<HoleTemplate>(h, patch));
   all.push_back(std::make_unique<TubeTemplate>(t, 2.0));
+  all.push_back(std::make_unique<TubeTemplate>(TubeParams{pose, 1.6, 0.9}, 2.0)); // an elliptic section
   // points on and off each surface: over the feature, on its flank, over the plate, inside the
   // hole's rim and below it, around the tube
   std::vector<Vec3> local = {{0.3, 0.2, 1.4}, {1.1, -0.6, 0.5}, {-1.8, 0.9, -0.3}, {4.0, 3.0, 0.2},

@@ -48,10 +48,12 @@ std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, cons
 // ---- tubes ---------------------------------------------------------------------------------------
 
 // A tube's path for mapping: samples 0..m (a closed path repeats its first sample at the end),
-// each with its frame and radius; segment i joins samples i and i + 1.
+// each with its frame, its section's semi-axes (`ru` along the section's axis, `rv` square to it;
+// `r` their mean) and the section axis's angle from the frame's normal towards its binormal
+// (0 for a round tube, whose section turns with the frame); segment i joins samples i and i + 1.
 struct Path {
   std::vector<Vec3> c;
-  std::vector<double> r;
+  std::vector<double> r, ru, rv, angle;
   std::vector<CurveFrame> frame;
   std::vector<double> arc;
   bool closed = false;
@@ -62,20 +64,37 @@ struct Path {
     arc.assign(c.size(), 0.0);
     for (std::size_t i = 1; i < c.size(); ++i) arc[i] = arc[i - 1] + (c[i] - c[i - 1]).norm();
   }
-  // The frame at fraction f of segment i: the tangent along the segment, the normal interpolated
-  // between the samples' and squared to it.
+  // The section's frame at fraction f of segment i: the tangent along the segment, the normal
+  // interpolated between the samples' and squared to it, turned by the section's angle there.
   void frame_at(std::size_t i, double f, Vec3& t, Vec3& n, Vec3& b) const {
     t = (c[i + 1] - c[i]).normalized();
     const Vec3 m = (1 - f) * frame[i].normal + f * frame[i + 1].normal;
-    n = (m - m.dot(t) * t).normalized();
+    const Vec3 n0 = (m - m.dot(t) * t).normalized(), b0 = t.cross(n0);
+    const double a = (1 - f) * angle[i] + f * angle[i + 1];
+    n = std::cos(a) * n0 + std::sin(a) * b0;
     b = t.cross(n);
   }
+  double at(const std::vector<double>& v, std::size_t i, double f) const { return (1 - f) * v[i] + f * v[i + 1]; }
 };
 
-Path path_of(const TrackPath& tp) {
+Path path_of(const TrackPath& tp, bool round) {
   Path p;
   p.c = tp.centers, p.r = tp.radii, p.frame = tp.frames, p.closed = tp.closed;
-  if (tp.closed) p.c.push_back(tp.centers.front()), p.r.push_back(tp.radii.front()), p.frame.push_back(tp.frames.front());
+  double last = 0;
+  for (std::size_t i = 0; i < tp.size(); ++i) {
+    const Eigen::VectorXd& q = tp.intrinsics[i];
+    p.ru.push_back(round ? tp.radii[i] : std::max(q[0], 0.1 * tp.radii[i]));
+    p.rv.push_back(round ? tp.radii[i] : std::max(q[1], 0.1 * tp.radii[i]));
+    // the axis's angle, unwrapped by half turns (an ellipse turned by 180 degrees is itself)
+    double a = round ? 0.0 : std::atan2(tp.normals[i].dot(tp.frames[i].binormal), tp.normals[i].dot(tp.frames[i].normal));
+    if (i > 0) a = last + std::remainder(a - last, M_PI);
+    p.angle.push_back(last = a);
+  }
+  if (tp.closed) {
+    p.c.push_back(tp.centers.front()), p.r.push_back(tp.radii.front()), p.frame.push_back(tp.frames.front());
+    p.ru.push_back(p.ru.front()), p.rv.push_back(p.rv.front());
+    p.angle.push_back(last + std::remainder(p.angle.front() - last, M_PI));
+  }
   p.update_arc();
   return p;
 }
@@ -98,7 +117,7 @@ struct TubeCoordinates {
   std::size_t segment = 0;
   double f = 0;        // fraction along the segment
   double along = 0;    // offset along the segment's tangent (beyond the path's ends)
-  double x = 0, y = 0; // across, in local radii, along the frame's normal and binormal
+  double x = 0, y = 0; // across, along the section's axis in its semi-axis ru and square to it in rv
 };
 
 } // namespace
@@ -118,9 +137,11 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
   if (track.type != TemplateType::tube)
     throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited (editing an extended ridge is not implemented); a tube's can");
-  const Path old = path_of(track_path(track, 16));
+  bool round = true;
+  for (const TrackStep& s : track.steps) round = round && s.instance && s.instance->kind().turns_freely(*s.instance);
+  const Path old = path_of(track_path(track, 16), round);
   // The edits, in order, on a copy of the path; the points are rebuilt around it, so their
-  // cross-sections stay round. On an open path the radius and the wave fade in over the first
+  // cross-sections keep their shape (round, or the fitted ellipses, scaled by the edits). On an open path the radius and the wave fade in over the first
   // and last `end_band` radii, so that the tube's ends stay where they were (a tube that runs on
   // into data not tracked meets it without a step); straightening moves the whole tube.
   Path now = old;
@@ -131,10 +152,14 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
       end_weight[i] = smoothstep(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.r[i]));
   for (const Edit& e : edits) {
     if (e.kind == Edit::Kind::scale) {
-      if (e.parameter != "radius") throw InvalidArgument("--scale " + e.parameter + ": a tube has one parameter, 'radius'");
-      if (!(e.factor > 0) || !std::isfinite(e.factor))
-        throw InvalidArgument("--scale radius=" + message_number(e.factor) + ": the factor must be a positive number");
-      for (std::size_t i = 0; i < now.r.size(); ++i) now.r[i] *= 1 + (e.factor - 1) * end_weight[i];
+      // radius_u, radius_v, or radius (both)
+      const std::map<std::string, double> f = scale_factors({e}, template_kind(TemplateType::tube));
+      const double fu = f.at("radius_u"), fv = f.at("radius_v");
+      for (std::size_t i = 0; i < now.r.size(); ++i) {
+        now.ru[i] *= 1 + (fu - 1) * end_weight[i];
+        now.rv[i] *= 1 + (fv - 1) * end_weight[i];
+        now.r[i] = 0.5 * (now.ru[i] + now.rv[i]);
+      }
     } else if (e.kind == Edit::Kind::wave) {
       if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
         throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
@@ -160,7 +185,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   const PointSetDistance samples(sample_points);
   double r_max = 0, segment_max = 0;
   for (std::size_t i = 0; i < old.segments(); ++i) {
-    r_max = std::max(r_max, old.r[i]);
+    r_max = std::max(r_max, old.ru[i]);
     segment_max = std::max(segment_max, (old.c[i + 1] - old.c[i]).norm());
   }
   const double reach = 2.2 * r_max + segment_max;
@@ -178,17 +203,19 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
         const Vec3 a = old.c[i], d = old.c[i + 1] - a;
         const double f = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
         const Vec3 foot = a + f * d;
-        const double r = (1 - f) * old.r[i] + f * old.r[i + 1];
+        const double r = old.at(old.r, i, f), ru = old.at(old.ru, i, f), rv = old.at(old.rv, i, f);
         Vec3 t, n, b;
         old.frame_at(i, f, t, n, b);
         const Vec3 q = p - foot;
         const double along = q.dot(t);
         const Vec3 across = q - along * t;
-        double score = std::abs(across.norm() - r) + std::abs(along);
+        const double x = q.dot(n) / ru, y = q.dot(b) / rv;
+        // (for a round tube |across| - r: the distance to the wall)
+        double score = r * std::abs(std::hypot(x, y) - 1) + std::abs(along);
         if (with_normals && across.norm() > 0) score += r * (1 - std::abs(normals[k].dot(across) / across.norm()));
         if (score < best_score) {
           best_score = score;
-          best = {true, i, f, along, q.dot(n) / r, q.dot(b) / r};
+          best = {true, i, f, along, x, y};
         }
       }
     }
@@ -203,8 +230,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
     Vec3 t, n, b;
     now.frame_at(best.segment, best.f, t, n, b);
     const Vec3 foot = (1 - best.f) * now.c[best.segment] + best.f * now.c[best.segment + 1];
-    const double r_now = (1 - best.f) * now.r[best.segment] + best.f * now.r[best.segment + 1];
-    const Vec3 moved = foot + best.along * t + r_now * (best.x * n + best.y * b);
+    const double ru_now = now.at(now.ru, best.segment, best.f), rv_now = now.at(now.rv, best.segment, best.f);
+    const Vec3 moved = foot + best.along * t + ru_now * best.x * n + rv_now * best.y * b;
     p += w * (moved - p);
   }
   return out;

@@ -60,6 +60,9 @@ TrackPath track_path(const Track& track, int per_step) {
     const auto i = static_cast<std::ptrdiff_t>(j) - static_cast<std::ptrdiff_t>(wrap);
     const auto m = static_cast<std::ptrdiff_t>(n);
     P.col(j) = state_of(track.steps[static_cast<std::size_t>(((i % m) + m) % m)]);
+    // a tube's normal is its section's axis, which has no sign: each the way of the one before
+    if (j > 0 && !track.steps[0].instance->base_patch() && P.col(j).segment<3>(3).dot(P.col(j - 1).segment<3>(3)) < 0)
+      P.col(j).segment<3>(3) *= -1;
   }
   const BSplineCurve spline(P, 3);
   const double u0 = spline.parameters()[static_cast<Eigen::Index>(wrap)];

@@ -43,7 +43,26 @@ void join_rows(std::size_t rows, std::size_t m, bool closed_rows, bool closed_co
 
 } // namespace
 
+namespace {
+Mesh swept_branch(const Track& track, const SweepOptions& o);
+} // namespace
+
 Mesh swept_surface(const Track& track, const SweepOptions& o) {
+  if (track.branches.size() <= 1) return swept_branch(track, o);
+  // a tree: every branch swept on its own, the pieces in one mesh
+  Mesh out;
+  for (const TrackBranch& b : track.branches) {
+    if (b.steps.size() < 2) continue;
+    Track one = track;
+    one.steps = b.steps, one.closed = false, one.branches.clear(), one.junctions.clear();
+    const Mesh piece = swept_branch(one, o);
+    out.join(piece);
+  }
+  return out;
+}
+
+namespace {
+Mesh swept_branch(const Track& track, const SweepOptions& o) {
   const std::size_t n = track.steps.size();
   if (n < (track.closed ? 3u : 2u)) throw InvalidArgument("a swept surface needs at least " + std::to_string(track.closed ? 3 : 2) + " steps");
   if (o.per_step < 1 || o.around < 3 || o.across < 2 || !(o.extent > 0)) throw InvalidArgument("swept surface: bad sampling options");
@@ -53,10 +72,14 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
   const std::vector<CurveFrame>& frames = path.frames;
 
   // every cross-section from the instance of the interpolated parameters there: its axis the
-  // path's tangent, its normal the interpolated one (or, for a tube, which turns freely about its
-  // axis, the rotation-minimizing frame's), its section's samples evaluated on it
+  // path's tangent, its normal the interpolated one (a tube's: its section's major axis; or, for
+  // a round tube, which turns freely about its axis, the rotation-minimizing frame's), its
+  // section's samples evaluated on it
   const FeatureTemplate& first = *track.steps.front().instance;
   const TemplateKind& kind = first.kind();
+  // a tube's sections turn with the frames while every one is round, else with the fitted axes
+  bool free = kind.turns_freely();
+  for (const TrackStep& s : track.steps) free = free && kind.turns_freely(*s.instance);
   std::vector<Point> points;
   std::vector<std::array<std::size_t, 3>> faces;
   std::size_t width = 0;
@@ -64,7 +87,7 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
   std::vector<Vec3> section_points;
   for (std::size_t i = 0; i < count; ++i) {
     const Vec3 t = frames[i].tangent;
-    const Vec3 n = kind.turns_freely() ? frames[i].binormal : path.normals[i];
+    const Vec3 n = free ? frames[i].binormal : path.normals[i];
     const Pose pose = Pose::from_axes(centers[i], n - n.dot(t) * t, t);
     Patch patch;
     if (const Patch* p = first.base_patch()) patch = *p;
@@ -85,5 +108,6 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
   if (CGAL::is_closed(mesh) && !PMP::is_outward_oriented(mesh)) PMP::reverse_face_orientations(mesh);
   return mesh;
 }
+} // namespace
 
 } // namespace ffit

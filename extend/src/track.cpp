@@ -4,12 +4,16 @@
 #include "ffit/extend/track.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <numeric>
+#include <optional>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "ffit/extend/bspline.h"
 #include "ffit/kernel/bfgs.h"
@@ -66,7 +70,12 @@ struct InstanceFit {
 // at any scale of the data, as BFGS's tolerances expect). A rotation that leaves the instance
 // the same (a tube's, about its axis) has no gradient and stays 0. `warm` (optional) is read and
 // updated.
-InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, double width, double c, WarmStart* warm = nullptr) {
+// What a refit moves besides the pose: every intrinsic, none (held), or the extents by one
+// common factor (a tube's section kept in shape, a circle kept round).
+enum class Intrinsics { free, held, one_scale };
+
+InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, double width, double c, WarmStart* warm = nullptr,
+                  Intrinsics mode = Intrinsics::free) {
   const Pose frame = start.pose();
   std::vector<Vec3> pts;
   pts.reserve(world.size());
@@ -75,12 +84,16 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   const std::vector<ParameterSpec>& specs = start.kind().intrinsics();
   const Eigen::VectorXd q0 = local->parameters();
   const auto K = static_cast<Eigen::Index>(specs.size());
-  const Eigen::Index N = 5 + K;
+  const Eigen::Index N = 5 + (mode == Intrinsics::free ? K : mode == Intrinsics::one_scale ? 1 : 0);
+  const auto role = [&](Eigen::Index k) { return specs[static_cast<std::size_t>(k)].role; };
   const auto q_of = [&](const Eigen::VectorXd& x) {
     Eigen::VectorXd q(6 + K);
     q << 0, width * x[0], width * x[1], x[2], x[3], x[4], q0.tail(K);
-    for (Eigen::Index k = 0; k < K; ++k)
-      q[6 + k] = specs[static_cast<std::size_t>(k)].role == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
+    if (mode == Intrinsics::free)
+      for (Eigen::Index k = 0; k < K; ++k) q[6 + k] = role(k) == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
+    if (mode == Intrinsics::one_scale)
+      for (Eigen::Index k = 0; k < K; ++k)
+        if (role(k) == ParameterRole::extent) q[6 + k] = q0[6 + k] * std::exp(x[5]);
     return q;
   };
   const double n = static_cast<double>(std::max<std::size_t>(pts.size(), 1));
@@ -94,9 +107,14 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
     // d loss / d q for loss = 1 - exp(-d^2 / c^2)
     const Eigen::VectorXd gq = J.transpose() * (2 / (c * c) * d.array() * e).matrix();
     g.resize(N);
-    g << width * gq[1], width * gq[2], gq[3], gq[4], gq[5], gq.tail(K);
-    for (Eigen::Index k = 0; k < K; ++k)
-      g[5 + k] *= specs[static_cast<std::size_t>(k)].role == ParameterRole::height ? width : q[6 + k];
+    g.head<5>() << width * gq[1], width * gq[2], gq[3], gq[4], gq[5];
+    if (mode == Intrinsics::free)
+      for (Eigen::Index k = 0; k < K; ++k) g[5 + k] = gq[6 + k] * (role(k) == ParameterRole::height ? width : q[6 + k]);
+    if (mode == Intrinsics::one_scale) {
+      g[5] = 0;
+      for (Eigen::Index k = 0; k < K; ++k)
+        if (role(k) == ParameterRole::extent) g[5] += gq[6 + k] * q[6 + k];
+    }
     g /= n;
     return (1 - e).sum() / n;
   };
@@ -105,8 +123,11 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   bo.gradient_tolerance = 1e-9;
   bo.f_tolerance = 1e-12;
   if (warm && warm->inverse_hessian.rows() == N) bo.inverse_hessian = warm->inverse_hessian;
-  const BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(N), bo);
-  if (warm) warm->inverse_hessian = r.inverse_hessian;
+  BfgsResult r = bfgs_minimize(f, Eigen::VectorXd::Zero(N), bo);
+  // a fit that ran off to no number (an extent over- or underflowing) is no fit: the start, at
+  // no better than every point far
+  if (!r.x.allFinite() || !q_of(r.x).allFinite() || !std::isfinite(r.f)) r.x.setZero(N), r.f = 1;
+  if (warm) warm->inverse_hessian = r.inverse_hessian.allFinite() ? r.inverse_hessian : Eigen::MatrixXd();
   local->set_parameters(q_of(r.x));
   InstanceFit out;
   out.instance = std::shared_ptr<FeatureTemplate>(transformed(*local, frame.matrix(), frame.center, 1.0));
@@ -116,9 +137,193 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   return out;
 }
 
+// A copy of an instance a step long: a tube's segment, a ridge's strip.
+std::shared_ptr<FeatureTemplate> with_length(const FeatureTemplate& t, double step) {
+  std::shared_ptr<FeatureTemplate> out = t.clone();
+  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length = step;
+  else if (Patch* patch = out->base_patch()) patch->length_x = step;
+  return out;
+}
+
 // A tube instance: a cylinder segment of the step's length.
 std::shared_ptr<FeatureTemplate> tube_instance(const Vec3& center, const Vec3& axis, double radius, double length) {
   return std::make_shared<TubeTemplate>(TubeParams{pose_along(center, axis, any_perpendicular(axis)), radius}, length);
+}
+
+bool kind_turns_freely(const FeatureTemplate& t) { return t.kind().turns_freely(t); }
+
+// The most elongated tube section fitted (radius_u / radius_v).
+constexpr double kMaxAspect = 4;
+
+// How much of a tube instance's section its points show: of 12 sectors about its axis, those
+// holding points within a third of its mean radius of its wall and `half` of its center along
+// its axis (by default its segment).
+int sectors_seen(const std::vector<Vec3>& world, const TubeTemplate& tube, double half = 0) {
+  if (!(half > 0)) half = 0.5 * tube.length;
+  std::array<int, 12> sectors{};
+  Eigen::VectorXd d;
+  tube.surface_distances(world, d, nullptr);
+  const TubeParams& p = tube.params;
+  for (std::size_t i = 0; i < world.size(); ++i) {
+    const Vec3 l = p.pose.to_local(world[i]);
+    if (!(std::abs(d[static_cast<Eigen::Index>(i)]) < p.radius() / 3) || std::abs(l.x()) > half) continue;
+    const double th = std::atan2(l.z(), l.y());
+    ++sectors[static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11))];
+  }
+  // (a sector counts with a quarter of the mean count: a stray or two does not fill one)
+  const double least = std::max(2.0, 0.25 * std::accumulate(sectors.begin(), sectors.end(), 0) / 12.0);
+  return static_cast<int>(std::count_if(sectors.begin(), sectors.end(), [&](int k) { return k >= least; }));
+}
+
+// The ellipse through 2-D points by Fitzgibbon, Pilu and Fisher's direct least squares (1999),
+// in Halir and Flusser's numerically stable form (1998): the conic `A x^2 + B xy + C y^2 + D x +
+// E y + F = 0` nearest the points algebraically under `4AC - B^2 = 1`, which makes it an ellipse
+// whatever the points. Coordinates are centred and scaled first. None when the points do not
+// determine one.
+struct Ellipse2 {
+  Eigen::Vector2d center;
+  double major = 0, minor = 0; // semi-axes
+  Eigen::Vector2d major_axis;  // unit
+};
+std::optional<Ellipse2> fit_ellipse(const std::vector<Eigen::Vector2d>& pts) {
+  if (pts.size() < 6) return std::nullopt;
+  Eigen::Vector2d m = Eigen::Vector2d::Zero();
+  for (const auto& p : pts) m += p;
+  m /= static_cast<double>(pts.size());
+  double scale = 0;
+  for (const auto& p : pts) scale += (p - m).norm();
+  scale /= static_cast<double>(pts.size());
+  if (!(scale > 0)) return std::nullopt;
+  const auto n = static_cast<Eigen::Index>(pts.size());
+  Eigen::MatrixXd D1(n, 3), D2(n, 3);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector2d q = (pts[static_cast<std::size_t>(i)] - m) / scale;
+    D1.row(i) << q.x() * q.x(), q.x() * q.y(), q.y() * q.y();
+    D2.row(i) << q.x(), q.y(), 1;
+  }
+  const Eigen::Matrix3d S1 = D1.transpose() * D1, S2 = D1.transpose() * D2, S3 = D2.transpose() * D2;
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(S3);
+  if (!lu.isInvertible()) return std::nullopt;
+  const Eigen::Matrix3d T = -lu.solve(S2.transpose());
+  const Eigen::Matrix3d M = S1 + S2 * T;
+  Eigen::Matrix3d Mc; // C1^-1 M, C1 = [[0, 0, 2], [0, -1, 0], [2, 0, 0]]
+  Mc.row(0) = M.row(2) / 2, Mc.row(1) = -M.row(1), Mc.row(2) = M.row(0) / 2;
+  const Eigen::EigenSolver<Eigen::Matrix3d> es(Mc);
+  std::optional<Eigen::Vector3d> a1;
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d v = es.eigenvectors().col(k).real();
+    if (std::abs(es.eigenvalues()[k].imag()) < 1e-12 && 4 * v[0] * v[2] - v[1] * v[1] > 0) a1 = v;
+  }
+  if (!a1) return std::nullopt;
+  const Eigen::Vector3d a2 = T * *a1;
+  const double A = (*a1)[0], B = (*a1)[1], C = (*a1)[2], D = a2[0], E = a2[1], F = a2[2];
+  // centre, then the quadratic form's axes
+  Eigen::Matrix2d Q;
+  Q << A, B / 2, B / 2, C;
+  const Eigen::Vector2d c = Q.ldlt().solve(Eigen::Vector2d(-D / 2, -E / 2));
+  const double value = A * c.x() * c.x() + B * c.x() * c.y() + C * c.y() * c.y() + D * c.x() + E * c.y() + F;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> qs(Q);
+  const double l0 = qs.eigenvalues()[0], l1 = qs.eigenvalues()[1];
+  if (!(l0 * value < 0) || !(l1 * value < 0) || !std::isfinite(value)) return std::nullopt;
+  // (the conic's sign is free: the major semi-axis is the one of the eigenvalue smallest in size)
+  const int major = std::abs(l0) <= std::abs(l1) ? 0 : 1;
+  Ellipse2 e;
+  e.center = m + scale * c;
+  e.major = scale * std::sqrt(-value / qs.eigenvalues()[major]);
+  e.minor = scale * std::sqrt(-value / qs.eigenvalues()[1 - major]);
+  e.major_axis = qs.eigenvectors().col(major).normalized();
+  if (!std::isfinite(e.major) || !std::isfinite(e.minor) || !(e.minor > 0)) return std::nullopt;
+  return e;
+}
+
+// A start for an elliptic section from the points about a tube instance `t` (near round): the
+// points of its segment between a quarter of its radius and 2.5 radii from its axis (an ellipse
+// of aspect 2.5 about its inscribed or its circumscribed circle), projected across the axis, and
+// the ellipse through them (`fit_ellipse`), fitted again without the points off it by more than 3
+// robust deviations (strays, another surface), twice. Without it a round start on an elliptic
+// tube locks onto a stretch of its wall (the robust loss sees only the points near the circle):
+// it then runs along the minor semi-axis, or off centre. Too few points, a section not seen most
+// of the way round (9 of 12 sectors), an ellipse of aspect 1.02 or less, one over kMaxAspect, one
+// far from the circle (longer than kMaxAspect radii, its centre beyond its major semi-axis), or
+// one that leaves over a fifth of the points beyond the robust scale `c` leave `t` as it is.
+std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t, double c) {
+  const auto& tube = static_cast<const TubeTemplate&>(t);
+  const TubeParams& p = tube.params;
+  if (p.radius_u > 1.1 * p.radius_v) return t.clone(); // an ellipse already: the prediction carries it
+  const double r = p.radius();
+  std::vector<Eigen::Vector2d> across;
+  std::array<int, 12> sectors{};
+  for (const Vec3& w : world) {
+    const Vec3 l = p.pose.to_local(w);
+    const double rho = std::hypot(l.y(), l.z());
+    if (!(rho > 0.25 * r && rho < 2.5 * r) || std::abs(l.x()) > 0.5 * tube.length) continue;
+    across.emplace_back(l.y(), l.z());
+    const double th = std::atan2(l.z(), l.y());
+    ++sectors[static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11))];
+  }
+  if (across.size() < 30 || std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < 9) return t.clone();
+  std::optional<Ellipse2> e = fit_ellipse(across);
+  // each point's distance to an ellipse, to first order
+  const auto offsets = [&across](const Ellipse2& e) {
+    const Eigen::Vector2d minor_axis(-e.major_axis.y(), e.major_axis.x());
+    std::vector<double> off;
+    for (const auto& q : across) {
+      const Eigen::Vector2d d = q - e.center;
+      const double u = d.dot(e.major_axis), v = d.dot(minor_axis);
+      const double g = std::hypot(u / e.major, v / e.minor), h = std::hypot(u / (e.major * e.major), v / (e.minor * e.minor));
+      off.push_back(h > 0 ? std::abs(g * (g - 1) / h) : e.minor);
+    }
+    return off;
+  };
+  for (int pass = 0; pass < 2 && e; ++pass) {
+    const std::vector<double> off = offsets(*e);
+    std::vector<double> sorted = off;
+    const double cut = 3 * 1.4826 * median(sorted) + 1e-9 * r;
+    std::vector<Eigen::Vector2d> kept;
+    for (std::size_t i = 0; i < across.size(); ++i)
+      if (off[i] <= cut) kept.push_back(across[i]);
+    if (kept.size() < 30) break;
+    e = fit_ellipse(kept);
+  }
+  // (a round start at the end of an elliptic section's major axis has about its curvature
+  // there, b^2 / a: the ellipse may be kMaxAspect times as long and its centre as far)
+  // the ellipse must be the points' own: 80% of them within the robust scale c of it (where the
+  // region holds another surface, a crossing tube's wall, it is not)
+  if (e) {
+    const std::vector<double> off = offsets(*e);
+    if (std::count_if(off.begin(), off.end(), [c](double x) { return x <= c; }) < 0.8 * static_cast<double>(off.size())) return t.clone();
+  }
+  if (!e || !(e->major > 1.02 * e->minor) || !(e->major <= kMaxAspect * e->minor) || !(e->minor > 0.25 * r) || !(e->major < kMaxAspect * r) ||
+      !(e->center.norm() < e->major))
+    return t.clone();
+  const Vec3 v = p.pose.v(), n = p.pose.normal();
+  TubeParams q = p;
+  q.pose = pose_along(p.pose.center + e->center.x() * v + e->center.y() * n, p.pose.axis(), e->major_axis.x() * v + e->major_axis.y() * n);
+  q.radius_u = e->major;
+  q.radius_v = e->minor;
+  return std::make_shared<TubeTemplate>(q, tube.length);
+}
+
+// A fitted tube section in its reported form: `radius_u >= radius_v`, its major axis turned the
+// way of `hint` (the one carried along the path: a section's axis has no sign), and round, with
+// the axis `hint`, unless its ellipse is measured: the semi-axes apart by more than 4 standard
+// errors of their difference (2 sigma sqrt(2 / n) over n points about the wall, sigma = c / 3
+// the noise) and by 1% of the radius. A round tube's section then does not spin from step to
+// step on noise.
+void settle_section(FeatureTemplate& t, const Vec3& hint, const std::vector<Vec3>& pts, double c) {
+  auto& tube = static_cast<TubeTemplate&>(t);
+  TubeParams& p = tube.params;
+  canonicalize(p);
+  Eigen::VectorXd d;
+  tube.surface_distances(pts, d, nullptr);
+  const auto near = static_cast<double>((d.array().abs() < c).count());
+  const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
+  if (!(p.radius_u - p.radius_v > std::max(4 * se, 0.01 * p.radius()))) {
+    p.radius_u = p.radius_v = p.radius();
+    p.pose = pose_along(p.pose.center, p.pose.axis(), hint);
+  } else if (p.pose.normal().dot(hint) < 0) {
+    p.pose = pose_along(p.pose.center, p.pose.axis(), -p.pose.normal());
+  }
 }
 
 // A circle through points projected across an axis (Kasa's algebraic fit): a start for
@@ -184,7 +389,9 @@ TrackStep fit_start(const PointSetDistance& data, const Vec3& start, double spac
     for (int k = 0; k < 3; ++k) {
       const Circle c0 = circle_start(pts, es.eigenvectors().col(k), m);
       if (!(c0.radius > 0.5 * spacing) || !(c0.radius < 4 * R)) continue;
-      const InstanceFit f = refit(pts, *tube_instance(c0.center, c0.axis, c0.radius, length), c0.radius, 0.2 * c0.radius);
+      // (round: a patch of wall in a small ball is fitted nearly as well by two planes, an
+      // ellipse of any length; the section is fitted on the start's region, in `track`)
+      const InstanceFit f = refit(pts, *tube_instance(c0.center, c0.axis, c0.radius, length), c0.radius, 0.2 * c0.radius, nullptr, Intrinsics::one_scale);
       if (f.loss < fit.loss) fit = f;
     }
     if (!std::isfinite(fit.loss)) continue;
@@ -277,9 +484,10 @@ struct InstanceModel {
   TemplateType type;
   double half_length_per_step; // the local region reaches this many steps either way of the center
 
-  std::vector<Vec3> region(const TrackStep& s, double half_length) const {
+  // (`reach`: a tube's region reaches this many widths from its axis)
+  std::vector<Vec3> region(const TrackStep& s, double half_length, double reach = 1.6) const {
     if (type == TemplateType::ridge) return ridge_region(data, s, half_length);
-    return local_region(data, s.center, s.axis, half_length, 1.6 * s.width());
+    return local_region(data, s.center, s.axis, half_length, reach * s.width());
   }
   std::vector<double> distances(const std::vector<Vec3>& pts, const TrackStep& s) const {
     Eigen::VectorXd d;
@@ -287,8 +495,38 @@ struct InstanceModel {
     return {d.data(), d.data() + d.size()};
   }
   // Refits `start` on `pts` with the robust scale c: the instance, and the path's center and axis.
-  TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c, WarmStart* warm = nullptr) const {
-    const InstanceFit f = refit(pts, *start.instance, start.width(), c, warm);
+  TrackStep fit(const std::vector<Vec3>& pts, const TrackStep& start, double c, WarmStart* warm = nullptr,
+                Intrinsics mode = Intrinsics::free) const {
+    // A tube's section. Where the start is round and the points about it show an ellipse
+    // (`with_section_start`, about the start's axis) the section is fitted free from that ellipse
+    // and settled (round again unless the ellipse is measured); else it is refitted round. (A
+    // free fit from a circle is degenerate in its turn and slow, and lands where rounding takes
+    // it; and an elliptic tube is, over a short stretch, a round one of its minor radius tilted:
+    // a round refit first would turn the axis to it, and the section about that axis is no longer
+    // the tube's.) An elliptic start is refitted free.
+    InstanceFit f;
+    const bool section = type == TemplateType::tube && mode == Intrinsics::free;
+    if (section && kind_turns_freely(*start.instance)) {
+      const std::shared_ptr<FeatureTemplate> elliptic = with_section_start(pts, *start.instance, c);
+      f = refit(pts, *start.instance, start.width(), c, warm, Intrinsics::one_scale);
+      if (!kind_turns_freely(*elliptic)) {
+        // the ellipse where it explains the points better than the circle does (not where it
+        // takes in a neighbouring tube's wall as well as this one's)
+        InstanceFit e = refit(pts, *elliptic, start.width(), c, nullptr, Intrinsics::free);
+        if (e.loss < f.loss) {
+          f = std::move(e);
+          settle_section(*f.instance, start.normal(), pts, c);
+        }
+      }
+    } else if (section && sectors_seen(pts, static_cast<const TubeTemplate&>(*start.instance)) < 10) {
+      // an elliptic section seen only part of the way round (a patch of the wall missing) does
+      // not determine its semi-axes and turn: it is carried as predicted, the pose refitted
+      WarmStart held;
+      f = refit(pts, *start.instance, start.width(), c, &held, Intrinsics::held);
+    } else {
+      f = refit(pts, *start.instance, start.width(), c, warm, mode);
+      if (section) settle_section(*f.instance, start.normal(), pts, c);
+    }
     TrackStep s = start;
     s.instance = f.instance;
     const Pose pose = f.instance->pose();
@@ -316,6 +554,24 @@ struct InstanceModel {
     return sum / static_cast<double>(pts.size());
   }
 };
+
+// The length of a step's instance along the path (a tube's segment, a ridge's strip).
+double segment_length(const TrackStep& s) {
+  if (const auto* tube = dynamic_cast<const TubeTemplate*>(s.instance.get())) return tube->length;
+  if (const Patch* patch = s.instance ? s.instance->base_patch() : nullptr) return patch->length_x;
+  return 0.8 * s.local_radius();
+}
+
+// Whether a point lies inside one of the tube instances (within its segment and its mean radius
+// of its axis).
+bool inside_any(const Vec3& p, const std::vector<TrackStep>& steps) {
+  for (const TrackStep& e : steps) {
+    const Vec3 d = p - e.center;
+    const double along = d.dot(e.axis), half = 0.5 * segment_length(e) + 0.25 * e.local_radius();
+    if (std::abs(along) <= half && (d - along * e.axis).norm() < e.local_radius()) return true;
+  }
+  return false;
+}
 
 struct Direction1 {
   std::vector<TrackStep> steps; // after the start, in tracking order
@@ -375,67 +631,148 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
     c.center = next.center;
     c.axis = next.axis;
   }
-  // the instance moved there, along the predicted axis, its normal kept square to it
-  c.instance = moved(*last.instance, pose_along(c.center, c.axis, last.normal()));
+  // the instance moved there, along the predicted axis, its normal kept square to it, a step long
+  std::shared_ptr<FeatureTemplate> next = with_length(*moved(*last.instance, pose_along(c.center, c.axis, last.normal())), step);
+  if (auto* tube = dynamic_cast<TubeTemplate*>(next.get())) {
+    // a loft: each semi-axis carried on at its rate over the last steps (the least-squares slope
+    // of its logarithm over up to 5 steps, at most 10% a step), as the pose is; a round section
+    // by the rate of its mean radius, so that it stays round (a round and an elliptic section are
+    // refitted differently)
+    const std::size_t m = std::min<std::size_t>(so_far.size(), 5);
+    const auto rate = [&](const std::function<double(const TubeParams&)>& of) {
+      double sx = 0, sy = 0, sxx = 0, sxy = 0;
+      for (std::size_t i = 0; i < m; ++i) {
+        const double x = static_cast<double>(i), y = std::log(of(static_cast<const TubeTemplate&>(*so_far[so_far.size() - m + i].instance).params));
+        sx += x, sy += y, sxx += x * x, sxy += x * y;
+      }
+      const double md = static_cast<double>(m);
+      return std::exp(std::clamp((md * sxy - sx * sy) / (md * sxx - sx * sx), -0.1, 0.1));
+    };
+    if (m >= 3) {
+      TubeParams& p = tube->params;
+      if (p.radius_u == p.radius_v) {
+        p.radius_u = p.radius_v = p.radius_u * rate([](const TubeParams& q) { return q.radius(); });
+      } else {
+        const double fu = rate([](const TubeParams& q) { return q.radius_u; }), fv = rate([](const TubeParams& q) { return q.radius_v; });
+        p.radius_u *= fu, p.radius_v *= fv;
+        canonicalize(p);
+      }
+    }
+  }
+  c.instance = next;
   return c;
 }
 
-Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, double noise,
-                         double gate, const TrackOptions& o, int& counter, const std::vector<TrackStep>& other = {}) {
+// `step` is the start's; unless `fixed_step`, each step is that times the last instance's
+// local radius over the start's.
+Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, bool fixed_step,
+                         double noise, double gate, const TrackOptions& o, int& counter, const std::vector<TrackStep>& other = {},
+                         const std::vector<TrackStep>& avoid = {}) {
   Direction1 out;
   std::vector<TrackStep> so_far{first};
   so_far.back().axis = travel.normalized();
   so_far.back().instance = moved(*first.instance, pose_along(first.center, travel, first.normal()));
-  const double width0 = first.width();
-  const double c = std::max(3 * noise, 0.02 * width0);
+  const double width0 = first.width(), size0 = first.local_radius();
   const std::size_t first_points = first.points;
   WarmStart warm;
   const std::size_t first_core = model.core_ahead(model.region(first, model.half_length_per_step * step), first);
   for (int k = 0; k < o.max_steps; ++k) {
     throw_if_stop_requested();
     const auto t0 = Clock::now();
-    const TrackStep pred = predict(so_far, step, o.estimator, o.bspline_window);
     const TrackStep& last = so_far.back();
+    // the step follows the local size (0.8 of it) unless it was given; the robust scale, the
+    // points expected and the checks below follow the last instance's size
+    const double grow = last.local_radius() / size0;
+    const double step_k = fixed_step ? step : step * grow;
+    const double c = std::max(3 * noise, 0.02 * last.width());
+    const TrackStep pred = predict(so_far, step_k, o.estimator, o.bspline_window);
     // The region: a short stretch either way of the prediction (for a tube half a step: a
     // straight instance on a bent tube sits off its centerline by about a third of the sagitta,
     // (length / 2)^2 / 2 rho). The data ends where it holds few points, or most of them behind
     // the predicted center; before stopping, regions three and six times as long are tried, to
     // bridge a gap in the data. (Not enough for a stretch of two radii with 80% of the points
     // missing: that still ends a track; see the README's notes.)
+    // (a region's points grow with the section's size and the step's length: the start's counts
+    // are scaled by both)
+    const double scale_points = grow * (fixed_step ? 1.0 : grow);
     auto data_ends = [&](const std::vector<Vec3>& pts, double widen) {
       std::size_t ahead = 0;
       for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
-      return pts.size() < std::max<std::size_t>(20, first_points / 4) || ahead < 0.3 * static_cast<double>(pts.size()) ||
-             (model.type == TemplateType::ridge && model.core_ahead(pts, pred) < 0.5 * widen * static_cast<double>(first_core));
+      return static_cast<double>(pts.size()) < std::max(20.0, scale_points * static_cast<double>(first_points) / 4) ||
+             ahead < 0.3 * static_cast<double>(pts.size()) ||
+             (model.type == TemplateType::ridge && model.core_ahead(pts, pred) < 0.5 * widen * scale_points * static_cast<double>(first_core));
     };
     std::vector<Vec3> pts;
     bool ends = true;
     for (double widen : {1.0, 3.0, 6.0}) {
-      pts = model.region(pred, widen * model.half_length_per_step * step);
+      pts = model.region(pred, widen * model.half_length_per_step * step_k);
       if (!(ends = data_ends(pts, widen))) break;
     }
     if (ends) {
       out.stopped_because = TrackStop::left_region;
       return out;
     }
+    // a tube's step refitted round from a circle of `r` (the same radius both ways)
+    const auto round_fit = [&](double r) {
+      TrackStep round = pred;
+      auto section = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*pred.instance));
+      section->params.radius_u = section->params.radius_v = r;
+      round.instance = section;
+      // (warm-started as a round step is: from the identity, BFGS's first step can take a
+      // circle about a division's two branches)
+      return model.fit(pts, round, c, o.warm_start ? &warm : nullptr, Intrinsics::one_scale);
+    };
     TrackStep s = model.fit(pts, pred, c, o.warm_start ? &warm : nullptr);
-    if (s.axis.dot(last.axis) < 0) s.axis = -s.axis;
-    s.points = pts.size();
-    s.prediction_error = (s.center - pred.center).norm();
-    s.objective = model.objective(pts, s, noise);
+    bool round_refit = false;
+    if (model.type == TemplateType::tube) {
+      // A section that changed by more than 35% from the one two local radii back (or longer
+      // than kMaxAspect) is not the tube's: at a crossing an ellipse takes in the other branch's
+      // wall, a step at a time. The step is refitted round from a circle of the predicted
+      // section's mean radius, as a round tube's is (a crossing is then gone straight through,
+      // and where a vessel widens into its trunk the circle follows it).
+      const std::size_t back = std::min<std::size_t>(so_far.size() - 1, static_cast<std::size_t>(std::ceil(2 * last.local_radius() / step_k)));
+      const TubeParams& was = static_cast<const TubeTemplate&>(*so_far[so_far.size() - 1 - back].instance).params;
+      const TubeParams& now = static_cast<const TubeTemplate&>(*s.instance).params;
+      if (std::abs(std::log(now.radius_u / was.radius_u)) > 0.3 || std::abs(std::log(now.radius_v / was.radius_v)) > 0.3 ||
+          !(now.radius_u <= kMaxAspect * now.radius_v)) {
+        s = round_fit(static_cast<const TubeTemplate&>(*pred.instance).params.radius());
+        round_refit = true;
+      }
+    }
+    const double last_width = last.width();
+    // (the gate grows with the tube where it widens beyond its start: the noise measured there
+    // holds the surface's own departure from the template, as much larger as the tube is)
+    const double local_gate = gate * std::max(1.0, grow);
+    // the gate, and a fit that is not the predicted instance: a width far from the last one's
+    // (more than 1.5 times it, or a third of the start's with a fixed step, as before), a center
+    // that moved across the path by more than a width, no advance the way the estimator
+    // predicted (the last fitted axis can swing where a tube branches)
+    const auto finish = [&](TrackStep& t) {
+      if (t.axis.dot(last.axis) < 0) t.axis = -t.axis;
+      t.points = pts.size();
+      t.prediction_error = (t.center - pred.center).norm();
+      t.objective = model.objective(pts, t, noise);
+      const double width = t.width();
+      const bool width_jumps = fixed_step ? !(width < 3 * width0) || !(width > width0 / 3)
+                                          : !(width < 1.5 * last_width) || !(width > last_width / 1.5) || !(width < 10 * width0) || !(width > width0 / 10);
+      return t.objective <= local_gate && !width_jumps && t.prediction_error < width && (t.center - last.center).dot(pred.axis) >= 0.25 * step_k;
+    };
+    bool passes = finish(s);
+    // an elliptic section that fails: the step once more round (where a vessel widens into a
+    // division's merged lumen, a circle follows it where the ellipse does not)
+    if (!passes && model.type == TemplateType::tube && !round_refit && !kind_turns_freely(*s.instance)) {
+      TrackStep t = round_fit(static_cast<const TubeTemplate&>(*pred.instance).params.radius());
+      if (finish(t)) s = t, passes = true;
+    }
     s.time_s = seconds_since(t0);
     const double width = s.width();
-    // the gate, and a fit that is not the predicted instance: a width far from the start's, a
-    // center that moved across the path by more than a width, or no advance the way the
-    // estimator predicted (the last fitted axis can swing where a tube branches)
-    if (!(s.objective <= gate) || !(width < 3 * width0) || !(width > width0 / 3) || !(s.prediction_error < width) ||
-        (s.center - last.center).dot(pred.axis) < 0.25 * step) {
+    if (!passes) {
       out.stopped_because = TrackStop::gate;
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
     // steps of the way ahead (the loop closed between their ends)
-    const double near = std::max(0.75 * step, 0.5 * width);
+    const double near = std::max(0.75 * step_k, 0.5 * width);
     bool meets = false;
     if (so_far.size() >= 3)
       for (const TrackStep& f : other) // (not the way ahead's first steps, next to the start)
@@ -443,6 +780,11 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     if ((so_far.size() >= 6 && (s.center - first.center).norm() < near && s.axis.dot(so_far.front().axis) > 0.5) || meets) {
       out.stopped_because = TrackStop::closed_loop;
       out.closed = true;
+      return out;
+    }
+    // a branch that runs into a tube already tracked (its parent, where it leaves it) ends there
+    if (!avoid.empty() && inside_any(s.center, avoid)) {
+      out.stopped_because = TrackStop::junction;
       return out;
     }
     so_far.push_back(s);
@@ -489,18 +831,26 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   Track track;
   track.type = model.type;
   const double width0 = first.width();
-  track.step = o.step > 0 ? o.step : 0.8 * width0;
-  // noise: the MAD of the distances across the start, refitting with the scale it gives, twice
-  const std::vector<Vec3> region = model.region(first, model.half_length_per_step * track.step);
+  // noise: the MAD of the distances across the start, refitting with the scale it gives, twice;
+  // the region gathered again about each refit (a tube's elliptic section, found in the first,
+  // reaches beyond the round start's region)
+  const auto step_of = [&](const TrackStep& s) { return o.step > 0 ? o.step : 0.8 * s.local_radius(); };
+  // (the first reaches further: a round start on an elliptic tube may sit off its centre, on a
+  // stretch of its wall)
+  std::vector<Vec3> region = model.region(first, model.half_length_per_step * step_of(first), 2.0);
   double noise = 0.1 * spacing, c = 0.1 * width0;
-  for (int pass = 0; pass < 2 && region.size() >= 20; ++pass) {
+  for (int pass = 0; pass < 3 && region.size() >= 20; ++pass) {
     first = model.fit(region, first, c);
+    first.instance = with_length(*first.instance, step_of(first));
+    if (pass == 2) break; // (the third fit is on the region of the second's section)
+    region = model.region(first, model.half_length_per_step * step_of(first));
     std::vector<double> d = model.distances(region, first);
     const double m = median(d);
     for (double& x : d) x = std::abs(x - m);
     noise = std::max(1.4826 * median(d), 0.1 * spacing);
-    c = std::max(3 * noise, 0.02 * width0);
+    c = std::max(3 * noise, 0.02 * first.width());
   }
+  track.step = step_of(first);
   // the first instance sits across the start
   first.center += (start - first.center).dot(first.axis) * first.axis;
   first.instance = moved(*first.instance, pose_along(first.center, first.axis, first.normal()));
@@ -524,13 +874,22 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   if (o.direction && o.direction->norm() > 0 && o.direction->dot(ahead) < 0) ahead = -ahead;
   first.axis = ahead;
   first.instance = moved(*first.instance, pose_along(first.center, ahead, first.normal()));
-  const Direction1 forward = track_one_way(model, first, ahead, track.step, noise, track.gate, o, counter);
+  // a tube must be seen at least 5 twelfths of the way round at its start: a plane's points lie
+  // on one side of any circle fitted to them (such a track ends at the gate, one step long)
+  // (over a stretch of at least a radius: a short step's slab may hold one ring of a mesh's vertices)
+  const double slab = std::max(model.half_length_per_step * track.step, 0.5 * first.local_radius());
+  const bool seen = model.type != TemplateType::tube ||
+                    sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab) >= 5;
+  Direction1 forward;
+  forward.stopped_because = TrackStop::gate;
+  if (seen) forward = track_one_way(model, first, ahead, track.step, o.step > 0, noise, track.gate, o, counter);
   Direction1 backward;
-  if (!o.direction && !forward.closed) {
+  if (!seen) backward.stopped_because = TrackStop::gate;
+  if (seen && !o.direction && !forward.closed) {
     TrackStep back = first;
     back.axis = -ahead;
     back.instance = moved(*first.instance, pose_along(first.center, -ahead, first.normal()));
-    backward = track_one_way(model, back, -ahead, track.step, noise, track.gate, o, counter, forward.steps);
+    backward = track_one_way(model, back, -ahead, track.step, o.step > 0, noise, track.gate, o, counter, forward.steps);
   }
   for (auto it = backward.steps.rbegin(); it != backward.steps.rend(); ++it) {
     TrackStep s = *it;
@@ -550,6 +909,289 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   return track;
 }
 
+// ---- trees ----------------------------------------------------------------------------------------
+
+// Which of `pts` lie on the wall of a tube instance of `steps` (within `tol` of it, inside its
+// segment): the points a track explains.
+std::vector<bool> explained(const std::vector<Vec3>& pts, const std::vector<TrackStep>& steps, double tol) {
+  std::vector<bool> out(pts.size(), false);
+  if (pts.empty()) return out;
+  Vec3 lo = pts[0], hi = pts[0];
+  for (const Vec3& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  const Vec3 mid = 0.5 * (lo + hi);
+  const double span = 0.5 * (hi - lo).norm();
+  for (const TrackStep& e : steps) {
+    const double half = 0.5 * segment_length(e) + 0.25 * e.local_radius();
+    if ((e.center - mid).norm() > span + half + 2 * e.width()) continue;
+    Eigen::VectorXd d;
+    e.instance->surface_distances(pts, d, nullptr);
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (!out[i] && std::abs(d[static_cast<Eigen::Index>(i)]) <= tol && std::abs((pts[i] - e.center).dot(e.axis)) <= half) out[i] = true;
+  }
+  return out;
+}
+
+// Algorithm 2 grown into a tree (issue 16): where a branch ends at the gate, or its wall has
+// points beside it that it does not explain, the region there is searched for tubes not yet
+// tracked; each is tracked both ways from a start in it, away from the branch to its own end and
+// back until it runs into the tracked tubes (the junction), and searched from in turn.
+// In progress (issue 16, part 3; `TrackOptions::branches`, off by default): from a start in the
+// aorta's trunk it finds both iliac arteries, from a start in one of them the branches it finds
+// still take steps spanning both in the crotch, and no generated tree tests it yet.
+class TreeGrower {
+public:
+  TreeGrower(const InstanceModel& model, const PointSetDistance& data, double spacing, const TrackOptions& o, const std::string& source,
+             Track& track)
+      : model_(model), data_(data), spacing_(spacing), o_(o), source_(source), track_(track) {}
+
+  void grow() {
+    TrackBranch root;
+    root.id = 0, root.parent = -1, root.steps = track_.steps, root.stopped_because = track_.stopped_because, root.stopped_inward = track_.stopped_back;
+    branches_.push_back(root);
+    for (const TrackStep& s : track_.steps) all_.push_back(s);
+    counter_ = static_cast<int>(track_.steps.size());
+    // the ends of the first branch that stopped at the gate, then each new branch's far end
+    std::vector<std::pair<int, bool>> ends; // (branch, its last step: else its first)
+    if (track_.stopped_because == TrackStop::gate) ends.emplace_back(0, true);
+    if (track_.stopped_back == TrackStop::gate) ends.emplace_back(0, false);
+    for (std::size_t k = 0; k < ends.size() && branches_.size() < kMaxBranches; ++k) {
+      const auto [id, last] = ends[k];
+      TrackBranch& branch = branches_[static_cast<std::size_t>(id)];
+      TrackStep end = last ? branch.steps.back() : branch.steps.front();
+      if (!last) end.axis = -end.axis; // pointing out of the branch
+      // A track that ends at the gate where its tube divides may have run on past the division
+      // with sections that span its branches (an ellipse about both): its last steps whose major
+      // semi-axis is 1.2 times the branch's median or more. The branches are searched for from
+      // the step before them, without them, and those of its steps that lie inside the branches
+      // found go (the overrun with them).
+      std::vector<double> majors;
+      for (const TrackStep& s : branch.steps) majors.push_back(s.width());
+      const double typical = median(majors);
+      std::size_t overrun = 0;
+      while (overrun + 2 < branch.steps.size() && (last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun]).width() >= 1.2 * typical)
+        ++overrun;
+      const TrackStep& kept_end = last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun];
+      end.center = kept_end.center;
+      const double r = kept_end.local_radius();
+      std::vector<TrackStep> keep;
+      for (const TrackBranch& b : branches_)
+        for (std::size_t i = 0; i < b.steps.size(); ++i)
+          if (b.id != id || (last ? i + overrun < b.steps.size() : i >= overrun)) keep.push_back(b.steps[i]);
+      const std::vector<int> children = search(id, end.center, end.axis, r, true, keep);
+      if (children.empty()) continue;
+      std::vector<TrackStep> theirs;
+      for (int child : children) {
+        const TrackBranch& c = branches_[static_cast<std::size_t>(child)];
+        theirs.insert(theirs.end(), c.steps.begin(), c.steps.end());
+        if (c.stopped_because == TrackStop::gate) ends.emplace_back(child, true);
+      }
+      TrackBranch& trimmed = branches_[static_cast<std::size_t>(id)];
+      for (std::size_t i = 0; i < overrun; ++i) last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
+      while (trimmed.steps.size() > 2 && inside_any(last ? trimmed.steps.back().center : trimmed.steps.front().center, theirs))
+        last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
+      (last ? trimmed.stopped_because : trimmed.stopped_inward) = TrackStop::junction;
+      // the junction between the branch's new end and its children's first steps
+      Vec3 centre = last ? trimmed.steps.back().center : trimmed.steps.front().center;
+      for (int child : children) centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
+      std::vector<int> ids{id};
+      ids.insert(ids.end(), children.begin(), children.end());
+      junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
+      rebuild_all();
+    }
+    // side branches: walls beside a branch's steps that no branch explains
+    for (std::size_t b = 0; b < branches_.size() && branches_.size() < kMaxBranches; ++b) {
+      const std::vector<TrackStep> st = branches_[b].steps;
+      for (std::size_t i = 0; i < st.size() && branches_.size() < kMaxBranches; ++i) {
+        const TrackStep& s = st[i];
+        const double r = s.local_radius();
+        std::vector<Vec3> beside;
+        for (std::size_t j : data_.within(s.center, 3 * s.width() + segment_length(s))) {
+          const Vec3 d = data_.point(j) - s.center;
+          const double along = d.dot(s.axis), radial = (d - along * s.axis).norm();
+          if (std::abs(along) <= 0.5 * segment_length(s) && radial > 1.5 * s.width() && radial < 3 * s.width()) beside.push_back(data_.point(j));
+        }
+        const std::vector<bool> known = explained(beside, all_, tol(r));
+        std::vector<Vec3> unknown;
+        for (std::size_t j = 0; j < beside.size(); ++j)
+          if (!known[j]) unknown.push_back(beside[j]);
+        if (static_cast<double>(unknown.size()) < std::max(20.0, 0.25 * static_cast<double>(s.points))) continue;
+        Vec3 out = Vec3::Zero();
+        for (const Vec3& p : unknown) out += p - s.center;
+        out -= out.dot(s.axis) * s.axis;
+        if (!(out.norm() > 0)) continue;
+        const std::vector<int> children = search(static_cast<int>(b), s.center, out.normalized(), r, false, all_);
+        if (children.empty()) continue;
+        std::vector<int> ids{static_cast<int>(b)};
+        Vec3 centre = s.center;
+        for (int child : children) ids.push_back(child), centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
+        junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
+        for (int child : children)
+          if (branches_[static_cast<std::size_t>(child)].stopped_because == TrackStop::gate) {
+            const TrackStep tip = branches_[static_cast<std::size_t>(child)].steps.back();
+            const std::vector<int> grandchildren = search(child, tip.center, tip.axis, tip.local_radius(), true, all_);
+            if (grandchildren.empty()) continue;
+            std::vector<int> g{child};
+            Vec3 at = tip.center;
+            for (int k : grandchildren) g.push_back(k), at += branches_[static_cast<std::size_t>(k)].steps.front().center;
+            junctions_.push_back({at / static_cast<double>(grandchildren.size() + 1), g});
+          }
+      }
+    }
+    if (branches_.size() > 1) {
+      for (TrackBranch& b : branches_)
+        for (std::size_t i = 0; i < b.steps.size(); ++i) b.steps[i].index = static_cast<int>(i);
+      // the first branch is the track's steps (trimmed where it divides)
+      track_.steps = branches_[0].steps;
+      track_.stopped_because = branches_[0].stopped_because, track_.stopped_back = branches_[0].stopped_inward;
+      track_.length = 0;
+      for (std::size_t i = 1; i < track_.steps.size(); ++i) track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
+      track_.branches = branches_;
+      track_.junctions = junctions_;
+    }
+  }
+
+  void rebuild_all() {
+    all_.clear();
+    for (const TrackBranch& b : branches_) all_.insert(all_.end(), b.steps.begin(), b.steps.end());
+  }
+
+private:
+  static constexpr std::size_t kMaxBranches = 64;
+
+  double tol(double r) const { return std::max(4 * track_.noise, 0.1 * r); }
+
+  // Tubes not yet tracked in the region ahead of `from` along `out` (a branch's end, or a side
+  // of one of its steps, local radius r): starts among the points there that no branch
+  // explains, 1.5 to 3 radii out, each at least a radius from the others; a tube fitted at one
+  // (of 0.15 to 1.5 times r, not inside a tracked tube) is tracked into a branch of `parent`.
+  // Returns the new branches.
+  std::vector<int> search(int parent, const Vec3& from, const Vec3& out, double r, bool ahead, const std::vector<TrackStep>& tracked) {
+    std::vector<Vec3> pts;
+    for (std::size_t j : data_.within(from + 1.5 * r * out, 3 * r)) pts.push_back(data_.point(j));
+    const std::vector<bool> known = explained(pts, tracked, tol(r));
+    std::vector<Vec3> candidates;
+    for (std::size_t j = 0; j < pts.size(); ++j) {
+      const double dist = (pts[j] - from).norm();
+      if (!known[j] && dist > 1.5 * r && dist < 3 * r && (pts[j] - from).dot(out) > (ahead ? 0.5 : 1.0) * r) candidates.push_back(pts[j]);
+    }
+    std::vector<int> found;
+    if (candidates.size() < 30) return found;
+    // farthest-point seeds, from the candidate farthest out
+    std::vector<Vec3> seeds;
+    std::size_t first = 0;
+    for (std::size_t j = 1; j < candidates.size(); ++j)
+      if ((candidates[j] - from).dot(out) > (candidates[first] - from).dot(out)) first = j;
+    seeds.push_back(candidates[first]);
+    while (seeds.size() < 6) {
+      double best = 0;
+      std::size_t at = 0;
+      for (std::size_t j = 0; j < candidates.size(); ++j) {
+        double d = std::numeric_limits<double>::infinity();
+        for (const Vec3& q : seeds) d = std::min(d, (candidates[j] - q).norm());
+        if (d > best) best = d, at = j;
+      }
+      if (best < r) break;
+      seeds.push_back(candidates[at]);
+    }
+    std::vector<int> made;
+    for (const Vec3& seed : seeds) {
+      if (branches_.size() >= kMaxBranches) break;
+      // (a branch found from an earlier seed may have taken it)
+      std::vector<TrackStep> now = tracked;
+      for (int id : made) now.insert(now.end(), branches_[static_cast<std::size_t>(id)].steps.begin(), branches_[static_cast<std::size_t>(id)].steps.end());
+      if (explained({seed}, now, tol(r))[0]) continue;
+      TrackStep child;
+      try {
+        child = fit_start(data_, seed, spacing_, 1.0, source_);
+      } catch (const InvalidInput&) {
+        continue;
+      }
+      const double rc = child.local_radius();
+      if (!(rc > 0.15 * r && rc < 1.5 * r) || inside_any(child.center, now)) continue;
+      for (int id : branch_from(parent, child, from, now)) made.push_back(id);
+    }
+    return made;
+  }
+
+  // Tracks a branch from its first instance, both ways, the tracked tubes avoided; kept when it
+  // has 3 steps or more. Returns its id.
+  // Tracks a tube from its first instance both ways, the tracked tubes avoided (it stops where it
+  // runs into one). A path found from a division may run through it (from one of the other
+  // branches into the next): it is split at its step nearest `junction`, and each piece of 3
+  // steps or more becomes a branch of `parent`, in order from the junction outwards. Returns them.
+  std::vector<int> branch_from(int parent, TrackStep first, const Vec3& junction, const std::vector<TrackStep>& tracked) {
+    const double c = std::max(3 * track_.noise, 0.02 * first.width());
+    const auto step_of = [&](const TrackStep& s) { return o_.step > 0 ? o_.step : 0.8 * s.local_radius(); };
+    first.instance = with_length(*first.instance, step_of(first));
+    for (int pass = 0; pass < 2; ++pass) {
+      const std::vector<Vec3> region = model_.region(first, model_.half_length_per_step * step_of(first));
+      if (region.size() < 20) return {};
+      first = model_.fit(region, first, c);
+      first.instance = with_length(*first.instance, step_of(first));
+      first.points = region.size();
+      first.objective = model_.objective(region, first, track_.noise);
+    }
+    if (!(first.objective <= track_.gate) || inside_any(first.center, tracked)) return {};
+    const Vec3 away = (first.center - junction).dot(first.axis) >= 0 ? first.axis : Vec3(-first.axis);
+    first.axis = away;
+    first.instance = moved(*first.instance, pose_along(first.center, away, first.normal()));
+    first.iterations = 0;
+    const double step = step_of(first);
+    const Direction1 outward = track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    TrackStep back = first;
+    back.axis = -away;
+    back.instance = moved(*first.instance, pose_along(first.center, -away, first.normal()));
+    const Direction1 inward = track_one_way(model_, back, -away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    std::vector<TrackStep> path;
+    for (auto it = inward.steps.rbegin(); it != inward.steps.rend(); ++it) {
+      TrackStep s = *it;
+      s.axis = -s.axis;
+      s.instance = moved(*s.instance, pose_along(s.center, s.axis, s.normal()));
+      path.push_back(s);
+    }
+    path.push_back(first);
+    for (const TrackStep& s : outward.steps) path.push_back(s);
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < path.size(); ++i)
+      if ((path[i].center - junction).norm() < (path[k].center - junction).norm()) k = i;
+    std::vector<int> made;
+    const auto add = [&](std::vector<TrackStep> steps, TrackStop far_end) {
+      if (steps.size() < 3) return;
+      TrackBranch b;
+      b.id = static_cast<int>(branches_.size());
+      b.parent = parent;
+      b.steps = std::move(steps);
+      b.stopped_because = far_end;
+      b.stopped_inward = TrackStop::junction;
+      for (const TrackStep& s : b.steps) all_.push_back(s);
+      branches_.push_back(b);
+      made.push_back(b.id);
+    };
+    // the piece before the nearest step, turned to run from the junction out
+    std::vector<TrackStep> before;
+    for (std::size_t i = k; i-- > 0;) {
+      TrackStep s = path[i];
+      s.axis = -s.axis;
+      s.instance = moved(*s.instance, pose_along(s.center, s.axis, s.normal()));
+      before.push_back(s);
+    }
+    add(before, inward.stopped_because);
+    add(std::vector<TrackStep>(path.begin() + static_cast<std::ptrdiff_t>(k), path.end()), outward.stopped_because);
+    return made;
+  }
+
+  const InstanceModel& model_;
+  const PointSetDistance& data_;
+  double spacing_;
+  const TrackOptions& o_;
+  const std::string& source_;
+  Track& track_;
+  std::vector<TrackBranch> branches_;
+  std::vector<TrackJunction> junctions_;
+  std::vector<TrackStep> all_;
+  int counter_ = 0;
+};
+
 } // namespace
 
 double TrackStep::value(const std::string& name) const {
@@ -558,7 +1200,19 @@ double TrackStep::value(const std::string& name) const {
   const Eigen::VectorXd q = instance->parameters();
   for (std::size_t i = 6; i < names.size(); ++i)
     if (names[i] == name) return q[static_cast<Eigen::Index>(i)];
+  // a name the kind scales several parameters by (a tube's "radius"): their mean
+  for (const auto& [alias, members] : instance->kind().scale_aliases()) {
+    if (alias != name) continue;
+    double sum = 0;
+    for (const std::string& m : members) sum += value(m);
+    return sum / static_cast<double>(members.size());
+  }
   throw InvalidArgument("a " + instance->name() + " has no parameter '" + name + "'");
+}
+
+double TrackStep::local_radius() const {
+  if (const auto* tube = dynamic_cast<const TubeTemplate*>(instance.get())) return tube->params.radius();
+  return width();
 }
 
 double TrackStep::width() const {
@@ -572,12 +1226,16 @@ double TrackStep::width() const {
 
 Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s) {
   Track out = track;
-  for (TrackStep& step : out.steps) {
+  const auto move = [&](TrackStep& step) {
     step.center = o + s * R * step.center;
     step.axis = R * step.axis;
     if (step.instance) step.instance = std::shared_ptr<FeatureTemplate>(transformed(*step.instance, R, o, s));
     step.objective *= s, step.prediction_error *= s;
-  }
+  };
+  for (TrackStep& step : out.steps) move(step);
+  for (TrackBranch& b : out.branches)
+    for (TrackStep& step : b.steps) move(step);
+  for (TrackJunction& j : out.junctions) j.center = o + s * R * j.center;
   out.noise *= s, out.step *= s, out.gate *= s, out.length *= s;
   return out;
 }
@@ -589,6 +1247,7 @@ std::string to_string(TrackStop stop) {
   case TrackStop::left_region: return "left_region";
   case TrackStop::max_steps: return "max_steps";
   case TrackStop::closed_loop: return "closed_loop";
+  case TrackStop::junction: return "junction";
   }
   return "";
 }
@@ -609,9 +1268,15 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   TrackStep first = fit_start(data, start, spacing, 1.0, source);
   // the instance's length is the step (TEMPLATES.md's segment length)
   auto tube = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*first.instance));
-  tube->length = o.step > 0 ? o.step : 0.8 * first.width();
+  tube->length = o.step > 0 ? o.step : 0.8 * first.local_radius();
   first.instance = tube;
-  return track({data, TemplateType::tube, 0.5}, first, start, spacing, o, t0);
+  const InstanceModel model{data, TemplateType::tube, 0.5};
+  Track out = track(model, first, start, spacing, o, t0);
+  if (o.branches && !out.closed) {
+    TreeGrower(model, data, spacing, o, source, out).grow();
+    out.time_s = seconds_since(t0);
+  }
+  return out;
 }
 
 Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
@@ -623,7 +1288,7 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   TrackStep first = fit_ridge_start(data, start, spacing, 1.0, o.engine, source);
   // the strip is a step long (TEMPLATES.md's segment length)
   auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
-  ridge->patch.length_x = o.step > 0 ? o.step : 0.8 * first.width();
+  ridge->patch.length_x = o.step > 0 ? o.step : 0.8 * first.local_radius();
   first.instance = ridge;
   return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
 }

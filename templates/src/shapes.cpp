@@ -104,18 +104,26 @@ std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& cent
 }
 
 Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around) {
+  if (radii.size() != centers.size()) throw InvalidArgument("a swept tube needs one radius per center");
+  return sweep_ellipse(centers, radii, radii, std::vector<double>(centers.size(), 0.0), closed, around);
+}
+
+Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u, const std::vector<double>& radii_v,
+                   const std::vector<double>& angles, bool closed, int around) {
   const std::size_t n = centers.size();
   if (n < (closed ? 3u : 2u)) throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
-  if (radii.size() != n) throw InvalidArgument("a swept tube needs one radius per center");
+  if (radii_u.size() != n || radii_v.size() != n || angles.size() != n) throw InvalidArgument("a swept tube needs one section per center");
   if (around < 3) throw InvalidArgument("a swept tube needs at least 3 vertices around");
-  for (double r : radii)
-    if (!(r > 0)) throw InvalidArgument("a swept tube's radii must be positive");
+  for (std::size_t i = 0; i < n; ++i)
+    if (!(radii_u[i] > 0) || !(radii_v[i] > 0) || !std::isfinite(angles[i])) throw InvalidArgument("a swept tube's radii must be positive");
   const std::vector<CurveFrame> frames = rotation_minimizing_frames(centers, closed);
   Geometry g;
   for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 major = std::cos(angles[i]) * frames[i].normal + std::sin(angles[i]) * frames[i].binormal;
+    const Vec3 minor = frames[i].tangent.cross(major);
     for (int k = 0; k < around; ++k) {
       const double a = 2 * M_PI * k / around;
-      g.points.push_back(to_point(centers[i] + radii[i] * (std::cos(a) * frames[i].normal + std::sin(a) * frames[i].binormal)));
+      g.points.push_back(to_point(centers[i] + radii_u[i] * std::cos(a) * major + radii_v[i] * std::sin(a) * minor));
     }
   }
   const std::size_t rings = closed ? n : n - 1;

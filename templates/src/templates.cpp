@@ -314,6 +314,15 @@ template <class P> void canonicalize_axes(P& params) {
 
 void canonicalize(BumpParams& params) { canonicalize_axes(params); }
 void canonicalize(HoleParams& params) { canonicalize_axes(params); }
+void canonicalize(TubeParams& params) {
+  if (params.radius_v <= params.radius_u) return;
+  std::swap(params.radius_u, params.radius_v);
+  Mat3 R = params.pose.matrix();
+  const Vec3 n = R.col(2);
+  R.col(2) = R.col(1); // n' = v, v' = n' x u = -n
+  R.col(1) = -n;
+  params.pose.rotation = rotation_vector(R);
+}
 
 void FeatureTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   out.resize(samples.size());

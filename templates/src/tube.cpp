@@ -1,8 +1,10 @@
 // The tube instance of TEMPLATES.md: its surface, its kind.
 //
 // Domain coordinates: piece 0 (T^I wall): s axial in [-l/2, l/2], t angle (radians); piece 1
-// (T^O disk): t angle, w in [0, 1] from the axis to 0.8 r.
+// (T^O disk): t angle, w in [0, 1] from the axis to the section scaled by 0.8.
 #include "ffit/templates/kind.h"
+
+#include <type_traits>
 
 #include "ffit/kernel/error.h"
 #include "surface.h"
@@ -16,34 +18,56 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
   using std::cos;
   using std::sin;
   const PoseT<T> p = pose_t<T>(q);
-  const T r = q[6];
-  if (smp.piece == 0) return p.o + T(smp.s) * p.u + (r * cos(smp.t)) * p.v + (r * sin(smp.t)) * p.n;
-  return p.o + (T(0.8) * r * T(smp.w)) * (cos(smp.t) * p.v + sin(smp.t) * p.n);
+  const T a = q[6], b = q[7];
+  if (smp.piece == 0) return p.o + T(smp.s) * p.u + (b * cos(smp.t)) * p.v + (a * sin(smp.t)) * p.n;
+  return p.o + (T(0.8) * T(smp.w)) * ((b * cos(smp.t)) * p.v + (a * sin(smp.t)) * p.n);
 }
 
-template <class T> T tube_distance(const V3<T>& l, const T& r) {
+// The signed distance of a point (local coordinates: y along v, z along n) to the ellipse
+// (y / b)^2 + (z / a)^2 = 1 across the axis: Sampson's first-order distance g (g - 1) / |grad g|
+// of g = sqrt((y / b)^2 + (z / a)^2), exact for a circle and along either semi-axis, corrected
+// once from the foot it gives (the error left is third order in the distance over the smallest
+// radius of curvature b^2 / a). Inside negative.
+template <class T> T sampson(const T& y, const T& z, const T& a, const T& b) {
   using std::sqrt;
-  return sqrt(l.y() * l.y() + l.z() * l.z() + T(1e-300)) - r;
+  const T g = sqrt(y * y / (b * b) + z * z / (a * a));
+  const T h = sqrt(y * y / (b * b * b * b) + z * z / (a * a * a * a)); // g |grad g|
+  return g * (g - T(1)) / h;
+}
+template <class T> T tube_distance(const V3<T>& l, const T& a, const T& b) {
+  using std::sqrt;
+  const T y = l.y(), z = l.z();
+  if constexpr (std::is_same_v<T, double>)
+    if (a == b) return sqrt(y * y + z * z) - a; // a circle, exactly (its derivatives need the ellipse's form below)
+  // on the axis the direction is undefined: the nearest wall is the minor semi-axis away
+  if (y * y + z * z < T(1e-24) * (a * a)) return b < a ? T(-b) : T(-a);
+  // (the ellipse's derivatives in a and b even where a = b: a round start of an elliptic fit needs them)
+  T d = sampson(y, z, a, b);
+  // corrected from the foot along the gradient's direction: the distance left from there
+  const T gy = y / (b * b), gz = z / (a * a);
+  const T norm = sqrt(gy * gy + gz * gz);
+  return d + sampson(T(y - d * gy / norm), T(z - d * gz / norm), a, b);
 }
 
 } // namespace
 
-std::vector<std::string> TubeTemplate::parameter_names() const { return with_pose_names({"radius"}, base); }
-Eigen::VectorXd TubeTemplate::parameters() const { return pack(params.pose, {params.radius}, base); }
+std::vector<std::string> TubeTemplate::parameter_names() const { return with_pose_names({"radius_u", "radius_v"}, base); }
+Eigen::VectorXd TubeTemplate::parameters() const { return pack(params.pose, {params.radius_u, params.radius_v}, base); }
 void TubeTemplate::set_parameters(const Eigen::VectorXd& q) {
-  params.pose = unpack_pose(q, 7, "tube", base);
-  params.radius = q[6];
+  params.pose = unpack_pose(q, 8, "tube", base);
+  params.radius_u = q[6];
+  params.radius_v = q[7];
 }
 Vec3 TubeTemplate::point(const Sample& s) const { return tube_point<double>(parameters(), s); }
 Vec3 TubeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<7>(parameters(), [&](const auto& q) {
+  return with_jacobian<8>(parameters(), [&](const auto& q) {
     return tube_point<typename std::decay_t<decltype(q)>::Scalar>(q, s);
   }, J);
 }
 void TubeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<7>(parameters(), pts, [](const auto& l, const auto& q) {
+  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
     using T = typename std::decay_t<decltype(l)>::Scalar;
-    return tube_distance<T>(l, q[0]);
+    return tube_distance<T>(l, q[0], q[1]);
   }, d, J);
 }
 Layout TubeTemplate::layout(int n) const {
@@ -84,12 +108,22 @@ public:
   TemplateType type() const override { return TemplateType::tube; }
   std::string name() const override { return "tube"; }
   const std::vector<ParameterSpec>& intrinsics() const override {
-    static const std::vector<ParameterSpec> specs{{"radius", ParameterRole::extent}};
+    static const std::vector<ParameterSpec> specs{{"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}};
     return specs;
   }
+  // "radius" scales the section (both semi-axes)
+  std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const override {
+    return {{"radius", {"radius_u", "radius_v"}}};
+  }
+  // a >= b: the major semi-axis along the normal
+  void canonicalize(FeatureTemplate& t, bool) const override { ffit::canonicalize(static_cast<TubeTemplate&>(t).params); }
   bool fitted_in_region() const override { return false; }
   bool turns_freely() const override { return true; }
-  // the circle at s = 0, walked clockwise about the axis so that rows of it joined along the
+  bool turns_freely(const FeatureTemplate& t) const override {
+    const TubeParams& p = static_cast<const TubeTemplate&>(t).params;
+    return p.radius_u == p.radius_v;
+  }
+  // the section at s = 0, walked clockwise about the axis so that rows of it joined along the
   // path face away from the axis
   Section section(const FeatureTemplate&, int count, double) const override {
     if (count < 3) throw InvalidArgument("a tube's cross-section needs at least 3 samples");
@@ -99,7 +133,7 @@ public:
     return out;
   }
   std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
-    return std::make_unique<TubeTemplate>(TubeParams{pose, q[0]}, patch.length_x);
+    return std::make_unique<TubeTemplate>(TubeParams{pose, q[0], q[1]}, patch.length_x);
   }
 };
 

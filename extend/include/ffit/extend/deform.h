@@ -12,7 +12,8 @@
 ///   patch's border; points inside the old hole (its wall) scale with it, and with the depth.
 /// - tube (an extended track): the position along the interpolated path (a sample index and the
 ///   fraction to the next), the offset along the path's tangent there, and the offsets across it
-///   in the path's rotation-minimizing frame relative to the local radius.
+///   in the path's rotation-minimizing frame (turned to the section's axis where the sections
+///   are elliptic) relative to the local semi-axes.
 #pragma once
 
 #include <string>
@@ -60,8 +61,8 @@ struct DeformOptions {
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
                          const DeformOptions& options = {});
 
-/// The points of a scan moved by edits of a tracked tube (`scale radius`, `wave`,
-/// `straighten`). A point belongs to the tube if it lies within about two local radii of the
+/// The points of a scan moved by edits of a tracked tube (`scale` of `radius_u`, `radius_v` or
+/// `radius` (both), `wave`, `straighten`). A point belongs to the tube if it lies within about two local radii of the
 /// path; where the path crosses itself, to the branch whose wall it fits best and, given
 /// `normals` (one per point, zero where unknown: a mesh's vertex normals), faces most nearly.
 /// Straightening a closed tube opens it at its seam (the track's first step).

@@ -22,6 +22,7 @@ struct SweepOptions {
 /// rotation-minimizing frames, faces pointing away from the axis), closed into a ring when the
 /// track closed, open-ended otherwise; a ridge is the strip `h phi(y / w)` across its path, faces
 /// along its normal. Consistently oriented, no degenerate faces.
+/// A tree's (`Track::branches`) holds every branch's surface, each swept on its own.
 /// \throw InvalidArgument for a track of fewer than 2 steps (3 when closed).
 Mesh swept_surface(const Track& track, const SweepOptions& options = {});
 

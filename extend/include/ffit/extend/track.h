@@ -43,12 +43,16 @@ struct TrackStep {
   std::size_t points = 0;  ///< data points in its local region
   double time_s = 0; ///< the step's time
 
-  /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius", a
-  /// ridge's "height" and "half_width"). \throw InvalidArgument for a name it does not have.
+  /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius_u" and
+  /// "radius_v", a ridge's "height" and "half_width"), or the mean of those a scale alias names (a
+  /// tube's "radius"). \throw InvalidArgument for a name it does not have.
   double value(const std::string& name) const;
-  /// The width that sets the step and the region: the instance's first extent (a tube's radius,
-  /// a ridge's half-width).
+  /// The width that sets the region: the instance's first extent (a tube's major semi-axis
+  /// `radius_u`, a ridge's half-width).
   double width() const;
+  /// The size that sets the step (0.8 of it, TEMPLATES-ADDED.md): a tube's mean radius (its
+  /// `radius`), a ridge's half-width.
+  double local_radius() const;
   /// The instance's normal (a ridge's base normal; a tube's, the direction its frame carries).
   Vec3 normal() const { return instance ? instance->pose().normal() : Vec3::UnitZ(); }
 };
@@ -57,7 +61,7 @@ struct TrackStep {
 struct TrackOptions {
   Estimator estimator = Estimator::bspline; ///< how the next pose is predicted
   std::optional<Vec3> direction; ///< the direction to track in from the start; none: both ways
-  double step = 0;               ///< advance per step; 0: 0.8 times the radius (ridge: half-width) found at the start
+  double step = 0;               ///< advance per step; 0: 0.8 times the local radius (a tube's mean radius, a ridge's half-width) of the last step
   double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
   int max_steps = 500;           ///< steps per direction
   int bspline_window = 8;        ///< centers the B-spline runs through (it needs 5; before, the linear estimator is used)
@@ -66,6 +70,9 @@ struct TrackOptions {
   /// local regions are kd-tree range searches and the refits the instances' own distances, on
   /// either engine.
   Engine engine = Engine::cgal;
+  /// Follow a tube's branches (the whole tree from a start anywhere in it): where a track ends at
+  /// the gate, or a tube leaves its side, the tubes there are tracked too (`Track::branches`).
+  bool branches = false;
   /// Called after each step with the step and the number of steps so far (for progress output).
   std::function<void(const TrackStep&, int)> progress;
 };
@@ -76,10 +83,26 @@ enum class TrackStop {
   gate,        ///< a step's objective passed the gate, or its refit was not the predicted instance
   left_region, ///< the data ended (few points ahead, even in a longer region)
   max_steps,   ///< the step limit
-  closed_loop  ///< the path came back to its start (or onto the way ahead)
+  closed_loop, ///< the path came back to its start (or onto the way ahead)
+  junction     ///< a branch ran into a tube already tracked (its parent, where it leaves it)
 };
-/// "", "gate", "left_region", "max_steps", "closed_loop" (the reports' words).
+/// "", "gate", "left_region", "max_steps", "closed_loop", "junction" (the reports' words).
 std::string to_string(TrackStop stop);
+
+/// One branch of a tracked tree of tubes.
+struct TrackBranch {
+  int id = 0;      ///< its index in `Track::branches`; 0 for the first (the track's own steps)
+  int parent = -1; ///< the branch it leaves; -1 for the first
+  std::vector<TrackStep> steps; ///< in order from its junction outwards (the first branch's: `Track::steps`)
+  TrackStop stopped_because = TrackStop::none; ///< why it ended at its far end
+  TrackStop stopped_inward = TrackStop::none;  ///< why it ended towards its parent (`junction` where it met it)
+};
+
+/// Where branches meet.
+struct TrackJunction {
+  Vec3 center = Vec3::Zero(); ///< between the parent's end (or side) and the branches' first steps
+  std::vector<int> branches;  ///< the branches that meet there, the parent first
+};
 
 /// A tracked tube or ridge.
 struct Track {
@@ -89,10 +112,14 @@ struct Track {
   TrackStop stopped_back = TrackStop::none;    ///< the same for the way back from the start (none when tracked one way)
   bool closed = false;           ///< the path closed on its start
   double noise = 0;              ///< noise estimated at the start (data units)
-  double step = 0;               ///< the advance per step used
+  double step = 0;               ///< the advance per step at the start (each step's is 0.8 of its local radius unless one was given)
   double gate = 0;               ///< the gate used
   double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
   double time_s = 0; ///< the whole track's time
+  /// Every branch of a tube that branches (the first is `steps`), in the order found; empty for
+  /// a track that does not branch.
+  std::vector<TrackBranch> branches;
+  std::vector<TrackJunction> junctions; ///< where the branches meet; empty for a track that does not branch
 };
 
 /// A copy of a track moved by the similarity `world = o + s R local`: centers, axes and instances.

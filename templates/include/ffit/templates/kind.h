@@ -206,6 +206,9 @@ public:
   /// turns its sections with the path's rotation-minimizing frames, not with the instances'
   /// normals.
   virtual bool turns_freely() const { return false; }
+  /// Whether a turn about its axis leaves this instance as it is: `turns_freely()` by default; a
+  /// tube's only while its section is round.
+  virtual bool turns_freely(const FeatureTemplate& instance) const;
 };
 
 /// The kind of a type.

@@ -52,6 +52,13 @@ std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& cent
 ///   that is not positive, `around` < 3, or two equal consecutive centers.
 Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around = 32);
 
+/// A tube of elliptic sections around a polyline: at `centers[i]` the ellipse of semi-axes
+/// `radii_u[i]` along `cos(angles[i]) normal + sin(angles[i]) binormal` of the rotation-minimizing
+/// frame and `radii_v[i]` square to it, otherwise as `sweep_circle` (which is this with equal radii).
+/// \throw InvalidArgument as `sweep_circle`, and for sizes that differ.
+Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u, const std::vector<double>& radii_v,
+                   const std::vector<double>& angles, bool closed, int around = 32);
+
 /// The graph of `z(x, y)` over the rectangle `[x0, x1] x [y0, y1]`, an `nx x ny` grid of
 /// vertices split into triangles facing +z. \throw InvalidArgument for an empty rectangle or
 /// fewer than 2 x 2 vertices.

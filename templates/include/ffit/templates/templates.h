@@ -110,11 +110,21 @@ struct HoleParams {
   double chamfer = 0;    ///< c >= 0: the wall's first c of depth runs in at 45 degrees (TEMPLATES-ADDED.md)
 };
 
-/// tube: one instance is the wall `o + s u + r cos(t) v + r sin(t) n`, `|s| <= length / 2`;
-/// `T^O` is the disk of radius `0.8 r` at `s = 0`.
+/// tube: one instance is the wall `o + s u + b cos(t) v + a sin(t) n`, `|s| <= length / 2`, an
+/// elliptic section with semi-axes `a = radius_u` along n (the section axis) and `b = radius_v`
+/// along v (a circle of radius r when a = b = r); `T^O` is the section scaled by 0.8 at `s = 0`.
 struct TubeParams {
-  Pose pose;            ///< a point on the tube's axis; `axis` (u) is the tube's direction
-  double radius = 1;    ///< r (> 0)
+  Pose pose;            ///< a point on the tube's axis; `axis` (u) is the tube's direction, `normal` (n) its section's major axis
+  double radius_u = 1;  ///< a (> 0): the semi-axis along n
+  double radius_v = 1;  ///< b (> 0; a >= b by convention): the semi-axis along v
+
+  TubeParams() = default;
+  /// A round section of radius `r`.
+  TubeParams(const Pose& pose, double r) : pose(pose), radius_u(r), radius_v(r) {}
+  /// An elliptic section.
+  TubeParams(const Pose& pose, double a, double b) : pose(pose), radius_u(a), radius_v(b) {}
+  /// The mean radius `(a + b) / 2` (the reports' `radius`).
+  double radius() const { return 0.5 * (radius_u + radius_v); }
 };
 
 /// A point of a template's domain. `piece` selects the part of the surface and the meaning of
@@ -324,6 +334,9 @@ double profile(double t);
 void canonicalize(BumpParams& params);
 /// The same for a hole.
 void canonicalize(HoleParams& params);
+/// The same for a tube's section: `radius_u >= radius_v` (swapping them turns the section's axis
+/// n by 90 degrees about the tube's axis), the tube's axis kept.
+void canonicalize(TubeParams& params);
 
 /// The base-plane frame of a patch at a pose: the projected patch center `c`, in-plane axes
 /// `e1`, `e2` (`e1 x e2 = normal`). A patch point `(s, t)` sits at `c + s e1 + t e2`.
