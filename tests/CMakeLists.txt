@@ -31,4 +31,6 @@ if(FFIT_SANITIZE)
     set_tests_properties(cli PROPERTIES ENVIRONMENT "FFIT_CLI_QUICK=1" COST 100)
   endif()
   set_tests_properties(unit PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 50)
+  # the tube sections' generated suites ([section]: 18 elliptic tubes, 6 lofts), every fourth
+  set_tests_properties(extend PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=4" COST 60)
 endif()
