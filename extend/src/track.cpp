@@ -137,6 +137,9 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   return out;
 }
 
+// The step from an instance: the one given, else 0.8 of its local radius (TEMPLATES-ADDED.md).
+double step_for(const TrackOptions& o, const TrackStep& s) { return o.step > 0 ? o.step : 0.8 * s.local_radius(); }
+
 // A copy of an instance a step long: a tube's segment, a ridge's strip.
 std::shared_ptr<FeatureTemplate> with_length(const FeatureTemplate& t, double step) {
   std::shared_ptr<FeatureTemplate> out = t.clone();
@@ -155,6 +158,12 @@ bool kind_turns_freely(const FeatureTemplate& t) { return t.kind().turns_freely(
 // The most elongated tube section fitted (radius_u / radius_v).
 constexpr double kMaxAspect = 4;
 
+// Which of 12 sectors about a tube's axis a point (in the instance's frame) lies in.
+std::size_t sector_of(const Vec3& local) {
+  const double th = std::atan2(local.z(), local.y());
+  return static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11));
+}
+
 // How much of a tube instance's section its points show: of 12 sectors about its axis, those
 // holding points within a third of its mean radius of its wall and `half` of its center along
 // its axis (by default its segment).
@@ -167,8 +176,7 @@ int sectors_seen(const std::vector<Vec3>& world, const TubeTemplate& tube, doubl
   for (std::size_t i = 0; i < world.size(); ++i) {
     const Vec3 l = p.pose.to_local(world[i]);
     if (!(std::abs(d[static_cast<Eigen::Index>(i)]) < p.radius() / 3) || std::abs(l.x()) > half) continue;
-    const double th = std::atan2(l.z(), l.y());
-    ++sectors[static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11))];
+    ++sectors[sector_of(l)];
   }
   // (a sector counts with a quarter of the mean count: a stray or two does not fill one)
   const double least = std::max(2.0, 0.25 * std::accumulate(sectors.begin(), sectors.end(), 0) / 12.0);
@@ -258,8 +266,7 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
     const double rho = std::hypot(l.y(), l.z());
     if (!(rho > 0.25 * r && rho < 2.5 * r) || std::abs(l.x()) > 0.5 * tube.length) continue;
     across.emplace_back(l.y(), l.z());
-    const double th = std::atan2(l.z(), l.y());
-    ++sectors[static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11))];
+    ++sectors[sector_of(l)];
   }
   if (across.size() < 30 || std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < 9) return t.clone();
   std::optional<Ellipse2> e = fit_ellipse(across);
@@ -285,14 +292,14 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
     if (kept.size() < 30) break;
     e = fit_ellipse(kept);
   }
-  // (a round start at the end of an elliptic section's major axis has about its curvature
-  // there, b^2 / a: the ellipse may be kMaxAspect times as long and its centre as far)
   // the ellipse must be the points' own: 80% of them within the robust scale c of it (where the
   // region holds another surface, a crossing tube's wall, it is not)
   if (e) {
     const std::vector<double> off = offsets(*e);
     if (std::count_if(off.begin(), off.end(), [c](double x) { return x <= c; }) < 0.8 * static_cast<double>(off.size())) return t.clone();
   }
+  // (a round start at the end of an elliptic section's major axis has about its curvature
+  // there, b^2 / a: the ellipse may be kMaxAspect times as long and its centre as far)
   if (!e || !(e->major > 1.02 * e->minor) || !(e->major <= kMaxAspect * e->minor) || !(e->minor > 0.25 * r) || !(e->major < kMaxAspect * r) ||
       !(e->center.norm() < e->major))
     return t.clone();
@@ -735,7 +742,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       const TubeParams& now = static_cast<const TubeTemplate&>(*s.instance).params;
       if (std::abs(std::log(now.radius_u / was.radius_u)) > 0.3 || std::abs(std::log(now.radius_v / was.radius_v)) > 0.3 ||
           !(now.radius_u <= kMaxAspect * now.radius_v)) {
-        s = round_fit(static_cast<const TubeTemplate&>(*pred.instance).params.radius());
+        s = round_fit(pred.local_radius());
         round_refit = true;
       }
     }
@@ -761,7 +768,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // an elliptic section that fails: the step once more round (where a vessel widens into a
     // division's merged lumen, a circle follows it where the ellipse does not)
     if (!passes && model.type == TemplateType::tube && !round_refit && !kind_turns_freely(*s.instance)) {
-      TrackStep t = round_fit(static_cast<const TubeTemplate&>(*pred.instance).params.radius());
+      TrackStep t = round_fit(pred.local_radius());
       if (finish(t)) s = t, passes = true;
     }
     s.time_s = seconds_since(t0);
@@ -834,23 +841,22 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   // noise: the MAD of the distances across the start, refitting with the scale it gives, twice;
   // the region gathered again about each refit (a tube's elliptic section, found in the first,
   // reaches beyond the round start's region)
-  const auto step_of = [&](const TrackStep& s) { return o.step > 0 ? o.step : 0.8 * s.local_radius(); };
   // (the first reaches further: a round start on an elliptic tube may sit off its centre, on a
   // stretch of its wall)
-  std::vector<Vec3> region = model.region(first, model.half_length_per_step * step_of(first), 2.0);
+  std::vector<Vec3> region = model.region(first, model.half_length_per_step * step_for(o, first), 2.0);
   double noise = 0.1 * spacing, c = 0.1 * width0;
   for (int pass = 0; pass < 3 && region.size() >= 20; ++pass) {
     first = model.fit(region, first, c);
-    first.instance = with_length(*first.instance, step_of(first));
+    first.instance = with_length(*first.instance, step_for(o, first));
     if (pass == 2) break; // (the third fit is on the region of the second's section)
-    region = model.region(first, model.half_length_per_step * step_of(first));
+    region = model.region(first, model.half_length_per_step * step_for(o, first));
     std::vector<double> d = model.distances(region, first);
     const double m = median(d);
     for (double& x : d) x = std::abs(x - m);
     noise = std::max(1.4826 * median(d), 0.1 * spacing);
     c = std::max(3 * noise, 0.02 * first.width());
   }
-  track.step = step_of(first);
+  track.step = step_for(o, first);
   // the first instance sits across the start
   first.center += (start - first.center).dot(first.axis) * first.axis;
   first.instance = moved(*first.instance, pose_along(first.center, first.axis, first.normal()));
@@ -1121,13 +1127,12 @@ private:
   // steps or more becomes a branch of `parent`, in order from the junction outwards. Returns them.
   std::vector<int> branch_from(int parent, TrackStep first, const Vec3& junction, const std::vector<TrackStep>& tracked) {
     const double c = std::max(3 * track_.noise, 0.02 * first.width());
-    const auto step_of = [&](const TrackStep& s) { return o_.step > 0 ? o_.step : 0.8 * s.local_radius(); };
-    first.instance = with_length(*first.instance, step_of(first));
+    first.instance = with_length(*first.instance, step_for(o_, first));
     for (int pass = 0; pass < 2; ++pass) {
-      const std::vector<Vec3> region = model_.region(first, model_.half_length_per_step * step_of(first));
+      const std::vector<Vec3> region = model_.region(first, model_.half_length_per_step * step_for(o_, first));
       if (region.size() < 20) return {};
       first = model_.fit(region, first, c);
-      first.instance = with_length(*first.instance, step_of(first));
+      first.instance = with_length(*first.instance, step_for(o_, first));
       first.points = region.size();
       first.objective = model_.objective(region, first, track_.noise);
     }
@@ -1136,7 +1141,7 @@ private:
     first.axis = away;
     first.instance = moved(*first.instance, pose_along(first.center, away, first.normal()));
     first.iterations = 0;
-    const double step = step_of(first);
+    const double step = step_for(o_, first);
     const Direction1 outward = track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
     TrackStep back = first;
     back.axis = -away;
@@ -1268,7 +1273,7 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   TrackStep first = fit_start(data, start, spacing, 1.0, source);
   // the instance's length is the step (TEMPLATES.md's segment length)
   auto tube = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*first.instance));
-  tube->length = o.step > 0 ? o.step : 0.8 * first.local_radius();
+  tube->length = step_for(o, first);
   first.instance = tube;
   const InstanceModel model{data, TemplateType::tube, 0.5};
   Track out = track(model, first, start, spacing, o, t0);
@@ -1288,7 +1293,7 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   TrackStep first = fit_ridge_start(data, start, spacing, 1.0, o.engine, source);
   // the strip is a step long (TEMPLATES.md's segment length)
   auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
-  ridge->patch.length_x = o.step > 0 ? o.step : 0.8 * first.local_radius();
+  ridge->patch.length_x = step_for(o, first);
   first.instance = ridge;
   return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
 }
