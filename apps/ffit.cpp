@@ -62,8 +62,9 @@ const char* const usage_text =
     "      fit every type and report the feature the region holds (or none)\n"
     "  extend INPUT --template tube|ridge --start X,Y,Z [--direction DX,DY,DZ] [--estimator linear|bspline]\n"
     "      [--gate G] [--step S] [--max-steps N] [--roi ...] [--json FILE] [--steps-csv FILE] [--mesh FILE.ply]\n"
-    "      [--plot FILE.svg]\n"
-    "      track a tube or a ridge from a start point (the paper's extendable template)\n"
+    "      [--plot FILE.svg] [--no-branches]\n"
+    "      track a tube (with its branches: the whole tree) or a ridge from a start point (the paper's\n"
+    "      extendable template)\n"
     "  deform INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE [--json FILE]\n"
     "      edit the scan through the fitted template's parameters (edits compose in the order given)\n"
     "  sample MESH --out FILE [--points N] [--noise S] [--outliers F] [--seed K]\n"
@@ -703,7 +704,8 @@ int run_extend(int argc, char** argv) {
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "steps-csv", po::value(&csv_path), "write one line per step to FILE.csv ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the swept surface to FILE.ply")(
-      "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg ('-': stdout)");
+      "plot", po::value(&plot_path), "write per-step objective and time to FILE.svg ('-': stdout)")(
+      "no-branches", po::bool_switch(), "a tube: one track, its branches not followed (default: the whole tree)");
   add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
@@ -714,6 +716,7 @@ int run_extend(int argc, char** argv) {
     throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
   const bool ridge = template_name == "ridge";
   options.engine = engine_of(vm);
+  options.branches = !vm["no-branches"].as<bool>();
   const ffit::Vec3 start = parse_vec3(start_text, "--start");
   if (!direction_text.empty()) {
     const ffit::Vec3 d = parse_vec3(direction_text, "--direction");

@@ -118,6 +118,23 @@ int main(int argc, char** argv) {
       md << row(to_string(e) + (warm ? "" : ", cold BFGS"), s);
       std::cerr << "tube " << to_string(e) << (warm ? " warm" : " cold") << " done\n";
     }
+  // what following branches costs a tube that has none (the search beside every step and beyond
+  // both ends finds nothing here)
+  Summary single;
+  {
+    TrackOptions o;
+    o.branches = false;
+    single = run(tube, start, o, repeats, track_tube);
+    md << row("bspline, branches not followed", single);
+  }
+  {
+    char text[300];
+    std::snprintf(text, sizeof text,
+                  "\nFollowing branches (the default since issue 16) costs this tube %.1f ms against %.1f ms with `--no-branches` (x%.2f): "
+                  "the search for walls no step explains beside every step and beyond both ends.\n",
+                  headline.total_ms, single.total_ms, headline.total_ms / single.total_ms);
+    md << text;
+  }
 
   // 2. the figure eight through its crossing
   const std::vector<Vec3> eight = figure_eight_centerline(10, 0.5, 1200);
@@ -151,7 +168,70 @@ int main(int argc, char** argv) {
     md << text;
   }
 
-  // 3. a curved ridge
+  // 3. issue 16: an elliptic tube and a tree
+  {
+    md << "\n## An elliptic tube and a tree (issue 16)\n\n"
+       << "The helix above with an elliptic section (semi-axes 1 and 0.5, the major axis turning 0.05 rad per unit of path), "
+          "30,000 points, noise 0.01: each step fits the ellipse (a direct least-squares ellipse fit about the predicted axis, "
+          "then BFGS on both semi-axes). A Y (a trunk of radius 1, 12 long, dividing at 90 degrees into branches of 0.8 and "
+          "0.55 radii bending away, 14 radii long each; 25,000 points, noise 1% of the smallest radius) tracked from a "
+          "start on the trunk: the trunk alone (`--no-branches`), then the whole tree.\n\n"
+       << table_head;
+    const std::vector<double> a(helix.size(), 1.0), b(helix.size(), 0.5);
+    std::vector<double> angle(helix.size(), 0.0);
+    for (std::size_t i = 1; i < helix.size(); ++i) angle[i] = angle[i - 1] + 0.05 * (helix[i] - helix[i - 1]).norm();
+    ScanOptions eo;
+    eo.points = 30000, eo.noise = 0.01, eo.seed = 13, eo.with_normals = false;
+    const PointSetDistance elliptic(sample_surface(sweep_ellipse(helix, a, b, angle, false, 64), eo).points);
+    const std::vector<CurveFrame> frames = rotation_minimizing_frames(helix, false);
+    const Vec3 e_start = helix[400] + frames[400].normal; // on the wall at the end of the major axis
+    md << row("elliptic tube, bspline", run(elliptic, e_start, TrackOptions{}, repeats, track_tube));
+    md << row("round tube above, bspline", headline);
+    std::cerr << "elliptic tube done\n";
+    // the Y
+    const auto limb = [](const Vec3& from, const Vec3& d, double length, double bend) {
+      std::vector<Vec3> c;
+      Vec3 p = from, t = d.normalized();
+      for (int i = 0; i <= 200; ++i, p += length / 200 * t) {
+        c.push_back(p);
+        t = Eigen::AngleAxisd(bend / 200, Vec3::UnitY()) * t;
+      }
+      return c;
+    };
+    const double h = M_PI / 4;
+    const std::vector<TreeTube> y_tubes{{limb(Vec3(0, 0, -12), Vec3::UnitZ(), 12, 0), 1.0},
+                                        {limb(Vec3::Zero(), Vec3(std::sin(h), 0, std::cos(h)), 14 * 0.8, 0.3), 0.8},
+                                        {limb(Vec3::Zero(), Vec3(-std::sin(h), 0, std::cos(h)), 14 * 0.55, -0.3), 0.55}};
+    ScanOptions yo;
+    yo.points = 25000, yo.noise = 0.0055, yo.seed = 17, yo.with_normals = false;
+    const PointSetDistance y_data(sample_tube_tree(y_tubes, yo).points);
+    const Vec3 y_start(1, 0, -8);
+    for (const bool branches : {false, true}) {
+      TrackOptions o;
+      o.branches = branches;
+      std::vector<std::pair<double, Track>> runs;
+      for (int k = 0; k < repeats; ++k) {
+        Track t = track_tube(y_data, y_start, o, "bench");
+        runs.emplace_back(t.time_s, std::move(t));
+      }
+      std::sort(runs.begin(), runs.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+      const Track& t = runs[runs.size() / 2].second;
+      std::size_t steps = t.steps.size();
+      if (!t.branches.empty()) {
+        steps = 0;
+        for (const TrackBranch& br : t.branches) steps += br.steps.size();
+      }
+      char text[300];
+      std::snprintf(text, sizeof text, "| Y, %s | %zu (%zu branches, %zu junctions) | %.1f | %.3f a step, in all | | | | %s |\n",
+                    branches ? "the whole tree" : "the trunk alone", steps, std::max<std::size_t>(1, t.branches.size()), t.junctions.size(),
+                    1e3 * t.time_s, 1e3 * t.time_s / static_cast<double>(steps),
+                    (to_string(t.stopped_because) + " / " + to_string(t.stopped_back)).c_str());
+      md << text;
+    }
+    std::cerr << "tree done\n";
+  }
+
+  // 4. a curved ridge
   ScanOptions so;
   so.points = 30000, so.noise = 0.01, so.seed = 31, so.with_normals = false;
   const PointSetDistance ridge(sample_surface(height_field(arc_ridge, -9, 9, 2, 12, 361, 201), so).points);

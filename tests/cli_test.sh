@@ -244,26 +244,17 @@ echo keep >"$work/keep.json"
 # centerline of that branch (line 0 or 1) and its maximum inscribed sphere radii (Voronoi-based,
 # another method entirely).
 aorta="$data/vmtk/aorta-surface.stl"
-for branch in "0 229.0,123.5,24.5" "1 214.3,120.3,27.4"; do
-set -- $branch
-"$ffit" extend "$data/vmtk/aorta-surface-open-ends.stl" --template tube --start "$2" --json "$work/aorta.json" \
-  --steps-csv "$work/aorta.csv" --mesh "$work/aorta.ply" 2>"$work/aorta.err"
-[ $? -eq 0 ] && pass || fail "extend on the aorta (branch $1) did not succeed: $(tail -1 "$work/aorta.err")"
-python3 - "$work/aorta.json" "$work/aorta.csv" "$data/vmtk/aorta-centerline-radius.csv" "$1" <<'PY' && pass || fail "the aorta's track (branch $1) is off vmtk's centerline or radii"
-import csv, json, math, sys
-r = json.load(open(sys.argv[1]))
-steps = r["steps"]
-assert r["template"] == "tube" and r["estimator"] == "bspline", r
-assert r["stopped_because"] == "left_region" and r["stopped_back"] == "left_region", (r["stopped_because"], r["stopped_back"])
-assert all(set(s) >= {"index", "center", "axis", "radius", "objective", "time_s"} for s in steps)
-assert [s["index"] for s in steps] == list(range(len(steps)))
-lines = open(sys.argv[2]).read().splitlines()
-assert lines[0].startswith("index,x,y,z") and len(lines) == len(steps) + 1
-# vmtk's line runs from the inlet to this branch's outlet
-line = [(float(q["x"]), float(q["y"]), float(q["z"]), float(q["max_inscribed_sphere_radius"]))
-        for q in csv.DictReader(open(sys.argv[3])) if q["line_id"] == sys.argv[4]]
-total = sum(math.dist(line[i][:3], line[i + 1][:3]) for i in range(len(line) - 1))
-def project(c):  # (distance, arc, reference radius) of c's foot on the line
+# vmtk's lines by their id, each point (x, y, z, inscribed radius), and a point's foot on one
+cat >"$work/vmtk.py" <<'PY'
+import csv, math
+def lines_of(path):
+    lines = {}
+    for q in csv.DictReader(open(path)):
+        lines.setdefault(q["line_id"], []).append((float(q["x"]), float(q["y"]), float(q["z"]), float(q["max_inscribed_sphere_radius"])))
+    return lines
+def length(line):
+    return sum(math.dist(line[i][:3], line[i + 1][:3]) for i in range(len(line) - 1))
+def project(line, c):  # (distance, arc, reference radius) of c's foot on the line
     best, arc = (1e9, 0, 0), 0
     for a, b in zip(line, line[1:]):
         ab = [b[k] - a[k] for k in range(3)]
@@ -276,7 +267,28 @@ def project(c):  # (distance, arc, reference radius) of c's foot on the line
             best = (d, arc + t * L, a[3] + t * (b[3] - a[3]))
         arc += L
     return best
-feet = [project(s["center"]) for s in steps]
+PY
+for branch in "0 229.0,123.5,24.5" "1 214.3,120.3,27.4"; do
+set -- $branch
+"$ffit" extend "$data/vmtk/aorta-surface-open-ends.stl" --template tube --start "$2" --json "$work/aorta.json" \
+  --steps-csv "$work/aorta.csv" --mesh "$work/aorta.ply" 2>"$work/aorta.err"
+[ $? -eq 0 ] && pass || fail "extend on the aorta (branch $1) did not succeed: $(tail -1 "$work/aorta.err")"
+python3 - "$work/aorta.json" "$work/aorta.csv" "$data/vmtk/aorta-centerline-radius.csv" "$1" "$work" <<'PY' && pass || fail "the aorta's track (branch $1) is off vmtk's centerline or radii"
+import json, math, sys
+sys.path.insert(0, sys.argv[5])
+from vmtk import lines_of, length, project
+r = json.load(open(sys.argv[1]))
+steps = r["steps"]
+assert r["template"] == "tube" and r["estimator"] == "bspline", r
+assert r["stopped_because"] == "left_region" and r["stopped_back"] == "left_region", (r["stopped_because"], r["stopped_back"])
+assert all(set(s) >= {"index", "center", "axis", "radius", "objective", "time_s"} for s in steps)
+assert [s["index"] for s in steps] == list(range(len(steps)))
+lines = open(sys.argv[2]).read().splitlines()
+assert lines[0].startswith("index,x,y,z") and len(lines) == len(steps) + 1
+# vmtk's line runs from the inlet to this branch's outlet
+line = lines_of(sys.argv[3])[sys.argv[4]]
+total = length(line)
+feet = [project(line, s["center"]) for s in steps]
 span = max(f[1] for f in feet) - min(f[1] for f in feet)
 assert span > 0.9 * total, (span, total)  # end to end
 print("aorta, branch %s: %d steps over %.1f of vmtk's %.1f mm; radius / inscribed radius:" % (sys.argv[4], len(steps), span, total))
@@ -292,6 +304,52 @@ print("  median ratio %.3f over %d interior steps" % (ratios[len(ratios) // 2], 
 PY
 done
 grep -q "^step 1/" "$work/aorta.err" && pass || fail "extend shows no step counter on stderr"
+# the whole tree (issue 16): from a start in the trunk, and from one in each iliac artery, the
+# branches together cover both of vmtk's lines (inlet to each outlet) within 0.3 r of them, their
+# radii 0.95-1.15 of vmtk's, away from vmtk's bifurcation (1.5 of the largest radius there,
+# where the wall is no tube's) and the lines' ends; the junction reported lies at vmtk's
+# bifurcation (within 3 of its inscribed radii); --no-branches gives the single track
+for start in 221.9,165,22 229.0,123.5,24.5 214.3,120.3,27.4; do
+rm -f "$work/tree.ply"
+"$ffit" extend "$data/vmtk/aorta-surface-open-ends.stl" --template tube --start "$start" --json "$work/tree.json" --mesh "$work/tree.ply" 2>/dev/null
+[ $? -eq 0 ] && [ -s "$work/tree.ply" ] && pass || fail "extend on the aorta's tree (start $start) did not succeed or wrote no swept surface"
+python3 - "$work/tree.json" "$data/vmtk/aorta-centerline-radius.csv" "$start" "$work" <<'PY' && pass || fail "the aorta's tree (start $start) is off vmtk's centerlines or radii"
+import json, math, sys
+sys.path.insert(0, sys.argv[4])
+from vmtk import lines_of, length, project
+r = json.load(open(sys.argv[1]))
+branches, junctions = r["branches"], r["junctions"]
+assert branches[0]["parent"] is None and all(b["parent"] in range(len(branches)) for b in branches[1:]), branches
+assert [b["id"] for b in branches] == list(range(len(branches)))
+assert branches[0]["steps"] == r["steps"]
+assert all(set(b) >= {"id", "parent", "steps", "stopped_because", "stopped_inward"} for b in branches)
+# one bifurcation (the branch that runs through it and the one that leaves it, or the trunk's end and both)
+assert len(junctions) == 1 and len(junctions[0]["branches"]) >= 2, junctions
+lines = lines_of(sys.argv[2])
+# vmtk's bifurcation: where its two lines part (1 mm apart), with its inscribed radius there
+split = next(p for p, q in zip(lines["0"], lines["1"]) if math.dist(p[:3], q[:3]) > 1)
+assert math.dist(split[:3], junctions[0]["center"]) < 3 * split[3], (split, junctions)
+steps = [s for b in branches for s in b["steps"]]
+zone = 1.5 * max(s["radius"] for s in steps if math.dist(s["center"], split[:3]) < 2 * split[3])
+for lid, line in lines.items():
+    total = length(line)
+    feet = []
+    for s in steps:
+        d, arc, ref = project(line, s["center"])
+        if d < min(project(l2, s["center"])[0] for k, l2 in lines.items() if k != lid) or d < 0.3 * ref:
+            feet.append((arc, d, ref, s))
+    arcs = sorted(f[0] for f in feet)
+    gaps = [b - a for a, b in zip(arcs, arcs[1:])]
+    print("aorta tree from %s, line %s: %d branches, %d steps over %.1f of %.1f mm, largest gap %.1f mm" % (sys.argv[3], lid, len(branches), len(feet), arcs[-1] - arcs[0], total, max(gaps)))
+    assert arcs[-1] - arcs[0] > 0.9 * total and max(gaps) < 0.2 * total, (arcs, total)
+    for arc, d, ref, s in feet:
+        if 2 < arc < total - 2 and math.dist(s["center"], split[:3]) > zone:
+            assert d < 0.3 * ref and 0.95 < s["radius"] / ref < 1.15, (lid, arc, d, ref, s["radius"])
+PY
+done
+"$ffit" extend "$data/vmtk/aorta-surface-open-ends.stl" --template tube --start 221.9,165,22 --no-branches --json "$work/tree.json" 2>/dev/null
+python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert 'branches' not in r and r['stopped_back'] == 'gate', r['stopped_back']" "$work/tree.json" \
+  && pass || fail "extend --no-branches from the aorta's trunk did not stop at the bifurcation alone"
 [ -s "$work/aorta.ply" ] && pass || fail "extend --mesh wrote no swept surface"
 expect_error "extend: a start off the data" "not on or inside a tube" extend "$aorta" --template tube --start 0,0,0
 expect_error "extend: a malformed start" "--start '1,2': expected X,Y,Z" extend "$aorta" --template tube --start 1,2
@@ -338,6 +396,34 @@ lines = open(sys.argv[2]).read().splitlines()
 assert lines[0].startswith("index,x,y,z,axis_x,axis_y,axis_z,normal_x") and len(lines) == len(steps) + 1
 PY
 [ -s "$work/ridge.ply" ] && pass || fail "extend --template ridge --mesh wrote no swept strip"
+# deform on the ridge's track (issue 16): the mesh made 1.6 times as high along the crest, then its
+# crest waved sideways; the mesh keeps its faces and its vertices' places in the plane, the crest rises
+"$ffit" extend "$work/arc-ridge.off" --template ridge --start 0.3,10,0.5 --json "$work/ridge-mesh.json" 2>/dev/null
+"$ffit" deform "$work/arc-ridge.off" --fit "$work/ridge-mesh.json" --scale height=1.6 --out "$work/ridge-high.off" 2>"$work/deform.err" \
+  && pass || fail "deform --scale height= of a ridge track did not succeed: $(tail -1 "$work/deform.err")"
+"$ffit" deform "$work/arc-ridge.off" --fit "$work/ridge-mesh.json" --wave 0.5,6 --out "$work/ridge-wave.off" 2>"$work/deform.err" \
+  && pass || fail "deform --wave of a ridge track did not succeed: $(tail -1 "$work/deform.err")"
+python3 - "$work/arc-ridge.off" "$work/ridge-high.off" "$work/ridge-wave.off" <<'PY' && pass || fail "deform of a ridge track moved the wrong points"
+import math, sys
+def read(path):
+    lines = open(path).read().split("\n")
+    n, m = map(int, lines[1].split()[:2])
+    return [tuple(map(float, l.split()[:3])) for l in lines[2:2 + n]], [tuple(map(int, l.split())) for l in lines[2 + n:2 + n + m]]
+(a, fa), (b, fb), (c, fc) = read(sys.argv[1]), read(sys.argv[2]), read(sys.argv[3])
+assert len(a) == len(b) == len(c) and fa == fb == fc
+# along the fitted normals (within a degree or two of z) only: the surface keeps its places in the
+# plane (within 3% of the ridge's height; the wave lowers the crest along one normal and raises
+# it along another)
+for p, q in list(zip(a, b)) + list(zip(a, c)):
+    assert math.hypot(q[0] - p[0], q[1] - p[1]) <= 0.03 * 0.5, (p, q)
+# the crest in the middle (the edit fades in over 2 half-widths from the track's ends) 1.6 x 0.5 high
+top = [q[2] for p, q in zip(a, b) if abs(p[0]) < 4 and abs(math.hypot(p[0], p[1]) - 10) < 0.02]
+assert top and all(abs(z / 0.8 - 1) < 0.05 for z in top), top[:5]
+# away from the ridge (beyond 1.5 half-widths and the wave) nothing moved
+assert all(p == q for p, q in zip(a, c) if abs(math.hypot(p[0], p[1]) - 10) > 2.2)
+# the wave moved the crest: somewhere the old crest is lowered by over half its height
+assert max(p[2] - q[2] for p, q in zip(a, c)) > 0.25
+PY
 expect_error "extend: an unknown estimator" "unknown estimator 'cubic'" extend "$aorta" --template tube --start 218.5,150,25 --estimator cubic
 
 # deform: the bundled figure-eight tube tracked, then made 80% thicker; a mesh keeps its faces

@@ -364,3 +364,120 @@ TEST_CASE("deforming a ridge that runs on past its patch: no step at the border"
   CHECK(std::abs(inside / std::abs(before.height) - 1) <= 0.02);
   CHECK(outside == 0);
 }
+
+namespace {
+
+// A ridge (h 0.5, w 1) along the arc of radius 24 about (0, -14), over [-10, 10] x [2, 18] of the
+// plane z = 0: a gently curved crest 21 half-widths long, which the scan still holds straightened.
+constexpr double kArcR = 24, kArcY = -14, kRidgeH = 0.5, kRidgeW = 1.0;
+double crest_ridge(double x, double y) {
+  const double v = (std::hypot(x, y - kArcY) - kArcR) / kRidgeW;
+  return std::abs(v) < 1 ? kRidgeH * std::pow(1 - v * v, 3) : 0.0;
+}
+
+// The ridge's points, tracked from its crest (edits checked by tracking the edited points again).
+struct RidgeCase {
+  std::vector<Vec3> scan;
+  Track track;
+  std::size_t crest = 0; // a point of the scan nearest the crest, in the middle
+};
+RidgeCase ridge_case() {
+  RidgeCase rc;
+  ScanOptions o;
+  o.points = 40000, o.noise = 0.005, o.seed = 61, o.with_normals = false;
+  rc.scan = eigen_points(sample_surface(height_field(crest_ridge, -10, 10, 2, 18, 401, 321), o));
+  const Vec3 top(0, kArcY + kArcR, kRidgeH);
+  for (std::size_t i = 1; i < rc.scan.size(); ++i)
+    if ((rc.scan[i] - top).norm() < (rc.scan[rc.crest] - top).norm()) rc.crest = i;
+  rc.track = track_ridge(tree_of(rc.scan), rc.scan[rc.crest]);
+  return rc;
+}
+
+} // namespace
+
+TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened", "[deform][ridge]") {
+  const RidgeCase rc = ridge_case();
+  REQUIRE(rc.track.type == TemplateType::ridge);
+  REQUIRE(rc.track.steps.size() >= 15);
+  const TrackPath path = track_path(rc.track, 8);
+  // the edited scan tracked again from its point nearest `crest` (where the crest went)
+  const auto retrack = [&](const std::vector<Vec3>& edited, const Vec3& crest) {
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < edited.size(); ++i)
+      if ((edited[i] - crest).norm() < (edited[k] - crest).norm()) k = i;
+    return track_ridge(tree_of(edited), edited[k]);
+  };
+  const std::size_t mid = path.size() / 2;
+  const Vec3 across = path.normals[mid].cross(path.frames[mid].tangent).normalized();
+  // the refitted steps a few half-widths in from the ends (the edits fade in over two)
+  const auto middle = [&](const Track& t) { return interior(t, 3.5 * kRidgeW); };
+
+  SECTION("no change moves nothing") {
+    CHECK(largest_move(rc.scan, deform(rc.scan, rc.track, {})) <= 1e-9);
+    CHECK(largest_move(rc.scan, deform(rc.scan, rc.track, {Edit::scale("height", 1.0), Edit::scale("half_width", 1.0)})) <= 1e-9);
+  }
+  for (const auto& [name, factor] : {std::pair{"height", 1.6}, std::pair{"height", 0.4}, std::pair{"half_width", 1.4}}) {
+    SECTION(std::string("scaled: ") + name + " x" + std::to_string(factor)) {
+      const Track refit = retrack(deform(rc.scan, rc.track, {Edit::scale(name, factor)}), rc.scan[rc.crest]);
+      const std::vector<TrackStep> in = middle(refit);
+      REQUIRE(in.size() >= 8);
+      double worst = 0, other = 0;
+      const bool height = std::string(name) == "height";
+      for (const TrackStep& s : in) {
+        worst = std::max(worst, std::abs(s.value(name) / ((height ? kRidgeH : kRidgeW) * factor) - 1));
+        other = std::max(other, std::abs(s.value(height ? "half_width" : "height") / (height ? kRidgeW : kRidgeH) - 1));
+      }
+      std::printf("deform ridge track %s x%.1f: refit %zu steps (%zu inside), %s within %.2f%% of x%.1f, the other parameter within %.2f%%\n", name, factor,
+                  refit.steps.size(), in.size(), name, 100 * worst, factor, 100 * other);
+      CHECK(worst <= 0.03);
+      CHECK(other <= 0.03);
+    }
+  }
+  SECTION("a wave, sideways in the base") {
+    const double A = 0.6, lambda = 12;
+    const std::vector<Vec3> edited = deform(rc.scan, rc.track, {Edit::wave(A, lambda)});
+    const Track refit = retrack(edited, path.centers[mid] + A * std::sin(2 * M_PI * path.arc[mid] / lambda) * across + kRidgeH * path.normals[mid]);
+    // the refitted crest's sideways offset from the fitted path, against A sin(2 pi s / lambda)
+    double num = 0, den = 0, worst_z = 0, worst_h = 0;
+    for (const TrackStep& s : middle(refit)) {
+      const Foot f = foot_on(path, s.center);
+      std::size_t i = 0;
+      while (i + 1 < path.size() && path.arc[i + 1] < f.arc) ++i;
+      const Vec3 across = path.normals[i].cross(path.frames[i].tangent).normalized();
+      const double want = std::sin(2 * M_PI * f.arc / lambda);
+      num += (s.center - path.centers[i]).dot(across) * want, den += want * want;
+      worst_z = std::max(worst_z, std::abs(s.center.z()));
+      worst_h = std::max(worst_h, std::abs(s.value("height") / kRidgeH - 1));
+    }
+    const double amplitude = num / den;
+    std::printf("deform ridge track wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), the crest's foot within %.4f of the base, "
+                "height within %.2f%%\n",
+                A, lambda, refit.steps.size(), amplitude, 100 * (amplitude / A - 1), worst_z, 100 * worst_h);
+    CHECK(std::abs(amplitude / A - 1) <= 0.05);
+    CHECK(worst_z <= 0.02);
+    CHECK(worst_h <= 0.03);
+  }
+  SECTION("straightened") {
+    const Track refit = retrack(deform(rc.scan, rc.track, {Edit::straighten()}),
+                                path.centers.front() + path.arc[mid] * path.frames.front().tangent + kRidgeH * path.normals.front());
+    const std::vector<TrackStep> in = middle(refit);
+    REQUIRE(in.size() >= 8);
+    const Vec3 a = in.front().center, d = (in.back().center - a).normalized();
+    double deviation = 0, worst_h = 0;
+    for (const TrackStep& s : in) {
+      deviation = std::max(deviation, ((s.center - a) - (s.center - a).dot(d) * d).norm());
+      worst_h = std::max(worst_h, std::abs(s.value("height") / kRidgeH - 1));
+    }
+    std::printf("deform ridge track straightened: refit %zu steps, length %.3f against %.3f (%.2f%%), largest deviation from a line %.4f w, height within %.2f%%\n",
+                refit.steps.size(), refit.length, rc.track.length, 100 * (refit.length / rc.track.length - 1), deviation / kRidgeW, 100 * worst_h);
+    CHECK(deviation <= 0.05 * kRidgeW);
+    // as long as the fitted track, give or take its ends: the ridge is lowered about a half-width
+    // past the path's ends (the old crest there goes) and raised as far past the new path's
+    CHECK(refit.length >= 0.97 * rc.track.length);
+    CHECK(refit.length <= rc.track.length + 2.5 * kRidgeW);
+    CHECK(worst_h <= 0.03);
+  }
+  SECTION("a tube's parameter is refused, naming the ridge's") {
+    CHECK_THROWS_WITH(deform(rc.scan, rc.track, {Edit::scale("radius", 2.0)}), Catch::Contains("has no parameter 'radius'") && Catch::Contains("height, half_width"));
+  }
+}

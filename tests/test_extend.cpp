@@ -194,6 +194,7 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
     CHECK(t.stopped_because == TrackStop::left_region);
     CHECK(t.stopped_back == TrackStop::left_region);
     CHECK_FALSE(t.closed);
+    CHECK(t.branches.empty()); // (followed by default: one track, no branch found)
   }
   cmp.check();
 }
@@ -231,6 +232,7 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
                 worst_center / r, 100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, to_string(t.stopped_because).c_str());
     CHECK(t.closed);
     CHECK(t.stopped_because == TrackStop::closed_loop);
+    CHECK(t.branches.empty());
     CHECK(monotone);
     CHECK(worst_center <= 0.05 * r);
     CHECK(worst_radius <= 0.03);

@@ -120,6 +120,132 @@ struct TubeCoordinates {
   double x = 0, y = 0; // across, along the section's axis in its semi-axis ru and square to it in rv
 };
 
+// ---- ridges -------------------------------------------------------------------------------------
+
+// A tracked ridge edited along its path (issue 16, part 5). Its path's samples carry the
+// instances' centers (the crest's foot on the base), normals and intrinsics (height h, half-width
+// w). A ridge is a relief on a surface, so its edits, as a fitted ridge's, move the points along
+// the normal only: each point loses the old ridge's height above it, `h phi(y / w)` with y its
+// offset across the old path (in the base, along normal x tangent), and gains the new ridge's,
+// with y across the new path. The edits change h and w, wave the path sideways in its base (along
+// the across direction) or unroll it along its first tangent (the normal carried unturned): the
+// crest is lowered where it was and raised where it goes, and the surface keeps its points' places
+// in the base (nothing folds over the unmoved surface around it). A scale and a wave fade in over
+// `end_band` half-widths from the path's ends, as a tube's do; beyond a half-width of both paths
+// nothing moves.
+struct RidgePath {
+  std::vector<Vec3> c, n; // centers, unit normals (square to the path)
+  std::vector<double> h, w, arc;
+
+  std::size_t segments() const { return c.size() - 1; }
+  double length() const { return arc.back(); }
+  void update_arc() {
+    arc.assign(c.size(), 0.0);
+    for (std::size_t i = 1; i < c.size(); ++i) arc[i] = arc[i - 1] + (c[i] - c[i - 1]).norm();
+  }
+  double at(const std::vector<double>& v, std::size_t i, double f) const { return (1 - f) * v[i] + f * v[i + 1]; }
+  // the tangent at sample i (central difference)
+  Vec3 tangent(std::size_t i) const { return (c[std::min(i + 1, c.size() - 1)] - c[i == 0 ? 0 : i - 1]).normalized(); }
+  // the normals squared to the tangents again, after the centers moved
+  void square_normals() {
+    for (std::size_t i = 0; i < c.size(); ++i) {
+      const Vec3 t = tangent(i);
+      n[i] = (n[i] - n[i].dot(t) * t).normalized();
+    }
+  }
+  // Where p lies by the path: the nearest segment's foot (`samples`: a search structure of c),
+  // its fraction, the normal there and the offset y across; false far from the path.
+  struct Foot {
+    std::size_t seg = 0;
+    double f = 0, y = 0;
+    Vec3 normal = Vec3::Zero();
+  };
+  bool foot_of(const Vec3& p, const PointSetDistance& samples, double reach, Foot& out) const {
+    bool found = false;
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t j : samples.within(p, reach))
+      for (std::size_t i : {j == 0 ? std::size_t(0) : j - 1, j}) {
+        if (i >= segments()) continue;
+        const Vec3 a = c[i], d = c[i + 1] - a;
+        const double fi = std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0);
+        const double dist = (a + fi * d - p).norm();
+        if (dist < best) best = dist, out.seg = i, out.f = fi, found = true;
+      }
+    if (!found) return false;
+    const Vec3 t = (c[out.seg + 1] - c[out.seg]).normalized(), m = (1 - out.f) * n[out.seg] + out.f * n[out.seg + 1];
+    out.normal = (m - m.dot(t) * t).normalized();
+    out.y = (p - ((1 - out.f) * c[out.seg] + out.f * c[out.seg + 1])).dot(out.normal.cross(t));
+    return true;
+  }
+  // The ridge's height `h phi(y / w)` at a foot (phi of TEMPLATES.md; zero beyond a half-width).
+  double height_at(const Foot& ft) const {
+    const double v = ft.y / at(w, ft.seg, ft.f);
+    return std::abs(v) < 1 ? at(h, ft.seg, ft.f) * std::pow(1 - v * v, 3) : 0.0;
+  }
+};
+
+PointSetDistance samples_of(const std::vector<Vec3>& c) {
+  std::vector<Point> pts;
+  for (const Vec3& v : c) pts.push_back(to_point(v));
+  return PointSetDistance(pts);
+}
+
+std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o) {
+  if (track.closed) throw InvalidArgument("deform: a closed ridge track cannot be edited (its crest closes on itself)");
+  const TrackPath tp = track_path(track, 16);
+  RidgePath old;
+  old.c = tp.centers, old.n = tp.normals;
+  for (const Eigen::VectorXd& q : tp.intrinsics) old.h.push_back(q[0]), old.w.push_back(std::max(q[1], 1e-12));
+  old.update_arc();
+  std::vector<double> end_weight(old.c.size(), 1.0);
+  for (std::size_t i = 0; i < old.c.size(); ++i) end_weight[i] = smoothstep(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.w[i]));
+  RidgePath now = old;
+  for (const Edit& e : edits) {
+    if (e.kind == Edit::Kind::scale) {
+      const std::map<std::string, double> f = scale_factors({e}, template_kind(TemplateType::ridge));
+      for (std::size_t i = 0; i < now.c.size(); ++i) {
+        now.h[i] *= 1 + (f.at("height") - 1) * end_weight[i];
+        now.w[i] *= 1 + (f.at("half_width") - 1) * end_weight[i];
+      }
+    } else if (e.kind == Edit::Kind::wave) {
+      if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
+        throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+      std::vector<Vec3> across(now.c.size());
+      for (std::size_t i = 0; i < now.c.size(); ++i) across[i] = now.n[i].cross(now.tangent(i)).normalized();
+      for (std::size_t i = 0; i < now.c.size(); ++i) now.c[i] += end_weight[i] * e.amplitude * std::sin(2 * M_PI * now.arc[i] / e.wavelength) * across[i];
+      now.square_normals();
+      now.update_arc();
+    } else {
+      const Vec3 t0 = now.tangent(0), n0 = now.n[0];
+      for (std::size_t i = 1; i < now.c.size(); ++i) now.c[i] = now.c[0] + now.arc[i] * t0;
+      for (Vec3& n : now.n) n = n0;
+      now.update_arc();
+    }
+  }
+  // (a point within a half-width of the path, at most |h| off its base, lies this near a sample)
+  const auto reach_of = [](const RidgePath& p) {
+    double w_max = 0, h_max = 0, segment_max = 0;
+    for (std::size_t i = 0; i < p.segments(); ++i)
+      w_max = std::max(w_max, p.w[i]), h_max = std::max(h_max, std::abs(p.h[i])), segment_max = std::max(segment_max, (p.c[i + 1] - p.c[i]).norm());
+    return 1.1 * std::hypot(w_max, h_max) + segment_max;
+  };
+  const PointSetDistance old_samples = samples_of(old.c), new_samples = samples_of(now.c);
+  const double old_reach = reach_of(old), new_reach = reach_of(now);
+  // (where only the sections changed, a point keeps its foot: no edit moves nothing)
+  bool path_moved = false;
+  for (const Edit& e : edits) path_moved = path_moved || e.kind != Edit::Kind::scale;
+  std::vector<Vec3> out(points);
+  for (Vec3& p : out) {
+    RidgePath::Foot was, is;
+    const bool by_old = old.foot_of(p, old_samples, old_reach, was);
+    const Vec3 base = by_old ? Vec3(p - old.height_at(was) * was.normal) : p;
+    if (!path_moved) is = was;
+    const bool by_new = path_moved ? now.foot_of(base, new_samples, new_reach, is) : by_old;
+    p = by_new ? Vec3(base + now.height_at(is) * is.normal) : base;
+  }
+  return out;
+}
+
 } // namespace
 
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
@@ -135,8 +261,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   const bool with_normals = !normals.empty();
   if (with_normals && normals.size() != points.size()) throw InvalidArgument("deform: one normal per point, or none");
   if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
-  if (track.type != TemplateType::tube)
-    throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited (editing an extended ridge is not implemented); a tube's can");
+  if (track.type == TemplateType::ridge) return deform_ridge(points, track, edits, o);
+  if (track.type != TemplateType::tube) throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited; a tube's or a ridge's can");
   bool round = true;
   for (const TrackStep& s : track.steps) round = round && s.instance && s.instance->kind().turns_freely(*s.instance);
   const Path old = path_of(track_path(track, 16), round);

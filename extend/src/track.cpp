@@ -86,9 +86,11 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   const auto K = static_cast<Eigen::Index>(specs.size());
   const Eigen::Index N = 5 + (mode == Intrinsics::free ? K : mode == Intrinsics::one_scale ? 1 : 0);
   const auto role = [&](Eigen::Index k) { return specs[static_cast<std::size_t>(k)].role; };
+  // (the parameters past the intrinsics, a curved base's, are held at the start's: a ridge
+  // whose start chose a cylinder or a sphere for its base keeps it along the track)
   const auto q_of = [&](const Eigen::VectorXd& x) {
-    Eigen::VectorXd q(6 + K);
-    q << 0, width * x[0], width * x[1], x[2], x[3], x[4], q0.tail(K);
+    Eigen::VectorXd q = q0;
+    q.head(6 + K) << 0, width * x[0], width * x[1], x[2], x[3], x[4], q0.segment(6, K);
     if (mode == Intrinsics::free)
       for (Eigen::Index k = 0; k < K; ++k) q[6 + k] = role(k) == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
     if (mode == Intrinsics::one_scale)
@@ -749,7 +751,8 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     const double last_width = last.width();
     // (the gate grows with the tube where it widens beyond its start: the noise measured there
     // holds the surface's own departure from the template, as much larger as the tube is)
-    const double local_gate = gate * std::max(1.0, grow);
+    // (and so does the objective's cap, 3 noise levels: else a gate grown past it passes any fit)
+    const double local_gate = gate * std::max(1.0, grow), local_noise = noise * std::max(1.0, grow);
     // the gate, and a fit that is not the predicted instance: a width far from the last one's
     // (more than 1.5 times it, or a third of the start's with a fixed step, as before), a center
     // that moved across the path by more than a width, no advance the way the estimator
@@ -758,7 +761,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       if (t.axis.dot(last.axis) < 0) t.axis = -t.axis;
       t.points = pts.size();
       t.prediction_error = (t.center - pred.center).norm();
-      t.objective = model.objective(pts, t, noise);
+      t.objective = model.objective(pts, t, local_noise);
       const double width = t.width();
       const bool width_jumps = fixed_step ? !(width < 3 * width0) || !(width > width0 / 3)
                                           : !(width < 1.5 * last_width) || !(width > last_width / 1.5) || !(width < 10 * width0) || !(width > width0 / 10);
@@ -941,9 +944,10 @@ std::vector<bool> explained(const std::vector<Vec3>& pts, const std::vector<Trac
 // points beside it that it does not explain, the region there is searched for tubes not yet
 // tracked; each is tracked both ways from a start in it, away from the branch to its own end and
 // back until it runs into the tracked tubes (the junction), and searched from in turn.
-// In progress (issue 16, part 3; `TrackOptions::branches`, off by default): from a start in the
-// aorta's trunk it finds both iliac arteries, from a start in one of them the branches it finds
-// still take steps spanning both in the crotch, and no generated tree tests it yet.
+// Where branches meet, the steps whose sections span the crotch go (`clear_junction`); a path
+// found from a division that runs on through it into another branch is split there. A closed
+// track is not grown: a crossing is gone straight through (its section stays the tube's, so
+// the track neither stops nor leaves unexplained wall beside it).
 class TreeGrower {
 public:
   TreeGrower(const InstanceModel& model, const PointSetDistance& data, double spacing, const TrackOptions& o, const std::string& source,
@@ -958,8 +962,8 @@ public:
     counter_ = static_cast<int>(track_.steps.size());
     // the ends of the first branch that stopped at the gate, then each new branch's far end
     std::vector<std::pair<int, bool>> ends; // (branch, its last step: else its first)
-    if (track_.stopped_because == TrackStop::gate) ends.emplace_back(0, true);
-    if (track_.stopped_back == TrackStop::gate) ends.emplace_back(0, false);
+    if (may_divide(track_.stopped_because)) ends.emplace_back(0, true);
+    if (may_divide(track_.stopped_back)) ends.emplace_back(0, false);
     for (std::size_t k = 0; k < ends.size() && branches_.size() < kMaxBranches; ++k) {
       const auto [id, last] = ends[k];
       TrackBranch& branch = branches_[static_cast<std::size_t>(id)];
@@ -969,27 +973,49 @@ public:
       // with sections that span its branches (an ellipse about both): its last steps whose major
       // semi-axis is 1.2 times the branch's median or more. The branches are searched for from
       // the step before them, without them, and those of its steps that lie inside the branches
-      // found go (the overrun with them).
+      // found go (the overrun with them). (Not at an end where the data ended: a loft widens
+      // to its end.)
       std::vector<double> majors;
       for (const TrackStep& s : branch.steps) majors.push_back(s.width());
       const double typical = median(majors);
       std::size_t overrun = 0;
-      while (overrun + 2 < branch.steps.size() && (last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun]).width() >= 1.2 * typical)
+      const bool at_gate = (last ? branch.stopped_because : branch.stopped_inward) == TrackStop::gate;
+      while (at_gate && overrun + 2 < branch.steps.size() && (last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun]).width() >= 1.2 * typical)
         ++overrun;
       const TrackStep& kept_end = last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun];
       end.center = kept_end.center;
       const double r = kept_end.local_radius();
+      // (searched for along the axis of the step two radii before the end: where a tube divides,
+      // its last steps may have turned into one of the branches, the other then lying behind them)
+      {
+        const std::size_t n = branch.steps.size();
+        const std::size_t back = std::min<std::size_t>(n - 1 - overrun, static_cast<std::size_t>(std::ceil(2 * r / step_for(o_, kept_end))) + overrun);
+        const TrackStep& steady = last ? branch.steps[n - 1 - back] : branch.steps[back];
+        end.axis = last ? steady.axis : Vec3(-steady.axis);
+      }
       std::vector<TrackStep> keep;
       for (const TrackBranch& b : branches_)
         for (std::size_t i = 0; i < b.steps.size(); ++i)
           if (b.id != id || (last ? i + overrun < b.steps.size() : i >= overrun)) keep.push_back(b.steps[i]);
-      const std::vector<int> children = search(id, end.center, end.axis, r, true, keep);
+      // searched again with the branches found (one may have taken the first seeds), then over
+      // twice the distance (a thin branch's end reaches into a wider trunk)
+      std::vector<int> children;
+      for (const double reach : {1.0, 2.0})
+        for (bool more = true; more && branches_.size() < kMaxBranches;) {
+          const std::vector<int> found = search(id, end.center, end.axis, reach * r, true, keep);
+          for (int child : found) {
+            children.push_back(child);
+            const std::vector<TrackStep>& st = branches_[static_cast<std::size_t>(child)].steps;
+            keep.insert(keep.end(), st.begin(), st.end());
+          }
+          more = !found.empty();
+        }
       if (children.empty()) continue;
       std::vector<TrackStep> theirs;
       for (int child : children) {
         const TrackBranch& c = branches_[static_cast<std::size_t>(child)];
         theirs.insert(theirs.end(), c.steps.begin(), c.steps.end());
-        if (c.stopped_because == TrackStop::gate) ends.emplace_back(child, true);
+        if (may_divide(c.stopped_because)) ends.emplace_back(child, true);
       }
       TrackBranch& trimmed = branches_[static_cast<std::size_t>(id)];
       for (std::size_t i = 0; i < overrun; ++i) last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
@@ -1027,12 +1053,17 @@ public:
         if (!(out.norm() > 0)) continue;
         const std::vector<int> children = search(static_cast<int>(b), s.center, out.normalized(), r, false, all_);
         if (children.empty()) continue;
+        // (the junction between each child's first step and the branch's step nearest it)
         std::vector<int> ids{static_cast<int>(b)};
-        Vec3 centre = s.center;
-        for (int child : children) ids.push_back(child), centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
-        junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
+        Vec3 centre = Vec3::Zero();
+        for (int child : children) {
+          ids.push_back(child);
+          const Vec3& first = branches_[static_cast<std::size_t>(child)].steps.front().center;
+          centre += first + st[nearest(st, first)].center;
+        }
+        junctions_.push_back({centre / static_cast<double>(2 * children.size()), ids});
         for (int child : children)
-          if (branches_[static_cast<std::size_t>(child)].stopped_because == TrackStop::gate) {
+          if (may_divide(branches_[static_cast<std::size_t>(child)].stopped_because)) {
             const TrackStep tip = branches_[static_cast<std::size_t>(child)].steps.back();
             const std::vector<int> grandchildren = search(child, tip.center, tip.axis, tip.local_radius(), true, all_);
             if (grandchildren.empty()) continue;
@@ -1043,6 +1074,8 @@ public:
           }
       }
     }
+    merge_junctions();
+    for (const TrackJunction& j : junctions_) clear_junction(j);
     if (branches_.size() > 1) {
       for (TrackBranch& b : branches_)
         for (std::size_t i = 0; i < b.steps.size(); ++i) b.steps[i].index = static_cast<int>(i);
@@ -1064,12 +1097,94 @@ public:
 private:
   static constexpr std::size_t kMaxBranches = 64;
 
+  // An end where the tube may divide: the gate, or the data ending (a thin branch's region holds
+  // few points where it opens into a wider trunk). Where the scan ends, nothing is found there.
+  static bool may_divide(TrackStop stop) { return stop == TrackStop::gate || stop == TrackStop::left_region; }
+
+  // The step of `st` nearest `at`.
+  static std::size_t nearest(const std::vector<TrackStep>& st, const Vec3& at) {
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < st.size(); ++i)
+      if ((st[i].center - at).norm() < (st[k].center - at).norm()) k = i;
+    return k;
+  }
+  // A junction's zone: two of the largest local radius of its branches' steps nearest it.
+  double zone_of(const TrackJunction& j) const {
+    double zone = 0;
+    for (int id : j.branches) {
+      const std::vector<TrackStep>& st = branches_[static_cast<std::size_t>(id)].steps;
+      if (!st.empty()) zone = std::max(zone, 2 * st[nearest(st, j.center)].local_radius());
+    }
+    return zone;
+  }
+  // Junctions found apart that lie in each other's zone are one (a bifurcation found both from
+  // the end of one branch and from the side of another): their branches together, the first
+  // one's parent first, at the mean of their centers.
+  void merge_junctions() {
+    for (std::size_t a = 0; a < junctions_.size(); ++a)
+      for (std::size_t b = a + 1; b < junctions_.size();) {
+        if ((junctions_[a].center - junctions_[b].center).norm() < std::max(zone_of(junctions_[a]), zone_of(junctions_[b]))) {
+          for (int id : junctions_[b].branches)
+            if (std::find(junctions_[a].branches.begin(), junctions_[a].branches.end(), id) == junctions_[a].branches.end()) junctions_[a].branches.push_back(id);
+          junctions_[a].center = 0.5 * (junctions_[a].center + junctions_[b].center);
+          junctions_.erase(junctions_.begin() + static_cast<std::ptrdiff_t>(b));
+        } else {
+          ++b;
+        }
+      }
+  }
+
+  // Where branches meet, the wall is no tube's: a step there may fit a circle about two of them
+  // (a branch's own radius runs on into the next, or spans the crotch). Of each branch meeting
+  // at `j`, the steps within its zone are walked from either side of the junction inwards, from
+  // the branch's section beyond the zone (the median radius of the three steps nearest it
+  // there) towards the step nearest the junction: a step stays where its radius is within 10% of
+  // the last one kept on its side (a vessel widening into its trunk stays; a trunk's radius run
+  // on into a narrower branch goes), the nearest step where it follows either side. A side with
+  // no steps beyond the zone keeps its steps.
+  void clear_junction(const TrackJunction& j) {
+    const double zone = zone_of(j);
+    for (int id : j.branches) {
+      std::vector<TrackStep>& st = branches_[static_cast<std::size_t>(id)].steps;
+      if (st.size() < 4) continue;
+      const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(st.size()), k = static_cast<std::ptrdiff_t>(nearest(st, j.center));
+      const auto inside = [&](std::ptrdiff_t i) { return (st[static_cast<std::size_t>(i)].center - j.center).norm() < zone; };
+      const auto r_of = [&](std::ptrdiff_t i) { return st[static_cast<std::size_t>(i)].local_radius(); };
+      std::vector<bool> keep(st.size(), true);
+      bool nearest_follows = false, nearest_judged = false;
+      for (const std::ptrdiff_t side : {std::ptrdiff_t{-1}, std::ptrdiff_t{1}}) {
+        // the steps on this side, from the junction out; the first beyond the zone
+        std::ptrdiff_t out = k + side;
+        while (out >= 0 && out < n && inside(out)) out += side;
+        std::vector<double> ref;
+        for (std::ptrdiff_t i = out; i >= 0 && i < n && ref.size() < 3; i += side) ref.push_back(r_of(i));
+        if (ref.size() < 3) continue; // (no section beyond the zone here: its steps stay)
+        double last = median(ref);
+        for (std::ptrdiff_t i = out - side; i != k - side; i -= side) {
+          const bool follows = std::abs(r_of(i) / last - 1) <= 0.1;
+          if (i == k) {
+            nearest_judged = true, nearest_follows = nearest_follows || follows;
+          } else if (follows) {
+            last = r_of(i);
+          } else {
+            keep[static_cast<std::size_t>(i)] = false;
+          }
+        }
+      }
+      if (nearest_judged && !nearest_follows) keep[static_cast<std::size_t>(k)] = false;
+      std::vector<TrackStep> kept;
+      for (std::size_t i = 0; i < st.size(); ++i)
+        if (keep[i]) kept.push_back(st[i]);
+      if (kept.size() >= 3) st = std::move(kept);
+    }
+  }
+
   double tol(double r) const { return std::max(4 * track_.noise, 0.1 * r); }
 
   // Tubes not yet tracked in the region ahead of `from` along `out` (a branch's end, or a side
   // of one of its steps, local radius r): starts among the points there that no branch
   // explains, 1.5 to 3 radii out, each at least a radius from the others; a tube fitted at one
-  // (of 0.15 to 1.5 times r, not inside a tracked tube) is tracked into a branch of `parent`.
+  // (of 0.15 to 4 times r, not inside a tracked tube) is tracked into a branch of `parent`.
   // Returns the new branches.
   std::vector<int> search(int parent, const Vec3& from, const Vec3& out, double r, bool ahead, const std::vector<TrackStep>& tracked) {
     std::vector<Vec3> pts;
@@ -1113,52 +1228,88 @@ private:
         continue;
       }
       const double rc = child.local_radius();
-      if (!(rc > 0.15 * r && rc < 1.5 * r) || inside_any(child.center, now)) continue;
+      if (!(rc > 0.15 * r && rc < 4 * r) || inside_any(child.center, now)) continue;
       for (int id : branch_from(parent, child, from, now)) made.push_back(id);
     }
     return made;
   }
 
-  // Tracks a branch from its first instance, both ways, the tracked tubes avoided; kept when it
-  // has 3 steps or more. Returns its id.
-  // Tracks a tube from its first instance both ways, the tracked tubes avoided (it stops where it
-  // runs into one). A path found from a division may run through it (from one of the other
-  // branches into the next): it is split at its step nearest `junction`, and each piece of 3
-  // steps or more becomes a branch of `parent`, in order from the junction outwards. Returns them.
-  std::vector<int> branch_from(int parent, TrackStep first, const Vec3& junction, const std::vector<TrackStep>& tracked) {
+  // A tube tracked both ways from a first instance (refitted twice; kept when it passes the gate
+  // and lies in no tracked tube), the tracked tubes avoided: its path in order away from
+  // `junction` and the two ends' stops. An empty path where it was not kept.
+  struct Traced {
+    std::vector<TrackStep> path;
+    Direction1 inward, outward;
+  };
+  Traced trace(TrackStep first, const Vec3& junction, const std::vector<TrackStep>& tracked) {
+    Traced t;
     const double c = std::max(3 * track_.noise, 0.02 * first.width());
     first.instance = with_length(*first.instance, step_for(o_, first));
     for (int pass = 0; pass < 2; ++pass) {
       const std::vector<Vec3> region = model_.region(first, model_.half_length_per_step * step_for(o_, first));
-      if (region.size() < 20) return {};
+      if (region.size() < 20) return t;
       first = model_.fit(region, first, c);
       first.instance = with_length(*first.instance, step_for(o_, first));
       first.points = region.size();
       first.objective = model_.objective(region, first, track_.noise);
     }
-    if (!(first.objective <= track_.gate) || inside_any(first.center, tracked)) return {};
+    if (!(first.objective <= track_.gate) || inside_any(first.center, tracked)) return t;
     const Vec3 away = (first.center - junction).dot(first.axis) >= 0 ? first.axis : Vec3(-first.axis);
     first.axis = away;
     first.instance = moved(*first.instance, pose_along(first.center, away, first.normal()));
     first.iterations = 0;
     const double step = step_for(o_, first);
-    const Direction1 outward = track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    t.outward = track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
     TrackStep back = first;
     back.axis = -away;
     back.instance = moved(*first.instance, pose_along(first.center, -away, first.normal()));
-    const Direction1 inward = track_one_way(model_, back, -away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
-    std::vector<TrackStep> path;
-    for (auto it = inward.steps.rbegin(); it != inward.steps.rend(); ++it) {
+    t.inward = track_one_way(model_, back, -away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    for (auto it = t.inward.steps.rbegin(); it != t.inward.steps.rend(); ++it) {
       TrackStep s = *it;
       s.axis = -s.axis;
       s.instance = moved(*s.instance, pose_along(s.center, s.axis, s.normal()));
-      path.push_back(s);
+      t.path.push_back(s);
     }
-    path.push_back(first);
-    for (const TrackStep& s : outward.steps) path.push_back(s);
+    t.path.push_back(first);
+    t.path.insert(t.path.end(), t.outward.steps.begin(), t.outward.steps.end());
+    return t;
+  }
+
+  // Tracks a tube from a first instance at `seed` both ways, the tracked tubes avoided (it stops
+  // where it runs into one). A path found from a division may run through it (from one of the other
+  // branches into the next, running into no tracked tube): it is split at its step nearest
+  // `junction`, and each piece of 3 steps or more becomes a branch of `parent`, in order from the
+  // junction outwards. Returns them.
+  std::vector<int> branch_from(int parent, const TrackStep& seed, const Vec3& junction, const std::vector<TrackStep>& tracked) {
+    Traced t = trace(seed, junction, tracked);
+    if (t.path.empty()) return {};
+    // Tracked again from its step farthest from the junction (a new start there, round): a start
+    // near a division may take in the other branch's wall (an ellipse spanning the crotch) and
+    // carry it on outwards; from the branch's far end its own section is tracked back to the
+    // junction.
+    std::size_t far = 0;
+    for (std::size_t i = 1; i < t.path.size(); ++i)
+      if ((t.path[i].center - junction).norm() > (t.path[far].center - junction).norm()) far = i;
+    try {
+      const TrackStep again = fit_start(data_, t.path[far].center, spacing_, 1.0, source_);
+      if (again.local_radius() > 0.5 * seed.local_radius() && again.local_radius() < 2 * seed.local_radius()) {
+        Traced u = trace(again, junction, tracked);
+        if (u.path.size() >= 3) t = std::move(u);
+      }
+    } catch (const InvalidInput&) {
+      // (no tube fits at the far end: the first pass stands)
+    }
+    const std::vector<TrackStep>& path = t.path;
+    const Direction1& inward = t.inward;
+    const Direction1& outward = t.outward;
     std::size_t k = 0;
     for (std::size_t i = 1; i < path.size(); ++i)
       if ((path[i].center - junction).norm() < (path[k].center - junction).norm()) k = i;
+    // (not a path that ran into a tracked tube: it is one branch, from that end out; a tube
+    // passing beside the one searched from, as a bifurcation's other branch does, is not split
+    // where it passes nearest)
+    if (inward.stopped_because == TrackStop::junction) k = 0;
+    else if (outward.stopped_because == TrackStop::junction) k = path.size();
     std::vector<int> made;
     const auto add = [&](std::vector<TrackStep> steps, TrackStop far_end) {
       if (steps.size() < 3) return;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 #include <random>
 #include <string>
@@ -101,6 +102,41 @@ std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& cent
     frames[i] = {t[i], normal, t[i].cross(normal)};
   }
   return frames;
+}
+
+Geometry sample_tube_tree(const std::vector<TreeTube>& tubes, const ScanOptions& o) {
+  // the distance from p to a polyline
+  const auto off = [](const std::vector<Vec3>& c, const Vec3& p) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i + 1 < c.size(); ++i) {
+      const Vec3 d = c[i + 1] - c[i];
+      const double t = std::clamp((p - c[i]).dot(d) / d.squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (c[i] + t * d - p).norm());
+    }
+    return best;
+  };
+  std::vector<double> areas;
+  for (const TreeTube& t : tubes) {
+    double length = 0;
+    for (std::size_t i = 1; i < t.centerline.size(); ++i) length += (t.centerline[i] - t.centerline[i - 1]).norm();
+    areas.push_back(2 * M_PI * t.radius * length);
+  }
+  const double total = std::accumulate(areas.begin(), areas.end(), 0.0);
+  Geometry scan;
+  for (std::size_t k = 0; k < tubes.size(); ++k) {
+    ScanOptions each = o;
+    each.points = static_cast<std::size_t>(std::llround(static_cast<double>(o.points) * areas[k] / total));
+    each.seed = o.seed + static_cast<unsigned>(k);
+    each.missing = [&, k](const Vec3& p) {
+      for (std::size_t j = 0; j < tubes.size(); ++j)
+        if (j != k && off(tubes[j].centerline, p) < 0.999 * tubes[j].radius) return true;
+      return o.missing && o.missing(p);
+    };
+    const Geometry part = sample_surface(sweep_circle(tubes[k].centerline, std::vector<double>(tubes[k].centerline.size(), tubes[k].radius), false, 64), each);
+    scan.points.insert(scan.points.end(), part.points.begin(), part.points.end());
+    scan.normals.insert(scan.normals.end(), part.normals.begin(), part.normals.end());
+  }
+  return scan;
 }
 
 Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& radii, bool closed, int around) {

@@ -14,6 +14,9 @@
 ///   fraction to the next), the offset along the path's tangent there, and the offsets across it
 ///   in the path's rotation-minimizing frame (turned to the section's axis where the sections
 ///   are elliptic) relative to the local semi-axes.
+/// - ridge (an extended track): the position along the path of the crest's foot, the offset along
+///   its tangent, the offset `y` across it in the base and the offset from the ridge's profile
+///   along the interpolated normal, `z - h phi(y / w)`.
 #pragma once
 
 #include <string>
@@ -66,7 +69,9 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
 /// path; where the path crosses itself, to the branch whose wall it fits best and, given
 /// `normals` (one per point, zero where unknown: a mesh's vertex normals), faces most nearly.
 /// Straightening a closed tube opens it at its seam (the track's first step).
-/// \throw InvalidArgument for a ridge track, a track of fewer than 2 steps, or a bad edit.
+/// A tracked ridge (issue 16): `scale` of `height` or `half_width`, `wave` (sideways in its base)
+/// and `straighten`, in the ridge's coordinates along its path (the file comment).
+/// \throw InvalidArgument for a closed ridge track, a track of fewer than 2 steps, or a bad edit.
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
                          const DeformOptions& options = {}, const std::vector<Vec3>& normals = {});
 

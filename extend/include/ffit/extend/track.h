@@ -71,8 +71,10 @@ struct TrackOptions {
   /// either engine.
   Engine engine = Engine::cgal;
   /// Follow a tube's branches (the whole tree from a start anywhere in it): where a track ends at
-  /// the gate, or a tube leaves its side, the tubes there are tracked too (`Track::branches`).
-  bool branches = false;
+  /// the gate or where its data ends, or a tube leaves its side, the tubes there are tracked too
+  /// (`Track::branches`). A closed track (a loop, a crossing gone straight through) is not
+  /// searched from. Off: one track, as before trees (`extend --no-branches`).
+  bool branches = true;
   /// Called after each step with the step and the number of steps so far (for progress output).
   std::function<void(const TrackStep&, int)> progress;
 };

@@ -59,6 +59,20 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
 Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u, const std::vector<double>& radii_v,
                    const std::vector<double>& angles, bool closed, int around = 32);
 
+/// One round tube of a tree (`sample_tube_tree`): its centerline and radius.
+struct TreeTube {
+  std::vector<Vec3> centerline; ///< from where it leaves its parent (or from its free end)
+  double radius = 1;            ///< > 0
+};
+
+/// A scan of a tree of round tubes (a branching vessel): each tube's wall sampled by area (its
+/// share of `options.points` by its area, its own seed: `options.seed` plus its index), without
+/// the points inside another tube (under 0.999 of its radius from its centerline), so that the
+/// walls meet where the tubes do; noise, outliers (of each tube's points, in its bounding box),
+/// missing parts and normals as `sample_surface`'s.
+/// 	hrow InvalidArgument as `sweep_circle` for a tube's centerline or radius.
+Geometry sample_tube_tree(const std::vector<TreeTube>& tubes, const ScanOptions& options);
+
 /// The graph of `z(x, y)` over the rectangle `[x0, x1] x [y0, y1]`, an `nx x ny` grid of
 /// vertices split into triangles facing +z. \throw InvalidArgument for an empty rectangle or
 /// fewer than 2 x 2 vertices.
