@@ -780,6 +780,10 @@ int run_extend(int argc, char** argv) {
     for (const ffit::TrackJunction& j : track.junctions) junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
     report["branches"] = branches;
     report["junctions"] = junctions;
+    // (at the edge of what the search does: the tree may hold more branches than it followed)
+    report["branch_limit"] = track.branch_limit;
+    if (track.branch_limit)
+      std::fprintf(stderr, "warning: branch_limit: the tree's search stopped at %zu branches; the tree may hold more\n", ffit::kMaxTreeBranches);
   }
   check_finite(report, "");
   // the outputs are made before any is written, so that a failure leaves none behind

@@ -175,7 +175,8 @@ int main(int argc, char** argv) {
           "30,000 points, noise 0.01: each step fits the ellipse (a direct least-squares ellipse fit about the predicted axis, "
           "then BFGS on both semi-axes). A Y (a trunk of radius 1, 12 long, dividing at 90 degrees into branches of 0.8 and "
           "0.55 radii bending away, 14 radii long each; 25,000 points, noise 1% of the smallest radius) tracked from a "
-          "start on the trunk: the trunk alone (`--no-branches`), then the whole tree.\n\n"
+          "start on the trunk: the trunk alone (`--no-branches`), then the whole tree (each branch's start, growing balls, "
+          "and its second pass from its far end included).\n\n"
        << table_head;
     const std::vector<double> a(helix.size(), 1.0), b(helix.size(), 0.5);
     std::vector<double> angle(helix.size(), 0.0);
@@ -222,7 +223,7 @@ int main(int argc, char** argv) {
         for (const TrackBranch& br : t.branches) steps += br.steps.size();
       }
       char text[300];
-      std::snprintf(text, sizeof text, "| Y, %s | %zu (%zu branches, %zu junctions) | %.1f | %.3f a step, in all | | | | %s |\n",
+      std::snprintf(text, sizeof text, "| Y, %s | %zu (%zu branches, %zu junctions) | %.1f | %.3f a step, the starts included | | | | %s |\n",
                     branches ? "the whole tree" : "the trunk alone", steps, std::max<std::size_t>(1, t.branches.size()), t.junctions.size(),
                     1e3 * t.time_s, 1e3 * t.time_s / static_cast<double>(steps),
                     (to_string(t.stopped_because) + " / " + to_string(t.stopped_back)).c_str());

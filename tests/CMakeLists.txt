@@ -32,6 +32,7 @@ if(FFIT_SANITIZE)
   endif()
   set_tests_properties(unit PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 50)
   # the tube sections' and trees' generated suites ([section]: 18 elliptic tubes, 6 lofts;
-  # [tree]: 30 junctions, 14 starts on a three-level tree), every fifth (their noise levels in turn)
-  set_tests_properties(extend PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=5" COST 60)
+  # [tree]: 30 junctions, 14 starts on a three-level tree), every eighth (their noise levels in
+  # turn; every fifth of them and of [deform] took 9 minutes on two threads)
+  set_tests_properties(extend PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 60)
 endif()

@@ -321,7 +321,7 @@ r = json.load(open(sys.argv[1]))
 branches, junctions = r["branches"], r["junctions"]
 assert branches[0]["parent"] is None and all(b["parent"] in range(len(branches)) for b in branches[1:]), branches
 assert [b["id"] for b in branches] == list(range(len(branches)))
-assert branches[0]["steps"] == r["steps"]
+assert branches[0]["steps"] == r["steps"] and r["branch_limit"] is False
 assert all(set(b) >= {"id", "parent", "steps", "stopped_because", "stopped_inward"} for b in branches)
 # one bifurcation (the branch that runs through it and the one that leaves it, or the trunk's end and both)
 assert len(junctions) == 1 and len(junctions[0]["branches"]) >= 2, junctions

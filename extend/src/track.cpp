@@ -256,6 +256,14 @@ std::optional<Ellipse2> fit_ellipse(const std::vector<Eigen::Vector2d>& pts) {
 // of the way round (9 of 12 sectors), an ellipse of aspect 1.02 or less, one over kMaxAspect, one
 // far from the circle (longer than kMaxAspect radii, its centre beyond its major semi-axis), or
 // one that leaves over a fifth of the points beyond the robust scale `c` leave `t` as it is.
+// Whether a section's semi-axes a >= b (mean radius r) are measured apart: by more than 4
+// standard errors of their difference (2 sigma sqrt(2 / n) over the n points within the robust
+// scale c of its wall, sigma = c / 3 the noise) and by 1% of r.
+bool ellipse_measured(double a, double b, double r, double near, double c) {
+  const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
+  return a - b > std::max(4 * se, 0.01 * r);
+}
+
 std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t, double c) {
   const auto& tube = static_cast<const TubeTemplate&>(t);
   const TubeParams& p = tube.params;
@@ -315,19 +323,15 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
 
 // A fitted tube section in its reported form: `radius_u >= radius_v`, its major axis turned the
 // way of `hint` (the one carried along the path: a section's axis has no sign), and round, with
-// the axis `hint`, unless its ellipse is measured: the semi-axes apart by more than 4 standard
-// errors of their difference (2 sigma sqrt(2 / n) over n points about the wall, sigma = c / 3
-// the noise) and by 1% of the radius. A round tube's section then does not spin from step to
-// step on noise.
+// the axis `hint`, unless its ellipse is measured (`ellipse_measured`). A round tube's section
+// then does not spin from step to step on noise.
 void settle_section(FeatureTemplate& t, const Vec3& hint, const std::vector<Vec3>& pts, double c) {
   auto& tube = static_cast<TubeTemplate&>(t);
   TubeParams& p = tube.params;
   canonicalize(p);
   Eigen::VectorXd d;
   tube.surface_distances(pts, d, nullptr);
-  const auto near = static_cast<double>((d.array().abs() < c).count());
-  const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
-  if (!(p.radius_u - p.radius_v > std::max(4 * se, 0.01 * p.radius()))) {
+  if (!ellipse_measured(p.radius_u, p.radius_v, p.radius(), static_cast<double>((d.array().abs() < c).count()), c)) {
     p.radius_u = p.radius_v = p.radius();
     p.pose = pose_along(p.pose.center, p.pose.axis(), hint);
   } else if (p.pose.normal().dot(hint) < 0) {
@@ -774,10 +778,21 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       TrackStep t = round_fit(pred.local_radius());
       if (finish(t)) s = t, passes = true;
     }
+    // a step that fails once more from no warm start (the last step's inverse Hessian can lead
+    // BFGS to another minimum where the tube changes fast: the aorta's trunk near its inlet)
+    if (!passes && o.warm_start) {
+      TrackStep t = model.fit(pts, pred, c, nullptr);
+      if (finish(t)) s = t, passes = true;
+    }
     s.time_s = seconds_since(t0);
     const double width = s.width();
     if (!passes) {
-      out.stopped_because = TrackStop::gate;
+      // (a step that fails where the data ends within it, under 45% of its points ahead of the
+      // predicted center, is the data's end: an open end's last ring of wall fits no instance of
+      // the segment's length, and its objective rises past the gate there)
+      std::size_t ahead = 0;
+      for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
+      out.stopped_because = static_cast<double>(ahead) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
@@ -1086,6 +1101,7 @@ public:
       for (std::size_t i = 1; i < track_.steps.size(); ++i) track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
       track_.branches = branches_;
       track_.junctions = junctions_;
+      track_.branch_limit = branches_.size() >= kMaxBranches;
     }
   }
 
@@ -1095,7 +1111,7 @@ public:
   }
 
 private:
-  static constexpr std::size_t kMaxBranches = 64;
+  static constexpr std::size_t kMaxBranches = kMaxTreeBranches;
 
   // An end where the tube may divide: the gate, or the data ending (a thin branch's region holds
   // few points where it opens into a wider trunk). Where the scan ends, nothing is found there.

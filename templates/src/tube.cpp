@@ -41,7 +41,16 @@ template <class T> T tube_distance(const V3<T>& l, const T& a, const T& b) {
     if (a == b) return sqrt(y * y + z * z) - a; // a circle, exactly (its derivatives need the ellipse's form below)
   // on the axis the direction is undefined: the nearest wall is the minor semi-axis away
   if (y * y + z * z < T(1e-24) * (a * a)) return b < a ? T(-b) : T(-a);
-  // (the ellipse's derivatives in a and b even where a = b: a round start of an elliptic fit needs them)
+  // A round section's value, exactly, with the ellipse's first derivatives in a and b (a round
+  // start of an elliptic fit needs them): the wall along the point's direction lies at
+  // b cos^2 + a sin^2 of its angle from the minor axis, to first order in a - b, which is also
+  // the distance's change along the normal. (Sampson's form below gives the same at a = b, at
+  // about four times the cost under automatic differentiation: the round tube's steps spent a
+  // third of their time in it.)
+  if (value_of(a) == value_of(b)) {
+    const T rho2 = y * y + z * z;
+    return sqrt(rho2) - (b * y * y + a * z * z) / rho2;
+  }
   T d = sampson(y, z, a, b);
   // corrected from the foot along the gradient's direction: the distance left from there
   const T gy = y / (b * b), gz = z / (a * a);

@@ -122,7 +122,12 @@ struct Track {
   /// a track that does not branch.
   std::vector<TrackBranch> branches;
   std::vector<TrackJunction> junctions; ///< where the branches meet; empty for a track that does not branch
+  /// The tree's search stopped at `kMaxTreeBranches` branches: the tree may hold more.
+  bool branch_limit = false;
 };
+
+/// The most branches a tree's search follows (`Track::branch_limit` says when it stopped there).
+constexpr std::size_t kMaxTreeBranches = 512;
 
 /// A copy of a track moved by the similarity `world = o + s R local`: centers, axes and instances.
 Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s);
