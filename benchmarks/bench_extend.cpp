@@ -39,16 +39,22 @@ struct Summary {
   std::string stopped;
 };
 
-// The median over `repeats` runs of the total time; per-step figures from the median run.
-Summary run(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, int repeats,
-            Track (*tracker)(const PointSetDistance&, const Vec3&, const TrackOptions&, const std::string&)) {
+using Tracker = Track (*)(const PointSetDistance&, const Vec3&, const TrackOptions&, const std::string&);
+
+// The run of median total time over `repeats` runs.
+Track median_run(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, int repeats, Tracker tracker) {
   std::vector<std::pair<double, Track>> runs;
   for (int k = 0; k < repeats; ++k) {
     Track t = tracker(data, start, o, "bench");
     runs.emplace_back(t.time_s, std::move(t));
   }
   std::sort(runs.begin(), runs.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  const Track& t = runs[runs.size() / 2].second;
+  return std::move(runs[runs.size() / 2].second);
+}
+
+// The median over `repeats` runs of the total time; per-step figures from the median run.
+Summary run(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, int repeats, Tracker tracker) {
+  const Track t = median_run(data, start, o, repeats, tracker);
   Summary s;
   s.steps = t.steps.size();
   s.total_ms = 1e3 * t.time_s;
@@ -210,13 +216,7 @@ int main(int argc, char** argv) {
     for (const bool branches : {false, true}) {
       TrackOptions o;
       o.branches = branches;
-      std::vector<std::pair<double, Track>> runs;
-      for (int k = 0; k < repeats; ++k) {
-        Track t = track_tube(y_data, y_start, o, "bench");
-        runs.emplace_back(t.time_s, std::move(t));
-      }
-      std::sort(runs.begin(), runs.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-      const Track& t = runs[runs.size() / 2].second;
+      const Track t = median_run(y_data, y_start, o, repeats, track_tube);
       std::size_t steps = t.steps.size();
       if (!t.branches.empty()) {
         steps = 0;

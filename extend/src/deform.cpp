@@ -45,18 +45,11 @@ std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, cons
   return f;
 }
 
-// ---- tubes ---------------------------------------------------------------------------------------
-
-// A tube's path for mapping: samples 0..m (a closed path repeats its first sample at the end),
-// each with its frame, its section's semi-axes (`ru` along the section's axis, `rv` square to it;
-// `r` their mean) and the section axis's angle from the frame's normal towards its binormal
-// (0 for a round tube, whose section turns with the frame); segment i joins samples i and i + 1.
-struct Path {
+// A sampled path: its samples and their arc length from the first; segment i joins samples i and
+// i + 1. (The base of a tube's and a ridge's path below.)
+struct Polyline {
   std::vector<Vec3> c;
-  std::vector<double> r, ru, rv, angle;
-  std::vector<CurveFrame> frame;
   std::vector<double> arc;
-  bool closed = false;
 
   std::size_t segments() const { return c.size() - 1; }
   double length() const { return arc.back(); }
@@ -64,6 +57,41 @@ struct Path {
     arc.assign(c.size(), 0.0);
     for (std::size_t i = 1; i < c.size(); ++i) arc[i] = arc[i - 1] + (c[i] - c[i - 1]).norm();
   }
+  // a quantity of the samples at fraction f of segment i
+  static double at(const std::vector<double>& v, std::size_t i, double f) { return (1 - f) * v[i] + f * v[i + 1]; }
+  // The weight of an edit at each sample of an open path: rising from 0 at either end over
+  // `band` of the local widths `w` (smoothstep), 1 beyond.
+  std::vector<double> end_weights(const std::vector<double>& w, double band) const {
+    std::vector<double> out(c.size());
+    for (std::size_t i = 0; i < c.size(); ++i) out[i] = smoothstep(std::min(arc[i], length() - arc[i]) / (band * w[i]));
+    return out;
+  }
+};
+
+// A search structure of a path's samples, to find the segments near a point.
+PointSetDistance samples_of(const std::vector<Vec3>& c) {
+  std::vector<Point> pts;
+  for (const Vec3& v : c) pts.push_back(to_point(v));
+  return PointSetDistance(pts);
+}
+
+// A wave's amplitude and wavelength, checked.
+void check_wave(const Edit& e) {
+  if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
+    throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+}
+
+// ---- tubes ---------------------------------------------------------------------------------------
+
+// A tube's path for mapping: samples 0..m (a closed path repeats its first sample at the end),
+// each with its frame, its section's semi-axes (`ru` along the section's axis, `rv` square to it;
+// `r` their mean) and the section axis's angle from the frame's normal towards its binormal
+// (0 for a round tube, whose section turns with the frame); segment i joins samples i and i + 1.
+struct Path : Polyline {
+  std::vector<double> r, ru, rv, angle;
+  std::vector<CurveFrame> frame;
+  bool closed = false;
+
   // The section's frame at fraction f of segment i: the tangent along the segment, the normal
   // interpolated between the samples' and squared to it, turned by the section's angle there.
   void frame_at(std::size_t i, double f, Vec3& t, Vec3& n, Vec3& b) const {
@@ -74,7 +102,6 @@ struct Path {
     n = std::cos(a) * n0 + std::sin(a) * b0;
     b = t.cross(n);
   }
-  double at(const std::vector<double>& v, std::size_t i, double f) const { return (1 - f) * v[i] + f * v[i + 1]; }
 };
 
 Path path_of(const TrackPath& tp, bool round) {
@@ -133,17 +160,10 @@ struct TubeCoordinates {
 // in the base (nothing folds over the unmoved surface around it). A scale and a wave fade in over
 // `end_band` half-widths from the path's ends, as a tube's do; beyond a half-width of both paths
 // nothing moves.
-struct RidgePath {
-  std::vector<Vec3> c, n; // centers, unit normals (square to the path)
-  std::vector<double> h, w, arc;
+struct RidgePath : Polyline {
+  std::vector<Vec3> n; // unit normals (square to the path)
+  std::vector<double> h, w;
 
-  std::size_t segments() const { return c.size() - 1; }
-  double length() const { return arc.back(); }
-  void update_arc() {
-    arc.assign(c.size(), 0.0);
-    for (std::size_t i = 1; i < c.size(); ++i) arc[i] = arc[i - 1] + (c[i] - c[i - 1]).norm();
-  }
-  double at(const std::vector<double>& v, std::size_t i, double f) const { return (1 - f) * v[i] + f * v[i + 1]; }
   // the tangent at sample i (central difference)
   Vec3 tangent(std::size_t i) const { return (c[std::min(i + 1, c.size() - 1)] - c[i == 0 ? 0 : i - 1]).normalized(); }
   // the normals squared to the tangents again, after the centers moved
@@ -184,12 +204,6 @@ struct RidgePath {
   }
 };
 
-PointSetDistance samples_of(const std::vector<Vec3>& c) {
-  std::vector<Point> pts;
-  for (const Vec3& v : c) pts.push_back(to_point(v));
-  return PointSetDistance(pts);
-}
-
 std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o) {
   if (track.closed) throw InvalidArgument("deform: a closed ridge track cannot be edited (its crest closes on itself)");
   const TrackPath tp = track_path(track, 16);
@@ -197,8 +211,7 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
   old.c = tp.centers, old.n = tp.normals;
   for (const Eigen::VectorXd& q : tp.intrinsics) old.h.push_back(q[0]), old.w.push_back(std::max(q[1], 1e-12));
   old.update_arc();
-  std::vector<double> end_weight(old.c.size(), 1.0);
-  for (std::size_t i = 0; i < old.c.size(); ++i) end_weight[i] = smoothstep(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.w[i]));
+  const std::vector<double> end_weight = old.end_weights(old.w, o.end_band);
   RidgePath now = old;
   for (const Edit& e : edits) {
     if (e.kind == Edit::Kind::scale) {
@@ -208,8 +221,7 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
         now.w[i] *= 1 + (f.at("half_width") - 1) * end_weight[i];
       }
     } else if (e.kind == Edit::Kind::wave) {
-      if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
-        throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+      check_wave(e);
       std::vector<Vec3> across(now.c.size());
       for (std::size_t i = 0; i < now.c.size(); ++i) across[i] = now.n[i].cross(now.tangent(i)).normalized();
       for (std::size_t i = 0; i < now.c.size(); ++i) now.c[i] += end_weight[i] * e.amplitude * std::sin(2 * M_PI * now.arc[i] / e.wavelength) * across[i];
@@ -272,10 +284,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   // into data not tracked meets it without a step); straightening moves the whole tube.
   Path now = old;
   bool closed = old.closed;
-  std::vector<double> end_weight(old.c.size(), 1.0);
-  if (!old.closed)
-    for (std::size_t i = 0; i < old.c.size(); ++i)
-      end_weight[i] = smoothstep(std::min(old.arc[i], old.length() - old.arc[i]) / (o.end_band * old.r[i]));
+  const std::vector<double> end_weight = old.closed ? std::vector<double>(old.c.size(), 1.0) : old.end_weights(old.r, o.end_band);
   for (const Edit& e : edits) {
     if (e.kind == Edit::Kind::scale) {
       // radius_u, radius_v, or radius (both)
@@ -287,8 +296,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
         now.r[i] = 0.5 * (now.ru[i] + now.rv[i]);
       }
     } else if (e.kind == Edit::Kind::wave) {
-      if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
-        throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+      check_wave(e);
       // a closed path takes a whole number of waves around, or it would not close
       double lambda = e.wavelength;
       if (closed) lambda = now.length() / std::max(1.0, std::round(now.length() / e.wavelength));
@@ -306,9 +314,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
   }
 
   // the old path's samples, to find the segments near a point
-  std::vector<Point> sample_points;
-  for (const Vec3& c : old.c) sample_points.push_back(to_point(c));
-  const PointSetDistance samples(sample_points);
+  const PointSetDistance samples = samples_of(old.c);
   double r_max = 0, segment_max = 0;
   for (std::size_t i = 0; i < old.segments(); ++i) {
     r_max = std::max(r_max, old.ru[i]);

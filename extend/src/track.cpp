@@ -256,14 +256,6 @@ std::optional<Ellipse2> fit_ellipse(const std::vector<Eigen::Vector2d>& pts) {
 // of the way round (9 of 12 sectors), an ellipse of aspect 1.02 or less, one over kMaxAspect, one
 // far from the circle (longer than kMaxAspect radii, its centre beyond its major semi-axis), or
 // one that leaves over a fifth of the points beyond the robust scale `c` leave `t` as it is.
-// Whether a section's semi-axes a >= b (mean radius r) are measured apart: by more than 4
-// standard errors of their difference (2 sigma sqrt(2 / n) over the n points within the robust
-// scale c of its wall, sigma = c / 3 the noise) and by 1% of r.
-bool ellipse_measured(double a, double b, double r, double near, double c) {
-  const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
-  return a - b > std::max(4 * se, 0.01 * r);
-}
-
 std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t, double c) {
   const auto& tube = static_cast<const TubeTemplate&>(t);
   const TubeParams& p = tube.params;
@@ -319,6 +311,14 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
   q.radius_u = e->major;
   q.radius_v = e->minor;
   return std::make_shared<TubeTemplate>(q, tube.length);
+}
+
+// Whether a section's semi-axes a >= b (mean radius r) are measured apart: by more than 4
+// standard errors of their difference (2 sigma sqrt(2 / n) over the n points within the robust
+// scale c of its wall, sigma = c / 3 the noise) and by 1% of r.
+bool ellipse_measured(double a, double b, double r, double near, double c) {
+  const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
+  return a - b > std::max(4 * se, 0.01 * r);
 }
 
 // A fitted tube section in its reported form: `radius_u >= radius_v`, its major axis turned the
@@ -708,9 +708,14 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // (a region's points grow with the section's size and the step's length: the start's counts
     // are scaled by both)
     const double scale_points = grow * (fixed_step ? 1.0 : grow);
-    auto data_ends = [&](const std::vector<Vec3>& pts, double widen) {
+    // the points of a region ahead of the predicted center
+    const auto ahead_of = [&](const std::vector<Vec3>& pts) {
       std::size_t ahead = 0;
       for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
+      return static_cast<double>(ahead);
+    };
+    auto data_ends = [&](const std::vector<Vec3>& pts, double widen) {
+      const double ahead = ahead_of(pts);
       return static_cast<double>(pts.size()) < std::max(20.0, scale_points * static_cast<double>(first_points) / 4) ||
              ahead < 0.3 * static_cast<double>(pts.size()) ||
              (model.type == TemplateType::ridge && model.core_ahead(pts, pred) < 0.5 * widen * scale_points * static_cast<double>(first_core));
@@ -790,9 +795,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       // (a step that fails where the data ends within it, under 45% of its points ahead of the
       // predicted center, is the data's end: an open end's last ring of wall fits no instance of
       // the segment's length, and its objective rises past the gate there)
-      std::size_t ahead = 0;
-      for (const Vec3& p : pts) ahead += (p - pred.center).dot(pred.axis) > 0;
-      out.stopped_because = static_cast<double>(ahead) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
+      out.stopped_because = ahead_of(pts) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
@@ -975,11 +978,11 @@ public:
     branches_.push_back(root);
     for (const TrackStep& s : track_.steps) all_.push_back(s);
     counter_ = static_cast<int>(track_.steps.size());
-    // the ends of the first branch that stopped at the gate, then each new branch's far end
+    // the ends of the first branch where it may divide (`may_divide`), then each new branch's far end
     std::vector<std::pair<int, bool>> ends; // (branch, its last step: else its first)
     if (may_divide(track_.stopped_because)) ends.emplace_back(0, true);
     if (may_divide(track_.stopped_back)) ends.emplace_back(0, false);
-    for (std::size_t k = 0; k < ends.size() && branches_.size() < kMaxBranches; ++k) {
+    for (std::size_t k = 0; k < ends.size() && branches_.size() < kMaxTreeBranches; ++k) {
       const auto [id, last] = ends[k];
       TrackBranch& branch = branches_[static_cast<std::size_t>(id)];
       TrackStep end = last ? branch.steps.back() : branch.steps.front();
@@ -1016,7 +1019,7 @@ public:
       // twice the distance (a thin branch's end reaches into a wider trunk)
       std::vector<int> children;
       for (const double reach : {1.0, 2.0})
-        for (bool more = true; more && branches_.size() < kMaxBranches;) {
+        for (bool more = true; more && branches_.size() < kMaxTreeBranches;) {
           const std::vector<int> found = search(id, end.center, end.axis, reach * r, true, keep);
           for (int child : found) {
             children.push_back(child);
@@ -1037,18 +1040,13 @@ public:
       while (trimmed.steps.size() > 2 && inside_any(last ? trimmed.steps.back().center : trimmed.steps.front().center, theirs))
         last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
       (last ? trimmed.stopped_because : trimmed.stopped_inward) = TrackStop::junction;
-      // the junction between the branch's new end and its children's first steps
-      Vec3 centre = last ? trimmed.steps.back().center : trimmed.steps.front().center;
-      for (int child : children) centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
-      std::vector<int> ids{id};
-      ids.insert(ids.end(), children.begin(), children.end());
-      junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
+      add_junction(id, last ? trimmed.steps.back().center : trimmed.steps.front().center, children);
       rebuild_all();
     }
     // side branches: walls beside a branch's steps that no branch explains
-    for (std::size_t b = 0; b < branches_.size() && branches_.size() < kMaxBranches; ++b) {
+    for (std::size_t b = 0; b < branches_.size() && branches_.size() < kMaxTreeBranches; ++b) {
       const std::vector<TrackStep> st = branches_[b].steps;
-      for (std::size_t i = 0; i < st.size() && branches_.size() < kMaxBranches; ++i) {
+      for (std::size_t i = 0; i < st.size() && branches_.size() < kMaxTreeBranches; ++i) {
         const TrackStep& s = st[i];
         const double r = s.local_radius();
         std::vector<Vec3> beside;
@@ -1081,11 +1079,7 @@ public:
           if (may_divide(branches_[static_cast<std::size_t>(child)].stopped_because)) {
             const TrackStep tip = branches_[static_cast<std::size_t>(child)].steps.back();
             const std::vector<int> grandchildren = search(child, tip.center, tip.axis, tip.local_radius(), true, all_);
-            if (grandchildren.empty()) continue;
-            std::vector<int> g{child};
-            Vec3 at = tip.center;
-            for (int k : grandchildren) g.push_back(k), at += branches_[static_cast<std::size_t>(k)].steps.front().center;
-            junctions_.push_back({at / static_cast<double>(grandchildren.size() + 1), g});
+            if (!grandchildren.empty()) add_junction(child, tip.center, grandchildren);
           }
       }
     }
@@ -1101,17 +1095,24 @@ public:
       for (std::size_t i = 1; i < track_.steps.size(); ++i) track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
       track_.branches = branches_;
       track_.junctions = junctions_;
-      track_.branch_limit = branches_.size() >= kMaxBranches;
+      track_.branch_limit = branches_.size() >= kMaxTreeBranches;
     }
   }
 
+private:
   void rebuild_all() {
     all_.clear();
     for (const TrackBranch& b : branches_) all_.insert(all_.end(), b.steps.begin(), b.steps.end());
   }
 
-private:
-  static constexpr std::size_t kMaxBranches = kMaxTreeBranches;
+  // The junction of `parent` (at its step `end`) and `children`: between that step and their
+  // first steps.
+  void add_junction(int parent, const Vec3& end, const std::vector<int>& children) {
+    Vec3 centre = end;
+    std::vector<int> ids{parent};
+    for (int child : children) ids.push_back(child), centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
+    junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
+  }
 
   // An end where the tube may divide: the gate, or the data ending (a thin branch's region holds
   // few points where it opens into a wider trunk). Where the scan ends, nothing is found there.
@@ -1232,7 +1233,7 @@ private:
     }
     std::vector<int> made;
     for (const Vec3& seed : seeds) {
-      if (branches_.size() >= kMaxBranches) break;
+      if (branches_.size() >= kMaxTreeBranches) break;
       // (a branch found from an earlier seed may have taken it)
       std::vector<TrackStep> now = tracked;
       for (int id : made) now.insert(now.end(), branches_[static_cast<std::size_t>(id)].steps.begin(), branches_[static_cast<std::size_t>(id)].steps.end());
