@@ -322,6 +322,9 @@ branches, junctions = r["branches"], r["junctions"]
 assert branches[0]["parent"] is None and all(b["parent"] in range(len(branches)) for b in branches[1:]), branches
 assert [b["id"] for b in branches] == list(range(len(branches)))
 assert branches[0]["steps"] == r["steps"] and r["branch_limit"] is False
+# the report's own stops keep INTERFACE.md's words; a branch's may be `junction`
+assert {r["stopped_because"], r["stopped_back"]} <= {"gate", "left_region", "max_steps", "closed_loop"}, r["stopped_because"]
+assert any(b["stopped_inward"] == "junction" for b in branches[1:])
 assert all(set(b) >= {"id", "parent", "steps", "stopped_because", "stopped_inward"} for b in branches)
 # one bifurcation (the branch that runs through it and the one that leaves it, or the trunk's end and both)
 assert len(junctions) == 1 and len(junctions[0]["branches"]) >= 2, junctions

@@ -1088,9 +1088,9 @@ public:
     if (branches_.size() > 1) {
       for (TrackBranch& b : branches_)
         for (std::size_t i = 0; i < b.steps.size(); ++i) b.steps[i].index = static_cast<int>(i);
-      // the first branch is the track's steps (trimmed where it divides)
+      // the first branch is the track's steps (trimmed where it divides); the track's own stops
+      // keep why it ended there (INTERFACE.md's words: `junction` is a branch's, in `branches`)
       track_.steps = branches_[0].steps;
-      track_.stopped_because = branches_[0].stopped_because, track_.stopped_back = branches_[0].stopped_inward;
       track_.length = 0;
       for (std::size_t i = 1; i < track_.steps.size(); ++i) track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
       track_.branches = branches_;

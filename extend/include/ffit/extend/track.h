@@ -110,7 +110,9 @@ struct TrackJunction {
 struct Track {
   TemplateType type = TemplateType::tube; ///< tube or ridge
   std::vector<TrackStep> steps;  ///< in order along the path
-  TrackStop stopped_because = TrackStop::none; ///< why the track ended ahead
+  /// Why the track ended ahead (gate, left_region, max_steps, closed_loop: where it branches,
+  /// why its first branch stopped before the tree was grown; `TrackBranch` says `junction`).
+  TrackStop stopped_because = TrackStop::none;
   TrackStop stopped_back = TrackStop::none;    ///< the same for the way back from the start (none when tracked one way)
   bool closed = false;           ///< the path closed on its start
   double noise = 0;              ///< noise estimated at the start (data units)
