@@ -421,8 +421,14 @@ json fit_json(const ffit::FitResult& r) {
             {"bic", r.score.bic},
             {"evidence", score_json(r.score)},
             {"base_evidence", score_json(r.base_score)},
-            {"time_s", r.time_s}};
+            {"time_s", r.time_s},
+            // where the time went (each key ends in time_s: the reports of two runs compare without them)
+            {"phases", {{"start_time_s", r.phases.start}, {"stages_time_s", r.phases.stages}, {"refine_time_s", r.phases.refine},
+                        {"measures_time_s", r.phases.measures}, {"score_time_s", r.phases.score}, {"errors_time_s", r.phases.errors}}}};
   if (!r.found) j["failure"] = r.failure;
+  // a candidate that could no longer win: its sigma and mdhd_reverse from its own surface
+  j["stopped_early"] = r.stopped_early;
+  if (r.stopped_early) j["stop_bound"] = r.stop_bound;
   return j;
 }
 
@@ -623,7 +629,8 @@ int run_recognize(int argc, char** argv) {
                  {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", ffit::to_string(rec.margin.runner_up_type)},
                              {"none", rec.margin.none}}},
                  {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)}, {"none_base", base_json(rec.none_base, rec.none_pose)},
-                 {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s}};
+                 {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s},
+                 {"nulls_time_s", rec.nulls_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)

@@ -463,3 +463,62 @@ TEST_CASE("a mesh's region keeps its surface, cut to the region, for its distanc
   CHECK(surface.faces.empty());
   CHECK(how.surface_faces == 0);
 }
+
+// Issue 17: a candidate that can no longer win (its BIC not below the flat base's) skips the exact
+// measures against the dense T^I; nothing the decision reads changes, and its sigma from its own
+// surface stays near the exact one. On a bump, a hole and a plain plate, each at two noise levels.
+TEST_CASE("a hopeless candidate's exact measures are skipped without changing the decision", "[fitting][early]") {
+  Patch patch;
+  patch.length_x = patch.length_y = 16;
+  std::vector<std::unique_ptr<FeatureTemplate>> shapes;
+  BumpParams b;
+  b.pose = Pose::from_axes(Vec3(0.5, -0.3, 0.2), Vec3(0.2, 0.1, 1).normalized(), Vec3(1, 0.5, 0));
+  b.height = 1.5, b.radius_u = 3, b.radius_v = 1.8;
+  shapes.push_back(std::make_unique<BumpTemplate>(b, patch));
+  HoleParams h;
+  h.pose = Pose::from_axes(Vec3(0, 0, 0), Vec3(0, 0.3, 1).normalized(), Vec3(1, 0, 0));
+  h.radius_u = 2.5, h.radius_v = 1.6;
+  shapes.push_back(std::make_unique<HoleTemplate>(h, patch));
+  b.height = 0; // a plate: no feature
+  shapes.push_back(std::make_unique<BumpTemplate>(b, patch));
+  const std::vector<std::string> expected = {"bump", "hole", "none"};
+  int stopped = 0;
+  for (std::size_t k = 0; k < shapes.size(); ++k)
+    for (double noise : {0.01, 0.08}) {
+      const FeatureTemplate* truth = shapes[k].get();
+      ScanOptions o;
+      o.points = 6000, o.noise = noise, o.seed = 11;
+      const Region region = prepare_region(sample_template(*truth, o));
+      RecognizeOptions exact;
+      exact.fit.stop_hopeless = false;
+      const Recognition a = recognize(region), x = recognize(region, exact);
+      INFO(expected[k] << " at noise " << noise);
+      CHECK(to_string(a.type) == expected[k]);
+      CHECK(a.type == x.type);
+      CHECK(a.margin.runner_up == x.margin.runner_up);
+      REQUIRE(a.candidates.size() == x.candidates.size());
+      for (std::size_t i = 0; i < a.candidates.size(); ++i) {
+        const FitResult &c = a.candidates[i], &e = x.candidates[i];
+        INFO(to_string(c.type));
+        CHECK(c.found == e.found);
+        CHECK(c.score.bic == e.score.bic);
+        CHECK((c.fitted->parameters() - e.fitted->parameters()).cwiseAbs().maxCoeff() == 0);
+        CHECK_FALSE(e.stopped_early);
+        CHECK(c.stopped_early == !(c.score.bic < a.none.bic));
+        if (!c.stopped_early) {
+          CHECK(c.sigma == e.sigma);
+          continue;
+        }
+        ++stopped;
+        CHECK(c.stop_bound == a.none.bic);
+        CHECK_FALSE(c.found);
+        // the first-order distances to its own surface (continued beyond its patch as its base)
+        // against the exact ones to its mesh (which ends at the patch: the points beyond it add
+        // their distance to its edge, 0.011 in quadrature here, half the sigma at noise 0.01)
+        INFO("sigma " << c.sigma << " exact " << e.sigma << " mdhd_reverse " << c.mdhd_reverse << " exact " << e.mdhd_reverse);
+        CHECK(c.sigma <= 1.05 * e.sigma);
+        if (expected[k] != "bump") CHECK(std::abs(c.sigma / noise - 1) < 0.03); // (a flat plate: the noise itself)
+      }
+    }
+  CHECK(stopped >= 8); // (on the plate every type, at both noise levels)
+}

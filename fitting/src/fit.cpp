@@ -41,7 +41,9 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
   return t;
 }
 
-FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options) {
+FitResult fit_template(const Region& region, TemplateType type, const FitOptions& given) {
+  FitOptions options = given;
+  options.stop_hopeless = false; // (the fit asked for is measured, whatever its chances)
   const std::vector<Vec3> points = score_points(region, options.score_points);
   const Nulls nulls = null_hypotheses(region, points, options);
   return specialized(region, std::move(fit_types(region, {type}, options, nulls, points)[0]), options, nulls, points);
@@ -140,6 +142,14 @@ bool base_measured(const FitResult& r) {
   return first || second;
 }
 
+// `into`'s time and phases with `other`'s added (two fits of a type, one kept).
+void add_time(FitResult& into, const FitResult& other) {
+  into.time_s += other.time_s;
+  FitPhases& a = into.phases;
+  const FitPhases& b = other.phases;
+  a.start += b.start, a.stages += b.stages, a.refine += b.refine, a.measures += b.measures, a.score += b.score, a.errors += b.errors;
+}
+
 // The better of two fits of one type: one that is there over one that is not, one on a base the
 // data measures over one on a base it does not, then the smaller BIC.
 bool better(const FitResult& a, const FitResult& b) {
@@ -198,10 +208,10 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
     for (std::size_t i = begin; i < end; ++i) {
       FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
       if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
-        curved.time_s += plane[i].time_s;
+        add_time(curved, plane[i]);
         out[i] = std::move(curved);
       } else {
-        plane[i].time_s += curved.time_s;
+        add_time(plane[i], curved);
         out[i] = std::move(plane[i]);
       }
     }
@@ -229,9 +239,8 @@ FitResult specialized(const Region& region, FitResult fit, const FitOptions& opt
     start->base.type = special;
     start->set_parameters(q);
     FitResult other = fit_scored(region, fit.type, options, nulls.best.score, points, start.get());
-    const double spent = fit.time_s + other.time_s;
-    if (better(other, fit)) fit = std::move(other);
-    fit.time_s = spent;
+    if (better(other, fit)) std::swap(fit, other);
+    add_time(fit, other);
   }
   return fit;
 }
@@ -245,6 +254,7 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   std::unique_ptr<FeatureTemplate> current = start ? start->clone() : start_template(region, type);
   const std::unique_ptr<FeatureTemplate> start_local = current->clone();
   result.start = transformed(*current, Mat3::Identity(), region.offset, region.scale);
+  result.phases.start = seconds_since(t0);
   Eigen::MatrixXd H;
   for (int stage = 0; stage < stage_count; ++stage) {
     const auto ts = Clock::now();
@@ -254,6 +264,10 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     bo.gradient_tolerance = 1e-7;
     bo.f_tolerance = 1e-10;
     bo.inverse_hessian = H;
+    if (options.gauss_newton_start) {
+      Eigen::MatrixXd gn = objective.gauss_newton_inverse(objective.x0());
+      if (gn.size() > 0 && gn.allFinite()) bo.inverse_hessian = std::move(gn);
+    }
     const BfgsResult r = bfgs_minimize([&](const Eigen::VectorXd& x, Eigen::VectorXd& g) { return objective(x, g); },
                                        objective.x0(), bo);
     H = r.inverse_hessian;
@@ -275,6 +289,7 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     report.evaluations = r.evaluations;
     report.status = r.status;
     report.time_s = seconds_since(ts);
+    result.phases.stages += report.time_s;
     result.stages.push_back(report);
     result.iterations += r.iterations;
     result.evaluations += r.evaluations;
@@ -295,6 +310,7 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     report.evaluations = refined->evaluations;
     report.status = refined->status;
     report.time_s = refined->time_s;
+    result.phases.refine = report.time_s;
     result.stages.push_back(report);
     result.iterations += report.iterations;
     result.evaluations += report.evaluations;
@@ -303,8 +319,9 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   kind.canonicalize(*current, !region.normals.empty());
   carry_base(*current, before);
 
-  // Exact measures against the dense T^I (local units, reported in world units), from the
-  // samples and faces of the layout (the digitized mesh's soup, without building the mesh).
+  // The dense T^I (local units), from the samples and faces of its layout (the digitized mesh's
+  // soup, without building the mesh)
+  const auto tm = Clock::now();
   Layout dense = current->layout(options.sigma_density);
   Geometry dense_inner = part_geometry(*current, dense.inner);
   if (!has_area(dense_inner)) { // (types.h)
@@ -315,12 +332,32 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
     dense = current->layout(options.sigma_density);
     dense_inner = part_geometry(*current, dense.inner);
   }
-  const std::unique_ptr<DistanceField> to_template = mesh_distance(dense_inner, options.engine);
+  result.phases.measures = seconds_since(tm);
+  // The decision's measure on the same points as the base's, the uncertainty, the support
+  const auto tv = Clock::now();
+  const std::optional<VoidEvidence> void_evidence = kind.void_evidence(region, *current);
+  result.score = template_score(region, *current, points, void_evidence);
+  result.base_score = base;
+  result.phases.score = seconds_since(tv);
+  // The exact measures against the dense T^I (reported in world units): the points' distances
+  // to its mesh. A hypothesis that can no longer win (its BIC not below its flat base's alone,
+  // itself a hypothesis; FitOptions::stop_hopeless) takes them from its own surface instead,
+  // the first-order distances its fit minimized, and says so.
+  const auto tx = Clock::now();
+  result.stopped_early = options.stop_hopeless && !(result.score.bic < base.bic);
+  if (result.stopped_early) result.stop_bound = base.bic;
   const double cap = sigma_cap(region);
   std::vector<double> to_dense(region.points.size());
-  parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) to_dense[i] = to_template->distance(region.points[i]);
-  });
+  if (result.stopped_early) {
+    Eigen::VectorXd d;
+    current->surface_distances(region.points, d, nullptr);
+    for (std::size_t i = 0; i < to_dense.size(); ++i) to_dense[i] = std::abs(d[static_cast<Eigen::Index>(i)]);
+  } else {
+    const std::unique_ptr<DistanceField> to_template = mesh_distance(dense_inner, options.engine);
+    parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t k = begin; k < end; ++k) to_dense[k] = to_template->distance(region.points[k]);
+    });
+  }
   std::vector<double> capped;
   double reverse_sum = 0;
   for (std::size_t i = 0; i < region.points.size(); ++i) {
@@ -334,11 +371,10 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
-  // The decision's measure on the same points as the base's, the uncertainty, the support
-  const std::optional<VoidEvidence> void_evidence = kind.void_evidence(region, *current);
-  result.score = template_score(region, *current, points, void_evidence);
-  result.base_score = base;
+  result.phases.measures += seconds_since(tx);
+  const auto te = Clock::now();
   result.standard_errors = standard_errors(region, *current, options, void_evidence);
+  result.phases.errors = seconds_since(te);
   for (std::size_t i = 0; i < region.points.size(); ++i) result.support += !region.outlier[i] && kind.supports(*current, region.points[i]);
   // Whether the feature is there (Algorithm 1's flat null hypothesis), as its kind decides
   result.plane_sigma = base_plane_sigma(region);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numeric>
 
+#include <Eigen/Eigenvalues>
+
 #include "ffit/kernel/error.h"
 #include "staged.h"
 
@@ -37,7 +39,7 @@ StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
   s.lambda = o.lambda.empty() ? 0.5 : o.lambda[std::min<std::size_t>(static_cast<std::size_t>(stage), o.lambda.size() - 1)];
   switch (stage) {
   case 0: s.density = o.coarse_density, s.points = o.coarse_points, s.scale = std::max(noise_scale, 0.05 * L); break;
-  case 1: s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.01 * L); break;
+  case 1: s.density = o.fine_density, s.points = std::min(o.fine_stage_points, o.fine_points), s.scale = std::max(noise_scale, 0.01 * L); break;
   default: s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.002 * L); break;
   }
   return s;
@@ -111,6 +113,26 @@ double StageObjective::reverse_term(Eigen::VectorXd& g) {
   const double n = static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
   g = J.transpose() * w / n;
   return f / n;
+}
+
+Eigen::MatrixXd StageObjective::gauss_newton_inverse(const Eigen::VectorXd& x) {
+  if (o_.direction != Direction::reverse) return {};
+  Eigen::VectorXd dq_dx;
+  const Eigen::VectorXd q = map_.to_q(x, &dq_dx);
+  tmpl_->set_parameters(q);
+  Eigen::VectorXd d;
+  Eigen::MatrixXd J;
+  tmpl_->surface_distances(points_, d, &J);
+  const double c = setup_.scale;
+  Eigen::VectorXd w(d.size());
+  for (Eigen::Index i = 0; i < d.size(); ++i) w[i] = std::exp(-d[i] * d[i] / (c * c)) / c;
+  const Eigen::MatrixXd Jx = J * dq_dx.asDiagonal();
+  const Eigen::MatrixXd H = Jx.transpose() * w.asDiagonal() * Jx / static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(H);
+  if (eigen.info() != Eigen::Success || !(eigen.eigenvalues().maxCoeff() > 0)) return {};
+  const double floor = 1e-4 * eigen.eigenvalues().maxCoeff();
+  const Eigen::VectorXd inverse = eigen.eigenvalues().unaryExpr([floor](double l) { return 1 / std::max(l, floor); });
+  return eigen.eigenvectors() * inverse.asDiagonal() * eigen.eigenvectors().transpose();
 }
 
 Closest StageObjective::closest_data(const Vec3& p) const {

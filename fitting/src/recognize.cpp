@@ -15,6 +15,7 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   out.plane_sigma = staged::base_plane_sigma(region);
   const std::vector<Vec3> points = staged::score_points(region, options.fit.score_points);
   const staged::Nulls nulls = staged::null_hypotheses(region, points, options.fit);
+  out.nulls_s = seconds_since(t0);
   out.none = nulls.best.score;
   out.none_base = nulls.best.base;
   out.none_base.k1 /= region.scale, out.none_base.k2 /= region.scale;

@@ -119,8 +119,9 @@ public:
   // The footprint's moments of the points on the feature's side; the least-squares height.
   std::unique_ptr<FeatureTemplate> start(const Region& region) const override {
     const std::vector<double> z = starts::heights(region);
-    const int sign = starts::feature_sign(region, z);
-    const starts::Moments m = starts::footprint(region, z, sign, false);
+    const starts::Smoothed smoothed = starts::smoothed_heights(region, z);
+    const int sign = starts::feature_sign(region, smoothed);
+    const starts::Moments m = starts::footprint(region, smoothed, sign, false);
     const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
     BumpParams p;
     p.pose = Pose::from_axes(m.center, region.base.normal(), m.major);

@@ -108,10 +108,9 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
   return out;
 }
 
-int feature_sign(const Region& region, const std::vector<double>& z) {
-  const Smoothed s = smoothed_heights(region, z);
+int feature_sign(const Region& region, const Smoothed& s) {
   double up = 0, down = 0;
-  for (std::size_t i = 0; i < z.size(); ++i) {
+  for (std::size_t i = 0; i < s.z.size(); ++i) {
     if (region.outlier[i]) continue;
     up += std::max(s.z[i] - 3 * s.sd[i], 0.0);
     down += std::max(-s.z[i] - 3 * s.sd[i], 0.0);
@@ -119,16 +118,15 @@ int feature_sign(const Region& region, const std::vector<double>& z) {
   return up >= down ? 1 : -1;
 }
 
-std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign) {
-  const Smoothed s = smoothed_heights(region, z);
-  std::vector<double> w(z.size(), 0.0);
-  for (std::size_t i = 0; i < z.size(); ++i)
+std::vector<double> feature_weights(const Region& region, const Smoothed& s, int sign) {
+  std::vector<double> w(s.z.size(), 0.0);
+  for (std::size_t i = 0; i < s.z.size(); ++i)
     if (!region.outlier[i] && sign * s.z[i] > 3 * s.sd[i]) w[i] = sign * s.z[i] - 3 * s.sd[i];
   return w;
 }
 
-Moments footprint(const Region& region, const std::vector<double>& z, int sign, bool band) {
-  const std::vector<double> w0 = feature_weights(region, z, sign);
+Moments footprint(const Region& region, const Smoothed& smoothed, int sign, bool band) {
+  const std::vector<double> w0 = feature_weights(region, smoothed, sign);
   Moments m = plane_moments(region, w0);
   for (int pass = 0; pass < 2; ++pass) {
     const double a = std::sqrt(10 * m.var_major), b = std::sqrt(std::max(10 * m.var_minor, 1e-300));

@@ -33,18 +33,18 @@ struct Smoothed {
 Smoothed smoothed_heights(const Region& region, const std::vector<double>& z);
 
 // The sign of the feature (+1 up, -1 down), from the smoothed heights beyond three of their
-// noise levels.
-int feature_sign(const Region& region, const std::vector<double>& z);
+// noise levels. (A start smooths once, `smoothed_heights`, for this and its footprint.)
+int feature_sign(const Region& region, const Smoothed& smoothed);
 
 // Weights for moments: the smoothed height above three of its noise levels on the feature's side
 // (the excess, so that noise points just over the threshold, all over the patch, weigh little).
-std::vector<double> feature_weights(const Region& region, const std::vector<double>& z, int sign);
+std::vector<double> feature_weights(const Region& region, const Smoothed& smoothed, int sign);
 
 // The moments of the feature's footprint. Noise points just above the threshold far from the
 // feature inflate the moments of a low feature (a bump 9 noise levels high started 2.2 times
 // too wide and stalled there): two passes keep only the points within 1.5 times the footprint
 // the moments found (`band`: across the major axis only, for a feature that runs across the patch).
-Moments footprint(const Region& region, const std::vector<double>& z, int sign, bool band);
+Moments footprint(const Region& region, const Smoothed& smoothed, int sign, bool band);
 
 // The least-squares height for a given footprint and profile: h = sum z phi / sum phi^2, with
 // phi = `profile_at(l)` at each point's local coordinates l in `pose`; at least three noise

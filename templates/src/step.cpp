@@ -161,26 +161,40 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
       double t0 = 0, sse = std::numeric_limits<double>::infinity();
       Eigen::Vector4d beta = Eigen::Vector4d::Zero();
     };
+    // (sorted along `across`, the split's sums are the totals' and the suffix sums' beyond it:
+    // each split costs a 4 x 4 solve, not a pass over the points)
     auto best_split = [&](const Eigen::Vector2d& across, double lo, double hi, double dq, std::size_t k) {
-      std::vector<double> s, t, z;
-      for (std::size_t i = 0; i < xyz.size(); i += k) {
-        t.push_back(across.x() * xyz[i].x() + across.y() * xyz[i].y());
-        s.push_back(-across.y() * xyz[i].x() + across.x() * xyz[i].y());
-        z.push_back(xyz[i].z());
+      struct Pt {
+        double t, s, z;
+      };
+      std::vector<Pt> pts;
+      for (std::size_t i = 0; i < xyz.size(); i += k)
+        pts.push_back({across.x() * xyz[i].x() + across.y() * xyz[i].y(), -across.y() * xyz[i].x() + across.x() * xyz[i].y(), xyz[i].z()});
+      std::sort(pts.begin(), pts.end(), [](const Pt& a, const Pt& b) { return a.t < b.t; });
+      // all points: sums of x x^T over (1, s, t) and of x z; beyond each index (suffix): of 1, s, t, z
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      double zz = 0;
+      for (const Pt& q : pts) {
+        const Eigen::Vector3d x(1, q.s, q.t);
+        A += x * x.transpose(), b += x * q.z, zz += q.z * q.z;
       }
-      std::vector<double> sorted = t;
-      std::sort(sorted.begin(), sorted.end());
+      std::vector<Eigen::Vector4d> suffix(pts.size() + 1, Eigen::Vector4d::Zero());
+      for (std::size_t i = pts.size(); i-- > 0;) suffix[i] = suffix[i + 1] + Eigen::Vector4d(1, pts[i].s, pts[i].t, pts[i].z);
       Split best;
       best.across = across;
       for (double q = lo; q <= hi + 1e-9; q += dq) {
-        const double t0 = sorted[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(sorted.size() - 1))];
-        Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
-        Eigen::Vector4d r = Eigen::Vector4d::Zero();
-        double zz = 0;
-        for (std::size_t i = 0; i < t.size(); ++i) {
-          const Eigen::Vector4d x(1, s[i], t[i], t[i] > t0 ? 1.0 : 0.0);
-          M += x * x.transpose(), r += x * z[i], zz += z[i] * z[i];
-        }
+        const double t0 = pts[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(pts.size() - 1))].t;
+        // the points beyond the split: t > t0
+        const std::size_t first = static_cast<std::size_t>(
+            std::upper_bound(pts.begin(), pts.end(), t0, [](double v, const Pt& p) { return v < p.t; }) - pts.begin());
+        const Eigen::Vector4d& u = suffix[first];
+        Eigen::Matrix4d M;
+        M.topLeftCorner<3, 3>() = A;
+        M.block<3, 1>(0, 3) = u.head<3>();
+        M.block<1, 3>(3, 0) = u.head<3>().transpose();
+        M(3, 3) = u[0];
+        const Eigen::Vector4d r(b[0], b[1], b[2], u[3]);
         const Eigen::LDLT<Eigen::Matrix4d> ldlt(M);
         if (ldlt.info() != Eigen::Success) continue;
         const Eigen::Vector4d beta = ldlt.solve(r);

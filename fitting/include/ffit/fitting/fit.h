@@ -54,7 +54,22 @@ struct FitOptions {
   std::vector<double> lambda = {1.0, 0.5, 0.5}; ///< weight of the T^O term per stage
   double truncation = 3.0;                  ///< robust scale of the last stage, in noise levels
   std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
-  std::size_t fine_points = 20000;          ///< region points used in the later stages
+  std::size_t fine_points = 20000;          ///< region points used in the final stage (and the standard errors)
+  /// Region points used in the fine (second) stage, at most `fine_points`: it only brings the
+  /// coarse fit near the final optimum, which the final stage then reaches on `fine_points`
+  /// (`fine_points` here too: the schedule before issue 17, each fine evaluation on every point).
+  std::size_t fine_stage_points = 3000;
+  /// Each stage's BFGS started from a Gauss-Newton estimate of the inverse Hessian at its start
+  /// (the reverse direction; else from the stage before's). Off: it takes the type that is there
+  /// to its optimum in a fifth of the evaluations, but takes the wrong types further too, and
+  /// that changes answers at the edges (a ridge on the main job's step edge beats the flat base,
+  /// a hole in a region half of other surfaces is lost); benchmarks/REPORT.md measures it.
+  bool gauss_newton_start = false;
+  /// In `recognize`: a candidate whose BIC is not below its flat base's alone (the hypothesis
+  /// "none" beats it, so it can no longer win) skips the exact measures against the dense T^I
+  /// (`FitResult::stopped_early`): its sigma, M(R, T^I) from its own surface's first-order
+  /// distances. `fit_template` measures its fit exactly whatever this says.
+  bool stop_hopeless = true;
   int max_iterations = 200;                 ///< BFGS iterations per stage
   /// The engine of the exact measures (sigma, M(T^I, R) against the dense T^I); the region's
   /// own queries run on the engine it was prepared with.
@@ -128,6 +143,18 @@ struct StageReport {
   double time_s = 0; ///< the stage's time
 };
 
+/// Where a fit's time went (seconds; `FitResult::time_s` is their sum with what is left: the
+/// canonical form, the support, the verdict, the warnings). Of a fit chosen between two bases, the
+/// sum of both fits'.
+struct FitPhases {
+  double start = 0;    ///< the automatic start (`start_template`) or the copy of the given one
+  double stages = 0;   ///< the BFGS stages ("coarse", "fine", "final")
+  double refine = 0;   ///< the type's refinement (a hole's rim)
+  double measures = 0; ///< the exact measures against the dense T^I: sigma, M(T^I, R), M(R, T^I), M(T^O, R)
+  double score = 0;    ///< the decision's score (`Score`) with the void's evidence
+  double errors = 0;   ///< the standard errors
+};
+
 /// The result of one fit. Geometry is in world units.
 struct FitResult {
   TemplateType type = TemplateType::bump; ///< the type fitted
@@ -135,7 +162,7 @@ struct FitResult {
   std::unique_ptr<FeatureTemplate> start;  ///< the automatic start, in world coordinates
   Direction direction = Direction::reverse; ///< the objective minimized
   double objective = 0;     ///< the minimized objective (local units, as minimized)
-  double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units)
+  double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units; see `stopped_early`)
   double mdhd = 0;          ///< M(T^I, R), area-weighted over the dense T^I (world units)
   double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points (isolated ones left out) of their exact distance (world units)
   double void_distance = 0; ///< M(T^O, R) for a hole (world units), else 0
@@ -160,6 +187,13 @@ struct FitResult {
   std::vector<FitWarning> warnings; ///< what to read before believing the numbers (empty: nothing)
   std::size_t support = 0;  ///< the region's points on the feature (`TemplateKind::supports`)
   double time_s = 0; ///< the fit's time
+  FitPhases phases;  ///< where it went
+  /// Its exact measures were skipped (`FitOptions::stop_hopeless`): its BIC was not below
+  /// `stop_bound`, its flat base's alone, so it could not win; `sigma` and `mdhd_reverse` are
+  /// then of the first-order distances to its own surface (the fit's residuals), not to the dense
+  /// T^I's mesh.
+  bool stopped_early = false;
+  double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
 };
 
 /// The automatic start of a type in the region (local units): its kind's start, with what the
@@ -213,6 +247,7 @@ struct Recognition {
   Margin margin;                   ///< how far the winner is ahead
   bool ambiguous = false;          ///< the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up
   double time_s = 0; ///< the whole recognition's time
+  double nulls_s = 0;  ///< of which the hypotheses without a feature (the bases alone) took this
 };
 /// Fits every type and chooses (see `Recognition`).
 /// \throw InvalidArgument for a type not fitted in a region.
