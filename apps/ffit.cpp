@@ -613,10 +613,14 @@ int run_recognize(int argc, char** argv) {
   check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
+  const auto t_read = std::chrono::steady_clock::now();
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
+  const double read_s = ffit::seconds_since(t_read);
+  const auto t_region = std::chrono::steady_clock::now();
   ffit::RegionSampling how;
   ffit::Geometry region_geometry;
   const ffit::Region region = fit_region(whole, input, roi_text, options.fit.engine, how, region_geometry);
+  const double region_s = ffit::seconds_since(t_region);
   const ffit::Recognition rec = ffit::recognize(region, options);
   json candidates = json::array();
   for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
@@ -630,7 +634,7 @@ int run_recognize(int argc, char** argv) {
                              {"none", rec.margin.none}}},
                  {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)}, {"none_base", base_json(rec.none_base, rec.none_pose)},
                  {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s},
-                 {"nulls_time_s", rec.nulls_s}};
+                 {"nulls_time_s", rec.nulls_s}, {"read_time_s", read_s}, {"region_time_s", region_s}};
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)

@@ -5,6 +5,7 @@
 // same scan: time and accuracy; and the paper's figures beside ours.
 // usage: bench_fit [REPORT.md]
 #include <sys/resource.h>
+#include <fcntl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,6 +27,7 @@
 #include "ffit/distance/engine.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/templates/step.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/parallel.h"
 #include "report.h"
@@ -65,6 +67,38 @@ std::string in_child(const std::function<std::string()>& work) {
   int status = 0;
   waitpid(child, &status, 0);
   return text;
+}
+
+// One scan of each type recognition fits (10,000 points, noise 0.05 on a 16 x 16 patch), for the
+// schedules' comparison: the bump above, a ridge, a hole and a step, each tilted.
+std::vector<std::pair<std::string, std::unique_ptr<FeatureTemplate>>> type_scans() {
+  Patch patch;
+  patch.length_x = patch.length_y = 16;
+  const Pose tilted = Pose::from_axes(Vec3(0.5, -0.3, 0.2), Vec3(0.2, 0.1, 1).normalized(), Vec3(1, 0.5, 0));
+  std::vector<std::pair<std::string, std::unique_ptr<FeatureTemplate>>> out;
+  out.emplace_back("bump", std::make_unique<BumpTemplate>(truth()));
+  out.emplace_back("ridge", std::make_unique<RidgeTemplate>(RidgeParams{tilted, 1.2, 2.0}, patch));
+  HoleParams h;
+  h.pose = tilted, h.radius_u = 2.5, h.radius_v = 1.6;
+  out.emplace_back("hole", std::make_unique<HoleTemplate>(h, patch));
+  out.emplace_back("step", std::make_unique<StepTemplate>(StepParams{tilted, 1.0, 1.5}, patch));
+  return out;
+}
+
+// The fit schedules compared: before issue 17 (the fine stage on every point, every candidate
+// measured exactly), the default now, and the default with BFGS started from Gauss-Newton.
+std::vector<std::pair<std::string, FitOptions>> schedules() {
+  FitOptions before;
+  before.fine_stage_points = before.fine_points, before.stop_hopeless = false;
+  FitOptions gauss_newton;
+  gauss_newton.gauss_newton_start = true;
+  return {{"before issue 17", before}, {"now (default)", FitOptions{}}, {"now + Gauss-Newton start", gauss_newton}};
+}
+
+// The number after `"key": ` in a JSON text (NaN when absent).
+double json_number(const std::string& text, const std::string& key) {
+  const std::size_t at = text.rfind("\"" + key + "\": "); // (the last: the top level's, after the candidates)
+  return at == std::string::npos ? std::nan("") : std::strtod(text.c_str() + at + key.size() + 4, nullptr);
 }
 
 } // namespace
@@ -242,6 +276,153 @@ int main(int argc, char** argv) {
     for (const StageReport& s : r.stages) staged += s.time_s;
     md << "| " << to_string(t) << " | start, exact sigma and M (dense T^I, density " << FitOptions{}.sigma_density << ") | | "
        << region.points.size() << " | | | | " << (r.time_s - staged) * 1e3 << " |\n";
+  }
+
+  // issue 17: the schedules side by side in this run, per scan, type and phase
+  md << "\n## Recognition's cost by schedule, type and phase (issue 17)\n\n"
+     << "One scan of each type (10,000 points, noise 0.05, a 16 x 16 patch, tilted), recognized with each schedule in this "
+        "process, one thread; ms, the median of 3 runs (evaluations in brackets, the same every run). *before issue 17*: "
+        "the fine stage on every point and every candidate measured exactly against its dense T^I (`fine_stage_points = "
+        "fine_points`, `stop_hopeless = false`); *now*: the fine stage on "
+     << FitOptions{}.fine_stage_points
+     << " points, the final on all, and a candidate whose BIC is not below its flat base's measured on its own surface "
+        "(`stopped_early`). Two changes of this issue are in every column, as they have no switch: a step's start "
+        "(its splits from sorted suffix sums, 117 ms at 10,000 points before) and one smoothing of the heights a start "
+        "(twice before). *nulls*: the bases alone.\n\n| scan | schedule | recognized | total | nulls |";
+  for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
+  md << "\n|---|---|---|---|---|";
+  for (std::size_t k = 0; k < types; ++k) md << "---|";
+  md << "\n";
+  std::ostringstream phases_md;
+  phases_md << "\nWhere each candidate's time went (ms; the median run above): *start* the automatic start, *stages* "
+               "the BFGS stages (evaluations coarse / fine / final), *measures* the exact measures against the dense "
+               "T^I (or, stopped early, against its own surface), *score* the decision's measure, *errors* the standard "
+               "errors; a hole's rim refinement in *refine*.\n\n"
+               "| scan | type | schedule | total | start | stages | evaluations | refine | measures | score | errors | stopped early |\n"
+               "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::ostringstream overhead_md;
+  overhead_md << "\n### The evaluator's overhead\n\nOne evaluation of the final stage's objective at the fitted "
+                 "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
+                 "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
+                 "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
+                 "region's kd-tree. Median of 21, us.\n\n"
+                 "| type | points | T^O queries | evaluation (us) | raw (us) | overhead |\n|---|---|---|---|---|---|\n";
+  double worst_overhead = 0, now_worst_total = 0;
+  for (const auto& [name, shape] : type_scans()) {
+    ScanOptions so;
+    so.points = 10000, so.noise = 0.05, so.seed = 5, so.with_normals = false;
+    const Region reg = prepare_region(sample_template(*shape, so, 90));
+    for (const auto& [schedule, fo] : schedules()) {
+      RecognizeOptions ro;
+      ro.fit = fo;
+      std::vector<Recognition> runs;
+      for (int r = 0; r < 3; ++r) runs.push_back(recognize(reg, ro));
+      std::sort(runs.begin(), runs.end(), [](const Recognition& a, const Recognition& b) { return a.time_s < b.time_s; });
+      const Recognition& m = runs[1];
+      md << "| " << name << " | " << schedule << " | " << to_string(m.type) << " | " << m.time_s * 1e3 << " | " << m.nulls_s * 1e3 << " |";
+      for (const FitResult& c : m.candidates) md << " " << c.time_s * 1e3 << " (" << c.evaluations << ") |";
+      md << "\n";
+      if (schedule == "now (default)") now_worst_total = std::max(now_worst_total, m.time_s);
+      if (schedule == "now + Gauss-Newton start") continue;
+      for (const FitResult& c : m.candidates) {
+        std::string evals;
+        for (const StageReport& st : c.stages)
+          if (st.name != "rim") evals += (evals.empty() ? "" : " / ") + std::to_string(st.evaluations);
+        const FitPhases& p = c.phases;
+        phases_md << "| " << name << " | " << to_string(c.type) << " | " << schedule << " | " << c.time_s * 1e3 << " | " << p.start * 1e3
+                  << " | " << p.stages * 1e3 << " | " << evals << " | " << p.refine * 1e3 << " | " << p.measures * 1e3 << " | "
+                  << p.score * 1e3 << " | " << p.errors * 1e3 << " | " << (c.stopped_early ? "yes" : "") << " |\n";
+      }
+    }
+    // the evaluator against its raw work, at the fitted template of the scan's own type
+    const Recognition rec = recognize(reg);
+    for (const FitResult& c : rec.candidates) {
+      if (to_string(c.type) != name) continue;
+      const std::unique_ptr<FeatureTemplate> local = transformed(*c.fitted, Mat3::Identity(), -reg.offset / reg.scale, 1 / reg.scale);
+      Eigen::VectorXd x0;
+      const Objective f = stage_objective(reg, *local, FitOptions{}, 2, x0);
+      Eigen::VectorXd g;
+      const auto median_us = [](const std::function<void()>& work) {
+        std::vector<double> t;
+        for (int r = 0; r < 21; ++r) {
+          const auto t0 = Clock::now();
+          work();
+          t.push_back(std::chrono::duration<double>(Clock::now() - t0).count() * 1e6);
+        }
+        std::sort(t.begin(), t.end());
+        return t[t.size() / 2];
+      };
+      const double eval_us = median_us([&] { f(x0, g); });
+      std::vector<Vec3> pts;
+      const std::size_t stride = std::max<std::size_t>(1, reg.points.size() / FitOptions{}.fine_points);
+      for (std::size_t i = 0; i < reg.points.size(); i += stride) pts.push_back(reg.points[i]);
+      const PartLayout outer = local->layout(12).outer; // (the void term's samples: density 12 at most)
+      std::vector<Vec3> outer_points;
+      local->points(outer.samples, outer_points);
+      const double raw_us = median_us([&] {
+        Eigen::VectorXd d;
+        Eigen::MatrixXd J;
+        local->surface_distances(pts, d, &J);
+        for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
+      });
+      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << eval_us << " | " << raw_us << " | " << eval_us / raw_us << " |\n";
+      worst_overhead = std::max(worst_overhead, eval_us / raw_us);
+    }
+    std::cerr << "schedules on the " << name << " scan done\n";
+  }
+  md << phases_md.str() << overhead_md.str();
+  bench::summary("recognition of " + std::to_string(types) + " types on a scan of each, 10,000 points, one core (the slowest scan)",
+                 now_worst_total * 1e3, "ms", 50);
+  bench::summary("evaluator overhead (an evaluation of the final stage against its raw distances and queries, worst type)", worst_overhead, "", 1.3);
+
+  // the whole process as a user runs it: an 8,000-point XYZ file recognized by the CLI
+  {
+    const std::filesystem::path cli = std::filesystem::read_symlink("/proc/self/exe").parent_path().parent_path() / "bin" / "ffit";
+    const std::string dir = (std::filesystem::temp_directory_path() / ("ffit-bench-cli-" + std::to_string(getpid()))).string();
+    std::filesystem::create_directories(dir);
+    ScanOptions so;
+    so.points = 8000, so.noise = 0.05, so.seed = 9, so.with_normals = false;
+    write_xyz(dir + "/bump.xyz", sample_template(bump, so, 90));
+    md << "\n## The whole process: `ffit recognize` on an 8,000-point XYZ file\n\n"
+       << "The bump scan above at 8,000 points written as XYZ text, recognized by the CLI (`" << cli.filename().string()
+       << " recognize bump.xyz --json out.json --threads N`), from its start to its exit (fork, exec, wait), the median of 5 "
+          "runs [min, max], ms; its parts from the report (`read_time_s`, `region_time_s`, `time_s`), the rest is the "
+          "process's start, the report's writing and the exit.\n\n"
+       << "| threads | whole process | read | region | recognition | the rest | recognized |\n|---|---|---|---|---|---|---|\n";
+    if (!std::filesystem::exists(cli)) md << "| | the CLI is not built beside this benchmark |\n";
+    for (int threads : {1, 2}) {
+      if (!std::filesystem::exists(cli)) break;
+      std::vector<std::array<double, 4>> runs;
+      std::string type;
+      for (int r = 0; r < 5; ++r) {
+        const std::string out = dir + "/out.json", threads_text = std::to_string(threads);
+        const auto t0 = Clock::now();
+        const pid_t child = fork();
+        if (child == 0) {
+          const int null = open("/dev/null", O_WRONLY);
+          dup2(null, 1), dup2(null, 2);
+          execl(cli.c_str(), "ffit", "recognize", (dir + "/bump.xyz").c_str(), "--json", out.c_str(), "--threads", threads_text.c_str(), nullptr);
+          _exit(127);
+        }
+        int status = 0;
+        waitpid(child, &status, 0);
+        const double whole = std::chrono::duration<double>(Clock::now() - t0).count();
+        std::ifstream in(out);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const std::size_t at = text.rfind("\"type\": \"");
+        if (at != std::string::npos) type = text.substr(at + 9, text.find('"', at + 9) - at - 9);
+        runs.push_back({whole, json_number(text, "read_time_s"), json_number(text, "region_time_s"), json_number(text, "time_s")});
+      }
+      std::sort(runs.begin(), runs.end(), [](const auto& a, const auto& b) { return a[0] < b[0]; });
+      const auto& m = runs[2];
+      char row[240];
+      std::snprintf(row, sizeof row, "| %d | %.1f [%.1f, %.1f] | %.1f | %.1f | %.1f | %.1f | %s |\n", threads, m[0] * 1e3, runs.front()[0] * 1e3,
+                    runs.back()[0] * 1e3, m[1] * 1e3, m[2] * 1e3, m[3] * 1e3, (m[0] - m[1] - m[2] - m[3]) * 1e3, type.c_str());
+      md << row;
+      if (threads == 2) bench::summary("`ffit recognize` on an 8,000-point XYZ file, the whole process, 2 threads", m[0] * 1e3, "ms", 100);
+    }
+    std::filesystem::remove_all(dir);
+    std::cerr << "the whole process done\n";
   }
 
   // the two distance engines side by side, the same scans, the same process

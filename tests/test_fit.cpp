@@ -464,8 +464,8 @@ TEST_CASE("a mesh's region keeps its surface, cut to the region, for its distanc
   CHECK(how.surface_faces == 0);
 }
 
-// Issue 17: a candidate that can no longer win (its BIC not below the flat base's) skips the exact
-// measures against the dense T^I; nothing the decision reads changes, and its sigma from its own
+// Issue 17: only a recognition's winner is measured exactly against its dense T^I; the others,
+// which could not win, skip it: nothing the decision reads changes, and their sigma from their own
 // surface stays near the exact one. On a bump, a hole and a plain plate, each at two noise levels.
 TEST_CASE("a hopeless candidate's exact measures are skipped without changing the decision", "[fitting][early]") {
   Patch patch;
@@ -504,14 +504,15 @@ TEST_CASE("a hopeless candidate's exact measures are skipped without changing th
         CHECK(c.score.bic == e.score.bic);
         CHECK((c.fitted->parameters() - e.fitted->parameters()).cwiseAbs().maxCoeff() == 0);
         CHECK_FALSE(e.stopped_early);
-        CHECK(c.stopped_early == !(c.score.bic < a.none.bic));
+        CHECK(c.stopped_early == (c.type != a.type));
         if (!c.stopped_early) {
-          CHECK(c.sigma == e.sigma);
+          CHECK(c.sigma == Approx(e.sigma).epsilon(1e-9)); // (its local template recomputed from the world one: rounding)
           continue;
         }
         ++stopped;
-        CHECK(c.stop_bound == a.none.bic);
-        CHECK_FALSE(c.found);
+        const double winner = a.type ? a.none.bic - a.margin.none : a.none.bic;
+        CHECK(c.stop_bound == Approx(winner).epsilon(1e-12));
+        CHECK_FALSE(c.score.bic < c.stop_bound);
         // the first-order distances to its own surface (continued beyond its patch as its base)
         // against the exact ones to its mesh (which ends at the patch: the points beyond it add
         // their distance to its edge, 0.011 in quadrature here, half the sigma at noise 0.01)
@@ -520,5 +521,5 @@ TEST_CASE("a hopeless candidate's exact measures are skipped without changing th
         if (expected[k] != "bump") CHECK(std::abs(c.sigma / noise - 1) < 0.03); // (a flat plate: the noise itself)
       }
     }
-  CHECK(stopped >= 8); // (on the plate every type, at both noise levels)
+  CHECK(stopped == 2 * (3 + 3 + 4)); // (every candidate but the winner: on the plate every type)
 }

@@ -245,6 +245,43 @@ FitResult specialized(const Region& region, FitResult fit, const FitOptions& opt
   return fit;
 }
 
+void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner, const FitOptions& options,
+                    FitResult& result) {
+  const double cap = sigma_cap(region);
+  std::vector<double> to(region.points.size());
+  if (!dense_inner) {
+    Eigen::VectorXd d;
+    local.surface_distances(region.points, d, nullptr);
+    for (std::size_t i = 0; i < to.size(); ++i) to[i] = std::abs(d[static_cast<Eigen::Index>(i)]);
+  } else {
+    const std::unique_ptr<DistanceField> to_template = mesh_distance(*dense_inner, options.engine);
+    parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
+      for (std::size_t k = begin; k < end; ++k) to[k] = to_template->distance(region.points[k]);
+    });
+  }
+  std::vector<double> capped;
+  double reverse_sum = 0;
+  for (std::size_t i = 0; i < region.points.size(); ++i) {
+    if (region.outlier[i]) continue; // an isolated point's distance says nothing of the fit
+    reverse_sum += to[i];
+    capped.push_back(std::min(to[i], cap));
+  }
+  result.sigma = (capped.size() >= 2 ? sigma(capped) : 0.0) * region.scale;
+  result.robust_cap = cap * region.scale;
+  result.mdhd_reverse = reverse_sum / static_cast<double>(std::max<std::size_t>(capped.size(), 1)) * region.scale;
+}
+
+void measure_exactly(const Region& region, FitResult& result, const FitOptions& options) {
+  if (!result.stopped_early) return;
+  const auto t0 = Clock::now();
+  const std::unique_ptr<FeatureTemplate> local = transformed(*result.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  const Geometry dense_inner = part_geometry(*local, local->layout(options.sigma_density).inner);
+  point_measures(region, *local, &dense_inner, options, result);
+  result.stopped_early = false, result.stop_bound = 0;
+  const double spent = seconds_since(t0);
+  result.phases.measures += spent, result.time_s += spent;
+}
+
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
                      const std::vector<Vec3>& points, const FeatureTemplate* start) {
   const auto t0 = Clock::now();
@@ -339,35 +376,13 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   result.score = template_score(region, *current, points, void_evidence);
   result.base_score = base;
   result.phases.score = seconds_since(tv);
-  // The exact measures against the dense T^I (reported in world units): the points' distances
-  // to its mesh. A hypothesis that can no longer win (its BIC not below its flat base's alone,
-  // itself a hypothesis; FitOptions::stop_hopeless) takes them from its own surface instead,
-  // the first-order distances its fit minimized, and says so.
+  // The points' distances: exactly, to the dense T^I's mesh; or, where only the winner of a
+  // recognition will be measured so (FitOptions::stop_hopeless), to first order to its own
+  // surface for now (`recognize` measures its winner exactly, `measure_exactly`)
   const auto tx = Clock::now();
-  result.stopped_early = options.stop_hopeless && !(result.score.bic < base.bic);
+  result.stopped_early = options.stop_hopeless;
   if (result.stopped_early) result.stop_bound = base.bic;
-  const double cap = sigma_cap(region);
-  std::vector<double> to_dense(region.points.size());
-  if (result.stopped_early) {
-    Eigen::VectorXd d;
-    current->surface_distances(region.points, d, nullptr);
-    for (std::size_t i = 0; i < to_dense.size(); ++i) to_dense[i] = std::abs(d[static_cast<Eigen::Index>(i)]);
-  } else {
-    const std::unique_ptr<DistanceField> to_template = mesh_distance(dense_inner, options.engine);
-    parallel_for(region.points.size(), [&](std::size_t begin, std::size_t end) {
-      for (std::size_t k = begin; k < end; ++k) to_dense[k] = to_template->distance(region.points[k]);
-    });
-  }
-  std::vector<double> capped;
-  double reverse_sum = 0;
-  for (std::size_t i = 0; i < region.points.size(); ++i) {
-    if (region.outlier[i]) continue; // an isolated point's distance says nothing of the fit
-    reverse_sum += to_dense[i];
-    capped.push_back(std::min(to_dense[i], cap));
-  }
-  result.sigma = (capped.size() >= 2 ? sigma(capped) : 0.0) * region.scale;
-  result.robust_cap = cap * region.scale;
-  result.mdhd_reverse = reverse_sum / static_cast<double>(std::max<std::size_t>(capped.size(), 1)) * region.scale;
+  point_measures(region, *current, result.stopped_early ? nullptr : &dense_inner, options, result);
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);

@@ -37,6 +37,12 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
     if (out.type == c.type || refused) continue;
     if (c.score.bic < second) second = c.score.bic, out.margin.runner_up_type = c.type;
   }
+  // the winner measured exactly against its dense T^I; the others could not win: first-order
+  // measures, and the BIC they had to be below (FitOptions::stop_hopeless)
+  for (FitResult& c : out.candidates) {
+    if (out.type == c.type) staged::measure_exactly(region, c, options.fit);
+    else if (c.stopped_early) c.stop_bound = best;
+  }
   out.margin.runner_up = second - best;
   out.margin.none = out.none.bic - best;
   out.ambiguous = out.margin.runner_up < options.ambiguity;

@@ -71,7 +71,7 @@ private:
   Closest closest_data(const Vec3& p) const;
 
   const Region& region_;
-  const FitOptions& o_;
+  const FitOptions o_; // (a copy: the objective outlives the options it was made with, stage_objective)
   StageSetup setup_;
   Mat3 R0_;
   Vec3 o0_;
@@ -133,6 +133,14 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
 // type's automatic start or from `start` (local units).
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
                      const std::vector<Vec3>& points, const FeatureTemplate* start = nullptr);
+
+// The region's points' distances to a fitted template (local units) into `result`'s sigma,
+// mdhd_reverse and robust_cap: to its dense T^I's mesh `dense_inner` (exact), or without one to
+// first order to its own surface (continued beyond its patch as its base).
+void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner, const FitOptions& options,
+                    FitResult& result);
+// A fit whose measures are first-order (`stopped_early`) measured exactly: a recognition's winner.
+void measure_exactly(const Region& region, FitResult& result, const FitOptions& options);
 
 // The hypotheses without a feature: the plane, the best curved base (if one was fitted), and
 // the better of them (the null every type is judged against).

@@ -65,10 +65,11 @@ struct FitOptions {
   /// that changes answers at the edges (a ridge on the main job's step edge beats the flat base,
   /// a hole in a region half of other surfaces is lost); benchmarks/REPORT.md measures it.
   bool gauss_newton_start = false;
-  /// In `recognize`: a candidate whose BIC is not below its flat base's alone (the hypothesis
-  /// "none" beats it, so it can no longer win) skips the exact measures against the dense T^I
-  /// (`FitResult::stopped_early`): its sigma, M(R, T^I) from its own surface's first-order
-  /// distances. `fit_template` measures its fit exactly whatever this says.
+  /// In `recognize`: only the winner is measured exactly against its dense T^I; every other
+  /// candidate could not win (its BIC is not below the winner's, or the flat base's), and its
+  /// sigma and M(R, T^I) are of its own surface's first-order distances (`FitResult::stopped_early`),
+  /// as are those of the fits a type's choice between two bases discards. `fit_template`
+  /// measures its fit exactly whatever this says.
   bool stop_hopeless = true;
   int max_iterations = 200;                 ///< BFGS iterations per stage
   /// The engine of the exact measures (sigma, M(T^I, R) against the dense T^I); the region's
@@ -189,9 +190,10 @@ struct FitResult {
   double time_s = 0; ///< the fit's time
   FitPhases phases;  ///< where it went
   /// Its exact measures were skipped (`FitOptions::stop_hopeless`): its BIC was not below
-  /// `stop_bound`, its flat base's alone, so it could not win; `sigma` and `mdhd_reverse` are
-  /// then of the first-order distances to its own surface (the fit's residuals), not to the dense
-  /// T^I's mesh.
+  /// `stop_bound` (the recognition's winner's, or the flat base's alone), so it could not win;
+  /// `sigma` and `mdhd_reverse` are then of the first-order distances to its own surface (the
+  /// fit's residuals, the surface continued beyond its patch as its base), not to the dense T^I's
+  /// mesh (which ends at the patch: points beyond it add their distance to its edge).
   bool stopped_early = false;
   double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
 };
