@@ -97,13 +97,33 @@ template <class T, class Q> FrameT<T> frame_t(const Q& q, const Patch& patch) {
 
 // ---- the base a feature sits on (templates.h, Base) ---------------------------------------------
 
+inline bool same_scalar(double a, double b) { return a == b; }
+template <class D> bool same_scalar(const Eigen::AutoDiffScalar<D>& a, const Eigen::AutoDiffScalar<D>& b) {
+  return a.value() == b.value() && a.derivatives().size() == b.derivatives().size() &&
+         (a.derivatives().array() == b.derivatives().array()).all();
+}
+
+// cos and sin of a base's angle. The angle is a parameter, the same for every point of an
+// evaluation, so each thread keeps its last answer per scalar type: a curved base's distances
+// took a sine and cosine (and their derivatives) three times a point, a tenth of a recognition
+// on a cylinder. The same numbers as computing them.
+template <class S> void angle_cos_sin(const S& a, S& c, S& s) {
+  using std::cos;
+  using std::sin;
+  struct Last {
+    bool valid = false;
+    S a, c, s;
+  };
+  thread_local Last last;
+  if (!last.valid || !same_scalar(a, last.a)) last.a = a, last.c = cos(a), last.s = sin(a), last.valid = true;
+  c = last.c, s = last.s;
+}
+
 // The base's height z_B at (x, y) of the template's own frame and its slopes, in any scalar type
 // (k1, k2, a: the base's parameters). Beyond a cylinder's or sphere's side (k^2 r^2 near 1) the
 // root is held at its value there: the patch of a fit lies well inside (|k| L <= 1).
 template <class S>
 void base_field(BaseType type, const S& k1, const S& k2, const S& a, const S& x, const S& y, S& f, S& fx, S& fy) {
-  using std::cos;
-  using std::sin;
   using std::sqrt;
   const auto root = [](const S& g) { return value_of(g) > 1e-3 ? sqrt(g) : S(std::sqrt(1e-3)); };
   switch (type) {
@@ -117,7 +137,8 @@ void base_field(BaseType type, const S& k1, const S& k2, const S& a, const S& x,
   }
   default: break;
   }
-  const S c = cos(a), s = sin(a);
+  S c, s;
+  angle_cos_sin(a, c, s);
   const S xp = c * x + s * y, yp = c * y - s * x;
   if (type == BaseType::cylinder) {
     const S q = root(S(1) - k1 * k1 * xp * xp);
