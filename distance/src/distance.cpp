@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <numeric>
 #include <unordered_map>
 
@@ -41,28 +43,74 @@ void check_range(const Vec3& p, const char* what) {
 
 // ---- point sets -------------------------------------------------------------------------------
 
+// The tree holds the points in Morton order (z-order of their coordinates quantized to 21 bits
+// over their bounding box): in the input's order (a scan's points by area, at random) every
+// step of the tree's building and of its queries reached across the whole array, and beyond the
+// caches that cost the set-up of 5,000,000 points 12 times its 1,000,000 points' kd-tree. The
+// answers name the points by their index in the input.
+namespace {
+
+std::vector<std::size_t> morton_order(const std::vector<Point>& points) {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Point& p : points) lo = lo.cwiseMin(to_eigen(p)), hi = hi.cwiseMax(to_eigen(p));
+  const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
+  // the 21 bits of x spread to every third bit
+  const auto spread = [](std::uint64_t x) {
+    x &= 0x1fffff;
+    x = (x | x << 32) & 0x1f00000000ffffULL;
+    x = (x | x << 16) & 0x1f0000ff0000ffULL;
+    x = (x | x << 8) & 0x100f00f00f00f00fULL;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+    x = (x | x << 2) & 0x1249249249249249ULL;
+    return x;
+  };
+  std::vector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Vec3 t = ((to_eigen(points[i]) - lo).cwiseQuotient(extent) * 2097151.0).cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Constant(2097151.0));
+    keyed[i] = {spread(static_cast<std::uint64_t>(t.x())) | spread(static_cast<std::uint64_t>(t.y())) << 1 |
+                    spread(static_cast<std::uint64_t>(t.z())) << 2,
+                i};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<std::size_t> order(points.size());
+  for (std::size_t i = 0; i < keyed.size(); ++i) order[i] = keyed[i].second;
+  return order;
+}
+
+} // namespace
+
 struct PointSetDistance::Impl {
   using PointMap = CGAL::Pointer_property_map<Point>::type;
   using Traits = CGAL::Search_traits_adapter<std::size_t, PointMap, CGAL::Search_traits_3<Kernel>>;
   using Search = CGAL::Orthogonal_k_neighbor_search<Traits>;
   using Tree = Search::Tree;
 
-  std::vector<Point> points;
+  std::vector<std::size_t> input_index; // of each point in the tree's (Morton) order
+  std::vector<std::size_t> position;    // in that order of each input point
+  std::vector<Point> points;            // in that order
   PointMap map;
   Tree tree;
 
-  explicit Impl(std::vector<Point> pts)
-      : points(std::move(pts)), map(points.data()),
+  explicit Impl(const std::vector<Point>& input)
+      : input_index(morton_order(input)), position(input.size()), points(sorted(input, input_index)), map(points.data()),
         tree(boost::counting_iterator<std::size_t>(0), boost::counting_iterator<std::size_t>(points.size()),
              Tree::Splitter(), Traits(map)) {
+    for (std::size_t k = 0; k < input_index.size(); ++k) position[input_index[k]] = k;
     tree.build(); // build now: later const queries must not race to build it
+  }
+
+  static std::vector<Point> sorted(const std::vector<Point>& input, const std::vector<std::size_t>& order) {
+    std::vector<Point> out;
+    out.reserve(input.size());
+    for (std::size_t i : order) out.push_back(input[i]);
+    return out;
   }
 };
 
 PointSetDistance::PointSetDistance(std::vector<Point> points) {
   if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
   for (const Point& p : points) check_range(to_eigen(p), "a point of a point-set distance");
-  impl_ = std::make_unique<Impl>(std::move(points));
+  impl_ = std::make_unique<Impl>(points);
 }
 PointSetDistance::~PointSetDistance() = default;
 
@@ -73,7 +121,7 @@ Closest PointSetDistance::closest(const Vec3& q) const {
   Impl::Search search(impl_->tree, to_point(q), 1, 0, true, metric);
   const auto& hit = *search.begin();
   Closest c;
-  c.index = hit.first;
+  c.index = impl_->input_index[hit.first];
   c.point = to_eigen(impl_->points[hit.first]);
   c.distance = (c.point - q).norm();
   return c;
@@ -84,21 +132,25 @@ std::vector<std::size_t> PointSetDistance::nearest(const Vec3& q, std::size_t k)
   Impl::Search::Distance metric(impl_->map);
   Impl::Search search(impl_->tree, to_point(q), static_cast<unsigned int>(k), 0, true, metric);
   std::vector<std::size_t> out;
-  for (const auto& hit : search) out.push_back(hit.first);
+  for (const auto& hit : search) out.push_back(impl_->input_index[hit.first]);
   return out;
 }
 
 std::vector<std::size_t> PointSetDistance::within(const Vec3& q, double radius) const {
   check_range(q, "a neighbour query");
   const CGAL::Fuzzy_sphere<Impl::Traits> sphere(to_point(q), radius, 0.0, Impl::Traits(impl_->map));
-  std::vector<std::size_t> out;
-  impl_->tree.search(std::back_inserter(out), sphere);
+  std::vector<std::size_t> found;
+  impl_->tree.search(std::back_inserter(found), sphere);
   // the sphere's border is fuzzy even without fuzziness: keep exactly those within
-  out.erase(std::remove_if(out.begin(), out.end(), [&](std::size_t i) { return (to_eigen(impl_->points[i]) - q).norm() > radius; }), out.end());
+  std::vector<std::size_t> out;
+  for (std::size_t k : found)
+    if (!((to_eigen(impl_->points[k]) - q).norm() > radius)) out.push_back(impl_->input_index[k]);
   return out;
 }
 
-Vec3 PointSetDistance::point(std::size_t i) const { return to_eigen(impl_->points.at(i)); }
+Vec3 PointSetDistance::point(std::size_t i) const { return to_eigen(impl_->points[impl_->position.at(i)]); }
+
+std::vector<std::size_t> PointSetDistance::spatial_order() const { return impl_->input_index; }
 
 std::size_t PointSetDistance::size() const { return impl_->points.size(); }
 

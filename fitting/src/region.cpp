@@ -3,9 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
 
 #include <Eigen/Eigenvalues>
 
@@ -120,7 +117,6 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
 constexpr double detached_distance = 20;
 
 Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface) {
-  const auto T0 = std::chrono::steady_clock::now(); // TEMP
   require_engine(engine);
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
@@ -162,23 +158,20 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   if (r.points.size() < 10)
     throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " + std::to_string(r.detached) +
                                    " detached from it; at least 10 are needed");
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "A frame", seconds_since(T0)); // TEMP
   const auto kd = std::make_shared<PointSetDistance>([&] {
     std::vector<Point> pts;
     for (const Vec3& p : r.points) pts.push_back(to_point(p));
     return pts;
   }());
 
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "B kd build", seconds_since(T0)); // TEMP
   // Spacing and isolated points from the k nearest neighbours.
   const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
   std::vector<double> kth(r.points.size()), first(r.points.size());
   const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
   std::vector<double> probe_residual((r.points.size() + probe_stride - 1) / probe_stride, -1.0); // -1: none
-  // every point's neighbours, independently: in parallel, results by index, asked in Hilbert
-  // order (at 1,000,000 points random order cost the pass half again as much)
-  const std::vector<std::size_t> order = hilbert_order(r.points);
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "C hilbert", seconds_since(T0)); // TEMP
+  // every point's neighbours, independently: in parallel, results by index, asked in the tree's
+  // own spatial order (at 1,000,000 points random order cost the pass half again as much)
+  const std::vector<std::size_t> order = kd->spatial_order();
   parallel_for(r.points.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t at = begin; at < end; ++at) {
       const std::size_t i = order[at];
@@ -197,7 +190,6 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
       }
     }
   }, 64);
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "D knn", seconds_since(T0)); // TEMP
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
@@ -209,7 +201,6 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
     if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
   }
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "E medians+inliers", seconds_since(T0)); // TEMP
   if (surface && has_area(*surface)) {
     // a mesh's region: the distances to its surface cut to the region, in the local frame (its
     // samples are where the surface is, not what it is: a template's point between two samples
@@ -232,7 +223,6 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.tree = point_distance(std::move(all), engine);
     r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(inliers), engine));
   }
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "F trees", seconds_since(T0)); // TEMP
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);
   r.noise = 1.4826 * median(residuals) * std::sqrt(kk / (kk - 3));
@@ -243,29 +233,32 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   Vec3 eig;
   Pose plane = pca_plane(r.points, use, &eig);
   if (!(eig(1) > 1e-12 * eig(2))) throw InvalidInput(source, "the region's points are collinear");
+  // (a pose's axes are computed from its rotation vector: taken once a pass, not once a point)
+  std::vector<double> res, dev;
+  res.reserve(r.points.size()), dev.reserve(r.points.size());
   for (int iteration = 0; iteration < 5; ++iteration) {
-    std::vector<double> res;
+    const Vec3 normal = plane.normal();
+    res.clear(), dev.clear();
     for (std::size_t i = 0; i < r.points.size(); ++i)
-      if (!r.outlier[i]) res.push_back((r.points[i] - plane.center).dot(plane.normal()));
+      if (!r.outlier[i]) res.push_back((r.points[i] - plane.center).dot(normal));
     const double med = median(res);
-    std::vector<double> dev;
     for (double x : res) dev.push_back(std::abs(x - med));
     const double mad = std::max(1.4826 * median(dev), r.noise);
     std::size_t kept = 0;
     for (std::size_t i = 0; i < r.points.size(); ++i) {
-      const double x = (r.points[i] - plane.center).dot(plane.normal());
+      const double x = (r.points[i] - plane.center).dot(normal);
       use[i] = !r.outlier[i] && std::abs(x - med) <= 3 * mad;
       kept += use[i];
     }
     if (kept < 10) break;
     plane = pca_plane(r.points, use);
   }
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "G plane", seconds_since(T0)); // TEMP
   // Orientation: with normals, the side they point to; else PCA's.
   if (!r.normals.empty()) {
     double agree = 0;
+    const Vec3 normal = plane.normal();
     for (std::size_t i = 0; i < r.normals.size(); ++i)
-      if (use[i]) agree += r.normals[i].dot(plane.normal());
+      if (use[i]) agree += r.normals[i].dot(normal);
     if (agree < 0) plane = Pose::from_axes(plane.center, -plane.normal(), plane.axis());
   }
   r.base = plane;
@@ -275,14 +268,15 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   const double across = height_field_noise(r.points, r.outlier, plane, r.spacing, probe_stride);
   if (across > r.noise && across < 8 * r.noise) r.noise = across;
 
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "H hfnoise", seconds_since(T0)); // TEMP
   // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
   // of the in-plane coordinates), turned to the in-plane direction of least area.
   std::vector<Eigen::Vector2d> flat;
+  flat.reserve(r.points.size());
+  const Vec3 plane_u = plane.axis(), plane_v = plane.v();
   for (std::size_t i = 0; i < r.points.size(); ++i) {
     if (r.outlier[i]) continue;
     const Vec3 d = r.points[i] - plane.center;
-    flat.emplace_back(d.dot(plane.axis()), d.dot(plane.v()));
+    flat.emplace_back(d.dot(plane_u), d.dot(plane_v));
   }
   double best_area = std::numeric_limits<double>::infinity(), best_angle = 0;
   for (int step = 0; step < 90; step += 2) {
@@ -297,8 +291,9 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   const Vec3 e1 = std::cos(best_angle) * plane.axis() + std::sin(best_angle) * plane.v();
   const Vec3 e2 = plane.normal().cross(e1);
   std::vector<double> xs, ys;
+  xs.reserve(flat.size()), ys.reserve(flat.size());
   for (const auto& p : flat) {
-    const Vec3 d = p.x() * plane.axis() + p.y() * plane.v();
+    const Vec3 d = p.x() * plane_u + p.y() * plane_v;
     xs.push_back(d.dot(e1));
     ys.push_back(d.dot(e2));
   }
@@ -307,7 +302,6 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   r.patch.reference = e1;
   r.patch.length_x = std::max(x1 - x0, 1e-6);
   r.patch.length_y = std::max(y1 - y0, 1e-6);
-  if (std::getenv("FFIT_RT")) std::fprintf(stderr, "%s %.3f\n", "I patch", seconds_since(T0)); // TEMP
   r.noise = std::max(r.noise, 1e-6 * patch_size(r.patch));
   return r;
 }

@@ -35,6 +35,9 @@ public:
   std::vector<std::size_t> within(const Vec3& query, double radius) const;
   /// The point with index `i`.
   Vec3 point(std::size_t i) const;
+  /// The points' indices in the tree's own order, a Morton (z-)order of their coordinates:
+  /// queries asked in this order find the tree's nodes and points still in cache.
+  std::vector<std::size_t> spatial_order() const;
   /// The number of points.
   std::size_t size() const;
 
