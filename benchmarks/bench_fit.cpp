@@ -131,7 +131,7 @@ int main(int argc, char** argv) {
   const std::size_t types = region_types().size();
   const BumpTemplate bump = truth();
   std::vector<std::pair<double, double>> growth; // (points, total s)
-  double total_10k = 0;
+  double total_10k = 0, setup_1m = 0;
   for (std::size_t n : {1000, 10000, 100000, 1000000}) {
     // a child per size: its peak RSS is this size's
     const std::string text = in_child([&] {
@@ -189,6 +189,7 @@ int main(int argc, char** argv) {
     md << " | " << cell(m[types + 1].data()) << " | " << rss_kb / 1024.0 << " | " << std::lround(rss_kb * 1024.0 / static_cast<double>(n)) << " | " << type << " |\n";
     growth.emplace_back(static_cast<double>(n), m[types + 1][0]);
     if (n == 10000) total_10k = m[types + 1][0];
+    if (n == 1000000) setup_1m = m[0][0];
     std::cerr << n << " points done\n";
   }
   md << "\nGrowth of the total between sizes (log-log slope; n log n is about 1.1 over a decade, n is 1):";
@@ -253,6 +254,9 @@ int main(int argc, char** argv) {
          << "At the default input limit of " << default_max_points << " points (`--max-points`, refused above it before "
          << "reading) this is about " << std::lround(per_point * static_cast<double>(default_max_points) / 1e9 * 10) / 10.0
          << " GB.\n";
+      if (setup_1m > 0)
+        md << "\nThe set-up grew " << setup_s / setup_1m << "x from 1,000,000 points (the scaling table's, a file not read there; log-log slope "
+           << std::log(setup_s / setup_1m) / std::log(5.0) << ", n log n's " << 1 + std::log(std::log(5e6) / std::log(1e6)) / std::log(5.0) << ").\n";
       // the limit must fit the machines this runs on (24 GiB)
       bench::summary("peak memory per point, a 5,000,000-point input read and recognized (goal: the " +
                          std::to_string(default_max_points / 1000000) + "M-point limit within 24 GiB)",

@@ -100,18 +100,19 @@ std::unique_ptr<FeatureTemplate> StageObjective::result(const Eigen::VectorXd& x
 }
 
 double StageObjective::reverse_term(Eigen::VectorXd& g) {
-  Eigen::VectorXd d;
-  Eigen::MatrixXd J;
+  Eigen::VectorXd& d = distances_;
+  Eigen::MatrixXd& J = jacobian_;
   tmpl_->surface_distances(points_, d, &J);
   const RobustLoss loss{setup_.scale};
   double f = 0;
-  Eigen::VectorXd w(d.size());
+  Eigen::VectorXd& w = weights_;
+  w.resize(d.size());
   for (Eigen::Index i = 0; i < d.size(); ++i) {
     f += loss.value(d[i]);
     w[i] = loss.derivative(d[i]);
   }
   const double n = static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
-  g = J.transpose() * w / n;
+  g.noalias() = J.transpose() * w / n;
   return f / n;
 }
 

@@ -83,6 +83,11 @@ private:
   std::unique_ptr<ObjectiveTerm> term_;
   std::vector<Vec3> sample_points_;   // a part's samples at the current parameters (reused)
   Eigen::MatrixXd sample_jacobians_;  // and their 3 x P Jacobians, stacked
+  // the reverse term's distances, their Jacobian and the loss's derivatives, kept between
+  // evaluations (a Jacobian of 10,000 points is 0.8 MB: allocated afresh, its pages were faulted
+  // in at every evaluation)
+  Eigen::VectorXd distances_, weights_;
+  Eigen::MatrixXd jacobian_;
 };
 
 // A fixed subsample of at most `count` points: every k-th point of the region. Isolated points
