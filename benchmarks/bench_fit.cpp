@@ -289,7 +289,7 @@ int main(int argc, char** argv) {
         "the fine stage on every point and every candidate measured exactly against its dense T^I (`fine_stage_points = "
         "fine_points`, `stop_hopeless = false`); *now*: the fine stage on "
      << FitOptions{}.fine_stage_points
-     << " points, the final on all, and a candidate whose BIC is not below its flat base's measured on its own surface "
+     << " points, the final on all, and every candidate but the winner (and the fit a type's choice of base discards) measured on its own surface "
         "(`stopped_early`). Two changes of this issue are in every column, as they have no switch: a step's start "
         "(its splits from sorted suffix sums, 117 ms at 10,000 points before) and one smoothing of the heights a start "
         "(twice before). *nulls*: the bases alone.\n\n| scan | schedule | recognized | total | nulls |";
