@@ -523,3 +523,33 @@ TEST_CASE("a hopeless candidate's exact measures are skipped without changing th
     }
   CHECK(stopped == 2 * (3 + 3 + 4)); // (every candidate but the winner: on the plate every type)
 }
+
+// FitOptions::gauss_newton_start (off by default, benchmarks/REPORT.md measures it): each stage's
+// BFGS from a Gauss-Newton inverse Hessian takes a scan's own type to the same optimum in fewer
+// evaluations, on a bump and a ridge at two noise levels.
+TEST_CASE("a Gauss-Newton start reaches the same fit in fewer evaluations", "[fitting][gauss-newton]") {
+  Patch patch;
+  patch.length_x = patch.length_y = 16;
+  const Pose tilted = Pose::from_axes(Vec3(0.5, -0.3, 0.2), Vec3(0.2, 0.1, 1).normalized(), Vec3(1, 0.5, 0));
+  BumpParams b;
+  b.pose = tilted, b.height = 1.5, b.radius_u = 3, b.radius_v = 1.8;
+  const BumpTemplate bump(b, patch);
+  const RidgeTemplate ridge(RidgeParams{tilted, 1.2, 2.0}, patch);
+  for (const FeatureTemplate* truth : {static_cast<const FeatureTemplate*>(&bump), static_cast<const FeatureTemplate*>(&ridge)})
+    for (double noise : {0.01, 0.05}) {
+      ScanOptions o;
+      o.points = 8000, o.noise = noise, o.seed = 17;
+      const Region region = prepare_region(sample_template(*truth, o));
+      FitOptions gn;
+      gn.gauss_newton_start = true;
+      const TemplateType type = truth == &bump ? TemplateType::bump : TemplateType::ridge;
+      const FitResult a = fit_template(region, type), g = fit_template(region, type, gn);
+      INFO(truth->name() << " at noise " << noise << ": " << a.evaluations << " evaluations, " << g.evaluations << " from Gauss-Newton");
+      REQUIRE(a.found);
+      REQUIRE(g.found);
+      CHECK(g.evaluations < a.evaluations);
+      const Eigen::VectorXd p = a.fitted->parameters(), q = g.fitted->parameters();
+      for (Eigen::Index k = 6; k < p.size(); ++k) CHECK(std::abs(q[k] / p[k] - 1) < 1e-3); // (the intrinsics)
+      CHECK((q.head<3>() - p.head<3>()).norm() < 1e-3 * patch_size(region.patch) * region.scale);
+    }
+}
