@@ -24,27 +24,11 @@
 #include "summary.h"
 
 using namespace ffit;
+using bench::measure;
+using bench::Timing;
 using Clock = std::chrono::steady_clock;
 
 namespace {
-
-struct Timing {
-  double median = 0, q1 = 0, q3 = 0; // seconds
-};
-
-// Runs `f` `repeats` times (after one warm-up) and returns the median and quartiles.
-Timing measure(const std::function<void()>& f, int repeats) {
-  f();
-  std::vector<double> t;
-  for (int i = 0; i < repeats; ++i) {
-    const auto start = Clock::now();
-    f();
-    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
-  }
-  std::sort(t.begin(), t.end());
-  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
-  return {at(0.5), at(0.25), at(0.75)};
-}
 
 BumpTemplate test_bump() {
   BumpParams p;

@@ -309,7 +309,7 @@ int main(int argc, char** argv) {
                  "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
                  "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
                  "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
-                 "region's kd-tree. Median of 21, us.\n\n"
+                 "region's kd-tree. Median of 21 after a warm-up, us.\n\n"
                  "| type | points | T^O queries | evaluation (us) | raw (us) | overhead |\n|---|---|---|---|---|---|\n";
   double worst_overhead = 0, now_worst_total = 0;
   for (const auto& [name, shape] : type_scans()) {
@@ -346,16 +346,7 @@ int main(int argc, char** argv) {
       Eigen::VectorXd x0;
       const Objective f = stage_objective(reg, *local, FitOptions{}, 2, x0);
       Eigen::VectorXd g;
-      const auto median_us = [](const std::function<void()>& work) {
-        std::vector<double> t;
-        for (int r = 0; r < 21; ++r) {
-          const auto t0 = Clock::now();
-          work();
-          t.push_back(std::chrono::duration<double>(Clock::now() - t0).count() * 1e6);
-        }
-        std::sort(t.begin(), t.end());
-        return t[t.size() / 2];
-      };
+      const auto median_us = [](const std::function<void()>& work) { return bench::measure(work, 21).median * 1e6; };
       const double eval_us = median_us([&] { f(x0, g); });
       std::vector<Vec3> pts;
       const std::size_t stride = std::max<std::size_t>(1, reg.points.size() / FitOptions{}.fine_points);

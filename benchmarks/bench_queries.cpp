@@ -48,23 +48,6 @@ using Tree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, Primitive>>;
 using KdTraits = CGAL::Search_traits_3<Kernel>;
 using KdSearch = CGAL::Orthogonal_k_neighbor_search<KdTraits>;
 
-// Seconds for one run of f: the median of `repeats` after a warm-up, with quartiles.
-struct Timing {
-  double median = 0, q1 = 0, q3 = 0;
-};
-Timing measure(const std::function<void()>& f, int repeats) {
-  f();
-  std::vector<double> t;
-  for (int i = 0; i < repeats; ++i) {
-    const auto start = Clock::now();
-    f();
-    t.push_back(std::chrono::duration<double>(Clock::now() - start).count());
-  }
-  std::sort(t.begin(), t.end());
-  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
-  return {at(0.5), at(0.25), at(0.75)};
-}
-
 std::string ns(const Timing& t, std::size_t queries) {
   char text[80];
   const double per = 1e9 / static_cast<double>(queries);

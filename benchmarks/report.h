@@ -1,11 +1,15 @@
 // What every benchmark report states first: the machine, the compiler and flags, the date.
 #pragma once
 
+#include <algorithm>
+#include <chrono>
 #include <ctime>
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 namespace ffit::bench {
 
@@ -28,6 +32,23 @@ inline std::string header() {
      << "- compiler: " << FFIT_COMPILER << ", flags `" << FFIT_CXX_FLAGS << "`\n"
      << "- date: " << date << "\n";
   return md.str();
+}
+
+/// Seconds for one run of `f`: the median of `repeats` runs after a warm-up, with quartiles.
+struct Timing {
+  double median = 0, q1 = 0, q3 = 0;
+};
+inline Timing measure(const std::function<void()>& f, int repeats) {
+  f();
+  std::vector<double> t;
+  for (int i = 0; i < repeats; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  }
+  std::sort(t.begin(), t.end());
+  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+  return {at(0.5), at(0.25), at(0.75)};
 }
 
 } // namespace ffit::bench

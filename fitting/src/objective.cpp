@@ -121,12 +121,13 @@ Eigen::MatrixXd StageObjective::gauss_newton_inverse(const Eigen::VectorXd& x) {
   Eigen::VectorXd dq_dx;
   const Eigen::VectorXd q = map_.to_q(x, &dq_dx);
   tmpl_->set_parameters(q);
-  Eigen::VectorXd d;
-  Eigen::MatrixXd J;
+  Eigen::VectorXd& d = distances_;
+  Eigen::MatrixXd& J = jacobian_;
   tmpl_->surface_distances(points_, d, &J);
-  const double c = setup_.scale;
-  Eigen::VectorXd w(d.size());
-  for (Eigen::Index i = 0; i < d.size(); ++i) w[i] = std::exp(-d[i] * d[i] / (c * c)) / c;
+  const RobustLoss loss{setup_.scale};
+  Eigen::VectorXd& w = weights_;
+  w.resize(d.size());
+  for (Eigen::Index i = 0; i < d.size(); ++i) w[i] = loss.weight(d[i]);
   const Eigen::MatrixXd Jx = J * dq_dx.asDiagonal();
   const Eigen::MatrixXd H = Jx.transpose() * w.asDiagonal() * Jx / static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(H);

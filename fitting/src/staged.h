@@ -22,6 +22,8 @@ struct RobustLoss {
   double c = 1;
   double value(double d) const { return 0.5 * c * (1 - std::exp(-d * d / (c * c))); }
   double derivative(double d) const { return std::exp(-d * d / (c * c)) * d / c; }
+  // `derivative(d) / d`: a point's weight in iteratively reweighted least squares
+  double weight(double d) const { return std::exp(-d * d / (c * c)) / c; }
 };
 
 
@@ -54,10 +56,9 @@ public:
   const StageSetup& setup() const { return setup_; }
   double operator()(const Eigen::VectorXd& x, Eigen::VectorXd& grad);
   // A Gauss-Newton estimate of the inverse Hessian at x (BFGS's start), from the reverse term alone
-  // (each point weighted by its loss's `rho'(d) / d`, as iteratively reweighted least squares
-  // weighs it), its eigenvalues held above 1e-4 of the largest (below, steps along the directions the points hardly
-  // fix ran off: more evaluations in all); empty for the forward
-  // direction (BFGS's own start then).
+  // (each point weighted by `RobustLoss::weight`), its eigenvalues held above 1e-4 of the largest
+  // (below, steps along the directions the points hardly fix ran off: more evaluations in all);
+  // empty for the forward direction (BFGS's own start then).
   Eigen::MatrixXd gauss_newton_inverse(const Eigen::VectorXd& x);
   // The fitted template of this stage, back in the region's local frame.
   std::unique_ptr<FeatureTemplate> result(const Eigen::VectorXd& x) const;

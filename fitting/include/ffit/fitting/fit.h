@@ -151,7 +151,7 @@ struct FitPhases {
   double start = 0;    ///< the automatic start (`start_template`) or the copy of the given one
   double stages = 0;   ///< the BFGS stages ("coarse", "fine", "final")
   double refine = 0;   ///< the type's refinement (a hole's rim)
-  double measures = 0; ///< the exact measures against the dense T^I: sigma, M(T^I, R), M(R, T^I), M(T^O, R)
+  double measures = 0; ///< the measures: sigma, M(T^I, R), M(R, T^I), M(T^O, R) (against the dense T^I, or first-order: `FitResult::stopped_early`)
   double score = 0;    ///< the decision's score (`Score`) with the void's evidence
   double errors = 0;   ///< the standard errors
 };
