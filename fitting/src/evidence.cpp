@@ -222,8 +222,9 @@ BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseTy
     Eigen::MatrixXd J;
     base_distances(Pose{x.head<3>(), x.segment<3>(3)}, b, sub, d, &J);
     double total = 0;
-    g = Eigen::VectorXd::Zero(9);
-    for (Eigen::Index i = 0; i < d.size(); ++i) total += loss.value(d[i]), g += loss.derivative(d[i]) * J.row(i).transpose();
+    Eigen::VectorXd slope(d.size());
+    for (Eigen::Index i = 0; i < d.size(); ++i) total += loss.value_and_derivative(d[i], slope[i]);
+    g.noalias() = J.transpose() * slope;
     if (hold_k2) g[7] = 0;
     if (hold_angle) g[8] = 0;
     const double m = static_cast<double>(d.size());

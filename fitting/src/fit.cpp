@@ -159,7 +159,8 @@ bool better(const FitResult& a, const FitResult& b) {
 }
 
 // Whether the base is curved where the feature is not: the points off the plane fits' winner (its
-// kind's `supports`) fitted alone as a plane and as the curved base's type. The base alone takes
+// kind's `supports`), moved onto its base (`onto_base`), fitted alone as a plane and as the curved
+// base's type. The base alone takes
 // a feature on a flat base for a curved base where the feature bends it (the flanks of a bump
 // three noise levels high bent a quadric past the plane); off the feature it is flat. Without a
 // winner, or with too few points off it, the curved fits are tried.
@@ -167,9 +168,9 @@ bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, c
   if (!winner) return true;
   const std::unique_ptr<FeatureTemplate> local = transformed(*winner->fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
   const TemplateKind& kind = local->kind();
-  std::vector<Vec3> off;
+  std::vector<Vec3> off; // (moved onto the base the feature stands on: a step's two levels are one base)
   for (const Vec3& p : points)
-    if (!kind.supports(*local, p)) off.push_back(p);
+    if (!kind.supports(*local, p)) off.push_back(kind.onto_base(*local, p));
   if (off.size() < 200) return true;
   const BaseFit plane = plane_fit(region, off);
   return curved_fit(region, off, nulls.curved->base.type, plane).score.bic < plane.score.bic;

@@ -108,8 +108,7 @@ double StageObjective::reverse_term(Eigen::VectorXd& g) {
   Eigen::VectorXd& w = weights_;
   w.resize(d.size());
   for (Eigen::Index i = 0; i < d.size(); ++i) {
-    f += loss.value(d[i]);
-    w[i] = loss.derivative(d[i]);
+    f += loss.value_and_derivative(d[i], w[i]);
   }
   const double n = static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
   g.noalias() = J.transpose() * w / n;

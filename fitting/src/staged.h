@@ -24,6 +24,12 @@ struct RobustLoss {
   double derivative(double d) const { return std::exp(-d * d / (c * c)) * d / c; }
   // `derivative(d) / d`: a point's weight in iteratively reweighted least squares
   double weight(double d) const { return std::exp(-d * d / (c * c)) / c; }
+  // `value(d)` returned and `derivative(d)` into `slope` from one exponential (the same numbers)
+  double value_and_derivative(double d, double& slope) const {
+    const double e = std::exp(-d * d / (c * c));
+    slope = e * d / c;
+    return 0.5 * c * (1 - e);
+  }
 };
 
 

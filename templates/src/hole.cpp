@@ -223,14 +223,25 @@ private:
     const double tau = reverse ? void_full(c_.region) : b;
     double m = 0;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
-    t.points(outer_.samples, points_, jacobians_);
+    // the samples' points first, their nearest data points, then the Jacobians of those nearer
+    // the data than the cap alone (a sample beyond it adds a constant; most of a disk that fits
+    // its hole lies there)
+    t.points(outer_.samples, points_);
+    closest_.resize(points_.size());
+    near_.clear();
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+      closest_[i] = c_.closest(points_[i]);
+      if (closest_[i].distance > 0 && closest_[i].distance < tau) near_.push_back(outer_.samples[i]);
+    }
+    t.points(near_, near_points_, jacobians_);
+    Eigen::Index next = 0;
     for (std::size_t i = 0; i < outer_.samples.size(); ++i) {
       const Vec3& p = points_[i];
-      const auto J = jacobians_.middleRows<3>(3 * static_cast<Eigen::Index>(i));
-      const Closest c = c_.closest(p);
+      const Closest& c = closest_[i];
       const double w = weights_[i];
       if (c.distance <= 0) continue;
       if (c.distance < tau) {
+        const auto J = jacobians_.middleRows<3>(3 * next++);
         m += w * c.distance;
         gm += w * J.transpose() * ((p - c.point) / c.distance);
       } else {
@@ -254,6 +265,9 @@ private:
   PartLayout outer_;
   std::vector<double> weights_;
   std::vector<Vec3> points_;     // T^O's samples at the current parameters (reused)
+  std::vector<Closest> closest_; // their nearest data points
+  std::vector<Sample> near_;     // the samples nearer the data than the cap
+  std::vector<Vec3> near_points_;
   Eigen::MatrixXd jacobians_;    // and their 3 x P Jacobians, stacked
   double patch_area_ = 1;
   double start_radius_ = 1;

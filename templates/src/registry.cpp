@@ -175,6 +175,7 @@ std::optional<VoidEvidence> TemplateKind::void_evidence(const Region&, const Fea
 std::vector<Vec3> TemplateKind::footprint_border(const FeatureTemplate&, int) const { return {}; }
 
 bool TemplateKind::supports(const FeatureTemplate&, const Vec3&) const { return false; }
+Vec3 TemplateKind::onto_base(const FeatureTemplate&, const Vec3& p) const { return p; }
 
 double TemplateKind::curvature_radius(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
 double TemplateKind::bend_width(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }

@@ -324,6 +324,11 @@ public:
     const StepParams& p = static_cast<const StepTemplate&>(t).params;
     return std::abs(p.pose.to_local(x).y()) < p.half_width;
   }
+  // the upper level (beyond the band on the side it rises to) lowered by h
+  Vec3 onto_base(const FeatureTemplate& t, const Vec3& x) const override {
+    const StepParams& p = static_cast<const StepTemplate&>(t).params;
+    return p.pose.to_local(x).y() > 0 ? Vec3(x - p.height * p.pose.normal()) : x;
+  }
   // |z''| = h 35/32 |phi'(t)| / w^2, largest at t = 1 / sqrt(5) where |phi'| = 1.717
   double curvature_radius(const FeatureTemplate& t) const override {
     const StepParams& p = static_cast<const StepTemplate&>(t).params;

@@ -181,6 +181,10 @@ public:
   /// Whether a point (in the frame of `t`) lies on the feature, off its flat surround: the
   /// points that support the fit of its intrinsic parameters.
   virtual bool supports(const FeatureTemplate& t, const Vec3& p) const;
+  /// A point off the feature (in the frame of `t`) moved onto the base the feature stands on,
+  /// along its normal: a step's upper level lowered by its height; the point itself by default
+  /// (a bump's, ridge's or hole's surround is their base).
+  virtual Vec3 onto_base(const FeatureTemplate& t, const Vec3& p) const;
   /// The smallest radius of curvature of the feature's surface (a bump's at its apex); infinite
   /// for one without curvature (a hole's plate). Where the noise comes near it, orthogonal
   /// distances are biased.
