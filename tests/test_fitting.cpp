@@ -48,6 +48,25 @@ TEST_CASE("BFGS minimizes a quadratic in about n iterations", "[fitting][bfgs]")
   CHECK((r.inverse_hessian - A.inverse()).norm() < 0.1 * A.inverse().norm());
 }
 
+TEST_CASE("BFGS stops at a kink of the objective without exhausting its line searches", "[fitting][bfgs]") {
+  // a bowl with a kink along x0 = 0.3 (|x0 - 0.3| weighs more than the bowl's pull there): the
+  // minimum sits on the kink, where no step meets the curvature condition; the line search takes
+  // its best decrease (or stalls) once what its bracket could still gain is below f_tolerance.
+  // Before, each such search ran its 40 evaluations: 183 in all here, to the same minimum.
+  const Eigen::Vector3d c(1, -0.5, 2), a(3, 2, 0.5);
+  const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
+    const Eigen::Vector3d d = x - c;
+    g = a.cwiseProduct(d);
+    g[0] += 3 * (x[0] > 0.3 ? 1.0 : -1.0);
+    return 0.5 * d.dot(a.cwiseProduct(d)) + 3 * std::abs(x[0] - 0.3);
+  };
+  const BfgsResult r = bfgs_minimize(f, Eigen::Vector3d(-1, 1, 0));
+  INFO(to_string(r.status) << " after " << r.iterations << " iterations, " << r.evaluations << " evaluations");
+  CHECK((r.status == BfgsStatus::converged || r.status == BfgsStatus::line_search_stall));
+  CHECK((r.x - Eigen::Vector3d(0.3, -0.5, 2)).norm() < 1e-5);
+  CHECK(r.evaluations < 150);
+}
+
 TEST_CASE("BFGS reports its termination reason instead of throwing", "[fitting][bfgs]") {
   BfgsOptions few;
   few.max_iterations = 3;
