@@ -94,8 +94,9 @@ private:
       // At a kink of the objective (a rough one's, at its optimum) no point meets the curvature
       // condition and the bracket closes on the kink: once what the rest of it could gain (its
       // width times the slope at its low end) is below the decrease the outer loop counts as none
-      // (`f_tolerance`), the low end is taken if it is a decrease, else the search stalls.
-      if (std::abs(lo.slope * (hi.alpha - lo.alpha)) <= o_.f_tolerance * std::max(1.0, std::abs(f0_))) break;
+      // (`f_tolerance`), the low end, a decrease, is taken.
+      if (lo.alpha > 0 && lo.f < f0_ && std::abs(lo.slope * (hi.alpha - lo.alpha)) <= o_.f_tolerance * std::max(1.0, std::abs(f0_)))
+        return out = lo, true;
     }
     // No strong-Wolfe point; accept a sufficient decrease if one was found.
     if (lo.alpha > 0 && lo.f < f0_) return out = lo, true;
