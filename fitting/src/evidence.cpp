@@ -163,10 +163,9 @@ int base_parameters(BaseType type) { return type == BaseType::sphere ? 1 : type 
 // the mean robust loss of the orthogonal distances minimized by BFGS over the pose and the
 // base's free entries (on at most 2000 of the points: an M-estimate of three to six numbers),
 // and the base scored on all of them.
-BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const BaseFit& plane) {
-  BaseFit out;
-  out.base.type = type;
-  out.score.bic = std::numeric_limits<double>::infinity();
+QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points, const BaseFit& plane) {
+  QuadricField out;
+  out.plane = plane.pose;
   const std::size_t n = points.size();
   if (n < 20) return out;
   const Pose& p0 = plane.pose;
@@ -195,6 +194,21 @@ BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseTy
     a = A.ldlt().solve(b);
     if (!a.allFinite()) return out;
   }
+  out.coefficients = a, out.noise = s, out.valid = true;
+  return out;
+}
+
+// (The quadric field is the same for every type of base on the same points: computed once.)
+BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const QuadricField& field) {
+  BaseFit out;
+  out.base.type = type;
+  out.score.bic = std::numeric_limits<double>::infinity();
+  const std::size_t n = points.size();
+  if (!field.valid) return out;
+  const Pose& p0 = field.plane;
+  const double u = stray_density(region), floor = noise_floor(region);
+  const Eigen::Matrix<double, 6, 1>& a = field.coefficients;
+  const double s = field.noise;
   // the start: the pose at the middle's foot, tilted by the slopes; the curvatures of the Hessian
   const Vec3 normal = p0.matrix() * Vec3(-a[1], -a[2], 1).normalized();
   Pose pose = Pose::from_axes(p0.to_world(Vec3(0, 0, a[0])), normal, p0.axis());

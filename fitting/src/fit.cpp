@@ -62,11 +62,12 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
   // fewer (one, two); where that does not beat the plane they are not fitted
   const double log_n = std::log(static_cast<double>(std::max<std::size_t>(points.size(), 1)));
   double quadric_bic = -std::numeric_limits<double>::infinity();
+  const QuadricField field = quadric_field(region, points, out.plane); // (every curved base's start)
   for (BaseType type : {BaseType::quadric, BaseType::cylinder, BaseType::sphere}) {
     if (options.base && type != only) continue;
     const int fewer = base_parameters(BaseType::quadric) - base_parameters(type);
     if (!options.base && type != BaseType::quadric && !(quadric_bic - fewer * log_n < out.plane.score.bic)) continue;
-    BaseFit fit = curved_fit(region, points, type, out.plane);
+    BaseFit fit = curved_fit(region, points, type, field);
     if (type == BaseType::quadric && std::isfinite(fit.score.bic)) quadric_bic = fit.score.bic; // (else the others are tried)
     if (!std::isfinite(fit.score.bic)) continue;
     if (!out.curved || fit.score.bic < out.curved->score.bic) out.curved = fit;
@@ -173,7 +174,7 @@ bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, c
     if (!kind.supports(*local, p)) off.push_back(kind.onto_base(*local, p));
   if (off.size() < 200) return true;
   const BaseFit plane = plane_fit(region, off);
-  return curved_fit(region, off, nulls.curved->base.type, plane).score.bic < plane.score.bic;
+  return curved_fit(region, off, nulls.curved->base.type, quadric_field(region, off, plane)).score.bic < plane.score.bic;
 }
 
 } // namespace
@@ -276,8 +277,11 @@ void measure_exactly(const Region& region, FitResult& result, const FitOptions& 
   if (!result.stopped_early) return;
   const auto t0 = Clock::now();
   const std::unique_ptr<FeatureTemplate> local = transformed(*result.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
-  const Geometry dense_inner = part_geometry(*local, local->layout(options.sigma_density).inner);
+  const Layout dense = local->layout(options.sigma_density);
+  const Geometry dense_inner = part_geometry(*local, dense.inner);
   point_measures(region, *local, &dense_inner, options, result);
+  result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
+  if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*local, dense.outer), *region.inlier_tree) * region.scale;
   result.stopped_early = false, result.stop_bound = 0;
   const double spent = seconds_since(t0);
   result.phases.measures += spent, result.time_s += spent;
@@ -360,14 +364,16 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   // The dense T^I (local units), from the samples and faces of its layout (the digitized mesh's
   // soup, without building the mesh)
   const auto tm = Clock::now();
-  Layout dense = current->layout(options.sigma_density);
+  // (a fit that cannot win is measured on a coarser mesh: `stopped_early`)
+  const int density = options.stop_hopeless ? std::min(options.sigma_density, options.fine_density) : options.sigma_density;
+  Layout dense = current->layout(density);
   Geometry dense_inner = part_geometry(*current, dense.inner);
   if (!has_area(dense_inner)) { // (types.h)
     // the template shrank to nothing (a radius at 0): there is no such feature to measure; the
     // numbers are the start's
     result.failure = "the " + current->name() + " shrank to a surface without area";
     current = start_local->clone();
-    dense = current->layout(options.sigma_density);
+    dense = current->layout(density);
     dense_inner = part_geometry(*current, dense.inner);
   }
   result.phases.measures = seconds_since(tm);

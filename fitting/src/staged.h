@@ -116,9 +116,18 @@ struct BaseFit {
 // The flat base alone: the plane that maximizes the contaminated likelihood (reweighted from the
 // region's robust base plane), scored.
 BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points);
-// A curved base of a type, from the plane's fit (its score's BIC infinite where it fails or its
-// radius of curvature is below the patch's size).
-BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const BaseFit& plane);
+// The quadric height field over the plane's fit that every curved base starts from (least squares
+// reweighted by the residuals' EM weights; not valid for fewer than 20 points or a singular fit).
+struct QuadricField {
+  Pose plane;                                // the plane it stands on
+  Eigen::Matrix<double, 6, 1> coefficients = Eigen::Matrix<double, 6, 1>::Zero(); // z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 there
+  double noise = 0;                          // the last round's EM noise
+  bool valid = false;
+};
+QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points, const BaseFit& plane);
+// A curved base of a type, from the quadric field of the same points (its score's BIC infinite
+// where it fails or its radius of curvature is below the patch's size).
+BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const QuadricField& field);
 // The free entries a curved base adds to the plane's three (1, 2 or 3; 0 for a plane).
 int base_parameters(BaseType type);
 

@@ -193,7 +193,9 @@ struct FitResult {
   /// `stop_bound` (the recognition's winner's, or the flat base's alone), so it could not win;
   /// `sigma` and `mdhd_reverse` are then of the first-order distances to its own surface (the
   /// fit's residuals, the surface continued beyond its patch as its base), not to the dense T^I's
-  /// mesh (which ends at the patch: points beyond it add their distance to its edge).
+  /// mesh (which ends at the patch: points beyond it add their distance to its edge), and `mdhd`
+  /// and `void_distance` are over its T^I and T^O sampled at the fine stages' density (`FitOptions::fine_density`),
+  /// not `sigma_density`.
   bool stopped_early = false;
   double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
 };
