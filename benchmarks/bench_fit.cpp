@@ -290,9 +290,14 @@ int main(int argc, char** argv) {
         "fine_points`, `stop_hopeless = false`); *now*: the fine stage on "
      << FitOptions{}.fine_stage_points
      << " points, the final on all, and every candidate but the winner (and the fit a type's choice of base discards) measured on its own surface "
-        "(`stopped_early`). Two changes of this issue are in every column, as they have no switch: a step's start "
-        "(its splits from sorted suffix sums, 117 ms at 10,000 points before) and one smoothing of the heights a start "
-        "(twice before). *nulls*: the bases alone.\n\n| scan | schedule | recognized | total | nulls |";
+        "(`stopped_early`). The changes of this issue without a switch are in every column (so that *before* is "
+        "below the figures of before; benchmarks/REPORT.md at 14:37 UTC on 2026-12-18 has them without the last five): "
+        "a step's start (its splits from sorted suffix sums, 117 ms at 10,000 points before), one smoothing of the "
+        "heights a start (twice before), BFGS's line search taking its best decrease at a kink (it ran 40 evaluations "
+        "there), a step's upper level lowered onto its lower one before the test of a curved base off the winner (the "
+        "step scan's types were all fitted again on a cylinder), the bases' quadric height field once for the three "
+        "curved types, a hole's T^O Jacobians only near the data, and the robust loss's value and slope from one "
+        "exponential. *nulls*: the bases alone.\n\n| scan | schedule | recognized | total | nulls |";
   for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
   md << "\n|---|---|---|---|---|";
   for (std::size_t k = 0; k < types; ++k) md << "---|";

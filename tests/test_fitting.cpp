@@ -51,7 +51,7 @@ TEST_CASE("BFGS minimizes a quadratic in about n iterations", "[fitting][bfgs]")
 TEST_CASE("BFGS stops at a kink of the objective without exhausting its line searches", "[fitting][bfgs]") {
   // a bowl with a kink along x0 = 0.3 (|x0 - 0.3| weighs more than the bowl's pull there): the
   // minimum sits on the kink, where no step meets the curvature condition; the line search takes
-  // its best decrease (or stalls) once what its bracket could still gain is below f_tolerance.
+  // its bracket's low end, a decrease, once what its bracket could still gain is below f_tolerance.
   // Before, each such search ran its 40 evaluations: 183 in all here, to the same minimum.
   const Eigen::Vector3d c(1, -0.5, 2), a(3, 2, 0.5);
   const Objective f = [&](const Eigen::VectorXd& x, Eigen::VectorXd& g) {
