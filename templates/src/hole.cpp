@@ -226,11 +226,20 @@ private:
     // the samples' points first, their nearest data points, then the Jacobians of those nearer
     // the data than the cap alone (a sample beyond it adds a constant; most of a disk that fits
     // its hole lies there)
+    // A sample the data lay far from when last asked, and that has moved less than that lead
+    // since, is still beyond the cap (the triangle inequality): it is not asked again.
     t.points(outer_.samples, points_);
     closest_.resize(points_.size());
+    if (asked_at_.size() != points_.size()) asked_at_.assign(points_.size(), Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
+    asked_.resize(points_.size());
     near_.clear();
     for (std::size_t i = 0; i < points_.size(); ++i) {
-      closest_[i] = c_.closest(points_[i]);
+      if (tau > 0 && asked_[i].distance - (points_[i] - asked_at_[i]).norm() >= tau) { // (NaN the first time: asked)
+        closest_[i].distance = tau;
+        continue;
+      }
+      closest_[i] = asked_[i] = c_.closest(points_[i]);
+      asked_at_[i] = points_[i];
       if (closest_[i].distance > 0 && closest_[i].distance < tau) near_.push_back(outer_.samples[i]);
     }
     t.points(near_, near_points_, jacobians_);
@@ -265,7 +274,9 @@ private:
   PartLayout outer_;
   std::vector<double> weights_;
   std::vector<Vec3> points_;     // T^O's samples at the current parameters (reused)
-  std::vector<Closest> closest_; // their nearest data points
+  std::vector<Closest> closest_; // their nearest data points (a distance of at least the cap: capped)
+  std::vector<Closest> asked_;   // each sample's answer when last asked, and where it was then
+  std::vector<Vec3> asked_at_;
   std::vector<Sample> near_;     // the samples nearer the data than the cap
   std::vector<Vec3> near_points_;
   Eigen::MatrixXd jacobians_;    // and their 3 x P Jacobians, stacked
