@@ -314,7 +314,7 @@ int main(int argc, char** argv) {
                  "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
                  "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
                  "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
-                 "region's kd-tree. Median of 21 after a warm-up, us.\n\n"
+                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios.\n\n"
                  "| type | points | T^O queries | evaluation (us) | raw (us) | overhead |\n|---|---|---|---|---|---|\n";
   double worst_overhead = 0, now_worst_total = 0;
   for (const auto& [name, shape] : type_scans()) {
@@ -351,22 +351,21 @@ int main(int argc, char** argv) {
       Eigen::VectorXd x0;
       const Objective f = stage_objective(reg, *local, FitOptions{}, 2, x0);
       Eigen::VectorXd g;
-      const auto median_us = [](const std::function<void()>& work) { return bench::measure(work, 21).median * 1e6; };
-      const double eval_us = median_us([&] { f(x0, g); });
       std::vector<Vec3> pts;
       const std::size_t stride = std::max<std::size_t>(1, reg.points.size() / FitOptions{}.fine_points);
       for (std::size_t i = 0; i < reg.points.size(); i += stride) pts.push_back(reg.points[i]);
       const PartLayout outer = local->layout(12).outer; // (the void term's samples: density 12 at most)
       std::vector<Vec3> outer_points;
       local->points(outer.samples, outer_points);
-      const double raw_us = median_us([&] {
+      const bench::PairTiming pair = bench::measure_pair([&] {
         Eigen::VectorXd d;
         Eigen::MatrixXd J;
         local->surface_distances(pts, d, &J);
         for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
-      });
-      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << eval_us << " | " << raw_us << " | " << eval_us / raw_us << " |\n";
-      worst_overhead = std::max(worst_overhead, eval_us / raw_us);
+      }, [&] { f(x0, g); }, 41);
+      const double eval_us = pair.b.median * 1e6, raw_us = pair.a.median * 1e6;
+      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << eval_us << " | " << raw_us << " | " << pair.ratio << " |\n";
+      worst_overhead = std::max(worst_overhead, pair.ratio);
     }
     std::cerr << "schedules on the " << name << " scan done\n";
   }

@@ -51,4 +51,32 @@ inline Timing measure(const std::function<void()>& f, int repeats) {
   return {at(0.5), at(0.25), at(0.75)};
 }
 
+// Two pieces of work timed in alternation (a, b, a, b, ...), so that a drift of the machine's
+// speed during the repeats weighs on both alike: their timings and the median of the ratios
+// of each pair (b over a).
+struct PairTiming {
+  Timing a, b;
+  double ratio = 0;
+};
+inline PairTiming measure_pair(const std::function<void()>& a, const std::function<void()>& b, int repeats) {
+  a(), b();
+  std::vector<double> ta, tb, r;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    a();
+    const auto t1 = std::chrono::steady_clock::now();
+    b();
+    const auto t2 = std::chrono::steady_clock::now();
+    ta.push_back(std::chrono::duration<double>(t1 - t0).count());
+    tb.push_back(std::chrono::duration<double>(t2 - t1).count());
+    r.push_back(tb.back() / ta.back());
+  }
+  const auto quartiles = [](std::vector<double> t) {
+    std::sort(t.begin(), t.end());
+    auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+    return Timing{at(0.5), at(0.25), at(0.75)};
+  };
+  return {quartiles(ta), quartiles(tb), quartiles(r).median};
+}
+
 } // namespace ffit::bench

@@ -223,11 +223,10 @@ private:
     const double tau = reverse ? void_full(c_.region) : b;
     double m = 0;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
-    // the samples' points first, their nearest data points, then the Jacobians of those nearer
+    // The samples' points first, their nearest data points, then the Jacobians of those nearer
     // the data than the cap alone (a sample beyond it adds a constant; most of a disk that fits
-    // its hole lies there)
-    // A sample the data lay far from when last asked, and that has moved less than that lead
-    // since, is still beyond the cap (the triangle inequality): it is not asked again.
+    // its hole lies there). A sample whose distance when last asked exceeds the cap by more than
+    // it has moved since is still beyond the cap (the triangle inequality): it is not asked again.
     t.points(outer_.samples, points_);
     closest_.resize(points_.size());
     if (asked_at_.size() != points_.size()) asked_at_.assign(points_.size(), Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
