@@ -1033,8 +1033,9 @@ int main(int argc, char** argv) {
   // glibc gave each back to the kernel and faulted its pages in again at the next one (on the
   // 8,000-point XYZ scan 4,200 page faults, 1,800 like this, 7% of the process's time). The tool is
   // its own process: what it frees stays with it.
-  mallopt(M_MMAP_THRESHOLD, 64 << 20);
-  mallopt(M_TRIM_THRESHOLD, 256 << 20);
+  // (32 MiB: glibc up to 2.34 refuses more on 64 bits; without it the trim threshold alone would
+  // freeze the mmap threshold at its 128 KiB start, worse than glibc's own adjustment)
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) == 1) mallopt(M_TRIM_THRESHOLD, 256 << 20);
 #endif
   if (argc < 2) {
     std::cerr << "ffit: error: no command given (usage: ffit COMMAND [ARGS]; 'ffit --help' lists the commands)\n";

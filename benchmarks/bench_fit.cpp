@@ -314,7 +314,7 @@ int main(int argc, char** argv) {
                  "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
                  "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
                  "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
-                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios.\n\n"
+                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios. The hole's void term does not ask again the T^O samples it knows to lie beyond its cap (their distance when last asked exceeds the cap by more than they have moved since): at a point evaluated again it asks none of them, so the hole has a second row, the first evaluation of a fresh objective.\n\n"
                  "| type | points | T^O queries | evaluation (us) | raw (us) | overhead |\n|---|---|---|---|---|---|\n";
   double worst_overhead = 0, now_worst_total = 0;
   for (const auto& [name, shape] : type_scans()) {
@@ -366,6 +366,33 @@ int main(int argc, char** argv) {
       const double eval_us = pair.b.median * 1e6, raw_us = pair.a.median * 1e6;
       overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << eval_us << " | " << raw_us << " | " << pair.ratio << " |\n";
       worst_overhead = std::max(worst_overhead, pair.ratio);
+      if (!outer_points.empty()) {
+        // the void term skips the samples it knows to be beyond its cap: at a point evaluated
+        // again, all of them; the first evaluation of a fresh objective asks every sample
+        std::vector<double> cold, raw, ratios;
+        for (int r = 0; r < 41; ++r) {
+          Eigen::VectorXd x1;
+          const Objective fresh = stage_objective(reg, *local, FitOptions{}, 2, x1);
+          const auto t0 = std::chrono::steady_clock::now();
+          Eigen::VectorXd d;
+          Eigen::MatrixXd J;
+          local->surface_distances(pts, d, &J);
+          for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
+          const auto t1 = std::chrono::steady_clock::now();
+          fresh(x1, g);
+          const auto t2 = std::chrono::steady_clock::now();
+          raw.push_back(std::chrono::duration<double>(t1 - t0).count());
+          cold.push_back(std::chrono::duration<double>(t2 - t1).count());
+          ratios.push_back(cold.back() / raw.back());
+        }
+        const auto median = [](std::vector<double> v) {
+          std::sort(v.begin(), v.end());
+          return v[v.size() / 2];
+        };
+        overhead_md << "| " << name << ", the first evaluation (every T^O sample asked) | " << pts.size() << " | " << outer_points.size()
+                    << " | " << median(cold) * 1e6 << " | " << median(raw) * 1e6 << " | " << median(ratios) << " |\n";
+        worst_overhead = std::max(worst_overhead, median(ratios));
+      }
     }
     std::cerr << "schedules on the " << name << " scan done\n";
   }

@@ -159,10 +159,7 @@ int base_parameters(BaseType type) { return type == BaseType::sphere ? 1 : type 
 
 // From the plane: the quadric height field z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 over
 // it by least squares reweighted with the residuals' EM weights (its points off the surface, a
-// feature's among them, weigh nothing), its curvatures at the region's middle as the start; then
-// the mean robust loss of the orthogonal distances minimized by BFGS over the pose and the
-// base's free entries (on at most 2000 of the points: an M-estimate of three to six numbers),
-// and the base scored on all of them.
+// feature's among them, weigh nothing); `curved_fit` starts from it.
 QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points, const BaseFit& plane) {
   QuadricField out;
   out.plane = plane.pose;
@@ -198,7 +195,10 @@ QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points
   return out;
 }
 
-// (The quadric field is the same for every type of base on the same points: computed once.)
+// From the quadric field (the same for every type of base on the same points: computed once), its
+// curvatures at the region's middle as the start; then the mean robust loss of the orthogonal
+// distances minimized by BFGS over the pose and the base's free entries (on at most 2000 of the
+// points: an M-estimate of three to six numbers), and the base scored on all of them.
 BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const QuadricField& field) {
   BaseFit out;
   out.base.type = type;

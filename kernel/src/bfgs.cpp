@@ -91,10 +91,11 @@ private:
         if (cur.slope * (hi.alpha - lo.alpha) >= 0) hi = lo;
         lo = cur;
       }
-      // At a kink of the objective (a rough one's, at its optimum) no point meets the curvature
-      // condition and the bracket closes on the kink: once what the rest of it could gain (its
-      // width times the slope at its low end) is below the decrease the outer loop counts as none
-      // (`f_tolerance`), the low end, a decrease, is taken.
+      // Once what the rest of the bracket could gain (its width times the slope at its low end) is
+      // below the decrease the outer loop counts as none (`f_tolerance`), its low end (a sufficient
+      // decrease) is taken. It is a kink of the objective (a rough one's, at its optimum) that
+      // brings this about: no point there meets the curvature condition and the bracket closes on
+      // the kink (on a smooth objective a point meeting it is mostly found first).
       if (lo.alpha > 0 && lo.f < f0_ && std::abs(lo.slope * (hi.alpha - lo.alpha)) <= o_.f_tolerance * std::max(1.0, std::abs(f0_)))
         return out = lo, true;
     }

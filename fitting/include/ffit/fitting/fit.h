@@ -67,7 +67,8 @@ struct FitOptions {
   bool gauss_newton_start = false;
   /// In `recognize`: only the winner is measured exactly against its dense T^I; every other
   /// candidate could not win (its BIC is not below the winner's, or the flat base's), and its
-  /// sigma and M(R, T^I) are of its own surface's first-order distances (`FitResult::stopped_early`),
+  /// sigma and M(R, T^I) are of its own surface's first-order distances, its M(T^I, R) and
+  /// M(T^O, R) over coarser meshes (`FitResult::stopped_early`),
   /// as are those of the fits a type's choice between two bases discards. `fit_template`
   /// measures its fit exactly whatever this says.
   bool stop_hopeless = true;
@@ -194,8 +195,8 @@ struct FitResult {
   /// `sigma` and `mdhd_reverse` are then of the first-order distances to its own surface (the
   /// fit's residuals, the surface continued beyond its patch as its base), not to the dense T^I's
   /// mesh (which ends at the patch: points beyond it add their distance to its edge), and `mdhd`
-  /// and `void_distance` are over its T^I and T^O sampled at the fine stages' density (`FitOptions::fine_density`),
-  /// not `sigma_density`.
+  /// and `void_distance` are over its T^I and T^O sampled at the fine stages' density (`FitOptions::fine_density`,
+  /// or `sigma_density` where that is lower).
   bool stopped_early = false;
   double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
 };

@@ -29,10 +29,10 @@ std::string to_string(BfgsStatus status);
 struct BfgsOptions {
   int max_iterations = 200;        ///< outer iterations (default 200)
   double gradient_tolerance = 1e-8;///< stop when |grad|_inf <= this * max(1, |x|_inf)
-  /// Stop when (f_prev - f) <= this * max(1, |f|). The line search also stops on it: where it
-  /// closes on a kink (no point meets the curvature condition) and what the rest of its bracket
-  /// could gain, the bracket's width times the slope at its low end, is below this, it takes the
-  /// low end if that is a decrease.
+  /// Stop when (f_prev - f) <= this * max(1, |f|). The line search also stops on it: once what
+  /// the rest of its bracket could gain, the bracket's width times the slope at its low end, is
+  /// below this, it takes the low end (a sufficient decrease); at a kink of the objective, where
+  /// no point meets the curvature condition, it ran all its evaluations before.
   double f_tolerance = 1e-12;
   double c1 = 1e-4;                ///< sufficient-decrease constant of the Wolfe conditions
   double c2 = 0.9;                 ///< curvature constant (0.9 for quasi-Newton methods)
