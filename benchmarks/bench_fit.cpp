@@ -357,41 +357,27 @@ int main(int argc, char** argv) {
       const PartLayout outer = local->layout(12).outer; // (the void term's samples: density 12 at most)
       std::vector<Vec3> outer_points;
       local->points(outer.samples, outer_points);
-      const bench::PairTiming pair = bench::measure_pair([&] {
+      const std::function<void()> raw = [&] {
         Eigen::VectorXd d;
         Eigen::MatrixXd J;
         local->surface_distances(pts, d, &J);
         for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
-      }, [&] { f(x0, g); }, 41);
-      const double eval_us = pair.b.median * 1e6, raw_us = pair.a.median * 1e6;
-      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << eval_us << " | " << raw_us << " | " << pair.ratio << " |\n";
+      };
+      const bench::PairTiming pair = bench::measure_pair(raw, [&] { f(x0, g); }, 41);
+      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << pair.b.median * 1e6 << " | "
+                  << pair.a.median * 1e6 << " | " << pair.ratio << " |\n";
       worst_overhead = std::max(worst_overhead, pair.ratio);
       if (!outer_points.empty()) {
         // the void term skips the samples it knows to be beyond its cap: at a point evaluated
-        // again, all of them; the first evaluation of a fresh objective asks every sample
-        std::vector<double> cold, raw, ratios;
-        for (int r = 0; r < 41; ++r) {
-          Eigen::VectorXd x1;
-          const Objective fresh = stage_objective(reg, *local, FitOptions{}, 2, x1);
-          const auto t0 = std::chrono::steady_clock::now();
-          Eigen::VectorXd d;
-          Eigen::MatrixXd J;
-          local->surface_distances(pts, d, &J);
-          for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
-          const auto t1 = std::chrono::steady_clock::now();
-          fresh(x1, g);
-          const auto t2 = std::chrono::steady_clock::now();
-          raw.push_back(std::chrono::duration<double>(t1 - t0).count());
-          cold.push_back(std::chrono::duration<double>(t2 - t1).count());
-          ratios.push_back(cold.back() / raw.back());
-        }
-        const auto median = [](std::vector<double> v) {
-          std::sort(v.begin(), v.end());
-          return v[v.size() / 2];
-        };
+        // again, all of them; the first evaluation of a fresh objective (made untimed before
+        // each pair) asks every sample
+        Objective fresh;
+        Eigen::VectorXd x1;
+        const bench::PairTiming cold = bench::measure_pair(raw, [&] { fresh(x1, g); }, 41,
+                                                           [&] { fresh = stage_objective(reg, *local, FitOptions{}, 2, x1); });
         overhead_md << "| " << name << ", the first evaluation (every T^O sample asked) | " << pts.size() << " | " << outer_points.size()
-                    << " | " << median(cold) * 1e6 << " | " << median(raw) * 1e6 << " | " << median(ratios) << " |\n";
-        worst_overhead = std::max(worst_overhead, median(ratios));
+                    << " | " << cold.b.median * 1e6 << " | " << cold.a.median * 1e6 << " | " << cold.ratio << " |\n";
+        worst_overhead = std::max(worst_overhead, cold.ratio);
       }
     }
     std::cerr << "schedules on the " << name << " scan done\n";

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace ffit::bench {
@@ -34,10 +35,18 @@ inline std::string header() {
   return md.str();
 }
 
-/// Seconds for one run of `f`: the median of `repeats` runs after a warm-up, with quartiles.
+/// A time in seconds: a median with its quartiles.
 struct Timing {
   double median = 0, q1 = 0, q3 = 0;
 };
+// The median and quartiles of a sample of times.
+inline Timing quartiles(std::vector<double> t) {
+  std::sort(t.begin(), t.end());
+  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
+  return {at(0.5), at(0.25), at(0.75)};
+}
+
+/// Seconds for one run of `f`: the median of `repeats` runs after a warm-up, with quartiles.
 inline Timing measure(const std::function<void()>& f, int repeats) {
   f();
   std::vector<double> t;
@@ -46,22 +55,23 @@ inline Timing measure(const std::function<void()>& f, int repeats) {
     f();
     t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
-  std::sort(t.begin(), t.end());
-  auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
-  return {at(0.5), at(0.25), at(0.75)};
+  return quartiles(std::move(t));
 }
 
 // Two pieces of work timed in alternation (a, b, a, b, ...), so that a drift of the machine's
 // speed during the repeats weighs on both alike: their timings and the median of the ratios
-// of each pair (b over a).
+// of each pair (b over a). `before`, where given, runs untimed before each pair (and the warm-up).
 struct PairTiming {
   Timing a, b;
   double ratio = 0;
 };
-inline PairTiming measure_pair(const std::function<void()>& a, const std::function<void()>& b, int repeats) {
+inline PairTiming measure_pair(const std::function<void()>& a, const std::function<void()>& b, int repeats,
+                               const std::function<void()>& before = {}) {
+  if (before) before();
   a(), b();
   std::vector<double> ta, tb, r;
   for (int i = 0; i < repeats; ++i) {
+    if (before) before();
     const auto t0 = std::chrono::steady_clock::now();
     a();
     const auto t1 = std::chrono::steady_clock::now();
@@ -71,12 +81,7 @@ inline PairTiming measure_pair(const std::function<void()>& a, const std::functi
     tb.push_back(std::chrono::duration<double>(t2 - t1).count());
     r.push_back(tb.back() / ta.back());
   }
-  const auto quartiles = [](std::vector<double> t) {
-    std::sort(t.begin(), t.end());
-    auto at = [&](double q) { return t[static_cast<std::size_t>(q * static_cast<double>(t.size() - 1))]; };
-    return Timing{at(0.5), at(0.25), at(0.75)};
-  };
-  return {quartiles(ta), quartiles(tb), quartiles(r).median};
+  return {quartiles(std::move(ta)), quartiles(std::move(tb)), quartiles(std::move(r)).median};
 }
 
 } // namespace ffit::bench

@@ -20,16 +20,14 @@ namespace ffit::staged {
 // at 1% noise, against 1.0% for this one.)
 struct RobustLoss {
   double c = 1;
-  double value(double d) const { return 0.5 * c * (1 - std::exp(-d * d / (c * c))); }
-  double derivative(double d) const { return std::exp(-d * d / (c * c)) * d / c; }
-  // `derivative(d) / d`: a point's weight in iteratively reweighted least squares
-  double weight(double d) const { return std::exp(-d * d / (c * c)) / c; }
-  // `value(d)` returned and `derivative(d)` into `slope` from one exponential (the same numbers)
+  // the loss at d, returned, and its derivative `exp(-d^2 / c^2) d / c` into `slope`
   double value_and_derivative(double d, double& slope) const {
     const double e = std::exp(-d * d / (c * c));
     slope = e * d / c;
     return 0.5 * c * (1 - e);
   }
+  // the derivative over d: a point's weight in iteratively reweighted least squares
+  double weight(double d) const { return std::exp(-d * d / (c * c)) / c; }
 };
 
 
