@@ -8,6 +8,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/templates/step.h"
 #include "ffit/templates/templates.h"
 
 using namespace ffit;
@@ -424,10 +425,14 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
   all.push_back(std::make_unique<HoleTemplate>(h, patch));
   all.push_back(std::make_unique<TubeTemplate>(t, 2.0));
   all.push_back(std::make_unique<TubeTemplate>(TubeParams{pose, 1.6, 0.9}, 2.0)); // an elliptic section
-  // points on and off each surface: over the feature, on its flank, over the plate, inside the
-  // hole's rim and below it, around the tube
+  all.push_back(std::make_unique<StepTemplate>(StepParams{pose, 0.9, 1.4}, patch));
+  // points on and off each surface: over the feature, on its flank, over the plate (where the
+  // distances and their Jacobians are a closed form: beyond the bump's ellipse, the ridge's and the
+  // step's band on either side, over the hole's plate, near its rim too), inside the hole's rim and
+  // below it, around the tube
   std::vector<Vec3> local = {{0.3, 0.2, 1.4}, {1.1, -0.6, 0.5}, {-1.8, 0.9, -0.3}, {4.0, 3.0, 0.2},
-                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}, {2.35, 0.05, -0.1}};
+                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}, {2.35, 0.05, -0.1},
+                             {1.0, -2.5, 0.4}, {-2.0, 2.2, 1.3}, {-3.0, -4.0, -0.6}, {2.9, 0.3, 0.25}};
   std::vector<Vec3> points;
   for (const Vec3& l : local) points.push_back(pose.to_world(l));
   for (const auto& tmpl : all) {

@@ -82,6 +82,13 @@ void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return bump_distance<T>(l, q, type);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
+      // on a plane, beyond the ellipse: the plane (bump_field's first branch)
+      if (type != BaseType::plane) return false;
+      const double u = l.x() / q[1], v = l.y() / q[2];
+      if (!(u * u + v * v >= 1.0)) return false;
+      value = flat_height_distance(l.z(), 0.0, gz);
+      return true;
     }, d, J);
   });
 }

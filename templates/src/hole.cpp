@@ -56,7 +56,8 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, con
 // On a curved base the point's height is taken above the base, z - z_B(x, y), and the plate's
 // distance is that height over sqrt(1 + |grad z_B|^2) (exact to first order; the wall is along
 // the normal, so its horizontal distance is as on a plane). q: the intrinsics, then the base's.
-template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseType base) {
+// (`plate`, if given: set where the answer is the plate's, |z| / slope.)
+template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseType base, bool* plate = nullptr) {
   using std::sqrt;
   const T a = q[0], b = q[1], depth = q[2];
   const T chamfer = value_of(q[3]) < value_of(depth) ? T(q[3]) : depth;
@@ -73,6 +74,16 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
   const T rho = sqrt(r2 + T(1e-300));
   // horizontal offset from the rim along the ray from the center (to first order a distance)
   const T horizontal = sqrt(l.x() * l.x() + l.y() * l.y() + T(1e-300)) * (T(1) - T(1) / rho);
+  // over the plate, the wall (bore and chamfer, inside the rim) is at least `horizontal` away: a
+  // point nearer the plate than that (by more than rounding) is the plate's without the wall's
+  // distance (the same answer as below; most points of a region)
+  if (value_of(r2) >= 1.0 && value_of(chamfer) >= 0) {
+    const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
+    if (value_of(horizontal) > (1 + 1e-9) * value_of(up)) {
+      if (plate) *plate = true;
+      return up;
+    }
+  }
   // the bore: the vertical segment s = -c, z in [-d, -c]
   const T ds = horizontal + chamfer;
   const T dz_wall = value_of(l.z()) > -value_of(chamfer) ? l.z() + chamfer : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
@@ -86,7 +97,9 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
   }
   if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
     const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
-    return value_of(to_wall) < value_of(up) ? to_wall : up;
+    if (value_of(to_wall) < value_of(up)) return to_wall;
+    if (plate) *plate = true;
+    return up;
   }
   return to_wall;
 }
@@ -126,6 +139,14 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return hole_distance<T>(l, q, type);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
+      // on a plane, over the plate nearer it than the wall: |z| (its slope 1)
+      if (type != BaseType::plane) return false;
+      bool plate = false;
+      value = hole_distance<double>(l, q, type, &plate);
+      if (!plate) return false;
+      gz = l.z() < 0 ? -1.0 : 1.0;
+      return true;
     }, d, J);
   });
 }

@@ -79,6 +79,13 @@ void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vecto
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return ridge_distance<T>(l, q, type);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
+      // on a plane, beyond the band: the plane (ridge_field's first branch)
+      if (type != BaseType::plane) return false;
+      const double v = l.y() / q[1];
+      if (!(v * v >= 1.0)) return false;
+      value = flat_height_distance(l.z(), 0.0, gz);
+      return true;
     }, d, J);
   });
 }

@@ -99,6 +99,19 @@ void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return step_distance<T>(l, q, type);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int& k, double& gk) {
+      // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
+      // first two branches)
+      if (type != BaseType::plane) return false;
+      const double t = l.y() / q[1];
+      if (t <= -1.0) {
+        value = flat_height_distance(l.z(), 0.0, gz);
+        return true;
+      }
+      if (!(t >= 1.0)) return false;
+      value = flat_height_distance(l.z(), q[0], gz);
+      k = 0, gk = -gz;
+      return true;
     }, d, J);
   });
 }

@@ -237,8 +237,14 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
 // N - 6 intrinsics only; the chain rule gives the pose columns, `dd/do = -R dd/dl` and
 // `dd/dw_j = dd/dl . (dR^T/dw_j (p - o))`. (Differentiating all N through the pose per point
 // cost about twice as much.)
-template <int N, class F>
-void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
+// `plain(l, q, value, gz, k, gk)` (in doubles) may answer a point without the differentiation:
+// where the type's surface is flat about the point's foot (a feature's surround on a plane), it
+// returns true with the value, its derivative `gz` in l.z (those in l.x and l.y are 0) and in at
+// most one intrinsic (`k` its index among them, -1 for none; `gk`): the numbers `f` gives there,
+// bit for bit (flat_height_distance); else false. (On a plane the surround is most of a region's
+// points, and each cost the whole differentiation in 3 + K directions, 5 to 7 times its value.)
+template <int N, class F, class Plain>
+void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Plain plain, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
   d.resize(static_cast<Eigen::Index>(points.size()));
   const PoseT<double> p = pose_t<double>(q0);
@@ -262,22 +268,52 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 3 + K, 1>>;
   Eigen::Matrix<AD, K, 1> q;
   for (int k = 0; k < K; ++k) q[k] = AD(q0[6 + k], 3 + K, 3 + k);
+  const Eigen::Matrix<double, K, 1> qd = q0.tail<K>();
   J->resize(static_cast<Eigen::Index>(points.size()), N);
   // one row per point: the points are independent, in parallel
   parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
     for (std::size_t i = begin; i < end; ++i) {
       const Vec3 x = points[i] - p.o;
       const Vec3 l = Rt * x;
-      const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
-      const AD value = f(la, q);
       const Eigen::Index row = static_cast<Eigen::Index>(i);
-      d[row] = value.value();
-      const Vec3 gl = value.derivatives().template head<3>();
+      Vec3 gl;
+      double value = 0, gz = 0, gk = 0;
+      int k = -1;
+      if (plain(l, qd, value, gz, k, gk)) {
+        d[row] = value;
+        gl = Vec3(0, 0, gz);
+        J->row(row).tail<K>().setZero();
+        if (k >= 0) (*J)(row, 6 + k) = gk;
+      } else {
+        const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
+        const AD ad = f(la, q);
+        d[row] = ad.value();
+        gl = ad.derivatives().template head<3>();
+        J->row(row).tail<K>() = ad.derivatives().template tail<K>().transpose();
+      }
       J->row(row).head<3>() = -(Rt.transpose() * gl).transpose();
       for (int j = 0; j < 3; ++j) (*J)(row, 3 + j) = gl.dot(dRt[j] * x);
-      J->row(row).tail<K>() = value.derivatives().template tail<K>().transpose();
     }
   });
+}
+
+// `distances_with_jacobian` without a closed form for any point.
+template <int N, class F>
+void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
+                             Eigen::MatrixXd* J) {
+  distances_with_jacobian<N>(q0, points, f, [](const Vec3&, const auto&, double&, double&, int&, double&) { return false; }, d, J);
+}
+
+// `height_field_distance` where the field is flat, z = h with zero slopes, about the point's
+// vertical projection on a plane (the foot stays there): its value and its derivative in l.z
+// (in h it is the negative), the same numbers as the dual numbers give.
+inline double flat_height_distance(double lz, double h, double& gz) {
+  const double dz = lz - h;
+  const double d = std::sqrt(dz * dz + 1e-300);
+  gz = (dz + dz) * (0.5 / d);
+  if (dz >= 0) return d;
+  gz = -gz;
+  return -d;
 }
 
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
