@@ -45,8 +45,9 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
   FitOptions options = given;
   options.stop_hopeless = false; // (the fit asked for is measured, whatever its chances)
   const std::vector<Vec3> points = score_points(region, options.score_points);
-  const Nulls nulls = null_hypotheses(region, points, options);
-  return specialized(region, std::move(fit_types(region, {type}, options, nulls, points)[0]), options, nulls, points);
+  Nulls nulls;
+  FitResult fit = std::move(fit_types(region, {type}, options, points, nulls)[0]);
+  return specialized(region, std::move(fit), options, nulls, points);
 }
 
 namespace staged {
@@ -180,14 +181,32 @@ bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, c
 } // namespace
 
 std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
-                                 const Nulls& nulls, const std::vector<Vec3>& points) {
+                                 const std::vector<Vec3>& points, Nulls& nulls, double* nulls_s) {
   const bool on_plane = !options.base || *options.base == BaseType::plane;
+  const auto fit_nulls = [&] {
+    const auto t0 = Clock::now();
+    nulls = null_hypotheses(region, points, options);
+    if (nulls_s) *nulls_s = seconds_since(t0);
+  };
+  // the types' fits are independent: side by side (each in its own slot, in order); on the plane
+  // the bases alone are one more of them (only the fits' verdicts read the bases' score)
+  std::vector<FitResult> plane(types.size());
+  if (on_plane) {
+    std::vector<Unjudged> pending(types.size());
+    parallel_for(types.size() + 1, [&](std::size_t begin, std::size_t end) {
+      for (std::size_t i = begin; i < end; ++i) {
+        if (i == 0) fit_nulls();
+        else pending[i - 1] = fit_unjudged(region, types[i - 1], options, points);
+      }
+    }, 1);
+    for (std::size_t i = 0; i < types.size(); ++i) plane[i] = judged(region, std::move(pending[i]), nulls.best.score);
+  } else {
+    fit_nulls();
+  }
   // the curved fits where a curved base is given, or where the best base alone is curved, also
   // off the plane fits' winner
   bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
-  std::vector<FitResult> plane(types.size());
-  // the types' fits are independent: side by side (each in its own slot, in order)
-  if (on_plane || !on_curve)
+  if (!on_plane && !on_curve)
     parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) plane[i] = fit_scored(region, types[i], options, nulls.best.score, points);
     }, 1);
@@ -287,10 +306,11 @@ void measure_exactly(const Region& region, FitResult& result, const FitOptions& 
   result.phases.measures += spent, result.time_s += spent;
 }
 
-FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
-                     const std::vector<Vec3>& points, const FeatureTemplate* start) {
+Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options, const std::vector<Vec3>& points,
+                      const FeatureTemplate* start) {
   const auto t0 = Clock::now();
-  FitResult result;
+  Unjudged out;
+  FitResult& result = out.result;
   result.type = type;
   result.direction = options.direction;
   std::unique_ptr<FeatureTemplate> current = start ? start->clone() : start_template(region, type);
@@ -379,16 +399,15 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   result.phases.measures = seconds_since(tm);
   // The decision's measure on the same points as the base's, the uncertainty, the support
   const auto tv = Clock::now();
-  const std::optional<VoidEvidence> void_evidence = kind.void_evidence(region, *current);
+  out.void_evidence = kind.void_evidence(region, *current);
+  const std::optional<VoidEvidence>& void_evidence = out.void_evidence;
   result.score = template_score(region, *current, points, void_evidence);
-  result.base_score = base;
   result.phases.score = seconds_since(tv);
   // The points' distances: exactly, to the dense T^I's mesh; or, where only the winner of a
   // recognition will be measured so (FitOptions::stop_hopeless), to first order to its own
   // surface for now (`recognize` measures its winner exactly, `measure_exactly`)
   const auto tx = Clock::now();
   result.stopped_early = options.stop_hopeless;
-  if (result.stopped_early) result.stop_bound = base.bic;
   point_measures(region, *current, result.stopped_early ? nullptr : &dense_inner, options, result);
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
   if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
@@ -398,8 +417,20 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
   result.standard_errors = standard_errors(region, *current, options, void_evidence);
   result.phases.errors = seconds_since(te);
   for (std::size_t i = 0; i < region.points.size(); ++i) result.support += !region.outlier[i] && kind.supports(*current, region.points[i]);
-  // Whether the feature is there (Algorithm 1's flat null hypothesis), as its kind decides
   result.plane_sigma = base_plane_sigma(region);
+  result.time_s = seconds_since(t0);
+  out.local = std::move(current);
+  return out;
+}
+
+FitResult judged(const Region& region, Unjudged fit, const Score& base) {
+  const auto t0 = Clock::now();
+  FitResult& result = fit.result;
+  const std::unique_ptr<FeatureTemplate>& current = fit.local;
+  const TemplateKind& kind = current->kind();
+  result.base_score = base;
+  if (result.stopped_early) result.stop_bound = base.bic;
+  // Whether the feature is there (Algorithm 1's flat null hypothesis), as its kind decides
   if (!result.failure.empty()) {
     result.found = false;
   } else {
@@ -438,8 +469,13 @@ FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& 
       }
   }
   result.warnings = fit_warnings(region, *current, result);
-  result.time_s = seconds_since(t0);
-  return result;
+  result.time_s += seconds_since(t0);
+  return std::move(result);
+}
+
+FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
+                     const std::vector<Vec3>& points, const FeatureTemplate* start) {
+  return judged(region, fit_unjudged(region, type, options, points, start), base);
 }
 
 } // namespace staged

@@ -14,14 +14,13 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   Recognition out;
   out.plane_sigma = staged::base_plane_sigma(region);
   const std::vector<Vec3> points = staged::score_points(region, options.fit.score_points);
-  const staged::Nulls nulls = staged::null_hypotheses(region, points, options.fit);
-  out.nulls_s = seconds_since(t0);
+  const std::vector<TemplateType> types = options.types.empty() ? region_types() : options.types;
+  staged::Nulls nulls;
+  out.candidates = staged::fit_types(region, types, options.fit, points, nulls, &out.nulls_s);
   out.none = nulls.best.score;
   out.none_base = nulls.best.base;
   out.none_base.k1 /= region.scale, out.none_base.k2 /= region.scale;
   out.none_pose = Pose{region.to_world(nulls.best.pose.center), nulls.best.pose.rotation};
-  const std::vector<TemplateType> types = options.types.empty() ? region_types() : options.types;
-  out.candidates = staged::fit_types(region, types, options.fit, nulls, points);
   // The smallest BIC among the features that are there and the flat base. The runner-up: the
   // next smallest among the other hypotheses, where a fit not found there counts unless it was
   // refused for another reason than the criterion (a BIC below the base's, yet not there).

@@ -149,9 +149,21 @@ constexpr double max_stray_share = 0.25;
 std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate& local, const FitResult& result);
 
 // The fit of one type with the base's score given (recognition scores the base once), from the
-// type's automatic start or from `start` (local units).
+// type's automatic start or from `start` (local units): `judged(fit_unjudged(...), base)`.
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
                      const std::vector<Vec3>& points, const FeatureTemplate* start = nullptr);
+// A fit before its verdict, which alone needs the base's score: its result without `found`,
+// `failure`, `warnings`, `base_score` and `stop_bound`; the fitted template in local units; its
+// void's evidence.
+struct Unjudged {
+  FitResult result;
+  std::unique_ptr<FeatureTemplate> local;
+  std::optional<VoidEvidence> void_evidence;
+};
+Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options, const std::vector<Vec3>& points,
+                      const FeatureTemplate* start = nullptr);
+// The fit with its verdict against the base's score (`fit_scored`'s second half).
+FitResult judged(const Region& region, Unjudged fit, const Score& base);
 
 // The region's points' distances to a fitted template (local units) into `result`'s sigma,
 // mdhd_reverse and robust_cap: to its dense T^I's mesh `dense_inner` (exact), or without one to
@@ -174,11 +186,13 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
 // better by the criterion. (Only the winner's: the type's choice does not need it.)
 FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points);
 
-// Types fitted on the plane, and on the curved base where `nulls.best` is curved and the points
-// off the plane fits' winner are curved too (or the options give a curved base): for each, the
-// better fit by the criterion. In the order of `types`.
+// The hypotheses without a feature into `nulls` (their time into `nulls_s`, if given), and the
+// types fitted on the plane (side by side with the nulls: only their verdicts need them), and on
+// the curved base where `nulls.best` is curved and the points off the plane fits' winner are
+// curved too (or the options give a curved base): for each, the better fit by the criterion. In
+// the order of `types`.
 std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
-                                 const Nulls& nulls, const std::vector<Vec3>& points);
+                                 const std::vector<Vec3>& points, Nulls& nulls, double* nulls_s = nullptr);
 
 // Distances beyond this count as this in sigma (isolated points are left out of sigma).
 double sigma_cap(const Region& region);
