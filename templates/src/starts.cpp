@@ -90,20 +90,29 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
   // the window's median: a stray point near the surface, many noise levels off it, moves a
   // mean (a groove 3 noise levels deep among 5% stray points started as wide as the patch) and
   // not a median; its noise is about 1.25 sigma / sqrt(count)
-  std::vector<double> window;
+  // (the points of a cell share its window: its median once, when a point first asks; -1 count: not yet)
+  std::vector<double> window, cell_median(static_cast<std::size_t>(nx * ny));
+  std::vector<long> cell_count(cell_median.size(), -1);
   for (std::size_t i = 0; i < z.size(); ++i) {
     const auto [x, y] = cell_of(at[i]);
-    window.clear();
-    for (int wy = std::max(y - 2, 0); wy <= std::min(y + 2, ny - 1); ++wy)
-      for (int wx = std::max(x - 2, 0); wx <= std::min(x + 2, nx - 1); ++wx) {
-        const std::size_t c = static_cast<std::size_t>(wy * nx + wx);
-        window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(first[c]), values.begin() + static_cast<std::ptrdiff_t>(first[c + 1]));
+    const std::size_t own = static_cast<std::size_t>(y * nx + x);
+    if (cell_count[own] < 0) {
+      window.clear();
+      for (int wy = std::max(y - 2, 0); wy <= std::min(y + 2, ny - 1); ++wy)
+        for (int wx = std::max(x - 2, 0); wx <= std::min(x + 2, nx - 1); ++wx) {
+          const std::size_t c = static_cast<std::size_t>(wy * nx + wx);
+          window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(first[c]), values.begin() + static_cast<std::ptrdiff_t>(first[c + 1]));
+        }
+      cell_count[own] = static_cast<long>(window.size());
+      if (!window.empty()) {
+        const auto mid = window.begin() + static_cast<std::ptrdiff_t>(window.size() / 2);
+        std::nth_element(window.begin(), mid, window.end());
+        cell_median[own] = *mid;
       }
-    if (window.empty()) continue;
-    const auto mid = window.begin() + static_cast<std::ptrdiff_t>(window.size() / 2);
-    std::nth_element(window.begin(), mid, window.end());
-    out.z[i] = *mid;
-    out.sd[i] = 1.25 * region.noise / std::sqrt(static_cast<double>(window.size()));
+    }
+    if (cell_count[own] == 0) continue;
+    out.z[i] = cell_median[own];
+    out.sd[i] = 1.25 * region.noise / std::sqrt(static_cast<double>(cell_count[own]));
   }
   return out;
 }
