@@ -142,6 +142,17 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
       // on a plane, over the plate nearer it than the wall: |z| (its slope 1)
       if (type != BaseType::plane) return false;
+      // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
+      // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
+      // and the wall lies beyond it (hole_distance); margins far above the rounding
+      const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
+      const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
+      const double up = l.z() < 0 ? -l.z() : l.z();
+      if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-12 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
+        value = up / 1.0;
+        gz = l.z() < 0 ? -1.0 : 1.0;
+        return true;
+      }
       bool plate = false;
       value = hole_distance<double>(l, q, type, &plate);
       if (!plate) return false;
