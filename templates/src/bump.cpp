@@ -26,18 +26,20 @@ template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, con
   return bump_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
-// z = h phi(rho) of the bump and its slopes, in any scalar type S.
-template <class S> void bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
+// z = h phi(rho) of the bump and its slopes, in any scalar type S; false beyond the ellipse,
+// where they are 0.
+template <class S> bool bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
   const S u = x / a, v = y / b;
   const S r2 = u * u + v * v;
   if (value_of(r2) >= 1.0) {
     f = fx = fy = S(0);
-    return;
+    return false;
   }
   const S g = S(1) - r2;
   f = h * g * g * g;
   const S k = S(-6) * h * g * g; // d f / d(r2); d(r2)/dx = 2 u / a
   fx = k * u / a, fy = k * v / b;
+  return true;
 }
 
 // q: the intrinsics, then the base's entries
@@ -82,12 +84,21 @@ void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return bump_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
-      // on a plane, beyond the ellipse: the plane (bump_field's first branch)
-      if (type != BaseType::plane) return false;
-      const double u = l.x() / q[1], v = l.y() / q[2];
-      if (!(u * u + v * v >= 1.0)) return false;
-      value = flat_height_distance(l.z(), 0.0, gz);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+      // beyond the ellipse at every step of the foot: the base alone (on a plane, the foot stays
+      // at the point's projection)
+      if (type == BaseType::plane) {
+        const double u = l.x() / q[1], v = l.y() / q[2];
+        if (!(u * u + v * v >= 1.0)) return false;
+        value = flat_height_distance(l.z(), 0.0, gl.z());
+        return true;
+      }
+      bool inside = false;
+      height_field_distance<double>(l, plus_base<double>(type, q, 3, [&](double x, double y, double& f, double& fx, double& fy) {
+        inside = bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) || inside;
+      }));
+      if (inside) return false;
+      value = base_only_distance(type, q, 3, l, gl, gq.data() + 3);
       return true;
     }, d, J);
   });

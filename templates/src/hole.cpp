@@ -139,7 +139,7 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return hole_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto&) {
       // on a plane, over the plate nearer it than the wall: |z| (its slope 1)
       if (type != BaseType::plane) return false;
       // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
@@ -150,13 +150,13 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
       const double up = l.z() < 0 ? -l.z() : l.z();
       if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-12 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
         value = up / 1.0;
-        gz = l.z() < 0 ? -1.0 : 1.0;
+        gl.z() = l.z() < 0 ? -1.0 : 1.0;
         return true;
       }
       bool plate = false;
       value = hole_distance<double>(l, q, type, &plate);
       if (!plate) return false;
-      gz = l.z() < 0 ? -1.0 : 1.0;
+      gl.z() = l.z() < 0 ? -1.0 : 1.0;
       return true;
     }, d, J);
   });

@@ -24,17 +24,18 @@ template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, co
   return ridge_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
-// z = h phi(y / w) of the ridge and its slopes.
-template <class S> void ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+// z = h phi(y / w) of the ridge and its slopes; false beyond the band, where they are 0.
+template <class S> bool ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
   const S v = y / w;
   fx = S(0);
   if (value_of(v * v) >= 1.0) {
     f = fy = S(0);
-    return;
+    return false;
   }
   const S g = S(1) - v * v;
   f = h * g * g * g;
   fy = S(-6) * h * g * g * v / w;
+  return true;
 }
 
 // q: the intrinsics, then the base's entries
@@ -79,12 +80,20 @@ void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vecto
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return ridge_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int&, double&) {
-      // on a plane, beyond the band: the plane (ridge_field's first branch)
-      if (type != BaseType::plane) return false;
-      const double v = l.y() / q[1];
-      if (!(v * v >= 1.0)) return false;
-      value = flat_height_distance(l.z(), 0.0, gz);
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+      // beyond the band at every step of the foot: the base alone
+      if (type == BaseType::plane) {
+        const double v = l.y() / q[1];
+        if (!(v * v >= 1.0)) return false;
+        value = flat_height_distance(l.z(), 0.0, gl.z());
+        return true;
+      }
+      bool inside = false;
+      height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
+        inside = ridge_field<double>(q[0], q[1], y, f, fx, fy) || inside;
+      }));
+      if (inside) return false;
+      value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
       return true;
     }, d, J);
   });

@@ -99,18 +99,30 @@ void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return step_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, double& gz, int& k, double& gk) {
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
       // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
-      // first two branches)
-      if (type != BaseType::plane) return false;
-      const double t = l.y() / q[1];
-      if (t <= -1.0) {
-        value = flat_height_distance(l.z(), 0.0, gz);
+      // first two branches); on a curved base, on one level at every step of the foot (the field's
+      // three evaluations): the base alone, raised by the height on the upper level
+      if (type == BaseType::plane) {
+        const double t = l.y() / q[1];
+        if (t <= -1.0) {
+          value = flat_height_distance(l.z(), 0.0, gl.z());
+          return true;
+        }
+        if (!(t >= 1.0)) return false;
+        value = flat_height_distance(l.z(), q[0], gl.z());
+        gq[0] = -gl.z();
         return true;
       }
-      if (!(t >= 1.0)) return false;
-      value = flat_height_distance(l.z(), q[0], gz);
-      k = 0, gk = -gz;
+      int lower = 0, upper = 0;
+      height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
+        step_field<double>(q[0], q[1], y, f, fx, fy);
+        const double t = y / q[1];
+        lower += t <= -1.0, upper += t >= 1.0;
+      }));
+      if (lower == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
+      else if (upper == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2, q[0], &gq[0]);
+      else return false;
       return true;
     }, d, J);
   });

@@ -237,12 +237,12 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
 // N - 6 intrinsics only; the chain rule gives the pose columns, `dd/do = -R dd/dl` and
 // `dd/dw_j = dd/dl . (dR^T/dw_j (p - o))`. (Differentiating all N through the pose per point
 // cost about twice as much.)
-// `plain(l, q, value, gz, k, gk)` (in doubles) may answer a point without the differentiation:
-// where the type's surface is flat about the point's foot (a feature's surround on a plane), it
-// returns true with the value, its derivative `gz` in l.z (those in l.x and l.y are 0) and in at
-// most one intrinsic (`k` its index among them, -1 for none; `gk`): the numbers `f` gives there,
-// bit for bit (flat_height_distance); else false. (On a plane the surround is most of a region's
-// points, and each cost the whole differentiation in 3 + K directions, 5 to 7 times its value.)
+// `plain(l, q, value, gl, gq)` (in doubles; gl and gq come zeroed) may answer a point without
+// the whole differentiation: where the feature's field is flat about the point's foot (its
+// surround), it returns true with the value and its derivatives in l and in the intrinsics, the
+// numbers `f` gives there bit for bit (flat_height_distance on a plane; base_only_distance on a
+// curved base); else false. (The surround is most of a region's points, and each cost the
+// differentiation in 3 + K directions, 5 to 7 times the distance on a plane.)
 template <int N, class F, class Plain>
 void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Plain plain, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
@@ -276,14 +276,12 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
       const Vec3 x = points[i] - p.o;
       const Vec3 l = Rt * x;
       const Eigen::Index row = static_cast<Eigen::Index>(i);
-      Vec3 gl;
-      double value = 0, gz = 0, gk = 0;
-      int k = -1;
-      if (plain(l, qd, value, gz, k, gk)) {
+      Vec3 gl = Vec3::Zero();
+      Eigen::Matrix<double, K, 1> gq = Eigen::Matrix<double, K, 1>::Zero();
+      double value = 0;
+      if (plain(l, qd, value, gl, gq)) {
         d[row] = value;
-        gl = Vec3(0, 0, gz);
-        J->row(row).tail<K>().setZero();
-        if (k >= 0) (*J)(row, 6 + k) = gk;
+        J->row(row).tail<K>() = gq.transpose();
       } else {
         const V3<AD> la(AD(l.x(), 3 + K, 0), AD(l.y(), 3 + K, 1), AD(l.z(), 3 + K, 2));
         const AD ad = f(la, q);
@@ -301,7 +299,7 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
 template <int N, class F>
 void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
-  distances_with_jacobian<N>(q0, points, f, [](const Vec3&, const auto&, double&, double&, int&, double&) { return false; }, d, J);
+  distances_with_jacobian<N>(q0, points, f, [](const Vec3&, const auto&, double&, Vec3&, auto&) { return false; }, d, J);
 }
 
 // `height_field_distance` where the field is flat, z = h with zero slopes, about the point's
@@ -314,6 +312,31 @@ inline double flat_height_distance(double lz, double h, double& gz) {
   if (dz >= 0) return d;
   gz = -gz;
   return -d;
+}
+
+// `height_field_distance` of a feature on a curved base (its entries q[at..at + 2]) where the
+// feature's field is flat (f = h, fx = fy = 0) at every step of the foot: the base's field alone
+// (`plus_base` over that flat field), in 6 dual directions (l, the base's entries; 7 with `gh`, the
+// derivative in h, where h is a parameter) instead of 3 + K, each derivative by the same
+// operations on the same numbers. The value; the derivatives in l into `gl`, in the base's
+// entries into `gb[0..2]`.
+template <class Q> double base_only_distance(BaseType type, const Q& q, int at, const Vec3& l, Vec3& gl, double* gb,
+                                             double h = 0, double* gh = nullptr) {
+  const auto run = [&](auto width) {
+    constexpr int W = decltype(width)::value;
+    using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, W, 1>>;
+    const V3<AD> la(AD(l.x(), W, 0), AD(l.y(), W, 1), AD(l.z(), W, 2));
+    const Eigen::Matrix<AD, 3, 1> b(AD(q[at], W, 3), AD(q[at + 1], W, 4), AD(q[at + 2], W, 5));
+    const AD level = W == 7 ? AD(h, W, 6) : AD(0);
+    const AD d = height_field_distance<AD>(la, plus_base<AD>(type, b, 0, [&](const AD&, const AD&, AD& f, AD& fx, AD& fy) {
+      f = level, fx = fy = AD(0);
+    }));
+    gl = d.derivatives().template head<3>();
+    for (int k = 0; k < 3; ++k) gb[k] = d.derivatives()[3 + k];
+    if constexpr (W == 7) *gh = d.derivatives()[6];
+    return d.value();
+  };
+  return gh ? run(std::integral_constant<int, 7>()) : run(std::integral_constant<int, 6>());
 }
 
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
