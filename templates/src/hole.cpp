@@ -104,6 +104,22 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
   return to_wall;
 }
 
+// hole_distance's plate answer on a curved base, |z - z_B| / sqrt(1 + |grad z_B|^2), in 6 dual
+// directions (l, the base's entries q[4..6]) instead of 3 + 7: the same operations on the same
+// numbers. The value; its derivatives in l into `gl`, in the base's entries into `gb[0..2]`.
+template <class Q> double plate_distance(BaseType base, const Q& q, const Vec3& at, Vec3& gl, double* gb) {
+  using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 6, 1>>;
+  V3<AD> l(AD(at.x(), 6, 0), AD(at.y(), 6, 1), AD(at.z(), 6, 2));
+  AD f, fx, fy;
+  base_field<AD>(base, AD(q[4], 6, 3), AD(q[5], 6, 4), AD(q[6], 6, 5), l.x(), l.y(), f, fx, fy);
+  l.z() -= f;
+  const AD slope = sqrt(AD(1) + fx * fx + fy * fy);
+  const AD up = (l.z() < AD(0) ? -l.z() : l.z()) / slope;
+  gl = up.derivatives().head<3>();
+  for (int k = 0; k < 3; ++k) gb[k] = up.derivatives()[3 + k];
+  return up.value();
+}
+
 } // namespace
 
 std::vector<std::string> HoleTemplate::parameter_names() const {
@@ -139,9 +155,16 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
     distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
       using T = typename std::decay_t<decltype(l)>::Scalar;
       return hole_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto&) {
-      // on a plane, over the plate nearer it than the wall: |z| (its slope 1)
-      if (type != BaseType::plane) return false;
+    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+      // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
+      // plate's distance in the base's entries alone
+      if (type != BaseType::plane) {
+        bool plate = false;
+        hole_distance<double>(l, q, type, &plate);
+        if (!plate) return false;
+        value = plate_distance(type, q, l, gl, gq.data() + 4);
+        return true;
+      }
       // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
       // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
       // and the wall lies beyond it (hole_distance); margins far above the rounding
