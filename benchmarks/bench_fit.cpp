@@ -299,8 +299,8 @@ int main(int argc, char** argv) {
         "curved types, a hole's T^O Jacobians only near the data, the robust loss's value and slope from one "
         "exponential; and since 18:04 UTC (the same answers): the distances' Jacobians in closed form where a "
         "feature's surface is flat about the point on a plane (its surround; the dual numbers cost 5 to 7 times the "
-        "distance there), a start's smoothed heights once a cell, and a mesh distance's search started from its "
-        "vertices. *nulls*: the bases alone (on two threads fitted side by side with the types).\n\n| scan | schedule | recognized | total | nulls |";
+        "distance there) and from the base's entries alone there on a curved base, a start's smoothed heights once a "
+        "cell, and a mesh distance's search started from its vertices. *nulls*: the bases alone (on two threads fitted side by side with the types).\n\n| scan | schedule | recognized | total | nulls |";
   for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
   md << "\n|---|---|---|---|---|";
   for (std::size_t k = 0; k < types; ++k) md << "---|";
