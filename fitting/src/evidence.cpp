@@ -197,8 +197,9 @@ QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points
 
 // From the quadric field (the same for every type of base on the same points: computed once), its
 // curvatures at the region's middle as the start; then the mean robust loss of the orthogonal
-// distances minimized by BFGS over the pose and the base's free entries (on at most 2000 of the
-// points: an M-estimate of three to six numbers), and the base scored on all of them.
+// distances minimized by BFGS over the pose and the base's free entries (on every (n / 2000)-th
+// point, rounded down: 2,000 to 4,000 of them where there are more, an M-estimate of three to six
+// numbers), and the base scored on all of them.
 BaseFit curved_fit(const Region& region, const std::vector<Vec3>& points, BaseType type, const QuadricField& field) {
   BaseFit out;
   out.base.type = type;

@@ -399,8 +399,7 @@ Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions&
   result.phases.measures = seconds_since(tm);
   // The decision's measure on the same points as the base's, the uncertainty, the support
   const auto tv = Clock::now();
-  out.void_evidence = kind.void_evidence(region, *current);
-  const std::optional<VoidEvidence>& void_evidence = out.void_evidence;
+  const std::optional<VoidEvidence> void_evidence = kind.void_evidence(region, *current);
   result.score = template_score(region, *current, points, void_evidence);
   result.phases.score = seconds_since(tv);
   // The points' distances: exactly, to the dense T^I's mesh; or, where only the winner of a

@@ -153,12 +153,11 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
 FitResult fit_scored(const Region& region, TemplateType type, const FitOptions& options, const Score& base,
                      const std::vector<Vec3>& points, const FeatureTemplate* start = nullptr);
 // A fit before its verdict, which alone needs the base's score: its result without `found`,
-// `failure`, `warnings`, `base_score` and `stop_bound`; the fitted template in local units; its
-// void's evidence.
+// `warnings`, `base_score` and `stop_bound` (with `failure` only where the fit itself failed: it
+// left the finite numbers, or shrank to nothing); the fitted template in local units.
 struct Unjudged {
   FitResult result;
   std::unique_ptr<FeatureTemplate> local;
-  std::optional<VoidEvidence> void_evidence;
 };
 Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options, const std::vector<Vec3>& points,
                       const FeatureTemplate* start = nullptr);

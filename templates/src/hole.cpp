@@ -159,19 +159,25 @@ void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
       // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
       // plate's distance in the base's entries alone
       if (type != BaseType::plane) {
-        bool plate = false;
-        hole_distance<double>(l, q, type, &plate);
-        if (!plate) return false;
-        value = plate_distance(type, q, l, gl, gq.data() + 4);
-        return true;
+        if constexpr (on_curved_base<4, decltype(gq)>) {
+          bool plate = false;
+          hole_distance<double>(l, q, type, &plate);
+          if (!plate) return false;
+          value = plate_distance(type, q, l, gl, gq.data() + 4);
+          return true;
+        }
+        return false;
       }
       // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
       // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
-      // and the wall lies beyond it (hole_distance); margins far above the rounding
+      // and the wall lies beyond it (hole_distance). Near the rim the bound is tight, and
+      // hole_distance's 1 - 1 / rho errs by about 4e-16 / (rho^2 - 1) relatively: beyond
+      // rho^2 - 1 = 1e-6 that is far below the 1e-6 margin (at 1e-12 a point could take the
+      // plate where hole_distance takes the wall); nearer points are left to hole_distance
       const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
       const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
       const double up = l.z() < 0 ? -l.z() : l.z();
-      if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-12 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
+      if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-6 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
         value = up / 1.0;
         gl.z() = l.z() < 0 ? -1.0 : 1.0;
         return true;

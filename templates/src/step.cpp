@@ -104,6 +104,9 @@ void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
       // first two branches); on a curved base, on one level at every step of the foot (the field's
       // three evaluations): the base alone, raised by the height on the upper level
       if (type == BaseType::plane) {
+        // (step_field's slope h 0 / w is NaN for a zero width or a height not finite: the dual
+        // numbers' answer then, not this one)
+        if (!(std::isfinite(q[0]) && q[1] != 0)) return false;
         const double t = l.y() / q[1];
         if (t <= -1.0) {
           value = flat_height_distance(l.z(), 0.0, gl.z());
@@ -114,16 +117,19 @@ void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
         gq[0] = -gl.z();
         return true;
       }
-      int lower = 0, upper = 0;
-      height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
-        step_field<double>(q[0], q[1], y, f, fx, fy);
-        const double t = y / q[1];
-        lower += t <= -1.0, upper += t >= 1.0;
-      }));
-      if (lower == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
-      else if (upper == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2, q[0], &gq[0]);
-      else return false;
-      return true;
+      if constexpr (on_curved_base<2, decltype(gq)>) {
+        int lower = 0, upper = 0;
+        height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
+          step_field<double>(q[0], q[1], y, f, fx, fy);
+          const double t = y / q[1];
+          lower += t <= -1.0, upper += t >= 1.0;
+        }));
+        if (lower == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
+        else if (upper == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2, q[0], &gq[0]);
+        else return false;
+        return true;
+      }
+      return false;
     }, d, J);
   });
 }

@@ -238,11 +238,14 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
 // `dd/dw_j = dd/dl . (dR^T/dw_j (p - o))`. (Differentiating all N through the pose per point
 // cost about twice as much.)
 // `plain(l, q, value, gl, gq)` (in doubles; gl and gq come zeroed) may answer a point without
-// the whole differentiation: where the feature's field is flat about the point's foot (its
-// surround), it returns true with the value and its derivatives in l and in the intrinsics, the
-// numbers `f` gives there bit for bit (flat_height_distance on a plane; base_only_distance on a
-// curved base); else false. (The surround is most of a region's points, and each cost the
-// differentiation in 3 + K directions, 5 to 7 times the distance on a plane.)
+// the whole differentiation: where the type knows its distance there in a narrower form (a
+// height field flat about the point's foot: flat_height_distance on a plane, base_only_distance
+// on a curved base; a hole's plate nearer the point than its wall), it returns true with the
+// value and its derivatives in l and in the intrinsics, the numbers `f` gives there bit for bit
+// (up to the sign of a zero; with floating-point contraction off, as GCC's ISO C++ mode and
+// x86-64's baseline have it: contracted, the two forms may round differently in the last bit);
+// else false. (Such points are most of a region's, and each cost the differentiation in 3 + K
+// directions, 5 to 7 times the distance on a plane.)
 template <int N, class F, class Plain>
 void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Plain plain, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
@@ -294,6 +297,11 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
     }
   });
 }
+
+// Whether a `plain` callback's intrinsics' derivatives `gq` are those of a template of
+// `intrinsics` entries on a curved base (the base's three after them), at compile time: the
+// callback is instantiated for both sizes.
+template <int intrinsics, class G> constexpr bool on_curved_base = std::decay_t<G>::SizeAtCompileTime == intrinsics + 3;
 
 // `distances_with_jacobian` without a closed form for any point.
 template <int N, class F>

@@ -252,7 +252,9 @@ struct Recognition {
   Margin margin;                   ///< how far the winner is ahead
   bool ambiguous = false;          ///< the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up
   double time_s = 0; ///< the whole recognition's time
-  double nulls_s = 0;  ///< of which the hypotheses without a feature (the bases alone) took this
+  /// the time the hypotheses without a feature (the bases alone) took; on more than one thread
+  /// they are fitted beside the types' fits on the plane, so this overlaps theirs
+  double nulls_s = 0;
 };
 /// Fits every type and chooses (see `Recognition`).
 /// \throw InvalidArgument for a type not fitted in a region.
