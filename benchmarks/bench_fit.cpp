@@ -300,7 +300,8 @@ int main(int argc, char** argv) {
         "exponential; and since 18:04 UTC (the same answers): the distances' Jacobians in closed form where a "
         "feature's surface is flat about the point on a plane (its surround; the dual numbers cost 5 to 7 times the "
         "distance there) and from the base's entries alone there on a curved base, a start's smoothed heights once a "
-        "cell, and a mesh distance's search started from its vertices. *nulls*: the bases alone (on two threads fitted side by side with the types).\n\n| scan | schedule | recognized | total | nulls |";
+        "cell, and a mesh distance's search started from its vertices. *nulls*: the bases alone (on two threads "
+        "fitted side by side with the types).\n\n| scan | schedule | recognized | total | nulls |";
   for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
   md << "\n|---|---|---|---|---|";
   for (std::size_t k = 0; k < types; ++k) md << "---|";
@@ -317,7 +318,11 @@ int main(int argc, char** argv) {
                  "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
                  "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
                  "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
-                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios. The hole's void term does not ask again the T^O samples it knows to lie beyond its cap (their distance when last asked exceeds the cap by more than they have moved since): at a point evaluated again it asks none of them, so the hole has a second row, the first evaluation of a fresh objective. "
+                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and "
+                 "the median of the pairs' ratios. The hole's void term does not ask again the T^O samples it knows "
+                 "to lie beyond its cap (their distance when last asked exceeds the cap by more than they have moved "
+                 "since): at a point evaluated again it asks none of them, so the hole has a second row, the first "
+                 "evaluation of a fresh objective. "
                  "What the evaluation adds to its raw work is the robust loss (an exponential a point, about 4 us a "
                  "thousand points), the gradient's product with the Jacobian and, for the hole, its T^O samples' own "
                  "points and the Jacobians of those near the data; since the raw distances' Jacobians became a closed "

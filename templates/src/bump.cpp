@@ -93,16 +93,9 @@ void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
         value = flat_height_distance(l.z(), 0.0, gl.z());
         return true;
       }
-      if constexpr (on_curved_base<3, decltype(gq)>) {
-        bool inside = false;
-        height_field_distance<double>(l, plus_base<double>(type, q, 3, [&](double x, double y, double& f, double& fx, double& fy) {
-          inside = bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) || inside;
-        }));
-        if (inside) return false;
-        value = base_only_distance(type, q, 3, l, gl, gq.data() + 3);
-        return true;
-      }
-      return false;
+      return base_alone<3>(type, q, l, [&](double x, double y, double& f, double& fx, double& fy) {
+        return bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) ? Flat::no : Flat::zero;
+      }, value, gl, gq);
     }, d, J);
   });
 }

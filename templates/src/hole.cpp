@@ -77,9 +77,11 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
   // over the plate, the wall (bore and chamfer, inside the rim) is at least `horizontal` away: a
   // point nearer the plate than that (by more than rounding) is the plate's without the wall's
   // distance (the same answer as below; most points of a region)
-  if (value_of(r2) >= 1.0 && value_of(chamfer) >= 0) {
-    const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
-    if (value_of(horizontal) > (1 + 1e-9) * value_of(up)) {
+  const bool over_plate = value_of(r2) >= 1.0;
+  T up; // (over the plate: its distance)
+  if (over_plate) {
+    up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
+    if (value_of(chamfer) >= 0 && value_of(horizontal) > (1 + 1e-9) * value_of(up)) {
       if (plate) *plate = true;
       return up;
     }
@@ -95,8 +97,7 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
     const T to_chamfer = sqrt(ex * ex + ez * ez + T(1e-300));
     if (value_of(to_chamfer) < value_of(to_wall)) to_wall = to_chamfer;
   }
-  if (value_of(r2) >= 1.0) { // over the plate: the plate, or the wall for points below it
-    const T up = (l.z() < T(0) ? -l.z() : l.z()) / slope;
+  if (over_plate) { // the plate, or the wall for points below it
     if (value_of(to_wall) < value_of(up)) return to_wall;
     if (plate) *plate = true;
     return up;

@@ -88,16 +88,9 @@ void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vecto
         value = flat_height_distance(l.z(), 0.0, gl.z());
         return true;
       }
-      if constexpr (on_curved_base<2, decltype(gq)>) {
-        bool inside = false;
-        height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
-          inside = ridge_field<double>(q[0], q[1], y, f, fx, fy) || inside;
-        }));
-        if (inside) return false;
-        value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
-        return true;
-      }
-      return false;
+      return base_alone<2>(type, q, l, [&](double, double y, double& f, double& fx, double& fy) {
+        return ridge_field<double>(q[0], q[1], y, f, fx, fy) ? Flat::no : Flat::zero;
+      }, value, gl, gq);
     }, d, J);
   });
 }

@@ -117,19 +117,11 @@ void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::Vector
         gq[0] = -gl.z();
         return true;
       }
-      if constexpr (on_curved_base<2, decltype(gq)>) {
-        int lower = 0, upper = 0;
-        height_field_distance<double>(l, plus_base<double>(type, q, 2, [&](double, double y, double& f, double& fx, double& fy) {
-          step_field<double>(q[0], q[1], y, f, fx, fy);
-          const double t = y / q[1];
-          lower += t <= -1.0, upper += t >= 1.0;
-        }));
-        if (lower == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2);
-        else if (upper == 3) value = base_only_distance(type, q, 2, l, gl, gq.data() + 2, q[0], &gq[0]);
-        else return false;
-        return true;
-      }
-      return false;
+      return base_alone<2>(type, q, l, [&](double, double y, double& f, double& fx, double& fy) {
+        step_field<double>(q[0], q[1], y, f, fx, fy);
+        const double t = y / q[1];
+        return t <= -1.0 ? Flat::zero : t >= 1.0 ? Flat::height : Flat::no;
+      }, value, gl, gq);
     }, d, J);
   });
 }

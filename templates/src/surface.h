@@ -322,6 +322,10 @@ inline double flat_height_distance(double lz, double h, double& gz) {
   return -d;
 }
 
+// What a feature's height field is at a point: zero, its height q[0] (a step's upper level), both
+// with zero slopes, or neither.
+enum class Flat { zero, height, no };
+
 // `height_field_distance` of a feature on a curved base (its entries q[at..at + 2]) where the
 // feature's field is flat (f = h, fx = fy = 0) at every step of the foot: the base's field alone
 // (`plus_base` over that flat field), in 6 dual directions (l, the base's entries; 7 with `gh`, the
@@ -345,6 +349,27 @@ template <class Q> double base_only_distance(BaseType type, const Q& q, int at, 
     return d.value();
   };
   return gh ? run(std::integral_constant<int, 7>()) : run(std::integral_constant<int, 6>());
+}
+
+// A `plain` answer on a curved base (the template's `intrinsics` entries, then the base's): where
+// the feature's field, `field(x, y, f, fx, fy)` in doubles returning its `Flat`, is zero at every
+// step of the foot (its three evaluations), or its height at every one, the base alone
+// (base_only_distance); else false. False too in the plane sizes' instantiation.
+template <int intrinsics, class Q, class G, class Field>
+bool base_alone(BaseType type, const Q& q, const Vec3& l, Field field, double& value, Vec3& gl, G& gq) {
+  if constexpr (on_curved_base<intrinsics, G>) {
+    int zero = 0, height = 0;
+    height_field_distance<double>(l, plus_base<double>(type, q, intrinsics, [&](double x, double y, double& f, double& fx, double& fy) {
+      const Flat flat = field(x, y, f, fx, fy);
+      zero += flat == Flat::zero, height += flat == Flat::height;
+    }));
+    if (zero == 3) value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics);
+    else if (height == 3) value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics, q[0], &gq[0]);
+    else return false;
+    return true;
+  } else {
+    return false;
+  }
 }
 
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
