@@ -158,8 +158,13 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   if (r.points.size() < 10)
     throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " + std::to_string(r.detached) +
                                    " detached from it; at least 10 are needed");
+  // (Above glibc's largest mmap threshold, 32 MB, every large array is a fresh mapping whose pages
+  // the system faults in, and gives back when freed: at 5,000,000 points that made the set-up grow
+  // faster than n log n. Its arrays are therefore reserved once and reused, and the order
+  // statistics taken in place.)
   const auto kd = std::make_shared<PointSetDistance>([&] {
     std::vector<Point> pts;
+    pts.reserve(r.points.size());
     for (const Vec3& p : r.points) pts.push_back(to_point(p));
     return pts;
   }());
@@ -193,13 +198,20 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
-  r.spacing = median(first);
-  const double typical = median(kth);
+  r.spacing = median_in_place(first);
+  first.assign(kth.begin(), kth.end()); // (kth's order is needed below: its median from the spare array)
+  const double typical = median_in_place(first);
   r.outlier.assign(r.points.size(), 0);
-  std::vector<Point> inliers;
+  std::size_t outliers = 0;
   for (std::size_t i = 0; i < r.points.size(); ++i) {
     r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
-    if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
+    outliers += r.outlier[i];
+  }
+  std::vector<Point> inliers; // (only where some point is an outlier: else the region's own tree)
+  if (outliers > 0) {
+    inliers.reserve(r.points.size() - outliers);
+    for (std::size_t i = 0; i < r.points.size(); ++i)
+      if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
   }
   if (surface && has_area(*surface)) {
     // a mesh's region: the distances to its surface cut to the region, in the local frame (its
@@ -214,18 +226,18 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.surface_faces = local.faces.size();
   } else if (engine == Engine::cgal) {
     r.tree = kd;
-    r.inlier_tree = inliers.size() == r.points.size() ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+    r.inlier_tree = outliers == 0 ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
   } else {
     std::vector<Point> all;
     all.reserve(r.points.size());
     for (const Vec3& p : r.points) all.push_back(to_point(p));
-    const bool same = inliers.size() == r.points.size();
+    const bool same = outliers == 0;
     r.tree = point_distance(std::move(all), engine);
     r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(inliers), engine));
   }
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);
-  r.noise = 1.4826 * median(residuals) * std::sqrt(kk / (kk - 3));
+  r.noise = 1.4826 * median_in_place(residuals) * std::sqrt(kk / (kk - 3));
 
   // Robust base plane: PCA, then refits on the points within 3 MADs of the plane.
   std::vector<char> use(r.points.size());
@@ -234,16 +246,16 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   Pose plane = pca_plane(r.points, use, &eig);
   if (!(eig(1) > 1e-12 * eig(2))) throw InvalidInput(source, "the region's points are collinear");
   // (a pose's axes are computed from its rotation vector: taken once a pass, not once a point)
-  std::vector<double> res, dev;
-  res.reserve(r.points.size()), dev.reserve(r.points.size());
+  std::vector<double> res = std::move(kth), dev = std::move(first); // (their arrays again: see kd above)
+  res.clear(), dev.clear();
   for (int iteration = 0; iteration < 5; ++iteration) {
     const Vec3 normal = plane.normal();
     res.clear(), dev.clear();
     for (std::size_t i = 0; i < r.points.size(); ++i)
       if (!r.outlier[i]) res.push_back((r.points[i] - plane.center).dot(normal));
-    const double med = median(res);
+    const double med = median_in_place(res); // (res's order is not needed: dev takes its values)
     for (double x : res) dev.push_back(std::abs(x - med));
-    const double mad = std::max(1.4826 * median(dev), r.noise);
+    const double mad = std::max(1.4826 * median_in_place(dev), r.noise);
     std::size_t kept = 0;
     for (std::size_t i = 0; i < r.points.size(); ++i) {
       const double x = (r.points[i] - plane.center).dot(normal);
@@ -290,14 +302,15 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   }
   const Vec3 e1 = std::cos(best_angle) * plane.axis() + std::sin(best_angle) * plane.v();
   const Vec3 e2 = plane.normal().cross(e1);
-  std::vector<double> xs, ys;
-  xs.reserve(flat.size()), ys.reserve(flat.size());
+  std::vector<double> xs = std::move(res), ys = std::move(dev);
+  xs.clear(), ys.clear();
   for (const auto& p : flat) {
     const Vec3 d = p.x() * plane_u + p.y() * plane_v;
     xs.push_back(d.dot(e1));
     ys.push_back(d.dot(e2));
   }
-  const double x0 = quantile(xs, 0.005), x1 = quantile(xs, 0.995), y0 = quantile(ys, 0.005), y1 = quantile(ys, 0.995);
+  const double x0 = quantile_in_place(xs, 0.005), x1 = quantile_in_place(xs, 0.995), y0 = quantile_in_place(ys, 0.005),
+               y1 = quantile_in_place(ys, 0.995);
   r.patch.center = plane.center + 0.5 * (x0 + x1) * e1 + 0.5 * (y0 + y1) * e2;
   r.patch.reference = e1;
   r.patch.length_x = std::max(x1 - x0, 1e-6);

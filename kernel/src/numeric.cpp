@@ -9,14 +9,18 @@ namespace ffit {
 
 // Defined out of line: as inline functions in the header, GCC 12 warned falsely
 // (-Wfree-nonheap-object) about the copied vector in prepare_region.
-double median(std::vector<double> v) {
+double median(std::vector<double> v) { return median_in_place(v); }
+
+double quantile(std::vector<double> v, double q) { return quantile_in_place(v, q); }
+
+double median_in_place(std::vector<double>& v) {
   if (v.empty()) return 0;
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
 }
 
-double quantile(std::vector<double> v, double q) {
+double quantile_in_place(std::vector<double>& v, double q) {
   if (v.empty()) return 0;
   const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
   std::nth_element(v.begin(), v.begin() + k, v.end());

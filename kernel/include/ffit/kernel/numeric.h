@@ -15,6 +15,14 @@ double median(std::vector<double> v);
 /// The q-quantile of `v` (the element of rank floor(q (n - 1))); 0 for an empty sample.
 double quantile(std::vector<double> v, double q);
 
+/// `median` without the copy: `v` is reordered (its values stay). For large samples whose order
+/// is not needed after: a copy of millions of values is a fresh allocation whose pages the
+/// system must fault in.
+double median_in_place(std::vector<double>& v);
+
+/// `quantile` without the copy: `v` is reordered (its values stay), as `median_in_place`.
+double quantile_in_place(std::vector<double>& v, double q);
+
 /// Parses `text` whole as a finite decimal number (digits, an optional sign, point and exponent;
 /// subnormal values included): no spaces, no hexadecimal, nothing after it. The one rule for
 /// every number on ffit's command line, as its readers read numbers in files.
