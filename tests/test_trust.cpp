@@ -139,6 +139,30 @@ TEST_CASE("one decision from noise 0.02% to 3% of the patch", "[trust][decision]
 // ridge's and step's fits are biased beyond their errors (67-84%), since the region's noise
 // estimate, and with it the fit's robust scale, runs low where the noise exceeds the spacing (see
 // the README's notes).
+// The region's noise from sparse scans to scans far denser than their noise: where the noise
+// exceeds the reach of a point's nearest neighbours, their planes see a sliver of it (a fifth of
+// their reach: 12 times too little at 300,000 points and noise 2% of the patch), and the noise
+// across the base plane is the one to take.
+TEST_CASE("the region's noise from sparse scans to scans far denser than their noise", "[trust][noise]") {
+  struct Case {
+    std::string type;
+    std::size_t points;
+    double noise; // (the patch is 16 wide)
+  };
+  const std::vector<Case> cases{{"bump", 2000, 0.05},   {"step", 2000, 0.3},     {"none", 20000, 0.16},
+                                {"ridge", 20000, 0.02}, {"bump", 300000, 0.3},   {"step", 300000, 0.48},
+                                {"none", 300000, 0.3},  {"hole", 300000, 0.2},   {"ridge", 100000, 0.4}};
+  std::size_t k = 0;
+  for (const Case& c : cases) {
+    if (k++ % test::suite_every()) continue;
+    const Shape s = make_shape(c.type, 1.5, 0.4 * static_cast<double>(k), 1);
+    const Region region = prepare_region(scan_of(*s.truth, c.noise, 40 + static_cast<unsigned>(k), c.points));
+    const double read = region.noise * region.scale;
+    INFO(c.type << ", " << c.points << " points, noise " << c.noise << ": read " << read << " (spacing " << region.spacing * region.scale << ")");
+    CHECK(std::abs(read / c.noise - 1) < 0.2);
+  }
+}
+
 TEST_CASE("two standard errors hold the truth 90-98% of the time, for each type", "[trust][coverage]") {
   const int seeds = 60;
   for (const std::string type : {"bump", "ridge", "step", "hole"}) {

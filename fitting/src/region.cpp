@@ -276,9 +276,19 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   r.base = plane;
   // The noise across the base plane where the region is a height field over it; where it is not
   // (a ball on a tube: the plane's disks hold both walls) that is many times the 3-D estimate,
-  // which then stays.
+  // which then stays. Many times the 3-D estimate is also what a dense scan gives: where the noise
+  // exceeds the neighbours' reach, the 3-D estimate is bounded by that reach, about a fifth of the
+  // typical k-th neighbour's distance (a bump's noise of 0.0077 read 0.0086 at 10,000 points,
+  // 0.0044 at 100,000, 0.00084 at 5,000,000: a fifth of the reach each time). At its reach (above
+  // an eighth of it) the across estimate is therefore taken within 8 times the reach, if it is a
+  // noise a surface can have: under a tenth of the region's RMS radius (the local unit; a cloud of
+  // points in a cube reads a half, noise of 3% of a square patch 0.07, the 5,000,000-point bump's
+  // 0.008).
+  // Clean data (a mesh's vertices: the 3-D estimate near 0, the across one the features'
+  // curvature) is far below its reach and keeps the first rule.
   const double across = height_field_noise(r.points, r.outlier, plane, r.spacing, probe_stride);
-  if (across > r.noise && across < 8 * r.noise) r.noise = across;
+  const bool at_reach = r.noise > typical / 8 && across < 8 * typical && across < 0.1;
+  if (across > r.noise && (across < 8 * r.noise || at_reach)) r.noise = across;
 
   // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
   // of the in-plane coordinates), turned to the in-plane direction of least area.
