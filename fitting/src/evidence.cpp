@@ -128,7 +128,9 @@ BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points) {
   Mixture m;
   for (int round = 0; round < 6; ++round) {
     for (std::size_t i = 0; i < points.size(); ++i) r[i] = (points[i] - c).dot(n);
-    m = mixture(r, u, s, floor);
+    // (after the first round, EM from the last round's maximum: the plane moved little, and the
+    // rounds only weigh the points; the score below starts twice again)
+    m = round == 0 ? mixture(r, u, s, floor) : mixture_from(r, u, m.noise, m.contamination, floor);
     s = m.noise;
     Vec3 mean = Vec3::Zero();
     double total = 0;
@@ -172,12 +174,13 @@ QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points
   Eigen::Matrix<double, 6, 1> a = Eigen::Matrix<double, 6, 1>::Zero();
   std::vector<double> r(n);
   double s = std::max(plane.score.noise / region.scale, floor);
+  Mixture m;
   for (int round = 0; round < 6; ++round) {
     for (std::size_t i = 0; i < n; ++i) {
       const double x = l[i].x(), y = l[i].y();
       r[i] = l[i].z() - (a[0] + a[1] * x + a[2] * y + a[3] * x * x + a[4] * x * y + a[5] * y * y);
     }
-    const Mixture m = mixture(r, u, s, floor);
+    m = round == 0 ? mixture(r, u, s, floor) : mixture_from(r, u, m.noise, m.contamination, floor); // (as plane_fit's rounds)
     s = m.noise;
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
