@@ -316,20 +316,23 @@ int main(int argc, char** argv) {
   std::ostringstream overhead_md;
   overhead_md << "\n### The evaluator's overhead\n\nOne evaluation of the final stage's objective at the fitted "
                  "template of the scan's type (its value and gradient: the distances and Jacobians of the stage's "
-                 "points, the type's own term) against the raw work it asks: the template's `surface_distances` with "
-                 "Jacobians on the same points, and for a hole the nearest-point queries of its T^O samples on the "
-                 "region's kd-tree. The two timed in alternation, 41 pairs after a warm-up: the medians (us), and "
-                 "the median of the pairs' ratios. The hole's void term does not ask again the T^O samples it knows "
-                 "to lie beyond its cap (their distance when last asked exceeds the cap by more than they have moved "
-                 "since): at a point evaluated again it asks none of them, so the hole has a second row, the first "
-                 "evaluation of a fresh objective. "
-                 "What the evaluation adds to its raw work is the robust loss (an exponential a point, about 4 us a "
-                 "thousand points), the gradient's product with the Jacobian and, for the hole, its T^O samples' own "
-                 "points and the Jacobians of those near the data; since the raw distances' Jacobians became a closed "
-                 "form on a feature's plane surround (2 to 4 times cheaper), that addition is a larger share of less "
-                 "(at 18:04 UTC on 2026-12-18, on this machine: the hole's first evaluation 713 us against 592 raw, "
-                 "1.21; the ridge's 1086 against 1039).\n\n"
-                 "| type | points | T^O queries | evaluation (us) | raw (us) | overhead |\n|---|---|---|---|---|---|\n";
+                 "points, the type's own term) against the raw geometric work it asks: the template's "
+                 "`surface_distances` with Jacobians on the same points and, for a hole's void term, the same for "
+                 "T^O: its samples' points, their nearest-point queries on the region's kd-tree, and the points' "
+                 "Jacobians for the samples nearer the data than the term's cap (*near*). The two timed in "
+                 "alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios. "
+                 "What the evaluation adds to that is the robust loss (an exponential a point, about 4 us a thousand "
+                 "points; Eigen's vectorized exponential took 1.6 times as long here, SSE2 only), the gradient's "
+                 "product with the Jacobian, the parameter map and, for the hole, the term's bookkeeping. Until "
+                 "2026-12-22 the raw work held the queries alone, without T^O's own points and Jacobians (the "
+                 "reverse term's Jacobians were in it): the last two columns, on that definition, say what it read "
+                 "(the hole's first evaluation 1.42 on 2026-12-18: its T^O Jacobians, about 280 ns a sample by dual "
+                 "numbers, are half of what it added). The hole's void term does not ask again the T^O samples it "
+                 "knows to lie beyond its cap (their distance when last asked exceeds the cap by more than they have "
+                 "moved since): at a point evaluated again it asks only the near ones again, so the hole has a second "
+                 "row, the first evaluation of a fresh objective.\n\n"
+                 "| type | points | T^O samples | near | evaluation (us) | raw (us) | overhead | queries alone (us) | "
+                 "overhead over them |\n|---|---|---|---|---|---|---|---|---|\n";
   double worst_overhead = 0, now_worst_total = 0;
   for (const auto& [name, shape] : type_scans()) {
     ScanOptions so;
@@ -371,27 +374,46 @@ int main(int argc, char** argv) {
       const PartLayout outer = local->layout(12).outer; // (the void term's samples: density 12 at most)
       std::vector<Vec3> outer_points;
       local->points(outer.samples, outer_points);
-      const std::function<void()> raw = [&] {
+      // the void term's own geometric work besides its queries: its samples' points, and the
+      // points and Jacobians of those nearer the data than its cap (hole.cpp's void_full,
+      // 3 noise + 2 spacings), as the distances' Jacobians are the reverse term's
+      const double cap = 3 * reg.noise + 2 * reg.spacing;
+      std::vector<Sample> near;
+      for (std::size_t i = 0; i < outer_points.size(); ++i) {
+        const double dist = reg.inlier_tree->closest(outer_points[i]).distance;
+        if (dist > 0 && dist < cap) near.push_back(outer.samples[i]);
+      }
+      const std::function<void()> queries = [&] {
         Eigen::VectorXd d;
         Eigen::MatrixXd J;
         local->surface_distances(pts, d, &J);
         for (const Vec3& q : outer_points) reg.inlier_tree->closest(q);
       };
-      const bench::PairTiming pair = bench::measure_pair(raw, [&] { f(x0, g); }, 41);
-      overhead_md << "| " << name << " | " << pts.size() << " | " << outer_points.size() << " | " << pair.b.median * 1e6 << " | "
-                  << pair.a.median * 1e6 << " | " << pair.ratio << " |\n";
-      worst_overhead = std::max(worst_overhead, pair.ratio);
+      const std::function<void()> raw = [&] {
+        queries();
+        if (outer_points.empty()) return;
+        std::vector<Vec3> own, near_points;
+        Eigen::MatrixXd near_jacobians;
+        local->points(outer.samples, own);
+        local->points(near, near_points, near_jacobians);
+      };
+      const auto row = [&](const std::string& label, const std::function<void()>& evaluation, const std::function<void()>& before) {
+        const bench::PairTiming pair = bench::measure_pair(raw, evaluation, 41, before);
+        const bench::PairTiming alone = bench::measure_pair(queries, evaluation, 41, before);
+        overhead_md << "| " << label << " | " << pts.size() << " | " << outer_points.size() << " | " << near.size() << " | "
+                    << pair.b.median * 1e6 << " | " << pair.a.median * 1e6 << " | " << pair.ratio << " | " << alone.a.median * 1e6
+                    << " | " << alone.ratio << " |\n";
+        worst_overhead = std::max(worst_overhead, pair.ratio);
+      };
+      row(name, [&] { f(x0, g); }, {});
       if (!outer_points.empty()) {
         // the void term skips the samples it knows to be beyond its cap: at a point evaluated
         // again, all of them; the first evaluation of a fresh objective (made untimed before
         // each pair) asks every sample
         Objective fresh;
         Eigen::VectorXd x1;
-        const bench::PairTiming cold = bench::measure_pair(raw, [&] { fresh(x1, g); }, 41,
-                                                           [&] { fresh = stage_objective(reg, *local, FitOptions{}, 2, x1); });
-        overhead_md << "| " << name << ", the first evaluation (every T^O sample asked) | " << pts.size() << " | " << outer_points.size()
-                    << " | " << cold.b.median * 1e6 << " | " << cold.a.median * 1e6 << " | " << cold.ratio << " |\n";
-        worst_overhead = std::max(worst_overhead, cold.ratio);
+        row(name + ", the first evaluation (every T^O sample asked)", [&] { fresh(x1, g); },
+            [&] { fresh = stage_objective(reg, *local, FitOptions{}, 2, x1); });
       }
     }
     std::cerr << "schedules on the " << name << " scan done\n";
