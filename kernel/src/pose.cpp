@@ -2,6 +2,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstring>
 
 namespace ffit {
 
@@ -11,12 +12,35 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
   return K;
 }
 
-Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& w) {
+namespace {
+
+Eigen::Matrix3d rodrigues(const Eigen::Vector3d& w) {
   const double t2 = w.squaredNorm();
   const Eigen::Matrix3d K = skew(w);
   if (t2 < 1e-16) return Eigen::Matrix3d::Identity() + K + 0.5 * K * K;
   const double t = std::sqrt(t2);
   return Eigen::Matrix3d::Identity() + (std::sin(t) / t) * K + ((1 - std::cos(t)) / t2) * K * K;
+}
+
+// The last two rotations asked on this thread, by their vectors' bits: a pose's axes and its
+// `to_local` are asked once a point in many loops over a region (a pose's sine and cosine were
+// 4% of a whole `ffit recognize`), of one or two poses at a time.
+struct RotationMemo {
+  Eigen::Vector3d w[2];
+  Eigen::Matrix3d R[2];
+  bool held[2] = {false, false};
+  int next = 0;
+};
+
+} // namespace
+
+Eigen::Matrix3d rotation_matrix(const Eigen::Vector3d& w) {
+  thread_local RotationMemo memo;
+  for (int k = 0; k < 2; ++k)
+    if (memo.held[k] && std::memcmp(memo.w[k].data(), w.data(), 3 * sizeof(double)) == 0) return memo.R[k];
+  const int k = memo.next;
+  memo.w[k] = w, memo.R[k] = rodrigues(w), memo.held[k] = true, memo.next = 1 - k;
+  return memo.R[k];
 }
 
 Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
