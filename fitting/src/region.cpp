@@ -75,37 +75,46 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
       const auto [x, y] = cell_of(local[i]);
       members[fill[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x)]++] = i;
     }
-  std::vector<double> residuals, counts;
-  for (std::size_t i = 0; i < points.size(); i += stride) {
-    if (outlier[i]) continue;
-    const Vec3& p = local[i];
-    const auto [cx, cy] = cell_of(p);
-    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-    std::size_t m = 0;
-    for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y)
-      for (int x = std::max(cx - 1, 0); x <= std::min(cx + 1, nx - 1); ++x) {
-        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x);
-        for (std::size_t k = first[c]; k < first[c + 1]; ++k) {
-          const std::size_t j = members[k];
-          if (j == i) continue;
-          const double u = (local[j].x() - p.x()) / R, v = (local[j].y() - p.y()) / R;
-          if (u * u + v * v > 1) continue;
-          Eigen::Matrix<double, 6, 1> row;
-          row << 1, u, v, u * u, u * v, v * v;
-          A += row * row.transpose();
-          b += row * local[j].z();
-          ++m;
+  // every stride-th point's quadric, independently: in parallel, results by probe, gathered in order
+  const std::size_t probes = (points.size() + stride - 1) / stride;
+  std::vector<double> residual(probes, -1.0), count(probes, 0.0); // (-1: no quadric)
+  parallel_for(probes, [&](std::size_t begin, std::size_t end) {
+    for (std::size_t at = begin; at < end; ++at) {
+      const std::size_t i = at * stride;
+      if (outlier[i]) continue;
+      const Vec3& p = local[i];
+      const auto [cx, cy] = cell_of(p);
+      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+      Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+      std::size_t m = 0;
+      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y)
+        for (int x = std::max(cx - 1, 0); x <= std::min(cx + 1, nx - 1); ++x) {
+          const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x);
+          for (std::size_t k = first[c]; k < first[c + 1]; ++k) {
+            const std::size_t j = members[k];
+            if (j == i) continue;
+            const double u = (local[j].x() - p.x()) / R, v = (local[j].y() - p.y()) / R;
+            if (u * u + v * v > 1) continue;
+            Eigen::Matrix<double, 6, 1> row;
+            row << 1, u, v, u * u, u * v, v * v;
+            for (int c = 0; c < 6; ++c) // (the lower half: all LDLT reads)
+              for (int r = c; r < 6; ++r) A(r, c) += row[r] * row[c];
+            b += row * local[j].z();
+            ++m;
+          }
         }
-      }
-    if (m < 12) continue;
-    const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
-    if (ldlt.info() != Eigen::Success) continue;
-    const Eigen::Matrix<double, 6, 1> coef = ldlt.solve(b);
-    if (!coef.allFinite()) continue;
-    residuals.push_back(std::abs(p.z() - coef[0])); // the quadric at the point itself (u = v = 0)
-    counts.push_back(static_cast<double>(m));
-  }
+      if (m < 12) continue;
+      const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+      if (ldlt.info() != Eigen::Success) continue;
+      const Eigen::Matrix<double, 6, 1> coef = ldlt.solve(b);
+      if (!coef.allFinite()) continue;
+      residual[at] = std::abs(p.z() - coef[0]); // the quadric at the point itself (u = v = 0)
+      count[at] = static_cast<double>(m);
+    }
+  }, 64);
+  std::vector<double> residuals, counts;
+  for (std::size_t at = 0; at < probes; ++at)
+    if (residual[at] >= 0) residuals.push_back(residual[at]), counts.push_back(count[at]);
   if (residuals.size() < 20) return 0;
   return 1.4826 * median(residuals) / std::sqrt(1 + 6 / median(counts));
 }
