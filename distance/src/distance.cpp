@@ -21,6 +21,7 @@
 #include <boost/iterator/counting_iterator.hpp>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
 
 namespace ffit {
@@ -337,13 +338,15 @@ QuadratureRule quadrature(const FeatureTemplate& tmpl, const PartLayout& part) {
 double mdhd(const QuadratureRule& A, const DistanceField& B, double cap, std::vector<Closest>* closest) {
   const double total = A.total_weight();
   if (!(total > 0)) throw InvalidArgument("M(A, B) needs an A with positive area or at least one point");
-  if (closest) closest->resize(A.points.size());
+  // the queries in parallel, by index; the sum in order (the same on any number of threads)
+  std::vector<Closest> own;
+  std::vector<Closest>& found = closest ? *closest : own;
+  found.resize(A.points.size());
+  parallel_for(A.points.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) found[i] = B.closest(A.points[i]);
+  });
   double sum = 0;
-  for (std::size_t i = 0; i < A.points.size(); ++i) {
-    const Closest c = B.closest(A.points[i]);
-    sum += A.weights[i] * std::min(c.distance, cap);
-    if (closest) (*closest)[i] = c;
-  }
+  for (std::size_t i = 0; i < A.points.size(); ++i) sum += A.weights[i] * std::min(found[i].distance, cap);
   return sum / total;
 }
 
