@@ -184,6 +184,7 @@ void apply_common_flags(const po::variables_map& vm) {
   }
   const long long n = bounded(vm, "threads", 0, max_threads);
   thread_limit = std::make_unique<ffit::ThreadLimit>(static_cast<int>(n));
+  ffit::start_worker_threads(); // (while the input is read)
   const double max_points = vm["max-points"].as<double>();
   if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) || max_points != std::floor(max_points))
     throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " + std::to_string(ffit::max_points_limit));

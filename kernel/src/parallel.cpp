@@ -5,6 +5,7 @@
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "ffit/kernel/stop.h"
 
@@ -40,6 +41,10 @@ ThreadLimit::~ThreadLimit() = default;
 
 int max_threads() {
   return static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+void start_worker_threads() {
+  if (max_threads() > 1) tbb::this_task_arena::enqueue([] {});
 }
 
 } // namespace ffit
