@@ -21,6 +21,7 @@
 #include <boost/iterator/counting_iterator.hpp>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/large_buffer.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
 
@@ -51,7 +52,7 @@ void check_range(const Vec3& p, const char* what) {
 // answers name the points by their index in the input.
 namespace {
 
-std::vector<std::size_t> morton_order(const std::vector<Point>& points) {
+LargeVector<std::size_t> morton_order(const std::vector<Point>& points) {
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const Point& p : points) lo = lo.cwiseMin(to_eigen(p)), hi = hi.cwiseMax(to_eigen(p));
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
@@ -65,7 +66,7 @@ std::vector<std::size_t> morton_order(const std::vector<Point>& points) {
     x = (x | x << 2) & 0x1249249249249249ULL;
     return x;
   };
-  std::vector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
+  LargeVector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Vec3 t = ((to_eigen(points[i]) - lo).cwiseQuotient(extent) * 2097151.0).cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Constant(2097151.0));
     keyed[i] = {spread(static_cast<std::uint64_t>(t.x())) | spread(static_cast<std::uint64_t>(t.y())) << 1 |
@@ -73,7 +74,7 @@ std::vector<std::size_t> morton_order(const std::vector<Point>& points) {
                 i};
   }
   std::sort(keyed.begin(), keyed.end());
-  std::vector<std::size_t> order(points.size());
+  LargeVector<std::size_t> order(points.size());
   for (std::size_t i = 0; i < keyed.size(); ++i) order[i] = keyed[i].second;
   return order;
 }
@@ -86,9 +87,9 @@ struct PointSetDistance::Impl {
   using Search = CGAL::Orthogonal_k_neighbor_search<Traits>;
   using Tree = Search::Tree;
 
-  std::vector<std::size_t> input_index; // of each point in the tree's (Morton) order
-  std::vector<std::size_t> position;    // in that order of each input point
-  std::vector<Point> points;            // in that order
+  LargeVector<std::size_t> input_index; // of each point in the tree's (Morton) order
+  LargeVector<std::size_t> position;    // in that order of each input point
+  LargeVector<Point> points;            // in that order
   PointMap map;
   Tree tree;
 
@@ -100,8 +101,8 @@ struct PointSetDistance::Impl {
     tree.build(); // build now: later const queries must not race to build it
   }
 
-  static std::vector<Point> sorted(const std::vector<Point>& input, const std::vector<std::size_t>& order) {
-    std::vector<Point> out;
+  static LargeVector<Point> sorted(const std::vector<Point>& input, const LargeVector<std::size_t>& order) {
+    LargeVector<Point> out;
     out.reserve(input.size());
     for (std::size_t i : order) out.push_back(input[i]);
     return out;
@@ -151,7 +152,7 @@ std::vector<std::size_t> PointSetDistance::within(const Vec3& q, double radius) 
 
 Vec3 PointSetDistance::point(std::size_t i) const { return to_eigen(impl_->points[impl_->position.at(i)]); }
 
-std::vector<std::size_t> PointSetDistance::spatial_order() const { return impl_->input_index; }
+std::vector<std::size_t> PointSetDistance::spatial_order() const { return {impl_->input_index.begin(), impl_->input_index.end()}; }
 
 std::size_t PointSetDistance::size() const { return impl_->points.size(); }
 

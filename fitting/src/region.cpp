@@ -11,6 +11,7 @@
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
+#include "ffit/kernel/large_buffer.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 
@@ -46,7 +47,7 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
   const double R = 6 * spacing;
   if (!(R > 0)) return 0;
   const Vec3 e1 = base.axis(), e2 = base.v(), n = base.normal();
-  std::vector<Vec3> local(points.size());
+  LargeVector<Vec3> local(points.size());
   Eigen::Vector2d lo = Eigen::Vector2d::Constant(1e300), hi = -lo;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const Vec3 d = points[i] - base.center;
@@ -68,7 +69,7 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
       ++first[static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x) + 1];
     }
   for (std::size_t c = 1; c < first.size(); ++c) first[c] += first[c - 1];
-  std::vector<std::size_t> members(first.back());
+  LargeVector<std::size_t> members(first.back());
   std::vector<std::size_t> fill(first.begin(), first.end() - 1);
   for (std::size_t i = 0; i < points.size(); ++i)
     if (!outlier[i]) {
@@ -180,7 +181,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
 
   // Spacing and isolated points from the k nearest neighbours.
   const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
-  std::vector<double> kth(r.points.size()), first(r.points.size());
+  LargeVector<double> kth(r.points.size()), first(r.points.size());
   const std::size_t probe_stride = std::max<std::size_t>(1, r.points.size() / 3000);
   std::vector<double> probe_residual((r.points.size() + probe_stride - 1) / probe_stride, -1.0); // -1: none
   // every point's neighbours, independently: in parallel, results by index, asked in the tree's
@@ -255,7 +256,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   Pose plane = pca_plane(r.points, use, &eig);
   if (!(eig(1) > 1e-12 * eig(2))) throw InvalidInput(source, "the region's points are collinear");
   // (a pose's axes are computed from its rotation vector: taken once a pass, not once a point)
-  std::vector<double> res = std::move(kth), dev = std::move(first); // (their arrays again: see kd above)
+  LargeVector<double> res = std::move(kth), dev = std::move(first); // (their arrays again: see kd above)
   res.clear(), dev.clear();
   for (int iteration = 0; iteration < 5; ++iteration) {
     const Vec3 normal = plane.normal();
@@ -301,7 +302,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
 
   // The patch: the rectangle of the base plane that holds the points (0.5% and 99.5% quantiles
   // of the in-plane coordinates), turned to the in-plane direction of least area.
-  std::vector<Eigen::Vector2d> flat;
+  LargeVector<Eigen::Vector2d> flat;
   flat.reserve(r.points.size());
   const Vec3 plane_u = plane.axis(), plane_v = plane.v();
   for (std::size_t i = 0; i < r.points.size(); ++i) {
@@ -321,7 +322,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   }
   const Vec3 e1 = std::cos(best_angle) * plane.axis() + std::sin(best_angle) * plane.v();
   const Vec3 e2 = plane.normal().cross(e1);
-  std::vector<double> xs = std::move(res), ys = std::move(dev);
+  LargeVector<double> xs = std::move(res), ys = std::move(dev);
   xs.clear(), ys.clear();
   for (const auto& p : flat) {
     const Vec3 d = p.x() * plane_u + p.y() * plane_v;

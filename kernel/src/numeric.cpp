@@ -13,19 +13,28 @@ double median(std::vector<double> v) { return median_in_place(v); }
 
 double quantile(std::vector<double> v, double q) { return quantile_in_place(v, q); }
 
-double median_in_place(std::vector<double>& v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
+namespace {
+
+double median_of(double* first, double* last) {
+  if (first == last) return 0;
+  double* const mid = first + (last - first) / 2;
+  std::nth_element(first, mid, last);
   return *mid;
 }
 
-double quantile_in_place(std::vector<double>& v, double q) {
-  if (v.empty()) return 0;
-  const auto k = static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[static_cast<std::size_t>(k)];
+double quantile_of(double* first, double* last, double q) {
+  if (first == last) return 0;
+  double* const k = first + static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(last - first - 1));
+  std::nth_element(first, k, last);
+  return *k;
 }
+
+} // namespace
+
+double median_in_place(std::vector<double>& v) { return median_of(v.data(), v.data() + v.size()); }
+double quantile_in_place(std::vector<double>& v, double q) { return quantile_of(v.data(), v.data() + v.size(), q); }
+double median_in_place(LargeVector<double>& v) { return median_of(v.data(), v.data() + v.size()); }
+double quantile_in_place(LargeVector<double>& v, double q) { return quantile_of(v.data(), v.data() + v.size(), q); }
 
 bool parse_decimal(const std::string& text, double& value) {
   const char* begin = text.data();

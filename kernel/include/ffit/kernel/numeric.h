@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "ffit/kernel/large_buffer.h"
+
 namespace ffit {
 
 /// The median (upper median for an even count) of `v`; 0 for an empty sample.
@@ -22,6 +24,10 @@ double median_in_place(std::vector<double>& v);
 
 /// `quantile` without the copy: `v` is reordered (its values stay), as `median_in_place`.
 double quantile_in_place(std::vector<double>& v, double q);
+/// `median_in_place` of a `LargeVector` (large_buffer.h).
+double median_in_place(LargeVector<double>& v);
+/// `quantile_in_place` of a `LargeVector` (large_buffer.h).
+double quantile_in_place(LargeVector<double>& v, double q);
 
 /// Parses `text` whole as a finite decimal number (digits, an optional sign, point and exponent;
 /// subnormal values included): no spaces, no hexadecimal, nothing after it. The one rule for
