@@ -233,7 +233,32 @@ int main(int argc, char** argv) {
       line << scan.points.size() << ' ' << s(t0, t1) << ' ' << s(t1, t2) << ' ' << s(t2, t3) << ' ' << ru.ru_maxrss << ' ' << to_string(rec.type) << '\n';
       return line.str();
     });
+    // the set-up's growth (issue 17): read and set up cold, each in a fresh child, three times at
+    // 1,000,000 and at 5,000,000 points (the median of each: a single run varies by a tenth)
+    const auto cold_setups = [&](const std::string& file) {
+      std::vector<double> t;
+      for (int r = 0; r < 3; ++r) {
+        const std::string out = in_child([&] {
+          const Geometry scan = read_geometry(file);
+          const auto t0 = Clock::now();
+          const Region region = prepare_region(scan, file);
+          return std::to_string(std::chrono::duration<double>(Clock::now() - t0).count()) + "\n";
+        });
+        if (!out.empty()) t.push_back(std::strtod(out.c_str(), nullptr));
+      }
+      std::sort(t.begin(), t.end());
+      return t;
+    };
+    const std::vector<double> cold_5m = cold_setups(path);
     std::filesystem::remove(path);
+    const std::string path_1m = (std::filesystem::temp_directory_path() / ("ffit-bench-1m-" + std::to_string(getpid()) + ".ply")).string();
+    {
+      ScanOptions o;
+      o.points = 1000000, o.noise = 0.05, o.seed = 7, o.with_normals = false;
+      write_ply(path_1m, sample_template(bump, o, 90));
+    }
+    const std::vector<double> cold_1m = cold_setups(path_1m);
+    std::filesystem::remove(path_1m);
     std::istringstream in(text);
     std::size_t points = 0;
     double read_s = 0, setup_s = 0, rec_s = 0;
@@ -254,9 +279,16 @@ int main(int argc, char** argv) {
          << "At the default input limit of " << default_max_points << " points (`--max-points`, refused above it before "
          << "reading) this is about " << std::lround(per_point * static_cast<double>(default_max_points) / 1e9 * 10) / 10.0
          << " GB.\n";
-      if (setup_1m > 0)
-        md << "\nThe set-up grew " << setup_s / setup_1m << "x from 1,000,000 points (the scaling table's, a file not read there; log-log slope "
-           << std::log(setup_s / setup_1m) / std::log(5.0) << ", n log n's " << 1 + std::log(std::log(5e6) / std::log(1e6)) / std::log(5.0) << ").\n";
+      if (cold_1m.size() == 3 && cold_5m.size() == 3) {
+        const double ratio = cold_5m[1] / cold_1m[1], slope = std::log(ratio) / std::log(5.0);
+        const double nlogn = 1 + std::log(std::log(5e6) / std::log(1e6)) / std::log(5.0);
+        md << "\nThe set-up's growth: the same bump at 1,000,000 and 5,000,000 points, each read from a PLY file and set up "
+              "in a fresh child three times (cold, as the CLI sets up), the median [min, max]: "
+           << cold_1m[1] << " s [" << cold_1m[0] << ", " << cold_1m[2] << "] and " << cold_5m[1] << " s [" << cold_5m[0] << ", "
+           << cold_5m[2] << "], " << ratio << "x (log-log slope " << slope << ", n log n's " << nlogn
+           << "). The scaling table's 1,000,000-point set-up (one run, its scan made in the process): " << setup_1m << " s.\n";
+        bench::summary("growth of the set-up, 1,000,000 to 5,000,000 points, cold, median of 3 (log-log slope; goal: n log n's)", slope, "", nlogn);
+      }
       // the limit must fit the machines this runs on (24 GiB)
       bench::summary("peak memory per point, a 5,000,000-point input read and recognized (goal: the " +
                          std::to_string(default_max_points / 1000000) + "M-point limit within 24 GiB)",
@@ -300,8 +332,11 @@ int main(int argc, char** argv) {
         "exponential; and since 18:04 UTC (the same answers): the distances' Jacobians in closed form where a "
         "feature's surface is flat about the point on a plane (its surround; the dual numbers cost 5 to 7 times the "
         "distance there) and from the base's entries alone there on a curved base, a start's smoothed heights once a "
-        "cell, and a mesh distance's search started from its vertices. *nulls*: the bases alone (on two threads "
-        "fitted side by side with the types).\n\n| scan | schedule | recognized | total | nulls |";
+        "cell, and a mesh distance's search started from its vertices; and on 2026-12-22: the flat and quadric bases' "
+        "reweighting rounds started from the last round's EM maximum (the bases' answers move by at most 3e-9 of "
+        "themselves), a pose's rotation kept for the next point's question (the same answers), M(A, B)'s queries in "
+        "parallel (one thread here). *nulls*: the bases alone (on two threads fitted side by side with the types)."
+        "\n\n| scan | schedule | recognized | total | nulls |";
   for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
   md << "\n|---|---|---|---|---|";
   for (std::size_t k = 0; k < types; ++k) md << "---|";
