@@ -52,9 +52,15 @@ void check_range(const Vec3& p, const char* what) {
 // answers name the points by their index in the input.
 namespace {
 
-LargeVector<std::size_t> morton_order(const std::vector<Point>& points) {
+Vec3 as_vec3(const Point& p) { return to_eigen(p); }
+const Vec3& as_vec3(const Vec3& p) { return p; }
+const Point& as_point(const Point& p) { return p; }
+Point as_point(const Vec3& p) { return to_point(p); }
+
+template <class P>
+LargeVector<std::size_t> morton_order(const std::vector<P>& points) {
   Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
-  for (const Point& p : points) lo = lo.cwiseMin(to_eigen(p)), hi = hi.cwiseMax(to_eigen(p));
+  for (const P& p : points) lo = lo.cwiseMin(as_vec3(p)), hi = hi.cwiseMax(as_vec3(p));
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(1e-300));
   // the 21 bits of x spread to every third bit
   const auto spread = [](std::uint64_t x) {
@@ -68,7 +74,7 @@ LargeVector<std::size_t> morton_order(const std::vector<Point>& points) {
   };
   LargeVector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Vec3 t = ((to_eigen(points[i]) - lo).cwiseQuotient(extent) * 2097151.0).cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Constant(2097151.0));
+    const Vec3 t = ((as_vec3(points[i]) - lo).cwiseQuotient(extent) * 2097151.0).cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Constant(2097151.0));
     keyed[i] = {spread(static_cast<std::uint64_t>(t.x())) | spread(static_cast<std::uint64_t>(t.y())) << 1 |
                     spread(static_cast<std::uint64_t>(t.z())) << 2,
                 i};
@@ -93,7 +99,8 @@ struct PointSetDistance::Impl {
   PointMap map;
   Tree tree;
 
-  explicit Impl(const std::vector<Point>& input)
+  template <class P>
+  explicit Impl(const std::vector<P>& input)
       : input_index(morton_order(input)), position(input.size()), points(sorted(input, input_index)), map(points.data()),
         tree(boost::counting_iterator<std::size_t>(0), boost::counting_iterator<std::size_t>(points.size()),
              Tree::Splitter(), Traits(map)) {
@@ -101,10 +108,11 @@ struct PointSetDistance::Impl {
     tree.build(); // build now: later const queries must not race to build it
   }
 
-  static LargeVector<Point> sorted(const std::vector<Point>& input, const LargeVector<std::size_t>& order) {
+  template <class P>
+  static LargeVector<Point> sorted(const std::vector<P>& input, const LargeVector<std::size_t>& order) {
     LargeVector<Point> out;
     out.reserve(input.size());
-    for (std::size_t i : order) out.push_back(input[i]);
+    for (std::size_t i : order) out.push_back(as_point(input[i]));
     return out;
   }
 };
@@ -112,6 +120,11 @@ struct PointSetDistance::Impl {
 PointSetDistance::PointSetDistance(std::vector<Point> points) {
   if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
   for (const Point& p : points) check_range(to_eigen(p), "a point of a point-set distance");
+  impl_ = std::make_unique<Impl>(points);
+}
+PointSetDistance::PointSetDistance(const std::vector<Vec3>& points) {
+  if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
+  for (const Vec3& p : points) check_range(p, "a point of a point-set distance");
   impl_ = std::make_unique<Impl>(points);
 }
 PointSetDistance::~PointSetDistance() = default;

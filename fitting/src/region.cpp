@@ -170,14 +170,10 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
                                    " detached from it; at least 10 are needed");
   // (Above glibc's largest mmap threshold, 32 MB, every large array is a fresh mapping whose pages
   // the system faults in, and gives back when freed: at 5,000,000 points that made the set-up grow
-  // faster than n log n. Its arrays are therefore reserved once and reused, and the order
-  // statistics taken in place.)
-  const auto kd = std::make_shared<PointSetDistance>([&] {
-    std::vector<Point> pts;
-    pts.reserve(r.points.size());
-    for (const Vec3& p : r.points) pts.push_back(to_point(p));
-    return pts;
-  }());
+  // faster than n log n. Its arrays are therefore reserved once and reused, on huge pages where
+  // they are ffit's own (LargeVector), the order statistics taken in place, and the trees built
+  // from the points themselves.)
+  const auto kd = std::make_shared<PointSetDistance>(r.points);
 
   // Spacing and isolated points from the k nearest neighbours.
   const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
@@ -217,11 +213,11 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.outlier[i] = typical > 0 && kth[i] > 2 * typical; // (typical is 0 where most points are duplicated)
     outliers += r.outlier[i];
   }
-  std::vector<Point> inliers; // (only where some point is an outlier: else the region's own tree)
+  std::vector<Vec3> inliers; // (only where some point is an outlier: else the region's own tree)
   if (outliers > 0) {
     inliers.reserve(r.points.size() - outliers);
     for (std::size_t i = 0; i < r.points.size(); ++i)
-      if (!r.outlier[i]) inliers.push_back(to_point(r.points[i]));
+      if (!r.outlier[i]) inliers.push_back(r.points[i]);
   }
   if (surface && has_area(*surface)) {
     // a mesh's region: the distances to its surface cut to the region, in the local frame (its
@@ -243,7 +239,10 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     for (const Vec3& p : r.points) all.push_back(to_point(p));
     const bool same = outliers == 0;
     r.tree = point_distance(std::move(all), engine);
-    r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(inliers), engine));
+    std::vector<Point> kept;
+    kept.reserve(inliers.size());
+    for (const Vec3& p : inliers) kept.push_back(to_point(p));
+    r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(kept), engine));
   }
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);

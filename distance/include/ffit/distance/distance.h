@@ -26,6 +26,9 @@ class PointSetDistance final : public DistanceField {
 public:
   /// \pre `points` is not empty.
   explicit PointSetDistance(std::vector<Point> points);
+  /// The same from Eigen points, without a copy of them as CGAL points first (at millions of
+  /// points a copy is a large array to fault in). \pre `points` is not empty.
+  explicit PointSetDistance(const std::vector<Vec3>& points);
   ~PointSetDistance() override;
   Closest closest(const Vec3& query) const override;
   /// Indices of the `k` nearest points to `query`, nearest first (fewer if the set is smaller).
