@@ -114,6 +114,14 @@ int main(int argc, char** argv) {
   // the single-core figures (report.h says so); lifted for the threads table (TBB takes the
   // smallest of the limits alive)
   std::optional<ThreadLimit> one_thread(std::in_place, 1);
+  if (argc == 3 && std::string(argv[1]) == "--cold-setup") {
+    // (a fresh process, as the CLI is: the set-up's growth below)
+    const Geometry scan = read_geometry(argv[2]);
+    const auto t0 = Clock::now();
+    const Region region = prepare_region(scan, argv[2]);
+    std::printf("%.6f\n", std::chrono::duration<double>(Clock::now() - t0).count());
+    return 0;
+  }
   const std::string report_path = argc > 1 ? argv[1] : "REPORT-fit.md";
   std::ostringstream md;
   md << "# ffit fitting benchmarks\n\n" << bench::header() << "\n"
@@ -233,18 +241,19 @@ int main(int argc, char** argv) {
       line << scan.points.size() << ' ' << s(t0, t1) << ' ' << s(t1, t2) << ' ' << s(t2, t3) << ' ' << ru.ru_maxrss << ' ' << to_string(rec.type) << '\n';
       return line.str();
     });
-    // the set-up's growth (issue 17): read and set up cold, each in a fresh child, three times at
-    // 1,000,000 and at 5,000,000 points (the median of each: a single run varies by a tenth)
+    // the set-up's growth (issue 17): read and set up cold, each in a fresh process (this program
+    // again, `--cold-setup FILE`: a forked child would inherit this one's heap, whose free memory
+    // spares the smaller input's arrays their faults), three times at 1,000,000 and at 5,000,000
+    // points (the median of each: a single run varies by a tenth)
+    const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
     const auto cold_setups = [&](const std::string& file) {
       std::vector<double> t;
       for (int r = 0; r < 3; ++r) {
-        const std::string out = in_child([&] {
-          const Geometry scan = read_geometry(file);
-          const auto t0 = Clock::now();
-          const Region region = prepare_region(scan, file);
-          return std::to_string(std::chrono::duration<double>(Clock::now() - t0).count()) + "\n";
-        });
-        if (!out.empty()) t.push_back(std::strtod(out.c_str(), nullptr));
+        FILE* pipe = popen(("'" + self + "' --cold-setup '" + file + "'").c_str(), "r");
+        if (!pipe) continue;
+        double seconds = 0;
+        const bool read = std::fscanf(pipe, "%lf", &seconds) == 1;
+        if (pclose(pipe) == 0 && read) t.push_back(seconds);
       }
       std::sort(t.begin(), t.end());
       return t;
@@ -283,7 +292,7 @@ int main(int argc, char** argv) {
         const double ratio = cold_5m[1] / cold_1m[1], slope = std::log(ratio) / std::log(5.0);
         const double nlogn = 1 + std::log(std::log(5e6) / std::log(1e6)) / std::log(5.0);
         md << "\nThe set-up's growth: the same bump at 1,000,000 and 5,000,000 points, each read from a PLY file and set up "
-              "in a fresh child three times (cold, as the CLI sets up), the median [min, max]: "
+              "in a fresh process three times (cold, as the CLI sets up), the median [min, max]: "
            << cold_1m[1] << " s [" << cold_1m[0] << ", " << cold_1m[2] << "] and " << cold_5m[1] << " s [" << cold_5m[0] << ", "
            << cold_5m[2] << "], " << ratio << "x (log-log slope " << slope << ", n log n's " << nlogn
            << "). The scaling table's 1,000,000-point set-up (one run, its scan made in the process): " << setup_1m << " s.\n";
