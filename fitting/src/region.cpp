@@ -98,8 +98,8 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
             if (u * u + v * v > 1) continue;
             Eigen::Matrix<double, 6, 1> row;
             row << 1, u, v, u * u, u * v, v * v;
-            for (int c = 0; c < 6; ++c) // (the lower half: all LDLT reads)
-              for (int r = c; r < 6; ++r) A(r, c) += row[r] * row[c];
+            for (int col = 0; col < 6; ++col) // (the lower half: all LDLT reads)
+              for (int at_row = col; at_row < 6; ++at_row) A(at_row, col) += row[at_row] * row[col];
             b += row * local[j].z();
             ++m;
           }
