@@ -117,16 +117,19 @@ struct PointSetDistance::Impl {
   }
 };
 
-PointSetDistance::PointSetDistance(std::vector<Point> points) {
+namespace {
+
+template <class P>
+const std::vector<P>& checked_points(const std::vector<P>& points) {
   if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
-  for (const Point& p : points) check_range(to_eigen(p), "a point of a point-set distance");
-  impl_ = std::make_unique<Impl>(points);
+  for (const P& p : points) check_range(as_vec3(p), "a point of a point-set distance");
+  return points;
 }
-PointSetDistance::PointSetDistance(const std::vector<Vec3>& points) {
-  if (points.empty()) throw InvalidArgument("a point-set distance needs at least one point");
-  for (const Vec3& p : points) check_range(p, "a point of a point-set distance");
-  impl_ = std::make_unique<Impl>(points);
-}
+
+} // namespace
+
+PointSetDistance::PointSetDistance(std::vector<Point> points) : impl_(std::make_unique<Impl>(checked_points(points))) {}
+PointSetDistance::PointSetDistance(const std::vector<Vec3>& points) : impl_(std::make_unique<Impl>(checked_points(points))) {}
 PointSetDistance::~PointSetDistance() = default;
 
 Closest PointSetDistance::closest(const Vec3& q) const {

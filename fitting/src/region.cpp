@@ -234,15 +234,14 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
     r.tree = kd;
     r.inlier_tree = outliers == 0 ? r.tree : std::make_shared<PointSetDistance>(std::move(inliers));
   } else {
-    std::vector<Point> all;
-    all.reserve(r.points.size());
-    for (const Vec3& p : r.points) all.push_back(to_point(p));
-    const bool same = outliers == 0;
-    r.tree = point_distance(std::move(all), engine);
-    std::vector<Point> kept;
-    kept.reserve(inliers.size());
-    for (const Vec3& p : inliers) kept.push_back(to_point(p));
-    r.inlier_tree = same ? r.tree : std::shared_ptr<const DistanceField>(point_distance(std::move(kept), engine));
+    const auto as_points = [](const std::vector<Vec3>& from) {
+      std::vector<Point> out;
+      out.reserve(from.size());
+      for (const Vec3& p : from) out.push_back(to_point(p));
+      return out;
+    };
+    r.tree = point_distance(as_points(r.points), engine);
+    r.inlier_tree = outliers == 0 ? r.tree : std::shared_ptr<const DistanceField>(point_distance(as_points(inliers), engine));
   }
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);
