@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numeric>
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
@@ -178,6 +179,17 @@ bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, c
   return curved_fit(region, off, nulls.curved->base.type, quadric_field(region, off, plane)).score.bic < plane.score.bic;
 }
 
+// The order in which threads take the fits (parallel_each): the longest first, as their kinds'
+// `fit_cost` rates them (in their order among equals), the bases alone (`nulls`) as the index
+// `types.size()`, rated 2: longer than most types' fits, and mostly on one thread.
+std::vector<std::size_t> longest_first(const std::vector<TemplateType>& types, bool nulls) {
+  std::vector<std::size_t> order(types.size() + (nulls ? 1 : 0));
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  const auto cost = [&](std::size_t k) { return k < types.size() ? template_kind(types[k]).fit_cost() : 2.0; };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return cost(a) > cost(b); });
+  return order;
+}
+
 } // namespace
 
 std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
@@ -193,12 +205,15 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   std::vector<FitResult> plane(types.size());
   if (on_plane) {
     std::vector<Unjudged> pending(types.size());
-    parallel_for(types.size() + 1, [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) {
-        if (i == 0) fit_nulls();
-        else pending[i - 1] = fit_unjudged(region, types[i - 1], options, points);
-      }
-    }, 1);
+    // (the longest first: on TBB's fixed split of the five ranges one thread could be left with
+    // the longest two. The four bench scans of benchmarks/REPORT.md, two threads, the median of 10
+    // runs interleaved: the bases first then the types in the registry's order 66, 145, 86 and
+    // 196 ms; so 64, 139, 80 and 164)
+    const std::vector<std::size_t> order = longest_first(types, true);
+    parallel_each(order, [&](std::size_t i) {
+      if (i == types.size()) fit_nulls();
+      else pending[i] = fit_unjudged(region, types[i], options, points);
+    });
     for (std::size_t i = 0; i < types.size(); ++i) plane[i] = judged(region, std::move(pending[i]), nulls.best.score);
   } else {
     fit_nulls();
@@ -207,9 +222,7 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   // off the plane fits' winner
   bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
   if (!on_plane && !on_curve)
-    parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) plane[i] = fit_scored(region, types[i], options, nulls.best.score, points);
-    }, 1);
+    parallel_each(longest_first(types, false), [&](std::size_t i) { plane[i] = fit_scored(region, types[i], options, nulls.best.score, points); });
   if (on_curve && on_plane) {
     const FitResult* winner = nullptr;
     for (const FitResult& f : plane)
@@ -225,18 +238,16 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   if (!on_curve) return plane;
   std::vector<FitResult> out(types.size());
   const Region flat = flattened(region, *nulls.curved); // (once for all the types' starts)
-  parallel_for(types.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t i = begin; i < end; ++i) {
-      FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
-      if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
-        add_time(curved, plane[i]);
-        out[i] = std::move(curved);
-      } else {
-        add_time(plane[i], curved);
-        out[i] = std::move(plane[i]);
-      }
+  parallel_each(longest_first(types, false), [&](std::size_t i) {
+    FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
+    if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
+      add_time(curved, plane[i]);
+      out[i] = std::move(curved);
+    } else {
+      add_time(plane[i], curved);
+      out[i] = std::move(plane[i]);
     }
-  }, 1);
+  });
   return out;
 }
 
@@ -298,9 +309,14 @@ void measure_exactly(const Region& region, FitResult& result, const FitOptions& 
   const std::unique_ptr<FeatureTemplate> local = transformed(*result.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
   const Layout dense = local->layout(options.sigma_density);
   const Geometry dense_inner = part_geometry(*local, dense.inner);
-  point_measures(region, *local, &dense_inner, options, result);
-  result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
-  if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*local, dense.outer), *region.inlier_tree) * region.scale;
+  // (the points' distances to the dense T^I, whose tree is built first, beside the template's
+  // distances to the points, which need no tree of their own)
+  parallel_invoke([&] { point_measures(region, *local, &dense_inner, options, result); },
+                  [&] {
+                    result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
+                    if (!dense.outer.samples.empty())
+                      result.void_distance = mdhd(part_geometry(*local, dense.outer), *region.inlier_tree) * region.scale;
+                  });
   result.stopped_early = false, result.stop_bound = 0;
   const double spent = seconds_since(t0);
   result.phases.measures += spent, result.time_s += spent;

@@ -875,6 +875,7 @@ class HoleKind final : public TemplateKind {
 public:
   TemplateType type() const override { return TemplateType::hole; }
   std::string name() const override { return "hole"; }
+  double fit_cost() const override { return 2.5; } // (its void term and rim: 2 to 7 times a bump's in benchmarks/REPORT.md)
   const std::vector<ParameterSpec>& intrinsics() const override {
     static const std::vector<ParameterSpec> specs{
         {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}, {"depth", ParameterRole::depth},

@@ -9,6 +9,7 @@
 #include <Eigen/Cholesky>
 
 #include "ffit/kernel/numeric.h"
+#include "ffit/kernel/parallel.h"
 #include "ffit/templates/kind.h"
 #include "starts.h"
 #include "surface.h"
@@ -229,12 +230,18 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     const auto direction = [](double angle) { return Eigen::Vector2d(std::cos(angle), std::sin(angle)); };
     // every 10 degrees on at most 2,000 points; then within 10 degrees of the best, every 2; then
     // the split to a quarter of a percent on all of them
+    // (the first 18 directions side by side, each in its slot, then taken in order: the same
+    // choice on any number of threads; the finer ones in turn, each about the best so far)
     const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / 2000);
     Split best;
     double best_angle = 0;
-    for (int k = 0; k < 18; ++k) {
-      const Split c = best_split(direction(k * M_PI / 18), 0.05, 0.95, 0.025, coarse);
-      if (c.sse < best.sse) best = c, best_angle = k * M_PI / 18;
+    {
+      std::vector<Split> splits(18);
+      parallel_for(splits.size(), [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k) splits[k] = best_split(direction(static_cast<double>(k) * M_PI / 18), 0.05, 0.95, 0.025, coarse);
+      }, 1);
+      for (int k = 0; k < 18; ++k)
+        if (splits[static_cast<std::size_t>(k)].sse < best.sse) best = splits[static_cast<std::size_t>(k)], best_angle = k * M_PI / 18;
     }
     for (int k = -5; k <= 5; ++k) {
       const double angle = best_angle + k * M_PI / 90;
@@ -309,6 +316,7 @@ class StepKind final : public TemplateKind {
 public:
   TemplateType type() const override { return TemplateType::step; }
   std::string name() const override { return "step"; }
+  double fit_cost() const override { return 1.3; } // (its start, on one thread, is a third of it)
   const std::vector<ParameterSpec>& intrinsics() const override {
     static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height}, {"half_width", ParameterRole::extent}};
     return specs;

@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <vector>
 
 namespace ffit {
 
@@ -15,6 +16,18 @@ namespace ffit {
 /// concurrently on disjoint ranges. \throw Interrupted (stop.h) when a stop is requested: the
 /// loop asks between ranges (inline, ranges of 65,536 indices).
 void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body, std::size_t grain = 256);
+
+/// Calls `body(k)` once for each `k` of `order`, taken in that order by whichever thread is free
+/// (one after the other where one thread is allowed): for a few long tasks of unequal length,
+/// listed the longest first, so that the last to start are the shortest. `body` must be safe to
+/// run concurrently on distinct `k`. \throw Interrupted (stop.h) when a stop is requested: asked
+/// before each task.
+void parallel_each(const std::vector<std::size_t>& order, const std::function<void(std::size_t k)>& body);
+
+/// Runs `first` and `second`, side by side on TBB's worker threads where more than one thread is
+/// allowed (else one after the other, `first` first), and returns when both have. They must be
+/// safe to run concurrently. An exception from either is rethrown.
+void parallel_invoke(const std::function<void()>& first, const std::function<void()>& second);
 
 /// While it lives, ffit's loops use at most `threads` threads (0: no limit, TBB's default of one
 /// per core). Wraps `tbb::global_control`.

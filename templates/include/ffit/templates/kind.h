@@ -140,6 +140,10 @@ public:
   /// Whether `fit_template` and `recognize` fit it in a region (it has a base patch); a tube is
   /// tracked instead.
   virtual bool fitted_in_region() const { return true; }
+  /// How long a fit of this type in a region takes against a bump's, as a rule (the phases of
+  /// benchmarks/REPORT.md): a hint for scheduling alone, with no effect on any answer
+  /// (recognition starts the longest fits first, so that the last to start are the shortest).
+  virtual double fit_cost() const { return 1; }
 
   /// A template of this type: its pose, intrinsics in the order of `intrinsics()`, and its
   /// patch (for a type without one, `length_x` is the segment length). \pre the sizes match.
