@@ -65,7 +65,9 @@ function(ffit_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPENDS" ${ARGN})
   add_library(ffit_${name} ${ARG_SOURCES})
   add_library(ffit::${name} ALIAS ffit_${name})
-  set_target_properties(ffit_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON)
+  # (DEBUG_POSTFIX: a Debug and a Release build install side by side into one prefix, each
+  # configuration's targets file naming its own libraries)
+  set_target_properties(ffit_${name} PROPERTIES EXPORT_NAME ${name} POSITION_INDEPENDENT_CODE ON DEBUG_POSTFIX d)
   target_include_directories(ffit_${name} PUBLIC
     $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
@@ -77,7 +79,13 @@ function(ffit_library name)
   install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 endfunction()
 
+# ffit/version.h, from the project's version: in the build tree beside the kernel's headers, and
+# installed with them
+configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/include/ffit/version.h @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/include/ffit/version.h DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/ffit)
+
 add_subdirectory(kernel)
+target_include_directories(ffit_kernel PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
 add_subdirectory(templates)
 add_subdirectory(distance)
 add_subdirectory(fitting)
@@ -96,6 +104,9 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/ffitConfigVersion.c
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ffitConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/ffitConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ffit)
 
+install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
+install(FILES README.md CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
 if(FFIT_BUILD_APPS)
   add_subdirectory(apps)
 endif()
@@ -109,3 +120,25 @@ endif()
 if(FFIT_FUZZ)
   add_subdirectory(tests/fuzz)
 endif()
+
+# `cpack` (in the build directory) makes a Debian package of what `cmake --install` installs: the
+# libraries, the headers, the CMake package, the tool and the docs, under /usr. Its dependencies
+# are the Debian packages that the headers and the CMake package need (CGAL's, Eigen's and TBB's
+# development packages, GMP and MPFR) and the tool's Boost.Program_options (CI installs the package
+# on the machine and builds tests/consumer against it).
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME ffit)
+set(CPACK_PACKAGE_VENDOR "the ffit authors")
+set(CPACK_PACKAGE_CONTACT "the ffit authors <ffit@invalid>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
+set(CPACK_PACKAGE_DESCRIPTION "ffit fits parameterized freeform feature templates (bump, ridge, hole, step, tube) to unstructured 3-D scans, recognizes each feature's type, tracks tubes and ridges, and edits scans through the fitted parameters: a C++17 library on CGAL and Eigen (find_package(ffit)) and the ffit command-line tool.")
+set(CPACK_PACKAGE_VERSION ${PROJECT_VERSION})
+set(CPACK_RESOURCE_FILE_LICENSE ${PROJECT_SOURCE_DIR}/LICENSE)
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION science)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libcgal-dev (>= 5.5), libeigen3-dev (>= 3.3), libtbb-dev, libgmp-dev, libmpfr-dev, libboost-program-options-dev")
+if(FFIT_WITH_EMBREE)
+  string(APPEND CPACK_DEBIAN_PACKAGE_DEPENDS ", libembree-dev")
+endif()
+include(CPack)

@@ -31,6 +31,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
 #include "ffit/kernel/io.h"
+#include "ffit/version.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/roi.h"
@@ -1053,7 +1054,7 @@ int main(int argc, char** argv) {
       std::cout << usage_text << region_type_names(", ") << ".\n";
       status = exit_ok;
     } else if (command == "--version") {
-      std::cout << "ffit 0.1.0\n";
+      std::cout << "ffit " << FFIT_VERSION_STRING << "\n";
       status = exit_ok;
     } else if (command == "distance") { // the command's own flags start after its name
       status = run_distance(argc - 1, argv + 1);

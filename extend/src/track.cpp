@@ -16,8 +16,9 @@
 #include <Eigen/LU>
 
 #include "ffit/extend/bspline.h"
-#include "ffit/kernel/bfgs.h"
 #include "ffit/fitting/fit.h"
+#include "ffit/kernel/bfgs.h"
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
@@ -676,6 +677,14 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
   return c;
 }
 
+// A step tracked: the option's observer told, and the call's progress (control.h) reported as the
+// steps so far against the most it may take (`max_steps` each way it goes; 1 when it ends).
+void step_done(const TrackOptions& o, const TrackStep& step, int counter) {
+  if (o.progress) o.progress(step, counter);
+  const double most = static_cast<double>(o.max_steps) * (o.direction ? 1 : 2);
+  report_progress(std::min(0.99, static_cast<double>(counter) / most));
+}
+
 // `step` is the start's; unless `fixed_step`, each step is that times the last instance's
 // local radius over the start's.
 Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, bool fixed_step,
@@ -818,7 +827,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     so_far.push_back(s);
     out.steps.push_back(s);
     ++counter;
-    if (o.progress) o.progress(s, counter);
+    step_done(o, s, counter);
   }
   out.stopped_because = TrackStop::max_steps;
   return out;
@@ -889,7 +898,7 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   first.objective = model.objective(region, first, noise);
   first.time_s = seconds_since(t0);
   int counter = 1;
-  if (o.progress) o.progress(first, counter);
+  step_done(o, first, counter);
 
   // ahead: the given direction's side, else the side where the axis's largest component is
   // positive (the fitted axis's sign is arbitrary: a rounding decided it, and a closed loop
@@ -1433,7 +1442,24 @@ Estimator estimator_from_string(const std::string& name) {
   throw InvalidArgument("unknown estimator '" + name + "' (linear or bspline)");
 }
 
-Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+void validate(const TrackOptions& o) {
+  if (!(o.step >= 0) || !std::isfinite(o.step))
+    throw InvalidArgument("TrackOptions::step " + message_number(o.step) + ": expected 0 (0.8 of the local radius) or a finite positive length");
+  if (!(o.gate >= 0) || !std::isfinite(o.gate))
+    throw InvalidArgument("TrackOptions::gate " + message_number(o.gate) + ": expected 0 (2.5 noise levels) or a finite positive objective");
+  if (o.max_steps < 1 || o.max_steps > 100000)
+    throw InvalidArgument("TrackOptions::max_steps " + std::to_string(o.max_steps) + ": expected a whole number from 1 to 100000");
+  if (o.bspline_window < 5 || o.bspline_window > 1000)
+    throw InvalidArgument("TrackOptions::bspline_window " + std::to_string(o.bspline_window) + ": expected a whole number from 5 to 1000");
+  if (o.direction && !(o.direction->allFinite() && o.direction->norm() > 0))
+    throw InvalidArgument("TrackOptions::direction: expected a finite vector other than zero");
+  if (o.control.threads < 0 || o.control.threads > 65536)
+    throw InvalidArgument("TrackOptions::control.threads " + std::to_string(o.control.threads) + ": expected a whole number from 0 to 65536");
+}
+
+namespace {
+
+Track tracked_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
   const auto t0 = Clock::now();
   if (data.size() < 30) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
   const double spacing = point_spacing(data);
@@ -1452,7 +1478,7 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
   return out;
 }
 
-Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+Track tracked_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
   const auto t0 = Clock::now();
   if (data.size() < 60) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
   const double spacing = point_spacing(data);
@@ -1464,6 +1490,22 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   ridge->patch.length_x = step_for(o, first);
   first.instance = ridge;
   return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
+}
+
+} // namespace
+
+Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+  validate(o);
+  Track out;
+  run_controlled(o.control, [&] { out = tracked_tube(data, start, o, source); });
+  return out;
+}
+
+Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
+  validate(o);
+  Track out;
+  run_controlled(o.control, [&] { out = tracked_ridge(data, start, o, source); });
+  return out;
 }
 
 } // namespace ffit

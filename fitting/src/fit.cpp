@@ -2,12 +2,14 @@
 // start, three BFGS stages, the type's refinement and canonical form, the exact measures and the
 // type's verdict. What is particular to a type comes from its kind (ffit/templates/kind.h).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <numeric>
 
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
@@ -42,13 +44,39 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
   return t;
 }
 
+void validate(const FitOptions& o) {
+  const auto range = [](const char* name, long long value, long long lo, long long hi) {
+    if (value < lo || value > hi)
+      throw InvalidArgument(std::string("FitOptions::") + name + " " + std::to_string(value) + ": expected a whole number from " +
+                            std::to_string(lo) + " to " + std::to_string(hi));
+  };
+  range("coarse_density", o.coarse_density, 2, 400);
+  range("fine_density", o.fine_density, 2, 400);
+  range("sigma_density", o.sigma_density, 2, 400);
+  range("max_iterations", o.max_iterations, 1, 100000);
+  range("control.threads", o.control.threads, 0, 65536);
+  const std::pair<const char*, std::size_t> counts[] = {
+      {"coarse_points", o.coarse_points}, {"fine_points", o.fine_points}, {"fine_stage_points", o.fine_stage_points}, {"score_points", o.score_points}};
+  for (const auto& [name, n] : counts)
+    if (n < 1) throw InvalidArgument(std::string("FitOptions::") + name + " 0: expected at least 1 point");
+  if (!(o.truncation > 0) || !std::isfinite(o.truncation))
+    throw InvalidArgument("FitOptions::truncation " + message_number(o.truncation) + ": expected a finite positive number of noise levels");
+  for (double l : o.lambda)
+    if (!(l >= 0) || !std::isfinite(l)) throw InvalidArgument("FitOptions::lambda " + message_number(l) + ": expected finite weights of 0 or more");
+}
+
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& given) {
+  validate(given);
   FitOptions options = given;
   options.stop_hopeless = false; // (the fit asked for is measured, whatever its chances)
-  const std::vector<Vec3> points = score_points(region, options.score_points);
-  Nulls nulls;
-  FitResult fit = std::move(fit_types(region, {type}, options, points, nulls)[0]);
-  return specialized(region, std::move(fit), options, nulls, points);
+  FitResult out;
+  run_controlled(options.control, [&] {
+    const std::vector<Vec3> points = score_points(region, options.score_points);
+    Nulls nulls;
+    FitResult fit = std::move(fit_types(region, {type}, options, points, nulls)[0]);
+    out = specialized(region, std::move(fit), options, nulls, points);
+  });
+  return out;
 }
 
 namespace staged {
@@ -210,9 +238,11 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
     // runs interleaved: the bases first then the types in the registry's order 66, 145, 86 and
     // 196 ms; so 64, 139, 80 and 164)
     const std::vector<std::size_t> order = longest_first(types, true);
+    std::atomic<std::size_t> done{0};
     parallel_each(order, [&](std::size_t i) {
       if (i == types.size()) fit_nulls();
       else pending[i] = fit_unjudged(region, types[i], options, points);
+      report_progress(0.7 * static_cast<double>(++done) / static_cast<double>(order.size())); // (the fits on a curved base after)
     });
     for (std::size_t i = 0; i < types.size(); ++i) plane[i] = judged(region, std::move(pending[i]), nulls.best.score);
   } else {
@@ -221,8 +251,13 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   // the curved fits where a curved base is given, or where the best base alone is curved, also
   // off the plane fits' winner
   bool on_curve = nulls.curved && (options.base || nulls.best.base.type != BaseType::plane);
-  if (!on_plane && !on_curve)
-    parallel_each(longest_first(types, false), [&](std::size_t i) { plane[i] = fit_scored(region, types[i], options, nulls.best.score, points); });
+  if (!on_plane && !on_curve) {
+    std::atomic<std::size_t> done{0};
+    parallel_each(longest_first(types, false), [&](std::size_t i) {
+      plane[i] = fit_scored(region, types[i], options, nulls.best.score, points);
+      report_progress(0.7 + 0.25 * static_cast<double>(++done) / static_cast<double>(types.size()));
+    });
+  }
   if (on_curve && on_plane) {
     const FitResult* winner = nullptr;
     for (const FitResult& f : plane)
@@ -238,6 +273,7 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   if (!on_curve) return plane;
   std::vector<FitResult> out(types.size());
   const Region flat = flattened(region, *nulls.curved); // (once for all the types' starts)
+  std::atomic<std::size_t> done{0};
   parallel_each(longest_first(types, false), [&](std::size_t i) {
     FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
     if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
@@ -247,6 +283,7 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
       add_time(plane[i], curved);
       out[i] = std::move(plane[i]);
     }
+    report_progress(0.7 + 0.25 * static_cast<double>(++done) / static_cast<double>(types.size()));
   });
   return out;
 }

@@ -1,15 +1,21 @@
 // Recognition (Algorithm 1) with a stated model-selection rule: every type fitted, each scored
 // with its base alone on the same points, and the hypothesis with the smallest BIC chosen.
 #include <chrono>
+#include <cmath>
 #include <limits>
 
+#include "ffit/kernel/control.h"
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 #include "staged.h"
 
 namespace ffit {
 
-Recognition recognize(const Region& region, const RecognizeOptions& options) {
+namespace {
+
+// recognize's work, inside its controlled call.
+Recognition recognized(const Region& region, const RecognizeOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   Recognition out;
   out.plane_sigma = staged::base_plane_sigma(region);
@@ -46,6 +52,17 @@ Recognition recognize(const Region& region, const RecognizeOptions& options) {
   out.margin.none = out.none.bic - best;
   out.ambiguous = out.margin.runner_up < options.ambiguity;
   out.time_s = seconds_since(t0);
+  return out;
+}
+
+} // namespace
+
+Recognition recognize(const Region& region, const RecognizeOptions& options) {
+  validate(options.fit);
+  if (!(options.ambiguity >= 0) || !std::isfinite(options.ambiguity))
+    throw InvalidArgument("RecognizeOptions::ambiguity " + message_number(options.ambiguity) + ": expected a finite BIC difference of 0 or more");
+  Recognition out;
+  run_controlled(options.fit.control, [&] { out = recognized(region, options); });
   return out;
 }
 

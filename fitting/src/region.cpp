@@ -10,7 +10,9 @@
 #include "ffit/distance/engine.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/frame.h"
+#include "ffit/kernel/io.h"
 #include "ffit/kernel/large_buffer.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
@@ -126,8 +128,12 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
 // glitches, sentinels, another object; they neither set the frame nor count as the region's.
 constexpr double detached_distance = 20;
 
-Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface) {
+namespace {
+
+// prepare_region's work, inside its controlled call.
+Region set_up(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface) {
   require_engine(engine);
+  check_geometry(g, source); // (as a file's points are checked)
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
   // The frame: the centroid and RMS radius of the points near the middle (within
@@ -174,6 +180,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   // they are ffit's own (LargeVector), the order statistics taken in place, and the trees built
   // from the points themselves.)
   const auto kd = std::make_shared<PointSetDistance>(r.points);
+  report_progress(0.2);
 
   // Spacing and isolated points from the k nearest neighbours.
   const std::size_t k = std::min<std::size_t>(10, r.points.size() - 1);
@@ -201,6 +208,7 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
       }
     }
   }, 64);
+  report_progress(0.7);
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
@@ -334,6 +342,14 @@ Region prepare_region(const Geometry& g, const std::string& source, Engine engin
   r.patch.length_x = std::max(x1 - x0, 1e-6);
   r.patch.length_y = std::max(y1 - y0, 1e-6);
   r.noise = std::max(r.noise, 1e-6 * patch_size(r.patch));
+  return r;
+}
+
+} // namespace
+
+Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, const CallControl& control) {
+  Region r;
+  run_controlled(control, [&] { r = set_up(g, source, engine, surface); });
   return r;
 }
 

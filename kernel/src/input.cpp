@@ -333,7 +333,9 @@ const char* sentinel_name(double x) {
   return nullptr;
 }
 
-void validate(const std::string& path, Geometry& g) {
+} // namespace
+
+void check_geometry(const Geometry& g, const std::string& path) {
   if (g.points.empty()) throw InvalidInput(path, "holds no points");
   for (std::size_t i = 0; i < g.points.size(); ++i) {
     const Point& p = g.points[i];
@@ -352,6 +354,17 @@ void validate(const std::string& path, Geometry& g) {
       if (v >= g.points.size())
         throw InvalidInput(path, "face " + std::to_string(i) + " refers to vertex " + std::to_string(v) + " of " +
                                      std::to_string(g.points.size()));
+  if (!g.normals.empty() && g.normals.size() != g.points.size())
+    throw InvalidInput(path, std::to_string(g.normals.size()) + " normals for " + std::to_string(g.points.size()) + " points (none, or one a point)");
+  for (std::size_t i = 0; i < g.normals.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(g.normals[i][k])) throw InvalidInput(path, "normal " + std::to_string(i) + " has a non-finite coordinate (NaN or Inf)");
+}
+
+namespace {
+
+void validate(const std::string& path, Geometry& g) {
+  check_geometry(g, path);
   if (g.is_mesh()) g.normals = vertex_normals(g.points, g.faces); // a mesh's orientation is its faces'
 }
 

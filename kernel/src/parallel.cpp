@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <string>
 
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
@@ -9,12 +10,17 @@
 #include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 
+#include "call_state.h"
+#include "ffit/kernel/control.h"
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/stop.h"
 
 namespace ffit {
 
-// Both paths ask for a stop (Ctrl-C) between ranges: a loop over millions of points ends within
-// one range of the request (TBB cancels the other tasks and rethrows Interrupted here).
+// Both paths ask for a stop (Ctrl-C, or the call's callback) between ranges: a loop over millions
+// of points ends within one range of the request (TBB cancels the other tasks and rethrows
+// Interrupted here). The worker threads work for the calling thread's controlled call (control.h)
+// while they run its loop's tasks.
 void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size_t)>& body, std::size_t grain) {
   if (n == 0) return;
   if (n <= grain || max_threads() <= 1) {
@@ -25,7 +31,9 @@ void parallel_for(std::size_t n, const std::function<void(std::size_t, std::size
     }
     return;
   }
+  const detail::CallContext context = detail::current_call();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain), [&](const tbb::blocked_range<std::size_t>& r) {
+    const detail::CallContextGuard guard(context);
     throw_if_stop_requested();
     body(r.begin(), r.end());
   });
@@ -42,7 +50,9 @@ void parallel_each(const std::vector<std::size_t>& order, const std::function<vo
   // (every range split down to one task, each of which takes the next of `order`: a thread that
   // finishes early takes what is left, whatever TBB's split)
   std::atomic<std::size_t> next{0};
+  const detail::CallContext context = detail::current_call();
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
+    const detail::CallContextGuard guard(context);
     for (std::size_t n = r.begin(); n < r.end(); ++n) {
       throw_if_stop_requested();
       body(order[next++]);
@@ -56,7 +66,33 @@ void parallel_invoke(const std::function<void()>& first, const std::function<voi
     second();
     return;
   }
-  tbb::parallel_invoke(first, second);
+  const detail::CallContext context = detail::current_call();
+  tbb::parallel_invoke(
+      [&] {
+        const detail::CallContextGuard guard(context);
+        first();
+      },
+      [&] {
+        const detail::CallContextGuard guard(context);
+        second();
+      });
+}
+
+void run_controlled(const CallControl& control, const std::function<void()>& work) {
+  if (control.threads < 0) throw InvalidArgument("a call's threads must be 0 (the arena's) or more, not " + std::to_string(control.threads));
+  detail::CallContext& outer = detail::current_call();
+  if (control.empty() && outer.state) return without_progress(work); // (part of the call it is in)
+  detail::CallState state;
+  state.callback = control.callback;
+  const auto run = [&] {
+    const detail::CallContextGuard guard(detail::CallContext{&state, true});
+    report_progress(0);
+    work();
+    report_progress(1);
+  };
+  if (control.threads == 0) return run();
+  tbb::task_arena arena(control.threads);
+  arena.execute(run);
 }
 
 struct ThreadLimit::Impl {
@@ -70,7 +106,9 @@ ThreadLimit::ThreadLimit(int threads) {
 ThreadLimit::~ThreadLimit() = default;
 
 int max_threads() {
-  return static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+  // (the process's limit, and the arena's where a call has one of its own)
+  const auto limit = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  return static_cast<int>(std::min<std::size_t>(limit, static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()))));
 }
 
 void start_worker_threads() {

@@ -13,6 +13,7 @@
 
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 
@@ -77,7 +78,15 @@ struct TrackOptions {
   bool branches = true;
   /// Called after each step with the step and the number of steps so far (for progress output).
   std::function<void(const TrackStep&, int)> progress;
+  /// The call's progress callback and thread limit (control.h): the steps so far against the most
+  /// it may take (`max_steps` each way), 1 when it ends; its false stops the track (`Interrupted`).
+  CallControl control;
 };
+
+/// Checks every option against its range (a step and a gate of 0 or more, 1 to 100,000 steps, a
+/// B-spline window of 5 or more, a direction other than zero). `track_tube` and `track_ridge`
+/// call it. \throw InvalidArgument naming the option, its value and its range.
+void validate(const TrackOptions& options);
 
 /// Why a track ended at one end.
 enum class TrackStop {

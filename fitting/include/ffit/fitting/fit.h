@@ -24,6 +24,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
 #include "ffit/kernel/bfgs.h"
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/types.h"
 #include "ffit/templates/kind.h"
@@ -42,8 +43,10 @@ namespace ffit {
 /// `surface` (a mesh's surface cut to the region, `region_of`), when it has a face with an area,
 /// is what those queries measure the distance to (`Region::surface_faces`); else `geometry`'s points.
 /// \throw InvalidArgument when the engine is not built.
+/// `control`: its progress callback (the share of the set-up done) and thread limit (control.h).
+/// \throw Interrupted when a stop is asked or the callback returns false.
 Region prepare_region(const Geometry& geometry, const std::string& source = "region", Engine engine = Engine::cgal,
-                      const Geometry* surface = nullptr);
+                      const Geometry* surface = nullptr, const CallControl& control = {});
 
 /// Options of `fit_template`.
 struct FitOptions {
@@ -85,7 +88,16 @@ struct FitOptions {
   /// each type is fitted on the plane and on that curved base, and the better of the two kept.
   /// A type given: on that base only (a plane: the paper's fit, at its cost).
   std::optional<BaseType> base;
+  /// The call's progress callback and thread limit (control.h): `fit_template` and `recognize`
+  /// (which reads its `RecognizeOptions::fit`'s) report the share of their fits done, and throw
+  /// `Interrupted` when the callback returns false.
+  CallControl control;
 };
+
+/// Checks every option against its range (densities from 2 to 400, points and iterations at
+/// least 1, weights and scales finite and positive, ...). `fit_template` and `recognize` call it.
+/// \throw InvalidArgument naming the option, its value and its range.
+void validate(const FitOptions& options);
 
 /// How well a hypothesis (the flat base alone, or a fitted template on it) explains the region's
 /// points: every hypothesis is scored on the same points with the same residual, the orthogonal

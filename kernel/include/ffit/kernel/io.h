@@ -146,6 +146,12 @@ std::string geometry_format(const std::string& path);
 /// \throw InvalidArgument for an ending other than `.ply`, `.off` or `.xyz` on a file.
 void check_geometry_ending(const std::string& path);
 
+/// Checks a scan held in memory as `read_geometry` checks what it reads, with the same messages:
+/// at least one point, every coordinate finite and none a placeholder for a missing value
+/// (FLT_MAX, DBL_MAX), every face's vertices among the points, and none or one finite normal a
+/// point. `prepare_region` calls it. \throw InvalidInput naming `source` and the first problem.
+void check_geometry(const Geometry& geometry, const std::string& source);
+
 /// Writes in `geometry_format(path)`. \throw InvalidArgument for an ending it does not write.
 void write_geometry(const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});

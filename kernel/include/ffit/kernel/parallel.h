@@ -30,7 +30,9 @@ void parallel_each(const std::vector<std::size_t>& order, const std::function<vo
 void parallel_invoke(const std::function<void()>& first, const std::function<void()>& second);
 
 /// While it lives, ffit's loops use at most `threads` threads (0: no limit, TBB's default of one
-/// per core). Wraps `tbb::global_control`.
+/// per core). Wraps `tbb::global_control`: it caps every TBB loop of the process, the
+/// application's own too, so it is for a program that is its own job (the `ffit` tool); a library
+/// call is limited by its own `CallControl::threads` (control.h).
 class ThreadLimit {
 public:
   /// At most `threads` threads while it lives (0: one per core).
@@ -44,7 +46,8 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
-/// The number of threads ffit's loops may use now.
+/// The number of threads ffit's loops may use now: the process's limit (`ThreadLimit`), and the
+/// arena's where a call runs in one of its own (`CallControl::threads`).
 int max_threads();
 
 /// Starts TBB's worker threads now, in the background (a task that does nothing, enqueued), and
