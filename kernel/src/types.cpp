@@ -27,7 +27,10 @@ Geometry to_geometry(const Mesh& mesh) {
       if (k < 3) face[k] = index[v.idx()];
       ++k;
     }
-    if (k == 3) g.faces.push_back(face);
+    if (k != 3)
+      throw InvalidInput("the mesh", "face " + std::to_string(f.idx()) + " has " + std::to_string(k) +
+                                        " vertices: ffit takes triangles (CGAL::Polygon_mesh_processing::triangulate_faces makes them)");
+    g.faces.push_back(face);
   }
   g.normals = vertex_normals(g.points, g.faces);
   return g;

@@ -1,6 +1,7 @@
 // The registry of template types, and what the kinds share by default. A new type: its value in
 // `TemplateType` and its line below.
 #include "ffit/templates/kind.h"
+#include "ffit/templates/parameters.h"
 
 #include <cmath>
 #include <cstdio>
@@ -226,6 +227,15 @@ std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Fea
     p += w * (z_after(l.x(), l.y()) - z_before(l.x(), l.y())) * n;
   }
   return out;
+}
+
+FeatureParameters typed_parameters(const FeatureTemplate& t) {
+  if (const auto* b = dynamic_cast<const BumpTemplate*>(&t)) return b->params;
+  if (const auto* r = dynamic_cast<const RidgeTemplate*>(&t)) return r->params;
+  if (const auto* h = dynamic_cast<const HoleTemplate*>(&t)) return h->params;
+  if (const auto* s = dynamic_cast<const StepTemplate*>(&t)) return s->params;
+  if (const auto* u = dynamic_cast<const TubeTemplate*>(&t)) return u->params;
+  throw InvalidArgument("a " + t.name() + "'s parameters have no struct in FeatureParameters");
 }
 
 } // namespace ffit

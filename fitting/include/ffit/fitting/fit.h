@@ -28,6 +28,7 @@
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/types.h"
 #include "ffit/templates/kind.h"
+#include "ffit/templates/parameters.h"
 #include "ffit/templates/region.h"
 #include "ffit/templates/templates.h"
 
@@ -211,6 +212,10 @@ struct FitResult {
   /// or `sigma_density` where that is lower).
   bool stopped_early = false;
   double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
+
+  /// The fitted template's parameters as its type's struct (`typed_parameters`: a bump's
+  /// `BumpParams`, ...; world units). \pre `fitted`.
+  FeatureParameters parameters() const { return typed_parameters(*fitted); }
 };
 
 /// The automatic start of a type in the region (local units): its kind's start, with what the

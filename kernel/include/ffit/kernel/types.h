@@ -63,6 +63,7 @@ struct Geometry {
 };
 
 /// The triangles of a mesh as a soup, vertices in the mesh's index order.
+/// \throw InvalidInput for a face that is not a triangle (none is dropped).
 Geometry to_geometry(const Mesh& mesh);
 
 /// A halfedge mesh built from a soup that is already an oriented manifold (as every digitized
