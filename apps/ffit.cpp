@@ -79,10 +79,7 @@ const char* const usage_text =
     "TYPE is a template type fitted in a region: ";
 
 // A number of a result that is not finite: an overflow somewhere, never written as null.
-class Overflow : public ffit::Error {
-public:
-  using Error::Error;
-};
+using ffit::Overflow;
 
 // Refuses a report holding a number that is not finite (JSON would write it as null).
 void check_finite(const json& j, const std::string& key) {
@@ -327,47 +324,6 @@ int run_distance(int argc, char** argv) {
   return exit_ok;
 }
 
-std::vector<double> to_array(const ffit::Vec3& v) { return {v.x(), v.y(), v.z()}; }
-
-// The parameters of a template with the names of TEMPLATES.md.
-json params_json(const ffit::FeatureTemplate& t) {
-  const ffit::Pose pose = t.pose();
-  json p = {{"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}, {"axis", to_array(pose.axis())}};
-  const Eigen::VectorXd q = t.parameters();
-  const std::vector<std::string> names = t.parameter_names();
-  for (std::size_t i = 6; i < names.size(); ++i) p[names[i]] = q[static_cast<Eigen::Index>(i)];
-  return p;
-}
-
-json patch_json(const ffit::FeatureTemplate& t) {
-  const ffit::Patch* patch = t.base_patch();
-  if (!patch) return nullptr;
-  return {{"center", to_array(patch->center)}, {"reference", to_array(patch->reference)},
-          {"length_x", patch->length_x}, {"length_y", patch->length_y}};
-}
-
-json score_json(const ffit::Score& s) {
-  return {{"bic", s.bic}, {"log_likelihood", s.log_likelihood}, {"void_log_likelihood", s.void_log_likelihood},
-          {"parameters", s.parameters}, {"points", s.points}, {"noise", s.noise}, {"contamination", s.contamination}};
-}
-
-// INTERFACE.md's standard_errors: the pose's as a length and two angles (degrees), each intrinsic
-// parameter's by name. An error the data cannot bound (a round bump's axis) is null.
-json standard_errors_json(const ffit::FeatureTemplate& t, const ffit::StandardErrors& se) {
-  const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-  json j = {{"center", finite(se.center)}, {"normal", finite(se.normal)}, {"axis", finite(se.axis)}};
-  const std::vector<std::string> names = t.parameter_names();
-  for (std::size_t i = 6; i < names.size() && static_cast<Eigen::Index>(i - 6) < se.intrinsic.size(); ++i)
-    j[names[i]] = finite(se.intrinsic[static_cast<Eigen::Index>(i - 6)]);
-  return j;
-}
-
-json warnings_json(const std::vector<ffit::FitWarning>& warnings) {
-  json j = json::array();
-  for (const ffit::FitWarning& w : warnings) j.push_back({{"code", w.code}, {"message", w.message}});
-  return j;
-}
-
 // --base: auto (none: chosen by the criterion) or a base's name.
 std::optional<ffit::BaseType> base_option(const std::string& name) {
   if (name == "auto") return std::nullopt;
@@ -376,66 +332,6 @@ std::optional<ffit::BaseType> base_option(const std::string& name) {
   } catch (const ffit::InvalidArgument&) {
     throw ffit::InvalidArgument("--base must be auto, plane, cylinder, sphere or quadric, not '" + name + "'");
   }
-}
-
-// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"), at the feature's center: its type,
-// center and normal; a curved one's curvatures k1, k2 (signed: > 0 bending towards the normal),
-// the first principal direction (a world vector, and its angle from the axis in degrees), and a
-// cylinder's or sphere's radius (a cylinder's axis: the second principal direction).
-json base_json(const ffit::Base& base, const ffit::Pose& pose) {
-  json j = {{"type", ffit::to_string(base.type)}, {"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}};
-  if (base.type == ffit::BaseType::plane) return j;
-  const ffit::Vec3 d1 = std::cos(base.angle) * pose.axis() + std::sin(base.angle) * pose.v();
-  j["k1"] = base.k1, j["k2"] = base.k2;
-  j["direction"] = to_array(d1);
-  j["angle"] = base.angle * 180 / M_PI;
-  if (base.type == ffit::BaseType::cylinder) j["radius"] = 1 / std::abs(base.k1), j["cylinder_axis"] = to_array(pose.normal().cross(d1));
-  if (base.type == ffit::BaseType::sphere) j["radius"] = 1 / std::abs(base.k1);
-  return j;
-}
-json base_json(const ffit::FeatureTemplate& t) { return base_json(t.base, t.pose()); }
-
-json fit_json(const ffit::FitResult& r) {
-  json stages = json::array();
-  for (const ffit::StageReport& s : r.stages)
-    stages.push_back({{"name", s.name}, {"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
-                      {"lambda", s.lambda}, {"objective", s.objective}, {"iterations", s.iterations},
-                      {"evaluations", s.evaluations}, {"status", ffit::to_string(s.status)}, {"time_s", s.time_s}});
-  json j = {{"template", ffit::to_string(r.type)},
-            {"params", params_json(*r.fitted)},
-            {"patch", patch_json(*r.fitted)},
-            {"start", params_json(*r.start)},
-            {"direction", ffit::to_string(r.direction)},
-            {"objective", r.objective},
-            {"sigma", r.sigma},
-            {"sigma_cap", r.robust_cap},
-            {"plane_sigma", r.plane_sigma},
-            {"mdhd", r.mdhd},
-            {"mdhd_reverse", r.mdhd_reverse},
-            {"void_distance", r.void_distance},
-            {"iterations", r.iterations},
-            {"evaluations", r.evaluations},
-            {"converged", r.converged},
-            // "no_feature": the region holds no such feature (found: false, and why)
-            {"status", r.found || !r.converged ? ffit::to_string(r.status) : std::string("no_feature")},
-            {"found", r.found},
-            {"stages", stages},
-            {"standard_errors", standard_errors_json(*r.fitted, r.standard_errors)},
-            {"warnings", warnings_json(r.warnings)},
-            {"base", base_json(*r.fitted)},
-            {"support", r.support},
-            {"bic", r.score.bic},
-            {"evidence", score_json(r.score)},
-            {"base_evidence", score_json(r.base_score)},
-            {"time_s", r.time_s},
-            // where the time went (each key ends in time_s: the reports of two runs compare without them)
-            {"phases", {{"start_time_s", r.phases.start}, {"stages_time_s", r.phases.stages}, {"refine_time_s", r.phases.refine},
-                        {"measures_time_s", r.phases.measures}, {"score_time_s", r.phases.score}, {"errors_time_s", r.phases.errors}}}};
-  if (!r.found) j["failure"] = r.failure;
-  // a candidate that could no longer win: its sigma and mdhd_reverse from its own surface
-  j["stopped_early"] = r.stopped_early;
-  if (r.stopped_early) j["stop_bound"] = r.stop_bound;
-  return j;
 }
 
 json region_json(const std::string& path, const ffit::Region& region, const ffit::RegionSampling* how = nullptr) {
@@ -566,7 +462,7 @@ int run_fit(int argc, char** argv) {
   ffit::Geometry region_geometry;
   const ffit::Region region = fit_region(whole, input, roi_text, options.engine, how, region_geometry);
   const ffit::FitResult result = ffit::fit_template(region, type, options);
-  json report = fit_json(result);
+  json report = json::parse(ffit::fit_report(result));
   report["region"] = region_json(input, region, &how);
   report["input"] = input_json(input, whole);
   Outputs out;
@@ -628,19 +524,15 @@ int run_recognize(int argc, char** argv) {
   const ffit::Region region = fit_region(whole, input, roi_text, options.fit.engine, how, region_geometry);
   const double region_s = ffit::seconds_since(t_region);
   const ffit::Recognition rec = ffit::recognize(region, options);
-  json candidates = json::array();
-  for (const ffit::FitResult& c : rec.candidates) candidates.push_back(fit_json(c));
   // a choice among fits that did not all converge is not one to trust: said, and exit status 1
   std::string unconverged;
   for (const ffit::FitResult& c : rec.candidates)
     if (!c.converged) unconverged += (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
-  const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-  json report = {{"type", ffit::to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", unconverged.empty()},
-                 {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", ffit::to_string(rec.margin.runner_up_type)},
-                             {"none", rec.margin.none}}},
-                 {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)}, {"none_base", base_json(rec.none_base, rec.none_pose)},
-                 {"region", region_json(input, region, &how)}, {"input", input_json(input, whole)}, {"time_s", rec.time_s},
-                 {"nulls_time_s", rec.nulls_s}, {"read_time_s", read_s}, {"region_time_s", region_s}};
+  json report = json::parse(ffit::recognition_report(rec));
+  report["region"] = region_json(input, region, &how);
+  report["input"] = input_json(input, whole);
+  report["read_time_s"] = read_s;
+  report["region_time_s"] = region_s;
   Outputs out;
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
@@ -764,41 +656,11 @@ int run_extend(int argc, char** argv) {
   const ffit::Vec3 start_local = frame.to_local(start);
   const ffit::Track local_track = ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
   const ffit::Track track = track_to_world(local_track, frame);
-  const auto vec = [](const ffit::Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
-  const auto step_json = [&](const ffit::TrackStep& s) {
-    json step = {{"index", s.index}, {"center", vec(s.center)}, {"axis", vec(s.axis)}};
-    // the instance's parameters by their names; its normal where it has a base (a ridge's)
-    if (s.instance->base_patch()) step["normal"] = vec(s.normal());
-    for (const ffit::ParameterSpec& p : s.instance->kind().intrinsics()) step[p.name] = s.value(p.name);
-    // a tube's mean radius and its section's major axis (INTERFACE.md)
-    if (track.type == ffit::TemplateType::tube) step["radius"] = s.value("radius"), step["section_axis"] = vec(s.normal());
-    step["objective"] = s.objective;
-    step["iterations"] = s.iterations;
-    step["prediction_error"] = s.prediction_error;
-    step["points"] = s.points;
-    step["time_s"] = s.time_s;
-    return step;
-  };
-  json steps = json::array();
-  for (const ffit::TrackStep& s : track.steps) steps.push_back(step_json(s));
-  json report = {{"template", template_name}, {"estimator", ffit::to_string(options.estimator)}, {"steps", steps},
-                 {"stopped_because", ffit::to_string(track.stopped_because)}, {"stopped_back", ffit::to_string(track.stopped_back)}, {"closed", track.closed},
-                 {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
-                 {"time_s", track.time_s}, {"region", describe(input, region)}, {"input", input_json(input, whole)}};
-  // a tree (INTERFACE.md): every branch (the first is `steps`) and where they meet
+  json report = json::parse(ffit::track_report(track, options.estimator));
+  report["region"] = describe(input, region);
+  report["input"] = input_json(input, whole);
+  // (at the edge of what the search does: the tree may hold more branches than it followed)
   if (!track.branches.empty()) {
-    json branches = json::array(), junctions = json::array();
-    for (const ffit::TrackBranch& b : track.branches) {
-      json bs = json::array();
-      for (const ffit::TrackStep& s : b.steps) bs.push_back(step_json(s));
-      branches.push_back({{"id", b.id}, {"parent", b.parent < 0 ? json(nullptr) : json(b.parent)}, {"steps", bs},
-                          {"stopped_because", ffit::to_string(b.stopped_because)}, {"stopped_inward", ffit::to_string(b.stopped_inward)}});
-    }
-    for (const ffit::TrackJunction& j : track.junctions) junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
-    report["branches"] = branches;
-    report["junctions"] = junctions;
-    // (at the edge of what the search does: the tree may hold more branches than it followed)
-    report["branch_limit"] = track.branch_limit;
     if (track.branch_limit)
       std::fprintf(stderr, "warning: branch_limit: the tree's search stopped at %zu branches; the tree may hold more\n", ffit::kMaxTreeBranches);
   }

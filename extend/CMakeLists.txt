@@ -1,1 +1,5 @@
-ffit_library(extend SOURCES src/bspline.cpp src/track.cpp src/sweep.cpp src/plot.cpp src/path.cpp src/deform.cpp DEPENDS ffit_fitting)
+ffit_library(extend SOURCES src/bspline.cpp src/track.cpp src/sweep.cpp src/plot.cpp src/path.cpp src/deform.cpp src/report.cpp DEPENDS ffit_fitting)
+# nlohmann-json (header only) for the reports (src/report.cpp alone); no public header includes it,
+# so the installed package needs it not
+find_package(nlohmann_json 3 REQUIRED)
+target_link_libraries(ffit_extend PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)

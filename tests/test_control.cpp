@@ -1,6 +1,7 @@
-// Per-call control (ffit/kernel/control.h): a callback that sees a call's progress and stops it,
-// a thread limit of the call's own, the options' ranges checked by the library, and in-memory
-// input checked as files are.
+// The library as an application calls it (issue 18): per-call control (ffit/kernel/control.h: a
+// callback that sees a call's progress and stops it, a thread limit of the call's own), the
+// options' ranges checked by the library, in-memory input checked as files are, and the reports
+// written and read back by the library (ffit/extend/report.h).
 #include <catch2/catch.hpp>
 
 #include <atomic>
@@ -10,6 +11,7 @@
 #include <thread>
 #include <vector>
 
+#include "ffit/extend/report.h"
 #include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
@@ -190,4 +192,33 @@ TEST_CASE("a scan in memory is checked as a file is", "[control][input]") {
   g = bump_scan(500, 9);
   g.faces.push_back({0, 1, 900});
   CHECK_THROWS_WITH(prepare_region(g, "my scan"), "my scan: face 0 refers to vertex 900 of 500");
+}
+
+TEST_CASE("a fit's, a recognition's and a track's reports are written and read back by the library", "[control][report]") {
+  const Region region = prepare_region(bump_scan(3000, 11));
+  const Recognition r = recognize(region);
+  REQUIRE(r.type == TemplateType::bump);
+  const FitResult& bump = r.candidates[0];
+  const FittedFeature back = parse_report(fit_report(bump), "the fit's report");
+  REQUIRE(back.single);
+  CHECK_FALSE(back.is_track);
+  CHECK(back.single->type() == TemplateType::bump);
+  // (the report's numbers read back as the same doubles; its pose, a center, normal and axis, turns
+  // back into a rotation vector to rounding)
+  CHECK((back.single->parameters() - bump.fitted->parameters()).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK(back.single->base_patch()->length_x == bump.fitted->base_patch()->length_x);
+  const FittedFeature chosen = parse_report(recognition_report(r), "the recognition's report");
+  REQUIRE(chosen.single);
+  CHECK((chosen.single->parameters() - bump.fitted->parameters()).cwiseAbs().maxCoeff() < 1e-12);
+  CHECK_THROWS_WITH(parse_report("{\"template\": \"bump\"}", "broken.json"), Catch::StartsWith("broken.json: "));
+
+  const std::vector<Vec3> c = helix_centerline(5, 6, 1, 400);
+  ScanOptions so;
+  so.points = 12000, so.noise = 0.01, so.seed = 4, so.with_normals = false;
+  const Geometry g = sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32), so);
+  const Track t = track_tube(PointSetDistance(g.points), c[200] + any_perpendicular((c[201] - c[199]).normalized()));
+  const FittedFeature tb = parse_report(track_report(t, Estimator::bspline), "the track's report");
+  REQUIRE(tb.is_track);
+  REQUIRE(tb.track.steps.size() == t.steps.size());
+  for (std::size_t k = 0; k < t.steps.size(); ++k) CHECK((tb.track.steps[k].center - t.steps[k].center).norm() == 0);
 }

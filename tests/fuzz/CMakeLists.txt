@@ -2,7 +2,7 @@
 # with -fsanitize=fuzzer-no-link,address,undefined (top-level CMakeLists.txt); tests/fuzz/run
 # builds them, seeds a corpus from data/ and runs each for a bounded time.
 find_package(nlohmann_json 3 REQUIRED)
-add_library(ffit_fuzz_entries STATIC entries.cpp ${PROJECT_SOURCE_DIR}/apps/fit_report.cpp)
+add_library(ffit_fuzz_entries STATIC entries.cpp)
 target_link_libraries(ffit_fuzz_entries PUBLIC ffit::ffit nlohmann_json::nlohmann_json)
 ffit_precompile(ffit_fuzz_entries)
 foreach(target xyz ply off obj stl report region)

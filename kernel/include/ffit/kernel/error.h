@@ -54,6 +54,13 @@ public:
   using Error::Error; ///< an error with a message
 };
 
+/// A number of a result that is not finite: an overflow somewhere (the input's numbers beyond what
+/// ffit computes in doubles). A report refuses it rather than write it as JSON's null.
+class Overflow : public Error {
+public:
+  using Error::Error; ///< an error with a message
+};
+
 /// Writing an output file failed.
 class IOError : public Error {
 public:

@@ -1,0 +1,54 @@
+/// \file
+/// The JSON reports of fits, recognitions and tracks (INTERFACE.md): written by the library as the
+/// `ffit` tool writes them (the tool adds its region's and input's description), and read back
+/// (a report of `fit`, `recognize` or `extend` as the feature it describes, the input of an edit).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "ffit/extend/track.h"
+#include "ffit/fitting/fit.h"
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// A fit as JSON (INTERFACE.md's report of `ffit fit`, without its `region` and `input`): the
+/// template's type, parameters by their names, patch, start, measures, stages, standard errors,
+/// warnings, base, evidence and times. \throw Overflow for a number that is not finite (JSON
+/// would write it as null; the numbers a report leaves open, an unbounded error, are null).
+std::string fit_report(const FitResult& fit);
+
+/// A recognition as JSON (`ffit recognize`'s report without `region`, `input`, `read_time_s` and
+/// `region_time_s`): the type, every candidate as `fit_report` writes it, the margins, the base
+/// alone. \throw Overflow as `fit_report`.
+std::string recognition_report(const Recognition& recognition);
+
+/// A track as JSON (`ffit extend`'s report without `region` and `input`): its steps, why it
+/// ended each way, its branches and junctions. \throw Overflow as `fit_report`.
+std::string track_report(const Track& track, Estimator estimator);
+
+/// What a report describes: a template with its patch (a fit, or the type a recognition chose),
+/// or a track.
+struct FittedFeature {
+  std::unique_ptr<FeatureTemplate> single; ///< the template (world units); null for a track
+  Track track;                             ///< the track (when `is_track`)
+  bool is_track = false;                   ///< whether the report is a track's
+  /// Whether the fit found its feature (`found`; true in reports that do not say).
+  bool found = true;
+  /// The scan the report was made from (its `input`); an empty fingerprint when the report does
+  /// not say (reports of ffit before 0.1.1).
+  struct Source {
+    std::string file;        ///< the input file's name as given
+    std::string fingerprint; ///< its contents' fingerprint
+    std::size_t points = 0;  ///< its points
+  } source;                  ///< the scan the report was made from
+};
+
+/// Reads the report at `path`. \throw InvalidInput naming `path` and what is missing or wrong.
+FittedFeature read_report(const std::string& path);
+
+/// The same from a report's text; `source` names it in messages.
+FittedFeature parse_report(const std::string& text, const std::string& source);
+
+} // namespace ffit
