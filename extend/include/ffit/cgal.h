@@ -204,6 +204,25 @@ void deform_in_place(FaceGraph& graph, const FeatureTemplate& fitted, const std:
   }
 }
 
+/// Moves a range's points in place by edits of a template fitted to them (`ffit::deform`), through
+/// its `point_map` (which must be writable: a `Point_set_3`'s own, or the identity on a vector of
+/// points).
+template <class PointRange, class NamedParameters = CGAL::parameters::Default_named_parameters>
+void deform_points_in_place(PointRange& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                            const NamedParameters& np = CGAL::parameters::default_values(), const DeformOptions& options = {}) {
+  using Helper = CGAL::Point_set_processing_3_np_helper<PointRange, NamedParameters>;
+  auto point_map = Helper::get_point_map(points, np);
+  using Point3 = typename boost::property_traits<decltype(point_map)>::value_type;
+  std::vector<Vec3> at;
+  for (const auto& item : points) at.push_back(internal::as_vec3(get(point_map, item)));
+  const std::vector<Vec3> moved = ffit::deform(at, fitted, edits, options);
+  std::size_t k = 0;
+  for (auto& item : points) {
+    const Vec3& p = moved[k++];
+    put(point_map, item, Point3(p.x(), p.y(), p.z()));
+  }
+}
+
 /// A point of ffit's as the kernel's.
 template <class K>
 typename K::Point_3 to_point_3(const Vec3& p) {
