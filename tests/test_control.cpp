@@ -16,6 +16,7 @@
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/control.h"
+#include "ffit/kernel/io.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
 #include "ffit/templates/shapes.h"
@@ -124,6 +125,23 @@ TEST_CASE("a call's callback sees its progress from 0 to 1 and stops that call a
     CHECK(seen.size() > t.steps.size() / 2);
     CHECK(seen.back() == 1);
   }
+}
+
+TEST_CASE("a read is controlled as the other long calls are", "[control]") {
+  const std::string path = std::string(FFIT_DATA_DIR) + "/pcl/lamppost.xyz";
+  ReadOptions o;
+  std::vector<double> seen;
+  o.control.callback = [&](double f) {
+    seen.push_back(f);
+    return true;
+  };
+  const Geometry g = read_geometry(path, o);
+  CHECK(g.points.size() > 1000);
+  REQUIRE(seen.size() >= 2);
+  CHECK(seen.front() == 0);
+  CHECK(seen.back() == 1);
+  o.control.callback = [](double) { return false; };
+  CHECK_THROWS_AS(read_geometry(path, o), Interrupted);
 }
 
 TEST_CASE("a call's threads are its own, and its answers the same on any number", "[control]") {

@@ -26,6 +26,9 @@ struct CallContext {
 // This thread's context.
 CallContext& current_call();
 
+// Tells the callback the call is done (1), whatever it answers: the work is complete.
+void report_done(CallState& state);
+
 // Sets this thread's context while it lives (a worker running a task of a controlled call).
 class CallContextGuard {
 public:

@@ -385,14 +385,17 @@ Geometry read_geometry(const std::string& path, const ReadOptions& options) {
   const std::string ending = detail::reader_ending(path);
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
     throw InvalidInput(path, "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .pwn .ply .off .obj .stl)");
-  detail::Input in(path, options);
-  if (in.empty()) throw InvalidInput(path, "file is empty");
-  Geometry g = ending == "xyz"   ? detail::read_xyz(in, options)
-               : ending == "ply" ? detail::read_ply(in, options)
-               : ending == "off" ? detail::read_off(in, options)
-               : ending == "obj" ? detail::read_obj(in, options)
-                                 : detail::read_stl(in, options);
-  validate(path, g);
+  Geometry g;
+  run_controlled(options.control, [&] {
+    detail::Input in(path, options);
+    if (in.empty()) throw InvalidInput(path, "file is empty");
+    g = ending == "xyz"   ? detail::read_xyz(in, options)
+        : ending == "ply" ? detail::read_ply(in, options)
+        : ending == "off" ? detail::read_off(in, options)
+        : ending == "obj" ? detail::read_obj(in, options)
+                          : detail::read_stl(in, options);
+    validate(path, g);
+  });
   return g;
 }
 

@@ -88,7 +88,7 @@ void run_controlled(const CallControl& control, const std::function<void()>& wor
     const detail::CallContextGuard guard(detail::CallContext{&state, true});
     report_progress(0);
     work();
-    report_progress(1);
+    detail::report_done(state); // (a false now stops nothing: the work is done)
   };
   if (control.threads == 0) return run();
   tbb::task_arena arena(control.threads);

@@ -48,6 +48,10 @@ CallContext& current_call() {
   thread_local CallContext context;
   return context;
 }
+
+void report_done(CallState& state) {
+  if (state.callback) ask(state, 1, true);
+}
 } // namespace detail
 
 void request_stop() noexcept { stop_flag.store(true, std::memory_order_relaxed); }

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "ffit/kernel/control.h"
 #include "ffit/kernel/types.h"
 
 namespace ffit {
@@ -30,6 +31,9 @@ struct ReadOptions {
   /// before they are read; meshes with more than four times as many faces too. At most
   /// `max_points_limit`.
   std::size_t max_points = default_max_points;
+  /// The read's callback and thread limit (control.h): it is asked as the reading goes (with
+  /// progress 0 until the file is read, then 1), and its false stops the read (`Interrupted`).
+  CallControl control;
 };
 
 /// Reads a point set or a triangle mesh. The file is opened once and read forward once, so a
