@@ -31,13 +31,13 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/frame.h"
 #include "ffit/kernel/io.h"
-#include "ffit/version.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/roi.h"
 #include "ffit/kernel/stop.h"
 #include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/version.h"
 #include "fit_report.h"
 
 namespace po = boost::program_options;
