@@ -1,6 +1,6 @@
-// Recognize the feature a Point_set_3 with normals holds: CGAL's cube.pwn (50,000 points with
-// normals off a machined block), the points in a box across one of its edges. The answer is a
-// step 0.0513 high at y = 0.2563 (README's main job).
+// Recognize the feature a Point_set_3 with normals holds, and fit one type on it: CGAL's
+// cube.pwn (50,000 points with normals off a machined block), the points in a box across one of
+// its edges. The answer is a step 0.0513 high at y = 0.2563 (README's main job).
 //   recognize_point_set data/cgal/cube.pwn
 #include <cmath>
 #include <cstdio>
@@ -34,6 +34,10 @@ int main(int argc, char** argv) {
   const ffit::Recognition r = ffit::cgal::recognize(region, options); // (its point and normal maps found by themselves)
   std::fprintf(stderr, "\n");
   std::printf("recognized: %s (%.1f ahead of the runner-up in BIC)\n", ffit::to_string(r.type).c_str(), r.margin.runner_up);
+  // one type fitted alone on the same points, its maps given as named parameters
+  const ffit::FitResult alone = ffit::cgal::fit(region, ffit::TemplateType::step,
+                                                CGAL::parameters::point_map(region.point_map()).normal_map(region.normal_map()));
+  std::printf("the step fitted alone: %s, sigma %.2g\n", alone.found ? "found" : "not found", alone.sigma);
   for (const ffit::FitResult& c : r.candidates) {
     if (c.type != r.type) continue;
     const ffit::FeatureParameters parameters = c.parameters(); // typed, no cast
@@ -42,7 +46,7 @@ int main(int argc, char** argv) {
     std::printf("height %.4f +- %.2g, edge through (%.4f, %.4f, %.4f) along (%.3f, %.3f, %.3f)\n", step->height,
                 c.standard_errors.intrinsic[0], edge.point().x(), edge.point().y(), edge.point().z(), edge.to_vector().x(),
                 edge.to_vector().y(), edge.to_vector().z());
-    return r.type == ffit::TemplateType::step && std::abs(std::abs(step->height) - 0.0513) < 0.001 &&
+    return r.type == ffit::TemplateType::step && alone.found && std::abs(std::abs(step->height) - 0.0513) < 0.001 &&
                    std::abs(edge.point().y() - 0.2563) < 0.002
                ? 0
                : 1;
