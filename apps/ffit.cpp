@@ -82,14 +82,7 @@ const char* const usage_text =
 using ffit::Overflow;
 
 // Refuses a report holding a number that is not finite (JSON would write it as null).
-void check_finite(const json& j, const std::string& key) {
-  if (j.is_number_float() && !std::isfinite(j.get<double>()))
-    throw Overflow("the result's '" + key + "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
-  if (j.is_object())
-    for (const auto& [k, v] : j.items()) check_finite(v, key.empty() ? k : key + "." + k);
-  if (j.is_array())
-    for (std::size_t i = 0; i < j.size(); ++i) check_finite(j[i], key + "[" + std::to_string(i) + "]");
-}
+using ffit::check_finite;
 
 // A command's outputs, written together at its end (all or none, OutputFiles): the report to
 // --json FILE, or to stdout for "-" (the default), among them.

@@ -199,19 +199,8 @@ double json_number(const json& j, const std::string& key, const std::string& pat
   return x;
 }
 
-// Refuses a report holding a number that is not finite (JSON would write it as null; the numbers
-// a report means to leave open, an unbounded standard error, are null already).
-void check_finite(const json& j, const std::string& key) {
-  if (j.is_number_float() && !std::isfinite(j.get<double>()))
-    throw Overflow("the result's '" + key + "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
-  if (j.is_object())
-    for (const auto& [k, v] : j.items()) check_finite(v, key.empty() ? k : key + "." + k);
-  if (j.is_array())
-    for (std::size_t i = 0; i < j.size(); ++i) check_finite(j[i], key + "[" + std::to_string(i) + "]");
-}
-
 std::string dumped(const json& j) {
-  check_finite(j, "");
+  check_finite(j);
   return j.dump(2, ' ', false, json::error_handler_t::replace);
 }
 

@@ -185,6 +185,25 @@ Track track_tube(const PointRange& points, const Point3& start, const NamedParam
   return ffit::track_tube(PointSetDistance(from_points(points, np).points), internal::as_vec3(start), options, "the point range");
 }
 
+namespace internal {
+
+/// Moves the points that `items` are the keys of through `map` (read, deformed, written back) by
+/// edits of a template fitted to them (for this header's own use).
+template <class Items, class Map>
+void deform_through(Items&& items, Map map, const FeatureTemplate& fitted, const std::vector<Edit>& edits, const DeformOptions& options) {
+  using Point3 = typename boost::property_traits<Map>::value_type;
+  std::vector<Vec3> at;
+  for (auto&& item : items) at.push_back(as_vec3(get(map, item)));
+  const std::vector<Vec3> moved = ffit::deform(at, fitted, edits, options);
+  std::size_t k = 0;
+  for (auto&& item : items) {
+    const Vec3& p = moved[k++];
+    put(map, item, Point3(p.x(), p.y(), p.z()));
+  }
+}
+
+} // namespace internal
+
 /// Moves a FaceGraph's vertices in place by edits of a template fitted to it (`ffit::deform`),
 /// through its `vertex_point_map` (the kernel's points written back).
 template <class FaceGraph, class NamedParameters = CGAL::parameters::Default_named_parameters>
@@ -192,16 +211,9 @@ void deform_in_place(FaceGraph& graph, const FeatureTemplate& fitted, const std:
                      const NamedParameters& np = CGAL::parameters::default_values(), const DeformOptions& options = {}) {
   using CGAL::parameters::choose_parameter;
   using CGAL::parameters::get_parameter;
-  auto vpm = choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point), get_property_map(CGAL::vertex_point, graph));
-  using Point3 = typename boost::property_traits<decltype(vpm)>::value_type;
-  std::vector<Vec3> at;
-  for (const auto v : vertices(graph)) at.push_back(internal::as_vec3(get(vpm, v)));
-  const std::vector<Vec3> moved = ffit::deform(at, fitted, edits, options);
-  std::size_t k = 0;
-  for (const auto v : vertices(graph)) {
-    const Vec3& p = moved[k++];
-    put(vpm, v, Point3(p.x(), p.y(), p.z()));
-  }
+  internal::deform_through(vertices(graph),
+                           choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point), get_property_map(CGAL::vertex_point, graph)),
+                           fitted, edits, options);
 }
 
 /// Moves a range's points in place by edits of a template fitted to them (`ffit::deform`), through
@@ -211,16 +223,7 @@ template <class PointRange, class NamedParameters = CGAL::parameters::Default_na
 void deform_points_in_place(PointRange& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
                             const NamedParameters& np = CGAL::parameters::default_values(), const DeformOptions& options = {}) {
   using Helper = CGAL::Point_set_processing_3_np_helper<PointRange, NamedParameters>;
-  auto point_map = Helper::get_point_map(points, np);
-  using Point3 = typename boost::property_traits<decltype(point_map)>::value_type;
-  std::vector<Vec3> at;
-  for (const auto& item : points) at.push_back(internal::as_vec3(get(point_map, item)));
-  const std::vector<Vec3> moved = ffit::deform(at, fitted, edits, options);
-  std::size_t k = 0;
-  for (auto& item : points) {
-    const Vec3& p = moved[k++];
-    put(point_map, item, Point3(p.x(), p.y(), p.z()));
-  }
+  internal::deform_through(points, Helper::get_point_map(points, np), fitted, edits, options);
 }
 
 /// A point of ffit's as the kernel's.

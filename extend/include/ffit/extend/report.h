@@ -4,14 +4,31 @@
 /// (a report of `fit`, `recognize` or `extend` as the feature it describes, the input of an edit).
 #pragma once
 
+#include <cmath>
 #include <memory>
 #include <string>
 
 #include "ffit/extend/track.h"
+#include "ffit/kernel/error.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/templates/templates.h"
 
 namespace ffit {
+
+/// Refuses a JSON value (an `nlohmann::json`, or any type with its interface) that holds a number
+/// that is not finite, which JSON would write as null (the numbers a report means to leave open,
+/// an unbounded standard error, are null already). The reports below call it, and so does the
+/// `ffit` tool on what it adds to them. \throw Overflow naming the number's place (`key` and the
+/// path below it).
+template <class Json>
+void check_finite(const Json& j, const std::string& key = "") {
+  if (j.is_number_float() && !std::isfinite(j.template get<double>()))
+    throw Overflow("the result's '" + key + "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
+  if (j.is_object())
+    for (const auto& [k, v] : j.items()) check_finite(v, key.empty() ? k : key + "." + k);
+  if (j.is_array())
+    for (std::size_t i = 0; i < j.size(); ++i) check_finite(j[i], key + "[" + std::to_string(i) + "]");
+}
 
 /// A fit as JSON (INTERFACE.md's report of `ffit fit`, without its `region` and `input`): the
 /// template's type, parameters by their names, patch, start, measures, stages, standard errors,
