@@ -330,7 +330,8 @@ std::optional<ffit::BaseType> base_option(const std::string& name) {
 json region_json(const std::string& path, const ffit::Region& region, const ffit::RegionSampling* how = nullptr) {
   json j = {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
             {"spacing", region.spacing * region.scale},
-            {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached}};
+            {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached},
+            {"thinned", region.thinned}};
   if (how)
     j["sampling"] = {{"method", how->method}, {"vertices", how->vertices}, {"faces", how->faces}, {"samples", how->samples},
                      {"area", how->area}, {"surface_faces", how->surface_faces}, {"surface_area", how->surface_area},
@@ -342,6 +343,13 @@ json region_json(const std::string& path, const ffit::Region& region, const ffit
 // The region of the input that --roi selects (the whole input without it).
 ffit::Geometry select(const ffit::Geometry& input, const std::string& path, const std::string& roi_text) {
   return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
+}
+
+// Says on stderr which of the input's points the region left out (detached, thinned), whatever
+// the fit finds.
+void say_left_out(const ffit::Region& region) {
+  if (const std::optional<ffit::FitWarning> w = ffit::points_left_out(region))
+    std::cerr << "warning: " << w->code << ": " << ffit::one_line(w->message) << "\n";
 }
 
 // The region a fit sees: a point set's points, a mesh's surface sampled by area with the surface
@@ -464,9 +472,10 @@ int run_fit(int argc, char** argv) {
   if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame, options.engine);
   out.report(report, json_path);
   out.commit();
+  say_left_out(region);
   // (a feature that is not there needs no warnings: its one line says so)
   for (const ffit::FitWarning& w : result.warnings)
-    if (result.found && w.code != "not_converged") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+    if (result.found && w.code != "not_converged" && w.code != "points_left_out") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   if (result.converged && !result.found) {
     char numbers[160];
     std::snprintf(numbers, sizeof numbers, " (sigma %.4g, the base plane's %.4g)", result.sigma, result.plane_sigma);
@@ -550,7 +559,9 @@ int run_recognize(int argc, char** argv) {
   }
   for (const ffit::FitResult& c : rec.candidates)
     if (rec.type == c.type)
-      for (const ffit::FitWarning& w : c.warnings) std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+      for (const ffit::FitWarning& w : c.warnings)
+        if (w.code != "points_left_out") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+  say_left_out(region);
   if (!mesh_path.empty() && !rec.type) std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   if (!unconverged.empty()) {
     std::cerr << "ffit recognize: the fits of " << unconverged << " did not converge, so the choice may be wrong; the report says converged: false\n";

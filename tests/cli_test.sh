@@ -988,6 +988,34 @@ expect_refused "--types bump,bump" "--types 'bump,bump' names 'bump' twice" reco
 (ulimit -f 20; "$ffit" sample "$good" --points 100000 --out "$work/xfsz.xyz" 2>"$work/stderr"; echo $? >"$work/xfsz.status")
 [ "$(cat "$work/xfsz.status")" -eq 1 ] && grep -q "writing failed (File too large)" "$work/stderr" && ! ls "$work" | grep -q "xfsz.xyz" && pass || fail "a write beyond ulimit -f: $(cat "$work/stderr")"
 
+# --- round three: answers that were wrong and said nothing ---------------------------------------
+# a bump plate with most of its points in a dense corner patch: the same bump, the patch thinned and said
+python3 - "$work" <<'PY'
+import math, random, sys
+random.seed(8)
+pts = []
+for i in range(1600):
+    x, y = random.uniform(-4, 4), random.uniform(-4, 4)
+    r2 = (x / 2) ** 2 + (y / 1.5) ** 2
+    pts.append("%.6f %.6f %.6f" % (x, y, 1.5 * (1 - r2) ** 3 if r2 < 1 else 0))
+corner = ["%.6f %.6f 0" % (random.uniform(3.8, 4), random.uniform(3.8, 4)) for i in range(3000)]
+open(sys.argv[1] + "/cluster.xyz", "w").write("\n".join(pts + corner) + "\n")
+open(sys.argv[1] + "/no-cluster.xyz", "w").write("\n".join(pts) + "\n")
+PY
+"$ffit" recognize "$work/cluster.xyz" --json "$work/cluster.json" 2>"$work/stderr"
+status=$?
+python3 - "$work/cluster.json" <<'PY' && [ $status -eq 0 ] && grep -q "warning: points_left_out: .*thinned" "$work/stderr" && pass || fail "a dense cluster of most of the points erases the bump or says nothing: $status $(cat "$work/stderr")"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["type"] == "bump", r["type"]
+assert r["region"]["detached"] == 0 and r["region"]["thinned"] > 2500, r["region"]
+p = [c for c in r["candidates"] if c["template"] == "bump"][0]
+assert abs(p["params"]["height"] - 1.5) < 0.015, p["params"]
+assert any(w["code"] == "points_left_out" for w in p["warnings"]), p["warnings"]
+PY
+"$ffit" recognize "$work/no-cluster.xyz" --json "$work/no-cluster.json" 2>"$work/stderr"
+! grep -q points_left_out "$work/stderr" && grep -q '"thinned": 0' "$work/no-cluster.json" && pass || fail "points left out of a scan without a cluster"
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

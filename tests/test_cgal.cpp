@@ -2,7 +2,10 @@
 // answers of ffit's own entry points.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <iterator>
 #include <utility>
 #include <vector>
 
@@ -11,6 +14,7 @@
 #include <CGAL/property_map.h>
 
 #include "ffit/cgal.h"
+#include "ffit/kernel/numeric.h"
 #include "ffit/templates/shapes.h"
 
 using namespace ffit;
@@ -105,4 +109,141 @@ TEST_CASE("a FaceGraph of another kernel: recognized, its faces checked, results
   const auto a = quad.add_vertex({0, 0, 0}), b = quad.add_vertex({1, 0, 0}), c = quad.add_vertex({1, 1, 0}), d = quad.add_vertex({0, 1, 0});
   quad.add_face(a, b, c, d);
   CHECK_THROWS_WITH(cgal::from_mesh(quad), Catch::StartsWith("the mesh: face 0 has 4 vertices"));
+}
+
+namespace {
+
+// The scan as a Point_set_3 of the kernel's points, with its normals or without.
+template <class K>
+CGAL::Point_set_3<typename K::Point_3, typename K::Vector_3> point_set(const Geometry& g, bool normals) {
+  CGAL::Point_set_3<typename K::Point_3, typename K::Vector_3> points;
+  if (normals) points.add_normal_map();
+  for (std::size_t i = 0; i < g.points.size(); ++i) {
+    const auto at = points.insert(typename K::Point_3(g.points[i].x(), g.points[i].y(), g.points[i].z()));
+    if (normals) points.normal(*at) = typename K::Vector_3(g.normals[i].x(), g.normals[i].y(), g.normals[i].z());
+  }
+  return points;
+}
+
+// A callback that records what it sees.
+struct Seen {
+  std::vector<double> values;
+  std::function<bool(double)> callback() {
+    return [this](double f) {
+      values.push_back(f);
+      return true;
+    };
+  }
+  // one sweep: from 0 to 1, never back
+  bool one_sweep() const {
+    if (values.size() < 2 || values.front() != 0 || values.back() != 1) return false;
+    for (std::size_t i = 1; i < values.size(); ++i)
+      if (values[i] < values[i - 1]) return false;
+    return true;
+  }
+};
+
+} // namespace
+
+TEST_CASE("every entry point on a Point_set_3, with and without normals, with every named parameter", "[cgal]") {
+  const Geometry g = scan(3000);
+  const Recognition own = recognize(prepare_region(g));
+  REQUIRE(own.type == TemplateType::bump);
+  Geometry bare = g;
+  bare.normals.clear();
+  const Recognition own_bare = recognize(prepare_region(bare));
+  REQUIRE(own_bare.type == TemplateType::bump);
+  for (const bool normals : {false, true}) {
+    INFO((normals ? "with normals" : "without normals"));
+    auto points = point_set<Simple>(g, normals);
+    const Eigen::VectorXd truth = (normals ? own : own_bare).candidates[0].fitted->parameters();
+    CHECK(cgal::from_points(points).normals.size() == (normals ? g.points.size() : 0));
+    CHECK(cgal::prepare_region(points).normals.size() == (normals ? g.points.size() : 0));
+    CHECK(cgal::prepare_region(points, Engine::cgal).points.size() == g.points.size());
+    // the named parameters: none, the point map, with the normal map (where there is one), the
+    // callback alone and with the maps; each the same answer
+    Seen seen[4];
+    std::vector<Recognition> answers;
+    answers.push_back(cgal::recognize(points));
+    answers.push_back(cgal::recognize(points, CGAL::parameters::point_map(points.point_map())));
+    answers.push_back(cgal::recognize(points, CGAL::parameters::callback(seen[0].callback())));
+    answers.push_back(cgal::recognize(points, RecognizeOptions{}, CGAL::parameters::point_map(points.point_map()).callback(seen[1].callback())));
+    if (normals) {
+      answers.push_back(cgal::recognize(points, CGAL::parameters::point_map(points.point_map()).normal_map(points.normal_map())));
+      answers.push_back(cgal::recognize(points, CGAL::parameters::normal_map(points.normal_map()).callback(seen[2].callback())));
+    } else {
+      // a normal map the set does not have is refused, not read
+      CHECK_THROWS_AS(cgal::recognize(points, CGAL::parameters::normal_map(points.normal_map())), InvalidArgument);
+      CHECK_THROWS_AS(cgal::from_points(points, CGAL::parameters::normal_map(points.normal_map())), InvalidArgument);
+    }
+    for (const Recognition& r : answers) {
+      REQUIRE(r.type == TemplateType::bump);
+      CHECK(r.candidates[0].fitted->parameters() == truth);
+    }
+    for (int k = 0; k < (normals ? 3 : 2); ++k) CHECK(seen[k].one_sweep());
+    // fit, with and without options and named parameters
+    const FitResult a = cgal::fit(points, TemplateType::bump);
+    const FitResult b = cgal::fit(points, TemplateType::bump, FitOptions{}, CGAL::parameters::callback(seen[3].callback()));
+    CHECK(seen[3].one_sweep());
+    CHECK(a.fitted->parameters() == b.fitted->parameters());
+    CHECK(a.found);
+    // the points it explains and the support, by index; the distances into a property of the set
+    std::vector<std::size_t> explained, support;
+    cgal::explained_points(points, a, std::back_inserter(explained));
+    cgal::support_points(points, a, std::back_inserter(support));
+    CHECK(explained.size() > 0.9 * static_cast<double>(g.points.size()));
+    CHECK(support.size() < explained.size());
+    CHECK(support.size() > 0.05 * static_cast<double>(g.points.size())); // (the bump's footprint: 8% of the patch)
+    for (std::size_t i : support) CHECK(std::find(explained.begin(), explained.end(), i) != explained.end());
+    const auto distance = cgal::add_distance_map(points, *a.fitted);
+    std::vector<double> d;
+    for (const auto i : points) d.push_back(distance[i]);
+    CHECK(median(d) < 0.06); // (the noise is 0.03)
+    CHECK(points.template property_map<double>("distance").second);
+    // an edit in place through the set's own point map
+    cgal::deform_points_in_place(points, *a.fitted, {Edit::scale("height", 0.5)});
+    const Recognition lowered = cgal::recognize(points);
+    REQUIRE(lowered.type == TemplateType::bump);
+    CHECK(std::get<BumpParams>(lowered.candidates[0].parameters()).height ==
+          Approx(0.5 * std::get<BumpParams>(a.parameters()).height).epsilon(0.03));
+  }
+}
+
+TEST_CASE("a track in CGAL's conventions: one sweep of progress, its edits and swept surface into any graph, every branch's path", "[cgal][extend]") {
+  const std::vector<Vec3> c = helix_centerline(5, 6, 1, 400);
+  ScanOptions so;
+  so.points = 12000, so.noise = 0.01, so.seed = 4, so.with_normals = true;
+  const Geometry g = sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32), so);
+  const auto points = point_set<Simple>(g, false);
+  const Vec3 s = c[200] + any_perpendicular((c[201] - c[199]).normalized());
+  Seen seen;
+  const Track track = cgal::track_tube(points, Simple::Point_3(s.x(), s.y(), s.z()), CGAL::parameters::callback(seen.callback()));
+  REQUIRE(track.steps.size() > 10);
+  CHECK(seen.one_sweep());
+  // the track's progress is spread over it, not a climb to a tenth and a jump to the end
+  std::size_t middle = 0;
+  for (double f : seen.values) middle += f > 0.3 && f < 0.9;
+  CHECK(middle > 3);
+  CHECK(cgal::branch_paths<Simple>(track).size() == std::max<std::size_t>(1, track.branches.size()));
+  CHECK(cgal::branch_paths<Simple>(track)[0].size() == track.steps.size());
+  CGAL::Surface_mesh<Simple::Point_3> swept;
+  cgal::swept_surface(track, swept);
+  CHECK(swept.number_of_faces() > 100);
+  CHECK(CGAL::is_triangle_mesh(swept));
+  // the tube made thicker in a mesh of its own, through the track: its wall's middle 1.5 times as far from the axis
+  CGAL::Surface_mesh<Simple::Point_3> tube = cgal::to_surface_mesh<Simple>(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32));
+  std::vector<Simple::Point_3> before;
+  for (const auto v : tube.vertices()) before.push_back(tube.point(v));
+  cgal::deform_in_place(tube, track, {Edit::scale("radius", 1.5)});
+  std::vector<double> ratio;
+  std::size_t k = 0;
+  for (const auto v : tube.vertices()) {
+    const Vec3 p0 = cgal::internal::as_vec3(before[k++]), p1 = cgal::internal::as_vec3(tube.point(v));
+    std::size_t nearest = 0;
+    for (std::size_t i = 1; i < c.size(); ++i)
+      if ((c[i] - p0).squaredNorm() < (c[nearest] - p0).squaredNorm()) nearest = i;
+    if (nearest > 150 && nearest < 250) ratio.push_back((p1 - c[nearest]).norm() / (p0 - c[nearest]).norm());
+  }
+  REQUIRE(ratio.size() > 100);
+  CHECK(median(ratio) == Approx(1.5).epsilon(0.03));
 }

@@ -15,6 +15,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
+#include "ffit/distance/sampling.h"
 #include "ffit/extend/bspline.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/bfgs.h"
@@ -677,18 +678,31 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
   return c;
 }
 
-// A step tracked: the option's observer told, and the call's progress (control.h) reported as the
-// steps so far against the most it may take (`max_steps` each way it goes; 1 when it ends).
-void step_done(const TrackOptions& o, const TrackStep& step, int counter) {
-  if (o.progress) o.progress(step, counter);
+// How far a track has got: its steps so far, and the data's points its steps have passed (each
+// step's region over the share of it a step advances: a region reaches `half_length_per_step`
+// steps either way of its center).
+struct TrackProgress {
+  int steps = 0;
+  double covered = 0;
+};
+
+// A step tracked: counted, the option's observer told, and the call's progress (control.h)
+// reported as the larger of the steps so far against the most it may take (`max_steps` each way
+// it goes) and the share of the data's points its steps have passed (a track through a scan of
+// one tube or ridge passes all of them), short of 1 until it ends.
+void step_done(const InstanceModel& model, const TrackOptions& o, const TrackStep& step, TrackProgress& done) {
+  ++done.steps;
+  done.covered += static_cast<double>(step.points) / (2 * model.half_length_per_step);
+  if (o.progress) o.progress(step, done.steps);
   const double most = static_cast<double>(o.max_steps) * (o.direction ? 1 : 2);
-  report_progress(std::min(0.99, static_cast<double>(counter) / most));
+  const double passed = done.covered / static_cast<double>(std::max<std::size_t>(model.data.size(), 1));
+  report_progress(std::min(0.99, std::max(static_cast<double>(done.steps) / most, passed)));
 }
 
 // `step` is the start's; unless `fixed_step`, each step is that times the last instance's
 // local radius over the start's.
 Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, bool fixed_step,
-                         double noise, double gate, const TrackOptions& o, int& counter, const std::vector<TrackStep>& other = {},
+                         double noise, double gate, const TrackOptions& o, TrackProgress& counter, const std::vector<TrackStep>& other = {},
                          const std::vector<TrackStep>& avoid = {}) {
   Direction1 out;
   std::vector<TrackStep> so_far{first};
@@ -826,28 +840,40 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     }
     so_far.push_back(s);
     out.steps.push_back(s);
-    ++counter;
-    step_done(o, s, counter);
+    step_done(model, o, s, counter);
   }
   out.stopped_because = TrackStop::max_steps;
   return out;
 }
 
 // The point spacing: the median distance to the nearest other point at another position, over a
-// sample (duplicated points, as in an unwelded mesh, do not make it zero).
+// sample (duplicated points, as in an unwelded mesh, do not make it zero), over the points of the
+// sample that are not in a part sampled far more densely than the rest where there is one (their
+// 8th neighbour closer than a third of the surface's typical one, `surface_sampling`): a patch
+// scanned again and again does not set the spacing of the rest.
 double point_spacing(const PointSetDistance& data) {
-  std::vector<double> nn;
+  std::vector<double> nn, kth;
+  std::vector<Vec3> at;
   const std::size_t stride = std::max<std::size_t>(1, data.size() / 500);
   for (std::size_t i = 0; i < data.size(); i += stride) {
-    for (std::size_t j : data.nearest(data.point(i), 8)) {
+    const std::vector<std::size_t> near = data.nearest(data.point(i), 8);
+    for (std::size_t j : near) {
       const double d = (data.point(j) - data.point(i)).norm();
       if (d > 0) {
         nn.push_back(d);
+        kth.push_back((data.point(near.back()) - data.point(i)).norm());
+        at.push_back(data.point(i));
         break;
       }
     }
   }
-  return std::max(median(nn), 1e-12);
+  const SurfaceSampling sampling = surface_sampling(at, kth);
+  std::vector<double> rest;
+  for (std::size_t k = 0; k < nn.size(); ++k)
+    if (!(kth[k] < dense_share_of_kth * sampling.kth)) rest.push_back(nn[k]);
+  // (where the dense points are a tenth of the sample or more, as thin_dense_parts thins them)
+  const bool dense = sampling.dense_parts && static_cast<double>(nn.size() - rest.size()) > 0.1 * static_cast<double>(nn.size());
+  return std::max(median(dense && !rest.empty() ? rest : nn), 1e-12);
 }
 
 void check_start(const PointSetDistance& data, const Vec3& start, double spacing, const char* what, const std::string& source) {
@@ -897,8 +923,8 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   track.gate = o.gate > 0 ? o.gate : 2.5 * noise;
   first.objective = model.objective(region, first, noise);
   first.time_s = seconds_since(t0);
-  int counter = 1;
-  step_done(o, first, counter);
+  TrackProgress counter;
+  step_done(model, o, first, counter);
 
   // ahead: the given direction's side, else the side where the axis's largest component is
   // positive (the fitted axis's sign is arbitrary: a rounding decided it, and a closed loop
@@ -986,7 +1012,8 @@ public:
     root.id = 0, root.parent = -1, root.steps = track_.steps, root.stopped_because = track_.stopped_because, root.stopped_inward = track_.stopped_back;
     branches_.push_back(root);
     for (const TrackStep& s : track_.steps) all_.push_back(s);
-    counter_ = static_cast<int>(track_.steps.size());
+    counter_.steps = static_cast<int>(track_.steps.size());
+    for (const TrackStep& s : track_.steps) counter_.covered += static_cast<double>(s.points) / (2 * model_.half_length_per_step);
     // the ends of the first branch where it may divide (`may_divide`), then each new branch's far end
     std::vector<std::pair<int, bool>> ends; // (branch, its last step: else its first)
     if (may_divide(track_.stopped_because)) ends.emplace_back(0, true);
@@ -1371,7 +1398,7 @@ private:
   std::vector<TrackBranch> branches_;
   std::vector<TrackJunction> junctions_;
   std::vector<TrackStep> all_;
-  int counter_ = 0;
+  TrackProgress counter_;
 };
 
 } // namespace

@@ -388,6 +388,26 @@ double bound_share(const FeatureTemplate& t, int k) {
   return 0;
 }
 
+} // namespace ffit::staged
+
+namespace ffit {
+
+std::optional<FitWarning> points_left_out(const Region& region) {
+  if (region.detached == 0 && region.thinned == 0) return std::nullopt;
+  std::string what;
+  if (region.detached > 0)
+    what = std::to_string(region.detached) + " point" + (region.detached == 1 ? " lies" : "s lie") +
+           " far from the region beyond an empty gap as wide as the scan (detached)";
+  if (region.thinned > 0)
+    what += (what.empty() ? "" : "; ") + std::to_string(region.thinned) +
+            " points of a part sampled nine times as densely as the rest or more were thinned to about three times its density (thinned)";
+  return FitWarning{"points_left_out", what + ": they take no part in the fit"};
+}
+
+} // namespace ffit
+
+namespace ffit::staged {
+
 std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate& local, const FitResult& result) {
   std::vector<FitWarning> out;
   const TemplateKind& kind = local.kind();
@@ -450,6 +470,7 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
     out.push_back({"other_surfaces", message_number(100 * result.score.contamination, 3) + "% of the region's points lie off the " + name +
                                          ", on other surfaces of the mesh (more than a quarter): the region holds more than the " + name +
                                          " and its base; its fit is of the part of the region they explain"});
+  if (std::optional<FitWarning> left_out = points_left_out(region)) out.push_back(std::move(*left_out));
   const auto needed = static_cast<std::size_t>(10 * std::max(result.score.parameters, 1));
   if (result.support < needed)
     out.push_back({"low_support", "only " + std::to_string(result.support) + " points lie on the " + name + " for its " +

@@ -2,12 +2,15 @@
 // isolated points, noise and spacing, the robust base plane and the patch.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
+#include <utility>
 
 #include <Eigen/Eigenvalues>
 
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
+#include "ffit/distance/sampling.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/control.h"
 #include "ffit/kernel/error.h"
@@ -124,22 +127,85 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
 
 } // namespace
 
-// Points farther than this many median distances from the region's median are detached from it:
-// glitches, sentinels, another object; they neither set the frame nor count as the region's.
+// Points farther than this many median distances from the region's median are detached from it
+// where an empty gap parts them from the scan (`attached_points`): glitches, sentinels, another
+// object; they neither set the frame nor count as the region's.
 constexpr double detached_distance = 20;
+// Beyond `detached_distance`, the scan goes on as long as each point lies within this factor of
+// the distance of the farthest one before it.
+constexpr double detached_gap = 2;
 
 namespace {
 
-// prepare_region's work, inside its controlled call.
-Region set_up(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface) {
+// Which points belong to the region: every point within `detached_distance` median distances of
+// the median, and beyond that every point the scan reaches without a gap (each within
+// `detached_gap` times the distance of the farthest point before it). Points inside the scan's
+// extent are data, however densely a part of it is sampled (a dense cluster of most of the
+// points makes the median distance small); what lies beyond an empty gap as wide as the scan
+// itself is detached.
+std::vector<char> attached_points(const std::vector<Point>& points, const Frame& robust) {
+  const double limit = detached_distance * robust.scale;
+  std::vector<double> distance(points.size()), beyond;
+  double reach = 0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    distance[i] = safe_distance(to_eigen(points[i]), robust.offset);
+    if (distance[i] <= limit) reach = std::max(reach, distance[i]);
+    else beyond.push_back(distance[i]);
+  }
+  std::sort(beyond.begin(), beyond.end());
+  for (double d : beyond) {
+    if (!(d <= detached_gap * reach)) break;
+    reach = d;
+  }
+  std::vector<char> in(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) in[i] = distance[i] <= reach;
+  return in;
+}
+
+// The region's points kept where a dense part is thinned (`thin_dense_parts`), the surface's
+// typical 10th-neighbour distance taken from every `stride`-th point's (`surface_sampling`).
+// Empty where nothing is thinned.
+std::vector<std::size_t> dense_parts_thinned(const std::vector<Vec3>& points, const LargeVector<double>& kth, std::size_t stride) {
+  std::vector<Vec3> at;
+  std::vector<double> sample;
+  for (std::size_t i = 0; i < kth.size(); i += stride) at.push_back(points[i]), sample.push_back(kth[i]);
+  const SurfaceSampling sampling = surface_sampling(at, sample);
+  return sampling.dense_parts ? thin_dense_parts(points, kth, sampling.kth) : std::vector<std::size_t>{};
+}
+
+Region set_up(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, bool thin);
+
+// The region set up again from the points of `g` kept where `r`'s dense parts were thinned
+// (`kept`: indices of `r.points`), with the counts of both passes and the input index of each point.
+Region thinned_region(const Geometry& g, const Region& r, const std::vector<std::size_t>& kept, const std::string& source, Engine engine,
+                      const Geometry* surface) {
+  const auto input_index = [&](std::size_t i) -> std::size_t { return r.source.empty() ? i : r.source[i]; };
+  Geometry fewer;
+  fewer.points.reserve(kept.size());
+  for (std::size_t i : kept) {
+    fewer.points.push_back(g.points[input_index(i)]);
+    if (g.has_normals()) fewer.normals.push_back(g.normals[input_index(i)]);
+  }
+  Region out = set_up(fewer, source, engine, surface, false);
+  std::vector<std::uint32_t> from(out.points.size());
+  for (std::size_t m = 0; m < from.size(); ++m) from[m] = static_cast<std::uint32_t>(input_index(kept[out.source.empty() ? m : out.source[m]]));
+  out.source = std::move(from);
+  out.detached += r.detached;
+  out.thinned = r.points.size() - kept.size();
+  return out;
+}
+
+// prepare_region's work, inside its controlled call; `thin`: whether dense parts may be thinned
+// (once: the thinned points are set up again without it).
+Region set_up(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, bool thin) {
   require_engine(engine);
   check_geometry(g, source); // (as a file's points are checked)
   if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
-  // The frame: the centroid and RMS radius of the points near the middle (within
-  // `detached_distance` median distances of the median), so that glitches far off neither move
-  // nor stretch it; formed in units of the median distance where the data's magnitude could
-  // overflow a square.
+  // The frame: the centroid and RMS radius of the points attached to the region (within
+  // `detached_distance` median distances of the median, or reached from there without a gap), so
+  // that glitches far off neither move nor stretch it; formed in units of the median distance
+  // where the data's magnitude could overflow a square.
   const Frame robust = robust_frame(g.points);
   if (!(robust.scale > 0)) throw InvalidInput(source, "all points of the region are identical");
   check_far_points(g.points, robust, source);
@@ -147,9 +213,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
   const double unit = moderate ? 1.0 : robust.scale;
   Vec3 c = Vec3::Zero();
   std::size_t near = 0;
-  std::vector<char> in_frame(g.points.size());
+  const std::vector<char> in_frame = attached_points(g.points, robust);
   for (std::size_t i = 0; i < g.points.size(); ++i) {
-    in_frame[i] = safe_distance(to_eigen(g.points[i]), robust.offset) <= detached_distance * robust.scale;
     if (!in_frame[i]) continue;
     c += moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]));
     ++near;
@@ -169,6 +234,7 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
     if (!in_frame[i]) continue;
     r.points.push_back(frame.to_local(to_eigen(g.points[i])));
     if (g.has_normals()) r.normals.push_back(to_eigen(g.normals[i]));
+    if (near < g.points.size()) r.source.push_back(static_cast<std::uint32_t>(i));
   }
   r.detached = g.points.size() - near;
   if (r.points.size() < 10)
@@ -209,6 +275,10 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
     }
   }, 64);
   report_progress(0.7);
+  if (thin) {
+    const std::vector<std::size_t> kept = dense_parts_thinned(r.points, kth, probe_stride);
+    if (!kept.empty()) return thinned_region(g, r, kept, source, engine, surface);
+  }
   std::vector<double> residuals;
   for (double x : probe_residual)
     if (x >= 0) residuals.push_back(x);
@@ -349,7 +419,7 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
 
 Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, const CallControl& control) {
   Region r;
-  run_controlled(control, [&] { r = set_up(g, source, engine, surface); });
+  run_controlled(control, [&] { r = set_up(g, source, engine, surface, true); });
   return r;
 }
 

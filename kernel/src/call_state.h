@@ -17,10 +17,15 @@ struct CallState {
   std::atomic<bool> stopped{false};
 };
 
-// What a thread works for: the controlled call (none outside one) and whether its reports count.
+// What a thread works for: the controlled call (none outside one), whether its reports count, and
+// the share of the call's progress they are (a report of f is `from + (to - from) f`); `span`: the
+// share was opened by `progress_span` for the calls it runs, which a nested controlled call takes
+// as its own (its reports mapped into it) rather than reporting nothing.
 struct CallContext {
   CallState* state = nullptr;
   bool reports = true;
+  double from = 0, to = 1;
+  bool span = false;
 };
 
 // This thread's context.

@@ -81,7 +81,17 @@ void parallel_invoke(const std::function<void()>& first, const std::function<voi
 void run_controlled(const CallControl& control, const std::function<void()>& work) {
   if (control.threads < 0) throw InvalidArgument("a call's threads must be 0 (the arena's) or more, not " + std::to_string(control.threads));
   detail::CallContext& outer = detail::current_call();
-  if (control.empty() && outer.state) return without_progress(work); // (part of the call it is in)
+  if (control.empty() && outer.state) {
+    // part of the call it is in: its progress that call's share given by `progress_span`, or none
+    if (!outer.span) return without_progress(work);
+    detail::CallContext share = outer;
+    share.span = false; // (the calls it makes in turn report nothing unless it opens a share for them)
+    const detail::CallContextGuard guard(share);
+    report_progress(0);
+    work();
+    report_progress(1);
+    return;
+  }
   detail::CallState state;
   state.callback = control.callback;
   const auto run = [&] {

@@ -69,8 +69,18 @@ void throw_if_stop_requested() {
 void report_progress(double fraction) {
   const detail::CallContext& context = detail::current_call();
   if (!context.state || !context.reports || !context.state->callback) return throw_if_stop_requested();
-  ask(*context.state, std::clamp(fraction, 0.0, 1.0), true);
+  ask(*context.state, context.from + (context.to - context.from) * std::clamp(fraction, 0.0, 1.0), true);
   throw_if_stop_requested();
+}
+
+void progress_span(double from, double to, const std::function<void()>& work) {
+  detail::CallContext inner = detail::current_call();
+  const double a = inner.from + (inner.to - inner.from) * std::clamp(from, 0.0, 1.0);
+  const double b = inner.from + (inner.to - inner.from) * std::clamp(to, 0.0, 1.0);
+  inner.from = a, inner.to = std::max(a, b), inner.span = true;
+  const detail::CallContextGuard guard(inner);
+  work();
+  report_progress(1);
 }
 
 void without_progress(const std::function<void()>& work) {

@@ -224,6 +224,14 @@ std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat
   return out;
 }
 
+std::unique_ptr<FeatureTemplate> to_frame(const FeatureTemplate& t, const Vec3& offset, double scale) {
+  const double inverse = 1 / scale;
+  if (std::isfinite(inverse)) return transformed(t, Mat3::Identity(), -offset / scale, inverse);
+  const double half = 1 / std::sqrt(scale);
+  const std::unique_ptr<FeatureTemplate> moved = transformed(t, Mat3::Identity(), -offset, 1);
+  return transformed(*transformed(*moved, Mat3::Identity(), Vec3::Zero(), half), Mat3::Identity(), Vec3::Zero(), half);
+}
+
 void FeatureTemplate::move_support(const Mat3& R, const Vec3& o, double s) {
   if (Patch* p = base_patch()) {
     p->center = o + s * R * p->center;

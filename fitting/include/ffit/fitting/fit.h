@@ -139,10 +139,16 @@ struct FitWarning {
   /// "noise_vs_curvature" (the noise beyond a quarter of the surface's smallest radius of
   /// curvature: the parameters may be biased beyond their errors), "base_not_fitted" (the curved
   /// base `FitOptions::base` names could not be fitted: the fit is on a plane), "other_surfaces"
-  /// (a mesh's region with more than a quarter of its points off the feature, on other faces)
+  /// (a mesh's region with more than a quarter of its points off the feature, on other faces),
+  /// "points_left_out" (points of the input detached from the region or thinned from a dense
+  /// part of it: `Region::detached`, `Region::thinned`)
   std::string code;
   std::string message; ///< in words, with the numbers
 };
+
+/// The "points_left_out" warning of a region that left points of its input out (detached or
+/// thinned), which every fit in it carries; none where it left none out.
+std::optional<FitWarning> points_left_out(const Region& region);
 
 /// One stage of a fit.
 struct StageReport {
@@ -235,6 +241,19 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
 /// against differences.
 Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options,
                           int stage, Eigen::VectorXd& x0);
+
+/// Which of `points` (world units) a fit explains: within three of its noise levels
+/// (`Score::noise`) of its surface, the template continued beyond its patch as its own base (the
+/// first-order distance its fit minimized); with `on_feature`, only those of them on the feature
+/// itself (`FitResult::support`'s rule: a bump's footprint, a ridge's or step's band, a hole's
+/// rim and wall). One flag a point, in their order; all 0 for a result without a template.
+std::vector<char> explained_points(const std::vector<Vec3>& points, const FitResult& fit, bool on_feature = false);
+
+/// Each of `points`' distance (world units) to a template's `T^I` digitized at `density`, exact
+/// against its mesh (what `ffit fit --distances` writes), measured in a frame of the points where
+/// their magnitude calls for one (frame.h), on `engine`.
+std::vector<double> distances_to_template(const std::vector<Vec3>& points, const FeatureTemplate& t, int density = 60,
+                                          Engine engine = Engine::cgal);
 
 /// Options of `recognize`.
 struct RecognizeOptions {

@@ -31,8 +31,9 @@ struct CallControl {
 
 /// Runs `work` as one controlled call: in an arena of `control.threads` threads where it sets
 /// some, with `control.callback` watching it. An empty control inside a controlled call (a
-/// recognition inside a track) runs `work` as part of that call, which keeps its callback (and
-/// the inner call reports no progress of its own). \throw Interrupted when the callback stops it;
+/// recognition inside a track) runs `work` as part of that call, which keeps its callback: the
+/// inner call reports no progress of its own, unless the outer one gave it a share of its
+/// progress (`progress_span`), into which its reports are then mapped. \throw Interrupted when the callback stops it;
 /// whatever `work` throws. \throw InvalidArgument for negative `threads`.
 void run_controlled(const CallControl& control, const std::function<void()>& work);
 
@@ -41,6 +42,14 @@ void run_controlled(const CallControl& control, const std::function<void()>& wor
 /// Nothing outside a controlled call, or inside one that reports no progress. \throw Interrupted
 /// when the callback returns false.
 void report_progress(double fraction);
+
+/// Runs `work` as the share from `from` to `to` (fractions of the share it is in, 0 to 1) of the
+/// controlled call it is in: its progress reports, and those of one call it makes with an empty
+/// `CallControl` (which is then part of this call), are mapped into that share, and the share is
+/// reported done when `work` returns. A call that runs two library calls as one (a region's
+/// set-up, then its recognition) gives its callback one sweep from 0 to 1 so. Outside a
+/// controlled call it runs `work`.
+void progress_span(double from, double to, const std::function<void()>& work);
 
 /// Runs `work` with the progress reports of the calls it makes silenced (their stop requests and
 /// the callback's polling still hold): for a call that reports its own progress in coarser steps

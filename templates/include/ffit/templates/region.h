@@ -6,6 +6,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,9 +26,19 @@ struct Region {
   std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
   std::vector<char> outlier;  ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
   /// Points of the geometry left out as detached from the region: beyond 20 median distances of
-  /// its median (glitches, placeholders, another object: twenty copies of a 0,0,0 in a scan with
-  /// UTM coordinates are each other's neighbours, but not the region's).
+  /// its median and beyond an empty gap as wide as the scan's reach before it (glitches,
+  /// placeholders, another object: twenty copies of a 0,0,0 in a scan with UTM coordinates are
+  /// each other's neighbours, but not the region's). A point the scan reaches without such a gap
+  /// is data, however far from the median a dense cluster puts it.
   std::size_t detached = 0;
+  /// Points of the geometry left out where a part of the region sampled at nine times the density
+  /// of the rest or more held over a tenth of its points (a patch scanned again and again): that
+  /// part thinned to about three times the density of the rest, so that it neither sets the
+  /// region's spacing, noise and isolated points nor outweighs the rest of the surface in the fit.
+  std::size_t thinned = 0;
+  /// The geometry's index of each of `points` (empty: point i is the geometry's point i, nothing
+  /// was left out).
+  std::vector<std::uint32_t> source;
   Vec3 offset = Vec3::Zero(); ///< the world position of the local origin (the centroid)
   double scale = 1;           ///< world units per local unit
   Pose base;                  ///< robust base plane: a point on it, its normal, the in-plane major axis

@@ -352,4 +352,9 @@ PatchFrame patch_frame(const Patch& patch, const Pose& pose);
 /// (radii, widths, heights, depth, a tube's length) and its patch.
 std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat3& R, const Vec3& o, double s);
 
+/// A template in a frame, `world = offset + scale * local` undone: `transformed` by
+/// `-offset / scale` and `1 / scale`, or where `1 / scale` overflows (a frame of data below
+/// 5.6e-309) moved first and scaled in two factors, so that nothing overflows at any scale.
+std::unique_ptr<FeatureTemplate> to_frame(const FeatureTemplate& t, const Vec3& offset, double scale);
+
 } // namespace ffit
