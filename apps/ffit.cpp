@@ -243,7 +243,7 @@ ffit::Frame working_frame(const std::vector<ffit::Point>& points) {
 
 // A template moved into a frame (`world = frame.offset + frame.scale * local`), and back.
 std::unique_ptr<ffit::FeatureTemplate> template_to_local(const ffit::FeatureTemplate& t, const ffit::Frame& frame) {
-  return ffit::transformed(t, ffit::Mat3::Identity(), -frame.offset / frame.scale, 1 / frame.scale);
+  return ffit::to_frame(t, frame.offset, frame.scale);
 }
 
 // `g` in a frame: its points moved and scaled (normals and faces stay).
@@ -561,6 +561,7 @@ int run_recognize(int argc, char** argv) {
     if (rec.type == c.type)
       for (const ffit::FitWarning& w : c.warnings)
         if (w.code != "points_left_out") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+  for (const ffit::FitWarning& w : rec.warnings) std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   say_left_out(region);
   if (!mesh_path.empty() && !rec.type) std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   if (!unconverged.empty()) {

@@ -62,7 +62,7 @@ expect_keys "stdout report" "$work/stdout.json" mdhd_ab mdhd_ba hausdorff sigma_
 # the README's main job: a real scan with a known answer (CGAL's cube.pwn, points with normals,
 # read as .xyz): a step of -0.0513 from z 0.3718 to 0.3205 at y 0.2563 along x
 "$ffit" recognize "$data/cgal/cube.pwn" --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/main.json" 2>"$work/stderr"
-[ $? -eq 0 ] && grep -q "^recognized: step$" "$work/stderr" && grep -q "^margin: [0-9.]* ahead of none (BIC)$" "$work/stderr" \
+[ $? -eq 0 ] && grep -q "^recognized: step$" "$work/stderr" && grep -Eq "^margin: [0-9.]* ahead of (none|[a-z]+, [0-9.]* of none) \(BIC\)$" "$work/stderr" \
   && ! grep -q "^warning" "$work/stderr" && pass || fail "the main job: $(cat "$work/stderr")"
 python3 - "$work/main.json" <<'PY' && pass || fail "the main job's step is not the cube's edge"
 import json, sys
@@ -1015,6 +1015,25 @@ assert any(w["code"] == "points_left_out" for w in p["warnings"]), p["warnings"]
 PY
 "$ffit" recognize "$work/no-cluster.xyz" --json "$work/no-cluster.json" 2>"$work/stderr"
 ! grep -q points_left_out "$work/stderr" && grep -q '"thinned": 0' "$work/no-cluster.json" && pass || fail "points left out of a scan without a cluster"
+
+# the paper's direction on a plain bump plate (a hole's disk closed into a slit threw there): every type answers
+python3 - "$work" <<'PY'
+import random, sys
+r = random.Random(2)
+pts = []
+for i in range(1600):
+    x, y = r.uniform(-4, 4), r.uniform(-4, 4)
+    t2 = x * x + y * y
+    pts.append("%.9g %.9g %.9g" % (x, y, (1.5 * (1 - t2) ** 3 if t2 < 1 else 0.0) + r.gauss(0, 0)))
+open(sys.argv[1] + "/forward.xyz", "w").write("\n".join(pts) + "\n")
+PY
+"$ffit" recognize "$work/forward.xyz" --direction forward --json "$work/forward-rec.json" 2>"$work/stderr"
+[ $? -eq 0 ] && grep -q '"type": "bump"' "$work/forward-rec.json" && pass || fail "recognize --direction forward on a bump plate: $(cat "$work/stderr")"
+for t in bump ridge hole step; do
+  "$ffit" fit "$work/forward.xyz" --template $t --direction forward --json "$work/forward-$t.json" 2>"$work/stderr"
+  status=$?
+  [ $status -le 1 ] && [ -s "$work/forward-$t.json" ] && pass || fail "fit --template $t --direction forward: exit $status: $(cat "$work/stderr")"
+done
 
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"

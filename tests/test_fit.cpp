@@ -237,6 +237,8 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     correct += to_string(rec.type) == c.type;
     INFO(c.name);
     CHECK(to_string(rec.type) == c.type);
+    // one feature a region: never said to be more, nor too few points
+    for (const FitWarning& w : rec.warnings) CHECK(w.code == "");
     if (!c.truth) continue;
     const FitResult* fit = nullptr;
     for (const FitResult& r : rec.candidates)
@@ -284,6 +286,62 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
   for (const char* t : {"bump", "ridge", "hole", "step", "none"})
     std::printf("%8s %6d %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"], confusion[t]["step"],
                 confusion[t]["none"]);
+}
+
+TEST_CASE("the paper's direction answers on every type and region, with found: false at worst", "[fitting][suite][forward]") {
+  // 15 scans (bumps, ridges, holes in sheets and through plates, steps, flat plates; 1,600 to
+  // 6,000 points at random poses and sizes, noise 0 to 1% of the patch) and plates of 15 and 40
+  // points: every type fitted with the paper's objective and recognized, none throwing (a bump of
+  // radius 1 on an 8 x 8 plate closed the hole's disk into a slit of no area, and M(T^O, R) of
+  // it threw); the bumps, ridges and steps recognized as what they are
+  std::mt19937 rng(20261224);
+  std::uniform_real_distribution<double> u(0, 1);
+  int right = 0, told = 0;
+  const auto every = test::suite_every();
+  for (int k = 0; k < 17; ++k) {
+    const double L = 8 + 8 * u(rng);
+    const Pose pose = Pose::from_axes(Vec3(L * (u(rng) - 0.5), 0, 0), Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(),
+                                      Vec3(1, u(rng) - 0.5, 0));
+    Patch patch;
+    patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = L;
+    ScanOptions o;
+    o.points = k >= 15 ? (k == 15 ? 15 : 40) : 1600 + static_cast<std::size_t>(4400 * u(rng));
+    o.noise = (k % 3 == 0 ? 0.0 : 0.01 * u(rng)) * L;
+    o.seed = static_cast<unsigned>(rng());
+    o.with_normals = false;
+    std::unique_ptr<FeatureTemplate> truth;
+    std::string type;
+    const double a = (0.1 + 0.15 * u(rng)) * L, b = a / (1 + u(rng)), h = (0.05 + 0.15 * u(rng)) * L;
+    switch (k >= 15 ? 5 : k % 6) {
+    case 0: truth = std::make_unique<BumpTemplate>(BumpParams{pose, h, a, b}, patch), type = "bump"; break;
+    case 1: truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, h, b}, patch), type = "ridge"; break;
+    case 2: truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.0}, patch), type = "hole"; break;
+    case 3: truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.5 * a}, patch), type = "hole"; break;
+    case 4: truth = std::make_unique<StepTemplate>(StepParams{pose, h, b}, patch), type = "step"; break;
+    default: truth = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, a, a}, patch), type = "none"; break;
+    }
+    if (static_cast<std::size_t>(k) % every != 0) continue;
+    INFO("scan " << k << ": a " << type << " on a patch of " << L << ", " << o.points << " points, noise " << o.noise);
+    const Region region = prepare_region(sample_template(*truth, o, 90), "scan");
+    FitOptions fo;
+    fo.direction = Direction::forward;
+    for (TemplateType t : region_types()) {
+      INFO("the " << to_string(t) << " fitted");
+      FitResult f;
+      CHECK_NOTHROW(f = fit_template(region, t, fo));
+      if (f.fitted) CHECK(f.fitted->parameters().allFinite());
+    }
+    RecognizeOptions ro;
+    ro.fit.direction = Direction::forward;
+    Recognition r;
+    CHECK_NOTHROW(r = recognize(region, ro));
+    if (type == "bump" || type == "ridge" || type == "step") {
+      ++told;
+      CHECK(to_string(r.type) == type);
+      right += to_string(r.type) == type;
+    }
+  }
+  std::printf("\nthe paper's direction: %d of %d bumps, ridges and steps recognized\n", right, told);
 }
 
 TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times the ridge's smaller", "[fitting][paper]") {

@@ -173,7 +173,8 @@ json recognition_json(const Recognition& rec) {
   return {{"type", to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", converged},
           {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", to_string(rec.margin.runner_up_type)},
                       {"none", rec.margin.none}}},
-          {"ambiguous", rec.ambiguous}, {"none", score_json(rec.none)}, {"none_base", base_json(rec.none_base, rec.none_pose)},
+          {"ambiguous", rec.ambiguous}, {"warnings", warnings_json(rec.warnings)}, {"none", score_json(rec.none)},
+          {"none_base", base_json(rec.none_base, rec.none_pose)},
           {"time_s", rec.time_s}, {"nulls_time_s", rec.nulls_s}};
 }
 

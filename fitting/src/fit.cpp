@@ -197,7 +197,7 @@ bool better(const FitResult& a, const FitResult& b) {
 // winner, or with too few points off it, the curved fits are tried.
 bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, const FitResult* winner, const Nulls& nulls) {
   if (!winner) return true;
-  const std::unique_ptr<FeatureTemplate> local = transformed(*winner->fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  const std::unique_ptr<FeatureTemplate> local = to_frame(*winner->fitted, region.offset, region.scale);
   const TemplateKind& kind = local->kind();
   std::vector<Vec3> off; // (moved onto the base the feature stands on: a step's two levels are one base)
   for (const Vec3& p : points)
@@ -293,7 +293,7 @@ FitResult specialized(const Region& region, FitResult fit, const FitOptions& opt
   // sphere (their mean), from where it ended: fewer parameters, chosen by the same criterion
   // (the base alone chose the quadric with the feature in it, which a quadric bends to best)
   if (options.base || fit.fitted->base.type != BaseType::quadric) return fit;
-  const std::unique_ptr<FeatureTemplate> local = transformed(*fit.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  const std::unique_ptr<FeatureTemplate> local = to_frame(*fit.fitted, region.offset, region.scale);
   for (BaseType special : {BaseType::cylinder, BaseType::sphere}) {
     std::unique_ptr<FeatureTemplate> start = local->clone();
     Eigen::VectorXd q = start->parameters();
@@ -343,16 +343,17 @@ void point_measures(const Region& region, const FeatureTemplate& local, const Ge
 void measure_exactly(const Region& region, FitResult& result, const FitOptions& options) {
   if (!result.stopped_early) return;
   const auto t0 = Clock::now();
-  const std::unique_ptr<FeatureTemplate> local = transformed(*result.fitted, Mat3::Identity(), -region.offset / region.scale, 1 / region.scale);
+  const std::unique_ptr<FeatureTemplate> local = to_frame(*result.fitted, region.offset, region.scale);
   const Layout dense = local->layout(options.sigma_density);
   const Geometry dense_inner = part_geometry(*local, dense.inner);
+  const Geometry dense_outer = part_geometry(*local, dense.outer);
+  if (!has_area(dense_inner)) return; // (its first-order measures stand: a template without area has no mesh to measure against)
   // (the points' distances to the dense T^I, whose tree is built first, beside the template's
   // distances to the points, which need no tree of their own)
   parallel_invoke([&] { point_measures(region, *local, &dense_inner, options, result); },
                   [&] {
                     result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
-                    if (!dense.outer.samples.empty())
-                      result.void_distance = mdhd(part_geometry(*local, dense.outer), *region.inlier_tree) * region.scale;
+                    if (has_area(dense_outer)) result.void_distance = mdhd(dense_outer, *region.inlier_tree) * region.scale;
                   });
   result.stopped_early = false, result.stop_bound = 0;
   const double spent = seconds_since(t0);
@@ -441,7 +442,12 @@ Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions&
   const int density = options.stop_hopeless ? std::min(options.sigma_density, options.fine_density) : options.sigma_density;
   Layout dense = current->layout(density);
   Geometry dense_inner = part_geometry(*current, dense.inner);
-  if (!has_area(dense_inner)) { // (types.h)
+  // (a hole's T^O too: the paper's forward objective can close a hole's disk into a slit, its
+  // void's deepest line, where M(T^O, R) is no smaller than over the disk)
+  const auto without_area = [](const Geometry& inner, const Layout& layout, const FeatureTemplate& t) {
+    return !has_area(inner) || (!layout.outer.samples.empty() && !has_area(part_geometry(t, layout.outer)));
+  };
+  if (without_area(dense_inner, dense, *current)) { // (types.h)
     // the template shrank to nothing (a radius at 0): there is no such feature to measure; the
     // numbers are the start's
     result.failure = "the " + current->name() + " shrank to a surface without area";

@@ -281,7 +281,14 @@ public:
 
 private:
   double void_value(const FeatureTemplate& t, const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
-    const double b = q[7];
+    // (forward: the cap is the minor radius, whichever of q[6], q[7] it is during the fit: capped
+    // at q[7] alone, a fit with q[6] -> 0 kept a disk's reward from a slit whose samples pile up
+    // at the void's deepest point)
+    const int minor = q[6] < q[7] ? 6 : 7;
+    // (and no larger than T^I's own cap, the stage's robust scale: a T^O flown off the data, or
+    // shrunk to its void's deepest point, gains no more than T^I loses)
+    const bool b_caps = q[minor] < c_.scale;
+    const double b = b_caps ? q[minor] : c_.scale;
     const double tau = reverse ? void_full(c_.region) : b;
     double m = 0;
     Eigen::VectorXd gm = Eigen::VectorXd::Zero(q.size());
@@ -316,7 +323,7 @@ private:
         gm += w * J.transpose() * ((p - c.point) / c.distance);
       } else {
         m += w * tau;
-        if (!reverse) gm[7] += w; // the cap is b itself
+        if (!reverse && b_caps) gm[minor] += w; // the cap is the minor radius itself
       }
     }
     if (!reverse) {
@@ -927,13 +934,22 @@ public:
     const double inner = std::max(0.5, 1 - band / h.radius_v);
     VoidEvidence out;
     std::size_t ring = 0;
+    std::vector<Vec3> column; // off the plate over the void: in it unless the hole's surface (its wall) holds them
     for (std::size_t i = 0; i < region.points.size(); ++i) {
       if (region.outlier[i]) continue;
       const Vec3 l = h.pose.to_local(region.points[i]);
-      if (std::abs(above_base(local.base, l)) > band) continue;
       const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
+      if (std::abs(above_base(local.base, l)) > band) {
+        if (rho < inner) column.push_back(region.points[i]);
+        continue;
+      }
       if (rho < inner) ++out.inside;
       else if (rho >= 1 && rho <= 1.6) ++ring;
+    }
+    if (!column.empty()) {
+      Eigen::VectorXd d;
+      local.surface_distances(column, d, nullptr);
+      for (Eigen::Index k = 0; k < d.size(); ++k) out.inside += std::abs(d[k]) > band;
     }
     if (h.depth > 0) out.wall = wall_depths(region, static_cast<const HoleTemplate&>(local), 0).size();
     out.area = M_PI * h.radius_u * h.radius_v * inner * inner;

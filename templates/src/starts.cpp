@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 
 #include <Eigen/Eigenvalues>
 
@@ -135,8 +136,51 @@ std::vector<double> feature_weights(const Region& region, const Smoothed& s, int
   return w;
 }
 
+// The weights of the heaviest connected cluster of the points off the base (in cells of three
+// spacings of the base plane, 8-connected), the others' set to 0: two features in one region give
+// the start the heavier one, not the middle between them (two bumps 30 apart gave a start between
+// them, from which no bump fitted, and a hole won).
+std::vector<double> heaviest_cluster(const Region& region, std::vector<double> w) {
+  const Pose& base = region.base;
+  const Vec3 e1 = base.axis(), e2 = base.v();
+  const double cell = 3 * region.spacing;
+  std::vector<std::pair<long, long>> at(w.size());
+  std::map<std::pair<long, long>, int> label;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] <= 0) continue;
+    const Vec3 d = region.points[i] - base.center;
+    at[i] = {static_cast<long>(std::floor(d.dot(e1) / cell)), static_cast<long>(std::floor(d.dot(e2) / cell))};
+    label[at[i]] = -1;
+  }
+  int next = 0;
+  std::vector<double> weight;
+  for (auto& [c, l] : label) {
+    if (l >= 0) continue;
+    std::vector<std::pair<long, long>> stack{c};
+    l = next;
+    while (!stack.empty()) {
+      const auto q = stack.back();
+      stack.pop_back();
+      for (long dx = -1; dx <= 1; ++dx)
+        for (long dy = -1; dy <= 1; ++dy) {
+          const auto it = label.find({q.first + dx, q.second + dy});
+          if (it != label.end() && it->second < 0) it->second = next, stack.push_back(it->first);
+        }
+    }
+    ++next;
+  }
+  weight.assign(static_cast<std::size_t>(next), 0.0);
+  for (std::size_t i = 0; i < w.size(); ++i)
+    if (w[i] > 0) weight[static_cast<std::size_t>(label[at[i]])] += w[i];
+  if (next <= 1) return w;
+  const int best = static_cast<int>(std::max_element(weight.begin(), weight.end()) - weight.begin());
+  for (std::size_t i = 0; i < w.size(); ++i)
+    if (w[i] > 0 && label[at[i]] != best) w[i] = 0;
+  return w;
+}
+
 Moments footprint(const Region& region, const Smoothed& smoothed, int sign, bool band) {
-  const std::vector<double> w0 = feature_weights(region, smoothed, sign);
+  const std::vector<double> w0 = heaviest_cluster(region, feature_weights(region, smoothed, sign));
   Moments m = plane_moments(region, w0);
   for (int pass = 0; pass < 2; ++pass) {
     const double a = std::sqrt(10 * m.var_major), b = std::sqrt(std::max(10 * m.var_minor, 1e-300));

@@ -286,7 +286,14 @@ struct Recognition {
   Base none_base;
   Pose none_pose; ///< where `none_base` is (world units)
   Margin margin;                   ///< how far the winner is ahead
-  bool ambiguous = false;          ///< the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up
+  /// the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up, or the region
+  /// holds too few points for any choice (`warnings`: "too_few_points")
+  bool ambiguous = false;
+  /// What to read before believing the choice: "too_few_points" (fewer than ten points a free
+  /// parameter of the largest hypothesis: `ambiguous`), "several_features" (the winner leaves a
+  /// cluster of points unexplained, and without the winner's feature the region holds another,
+  /// off it: the region holds more than one feature, the winner's fit describes one of them)
+  std::vector<FitWarning> warnings;
   double time_s = 0; ///< the whole recognition's time
   /// the time the hypotheses without a feature (the bases alone) took; on more than one thread
   /// they are fitted beside the types' fits on the plane, so this overlaps theirs
