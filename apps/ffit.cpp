@@ -12,6 +12,7 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #if defined(__GLIBC__)
@@ -705,11 +706,18 @@ int run_extend(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   if (track.steps.size() < 2) {
-    std::cerr << "ffit extend: tracked " << plural(track.steps.size(), "step") << " only (stopped: " << ffit::to_string(track.stopped_because)
-              << (track.stopped_back == ffit::TrackStop::none ? "" : " / " + ffit::to_string(track.stopped_back)) << "); a track needs at least 2"
-              << (mesh_path.empty() ? "" : ", so no --mesh written") << "\n";
+    std::cerr << ffit::one_line("ffit extend: tracked " + plural(track.steps.size(), "step") + " only (stopped: " +
+                                ffit::to_string(track.stopped_because) +
+                                (track.stopped_back == ffit::TrackStop::none ? "" : " / " + ffit::to_string(track.stopped_back)) +
+                                (track.stop_detail.empty() ? "" : ": " + track.stop_detail) + "); a track needs at least 2" +
+                                (mesh_path.empty() ? "" : ", so no --mesh written"))
+              << "\n";
     return exit_failed;
   }
+  // where a track stopped short of its data's end, why (the check a step failed)
+  for (const auto& [stop, detail, way] : {std::tuple{track.stopped_because, track.stop_detail, "ahead"},
+                                          std::tuple{track.stopped_back, track.stop_detail_back, "back"}})
+    if (stop == ffit::TrackStop::gate && !detail.empty()) std::cerr << ffit::one_line(std::string("ffit extend: stopped ") + way + " at the gate: " + detail) << "\n";
   return exit_ok;
 }
 

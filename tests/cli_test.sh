@@ -1035,6 +1035,39 @@ for t in bump ridge hole step; do
   [ $status -le 1 ] && [ -s "$work/forward-$t.json" ] && pass || fail "fit --template $t --direction forward: exit $status: $(cat "$work/stderr")"
 done
 
+# phantom tracks: a start beside a ridge's foot follows the ridge or is refused; a ridge asked of a
+# cylinder is refused; a tube from a sphere's middle is one step, stopped at the gate, saying why
+python3 - "$work" <<'PY'
+import math, random, sys
+r = random.Random(3)
+ridge, cyl, sph = [], [], []
+for i in range(6000):
+    x, y = r.uniform(-6, 6), r.uniform(-6, 6)
+    t = y / 1.5
+    ridge.append("%.6f %.6f %.6f" % (x, y, (0.5 * (1 - t * t) ** 3 if abs(t) < 1 else 0) + r.gauss(0, 0.01)))
+    a, z = r.uniform(0, 2 * math.pi), r.uniform(-6, 6)
+    cyl.append("%.6f %.6f %.6f" % (z, 2 * math.cos(a), 2 * math.sin(a)))
+    v = [r.gauss(0, 1) for k in range(3)]
+    n = math.sqrt(sum(c * c for c in v))
+    sph.append("%.6f %.6f %.6f" % tuple(4 * c / n for c in v))
+for name, pts in (("ridge", ridge), ("cyl", cyl), ("sph", sph)):
+    open("%s/%s.xyz" % (sys.argv[1], name), "w").write("\n".join(pts) + "\n")
+PY
+"$ffit" extend "$work/ridge.xyz" --template ridge --start=-3,1,0.086 --json "$work/foot.json" 2>/dev/null
+status=$?
+if [ $status -eq 0 ]; then
+  python3 - "$work/foot.json" <<'PY' && pass || fail "a start beside the ridge's foot tracks a phantom"
+import json, sys
+for s in json.load(open(sys.argv[1]))["steps"]:
+    assert abs(s["center"][1]) < 0.15 and abs(abs(s["height"]) - 0.5) < 0.025 and abs(s["half_width"] - 1.5) < 0.075, s
+PY
+else
+  [ $status -eq 2 ] && pass || fail "a start beside the ridge's foot: exit $status"
+fi
+expect_error "a ridge asked of a cylinder" "cyl.xyz: no ridge fits the data near the start point" extend "$work/cyl.xyz" --template ridge --start 3,1.414,1.414
+"$ffit" extend "$work/sph.xyz" --template tube --start 0,0,0 --json "$work/sph.json" 2>"$work/stderr"
+[ $? -eq 1 ] && grep -q "tracked 1 step only (stopped: gate / gate: .*lie on its wall" "$work/stderr" && pass || fail "a tube from a sphere's middle: $(cat "$work/stderr")"
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

@@ -470,6 +470,7 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
     }
     std::printf("deform ridge track straightened: refit %zu steps, length %.3f against %.3f (%.2f%%), largest deviation from a line %.4f w, height within %.2f%%\n",
                 refit.steps.size(), refit.length, rc.track.length, 100 * (refit.length / rc.track.length - 1), deviation / kRidgeW, 100 * worst_h);
+    INFO("stopped: " << refit.stop_detail << " / " << refit.stop_detail_back);
     CHECK(deviation <= 0.05 * kRidgeW);
     // as long as the fitted track, give or take its ends: the ridge is lowered about a half-width
     // past the path's ends (the old crest there goes) and raised as far past the new path's

@@ -144,7 +144,8 @@ json track_json(const Track& track, Estimator estimator) {
   json steps = json::array();
   for (const TrackStep& s : track.steps) steps.push_back(step_json(s));
   json report = {{"template", to_string(track.type)}, {"estimator", to_string(estimator)}, {"steps", steps},
-                 {"stopped_because", to_string(track.stopped_because)}, {"stopped_back", to_string(track.stopped_back)}, {"closed", track.closed},
+                 {"stopped_because", to_string(track.stopped_because)}, {"stopped_back", to_string(track.stopped_back)},
+                 {"stop_detail", track.stop_detail}, {"stop_detail_back", track.stop_detail_back}, {"closed", track.closed},
                  {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
                  {"time_s", track.time_s}};
   // a tree (INTERFACE.md): every branch (the first is `steps`) and where they meet
@@ -154,7 +155,8 @@ json track_json(const Track& track, Estimator estimator) {
       json bs = json::array();
       for (const TrackStep& s : b.steps) bs.push_back(step_json(s));
       branches.push_back({{"id", b.id}, {"parent", b.parent < 0 ? json(nullptr) : json(b.parent)}, {"steps", bs},
-                          {"stopped_because", to_string(b.stopped_because)}, {"stopped_inward", to_string(b.stopped_inward)}});
+                          {"stopped_because", to_string(b.stopped_because)}, {"stopped_inward", to_string(b.stopped_inward)},
+                          {"stop_detail", b.stop_detail}});
     }
     for (const TrackJunction& j : track.junctions) junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
     report["branches"] = branches;

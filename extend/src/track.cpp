@@ -440,16 +440,60 @@ std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s,
   return out;
 }
 
+// Why the data does not support a ridge instance (empty where it does): its crest lies off the
+// data (no point within three noise levels, five spacings and a tenth of its height of it: a
+// random spot of a sampled surface has none within five spacings in 3e-8 of the draws, within
+// 2.5 in 1.3%, which stopped an edited ridge's track), or its height is beyond the
+// spread of its points along its normal (half again their 2% to 98% range and three noise
+// levels): a template flown off its data, a "ridge" fitted across a cylinder. `pts`: the
+// instance's region.
+std::string ridge_unsupported(const PointSetDistance& data, const std::vector<Vec3>& pts, const TrackStep& s, double noise,
+                              double spacing) {
+  const double h = s.value("height");
+  const Vec3 crest = s.center + h * s.normal();
+  const double reach = 3 * noise + 5 * spacing + 0.1 * std::abs(h), off = data.closest(crest).distance;
+  char text[240];
+  if (!(off <= reach)) {
+    std::snprintf(text, sizeof text, "the ridge's crest at (%.4g, %.4g, %.4g) lies %.4g from the data (more than %.4g: three noise levels, five spacings and a tenth of its height)",
+                  crest.x(), crest.y(), crest.z(), off, reach);
+    return text;
+  }
+  std::vector<double> along;
+  for (const Vec3& p : pts) along.push_back((p - s.center).dot(s.normal()));
+  const double spread = along.size() >= 10 ? quantile(along, 0.98) - quantile(along, 0.02) : 0.0;
+  if (!(std::abs(h) <= 1.5 * spread + 3 * noise)) {
+    std::snprintf(text, sizeof text, "the ridge's height %.4g is beyond its points' spread along its normal (%.4g)", h, spread);
+    return text;
+  }
+  return "";
+}
+
 // The first ridge instance: Algorithm 1's ridge-versus-plane test on balls of growing size
 // around the start, until the ball holds the ridge's whole foot with flat ground either side
-// (radius at least 2.5 half-widths).
+// (radius at least 2.5 half-widths beyond the crest, measured from the start: an off-crest start's
+// ball must reach past the far foot). A ridge no ball that large confirmed is tried once more on
+// the points about its own crest across the start, 2.5 half-widths either side: the same ridge there (height
+// and half-width within a quarter, axis within 20 degrees, crest within a quarter half-width) or
+// none (a small ball over a ridge's foot takes the foot's bend for a ridge of its own); on a strip
+// of it 3 half-widths long, where a curved ridge is straight.
 TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, Engine engine,
                           const std::string& source) {
-  std::optional<TrackStep> found;
-  for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
-    const std::vector<std::size_t> idx = data.within(start, R);
-    if (idx.size() < 60) continue;
-    if (idx.size() > 40000) break;
+  // the ridge a ball about `at` of radius R holds, across `at`, and the ball's noise (none where the
+  // ball holds no ridge of the surface with `at` over its foot and near its surface)
+  // (`strip`: only the ball's points within `strip` of `at` along that ridge's axis and 2.5 of its
+  // half-widths across it: a short piece of a curved ridge is straight)
+  const auto ridge_in = [&](const Vec3& at, double R, double* noise, const TrackStep* strip = nullptr) -> std::optional<TrackStep> {
+    std::vector<std::size_t> idx = data.within(at, R);
+    if (strip) {
+      const Pose frame = Pose::from_axes(at, strip->normal(), strip->axis);
+      std::vector<std::size_t> kept;
+      for (std::size_t i : idx) {
+        const Vec3 l = frame.to_local(data.point(i));
+        if (std::abs(l.x()) <= 1.5 * strip->width() && std::abs(l.y()) <= 2.5 * strip->width()) kept.push_back(i);
+      }
+      idx = std::move(kept);
+    }
+    if (idx.size() < 60 || idx.size() > 40000) return std::nullopt;
     Geometry g;
     g.points.reserve(idx.size());
     for (std::size_t i : idx) g.points.push_back(to_point(data.point(i)));
@@ -457,36 +501,63 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     try {
       region = prepare_region(g, source, engine);
     } catch (const InvalidInput&) { // a small ball of collinear or identical points: grow it
-      continue;
+      return std::nullopt;
     }
     // a ridge only where it explains the ball clearly better than a plane (Algorithm 1's test)
     RecognizeOptions ro;
     ro.types = {TemplateType::ridge};
     ro.fit.engine = engine;
     const Recognition rec = recognize(region, ro);
-    if (rec.type != TemplateType::ridge) continue;
-    const auto* ridge = dynamic_cast<const RidgeTemplate*>(rec.candidates.front().fitted.get());
-    if (ridge == nullptr) continue;
+    // (on the strip the ridge fitted there, found or not, where it halves the base plane's
+    // sigma: on an exact mesh of a curved ridge the straight ridge misses by more than the
+    // mesh's noise, and the base alone wins by BIC, taking the crest for strays)
+    const FitResult& fitted = rec.candidates.front();
+    if (strip ? !(fitted.sigma < 0.5 * fitted.plane_sigma) : rec.type != TemplateType::ridge) return std::nullopt;
+    const auto* ridge = dynamic_cast<const RidgeTemplate*>(fitted.fitted.get());
+    if (ridge == nullptr) return std::nullopt;
     const RidgeParams& p = ridge->params;
     TrackStep s;
     s.axis = p.pose.axis();
-    s.center = p.pose.center + (start - p.pose.center).dot(s.axis) * s.axis; // across the start
+    s.center = p.pose.center + (at - p.pose.center).dot(s.axis) * s.axis; // across the start
     // the instance on the strip of its region: a step long, two half-widths either side
     auto instance = std::make_shared<RidgeTemplate>(*ridge);
     instance->patch.length_x = length, instance->patch.length_y = 4 * p.half_width;
     s.instance = moved(*instance, Pose{s.center, p.pose.rotation});
-    const double noise = region.noise * region.scale;
-    // a ridge of the surface inside the ball, the start over its foot and near its surface
-    const Vec3 l = p.pose.to_local(start);
+    *noise = region.noise * region.scale;
+    const Vec3 l = p.pose.to_local(at);
     Eigen::VectorXd d;
-    s.instance->surface_distances({start}, d);
-    if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * noise) || !(p.half_width < R) || !(std::abs(p.height) < R) ||
+    s.instance->surface_distances({at}, d);
+    if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * *noise) || !(p.half_width < R) || !(std::abs(p.height) < R) ||
         !(std::abs(l.y()) < p.half_width) || !(std::abs(d[0]) < 0.25 * p.half_width))
-      continue;
-    found = s;
-    if (R >= 2.5 * p.half_width) break;
+      return std::nullopt;
+    return s;
+  };
+  std::optional<TrackStep> found, candidate;
+  double noise = 0;
+  for (double R = 8 * spacing; R < 300 * spacing; R *= 1.5) {
+    if (data.within(start, R).size() > 40000) break;
+    double n = 0;
+    const std::optional<TrackStep> s = ridge_in(start, R, &n);
+    if (!s) continue;
+    candidate = s, noise = n;
+    const double off = std::abs(Pose::from_axes(s->center, s->normal(), s->axis).to_local(start).y());
+    if (R >= 2.5 * s->width() + off) {
+      found = s;
+      break;
+    }
+  }
+  if (!found && candidate) {
+    // (its own crest's ball: the same ridge there, or none)
+    const double w = candidate->width(), h = candidate->value("height");
+    double n = 0;
+    const std::optional<TrackStep> again = ridge_in(candidate->center + h * candidate->normal(), 3 * w, &n, &*candidate);
+    if (again && std::abs(again->width() / w - 1) < 0.25 && std::abs(std::abs(again->value("height") / h) - 1) < 0.25 &&
+        std::abs(again->axis.dot(candidate->axis)) > std::cos(20 * M_PI / 180) && (again->center - candidate->center).norm() < 0.25 * w)
+      found = candidate;
   }
   if (!found) throw InvalidInput(source, "no ridge fits the data near the start point");
+  const std::string why = ridge_unsupported(data, ridge_region(data, *found, found->width()), *found, noise, spacing);
+  if (!why.empty()) throw InvalidInput(source, "no ridge fits the data near the start point: " + why);
   return *found;
 }
 
@@ -498,6 +569,7 @@ struct InstanceModel {
   const PointSetDistance& data;
   TemplateType type;
   double half_length_per_step; // the local region reaches this many steps either way of the center
+  double spacing;              // the data's point spacing (`point_spacing`)
 
   // (`reach`: a tube's region reaches this many widths from its axis)
   std::vector<Vec3> region(const TrackStep& s, double half_length, double reach = 1.6) const {
@@ -577,6 +649,22 @@ double segment_length(const TrackStep& s) {
   return 0.8 * s.local_radius();
 }
 
+// The share of the points about a tube instance (within 1.5 of its major radii of its center)
+// that lie on its wall (within a fifth of its mean radius of the cylinder): a ball about a tube
+// holds its wall only (the bundled tubes' starts, the aorta's bent ones too: 0.95 to 1); a
+// closed blob of about the tube's size, a sphere from its middle, leaves a third of its points or
+// more, its caps, off any cylinder.
+double on_wall_share(const PointSetDistance& data, const TrackStep& s) {
+  std::vector<Vec3> near;
+  for (std::size_t i : data.within(s.center, 1.5 * s.width())) near.push_back(data.point(i));
+  if (near.empty()) return 0;
+  Eigen::VectorXd d;
+  s.instance->surface_distances(near, d);
+  std::size_t on = 0;
+  for (Eigen::Index i = 0; i < d.size(); ++i) on += std::abs(d[i]) <= 0.2 * s.local_radius();
+  return static_cast<double>(on) / static_cast<double>(near.size());
+}
+
 // Whether a point lies inside one of the tube instances (within its segment and its mean radius
 // of its axis).
 bool inside_any(const Vec3& p, const std::vector<TrackStep>& steps) {
@@ -591,6 +679,7 @@ bool inside_any(const Vec3& p, const std::vector<TrackStep>& steps) {
 struct Direction1 {
   std::vector<TrackStep> steps; // after the start, in tracking order
   TrackStop stopped_because = TrackStop::none;
+  std::string detail;           // why, in words (`Track::stop_detail`)
   bool closed = false;
 };
 
@@ -751,6 +840,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     }
     if (ends) {
       out.stopped_because = TrackStop::left_region;
+      out.detail = "the data ends ahead of step " + std::to_string(k + 1) + " (" + std::to_string(pts.size()) + " points about its prediction)";
       return out;
     }
     // a tube's step refitted round from a circle of `r` (the same radius both ways)
@@ -789,6 +879,9 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // (more than 1.5 times it, or a third of the start's with a fixed step, as before), a center
     // that moved across the path by more than a width, no advance the way the estimator
     // predicted (the last fitted axis can swing where a tube branches)
+    // (a ridge's step also where the data supports it: its crest on the data, its height within
+    // its points' spread, `ridge_unsupported`)
+    std::string why;
     const auto finish = [&](TrackStep& t) {
       if (t.axis.dot(last.axis) < 0) t.axis = -t.axis;
       t.points = pts.size();
@@ -797,7 +890,19 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       const double width = t.width();
       const bool width_jumps = fixed_step ? !(width < 3 * width0) || !(width > width0 / 3)
                                           : !(width < 1.5 * last_width) || !(width > last_width / 1.5) || !(width < 10 * width0) || !(width > width0 / 10);
-      return t.objective <= local_gate && !width_jumps && t.prediction_error < width && (t.center - last.center).dot(pred.axis) >= 0.25 * step_k;
+      char text[200];
+      if (!(t.objective <= local_gate)) std::snprintf(text, sizeof text, "step %d's objective %.4g is over the gate %.4g", k + 1, t.objective, local_gate);
+      else if (width_jumps) std::snprintf(text, sizeof text, "step %d's width %.4g jumps from the last one's %.4g", k + 1, width, last_width);
+      else if (!(t.prediction_error < width))
+        std::snprintf(text, sizeof text, "step %d's fit lies %.4g from its prediction, more than its width %.4g", k + 1, t.prediction_error, width);
+      else if (!((t.center - last.center).dot(pred.axis) >= 0.25 * step_k)) std::snprintf(text, sizeof text, "step %d does not advance", k + 1);
+      else text[0] = 0;
+      why = text;
+      if (why.empty() && model.type == TemplateType::ridge) {
+        const std::string unsupported = ridge_unsupported(model.data, pts, t, local_noise, model.spacing);
+        if (!unsupported.empty()) why = "step " + std::to_string(k + 1) + ": " + unsupported;
+      }
+      return why.empty();
     };
     bool passes = finish(s);
     // an elliptic section that fails: the step once more round (where a vessel widens into a
@@ -819,6 +924,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       // predicted center, is the data's end: an open end's last ring of wall fits no instance of
       // the segment's length, and its objective rises past the gate there)
       out.stopped_because = ahead_of(pts) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
+      out.detail = out.stopped_because == TrackStop::gate ? why : "the data ends within step " + std::to_string(k + 1) + " (" + why + ")";
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
@@ -890,7 +996,7 @@ void check_start(const PointSetDistance& data, const Vec3& start, double spacing
 // Algorithm 2 from a first instance: the noise and the step from it, then both ways (or the
 // given direction) until each end.
 Track track(const InstanceModel& model, TrackStep first, const Vec3& start, double spacing, const TrackOptions& o,
-            Clock::time_point t0) {
+            Clock::time_point t0, const std::string& source) {
   Track track;
   track.type = model.type;
   const double width0 = first.width();
@@ -911,6 +1017,12 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
     for (double& x : d) x = std::abs(x - m);
     noise = std::max(1.4826 * median(d), 0.1 * spacing);
     c = std::max(3 * noise, 0.02 * first.width());
+  }
+  // a ridge's first instance where its data supports it: its crest on the data and its height
+  // within its points' spread
+  if (model.type == TemplateType::ridge) {
+    const std::string why = ridge_unsupported(model.data, region, first, noise, spacing);
+    if (!why.empty()) throw InvalidInput(source, "no ridge fits the data near the start point: " + why);
   }
   track.step = step_for(o, first);
   // the first instance sits across the start
@@ -939,14 +1051,26 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   // a tube must be seen at least 5 twelfths of the way round at its start: a plane's points lie
   // on one side of any circle fitted to them (such a track ends at the gate, one step long)
   // (over a stretch of at least a radius: a short step's slab may hold one ring of a mesh's vertices)
+  // and the points about it must be mostly its wall (`on_wall_share`: not a sphere's)
   const double slab = std::max(model.half_length_per_step * track.step, 0.5 * first.local_radius());
-  const bool seen = model.type != TemplateType::tube ||
-                    sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab) >= 5;
+  std::string unseen;
+  if (model.type == TemplateType::tube) {
+    const int sectors = sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab);
+    const double share = sectors >= 5 ? on_wall_share(model.data, first) : 1.0;
+    char text[200];
+    if (sectors < 5) std::snprintf(text, sizeof text, "the tube at the start is seen %d twelfths of the way round (a tube's wall 5 or more)", sectors);
+    else if (!(share >= 0.75))
+      std::snprintf(text, sizeof text, "%.0f%% of the points about the tube at the start lie on its wall (a tube's 75%% or more): not a tube", 100 * share);
+    else text[0] = 0;
+    unseen = text;
+  }
+  const bool seen = unseen.empty();
   Direction1 forward;
   forward.stopped_because = TrackStop::gate;
+  forward.detail = unseen;
   if (seen) forward = track_one_way(model, first, ahead, track.step, o.step > 0, noise, track.gate, o, counter);
   Direction1 backward;
-  if (!seen) backward.stopped_because = TrackStop::gate;
+  if (!seen) backward.stopped_because = TrackStop::gate, backward.detail = forward.detail;
   if (seen && !o.direction && !forward.closed) {
     TrackStep back = first;
     back.axis = -ahead;
@@ -965,6 +1089,8 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   track.closed = forward.closed || backward.closed;
   track.stopped_because = forward.stopped_because;
   track.stopped_back = backward.stopped_because;
+  track.stop_detail = forward.detail;
+  track.stop_detail_back = backward.detail;
   for (std::size_t i = 1; i < track.steps.size(); ++i) track.length += (track.steps[i].center - track.steps[i - 1].center).norm();
   if (track.closed && track.steps.size() > 1) track.length += (track.steps.front().center - track.steps.back().center).norm();
   track.time_s = seconds_since(t0);
@@ -1010,6 +1136,7 @@ public:
   void grow() {
     TrackBranch root;
     root.id = 0, root.parent = -1, root.steps = track_.steps, root.stopped_because = track_.stopped_because, root.stopped_inward = track_.stopped_back;
+    root.stop_detail = track_.stop_detail;
     branches_.push_back(root);
     for (const TrackStep& s : track_.steps) all_.push_back(s);
     counter_.steps = static_cast<int>(track_.steps.size());
@@ -1364,13 +1491,14 @@ private:
     if (inward.stopped_because == TrackStop::junction) k = 0;
     else if (outward.stopped_because == TrackStop::junction) k = path.size();
     std::vector<int> made;
-    const auto add = [&](std::vector<TrackStep> steps, TrackStop far_end) {
+    const auto add = [&](std::vector<TrackStep> steps, const Direction1& far_end) {
       if (steps.size() < 3) return;
       TrackBranch b;
       b.id = static_cast<int>(branches_.size());
       b.parent = parent;
       b.steps = std::move(steps);
-      b.stopped_because = far_end;
+      b.stopped_because = far_end.stopped_because;
+      b.stop_detail = far_end.detail;
       b.stopped_inward = TrackStop::junction;
       for (const TrackStep& s : b.steps) all_.push_back(s);
       branches_.push_back(b);
@@ -1384,8 +1512,8 @@ private:
       s.instance = moved(*s.instance, pose_along(s.center, s.axis, s.normal()));
       before.push_back(s);
     }
-    add(before, inward.stopped_because);
-    add(std::vector<TrackStep>(path.begin() + static_cast<std::ptrdiff_t>(k), path.end()), outward.stopped_because);
+    add(before, inward);
+    add(std::vector<TrackStep>(path.begin() + static_cast<std::ptrdiff_t>(k), path.end()), outward);
     return made;
   }
 
@@ -1496,8 +1624,8 @@ Track tracked_tube(const PointSetDistance& data, const Vec3& start, const TrackO
   auto tube = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*first.instance));
   tube->length = step_for(o, first);
   first.instance = tube;
-  const InstanceModel model{data, TemplateType::tube, 0.5};
-  Track out = track(model, first, start, spacing, o, t0);
+  const InstanceModel model{data, TemplateType::tube, 0.5, spacing};
+  Track out = track(model, first, start, spacing, o, t0, source);
   if (o.branches && !out.closed) {
     TreeGrower(model, data, spacing, o, source, out).grow();
     out.time_s = seconds_since(t0);
@@ -1516,7 +1644,7 @@ Track tracked_ridge(const PointSetDistance& data, const Vec3& start, const Track
   auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
   ridge->patch.length_x = step_for(o, first);
   first.instance = ridge;
-  return track({data, TemplateType::ridge, 1.0}, first, start, spacing, o, t0);
+  return track({data, TemplateType::ridge, 1.0, spacing}, first, start, spacing, o, t0, source);
 }
 
 } // namespace

@@ -107,6 +107,7 @@ struct TrackBranch {
   std::vector<TrackStep> steps; ///< in order from its junction outwards (the first branch's: `Track::steps`)
   TrackStop stopped_because = TrackStop::none; ///< why it ended at its far end
   TrackStop stopped_inward = TrackStop::none;  ///< why it ended towards its parent (`junction` where it met it)
+  std::string stop_detail;                     ///< why it ended at its far end, in words (`Track::stop_detail`)
 };
 
 /// Where branches meet.
@@ -123,6 +124,11 @@ struct Track {
   /// why its first branch stopped before the tree was grown; `TrackBranch` says `junction`).
   TrackStop stopped_because = TrackStop::none;
   TrackStop stopped_back = TrackStop::none;    ///< the same for the way back from the start (none when tracked one way)
+  /// Why, in words, where it says more than the word: the step that failed and the check it
+  /// failed (its objective over the gate, its width jumping, its crest off the data, ...), or
+  /// where the data ended; empty where nothing is said.
+  std::string stop_detail;
+  std::string stop_detail_back; ///< the same for the way back
   bool closed = false;           ///< the path closed on its start
   double noise = 0;              ///< noise estimated at the start (data units)
   double step = 0;               ///< the advance per step at the start (each step's is 0.8 of its local radius unless one was given)
@@ -145,15 +151,21 @@ Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s);
 
 /// Tracks a tube through `data` from `start` (a point on or inside the tube).
 /// \throw InvalidInput naming `source` when no tube can be fitted at the start (too few points
-///   near it).
+///   near it). A tube at the start seen less than 5 twelfths of the way round (a plane), or whose
+///   points about it are not mostly its wall (under 75% of those within 1.5 radii of its center
+///   within a fifth of a radius of the cylinder: a sphere's middle), is a track of that one step,
+///   stopped at the `gate` both ways (`Track::stop_detail` says which).
 Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
                  const std::string& source = "input");
 
 /// Tracks a ridge (or a groove) of a surface in `data` from `start` (a point on or near its
 /// crest). The first instance is the ridge of Algorithm 1's ridge-versus-plane test (`recognize`)
-/// on balls of growing size around the start; the steps refit pose, height and half-width on
-/// strips across the ridge.
-/// \throw InvalidInput naming `source` when no ridge fits near the start.
+/// on balls of growing size around the start, confirmed on a ball about its crest where the
+/// start's balls were too small; the steps refit pose, height and half-width on strips across
+/// the ridge, and a step whose crest is off the data or whose height is beyond its points'
+/// spread stops the track (`gate`, `Track::stop_detail` says which).
+/// \throw InvalidInput naming `source` when no ridge fits near the start, or the data does not
+///   support the one fitted there (its crest off the data, its height beyond the data's spread).
 Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
                   const std::string& source = "input");
 
