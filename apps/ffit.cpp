@@ -723,6 +723,37 @@ int run_extend(int argc, char** argv) {
 
 // ---- deform ------------------------------------------------------------------------------------
 
+// Refuses a report whose feature lies far outside the scan it edits (a center a hundred times the
+// scan's extent from it, a size a hundred times that extent: an edited report, a unit mix-up),
+// which no edit of the scan could follow.
+void check_within_scan(const ffit::cli::FittedFeature& feature, const ffit::Geometry& scan, const std::string& fit_path, const std::string& input) {
+  ffit::Vec3 lo = ffit::Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const ffit::Point& p : scan.points) lo = lo.cwiseMin(ffit::to_eigen(p)), hi = hi.cwiseMax(ffit::to_eigen(p));
+  const ffit::Vec3 mid = 0.5 * lo + 0.5 * hi;
+  const double extent = ffit::safe_distance(hi, lo), reach = 100 * std::max(extent, 1e-300);
+  const auto check = [&](const ffit::FeatureTemplate& t, const std::string& what) {
+    const ffit::Vec3 c = t.pose().center;
+    const double off = ffit::safe_distance(c, mid);
+    char text[320];
+    if (!(off <= reach)) {
+      std::snprintf(text, sizeof text, "%s's center (%.4g, %.4g, %.4g) lies %.3g from INPUT '%s', whose points span %.3g: far outside the scan (an edited report, or another scan's?)",
+                    what.c_str(), c.x(), c.y(), c.z(), off, input.c_str(), extent);
+      throw ffit::InvalidInput(fit_path, text);
+    }
+    const std::vector<std::string> names = t.parameter_names();
+    const Eigen::VectorXd q = t.parameters();
+    for (std::size_t i = 0; i < t.kind().intrinsics().size(); ++i) {
+      const double v = q[6 + static_cast<Eigen::Index>(i)];
+      if (std::abs(v) <= reach) continue;
+      std::snprintf(text, sizeof text, "%s's %s %.4g is beyond a hundred times the extent of INPUT '%s' (%.3g): far larger than the scan (an edited report?)",
+                    what.c_str(), names[6 + i].c_str(), v, input.c_str(), extent);
+      throw ffit::InvalidInput(fit_path, text);
+    }
+  };
+  if (!feature.is_track) return check(*feature.single, "the " + feature.single->name());
+  for (const ffit::TrackStep& step : feature.track.steps) check(*step.instance, "step " + std::to_string(step.index));
+}
+
 int run_deform(int argc, char** argv) {
   std::string input, fit_path, out_path, json_path;
   std::vector<std::string> scales, waves;
@@ -746,6 +777,7 @@ int run_deform(int argc, char** argv) {
     return exit_ok;
   std::vector<ffit::Edit> edits;
   json edit_list = json::array();
+  std::string edit_flags; // (the edits as given, to name them in a message)
   for (const po::option& o : parsed.options) {
     if (o.string_key == "scale") {
       const std::string& text = o.value.at(0);
@@ -755,14 +787,17 @@ int run_deform(int argc, char** argv) {
       if (!(factor > 0)) throw ffit::InvalidArgument("--scale '" + text + "': the factor must be positive");
       edits.push_back(ffit::Edit::scale(text.substr(0, eq), factor));
       edit_list.push_back({{"scale", text.substr(0, eq)}, {"factor", factor}});
+      edit_flags += (edit_flags.empty() ? "" : " ") + std::string("--scale ") + text;
     } else if (o.string_key == "wave") {
       const std::vector<double> v = parse_numbers(o.value.at(0), "--wave", 2, "AMPLITUDE,WAVELENGTH");
       if (!(v[1] > 0)) throw ffit::InvalidArgument("--wave '" + o.value.at(0) + "': the wavelength must be positive");
       edits.push_back(ffit::Edit::wave(v[0], v[1]));
       edit_list.push_back({{"wave", {{"amplitude", v[0]}, {"wavelength", v[1]}}}});
+      edit_flags += (edit_flags.empty() ? "" : " ") + std::string("--wave ") + o.value.at(0);
     } else if (o.string_key == "straighten") {
       edits.push_back(ffit::Edit::straighten());
       edit_list.push_back("straighten");
+      edit_flags += (edit_flags.empty() ? "" : " ") + std::string("--straighten");
     }
   }
   if (edits.empty()) throw ffit::InvalidArgument("no edit given: --scale NAME=FACTOR, --wave A,L or --straighten");
@@ -782,6 +817,7 @@ int run_deform(int argc, char** argv) {
     throw ffit::InvalidInput(fit_path, "was made from '" + feature.source.file + "' (" + plural(feature.source.points, "point") +
                                            "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
                                            ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
+  check_within_scan(feature, geometry, fit_path, input);
   // edited in a frame of the scan where its magnitude would overflow a square (frame.h)
   const ffit::Frame frame = working_frame(geometry.points);
   std::vector<ffit::Vec3> points, local, normals;
@@ -793,20 +829,30 @@ int run_deform(int argc, char** argv) {
   std::vector<ffit::Vec3> moved;
   try {
     if (feature.is_track) {
-      // moved, then scaled: (c - offset) / scale stays exact for a scan far from the origin
-      const ffit::Track track = ffit::transformed(ffit::transformed(feature.track, ffit::Mat3::Identity(), -frame.offset, 1.0),
-                                                  ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
+      // moved, then scaled: (c - offset) / scale stays exact for a scan far from the origin (in
+      // two factors where 1 / scale would overflow: a scan of 1e-310)
+      ffit::Track track = ffit::transformed(feature.track, ffit::Mat3::Identity(), -frame.offset, 1.0);
+      if (std::isfinite(1 / frame.scale)) track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
+      else
+        for (int half = 0; half < 2; ++half) track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / std::sqrt(frame.scale));
       moved = ffit::deform(local, track, local_edits, {}, normals);
     } else {
-      moved = ffit::deform(local, *template_to_local(*feature.single, frame), local_edits);
+      ffit::DeformOptions options;
+      options.resolution = feature.spacing / frame.scale; // (a width below the region's spacing is refused)
+      moved = ffit::deform(local, *template_to_local(*feature.single, frame), local_edits, options);
     }
     for (ffit::Vec3& p : moved) p = frame.to_world(p);
-  } catch (const ffit::InvalidArgument& e) {
-    // a problem of an edit names its flag; any other is the report's
+  } catch (const ffit::InvalidEdit& e) { // an edit that cannot be made: named by its flags
+    throw ffit::InvalidArgument(edit_flags + ": " + e.what());
+  } catch (const ffit::InvalidArgument& e) { // any other problem is the report's
     const std::string what = e.what();
-    if (what.rfind("--", 0) == 0) throw;
     throw ffit::InvalidInput(fit_path, what.rfind("deform: ", 0) == 0 ? what.substr(8) : what);
   }
+  // moved: by more than the data's precision (16 units in the last place of its largest
+  // coordinate: a point taken apart into an edit's coordinates and rebuilt moves by its round-off)
+  double magnitude = 0;
+  for (const ffit::Vec3& p : points) magnitude = std::max(magnitude, p.cwiseAbs().maxCoeff());
+  const double precision = 16 * std::numeric_limits<double>::epsilon() * magnitude;
   std::size_t count = 0;
   double largest = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
@@ -814,7 +860,8 @@ int run_deform(int argc, char** argv) {
       throw ffit::InvalidArgument("the edits move point " + std::to_string(i) + " of " + input +
                                   " beyond the numbers a double holds; nothing written");
     const double d = ffit::safe_distance(moved[i], points[i]);
-    count += d > 0;
+    if (!(d > precision)) continue; // (the point as it was, not its round trip through the frame)
+    ++count;
     largest = std::max(largest, d);
     geometry.points[i] = ffit::to_point(moved[i]);
   }
@@ -824,7 +871,7 @@ int run_deform(int argc, char** argv) {
   else
     geometry.normals.clear();
   json report = {{"input", describe(input, geometry)}, {"fit", fit_path}, {"template", ffit::to_string(feature.is_track ? feature.track.type : feature.single->type())},
-                 {"edits", edit_list}, {"moved", count}, {"largest_move", largest}, {"out", out_path},
+                 {"edits", edit_list}, {"moved", count}, {"largest_move", largest}, {"precision", precision}, {"out", out_path},
                  {"time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   Outputs out;
   ffit::write_geometry(out.files(), out_path, geometry);

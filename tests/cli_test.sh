@@ -476,7 +476,8 @@ rm -f "$work/half.csv" "$work/half.svg"
 expect_error "extend: a mesh ending it cannot write" "$work/half.stl: unknown output ending 'stl'" extend "$tube" --template tube --start 17,0,0 \
   --steps-csv "$work/half.csv" --plot "$work/half.svg" --mesh "$work/half.stl"
 [ ! -e "$work/half.csv" ] && [ ! -e "$work/half.svg" ] && pass || fail "a failing extend wrote its CSV or plot"
-# a peak of three_peaks lowered to half its fitted height: points beyond its patch stay put
+# a peak of three_peaks lowered to half its fitted height: points beyond its patch's footprint stay
+# put, and its top (19.7 above its base, more than half its patch) comes down with the rest
 "$ffit" fit "$data/cgal/three_peaks.off" --template bump --roi sphere:-4.5,6,13,5.5 --json "$work/peak.json" 2>/dev/null
 "$ffit" deform "$data/cgal/three_peaks.off" --fit "$work/peak.json" --scale height=0.5 --out "$work/lower.off" --json "$work/lower.json" 2>/dev/null
 python3 - "$data/cgal/three_peaks.off" "$work/lower.off" "$work/peak.json" "$work/lower.json" <<'PY' && pass || fail "lowering a peak moved points beyond its patch, or none"
@@ -485,10 +486,18 @@ def points(path):
     t = open(path).read().split()
     return [tuple(map(float, t[4 + 3 * i:7 + 3 * i])) for i in range(int(t[1]))]
 a, b = points(sys.argv[1]), points(sys.argv[2])
-patch = json.load(open(sys.argv[3]))["patch"]
+fit = json.load(open(sys.argv[3]))
+patch, n = fit["patch"], fit["params"]["normal"]
 reach = math.hypot(patch["length_x"], patch["length_y"]) / 2
+def across(p):  # the distance from the patch's center in its base plane
+    d = [x - c for x, c in zip(p, patch["center"])]
+    h = sum(x * y for x, y in zip(d, n))
+    return math.sqrt(max(sum(x * x for x in d) - h * h, 0))
 assert json.load(open(sys.argv[4]))["moved"] > 0
-assert all(p == q for p, q in zip(a, b) if math.dist(p, patch["center"]) > reach * 1.0001 + 1e-9)
+assert all(p == q for p, q in zip(a, b) if across(p) > reach * 1.0001 + 1e-9)
+# (half its height near its apex: 9.9; its points there stayed put while the edit faded at half the
+# patch's side above the base plane, and the largest move was 2.2)
+assert json.load(open(sys.argv[4]))["largest_move"] > 0.7 * 0.5 * abs(fit["params"]["height"]), json.load(open(sys.argv[4]))["largest_move"]
 PY
 
 # --- the bad-input catalogue (README "Reliability"): each through the CLI ------------------------
@@ -1067,6 +1076,68 @@ fi
 expect_error "a ridge asked of a cylinder" "cyl.xyz: no ridge fits the data near the start point" extend "$work/cyl.xyz" --template ridge --start 3,1.414,1.414
 "$ffit" extend "$work/sph.xyz" --template tube --start 0,0,0 --json "$work/sph.json" 2>"$work/stderr"
 [ $? -eq 1 ] && grep -q "tracked 1 step only (stopped: gate / gate: .*lie on its wall" "$work/stderr" && pass || fail "a tube from a sphere's middle: $(cat "$work/stderr")"
+
+# edits do what they say or are refused: the main job's step lowered to half, refitted inside its patch's
+# fall-off bands; its sharp edge's half-width (no width the data measured) refused; the far level moves
+"$ffit" fit "$data/cgal/cube.pwn" --template step --roi box:-0.12,0.21,0.25,0.12,0.31,0.45 --json "$work/cube-step.json" 2>/dev/null
+"$ffit" deform "$data/cgal/cube.pwn" --fit "$work/cube-step.json" --scale height=0.5 --out "$work/cube-half.xyz" --json "$work/cube-half-deform.json" 2>/dev/null
+"$ffit" fit "$work/cube-half.xyz" --template step --roi box:-0.08,0.225,0.2,0.08,0.29,0.5 --json "$work/cube-half.json" 2>/dev/null
+python3 - "$work/cube-step.json" "$work/cube-half.json" <<'PY' && pass || fail "deform --scale height=0.5 of the cube's step does not halve it"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert b["found"] and abs(b["params"]["height"] / (0.5 * a["params"]["height"]) - 1) < 0.01, (a["params"]["height"], b["params"]["height"])
+PY
+expect_error "deform: a sharp step's half-width" "--scale half_width=2: the step's half_width" deform "$data/cgal/cube.pwn" --fit "$work/cube-step.json" --scale half_width=2 --out "$work/never.xyz"
+# "moved" is moved beyond the data's precision: a wave of amplitude 0 moves nothing; at 1e250 a factor of 1 nothing, of 2 the bump
+"$ffit" deform "$tube" --fit "$work/tube.json" --wave 0,10 --out "$work/wave0.off" --json "$work/wave0.json" 2>/dev/null
+grep -q '"moved": 0,' "$work/wave0.json" && pass || fail "a wave of amplitude 0 moves points: $(grep moved "$work/wave0.json")"
+python3 - "$work" <<'PY'
+import random, sys
+r = random.Random(6)
+pts = []
+for i in range(3000):
+    x, y = r.uniform(-8, 8), r.uniform(-8, 8)
+    t2 = (x * x + y * y) / 9
+    pts.append("%.9g %.9g %.9g" % (x * 1e250, y * 1e250, ((1.5 * (1 - t2) ** 3 if t2 < 1 else 0) + r.gauss(0, 0.01)) * 1e250))
+open(sys.argv[1] + "/huge-bump.xyz", "w").write("\n".join(pts) + "\n")
+PY
+"$ffit" fit "$work/huge-bump.xyz" --template bump --json "$work/huge-bump.json" 2>/dev/null
+"$ffit" deform "$work/huge-bump.xyz" --fit "$work/huge-bump.json" --scale height=1 --out "$work/huge1.xyz" --json "$work/huge1.json" 2>/dev/null
+"$ffit" deform "$work/huge-bump.xyz" --fit "$work/huge-bump.json" --scale height=2 --out "$work/huge2.xyz" --json "$work/huge2.json" 2>/dev/null
+python3 - "$work/huge1.json" "$work/huge2.json" <<'PY' && pass || fail "round-off at 1e250 counts as moved"
+import json, sys
+a, b = (json.load(open(p)) for p in sys.argv[1:3])
+assert a["moved"] == 0 and 300 < b["moved"] < 1500, (a["moved"], b["moved"])
+PY
+# a long track's report: linear in its steps, bounded, and stopped at once
+python3 - "$work" <<'PY'
+import json, math, random, sys
+for n, points in ((20000, 20000), (250000, 100)):
+    r = random.Random(3)
+    with open("%s/long%d.xyz" % (sys.argv[1], n), "w") as f:
+        for i in range(points):
+            x, t = r.uniform(0, n - 1), r.uniform(0, 2 * math.pi)
+            f.write("%.9g %.9g %.9g\n" % (x, math.cos(t), math.sin(t)))
+    steps = [{"index": i, "center": [float(i), 0.0, 0.0], "axis": [1.0, 0.0, 0.0], "radius_u": 1.0, "radius_v": 1.0, "radius": 1.0,
+              "section_axis": [0.0, 0.0, 1.0]} for i in range(n)]
+    json.dump({"template": "tube", "steps": steps, "step": 1.0, "closed": False, "stopped_because": "max_steps"}, open("%s/long%d.json" % (sys.argv[1], n), "w"))
+PY
+timeout 60 "$ffit" deform "$work/long20000.xyz" --fit "$work/long20000.json" --allow-other-input --scale radius=1.5 --out "$work/long.xyz" --json /dev/null 2>/dev/null
+[ $? -eq 0 ] && pass || fail "deform along a track of 20,000 steps did not finish in 60 s"
+expect_refused "a report of more steps than a track holds" "long250000.json: holds 250000 steps, more than a track of ffit holds" deform "$work/long250000.xyz" --fit "$work/long250000.json" --allow-other-input --scale radius=1.5 --out "$work/never.xyz"
+if full; then
+  for signal in INT TERM; do
+    "$ffit" sample "$tube" --points 10000000 --out "$work/ten-million.xyz" 2>/dev/null &
+    pid=$!
+    sleep 1
+    kill -$signal $pid
+    start=$(date +%s%N)
+    wait $pid
+    status=$?
+    took=$(( ($(date +%s%N) - start) / 1000000 ))
+    [ $status -eq 130 ] && [ $took -lt 1000 ] && [ ! -e "$work/ten-million.xyz" ] && pass || fail "SIGTERM stops sample of 10,000,000 points within a second: exit $status after $took ms"
+  done
+fi
 
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"

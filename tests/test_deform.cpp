@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "ffit/extend/deform.h"
 #include "ffit/extend/path.h"
@@ -12,6 +13,7 @@
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/step.h"
+#include "support.h"
 
 using namespace ffit;
 
@@ -481,4 +483,109 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
   SECTION("a tube's parameter is refused, naming the ridge's") {
     CHECK_THROWS_WITH(deform(rc.scan, rc.track, {Edit::scale("radius", 2.0)}), Catch::Contains("has no parameter 'radius'") && Catch::Contains("height, half_width"));
   }
+}
+
+namespace {
+
+// Every parameter an edit takes, on scans of its type: the scan fitted, edited, refitted; the
+// edited parameter's new value against the one asked (relative), the others against the first fit.
+struct EditCase {
+  std::string type;
+  std::unique_ptr<FeatureTemplate> truth;
+  double L = 12;
+};
+
+EditCase edit_case(int k, std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(0, 1);
+  EditCase c;
+  c.L = 10 + 6 * u(rng);
+  const double L = c.L;
+  const Pose pose = Pose::from_axes(Vec3(u(rng), u(rng), u(rng)), Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(),
+                                    Vec3(1, u(rng) - 0.5, 0));
+  Patch patch;
+  patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = L;
+  // tall ones too: a height of up to a quarter of the patch (the edits' fall-off once stopped at a
+  // quarter of it above the base, so that a tall bump's apex or a step's far level did not move)
+  const double tall = k % 2 == 0 ? 0.1 : 0.22;
+  switch (k % 4) {
+  case 0:
+    c.truth = std::make_unique<BumpTemplate>(BumpParams{pose, (tall + 0.05 * u(rng)) * L, 0.2 * L, 0.14 * L}, patch), c.type = "bump";
+    break;
+  case 1: c.truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, (tall + 0.05 * u(rng)) * L, 0.12 * L}, patch), c.type = "ridge"; break;
+  case 2: c.truth = std::make_unique<StepTemplate>(StepParams{pose, (tall + 0.05 * u(rng)) * L, 0.1 * L}, patch), c.type = "step"; break;
+  default: c.truth = std::make_unique<HoleTemplate>(HoleParams{pose, 0.18 * L, 0.13 * L, k % 8 == 3 ? 0.0 : 0.1 * L}, patch), c.type = "hole";
+  }
+  return c;
+}
+
+} // namespace
+
+TEST_CASE("every parameter an edit takes does what it says, checked by refitting; what it cannot do is refused", "[deform][refit]") {
+  // bumps, ridges, steps of heights 0.1 to 0.27 of their patch, holes in sheets and through
+  // plates; each parameter scaled by 0.7 and 1.4: the refitted value (inside the patch's fall-off
+  // bands, where the edit holds in full) within 1% of the one asked, the others within 1% of the
+  // first fit, or the edit refused saying why; a sheet's depth and a chamfer refused
+  std::mt19937 rng(20261224);
+  const auto every = ffit::test::suite_every();
+  int checked = 0, refused = 0;
+  for (int k = 0; k < 8; ++k) {
+    const EditCase c = edit_case(k, rng);
+    if (static_cast<std::size_t>(k) % every != 0) continue;
+    ScanOptions o;
+    o.points = 12000, o.noise = 0.002 * c.L, o.seed = 40 + static_cast<unsigned>(k), o.with_normals = false;
+    const Geometry g = sample_template(*c.truth, o, 120);
+    const std::vector<Vec3> scan = eigen_points(g);
+    const TemplateType type = c.truth->type();
+    const FitResult fit = fit_template(prepare_region(g, "scan"), type);
+    REQUIRE(fit.found);
+    const std::vector<std::string> names = fit.fitted->parameter_names();
+    const Eigen::VectorXd q0 = fit.fitted->parameters();
+    for (const ParameterSpec& spec : fit.fitted->kind().intrinsics()) {
+      const auto at = static_cast<Eigen::Index>(std::find(names.begin(), names.end(), spec.name) - names.begin());
+      if (spec.name == "chamfer" || (spec.name == "depth" && q0[at] == 0)) {
+        INFO("a " << c.type << "'s " << spec.name << " of " << q0[at]);
+        CHECK_THROWS_AS(deform(scan, *fit.fitted, {Edit::scale(spec.name, 1.4)}), InvalidArgument);
+        continue;
+      }
+      for (double factor : {0.7, 1.4}) {
+        INFO("case " << k << ": a " << c.type << "'s " << spec.name << " " << q0[at] << " x" << factor);
+        std::vector<Vec3> edited;
+        try {
+          edited = deform(scan, *fit.fitted, {Edit::scale(spec.name, factor)});
+        } catch (const InvalidArgument& e) { // (refused, saying why: a hole that would fold its plate)
+          INFO("refused: " << e.what());
+          CHECK(std::string(e.what()).find("cannot") != std::string::npos);
+          ++refused;
+          continue;
+        }
+        // refitted where the edit holds in full: the patch inside its fall-off bands
+        const Patch& patch = *fit.fitted->base_patch();
+        const PatchFrame frame = patch_frame(patch, fit.fitted->pose());
+        Geometry eg;
+        for (const Vec3& p : edited) {
+          const Vec3 d = p - frame.c;
+          if (std::abs(d.dot(frame.e1)) <= 0.34 * patch.length_x && std::abs(d.dot(frame.e2)) <= 0.34 * patch.length_y) eg.points.push_back(to_point(p));
+        }
+        const FitResult refit = fit_template(prepare_region(eg, "edited"), type);
+        INFO("refit: " << refit.failure);
+        REQUIRE(refit.found);
+        const Eigen::VectorXd q = refit.fitted->parameters();
+        Eigen::VectorXd want = q0;
+        want[at] *= factor;
+        // (a bump's or hole's radii keep their order: a >= b)
+        const auto ru = std::find(names.begin(), names.end(), "radius_u"), rv = std::find(names.begin(), names.end(), "radius_v");
+        if (ru != names.end() && rv != names.end() && want[ru - names.begin()] < want[rv - names.begin()])
+          std::swap(want[ru - names.begin()], want[rv - names.begin()]);
+        for (const ParameterSpec& other : fit.fitted->kind().intrinsics()) {
+          const auto j = static_cast<Eigen::Index>(std::find(names.begin(), names.end(), other.name) - names.begin());
+          if (other.name == "chamfer" || std::abs(want[j]) < 1e-9) continue;
+          INFO(other.name << ": " << q[j] << " against " << want[j]);
+          CHECK(std::abs(q[j] / want[j] - 1) <= 0.01);
+        }
+        ++checked;
+      }
+    }
+  }
+  std::printf("\nedits refitted: %d, refused: %d\n", checked, refused);
+  CHECK(refused <= checked / 4);
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/SparseCore>
+#include <Eigen/SparseLU>
 #include <unsupported/Eigen/Splines>
 
 #include "ffit/kernel/error.h"
@@ -21,6 +23,10 @@ struct BSplineCurve::Impl {
 };
 
 namespace {
+
+// Up to this many points an interpolation is Eigen's own, a dense QR for each coordinate (as it
+// always was: the same curves to the last digit); beyond, the same spline by a banded solve.
+constexpr Eigen::Index dense_interpolation_limit = 200;
 
 // Chord-length parameters of the columns, scaled to [0, 1].
 Eigen::VectorXd chord_parameters(const Eigen::MatrixXd& points) {
@@ -67,14 +73,37 @@ BSplineCurve BSplineCurve::least_squares(const Eigen::MatrixXd& points, int degr
 }
 
 BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(std::make_unique<Impl>()) {
+  using Spline = Impl::Spline;
   const Eigen::Index n = points.cols();
   const Eigen::VectorXd u = chord_parameters(points);
   impl_->params = u;
   impl_->dim = static_cast<int>(points.rows());
   impl_->degree = static_cast<int>(std::min<Eigen::Index>(std::max(degree, 1), n - 1));
-  for (int d = 0; d < impl_->dim; ++d)
-    impl_->channels.push_back(Eigen::SplineFitting<Impl::Spline>::Interpolate(
-        Eigen::MatrixXd(points.row(d)), impl_->degree, u));
+  if (n <= dense_interpolation_limit) {
+    for (int d = 0; d < impl_->dim; ++d)
+      impl_->channels.push_back(Eigen::SplineFitting<Spline>::Interpolate(Eigen::MatrixXd(points.row(d)), impl_->degree, u));
+    return;
+  }
+  // Eigen's interpolation (its knot averaging, the ends clamped) with its collocation matrix
+  // banded, as it is (degree + 1 entries a row): one sparse LU for every coordinate, not a dense
+  // QR of n x n for each (cubic in the points: a track of 20,000 steps took 6.3 GB and an hour)
+  const Eigen::Index p = impl_->degree;
+  const Spline::KnotVectorType params = u.transpose();
+  Spline::KnotVectorType knots;
+  Eigen::KnotAveraging(params, p, knots);
+  std::vector<Eigen::Triplet<double, Eigen::Index>> entries{{0, 0, 1.0}, {n - 1, n - 1, 1.0}};
+  entries.reserve(static_cast<std::size_t>(n * (p + 1)));
+  for (Eigen::Index i = 1; i + 1 < n; ++i) {
+    const Eigen::Index span = Spline::Span(params[i], p, knots);
+    const auto basis = Spline::BasisFunctions(params[i], p, knots);
+    for (Eigen::Index j = 0; j <= p; ++j) entries.emplace_back(i, span - p + j, basis[j]);
+  }
+  Eigen::SparseMatrix<double, Eigen::ColMajor, Eigen::Index> A(n, n);
+  A.setFromTriplets(entries.begin(), entries.end());
+  Eigen::SparseLU<Eigen::SparseMatrix<double, Eigen::ColMajor, Eigen::Index>> lu(A);
+  if (lu.info() != Eigen::Success) throw InvalidArgument("a B-spline's interpolation matrix is singular (points repeated along the path?)");
+  const Eigen::MatrixXd controls = lu.solve(Eigen::MatrixXd(points.transpose())); // n x D
+  for (int d = 0; d < impl_->dim; ++d) impl_->channels.emplace_back(knots, Eigen::MatrixXd(controls.col(d).transpose()));
 }
 
 BSplineCurve::~BSplineCurve() = default;

@@ -11,6 +11,7 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/kernel/stop.h"
 #include "ffit/templates/kind.h"
 
 namespace ffit {
@@ -34,12 +35,12 @@ std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, cons
   const std::string what = "a " + kind.name();
   for (const Edit& e : edits) {
     if (e.kind != Edit::Kind::scale)
-      throw InvalidArgument(std::string(e.kind == Edit::Kind::wave ? "--wave" : "--straighten") + ": " + what +
-                            " has no path to bend; waves and straightening apply to an extended tube");
+      throw InvalidEdit(std::string(e.kind == Edit::Kind::wave ? "a wave" : "straightening") + ": " + what +
+                        " has no path to bend; waves and straightening apply to an extended tube or ridge");
     if (!(e.factor > 0) || !std::isfinite(e.factor))
-      throw InvalidArgument("--scale " + e.parameter + "=" + message_number(e.factor) + ": the factor must be a positive number");
+      throw InvalidEdit("the scale of " + e.parameter + " by " + message_number(e.factor) + ": the factor must be a positive number");
     const auto n = names.find(e.parameter);
-    if (n == names.end()) throw InvalidArgument("--scale " + e.parameter + ": " + what + " has no parameter '" + e.parameter + "' (" + list + ")");
+    if (n == names.end()) throw InvalidEdit(what + " has no parameter '" + e.parameter + "' (" + list + ")");
     for (const std::string& name : n->second) f[name] *= e.factor;
   }
   return f;
@@ -78,7 +79,7 @@ PointSetDistance samples_of(const std::vector<Vec3>& c) {
 // A wave's amplitude and wavelength, checked.
 void check_wave(const Edit& e) {
   if (!(e.wavelength > 0) || !std::isfinite(e.wavelength) || !std::isfinite(e.amplitude))
-    throw InvalidArgument("--wave: the wavelength must be positive and the amplitude finite");
+    throw InvalidEdit("a wave: its wavelength must be positive and its amplitude finite");
 }
 
 // ---- tubes ---------------------------------------------------------------------------------------
@@ -205,7 +206,7 @@ struct RidgePath : Polyline {
 };
 
 std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o) {
-  if (track.closed) throw InvalidArgument("deform: a closed ridge track cannot be edited (its crest closes on itself)");
+  if (track.closed) throw InvalidEdit("a closed ridge track cannot be edited (its crest closes on itself)");
   const TrackPath tp = track_path(track, 16);
   RidgePath old;
   old.c = tp.centers, old.n = tp.normals;
@@ -247,7 +248,9 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
   bool path_moved = false;
   for (const Edit& e : edits) path_moved = path_moved || e.kind != Edit::Kind::scale;
   std::vector<Vec3> out(points);
-  for (Vec3& p : out) {
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if ((k & 4095) == 0) throw_if_stop_requested();
+    Vec3& p = out[k];
     RidgePath::Foot was, is;
     const bool by_old = old.foot_of(p, old_samples, old_reach, was);
     const Vec3 base = by_old ? Vec3(p - old.height_at(was) * was.normal) : p;
@@ -265,7 +268,18 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
   if (!(o.falloff > 0) || !(o.falloff < 0.5)) throw InvalidArgument("deform: the falloff must lie in (0, 0.5)");
   const TemplateKind& kind = fitted.kind();
   if (fitted.base_patch() == nullptr) throw InvalidArgument("deform: a " + kind.name() + " instance has no patch; deform its track");
-  return kind.deform(points, fitted, scale_factors(edits, kind), o.falloff);
+  const std::map<std::string, double> factors = scale_factors(edits, kind);
+  // an extent the data did not resolve has nothing to scale (a sharp step's half-width)
+  const std::vector<std::string> names = fitted.parameter_names();
+  const Eigen::VectorXd q = fitted.parameters();
+  for (std::size_t i = 0; i < kind.intrinsics().size(); ++i) {
+    const ParameterSpec& spec = kind.intrinsics()[i];
+    const double value = q[6 + static_cast<Eigen::Index>(i)];
+    if (spec.role == ParameterRole::extent && factors.at(spec.name) != 1 && std::abs(value) < o.resolution)
+      throw InvalidEdit("the " + kind.name() + "'s " + spec.name + " " + message_number(value) + " is below the scan's point spacing " +
+                            message_number(o.resolution) + ": the data measured no " + spec.name + " to scale, so it cannot be scaled");
+  }
+  return kind.deform(points, fitted, factors, o.falloff);
 }
 
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o,
@@ -324,6 +338,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
 
   std::vector<Vec3> out(points);
   for (std::size_t k = 0; k < out.size(); ++k) {
+    if ((k & 4095) == 0) throw_if_stop_requested();
     Vec3& p = out[k];
     // the segment whose wall the point fits best (where the path meets itself, the point's own
     // branch; with normals, also the one it faces away from)
@@ -359,12 +374,15 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
     // fading out by two
     const double w = smoothstep((2.2 - rel) / 0.6) * smoothstep(2 - std::abs(best.along) / r_old(best));
     if (w == 0) continue;
-    Vec3 t, n, b;
-    now.frame_at(best.segment, best.f, t, n, b);
-    const Vec3 foot = (1 - best.f) * now.c[best.segment] + best.f * now.c[best.segment + 1];
-    const double ru_now = now.at(now.ru, best.segment, best.f), rv_now = now.at(now.rv, best.segment, best.f);
-    const Vec3 moved = foot + best.along * t + ru_now * best.x * n + rv_now * best.y * b;
-    p += w * (moved - p);
+    // the point rebuilt from its coordinates on the new path less the same on the old one (where
+    // nothing changed, exactly nothing moves: not the round-off of a point taken apart and rebuilt)
+    const auto rebuilt = [&](const Path& path) {
+      Vec3 t, n, b;
+      path.frame_at(best.segment, best.f, t, n, b);
+      const Vec3 foot = (1 - best.f) * path.c[best.segment] + best.f * path.c[best.segment + 1];
+      return Vec3(foot + best.along * t + path.at(path.ru, best.segment, best.f) * best.x * n + path.at(path.rv, best.segment, best.f) * best.y * b);
+    };
+    p += w * (rebuilt(now) - rebuilt(old));
   }
   return out;
 }

@@ -7,6 +7,7 @@
 
 #include "ffit/extend/bspline.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/stop.h"
 #include "ffit/templates/kind.h"
 
 namespace ffit {
@@ -73,6 +74,7 @@ TrackPath track_path(const Track& track, int per_step) {
   path.type = track.type;
   path.closed = track.closed;
   for (std::size_t k = 0; k < count; ++k) {
+    if ((k & 4095) == 0) throw_if_stop_requested();
     const Eigen::VectorXd q = spline.point(u0 + (u1 - u0) * static_cast<double>(k) / static_cast<double>(intervals));
     path.centers.push_back(q.head<3>());
     path.normals.push_back(q.segment<3>(3));

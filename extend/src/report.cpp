@@ -6,9 +6,12 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+
+#include <sys/stat.h>
 
 #include <nlohmann/json.hpp>
 
@@ -214,10 +217,14 @@ std::string recognition_report(const Recognition& recognition) { return dumped(r
 std::string track_report(const Track& track, Estimator estimator) { return dumped(track_json(track, estimator)); }
 
 FittedFeature read_report(const std::string& path) {
+  // read once (a named pipe too), at most what a report of the longest track takes; a file known
+  // to be larger is refused from its size, before a byte of it is read
+  constexpr std::size_t most = std::size_t{256} << 20;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && static_cast<std::uintmax_t>(st.st_size) > most)
+    throw InvalidInput(path, "holds " + std::to_string(static_cast<std::uintmax_t>(st.st_size) >> 20) + " MB, more than 256 MB: not a report of ffit");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidInput(path, std::string("cannot be opened (") + std::strerror(errno) + ")");
-  // read once (a named pipe too), at most what a report of the longest track takes
-  constexpr std::size_t most = std::size_t{256} << 20;
   std::string text;
   char chunk[1 << 16];
   while (in.read(chunk, sizeof chunk) || in.gcount() > 0) {
@@ -231,11 +238,21 @@ FittedFeature read_report(const std::string& path) {
 FittedFeature parse_report(const std::string& text, const std::string& path) {
   json r;
   try {
-    r = json::parse(text);
+    // (a stop asked while a long report is parsed: every 65,536 of its JSON events)
+    std::size_t events = 0;
+    r = json::parse(text, [&](int, json::parse_event_t, json&) {
+      if ((++events & 0xffff) == 0) throw_if_stop_requested();
+      return true;
+    });
   } catch (const json::exception&) {
     throw InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
   }
   if (!r.is_object()) throw InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
+  // the region's point spacing, where the report gives it (the tool's reports of fits)
+  double spacing = 0;
+  if (r.contains("region") && r["region"].is_object() && r["region"].contains("spacing") && r["region"]["spacing"].is_number())
+    spacing = r["region"]["spacing"].get<double>();
+  if (!std::isfinite(spacing) || spacing < 0) throw InvalidInput(path, "'region.spacing' is not a length");
   FittedFeature::Source source;
   if (r.contains("input")) {
     const json& in = r["input"];
@@ -268,8 +285,12 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
   FittedFeature f;
   f.source = source;
   f.found = found;
+  f.spacing = spacing;
   if (r.contains("steps")) {
     if (!r["steps"].is_array()) throw InvalidInput(path, "'steps' is not a list");
+    if (r["steps"].size() > max_report_steps)
+      throw InvalidInput(path, "holds " + std::to_string(r["steps"].size()) + " steps, more than a track of ffit holds (" +
+                                   std::to_string(max_report_steps) + ": 100,000 each way of its start)");
     if (r.contains("closed") && !r["closed"].is_boolean()) throw InvalidInput(path, "'closed' is not true or false");
     f.is_track = true;
     f.track.type = t;
@@ -281,6 +302,7 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
     const double step_length = r.contains("step") && r["step"].is_number() && r["step"].get<double>() > 0 ? r["step"].get<double>() : 1.0;
     for (const json& s : r["steps"]) {
       TrackStep step;
+      step.index = static_cast<int>(f.track.steps.size());
       step.center = json_vec3(s, "center", path);
       step.axis = json_vec3(s, "axis", path);
       if (!(step.axis.norm() > 0)) throw InvalidInput(path, "a step's 'axis' is zero");

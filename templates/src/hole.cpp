@@ -16,6 +16,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
+#include "ffit/kernel/stop.h"
 #include "surface.h"
 
 namespace ffit {
@@ -835,7 +836,9 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
   const HoleParams& h = hole.params;
   const double ka = f.at("radius_u"), kb = f.at("radius_v"), kd = f.at("depth");
   if (f.at("chamfer") != 1)
-    throw InvalidArgument("--scale chamfer: a hole's chamfer is measured, not edited (scale its radius or depth; the chamfer moves with the rim)");
+    throw InvalidEdit("a hole's chamfer is measured, not edited: it cannot be scaled (scale its radius or depth; the chamfer moves with the rim)");
+  if (kd != 1 && !(h.depth > 0))
+    throw InvalidEdit("a hole in a sheet (depth 0) has no depth to scale: it cannot be deepened (its wall was not measured)");
   const PatchFrame frame = patch_frame(hole.patch, h.pose);
   // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
   // elliptic radius under rho_out lie within rho_out a of the center.
@@ -846,19 +849,22 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
   // along a ray the plate's map rho -> rho (1 + (k - 1) sigma(rho)) must not fold: its slope
   // 1 + (k - 1) (sigma + rho sigma') stays positive
   if (!(rho_out > 1.05))
-    throw InvalidArgument("the hole's patch leaves no room around its rim to move the plate; fit it with a larger region");
+    throw InvalidEdit("the hole's patch leaves no room around its rim to move the plate: it cannot be scaled; fit it with a larger region");
   for (double k : {ka, kb})
     for (int i = 0; i <= 200; ++i) {
       const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
       const double slope = 1 + (k - 1) * (smoothstep(x) - rho * smoothstep_slope(x) / (rho_out - 1));
       if (!(slope > 0.1))
-        throw InvalidArgument("the hole cannot change by a factor " + message_number(k) +
+        throw InvalidEdit("the hole cannot change by a factor " + message_number(k) +
                               " within its patch (the plate around it would fold over); fit it with a larger region");
     }
-  const Vec3 n = h.pose.normal();
   std::vector<Vec3> out(points);
-  for (Vec3& p : out) {
-    const double w = patch_weight(frame, hole.patch, n, p, falloff);
+  Eigen::VectorXd off; // (each point's distance from the hole's surface: its wall's points are on it)
+  hole.surface_distances(points, off, nullptr);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if ((k & 4095) == 0) throw_if_stop_requested();
+    Vec3& p = out[k];
+    const double w = patch_weight(frame, hole.patch, p, off[static_cast<Eigen::Index>(k)], falloff);
     if (w == 0) continue;
     const Vec3 l = h.pose.to_local(p);
     const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);

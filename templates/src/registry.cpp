@@ -10,6 +10,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 
@@ -203,12 +204,12 @@ std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std
   return out;
 }
 
-double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff) {
+double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& p, double offset, double falloff) {
   const Vec3 d = p - frame.c;
-  const double s = d.dot(frame.e1), t = d.dot(frame.e2), z = d.dot(normal);
+  const double s = d.dot(frame.e1), t = d.dot(frame.e2);
   const double side = std::min(patch.length_x, patch.length_y);
   return smoothstep((patch.length_x / 2 - std::abs(s)) / (falloff * patch.length_x)) *
-         smoothstep((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smoothstep((side / 2 - std::abs(z)) / (falloff * side));
+         smoothstep((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smoothstep((side / 2 - std::abs(offset)) / (falloff * side));
 }
 
 std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,
@@ -220,10 +221,13 @@ std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Fea
   const PatchFrame frame = patch_frame(*patch, pose);
   const Vec3 n = pose.normal();
   std::vector<Vec3> out(points);
-  for (Vec3& p : out) {
-    const double w = patch_weight(frame, *patch, n, p, falloff);
-    if (w == 0) continue;
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    if ((k & 4095) == 0) throw_if_stop_requested();
+    Vec3& p = out[k];
     const Vec3 l = pose.to_local(p);
+    // (how far off the template's surface: a far level of a step, a bump's apex, are on it)
+    const double w = patch_weight(frame, *patch, p, above_base(before.base, l) - z_before(l.x(), l.y()), falloff);
+    if (w == 0) continue;
     p += w * (z_after(l.x(), l.y()) - z_before(l.x(), l.y())) * n;
   }
   return out;

@@ -9,6 +9,7 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/kernel/stop.h"
 
 namespace ffit {
 
@@ -27,7 +28,10 @@ Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::normal_distribution<double> gauss(0.0, 1.0);
   Geometry scan;
+  scan.points.reserve(o.points);
+  if (o.with_normals) scan.normals.reserve(o.points);
   for (std::size_t k = 0; k < o.points; ++k) {
+    if ((k & 65535) == 0) throw_if_stop_requested();
     const Face& f = soup.faces[pick(rng)];
     const Vec3 a = to_eigen(soup.points[f[0]]), b = to_eigen(soup.points[f[1]]), c = to_eigen(soup.points[f[2]]);
     double r1 = unit(rng), r2 = unit(rng);

@@ -10,6 +10,7 @@
 
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
+#include "ffit/kernel/stop.h"
 #include "ffit/templates/kind.h"
 #include "starts.h"
 #include "surface.h"
@@ -370,13 +371,46 @@ public:
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const StepTemplate&>(instance).params.half_width);
   }
+  // The height: each point moves along the normal by the change of height times the level share
+  // S at its foot on the fitted profile (its nearest point there): the far level by all of it, the
+  // riser's points by the share of the height they stand at (on a sharp step, whose band is
+  // narrower than the noise, their y says nothing of where on the riser they are: at their y they
+  // would jump to one level or the other, and the riser would open a gap). The half-width: at the
+  // point's y, the profile's change, as for a bump's or ridge's edit.
   std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
                            double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
     const StepParams& b = static_cast<const StepTemplate&>(fitted).params;
     const StepParams& a = static_cast<const StepTemplate&>(*after).params;
     const auto z = [](const StepParams& p) { return [p](double, double y) { return p.height * step_profile(y / p.half_width); }; };
-    return deform_height_field(points, fitted, falloff, z(b), z(a));
+    StepParams wide = b; // (the width first: the height then on the new width's profile)
+    wide.half_width = a.half_width;
+    std::vector<Vec3> out = a.half_width == b.half_width ? points : deform_height_field(points, fitted, falloff, z(b), z(wide));
+    if (a.height == b.height) return out;
+    const Patch& patch = static_cast<const StepTemplate&>(fitted).patch;
+    const PatchFrame frame = patch_frame(patch, b.pose);
+    const Vec3 n = b.pose.normal();
+    const double h = b.height, w = wide.half_width;
+    for (std::size_t k = 0; k < out.size(); ++k) {
+      if ((k & 4095) == 0) throw_if_stop_requested();
+      const Vec3 l = b.pose.to_local(out[k]);
+      const double y = l.y(), zl = above_base(fitted.base, l);
+      // the foot: the y_f nearest the point on the curve (y_f, h S(y_f / w)), within the point's
+      // distance to the curve at its own y
+      const double reach = std::abs(zl - h * step_profile(y / w));
+      const auto squared = [&](double yf) { return (y - yf) * (y - yf) + std::pow(zl - h * step_profile(yf / w), 2); };
+      double lo = y - reach, hi = y + reach;
+      for (int i = 0; i < 60 && hi - lo > 1e-12 * (std::abs(y) + w); ++i) {
+        const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
+        if (squared(m1) < squared(m2)) hi = m2;
+        else lo = m1;
+      }
+      const double yf = 0.5 * (lo + hi);
+      const double weight = patch_weight(frame, patch, out[k], zl - h * step_profile(yf / w), falloff);
+      if (weight == 0) continue;
+      out[k] += weight * (a.height - h) * step_profile(yf / w) * n;
+    }
+    return out;
   }
 };
 

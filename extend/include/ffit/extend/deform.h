@@ -1,12 +1,14 @@
 /// \file
-/// Shape control (issue 5): the fitted template as a handle on the scan. Every point of the
+/// Shape control: the fitted template as a handle on the scan. Every point of the
 /// fitted region gets template coordinates, the template's parameters change, and the points go
 /// back from their coordinates under the new parameters; points outside the region stay, and a
 /// smooth falloff at the region's border leaves no step.
 ///
 /// Coordinates:
-/// - bump and ridge: the local frame's `(x, y)` and the offset `z - z_T(x, y)` from the template's
-///   height field; an edit changes `z_T` (the points move along the normal).
+/// - bump, ridge and step: the local frame's `(x, y)` and the offset `z - z_T(x, y)` from the
+///   template's height field; an edit changes `z_T` (the points move along the normal). A step's
+///   height moves each point by the change times the level share at its foot on the fitted
+///   profile (a sharp step's riser stretches with it).
 /// - hole: the elliptic radius and angle about the hole's center, in the base plane; the rim
 ///   moves to the new ellipse and the plate around it follows, the motion fading out before the
 ///   patch's border; points inside the old hole (its wall) scale with it, and with the depth.
@@ -55,12 +57,21 @@ struct DeformOptions {
   /// On an open tube, a radius change and a wave fade in over this many local radii from the
   /// path's ends (straightening moves the whole tube).
   double end_band = 2.0;
+  /// The scan's point spacing (data units; 0: unknown): an extent of the fitted template below it
+  /// (a step's half-width on a sharp edge) is no measurement, and scaling it is refused.
+  double resolution = 0;
 };
 
-/// The points of a scan moved by edits of a fitted bump, ridge or hole (`fitted` with its
-/// patch, as `fit_template` returns it).
+/// The points of a scan moved by edits of a fitted bump, ridge, step or hole (`fitted` with its
+/// patch, as `fit_template` returns it). Within the patch, away from its fall-off bands, the edit
+/// holds in full: the points refitted give the parameter scaled (tests/test_deform.cpp, "every
+/// parameter"); the bands blend it into the scan beyond, which stays as it was, and so does a
+/// point far off the template's surface (half the patch's smaller side: another surface of the
+/// scan beside the feature's).
 /// \throw InvalidArgument for an edit the template does not have (a wave of a bump, the radius
-///   of a ridge, a factor that is not positive), or one that would fold the region over itself.
+///   of a ridge, a factor that is not positive, a hole's chamfer, the depth of a hole in a sheet,
+///   an extent below `DeformOptions::resolution`), or one that would fold the region over itself.
+/// \throw Interrupted when a stop is asked.
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
                          const DeformOptions& options = {});
 

@@ -60,9 +60,18 @@ struct FittedFeature {
     std::string fingerprint; ///< its contents' fingerprint
     std::size_t points = 0;  ///< its points
   } source;                  ///< the scan the report was made from
+  /// The point spacing of the region the feature was fitted in (the report's `region.spacing`;
+  /// 0 where it gives none): a width below it is no measurement, and `deform` refuses to scale it.
+  double spacing = 0;
 };
 
-/// Reads the report at `path`. \throw InvalidInput naming `path` and what is missing or wrong.
+/// The most steps a report may hold (`parse_report` refuses more): a track of ffit's, 100,000
+/// steps each way of its start (`TrackOptions::max_steps`' bound) and the start.
+constexpr std::size_t max_report_steps = 200001;
+
+/// Reads the report at `path`. \throw InvalidInput naming `path` and what is missing or wrong,
+/// a file of more than 256 MB (from its size, before reading), or more than `max_report_steps`
+/// steps. \throw Interrupted when a stop is asked while it is read.
 FittedFeature read_report(const std::string& path);
 
 /// The same from a report's text; `source` names it in messages.

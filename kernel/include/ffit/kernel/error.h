@@ -54,6 +54,15 @@ public:
   using Error::Error; ///< an error with a message
 };
 
+/// An edit that cannot be made to a fitted feature (`ffit::deform`): a parameter it does not have,
+/// a factor that is not positive, a measurement that is no edit's (a hole's chamfer), or a change
+/// its surface cannot take (the plate around a hole folding over). The message says why in the
+/// edit's own terms (a parameter's name, a factor).
+class InvalidEdit : public InvalidArgument {
+public:
+  using InvalidArgument::InvalidArgument; ///< an error with a message
+};
+
 /// A number of a result that is not finite: an overflow somewhere (the input's numbers beyond what
 /// ffit computes in doubles). A report refuses it rather than write it as JSON's null.
 class Overflow : public Error {

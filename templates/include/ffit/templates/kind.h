@@ -243,13 +243,17 @@ std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std
 
 /// The points of a scan moved by a height-field template's edit: each point in the patch moves
 /// along the normal by `w (z_after(x, y) - z_before(x, y))`, `(x, y)` its local coordinates in
-/// the pose of `before` and `w` the patch falloff weight. For the kinds of bump, ridge and step.
+/// the pose of `before` and `w` the patch falloff weight at its offset from `before`'s surface.
+/// For the kinds of bump, ridge and step. \throw Interrupted when a stop is asked.
 std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,
                                       const std::function<double(double x, double y)>& z_before,
                                       const std::function<double(double x, double y)>& z_after);
 
 /// The weight of a point in a patch: 1 inside, falling smoothly to 0 over a band of `falloff`
-/// of the patch's sides at its border, and at half the patch's smaller side from the base plane.
-double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& normal, const Vec3& p, double falloff);
+/// of the patch's sides at its border, and where the point's offset from the template's surface
+/// (`offset`, along its normal) nears half the patch's smaller side (another surface of the scan
+/// beside the feature's: the far side of a thin part). Measured from the surface, not from the
+/// base plane: a step's far level and a tall bump's apex are on it.
+double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& p, double offset, double falloff);
 
 } // namespace ffit
