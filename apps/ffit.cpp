@@ -165,7 +165,11 @@ void add_engine_flag(po::options_description& flags) {
 }
 ffit::Engine engine_of(const po::variables_map& vm) {
   const ffit::Engine engine = ffit::engine_from_string(vm["engine"].as<std::string>());
-  ffit::require_engine(engine);
+  try {
+    ffit::require_engine(engine);
+  } catch (const ffit::InvalidArgument& e) {
+    throw ffit::InvalidArgument("--engine " + ffit::to_string(engine) + ": " + e.what());
+  }
   return engine;
 }
 
@@ -181,6 +185,7 @@ void apply_common_flags(const po::variables_map& vm) {
   if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) || max_points != std::floor(max_points))
     throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " + std::to_string(ffit::max_points_limit));
   read_options.max_points = static_cast<std::size_t>(max_points);
+  read_options.limit_name = "--max-points";
 }
 
 // Parses a command's flags; returns false if --help was asked (and printed). `operands` are the
@@ -277,7 +282,7 @@ int run_distance(int argc, char** argv) {
   const ffit::Engine engine = engine_of(vm);
   if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
   const auto budget = static_cast<std::size_t>(bounded(vm, "hausdorff-samples", 1000, 1000000000));
-  const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text);
+  const ffit::Roi roi = roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text, "--roi");
   check_paths({{"A", a_path}, {"B", b_path}}, {{"--json", json_path}});
 
   const auto start = std::chrono::steady_clock::now();
@@ -343,7 +348,7 @@ json region_json(const std::string& path, const ffit::Region& region, const ffit
 
 // The region of the input that --roi selects (the whole input without it).
 ffit::Geometry select(const ffit::Geometry& input, const std::string& path, const std::string& roi_text) {
-  return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path);
+  return ffit::select_region(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text, "--roi"), path);
 }
 
 // Says on stderr which of the input's points the region left out (detached, thinned), whatever
@@ -359,7 +364,7 @@ void say_left_out(const ffit::Region& region) {
 ffit::Region fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text, ffit::Engine engine,
                         ffit::RegionSampling& how, ffit::Geometry& samples) {
   ffit::Geometry surface;
-  samples = ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text), path, 20000, &how, &surface);
+  samples = ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text, "--roi"), path, 20000, &how, &surface);
   return ffit::prepare_region(samples, path, engine, &surface);
 }
 
@@ -454,7 +459,7 @@ int run_fit(int argc, char** argv) {
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fine_density = static_cast<int>(density);
   options.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
-  if (!roi_text.empty()) ffit::Roi::parse(roi_text); // before any work
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text, "--roi"); // before any work
   check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}, {"--distances", distances_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
   if (!distances_path.empty()) ffit::check_geometry_ending(distances_path);
@@ -514,7 +519,7 @@ int run_recognize(int argc, char** argv) {
   options.fit.engine = engine_of(vm);
   if (iterations < 1) throw ffit::InvalidArgument("--max-iterations must be at least 1");
   options.fit.max_iterations = static_cast<int>(bounded(vm, "max-iterations", 1, max_iterations_limit));
-  if (!roi_text.empty()) ffit::Roi::parse(roi_text);
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text, "--roi");
   check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--mesh", mesh_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path);
 
@@ -642,7 +647,7 @@ int run_extend(int argc, char** argv) {
   if (!(options.gate >= 0) || !(options.step >= 0)) throw ffit::InvalidArgument("--gate and --step must not be negative");
   if (max_steps < 1 || max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
   options.max_steps = static_cast<int>(max_steps);
-  if (!roi_text.empty()) ffit::Roi::parse(roi_text);
+  if (!roi_text.empty()) ffit::Roi::parse(roi_text, "--roi");
   check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);

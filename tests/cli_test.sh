@@ -214,7 +214,7 @@ a, b = json.load(open('$work/dc.json')), json.load(open('$work/de.json'))
 sys.exit(0 if all(abs(a[k] - b[k]) <= 1e-9 * max(1, abs(a[k])) for k in ('mdhd_ab', 'mdhd_ba', 'hausdorff')) else 1)" \
     && pass || fail "distance answers differently on Embree"
 else
-  expect_error "embree not built" "--engine embree: this ffit was built without it" recognize "$good" --engine embree
+  expect_error "embree not built" "--engine embree: the distance engine 'embree' is not built into this ffit" recognize "$good" --engine embree
 fi
 expect_error "tube is not fitted by fit" "tubes are fitted by 'ffit extend'" fit "$good" --template tube
 expect_error "unknown type in --types" "unknown template 'cone'" recognize "$good" --types bump,cone

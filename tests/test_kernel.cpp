@@ -227,10 +227,10 @@ TEST_CASE("inputs above the point limit are refused before they are read", "[ker
   options.max_points = 4;
   const auto message = [&](const std::string& path) { return input_error([&] { read_geometry(path, options); }); };
   const std::string five = write_file(dir / "five.xyz", "0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n");
-  CHECK(message(five) == five + ": holds more than the limit of 4 points (--max-points)");
+  CHECK(message(five) == five + ": holds more than the limit of 4 points (ReadOptions::max_points)");
   const std::string ply = write_file(dir / "five.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\n"
                                                         "property float y\nproperty float z\nend_header\n");
-  CHECK(message(ply) == ply + ": declares 5 vertices, more than the limit of 4 points (--max-points)");
+  CHECK(message(ply) == ply + ": declares 5 vertices, more than the limit of 4 points (ReadOptions::max_points)");
   // a header that claims far more than any file holds is refused at once, allocating nothing
   const std::string claim = write_file(dir / "claim.off", "OFF\n4000000000000 1 0\n0 0 0\n");
   CHECK(message(claim).find("declares 4000000000000 vertices, more than the limit") != std::string::npos);

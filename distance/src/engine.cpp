@@ -19,8 +19,8 @@ bool engine_available(Engine engine) { return engine == Engine::cgal || EmbreeMe
 
 void require_engine(Engine engine) {
   if (!engine_available(engine))
-    throw InvalidArgument("--engine " + to_string(engine) +
-                          ": this ffit was built without it (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
+    throw InvalidArgument("the distance engine '" + to_string(engine) +
+                          "' is not built into this ffit (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
 }
 
 std::unique_ptr<DistanceField> point_distance(std::vector<Point> points, Engine engine) {

@@ -55,7 +55,7 @@ void check_far_points(const std::vector<Point>& points, const Frame& frame, cons
       char text[200];
       std::snprintf(text, sizeof text, "point %zu (%g, %g, %g) lies %.2g times the points' typical distance from their middle", i,
                     points[i].x(), points[i].y(), points[i].z(), d / frame.scale);
-      throw InvalidInput(source, std::string(text) + ": a placeholder or a glitch, not a measurement (remove it, or leave it out with --roi)");
+      throw InvalidInput(source, std::string(text) + ": a placeholder or a glitch, not a measurement (remove it, or leave it out of the region)");
     }
   }
 }

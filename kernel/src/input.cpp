@@ -102,6 +102,7 @@ Input::Input(const std::string& path, const ReadOptions& options) : path_(path) 
   size_ = regular_ ? static_cast<std::uintmax_t>(st.st_size) : 0;
   // a stream's size is not known: it may bring at most what the point limit could need
   byte_limit_ = std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
+  limit_name_ = options.limit_name;
   ending_ = reader_ending(path);
   try {
     sniffed_ = sniff_format(peek(512), size_);
@@ -151,7 +152,7 @@ bool Input::fill(std::size_t n) {
     throw_if_stop_requested();
     if (!regular_ && consumed_ + buffer_.size() > byte_limit_)
       throw InvalidInput(path_, "is a stream of more than " + std::to_string(byte_limit_) +
-                                    " bytes, more than the point limit allows (256 bytes a point; --max-points)");
+                                    " bytes, more than the point limit allows (256 bytes a point; " + limit_name_ + ")");
   }
   return buffer_.size() - at_ >= n;
 }
@@ -290,13 +291,13 @@ std::string count_text(std::uintmax_t n, const std::string& what) {
 
 void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options, const std::string& what) {
   if (points > options.max_points)
-    throw InvalidInput(path, what + ", more than the limit of " + std::to_string(options.max_points) + " points (--max-points)");
+    throw InvalidInput(path, what + ", more than the limit of " + std::to_string(options.max_points) + " points (" + options.limit_name + ")");
 }
 
 void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options, const std::string& what) {
   if (faces / 4 > options.max_points)
     throw InvalidInput(path, what + " " + count_text(faces, "face") + ", more than four times the limit of " +
-                                 std::to_string(options.max_points) + " points (--max-points)");
+                                 std::to_string(options.max_points) + " points (" + options.limit_name + ")");
 }
 
 void throw_not_triangle(const std::string& path, std::size_t face, std::uintmax_t corners) {

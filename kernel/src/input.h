@@ -67,6 +67,7 @@ private:
   bool regular_ = false;
   std::uintmax_t size_ = 0;
   std::uintmax_t byte_limit_ = 0;
+  std::string limit_name_;   // what messages call the limit
   std::string buffer_;
   std::size_t at_ = 0;            // the first unread byte of buffer_
   std::uintmax_t consumed_ = 0;   // bytes consumed since the start

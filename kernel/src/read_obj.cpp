@@ -57,7 +57,7 @@ Geometry read_obj(Input& in, const ReadOptions& options) {
         if (k <= 3) v[k - 1] = value;
       }
       if (g.points.size() == options.max_points)
-        throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (--max-points)");
+        throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (" + options.limit_name + ")");
       g.points.emplace_back(v[0], v[1], v[2]);
     } else if (statement == "f") {
       const std::size_t face = g.faces.size();
@@ -78,7 +78,7 @@ Geometry read_obj(Input& in, const ReadOptions& options) {
       }
       if (g.faces.size() / 4 >= options.max_points)
         throw InvalidInput(path, "holds more than " + count_text(4 * options.max_points, "face") + ", four times the limit of " +
-                                     std::to_string(options.max_points) + " points (--max-points)");
+                                     std::to_string(options.max_points) + " points (" + options.limit_name + ")");
       g.faces.push_back(f);
     } else if (!known_statement(statement)) {
       if (g.points.empty()) in.check_not_other_format("obj");

@@ -43,7 +43,7 @@ public:
     const auto [it, added] = index_.emplace(key, static_cast<std::uint32_t>(g.points.size()));
     if (added) {
       if (g.points.size() == options_.max_points)
-        throw InvalidInput(path_, "holds more than the limit of " + std::to_string(options_.max_points) + " points (--max-points)");
+        throw InvalidInput(path_, "holds more than the limit of " + std::to_string(options_.max_points) + " points (" + options_.limit_name + ")");
       g.points.emplace_back(x, y, z);
     }
     return it->second;
@@ -51,7 +51,7 @@ public:
   void face(const Face& f) {
     if (g.faces.size() / 4 >= options_.max_points)
       throw InvalidInput(path_, "holds more than " + count_text(4 * options_.max_points, "triangle") + ", four times the limit of " +
-                                    std::to_string(options_.max_points) + " points (--max-points)");
+                                    std::to_string(options_.max_points) + " points (" + options_.limit_name + ")");
     g.faces.push_back(f);
   }
   Geometry g;
@@ -156,7 +156,7 @@ Geometry read_stl(Input& in, const ReadOptions& options) {
     throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " + std::to_string(head.size()) + " bytes");
   if (triangles / 4 > options.max_points)
     throw InvalidInput(path, "declares " + count_text(triangles, "triangle") + ", more than four times the limit of " +
-                                 std::to_string(options.max_points) + " points (--max-points)");
+                                 std::to_string(options.max_points) + " points (" + options.limit_name + ")");
   if (in.regular() && in.size() < need)
     throw InvalidInput(path, "is truncated: its header declares " + count_text(triangles, "triangle") + " (" + std::to_string(need) +
                                  " bytes), the file has " + std::to_string(in.size()));

@@ -138,7 +138,7 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
     if (static_cast<int>(count) != columns)
       throw InvalidInput(path, where() + " has " + std::to_string(count) + " numbers, earlier lines " + std::to_string(columns));
     if (g.points.size() == options.max_points)
-      throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (--max-points)");
+      throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (" + options.limit_name + ")");
     g.points.emplace_back(v[0], v[1], v[2]);
     if (count == 6) extra.push_back({v[3], v[4], v[5]});
   }

@@ -13,7 +13,7 @@
 namespace ffit {
 namespace {
 
-std::vector<double> parse_numbers(const std::string& roi, const std::string& list) {
+std::vector<double> parse_numbers(const std::string& roi, const std::string& list, const std::string& name) {
   std::vector<double> values;
   std::size_t at = 0;
   for (;;) { // every item, the empty one after a trailing comma too
@@ -21,7 +21,7 @@ std::vector<double> parse_numbers(const std::string& roi, const std::string& lis
     const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
     double value = 0;
     if (!parse_decimal(item, value))
-      throw InvalidArgument("--roi '" + roi + "': " + (item.empty() ? std::string("an empty number (a comma too many?)") : "'" + item + "' is not a finite number"));
+      throw InvalidArgument(name + " '" + roi + "': " + (item.empty() ? std::string("an empty number (a comma too many?)") : "'" + item + "' is not a finite number"));
     values.push_back(value);
     if (comma == std::string::npos) break;
     at = comma + 1;
@@ -40,26 +40,26 @@ bool Roi::contains(const Vec3& p) const {
   return false;
 }
 
-Roi Roi::parse(const std::string& text) {
+Roi Roi::parse(const std::string& text, const std::string& name) {
   const std::size_t colon = text.find(':');
   const std::string kind = text.substr(0, colon);
   if (colon == std::string::npos || (kind != "sphere" && kind != "box"))
-    throw InvalidArgument("--roi '" + text + "': expected sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
-  const std::vector<double> v = parse_numbers(text, text.substr(colon + 1));
+    throw InvalidArgument(name + " '" + text + "': expected sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
+  const std::vector<double> v = parse_numbers(text, text.substr(colon + 1), name);
   Roi roi;
   if (kind == "sphere") {
-    if (v.size() != 4) throw InvalidArgument("--roi '" + text + "': a sphere takes 4 numbers X,Y,Z,R");
-    if (v[3] <= 0) throw InvalidArgument("--roi '" + text + "': the radius must be positive");
+    if (v.size() != 4) throw InvalidArgument(name + " '" + text + "': a sphere takes 4 numbers X,Y,Z,R");
+    if (v[3] <= 0) throw InvalidArgument(name + " '" + text + "': the radius must be positive");
     roi.kind = Kind::sphere;
     roi.center = Vec3(v[0], v[1], v[2]);
     roi.radius = v[3];
   } else {
-    if (v.size() != 6) throw InvalidArgument("--roi '" + text + "': a box takes 6 numbers XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
+    if (v.size() != 6) throw InvalidArgument(name + " '" + text + "': a box takes 6 numbers XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
     roi.kind = Kind::box;
     roi.min = Vec3(v[0], v[1], v[2]);
     roi.max = Vec3(v[3], v[4], v[5]);
     if ((roi.min.array() > roi.max.array()).any())
-      throw InvalidArgument("--roi '" + text + "': a minimum exceeds its maximum");
+      throw InvalidArgument(name + " '" + text + "': a minimum exceeds its maximum");
   }
   return roi;
 }

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "ffit/extend/track.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 

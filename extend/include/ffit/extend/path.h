@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "ffit/extend/track.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 #include "ffit/templates/shapes.h"
 
@@ -35,6 +36,7 @@ struct TrackPath {
 
 /// The path through a track's instances: `per_step` samples a step.
 /// \throw InvalidArgument for a track of fewer than 2 steps (3 when closed) or `per_step` < 1.
+/// \throw Interrupted when a stop is asked.
 TrackPath track_path(const Track& track, int per_step = 4);
 
 } // namespace ffit

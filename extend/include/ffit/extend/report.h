@@ -11,6 +11,7 @@
 #include "ffit/extend/track.h"
 #include "ffit/kernel/error.h"
 #include "ffit/fitting/fit.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/templates/templates.h"
 
 namespace ffit {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "ffit/extend/track.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 
 namespace ffit {
@@ -24,6 +25,7 @@ struct SweepOptions {
 /// along its normal. Consistently oriented, no degenerate faces.
 /// A tree's (`Track::branches`) holds every branch's surface, each swept on its own.
 /// \throw InvalidArgument for a track of fewer than 2 steps (3 when closed).
+/// \throw Interrupted when a stop is asked.
 Mesh swept_surface(const Track& track, const SweepOptions& options = {});
 
 } // namespace ffit

@@ -14,6 +14,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
 #include "ffit/kernel/control.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 

@@ -26,6 +26,7 @@
 #include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/control.h"
 #include "ffit/kernel/pose.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 #include "ffit/templates/kind.h"
 #include "ffit/templates/parameters.h"

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "ffit/kernel/control.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 
 namespace ffit {
@@ -31,6 +32,8 @@ struct ReadOptions {
   /// before they are read; meshes with more than four times as many faces too. At most
   /// `max_points_limit`.
   std::size_t max_points = default_max_points;
+  /// What messages call the limit (the tool's "--max-points").
+  std::string limit_name = "ReadOptions::max_points";
   /// The read's callback and thread limit (control.h): it is asked as the reading goes (with
   /// progress 0 until the file is read, then 1), and its false stops the read (`Interrupted`).
   CallControl control;

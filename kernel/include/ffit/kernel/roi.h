@@ -27,7 +27,8 @@ struct Roi {
   /// Parses `sphere:X,Y,Z,R` or `box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX`.
   /// \throw InvalidArgument naming the text and what is wrong with it (unknown kind, wrong count
   ///   of numbers, a number that does not parse or is not finite, R <= 0, MIN > MAX).
-  static Roi parse(const std::string& text);
+  /// `name` names the text in messages (the tool's "--roi").
+  static Roi parse(const std::string& text, const std::string& name = "the region of interest");
 };
 
 /// The smallest region ffit fits or measures: fewer points than this is an error.

@@ -21,6 +21,7 @@
 
 #include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/distance_field.h"
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/templates/region.h"
 #include "ffit/templates/templates.h"
 

@@ -5,6 +5,7 @@
 
 #include <functional>
 
+#include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/kernel/types.h"
 #include "ffit/templates/templates.h"
 
@@ -26,6 +27,7 @@ Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 
 /// The same for a triangle soup: it need not be manifold or orientable (a Klein bottle); faces
 /// without area are never drawn. \throw InvalidArgument when no face has an area.
+/// \throw Interrupted when a stop is asked.
 Geometry sample_surface(const Geometry& soup, const ScanOptions& options);
 
 /// A scan of a template: `T^I` digitized at `density` and sampled by area.
