@@ -195,7 +195,25 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
            const std::vector<std::pair<std::string, std::string>>& operands, po::parsed_options* parsed_out = nullptr) {
   add_common_flags(flags);
   flags.add_options()("help,h", "show this help");
-  const po::parsed_options parsed = po::command_line_parser(argc, argv).options(flags).positional(positional).run();
+  po::parsed_options parsed(&flags);
+  try {
+    parsed = po::command_line_parser(argc, argv).options(flags).positional(positional).run();
+  } catch (const po::too_many_positional_options_error&) {
+    // a flag after '--', where every word is an operand (POSIX): said, with the way to write it
+    for (int i = 1; i < argc; ++i)
+      if (std::string(argv[i]) == "--")
+        for (int j = i + 1; j < argc; ++j)
+          if (std::string(argv[j]).rfind("--", 0) == 0 && argv[j][2] != 0)
+            throw ffit::InvalidArgument("'" + std::string(argv[j]) + "' comes after '--', where every word is a file name: give the flags before '--' (ffit " +
+                                        command + " FLAGS... -- " + argv[i + 1] + ")");
+    throw;
+  } catch (const po::unknown_option& e) {
+    // a file whose name begins with '-'
+    const std::string name = e.get_option_name();
+    if (ffit::file_identity(name) != "")
+      throw ffit::InvalidArgument("unknown flag '" + name + "'; to name the file '" + name + "', write './" + name + "' or give it last, after '--'");
+    throw;
+  }
   po::store(parsed, vm);
   if (vm.count("help")) {
     std::cout << "usage: ffit " << command << " " << synopsis << "\n\n" << flags;
@@ -655,6 +673,24 @@ int run_extend(int argc, char** argv) {
   // at magnitudes whose squares a double cannot hold (beyond 1e100 or below 1e-100) the track
   // runs in a frame of the data, its numbers scaled back
   ffit::check_far_points(region.points, ffit::robust_frame(region.points), input);
+  // a start or a step far beyond the data is named as the flag it is, at any magnitude
+  {
+    ffit::Vec3 lo = ffit::Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (const ffit::Point& p : region.points) lo = lo.cwiseMin(ffit::to_eigen(p)), hi = hi.cwiseMax(ffit::to_eigen(p));
+    const double extent = ffit::safe_distance(hi, lo);
+    const double off = ffit::safe_distance(start.cwiseMax(lo).cwiseMin(hi), start); // (to the data's bounding box)
+    char text[240];
+    if (!(off <= 1000 * extent)) { // (nearer, the library's check says how many spacings off the data it lies)
+      std::snprintf(text, sizeof text, "--start %s: the start point lies %.3g from the bounding box of INPUT '%s', whose points span %.3g: not on the data",
+                    start_text.c_str(), off, input.c_str(), extent);
+      throw ffit::InvalidArgument(text);
+    }
+    if (!(options.step <= 10 * extent)) {
+      std::snprintf(text, sizeof text, "--step %s: longer than ten times the extent of INPUT's points (%.3g): no step of it lands on the data",
+                    ffit::message_number(options.step).c_str(), extent);
+      throw ffit::InvalidArgument(text);
+    }
+  }
   const ffit::Frame frame = working_frame(region.points);
   std::vector<ffit::Point> points = region.points;
   for (ffit::Point& p : points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));

@@ -1139,6 +1139,74 @@ if full; then
   done
 fi
 
+# smaller ones: faces in a form ffit does not read are refused, not read past; NaN normals refused in
+# PLY as in XYZ; colours as fractions read past (not taken for normals), columns that are neither refused
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0\n' >"$work/scalar-face.ply"
+expect_refused "a PLY's faces as a single index" "scalar-face.ply: PLY header: 'vertex_indices' of element 'face' is a single int, not a list" distance "$work/scalar-face.ply" "$good"
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement tristrips 1\nproperty list int int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n4 0 1 2 3\n' >"$work/strips.ply"
+expect_refused "a PLY's triangle strips" "strips.ply: PLY header: element 'tristrips' holds vertex indices (triangle strips)" distance "$work/strips.ply" "$good"
+printf 'ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\nend_header\n0 0 0 0 0 1\n1 0 0 nan 0 1\n0 1 0 0 0 1\n' >"$work/nan-normal.ply"
+expect_refused "a NaN normal in a PLY" "nan-normal.ply: vertex 1 has a non-finite normal (NaN or Inf)" distance "$work/nan-normal.ply" "$good"
+python3 - "$work" <<'PY'
+import random, sys
+r = random.Random(12)
+plain, coloured, mixed = [], [], []
+for i in range(2000):
+    x, y = r.uniform(-6, 6), r.uniform(-6, 6)
+    t2 = (x * x + y * y) / 6.25
+    z = -(1 - t2) ** 3 if t2 < 1 else 0.0  # a dent
+    plain.append("%.6f %.6f %.6f" % (x, y, z))
+    coloured.append(plain[-1] + " %.3f %.3f %.3f" % (r.random(), r.random(), r.random()))
+    mixed.append(plain[-1] + " %.3f %.3f %.3f" % (3 * r.random(), r.random(), r.random()))
+for name, rows in (("dent", plain), ("dent-colours", coloured), ("dent-mixed", mixed)):
+    open("%s/%s.xyz" % (sys.argv[1], name), "w").write("\n".join(rows) + "\n")
+PY
+"$ffit" fit "$work/dent.xyz" --template bump --json "$work/dent.json" 2>/dev/null
+"$ffit" fit "$work/dent-colours.xyz" --template bump --json "$work/dent-colours.json" 2>/dev/null
+python3 - "$work/dent.json" "$work/dent-colours.json" <<'PY' && pass || fail "colours as fractions 0-1 are read as normals"
+import json, sys
+a, b = (json.load(open(p))["params"] for p in sys.argv[1:3])
+assert a == b, (a, b)
+PY
+expect_refused "columns 4-6 neither normals nor colours" "dent-mixed.xyz: its columns 4 to 6 are neither normals" fit "$work/dent-mixed.xyz" --template bump
+# a report of 2 GB is refused from its size, before it is read (it took 6.6 s and 563 MB)
+truncate -s 2G "$work/huge.json"
+start=$(date +%s%N)
+expect_refused "a 2 GB --fit" "huge.json: holds 2048 MB, more than 256 MB: not a report of ffit" deform "$work/dent.xyz" --fit "$work/huge.json" --scale height=2 --out "$work/never.xyz"
+[ $(( ($(date +%s%N) - start) / 1000000 )) -lt 1000 ] && pass || fail "a 2 GB --fit took more than a second to refuse"
+rm -f "$work/huge.json"
+# an output that cannot be replaced, refused before any work (where the file system takes chattr)
+printf 'old' >"$work/locked.json"
+if chattr +i "$work/locked.json" 2>/dev/null; then
+  expect_refused "an immutable output" "cannot be replaced (it is immutable or append-only" fit "$work/dent.xyz" --template bump --json "$work/locked.json"
+  chattr -i "$work/locked.json"
+fi
+# a file whose name begins with '-': after '--', and the flags before it; a hint where it is taken for a flag
+cp "$work/dent.xyz" "$work/-dent.xyz"
+ffit_path=$(cd "$(dirname "$ffit")" && pwd)/$(basename "$ffit")
+(cd "$work" && "$ffit_path" fit --template bump --json "$work/minus.json" -- -dent.xyz 2>/dev/null) && [ -s "$work/minus.json" ] && pass || fail "a file named -dent.xyz after --"
+(cd "$work" && "$ffit_path" fit -- -dent.xyz --template bump >/dev/null 2>"$work/stderr")
+[ $? -eq 2 ] && grep -q "'--template' comes after '--', where every word is a file name: give the flags before '--'" "$work/stderr" && pass || fail "a flag after --: $(cat "$work/stderr")"
+(cd "$work" && "$ffit_path" fit -dent.xyz --template bump >/dev/null 2>"$work/stderr")
+[ $? -eq 2 ] && grep -q "write './-dent.xyz' or give it last, after '--'" "$work/stderr" && pass || fail "a file taken for a flag: $(cat "$work/stderr")"
+# coordinates beyond 1e100 named as the flag or input they came from; data at 1e-310 recognized as at 1
+expect_refused "a start at 1e150" "--start 1e150,0,0: the start point lies 1e+150 from the bounding box of INPUT" extend "$tube" --template tube --start 1e150,0,0
+expect_refused "a step of 1e308" "--step 1e+308: longer than ten times the extent of INPUT's points" extend "$tube" --template tube --start 17,0,0 --step 1e308
+python3 - "$work" <<'PY'
+import sys
+rows = [l.split() for l in open(sys.argv[1] + "/dent.xyz")]
+open(sys.argv[1] + "/dent-tiny.xyz", "w").write("".join("%.9g %.9g %.9g\n" % tuple(float(v) * 1e-310 for v in r) for r in rows))
+PY
+for t in 1 2; do "$ffit" recognize "$work/dent-tiny.xyz" --threads $t --json "$work/tiny$t.json" 2>"$work/stderr" || fail "recognize of data at 1e-310 ($t threads): $(cat "$work/stderr")"; done
+python3 - "$work/dent.json" "$work/tiny1.json" "$work/tiny2.json" <<'PY' && pass || fail "data at 1e-310 is not recognized as at 1"
+import json, sys
+a = json.load(open(sys.argv[1]))["params"]
+for p in sys.argv[2:]:
+    r = json.load(open(p))
+    b = [c for c in r["candidates"] if c["template"] == "bump"][0]["params"]
+    assert r["type"] == "bump" and abs(b["height"] / 1e-310 - a["height"]) < 1e-3 * abs(a["height"]), (b["height"], a["height"])
+PY
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

@@ -5,7 +5,10 @@
 
 #include <cfloat>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <functional>
 #include <random>
 #include <thread>
 
@@ -14,6 +17,7 @@
 #include <unistd.h>
 
 #include "ffit/distance/distance.h"
+#include "ffit/extend/report.h"
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
@@ -486,4 +490,106 @@ TEST_CASE("a track is the same at any scale of the data", "[extend][robustness]"
       CHECK((t.steps[i].center - tracks[1].steps[i].center).norm() < 1e-6);
     }
   }
+}
+
+TEST_CASE("outputs are replaced all or none, and one that cannot be replaced is refused before the work", "[io][robustness]") {
+  const auto dir = test::temp_dir("replace");
+  // an immutable or append-only file (where the file system takes the flags): refused at once
+  const std::string locked = write_file(dir / "locked.json", "old");
+  if (std::system(("chattr +i '" + locked + "' 2>/dev/null").c_str()) == 0) {
+    CHECK(argument_error([&] { resolve_output(locked, "--json"); }).find("cannot be replaced (it is immutable or append-only") != std::string::npos);
+    CHECK(std::system(("chattr -i '" + locked + "'").c_str()) == 0);
+  }
+  // two outputs, the second's folder made immutable after they were checked: the first keeps its old contents
+  const std::string first = write_file(dir / "first.txt", "old first");
+  std::filesystem::create_directories(dir / "sub");
+  const std::string second = (dir / "sub" / "second.txt").string();
+  OutputFiles outputs;
+  write_text_file(outputs, first, "new first");
+  write_text_file(outputs, second, "new second");
+  if (std::system(("chattr +i '" + (dir / "sub").string() + "' 2>/dev/null").c_str()) != 0) return; // (no such flags here)
+  CHECK_THROWS_AS(outputs.commit(), IOError);
+  CHECK(std::system(("chattr -i '" + (dir / "sub").string() + "'").c_str()) == 0);
+  CHECK(test::read_text(first) == "old first");
+  CHECK(!std::filesystem::exists(second));
+  std::size_t left = 0; // (no temporary file or second name left behind)
+  for (const auto& e : std::filesystem::directory_iterator(dir)) left += e.path().filename().string().find(".tmp-") != std::string::npos;
+  CHECK(left == 0);
+}
+
+TEST_CASE("faces and normals a reader does not take are refused, never read past; colours are not normals", "[io][robustness]") {
+  const auto dir = test::temp_dir("columns");
+  // PLY faces in forms ffit does not read, ASCII and binary: a single index, strips, faces under another name
+  for (const bool binary : {false, true}) {
+    const std::string format = binary ? "binary_little_endian" : "ascii";
+    const std::string head = "ply\nformat " + format + " 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+    const struct {
+      const char* element;
+      const char* property;
+      const char* problem;
+    } forms[] = {{"face", "property int vertex_indices", "is a single int, not a list"},
+                 {"tristrips", "property list int int vertex_indices", "holds vertex indices (triangle strips)"},
+                 {"polygon", "property list uchar int vertex_index", "holds vertex indices (faces under another name)"},
+                 {"face", "property list uchar int corners", "element 'face' has no list of vertex indices"}};
+    for (const auto& f : forms) {
+      INFO(format << ": " << f.element << " " << f.property);
+      check_refused(write_file(dir / (std::string(f.element) + (binary ? "-b" : "-a") + ".ply"),
+                               head + "element " + f.element + " 1\n" + f.property + "\nend_header\n"),
+                    f.problem);
+    }
+  }
+  // a non-finite normal in a PLY, ASCII and binary, is refused (it was set to zero); a huge one is normalized
+  const std::string normals = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                              "property float nx\nproperty float ny\nproperty float nz\nend_header\n";
+  for (const char* bad : {"nan 0 1", "0 inf 1", "0 0 -inf"})
+    check_refused(write_file(dir / "nan.ply", normals + "0 0 0 0 0 1\n1 0 0 " + bad + "\n0 1 0 0 0 1\n"), "vertex 1 has a non-finite normal (NaN or Inf)");
+  {
+    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\n"
+                       "property double nx\nproperty double ny\nproperty double nz\nend_header\n";
+    const double values[] = {0, 0, 0, 0, 0, 1, 1, 0, 0, std::nan(""), 0, 1};
+    text.append(reinterpret_cast<const char*>(values), sizeof values);
+    check_refused(write_file(dir / "nan-binary.ply", text), "vertex 1 has a non-finite normal");
+  }
+  const Geometry huge = read_geometry(write_file(dir / "huge.ply", normals + "0 0 0 0 0 1e38\n1 0 0 1e38 0 0\n0 1 0 0 1 0\n"));
+  REQUIRE(huge.has_normals());
+  CHECK(huge.normals[0] == Vector(0, 0, 1));
+  CHECK(huge.normals[1] == Vector(1, 0, 0));
+  // XYZ's columns 4 to 6: normals, colours (bytes or fractions, read past), or refused
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto rows = [&](const std::function<std::string()>& extra) {
+    std::string text;
+    for (int i = 0; i < 50; ++i) text += std::to_string(u(rng)) + " " + std::to_string(u(rng)) + " 0 " + extra() + "\n";
+    return text;
+  };
+  const auto fraction = [&] { return std::to_string(u(rng)) + " " + std::to_string(u(rng)) + " " + std::to_string(u(rng)); };
+  const auto byte = [&] { return std::to_string(static_cast<int>(255 * u(rng))) + " 7 200"; };
+  const auto unit = [&] {
+    Vec3 n(u(rng), u(rng), u(rng) + 0.1); // (in the positive octant: no negative value to tell them by)
+    n.normalize();
+    return std::to_string(n.x()) + " " + std::to_string(n.y()) + " " + std::to_string(n.z());
+  };
+  const auto signed_normal = [&] { return std::to_string(u(rng) - 0.5) + " " + std::to_string(u(rng) - 0.5) + " 3"; };
+  CHECK_FALSE(read_geometry(write_file(dir / "fractions.xyz", rows(fraction))).has_normals());
+  CHECK_FALSE(read_geometry(write_file(dir / "bytes.xyz", rows(byte))).has_normals());
+  CHECK(read_geometry(write_file(dir / "unit.xyz", rows(unit))).has_normals());
+  CHECK(read_geometry(write_file(dir / "signed.xyz", rows(signed_normal))).has_normals());
+  check_refused(write_file(dir / "neither.xyz", rows([&] { return std::to_string(1 + 3 * u(rng)) + " 0.5 0.25"; })),
+                "its columns 4 to 6 are neither normals");
+}
+
+TEST_CASE("a report is bounded in what it may hold, and says it at once", "[io][robustness]") {
+  const auto dir = test::temp_dir("bounds");
+  std::string steps;
+  for (std::size_t i = 0; i < max_report_steps + 1; ++i)
+    steps += std::string(i ? "," : "") + "{\"center\":[" + std::to_string(i) + ",0,0],\"axis\":[1,0,0],\"radius_u\":1,\"radius_v\":1}";
+  const std::string many = "{\"template\":\"tube\",\"steps\":[" + steps + "]}";
+  CHECK(input_error([&] { parse_report(many, "many.json"); }).find("holds 200002 steps, more than a track of ffit holds") != std::string::npos);
+  // a file larger than a report may be is refused from its size, before a byte is read
+  const std::string big = (dir / "big.json").string();
+  {
+    std::ofstream(big, std::ios::binary).close();
+    std::filesystem::resize_file(big, std::uintmax_t{300} << 20);
+  }
+  CHECK(input_error([&] { read_report(big); }).find("holds 300 MB, more than 256 MB") != std::string::npos);
 }

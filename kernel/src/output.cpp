@@ -217,6 +217,16 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
         t.identity = "inode:" + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
         return t;
       }
+      // the rename at the end must be able to replace it: not an immutable or append-only file
+      // (opened for writing, not truncated: EPERM; a read-only file of one's own is replaced, as
+      // its folder allows), nor another user's in a sticky folder (/tmp)
+      const int probe = ::open(full.c_str(), O_WRONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+      if (probe >= 0) ::close(probe);
+      else if (errno == EPERM) throw InvalidArgument(quoted + ": cannot be replaced (it is immutable or append-only: chattr +i or +a)");
+      struct stat dir {};
+      const uid_t me = ::geteuid();
+      if (me != 0 && ::stat(folder.c_str(), &dir) == 0 && (dir.st_mode & S_ISVTX) && st.st_uid != me && dir.st_uid != me)
+        throw InvalidArgument(quoted + ": belongs to another user in the sticky folder '" + folder_text + "', where it cannot be replaced");
       exists = true;
     } else if (errno != ENOENT) {
       throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
@@ -346,15 +356,45 @@ void OutputFiles::commit() {
       if (::close(own) != 0) fail(*f, errno);
     }
   }
+  // then the replacements, all or none: each file there is kept under a second name (a hard link)
+  // until every rename has gone; where one fails, those renamed before it get their old contents
+  // back (or go, where they were new)
+  struct Replaced {
+    std::string target, backup;
+  };
+  std::vector<Replaced> replaced;
+  const auto restore = [&] {
+    for (auto r = replaced.rbegin(); r != replaced.rend(); ++r) {
+      if (!r->backup.empty()) std::rename(r->backup.c_str(), r->target.c_str());
+      else ::unlink(r->target.c_str());
+    }
+  };
   for (auto& f : files) {
     if (f->target.kind != OutputTarget::Kind::file) continue;
+    std::string backup;
+    struct stat st {};
+    if (::lstat(f->target.path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+      const fs::path target(f->target.path);
+      const int fd = create_temp(target.parent_path().string(), target.filename().string(), backup);
+      if (fd >= 0) {
+        ::close(fd);
+        ::unlink(backup.c_str());
+        if (::link(f->target.path.c_str(), backup.c_str()) != 0) backup.clear(); // (no backup: as before, it cannot be restored)
+      } else {
+        backup.clear();
+      }
+    }
     if (std::rename(f->temp.c_str(), f->target.path.c_str()) != 0) {
-      // the files renamed before this one stay renamed: a rename fails only on a folder that
-      // changed under the run (every folder was checked before any work)
-      fail(*f, errno);
+      const int e = errno;
+      if (!backup.empty()) ::unlink(backup.c_str());
+      restore();
+      fail(*f, e);
     }
     f->temp.clear();
+    replaced.push_back({f->target.path, backup});
   }
+  for (const Replaced& r : replaced)
+    if (!r.backup.empty()) ::unlink(r.backup.c_str());
   impl_->done = true;
 }
 

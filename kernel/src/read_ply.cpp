@@ -102,6 +102,19 @@ PlyHeader read_header(Input& in) {
       // separator per property (ASCII; the last value may end the file without one)
       for (const PlyElement& e : header.elements) {
         if (e.count > 0 && e.properties.empty()) bad("element '" + shown(e.name) + "' has no properties");
+        // faces are read from element 'face' as lists of vertex indices: faces in another form
+        // are refused, never read past as a point set
+        if (e.count == 0) continue;
+        const PlyProperty* indices = nullptr;
+        for (const PlyProperty& p : e.properties)
+          if (p.name == "vertex_indices" || p.name == "vertex_index") indices = &p;
+        if (e.name == "face" && !indices) bad("element 'face' has no list of vertex indices ('property list uchar int vertex_indices'): its faces cannot be read");
+        if (indices && indices->count_type.empty())
+          bad("'" + shown(indices->name) + "' of element '" + shown(e.name) + "' is a single " + shown(indices->type) +
+              ", not a list (expected 'property list uchar int " + shown(indices->name) + "')");
+        if (indices && e.name != "face")
+          bad("element '" + shown(e.name) + "' holds vertex indices (" + (e.name == "tristrips" ? "triangle strips" : "faces under another name") +
+              "); ffit reads faces from element 'face' only (convert the strips to triangles)");
         std::uintmax_t bytes = 0;
         for (const PlyProperty& p : e.properties) bytes += header.binary ? ply_type_size(p.count_type.empty() ? p.type : p.count_type) : 2;
         // saturating at 2^62, far beyond any file: no sum of elements can wrap around
@@ -319,8 +332,10 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
         g.points.emplace_back(v[static_cast<std::size_t>(x)], v[static_cast<std::size_t>(y)], v[static_cast<std::size_t>(z)]);
         if (with_normals) {
           const Vec3 n(v[static_cast<std::size_t>(nx)], v[static_cast<std::size_t>(ny)], v[static_cast<std::size_t>(nz)]);
-          const double len = n.norm();
-          normals.push_back(len > 0 && std::isfinite(len) ? to_vector(n / len) : CGAL::NULL_VECTOR);
+          if (!n.allFinite()) throw InvalidInput(path, what() + " has a non-finite normal (NaN or Inf)");
+          // (in units of its largest component: a normal of 1e200 does not overflow to zero)
+          const double m = n.cwiseAbs().maxCoeff();
+          normals.push_back(m > 0 ? to_vector((n / m).normalized()) : CGAL::NULL_VECTOR);
         }
       }
       if (face_read) g.faces.push_back(f);

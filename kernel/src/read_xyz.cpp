@@ -146,21 +146,32 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
     throw InvalidInput(path, "line " + std::to_string(declared_line) + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point") +
                                  ", the file holds " + std::to_string(g.points.size()));
   if (!extra.empty()) {
-    // colours (whole numbers 0-255, seldom of length 1) or normals (of length 1, or normalized here)
-    bool bytes = true;
+    // normals (a negative value among them, or nine rows in ten of length 1: normalized here) or
+    // colours (whole numbers 0-255, or fractions 0-1: read past); anything else is refused, not
+    // taken for normals (colours as fractions once were, and set the scan's orientation)
+    bool negative = false, bytes = true, fractions = true;
     std::size_t unit = 0;
     for (const auto& e : extra) {
-      for (double x : e) bytes = bytes && x >= 0 && x <= 255 && x == std::floor(x);
-      const double len = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-      unit += len > 0.9 && len < 1.1;
+      for (double x : e) {
+        negative = negative || x < 0;
+        bytes = bytes && x >= 0 && x <= 255 && x == std::floor(x);
+        fractions = fractions && x >= 0 && x <= 1;
+      }
+      const double m = std::max({std::abs(e[0]), std::abs(e[1]), std::abs(e[2])});
+      const double len = m > 0 ? m * Vec3(e[0] / m, e[1] / m, e[2] / m).norm() : 0.0;
+      unit += std::abs(len - 1) < 0.01;
     }
-    const bool colours = bytes && 2 * unit < extra.size();
-    if (!colours) {
+    // (whole numbers with half their rows of length 1 or more: normals, as 0 0 1 and 0 1 0 are)
+    const bool normals = negative || 10 * unit >= 9 * extra.size() || (bytes && 2 * unit >= extra.size());
+    if (!normals && !bytes && !fractions)
+      throw InvalidInput(path, "its columns 4 to 6 are neither normals (of length 1, or with negative values) nor colours (whole numbers 0 to 255, or fractions 0 to 1)");
+    if (normals) {
       g.normals.reserve(extra.size());
       for (const auto& e : extra) {
+        // (in units of its largest component: a normal of 1e200 does not overflow to zero)
         const Vec3 n(e[0], e[1], e[2]);
-        const double len = n.norm();
-        g.normals.push_back(len > 0 && std::isfinite(len) ? to_vector(n / len) : CGAL::NULL_VECTOR);
+        const double m = n.cwiseAbs().maxCoeff();
+        g.normals.push_back(m > 0 ? to_vector((n / m).normalized()) : CGAL::NULL_VECTOR);
       }
     }
   }

@@ -43,7 +43,9 @@ struct ReadOptions {
 /// named pipe or a device reads as a stream (at most 256 bytes a point of the limit).
 ///
 /// `.xyz`: `x y z`, `x y z nx ny nz` or `x y z r g b` per line (numbers apart by spaces, tabs,
-/// commas or semicolons; colours, whole numbers 0-255, are read past); blank lines and lines
+/// commas or semicolons; normals where a value is negative or nine rows in ten are of length 1,
+/// colours, whole numbers 0-255 or fractions 0-1, read past, and columns that are neither
+/// refused); blank lines and lines
 /// starting with `#` are skipped, and a first line of one whole number is the point count the file
 /// must hold; `.pwn` (CGAL's points with normals) is read as `.xyz`. `.ply` (ASCII, one element a
 /// line, or binary; faces optional, normals `nx ny nz` read when present), `.off`, `.obj` (a file without faces is a point set), `.stl` (binary or
@@ -54,8 +56,9 @@ struct ReadOptions {
 /// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a folder
 ///   or a socket, has an unknown ending, is empty, holds no points, has a malformed line or
 ///   header (with its line), a number a double cannot hold, a non-finite coordinate, a
-///   placeholder coordinate (the largest float or double), a face index out of range, or a face
-///   that is not a triangle; when it holds less or more than its header declares (truncated, or
+///   placeholder coordinate (the largest float or double), a non-finite normal, a face index out
+///   of range, a face that is not a triangle, or faces in a form it does not read (a PLY's
+///   triangle strips, a single index for a face's list); when it holds less or more than its header declares (truncated, or
 ///   data after the last element), or more points than `options.max_points`; and, when its
 ///   ending's reader fails, names the format the content has if it is another one ffit reads.
 Geometry read_geometry(const std::string& path, const ReadOptions& options = {});
