@@ -28,10 +28,12 @@ int main(int argc, char** argv) {
   const K::Point_3 start(on_wall.x(), on_wall.y(), on_wall.z());
   ffit::TrackOptions options;
   options.control.threads = 2; // (this call's own; the process's other TBB work keeps its limit)
-  const ffit::Track track = ffit::cgal::track_tube(points, start, CGAL::parameters::callback([](double done) {
+  // (its options, then CGAL's named parameters last, as in Polygon Mesh Processing; the callback
+  // sees one sweep from 0 to 1, the points' search tree included)
+  const ffit::Track track = ffit::cgal::track_tube(points, start, options, CGAL::parameters::callback([](double done) {
     std::fprintf(stderr, "\r%3.0f%%", 100 * done);
     return true;
-  }), options);
+  }));
   std::fprintf(stderr, "\n");
   double radius = 0;
   for (const ffit::TrackStep& s : track.steps) radius += s.value("radius") / static_cast<double>(track.steps.size());
@@ -39,7 +41,8 @@ int main(int argc, char** argv) {
   std::printf("%zu steps from (%.2f, %.2f, %.2f) to (%.2f, %.2f, %.2f), %.1f long, mean radius %.4f; stopped: %s / %s\n",
               track.steps.size(), path.front().x(), path.front().y(), path.front().z(), path.back().x(), path.back().y(), path.back().z(),
               track.length, radius, ffit::to_string(track.stopped_because).c_str(), ffit::to_string(track.stopped_back).c_str());
-  CGAL::Surface_mesh<K::Point_3> swept = ffit::cgal::to_surface_mesh<K>(ffit::swept_surface(track));
+  CGAL::Surface_mesh<K::Point_3> swept;
+  ffit::cgal::swept_surface(track, swept); // (into any FaceGraph of any kernel)
   if (argc > 1) CGAL::IO::write_polygon_mesh(argv[1], swept);
   std::printf("swept surface: %zu faces\n", static_cast<std::size_t>(swept.number_of_faces()));
   const double helix_length = std::hypot(2 * M_PI * 5, 6.0); // (one turn)
