@@ -79,9 +79,11 @@ template <class T>
 struct is_named_parameters : std::false_type {};
 template <class T, class Tag, class Base>
 struct is_named_parameters<CGAL::Named_function_parameters<T, Tag, Base>> : std::true_type {};
+/// Enables an overload only for a list of named parameters (for this header's own use).
 template <class T>
 using if_named_parameters = std::enable_if_t<is_named_parameters<std::decay_t<T>>::value, int>;
 
+/// The empty list of named parameters (for this header's own use).
 using Default = CGAL::parameters::Default_named_parameters;
 
 /// What ffit's messages call a range (for this header's own use).
