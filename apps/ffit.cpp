@@ -88,16 +88,17 @@ using ffit::check_finite;
 // A command's outputs, written together at its end (all or none, OutputFiles): the report to
 // --json FILE, or to stdout for "-" (the default), among them.
 class Outputs {
-public:
+ public:
   ffit::OutputFiles& files() { return files_; }
   void report(const json& report, const std::string& target) {
     check_finite(report, "");
     // file names that are not UTF-8 are written with U+FFFD rather than failing the run
-    ffit::write_text_file(files_, target.empty() ? "-" : target, report.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
+    ffit::write_text_file(files_, target.empty() ? "-" : target,
+                          report.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
   }
   void commit() { files_.commit(); }
 
-private:
+ private:
   ffit::OutputFiles files_;
 };
 
@@ -108,13 +109,15 @@ struct OutputFlag {
 
 // Refuses, before any work, an output that cannot be written where it names (resolve_output),
 // two outputs to one target, and an output over an input.
-void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs, const std::vector<OutputFlag>& outputs) {
+void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
+                 const std::vector<OutputFlag>& outputs) {
   // a named pipe is read once: it cannot be two inputs
   for (std::size_t i = 0; i < inputs.size(); ++i)
     for (std::size_t j = 0; j < i; ++j) {
       const std::string identity = ffit::file_identity(inputs[i].second);
       if (!identity.empty() && identity == ffit::file_identity(inputs[j].second) && ffit::is_stream(inputs[i].second))
-        throw ffit::InvalidArgument(inputs[j].first + " and " + inputs[i].first + " are the same named pipe or device '" + inputs[i].second +
+        throw ffit::InvalidArgument(inputs[j].first + " and " + inputs[i].first +
+                                    " are the same named pipe or device '" + inputs[i].second +
                                     "', which can be read only once");
     }
   std::vector<std::pair<const OutputFlag*, ffit::OutputTarget>> seen;
@@ -124,15 +127,18 @@ void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
     for (const auto& [other, t] : seen)
       if (t.identity == target.identity && !(t.shareable && target.shareable)) {
         if (target.kind == ffit::OutputTarget::Kind::stream)
-          throw ffit::InvalidArgument(other->flag + " and " + o.flag + " both write to " +
-                                      (target.fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(target.fd)) +
-                                      (other->flag == "--json" && other->path == "-" ? " (the report goes there unless --json names a file)" : ""));
+          throw ffit::InvalidArgument(
+              other->flag + " and " + o.flag + " both write to " +
+              (target.fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(target.fd)) +
+              (other->flag == "--json" && other->path == "-" ? " (the report goes there unless --json names a file)"
+                                                             : ""));
         throw ffit::InvalidArgument(other->flag + " and " + o.flag + " name the same file '" + o.path + "'");
       }
     for (const auto& [in_flag, in_path] : inputs) {
       const std::string identity = ffit::file_identity(in_path);
       if (!identity.empty() && identity == target.identity)
-        throw ffit::InvalidArgument(o.flag + " '" + o.path + "' is the input " + in_flag + ": ffit does not overwrite its inputs");
+        throw ffit::InvalidArgument(o.flag + " '" + o.path + "' is the input " + in_flag +
+                                    ": ffit does not overwrite its inputs");
     }
     seen.emplace_back(&o, target);
   }
@@ -144,7 +150,8 @@ void check_paths(const std::vector<std::pair<std::string, std::string>>& inputs,
 std::unique_ptr<ffit::ThreadLimit> thread_limit;
 ffit::ReadOptions read_options;
 void add_common_flags(po::options_description& flags) {
-  flags.add_options()("threads", po::value<long long>()->default_value(0), "use at most N threads (0: one per core; at most 1024)")(
+  flags.add_options()("threads", po::value<long long>()->default_value(0),
+                      "use at most N threads (0: one per core; at most 1024)")(
       "max-points", po::value<double>()->default_value(static_cast<double>(ffit::default_max_points)),
       "refuse inputs of more points than this");
 }
@@ -153,8 +160,8 @@ void add_common_flags(po::options_description& flags) {
 long long bounded(const po::variables_map& vm, const std::string& flag, long long lo, long long hi) {
   const long long n = vm[flag].as<long long>();
   if (n < lo || n > hi)
-    throw ffit::InvalidArgument("--" + flag + " " + std::to_string(n) + ": expected a whole number from " + std::to_string(lo) + " to " +
-                                std::to_string(hi));
+    throw ffit::InvalidArgument("--" + flag + " " + std::to_string(n) + ": expected a whole number from " +
+                                std::to_string(lo) + " to " + std::to_string(hi));
   return n;
 }
 
@@ -176,14 +183,17 @@ ffit::Engine engine_of(const po::variables_map& vm) {
 void apply_common_flags(const po::variables_map& vm) {
   for (const auto& [name, value] : vm) { // every number flag: finite (inf and nan parse as doubles)
     const double* x = boost::any_cast<double>(&value.value());
-    if (x && !std::isfinite(*x)) throw ffit::InvalidArgument("--" + name + " " + std::to_string(*x) + ": expected a finite number");
+    if (x && !std::isfinite(*x))
+      throw ffit::InvalidArgument("--" + name + " " + std::to_string(*x) + ": expected a finite number");
   }
   const long long n = bounded(vm, "threads", 0, max_threads);
   thread_limit = std::make_unique<ffit::ThreadLimit>(static_cast<int>(n));
   ffit::start_worker_threads(); // (while the input is read)
   const double max_points = vm["max-points"].as<double>();
-  if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) || max_points != std::floor(max_points))
-    throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " + std::to_string(ffit::max_points_limit));
+  if (!(max_points >= 1) || max_points > static_cast<double>(ffit::max_points_limit) ||
+      max_points != std::floor(max_points))
+    throw ffit::InvalidArgument("--max-points: expected a positive whole number up to " +
+                                std::to_string(ffit::max_points_limit));
   read_options.max_points = static_cast<std::size_t>(max_points);
   read_options.limit_name = "--max-points";
 }
@@ -204,14 +214,17 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
       if (std::string(argv[i]) == "--")
         for (int j = i + 1; j < argc; ++j)
           if (std::string(argv[j]).rfind("--", 0) == 0 && argv[j][2] != 0)
-            throw ffit::InvalidArgument("'" + std::string(argv[j]) + "' comes after '--', where every word is a file name: give the flags before '--' (ffit " +
-                                        command + " FLAGS... -- " + argv[i + 1] + ")");
+            throw ffit::InvalidArgument(
+                "'" + std::string(argv[j]) +
+                "' comes after '--', where every word is a file name: give the flags before '--' (ffit " + command +
+                " FLAGS... -- " + argv[i + 1] + ")");
     throw;
   } catch (const po::unknown_option& e) {
     // a file whose name begins with '-'
     const std::string name = e.get_option_name();
     if (ffit::file_identity(name) != "")
-      throw ffit::InvalidArgument("unknown flag '" + name + "'; to name the file '" + name + "', write './" + name + "' or give it last, after '--'");
+      throw ffit::InvalidArgument("unknown flag '" + name + "'; to name the file '" + name + "', write './" + name +
+                                  "' or give it last, after '--'");
     throw;
   }
   po::store(parsed, vm);
@@ -220,7 +233,8 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
     return false;
   }
   for (const auto& [name, shown] : operands)
-    if (!vm.count(name)) throw ffit::InvalidArgument("no " + shown + " given (usage: ffit " + command + " " + synopsis + ")");
+    if (!vm.count(name))
+      throw ffit::InvalidArgument("no " + shown + " given (usage: ffit " + command + " " + synopsis + ")");
   // an empty value given is a mistake (a shell variable unset), never "no such output"
   for (const auto& [name, value] : vm) {
     const std::string* text = boost::any_cast<std::string>(&value.value());
@@ -237,7 +251,9 @@ bool parse(const std::string& command, int argc, char** argv, po::options_descri
 }
 
 json describe(const std::string& path, const ffit::Geometry& g) {
-  return {{"file", path}, {"points", g.points.size()}, {"faces", g.faces.size()},
+  return {{"file", path},
+          {"points", g.points.size()},
+          {"faces", g.faces.size()},
           {"kind", g.is_mesh() ? "mesh" : "points"}};
 }
 
@@ -277,26 +293,30 @@ ffit::Geometry in_frame(ffit::Geometry g, const ffit::Frame& frame) {
 }
 
 // "1 step", "3 steps"
-std::string plural(std::size_t n, const std::string& what) { return std::to_string(n) + " " + what + (n == 1 ? "" : "s"); }
+std::string plural(std::size_t n, const std::string& what) {
+  return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
+}
 
 int run_distance(int argc, char** argv) {
   std::string a_path, b_path, json_path, roi_text;
   double spacing = 0;
   long long samples = static_cast<long long>(ffit::hausdorff_sample_budget);
   po::options_description flags("flags");
-  flags.add_options()("a", po::value(&a_path), "first input (point set or mesh)")(
-      "b", po::value(&b_path), "second input (point set or mesh)")(
+  flags.add_options()("a", po::value(&a_path), "first input (point set or mesh)")("b", po::value(&b_path),
+                                                                                  "second input (point set or mesh)")(
       "roi", po::value(&roi_text), "measure only the part of A inside sphere:X,Y,Z,R or box:XMIN,...,ZMAX")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "hausdorff-spacing", po::value(&spacing)->default_value(0),
       "sample faces this finely for the Hausdorff distance (data units; 0: 1/200 of the bounding diagonal)")(
       "hausdorff-samples", po::value(&samples)->default_value(samples),
-      "at most this many samples a direction for the Hausdorff distance (1000 to 1000000000; the spacing grows to fit)");
+      "at most this many samples a direction for the Hausdorff distance (1000 to 1000000000; the spacing grows to "
+      "fit)");
   add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("a", 1).add("b", 1);
   po::variables_map vm;
-  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}})) return exit_ok;
+  if (!parse("distance", argc, argv, flags, positional, vm, "A B [--roi ...] [--json FILE]", {{"a", "A"}, {"b", "B"}}))
+    return exit_ok;
   const ffit::Engine engine = engine_of(vm);
   if (!(spacing >= 0)) throw ffit::InvalidArgument("--hausdorff-spacing must be 0 (automatic) or a positive length");
   const auto budget = static_cast<std::size_t>(bounded(vm, "hausdorff-samples", 1000, 1000000000));
@@ -320,21 +340,21 @@ int run_distance(int argc, char** argv) {
   const auto field_b = ffit::make_distance_field(b, engine);
   const double asked = spacing > 0 ? spacing / frame.scale : ffit::default_hausdorff_spacing(a, b);
   ffit::HausdorffSampling sa, sb;
-  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa, budget), ffit::directed_hausdorff(b, *field_a, asked, &sb, budget));
+  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa, budget),
+                            ffit::directed_hausdorff(b, *field_a, asked, &sb, budget));
   const double s = frame.scale;
-  json report = {
-      {"mdhd_ab", ffit::mdhd(a, *field_b) * s},
-      {"mdhd_ba", ffit::mdhd(b, *field_a) * s},
-      {"hausdorff", h * s},
-      {"sigma_ab", a.points.size() >= 2 ? ffit::sigma(ffit::point_distances(a.points, *field_b)) * s : 0.0},
-      {"a", describe(a_path, A)},
-      {"b", describe(b_path, B)},
-      // the spacing the faces were sampled at (what was asked, or coarser where that would take
-      // more than the sample budget): the true Hausdorff distance lies within it above `hausdorff`
-      {"hausdorff_spacing", std::max(sa.spacing, sb.spacing) * s},
-      {"hausdorff_spacing_requested", asked * s},
-      {"hausdorff_samples", sa.samples + sb.samples},
-      {"time_s", ffit::seconds_since(start)}};
+  json report = {{"mdhd_ab", ffit::mdhd(a, *field_b) * s},
+                 {"mdhd_ba", ffit::mdhd(b, *field_a) * s},
+                 {"hausdorff", h * s},
+                 {"sigma_ab", a.points.size() >= 2 ? ffit::sigma(ffit::point_distances(a.points, *field_b)) * s : 0.0},
+                 {"a", describe(a_path, A)},
+                 {"b", describe(b_path, B)},
+                 // the spacing the faces were sampled at (what was asked, or coarser where that would take
+                 // more than the sample budget): the true Hausdorff distance lies within it above `hausdorff`
+                 {"hausdorff_spacing", std::max(sa.spacing, sb.spacing) * s},
+                 {"hausdorff_spacing_requested", asked * s},
+                 {"hausdorff_samples", sa.samples + sb.samples},
+                 {"time_s", ffit::seconds_since(start)}};
   Outputs out;
   out.report(report, json_path);
   out.commit();
@@ -352,13 +372,21 @@ std::optional<ffit::BaseType> base_option(const std::string& name) {
 }
 
 json region_json(const std::string& path, const ffit::Region& region, const ffit::RegionSampling* how = nullptr) {
-  json j = {{"file", path}, {"points", region.points.size()}, {"noise", region.noise * region.scale},
+  json j = {{"file", path},
+            {"points", region.points.size()},
+            {"noise", region.noise * region.scale},
             {"spacing", region.spacing * region.scale},
-            {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)}, {"detached", region.detached},
+            {"isolated", std::count(region.outlier.begin(), region.outlier.end(), 1)},
+            {"detached", region.detached},
             {"thinned", region.thinned}};
   if (how)
-    j["sampling"] = {{"method", how->method}, {"vertices", how->vertices}, {"faces", how->faces}, {"samples", how->samples},
-                     {"area", how->area}, {"surface_faces", how->surface_faces}, {"surface_area", how->surface_area},
+    j["sampling"] = {{"method", how->method},
+                     {"vertices", how->vertices},
+                     {"faces", how->faces},
+                     {"samples", how->samples},
+                     {"area", how->area},
+                     {"surface_faces", how->surface_faces},
+                     {"surface_area", how->surface_area},
                      // what the distances to the region measure: "surface" (the mesh cut to the region) or "points"
                      {"distances_to", region.surface_faces > 0 ? "surface" : "points"}};
   return j;
@@ -379,10 +407,11 @@ void say_left_out(const ffit::Region& region) {
 // The region a fit sees: a point set's points, a mesh's surface sampled by area with the surface
 // cut to the region for its distances (`region_of`, `prepare_region`).
 // `samples` receives the points.
-ffit::Region fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text, ffit::Engine engine,
-                        ffit::RegionSampling& how, ffit::Geometry& samples) {
+ffit::Region fit_region(const ffit::Geometry& input, const std::string& path, const std::string& roi_text,
+                        ffit::Engine engine, ffit::RegionSampling& how, ffit::Geometry& samples) {
   ffit::Geometry surface;
-  samples = ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text, "--roi"), path, 20000, &how, &surface);
+  samples = ffit::region_of(input, roi_text.empty() ? ffit::Roi{} : ffit::Roi::parse(roi_text, "--roi"), path, 20000,
+                            &how, &surface);
   return ffit::prepare_region(samples, path, engine, &surface);
 }
 
@@ -400,11 +429,15 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
   for (;;) {
     const std::size_t comma = list.find(',', at);
     const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-    if (item.empty()) throw ffit::InvalidArgument("--types '" + list + "': an empty name (expected names apart by commas, e.g. bump,ridge,hole)");
+    if (item.empty())
+      throw ffit::InvalidArgument("--types '" + list +
+                                  "': an empty name (expected names apart by commas, e.g. bump,ridge,hole)");
     const ffit::TemplateType t = ffit::template_type_from_string(item);
     if (!ffit::template_kind(t).fitted_in_region())
-      throw ffit::InvalidArgument("--types: " + item + "s are not fitted in a region" + (t == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
-    if (std::find(names.begin(), names.end(), item) != names.end()) throw ffit::InvalidArgument("--types '" + list + "' names '" + item + "' twice");
+      throw ffit::InvalidArgument("--types: " + item + "s are not fitted in a region" +
+                                  (t == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
+    if (std::find(names.begin(), names.end(), item) != names.end())
+      throw ffit::InvalidArgument("--types '" + list + "' names '" + item + "' twice");
     names.push_back(item);
     types.push_back(t);
     if (comma == std::string::npos) break;
@@ -435,9 +468,10 @@ void write_template_mesh(ffit::OutputFiles& files, const std::string& path, cons
 
 // The region's points with their exact distance to the fitted T^I (a heat map), measured in
 // `frame` (the region's working frame).
-void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region, const ffit::FeatureTemplate& t, int density,
-                     const ffit::Frame& frame, ffit::Engine engine) {
-  const auto field = ffit::mesh_distance(ffit::to_geometry(template_to_local(t, frame)->digitize(density).inner), engine);
+void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region,
+                     const ffit::FeatureTemplate& t, int density, const ffit::Frame& frame, ffit::Engine engine) {
+  const auto field =
+      ffit::mesh_distance(ffit::to_geometry(template_to_local(t, frame)->digitize(density).inner), engine);
   std::vector<double> d = ffit::point_distances(in_frame(region, frame).points, *field);
   for (double& x : d) x *= frame.scale;
   ffit::Geometry points;
@@ -447,7 +481,8 @@ void write_distances(ffit::OutputFiles& files, const std::string& path, const ff
 }
 
 int run_fit(int argc, char** argv) {
-  std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse", base = "auto";
+  std::string input, template_name, roi_text, json_path, mesh_path, distances_path, direction = "reverse",
+                                                                                    base = "auto";
   ffit::FitOptions options;
   long long density = options.fine_density, iterations = options.max_iterations;
   po::options_description flags("flags");
@@ -457,15 +492,19 @@ int run_fit(int argc, char** argv) {
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the fitted T^I and T^O (vertex property 'part') to FILE.ply")(
       "distances", po::value(&distances_path), "write the region's points with their 'distance' to T^I to FILE.ply")(
-      "direction", po::value(&direction)->default_value(direction), "objective: reverse (data to template) or forward (the paper's)")(
-      "base", po::value(&base)->default_value(base), "the surface the feature sits on: auto (chosen), plane, cylinder, sphere or quadric")(
+      "direction", po::value(&direction)->default_value(direction),
+      "objective: reverse (data to template) or forward (the paper's)")(
+      "base", po::value(&base)->default_value(base),
+      "the surface the feature sits on: auto (chosen), plane, cylinder, sphere or quadric")(
       "density", po::value(&density)->default_value(density), "density of the fine stage (5 to 400)")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   add_engine_flag(flags);
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template " + region_type_names("|") + " [flags]", {{"input", "INPUT"}})) return exit_ok;
+  if (!parse("fit", argc, argv, flags, positional, vm, "INPUT --template " + region_type_names("|") + " [flags]",
+             {{"input", "INPUT"}}))
+    return exit_ok;
   const ffit::TemplateType type = ffit::template_type_from_string(template_name);
   if (!ffit::template_kind(type).fitted_in_region())
     throw ffit::InvalidArgument("--template " + template_name + ": " + template_name + "s are not fitted in a region" +
@@ -493,23 +532,27 @@ int run_fit(int argc, char** argv) {
   Outputs out;
   const ffit::Frame frame = working_frame(region_geometry.points);
   if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density, frame);
-  if (!distances_path.empty()) write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame, options.engine);
+  if (!distances_path.empty())
+    write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame,
+                    options.engine);
   out.report(report, json_path);
   out.commit();
   say_left_out(region);
   // (a feature that is not there needs no warnings: its one line says so)
   for (const ffit::FitWarning& w : result.warnings)
-    if (result.found && w.code != "not_converged" && w.code != "points_left_out") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+    if (result.found && w.code != "not_converged" && w.code != "points_left_out")
+      std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   if (result.converged && !result.found) {
     char numbers[160];
     std::snprintf(numbers, sizeof numbers, " (sigma %.4g, the base plane's %.4g)", result.sigma, result.plane_sigma);
-    std::cerr << ffit::one_line("ffit fit: no such feature: no " + template_name + " in the region of " + input + ": " + result.failure +
-                                numbers + "; the report says found: false")
+    std::cerr << ffit::one_line("ffit fit: no such feature: no " + template_name + " in the region of " + input + ": " +
+                                result.failure + numbers + "; the report says found: false")
               << "\n";
     return exit_failed;
   }
   if (!result.converged)
-    std::cerr << "ffit fit: did not converge (status " << ffit::to_string(result.status) << "; the report says converged: false)\n";
+    std::cerr << "ffit fit: did not converge (status " << ffit::to_string(result.status)
+              << "; the report says converged: false)\n";
   return result.converged ? exit_ok : exit_failed;
 }
 
@@ -524,7 +567,8 @@ int run_recognize(int argc, char** argv) {
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
       "mesh", po::value(&mesh_path), "write the recognized template's T^I and T^O to FILE.ply")(
       "direction", po::value(&direction)->default_value(direction), "objective: reverse or forward")(
-      "base", po::value(&base)->default_value(base), "the surface features sit on: auto (chosen), plane, cylinder, sphere or quadric")(
+      "base", po::value(&base)->default_value(base),
+      "the surface features sit on: auto (chosen), plane, cylinder, sphere or quadric")(
       "max-iterations", po::value(&iterations)->default_value(iterations), "BFGS iterations per stage (1 to 100000)");
   add_engine_flag(flags);
   po::positional_options_description positional;
@@ -553,7 +597,9 @@ int run_recognize(int argc, char** argv) {
   // a choice among fits that did not all converge is not one to trust: said, and exit status 1
   std::string unconverged;
   for (const ffit::FitResult& c : rec.candidates)
-    if (!c.converged) unconverged += (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
+    if (!c.converged)
+      unconverged +=
+          (unconverged.empty() ? "" : ", ") + ffit::to_string(c.type) + " (" + ffit::to_string(c.status) + ")";
   json report = json::parse(ffit::recognition_report(rec));
   report["region"] = region_json(input, region, &how);
   report["input"] = input_json(input, whole);
@@ -563,7 +609,8 @@ int run_recognize(int argc, char** argv) {
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
       if (rec.type == c.type)
-        write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density, working_frame(region_geometry.points));
+        write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density,
+                            working_frame(region_geometry.points));
   }
   out.report(report, json_path);
   out.commit();
@@ -571,34 +618,41 @@ int run_recognize(int argc, char** argv) {
   {
     char text[200];
     if (!std::isfinite(rec.margin.runner_up)) // every other hypothesis refused (each candidate's `found` says why)
-      std::snprintf(text, sizeof text, "margin: no runner-up (every other hypothesis was refused: see each candidate's found)%s",
+      std::snprintf(text, sizeof text,
+                    "margin: no runner-up (every other hypothesis was refused: see each candidate's found)%s",
                     rec.ambiguous ? "; ambiguous" : "");
     else if (rec.type && rec.margin.runner_up_type) // (where none is the runner-up, it is named once)
       std::snprintf(text, sizeof text, "margin: %.1f ahead of %s, %.1f of none (BIC)%s", rec.margin.runner_up,
-                    ffit::to_string(rec.margin.runner_up_type).c_str(), rec.margin.none, rec.ambiguous ? "; ambiguous" : "");
-    else
-      std::snprintf(text, sizeof text, "margin: %.1f ahead of %s (BIC)%s", rec.margin.runner_up, ffit::to_string(rec.margin.runner_up_type).c_str(),
+                    ffit::to_string(rec.margin.runner_up_type).c_str(), rec.margin.none,
                     rec.ambiguous ? "; ambiguous" : "");
+    else
+      std::snprintf(text, sizeof text, "margin: %.1f ahead of %s (BIC)%s", rec.margin.runner_up,
+                    ffit::to_string(rec.margin.runner_up_type).c_str(), rec.ambiguous ? "; ambiguous" : "");
     std::cerr << text << "\n";
   }
   for (const ffit::FitResult& c : rec.candidates)
     if (rec.type == c.type)
       for (const ffit::FitWarning& w : c.warnings)
-        if (w.code != "points_left_out") std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
-  for (const ffit::FitWarning& w : rec.warnings) std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+        if (w.code != "points_left_out")
+          std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
+  for (const ffit::FitWarning& w : rec.warnings)
+    std::cerr << "warning: " << w.code << ": " << ffit::one_line(w.message) << "\n";
   say_left_out(region);
   if (!mesh_path.empty() && !rec.type) std::cerr << "ffit recognize: no feature recognized, so no --mesh written\n";
   if (!unconverged.empty()) {
-    std::cerr << "ffit recognize: the fits of " << unconverged << " did not converge, so the choice may be wrong; the report says converged: false\n";
+    std::cerr << "ffit recognize: the fits of " << unconverged
+              << " did not converge, so the choice may be wrong; the report says converged: false\n";
     return exit_failed;
   }
   return exit_ok;
 }
 
 // `count` comma-separated finite numbers.
-std::vector<double> parse_numbers(const std::string& text, const std::string& flag, std::size_t count, const std::string& form) {
+std::vector<double> parse_numbers(const std::string& text, const std::string& flag, std::size_t count,
+                                  const std::string& form) {
   std::vector<double> v;
-  const std::string problem = flag + " '" + text + "': expected " + form + " (" + std::to_string(count) + " finite numbers)";
+  const std::string problem =
+      flag + " '" + text + "': expected " + form + " (" + std::to_string(count) + " finite numbers)";
   std::size_t at = 0;
   for (;;) {
     const std::size_t comma = text.find(',', at);
@@ -625,17 +679,19 @@ ffit::Track track_to_world(const ffit::Track& track, const ffit::Frame& frame) {
 }
 
 int run_extend(int argc, char** argv) {
-  std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path, mesh_path,
-      plot_path;
+  std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path,
+                                                                mesh_path, plot_path;
   ffit::TrackOptions options;
   long long max_steps = options.max_steps;
   po::options_description flags("flags");
   flags.add_options()("input", po::value(&input), "the scan (point set or mesh)")(
       "template", po::value(&template_name)->required(), "tube or ridge")(
-      "start", po::value(&start_text)->required(), "X,Y,Z: a point on or inside the tube (on or near the ridge's crest) where tracking begins")(
+      "start", po::value(&start_text)->required(),
+      "X,Y,Z: a point on or inside the tube (on or near the ridge's crest) where tracking begins")(
       "direction", po::value(&direction_text), "DX,DY,DZ: track this way only (default: both ways from the start)")(
       "estimator", po::value(&estimator)->default_value(estimator), "next-pose estimator: linear or bspline")(
-      "gate", po::value(&options.gate)->default_value(0.0), "stop when a step's objective exceeds G (0: 2.5 noise levels)")(
+      "gate", po::value(&options.gate)->default_value(0.0),
+      "stop when a step's objective exceeds G (0: 2.5 noise levels)")(
       "step", po::value(&options.step)->default_value(0.0), "advance per step (0: 0.8 radii or half-widths)")(
       "max-steps", po::value(&max_steps)->default_value(max_steps), "steps per direction (1 to 100000)")(
       "roi", po::value(&roi_text), "the region: sphere:X,Y,Z,R or box:XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX")(
@@ -648,7 +704,8 @@ int run_extend(int argc, char** argv) {
   po::positional_options_description positional;
   positional.add("input", 1);
   po::variables_map vm;
-  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]", {{"input", "INPUT"}}))
+  if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]",
+             {{"input", "INPUT"}}))
     return exit_ok;
   if (template_name != "tube" && template_name != "ridge")
     throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
@@ -662,11 +719,13 @@ int run_extend(int argc, char** argv) {
     options.direction = d / d.cwiseAbs().maxCoeff();
   }
   options.estimator = ffit::estimator_from_string(estimator);
-  if (!(options.gate >= 0) || !(options.step >= 0)) throw ffit::InvalidArgument("--gate and --step must not be negative");
+  if (!(options.gate >= 0) || !(options.step >= 0))
+    throw ffit::InvalidArgument("--gate and --step must not be negative");
   if (max_steps < 1 || max_steps > 100000) throw ffit::InvalidArgument("--max-steps must be in [1, 100000]");
   options.max_steps = static_cast<int>(max_steps);
   if (!roi_text.empty()) ffit::Roi::parse(roi_text, "--roi");
-  check_paths({{"INPUT", input}}, {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
+  check_paths({{"INPUT", input}},
+              {{"--json", json_path}, {"--steps-csv", csv_path}, {"--mesh", mesh_path}, {"--plot", plot_path}});
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   const ffit::Geometry region = select(whole, input, roi_text);
@@ -681,13 +740,17 @@ int run_extend(int argc, char** argv) {
     const double off = ffit::safe_distance(start.cwiseMax(lo).cwiseMin(hi), start); // (to the data's bounding box)
     char text[240];
     if (!(off <= 1000 * extent)) { // (nearer, the library's check says how many spacings off the data it lies)
-      std::snprintf(text, sizeof text, "--start %s: the start point lies %.3g from the bounding box of INPUT '%s', whose points span %.3g: not on the data",
+      std::snprintf(text, sizeof text,
+                    "--start %s: the start point lies %.3g from the bounding box of INPUT '%s', whose points span "
+                    "%.3g: not on the data",
                     start_text.c_str(), off, input.c_str(), extent);
       throw ffit::InvalidArgument(text);
     }
     if (!(options.step <= 10 * extent)) {
-      std::snprintf(text, sizeof text, "--step %s: longer than ten times the extent of INPUT's points (%.3g): no step of it lands on the data",
-                    ffit::message_number(options.step).c_str(), extent);
+      std::snprintf(
+          text, sizeof text,
+          "--step %s: longer than ten times the extent of INPUT's points (%.3g): no step of it lands on the data",
+          ffit::message_number(options.step).c_str(), extent);
       throw ffit::InvalidArgument(text);
     }
   }
@@ -701,7 +764,8 @@ int run_extend(int argc, char** argv) {
   };
   const ffit::PointSetDistance data(points);
   const ffit::Vec3 start_local = frame.to_local(start);
-  const ffit::Track local_track = ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
+  const ffit::Track local_track =
+      ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
   const ffit::Track track = track_to_world(local_track, frame);
   json report = json::parse(ffit::track_report(track, options.estimator));
   report["region"] = describe(input, region);
@@ -709,7 +773,8 @@ int run_extend(int argc, char** argv) {
   // (at the edge of what the search does: the tree may hold more branches than it followed)
   if (!track.branches.empty()) {
     if (track.branch_limit)
-      std::fprintf(stderr, "warning: branch_limit: the tree's search stopped at %zu branches; the tree may hold more\n", ffit::kMaxTreeBranches);
+      std::fprintf(stderr, "warning: branch_limit: the tree's search stopped at %zu branches; the tree may hold more\n",
+                   ffit::kMaxTreeBranches);
   }
   check_finite(report, "");
   // the outputs are made before any is written, so that a failure leaves none behind
@@ -725,12 +790,15 @@ int run_extend(int argc, char** argv) {
     csv << ",objective,iterations,prediction_error,points,time_ms\n";
     csv.precision(10);
     for (const ffit::TrackStep& s : track.steps) {
-      csv << s.index << ',' << s.center.x() << ',' << s.center.y() << ',' << s.center.z() << ',' << s.axis.x() << ',' << s.axis.y()
-          << ',' << s.axis.z() << ',';
+      csv << s.index << ',' << s.center.x() << ',' << s.center.y() << ',' << s.center.z() << ',' << s.axis.x() << ','
+          << s.axis.y() << ',' << s.axis.z() << ',';
       if (with_normal) csv << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z() << ',';
-      for (std::size_t k = 0; k < kind.intrinsics().size(); ++k) csv << (k ? "," : "") << s.value(kind.intrinsics()[k].name);
-      if (tube) csv << ',' << s.value("radius") << ',' << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z();
-      csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ',' << 1e3 * s.time_s << '\n';
+      for (std::size_t k = 0; k < kind.intrinsics().size(); ++k)
+        csv << (k ? "," : "") << s.value(kind.intrinsics()[k].name);
+      if (tube)
+        csv << ',' << s.value("radius") << ',' << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z();
+      csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ','
+          << 1e3 * s.time_s << '\n';
     }
     csv_text = csv.str();
   }
@@ -747,18 +815,20 @@ int run_extend(int argc, char** argv) {
   out.report(report, json_path);
   out.commit();
   if (track.steps.size() < 2) {
-    std::cerr << ffit::one_line("ffit extend: tracked " + plural(track.steps.size(), "step") + " only (stopped: " +
-                                ffit::to_string(track.stopped_because) +
-                                (track.stopped_back == ffit::TrackStop::none ? "" : " / " + ffit::to_string(track.stopped_back)) +
-                                (track.stop_detail.empty() ? "" : ": " + track.stop_detail) + "); a track needs at least 2" +
-                                (mesh_path.empty() ? "" : ", so no --mesh written"))
+    std::cerr << ffit::one_line(
+                     "ffit extend: tracked " + plural(track.steps.size(), "step") +
+                     " only (stopped: " + ffit::to_string(track.stopped_because) +
+                     (track.stopped_back == ffit::TrackStop::none ? "" : " / " + ffit::to_string(track.stopped_back)) +
+                     (track.stop_detail.empty() ? "" : ": " + track.stop_detail) + "); a track needs at least 2" +
+                     (mesh_path.empty() ? "" : ", so no --mesh written"))
               << "\n";
     return exit_failed;
   }
   // where a track stopped short of its data's end, why (the check a step failed)
   for (const auto& [stop, detail, way] : {std::tuple{track.stopped_because, track.stop_detail, "ahead"},
                                           std::tuple{track.stopped_back, track.stop_detail_back, "back"}})
-    if (stop == ffit::TrackStop::gate && !detail.empty()) std::cerr << ffit::one_line(std::string("ffit extend: stopped ") + way + " at the gate: " + detail) << "\n";
+    if (stop == ffit::TrackStop::gate && !detail.empty())
+      std::cerr << ffit::one_line(std::string("ffit extend: stopped ") + way + " at the gate: " + detail) << "\n";
   return exit_ok;
 }
 
@@ -767,7 +837,8 @@ int run_extend(int argc, char** argv) {
 // Refuses a report whose feature lies far outside the scan it edits (a center a hundred times the
 // scan's extent from it, a size a hundred times that extent: an edited report, a unit mix-up),
 // which no edit of the scan could follow.
-void check_within_scan(const ffit::cli::FittedFeature& feature, const ffit::Geometry& scan, const std::string& fit_path, const std::string& input) {
+void check_within_scan(const ffit::cli::FittedFeature& feature, const ffit::Geometry& scan, const std::string& fit_path,
+                       const std::string& input) {
   ffit::Vec3 lo = ffit::Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
   for (const ffit::Point& p : scan.points) lo = lo.cwiseMin(ffit::to_eigen(p)), hi = hi.cwiseMax(ffit::to_eigen(p));
   const ffit::Vec3 mid = 0.5 * lo + 0.5 * hi;
@@ -777,7 +848,9 @@ void check_within_scan(const ffit::cli::FittedFeature& feature, const ffit::Geom
     const double off = ffit::safe_distance(c, mid);
     char text[320];
     if (!(off <= reach)) {
-      std::snprintf(text, sizeof text, "%s's center (%.4g, %.4g, %.4g) lies %.3g from INPUT '%s', whose points span %.3g: far outside the scan (an edited report, or another scan's?)",
+      std::snprintf(text, sizeof text,
+                    "%s's center (%.4g, %.4g, %.4g) lies %.3g from INPUT '%s', whose points span %.3g: far outside the "
+                    "scan (an edited report, or another scan's?)",
                     what.c_str(), c.x(), c.y(), c.z(), off, input.c_str(), extent);
       throw ffit::InvalidInput(fit_path, text);
     }
@@ -786,7 +859,9 @@ void check_within_scan(const ffit::cli::FittedFeature& feature, const ffit::Geom
     for (std::size_t i = 0; i < t.kind().intrinsics().size(); ++i) {
       const double v = q[6 + static_cast<Eigen::Index>(i)];
       if (std::abs(v) <= reach) continue;
-      std::snprintf(text, sizeof text, "%s's %s %.4g is beyond a hundred times the extent of INPUT '%s' (%.3g): far larger than the scan (an edited report?)",
+      std::snprintf(text, sizeof text,
+                    "%s's %s %.4g is beyond a hundred times the extent of INPUT '%s' (%.3g): far larger than the scan "
+                    "(an edited report?)",
                     what.c_str(), names[6 + i].c_str(), v, input.c_str(), extent);
       throw ffit::InvalidInput(fit_path, text);
     }
@@ -802,8 +877,10 @@ int run_deform(int argc, char** argv) {
   po::options_description flags("flags");
   flags.add_options()("input", po::value(&input), "the scan to edit (point set or mesh)")(
       "fit", po::value(&fit_path)->required(), "FIT.json: the report of 'ffit fit', 'recognize' or 'extend' on INPUT")(
-      "scale", po::value(&scales)->composing(), "NAME=FACTOR: multiply a parameter (radius, height, radius_u, radius_v, half_width, depth)")(
-      "wave", po::value(&waves)->composing(), "AMPLITUDE,WAVELENGTH: displace a tube's path sideways by a sine of its arc length")(
+      "scale", po::value(&scales)->composing(),
+      "NAME=FACTOR: multiply a parameter (radius, height, radius_u, radius_v, half_width, depth)")(
+      "wave", po::value(&waves)->composing(),
+      "AMPLITUDE,WAVELENGTH: displace a tube's path sideways by a sine of its arc length")(
       "straighten", po::bool_switch(), "unroll a tube's path into a straight line of the same length")(
       "out", po::value(&out_path)->required(), "the edited scan (.ply, .off or .xyz; a mesh keeps its faces)")(
       "json", po::value(&json_path)->default_value("-"), "write the report to FILE ('-': stdout)")(
@@ -814,7 +891,8 @@ int run_deform(int argc, char** argv) {
   po::parsed_options parsed(&flags);
   po::variables_map vm;
   if (!parse("deform", argc, argv, flags, positional, vm,
-             "INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE", {{"input", "INPUT"}}, &parsed))
+             "INPUT --fit FIT.json (--scale NAME=FACTOR | --wave A,L | --straighten)... --out FILE",
+             {{"input", "INPUT"}}, &parsed))
     return exit_ok;
   std::vector<ffit::Edit> edits;
   json edit_list = json::array();
@@ -823,7 +901,8 @@ int run_deform(int argc, char** argv) {
     if (o.string_key == "scale") {
       const std::string& text = o.value.at(0);
       const std::size_t eq = text.find('=');
-      if (eq == std::string::npos || eq == 0) throw ffit::InvalidArgument("--scale '" + text + "': expected NAME=FACTOR");
+      if (eq == std::string::npos || eq == 0)
+        throw ffit::InvalidArgument("--scale '" + text + "': expected NAME=FACTOR");
       const double factor = parse_numbers(text.substr(eq + 1), "--scale " + text.substr(0, eq), 1, "FACTOR")[0];
       if (!(factor > 0)) throw ffit::InvalidArgument("--scale '" + text + "': the factor must be positive");
       edits.push_back(ffit::Edit::scale(text.substr(0, eq), factor));
@@ -849,20 +928,24 @@ int run_deform(int argc, char** argv) {
   const ffit::cli::FittedFeature feature = ffit::cli::read_fit(fit_path);
   ffit::Geometry geometry = ffit::read_geometry(input, read_options);
   if (!feature.found)
-    throw ffit::InvalidInput(fit_path, "is the report of a fit that found no such feature (found: false): nothing to edit");
+    throw ffit::InvalidInput(fit_path,
+                             "is the report of a fit that found no such feature (found: false): nothing to edit");
   // the report says what it was made from: another scan would be edited by a feature it lacks
   if (!other_input && feature.source.fingerprint.empty())
-    throw ffit::InvalidInput(fit_path, "does not say which scan it was made from (no 'input': a report of an older ffit?); "
-                                       "give --allow-other-input to edit INPUT with it anyway");
+    throw ffit::InvalidInput(fit_path,
+                             "does not say which scan it was made from (no 'input': a report of an older ffit?); "
+                             "give --allow-other-input to edit INPUT with it anyway");
   if (!other_input && feature.source.fingerprint != ffit::fingerprint(geometry))
-    throw ffit::InvalidInput(fit_path, "was made from '" + feature.source.file + "' (" + plural(feature.source.points, "point") +
-                                           "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
-                                           ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
+    throw ffit::InvalidInput(
+        fit_path, "was made from '" + feature.source.file + "' (" + plural(feature.source.points, "point") +
+                      "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
+                      ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
   check_within_scan(feature, geometry, fit_path, input);
   // edited in a frame of the scan where its magnitude would overflow a square (frame.h)
   const ffit::Frame frame = working_frame(geometry.points);
   std::vector<ffit::Vec3> points, local, normals;
-  for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p)), local.push_back(frame.to_local(points.back()));
+  for (const ffit::Point& p : geometry.points)
+    points.push_back(ffit::to_eigen(p)), local.push_back(frame.to_local(points.back()));
   if (geometry.has_normals())
     for (const ffit::Vector& n : geometry.normals) normals.push_back(ffit::to_eigen(n));
   std::vector<ffit::Edit> local_edits = edits;
@@ -873,9 +956,11 @@ int run_deform(int argc, char** argv) {
       // moved, then scaled: (c - offset) / scale stays exact for a scan far from the origin (in
       // two factors where 1 / scale would overflow: a scan of 1e-310)
       ffit::Track track = ffit::transformed(feature.track, ffit::Mat3::Identity(), -frame.offset, 1.0);
-      if (std::isfinite(1 / frame.scale)) track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
+      if (std::isfinite(1 / frame.scale))
+        track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
       else
-        for (int half = 0; half < 2; ++half) track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / std::sqrt(frame.scale));
+        for (int half = 0; half < 2; ++half)
+          track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / std::sqrt(frame.scale));
       moved = ffit::deform(local, track, local_edits, {}, normals);
     } else {
       ffit::DeformOptions options;
@@ -911,8 +996,14 @@ int run_deform(int argc, char** argv) {
     geometry.normals = ffit::vertex_normals(geometry.points, geometry.faces);
   else
     geometry.normals.clear();
-  json report = {{"input", describe(input, geometry)}, {"fit", fit_path}, {"template", ffit::to_string(feature.is_track ? feature.track.type : feature.single->type())},
-                 {"edits", edit_list}, {"moved", count}, {"largest_move", largest}, {"precision", precision}, {"out", out_path},
+  json report = {{"input", describe(input, geometry)},
+                 {"fit", fit_path},
+                 {"template", ffit::to_string(feature.is_track ? feature.track.type : feature.single->type())},
+                 {"edits", edit_list},
+                 {"moved", count},
+                 {"largest_move", largest},
+                 {"precision", precision},
+                 {"out", out_path},
                  {"time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
   Outputs out;
   ffit::write_geometry(out.files(), out_path, geometry);
@@ -930,20 +1021,24 @@ int run_sample(int argc, char** argv) {
   flags.add_options()("mesh", po::value(&mesh_path), "the surface to sample (a triangle mesh)")(
       "out", po::value(&out_path)->required(), "the scan to write (.xyz, .ply or .off)")(
       "points", po::value(&points)->default_value(points), "samples drawn by area (1 to --max-points)")(
-      "noise", po::value(&options.noise)->default_value(0), "Gaussian noise along the normal (standard deviation, data units)")(
-      "outliers", po::value(&options.outlier_fraction)->default_value(0), "extra uniform outliers, as a fraction of --points (0 to 10)")(
-      "seed", po::value(&seed)->default_value(seed), "random seed (0 to 4294967295)");
+      "noise", po::value(&options.noise)->default_value(0),
+      "Gaussian noise along the normal (standard deviation, data units)")(
+      "outliers", po::value(&options.outlier_fraction)->default_value(0),
+      "extra uniform outliers, as a fraction of --points (0 to 10)")("seed", po::value(&seed)->default_value(seed),
+                                                                     "random seed (0 to 4294967295)");
   po::positional_options_description positional;
   positional.add("mesh", 1);
   po::variables_map vm;
-  if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]", {{"mesh", "MESH"}})) return exit_ok;
+  if (!parse("sample", argc, argv, flags, positional, vm, "MESH --out FILE [flags]", {{"mesh", "MESH"}}))
+    return exit_ok;
   if (!(options.noise >= 0) || !(options.outlier_fraction >= 0) || options.outlier_fraction > 10)
     throw ffit::InvalidArgument("--noise must be >= 0 and --outliers in [0, 10]");
   options.points = static_cast<std::size_t>(bounded(vm, "points", 1, static_cast<long long>(read_options.max_points)));
   options.seed = static_cast<unsigned>(bounded(vm, "seed", 0, 4294967295LL));
-  if (static_cast<double>(options.points) * (1 + options.outlier_fraction) > static_cast<double>(read_options.max_points))
-    throw ffit::InvalidArgument("--points with --outliers make more than the limit of " + std::to_string(read_options.max_points) +
-                                " points (--max-points)");
+  if (static_cast<double>(options.points) * (1 + options.outlier_fraction) >
+      static_cast<double>(read_options.max_points))
+    throw ffit::InvalidArgument("--points with --outliers make more than the limit of " +
+                                std::to_string(read_options.max_points) + " points (--max-points)");
   check_paths({{"MESH", mesh_path}}, {{"--out", out_path}});
   ffit::check_geometry_ending(out_path);
   const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
@@ -961,7 +1056,8 @@ int run_sample(int argc, char** argv) {
   for (ffit::Point& p : scan.points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
   for (const ffit::Point& p : scan.points)
     if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
-      throw ffit::InvalidArgument("--noise " + std::to_string(options.noise) + " moves points beyond the numbers a double holds");
+      throw ffit::InvalidArgument("--noise " + std::to_string(options.noise) +
+                                  " moves points beyond the numbers a double holds");
   Outputs out;
   ffit::write_geometry(out.files(), out_path, scan);
   out.commit();

@@ -15,6 +15,8 @@ using FittedFeature = ffit::FittedFeature;
 inline FittedFeature read_fit(const std::string& path) { return ffit::read_report(path); }
 
 /// The same from the report's text (`ffit::parse_report`).
-inline FittedFeature parse_fit(const std::string& text, const std::string& path) { return ffit::parse_report(text, path); }
+inline FittedFeature parse_fit(const std::string& text, const std::string& path) {
+  return ffit::parse_report(text, path);
+}
 
 } // namespace ffit::cli

@@ -14,12 +14,12 @@
 #include <string>
 #include <vector>
 
-#include "ffit/extend/plot.h"
 #include "ffit/distance/engine.h"
+#include "ffit/extend/plot.h"
 #include "ffit/extend/track.h"
 #include "ffit/kernel/numeric.h"
-#include "ffit/templates/shapes.h"
 #include "ffit/kernel/parallel.h"
+#include "ffit/templates/shapes.h"
 #include "report.h"
 #include "summary.h"
 
@@ -73,19 +73,22 @@ Summary run(const PointSetDistance& data, const Vec3& start, const TrackOptions&
   s.step_median_ms = median(ms);
   s.step_q1_ms = quantile(ms, 0.25);
   s.step_q3_ms = quantile(ms, 0.75);
-  s.stopped = to_string(t.stopped_because) + (t.stopped_back == TrackStop::none ? "" : " / " + to_string(t.stopped_back));
+  s.stopped =
+      to_string(t.stopped_because) + (t.stopped_back == TrackStop::none ? "" : " / " + to_string(t.stopped_back));
   return s;
 }
 
 std::string row(const std::string& name, const Summary& s) {
   char text[400];
-  std::snprintf(text, sizeof text, "| %s | %zu | %.1f | %.3f (%.3f-%.3f) | %.1f | %.1f | %.4f | %s |\n", name.c_str(), s.steps,
-                s.total_ms, s.step_median_ms, s.step_q1_ms, s.step_q3_ms, s.first_ms, s.iterations, s.prediction, s.stopped.c_str());
+  std::snprintf(text, sizeof text, "| %s | %zu | %.1f | %.3f (%.3f-%.3f) | %.1f | %.1f | %.4f | %s |\n", name.c_str(),
+                s.steps, s.total_ms, s.step_median_ms, s.step_q1_ms, s.step_q3_ms, s.first_ms, s.iterations,
+                s.prediction, s.stopped.c_str());
   return text;
 }
 
 const char* table_head =
-    "| run | steps | total (ms) | per step, median (IQR) (ms) | start (ms) | iterations a step | prediction off (r) | stopped |\n"
+    "| run | steps | total (ms) | per step, median (IQR) (ms) | start (ms) | iterations a step | prediction off (r) | "
+    "stopped |\n"
     "|---|---|---|---|---|---|---|---|\n";
 
 double arc_ridge(double x, double y) {
@@ -101,7 +104,8 @@ int main(int argc, char** argv) {
   const std::string plot_dir = argc > 2 ? argv[2] : ".";
   const int repeats = 5;
   std::ostringstream md;
-  md << "# ffit extendable-template benchmarks\n\n" << bench::header() << "- each figure: the median of " << repeats
+  md << "# ffit extendable-template benchmarks\n\n"
+     << bench::header() << "- each figure: the median of " << repeats
      << " runs (per-step figures from the median run)\n\n";
 
   // 1. the 80-step tube
@@ -109,8 +113,10 @@ int main(int argc, char** argv) {
   const PointSetDistance tube = tube_scan(helix, false, 30000, 11);
   const Vec3 start = helix[400] + any_perpendicular((helix[401] - helix[399]).normalized());
   md << "## An 80-step tube of 30,000 points\n\n"
-     << "A helix tube (radius 1, helix radius 5, pitch 6, two turns: 64 radii long), 30,000 points, noise 0.01; tracked both "
-        "ways from a point on its wall half way along; step 0.8 r. \"Start\" is the first instance (growing balls, three "
+     << "A helix tube (radius 1, helix radius 5, pitch 6, two turns: 64 radii long), 30,000 points, noise 0.01; "
+        "tracked both "
+        "ways from a point on its wall half way along; step 0.8 r. \"Start\" is the first instance (growing balls, "
+        "three "
         "cylinder fits each, the noise estimate); the steps are the refits.\n\n"
      << table_head;
   Summary headline;
@@ -136,7 +142,8 @@ int main(int argc, char** argv) {
   {
     char text[300];
     std::snprintf(text, sizeof text,
-                  "\nFollowing branches (the default since issue 16) costs this tube %.1f ms against %.1f ms with `--no-branches` (x%.2f): "
+                  "\nFollowing branches (the default since issue 16) costs this tube %.1f ms against %.1f ms with "
+                  "`--no-branches` (x%.2f): "
                   "the search for walls no step explains beside every step and beyond both ends.\n",
                   headline.total_ms, single.total_ms, headline.total_ms / single.total_ms);
     md << text;
@@ -147,7 +154,8 @@ int main(int argc, char** argv) {
   const PointSetDistance crossing = tube_scan(eight, true, 40000, 12);
   const Vec3 eight_start = eight[300] + Vec3(1, 0, 0);
   md << "\n## A figure-eight tube through its crossing\n\n"
-     << "The lobes pass 0.5 r apart at the crossing (the two walls interpenetrate there); 40,000 points, noise 0.01, closed "
+     << "The lobes pass 0.5 r apart at the crossing (the two walls interpenetrate there); 40,000 points, noise 0.01, "
+        "closed "
         "path of 96 radii.\n\n"
      << table_head;
   for (Estimator e : {Estimator::bspline, Estimator::linear}) {
@@ -168,7 +176,8 @@ int main(int argc, char** argv) {
     }
     char text[400];
     std::snprintf(text, sizeof text,
-                  "\nAt the crossing (the %zu steps within 2 r of it) the median objective is %.4f against %.4f elsewhere, the median "
+                  "\nAt the crossing (the %zu steps within 2 r of it) the median objective is %.4f against %.4f "
+                  "elsewhere, the median "
                   "step time %.3f ms against %.3f ms: the paper's Figure 7b spike. Plot: `extend-figure-eight.svg`.\n",
                   near_obj.size(), median(near_obj), median(far_obj), median(near_ms), median(far_ms));
     md << text;
@@ -177,11 +186,15 @@ int main(int argc, char** argv) {
   // 3. issue 16: an elliptic tube and a tree
   {
     md << "\n## An elliptic tube and a tree (issue 16)\n\n"
-       << "The helix above with an elliptic section (semi-axes 1 and 0.5, the major axis turning 0.05 rad per unit of path), "
-          "30,000 points, noise 0.01: each step fits the ellipse (a direct least-squares ellipse fit about the predicted axis, "
-          "then BFGS on both semi-axes). A Y (a trunk of radius 1, 12 long, dividing at 90 degrees into branches of 0.8 and "
+       << "The helix above with an elliptic section (semi-axes 1 and 0.5, the major axis turning 0.05 rad per unit of "
+          "path), "
+          "30,000 points, noise 0.01: each step fits the ellipse (a direct least-squares ellipse fit about the "
+          "predicted axis, "
+          "then BFGS on both semi-axes). A Y (a trunk of radius 1, 12 long, dividing at 90 degrees into branches of "
+          "0.8 and "
           "0.55 radii bending away, 14 radii long each; 25,000 points, noise 1% of the smallest radius) tracked from a "
-          "start on the trunk: the trunk alone (`--no-branches`), then the whole tree (each branch's start, growing balls, "
+          "start on the trunk: the trunk alone (`--no-branches`), then the whole tree (each branch's start, growing "
+          "balls, "
           "and its second pass from its far end included).\n\n"
        << table_head;
     const std::vector<double> a(helix.size(), 1.0), b(helix.size(), 0.5);
@@ -206,9 +219,10 @@ int main(int argc, char** argv) {
       return c;
     };
     const double h = M_PI / 4;
-    const std::vector<TreeTube> y_tubes{{limb(Vec3(0, 0, -12), Vec3::UnitZ(), 12, 0), 1.0},
-                                        {limb(Vec3::Zero(), Vec3(std::sin(h), 0, std::cos(h)), 14 * 0.8, 0.3), 0.8},
-                                        {limb(Vec3::Zero(), Vec3(-std::sin(h), 0, std::cos(h)), 14 * 0.55, -0.3), 0.55}};
+    const std::vector<TreeTube> y_tubes{
+        {limb(Vec3(0, 0, -12), Vec3::UnitZ(), 12, 0), 1.0},
+        {limb(Vec3::Zero(), Vec3(std::sin(h), 0, std::cos(h)), 14 * 0.8, 0.3), 0.8},
+        {limb(Vec3::Zero(), Vec3(-std::sin(h), 0, std::cos(h)), 14 * 0.55, -0.3), 0.55}};
     ScanOptions yo;
     yo.points = 25000, yo.noise = 0.0055, yo.seed = 17, yo.with_normals = false;
     const PointSetDistance y_data(sample_tube_tree(y_tubes, yo).points);
@@ -223,10 +237,12 @@ int main(int argc, char** argv) {
         for (const TrackBranch& br : t.branches) steps += br.steps.size();
       }
       char text[300];
-      std::snprintf(text, sizeof text, "| Y, %s | %zu (%zu branches, %zu junctions) | %.1f | %.3f a step, the starts included | | | | %s |\n",
-                    branches ? "the whole tree" : "the trunk alone", steps, std::max<std::size_t>(1, t.branches.size()), t.junctions.size(),
-                    1e3 * t.time_s, 1e3 * t.time_s / static_cast<double>(steps),
-                    (to_string(t.stopped_because) + " / " + to_string(t.stopped_back)).c_str());
+      std::snprintf(
+          text, sizeof text,
+          "| Y, %s | %zu (%zu branches, %zu junctions) | %.1f | %.3f a step, the starts included | | | | %s |\n",
+          branches ? "the whole tree" : "the trunk alone", steps, std::max<std::size_t>(1, t.branches.size()),
+          t.junctions.size(), 1e3 * t.time_s, 1e3 * t.time_s / static_cast<double>(steps),
+          (to_string(t.stopped_because) + " / " + to_string(t.stopped_back)).c_str());
       md << text;
     }
     std::cerr << "tree done\n";
@@ -237,7 +253,8 @@ int main(int argc, char** argv) {
   so.points = 30000, so.noise = 0.01, so.seed = 31, so.with_normals = false;
   const PointSetDistance ridge(sample_surface(height_field(arc_ridge, -9, 9, 2, 12, 361, 201), so).points);
   md << "\n## A curved ridge\n\n"
-     << "h 0.5, w 1 along an arc of radius 10 across an 18 x 10 height field, 30,000 points, noise 0.01; step 0.8 w. The start "
+     << "h 0.5, w 1 along an arc of radius 10 across an 18 x 10 height field, 30,000 points, noise 0.01; step 0.8 w. "
+        "The start "
         "is Algorithm 1's ridge-versus-plane test on growing balls. (Prediction error in units of w.)\n\n"
      << table_head;
   for (Estimator e : {Estimator::bspline, Estimator::linear}) {
@@ -250,7 +267,8 @@ int main(int argc, char** argv) {
   // and the measures on the engine); the steps' local regions are kd-tree range searches and the
   // refits the instances' own distances, the same on either
   md << "\n## Engines: the curved ridge tracked with CGAL's and Embree's fields\n\n";
-  if (!engine_available(Engine::embree)) md << "Embree is not built here (libembree-dev not installed): CGAL alone.\n\n";
+  if (!engine_available(Engine::embree))
+    md << "Embree is not built here (libembree-dev not installed): CGAL alone.\n\n";
   md << table_head;
   for (Engine engine : {Engine::cgal, Engine::embree}) {
     if (!engine_available(engine)) continue;

@@ -21,11 +21,13 @@ double sq(double x, double y, double z) { return x * x + y * y + z * z; }
 
 VectorBrute::VectorBrute(const std::vector<Vec3>& corners) : n_(corners.size() / 3), rows_(rows * n_), d2_(n_) {
   for (std::size_t i = 0; i < n_; ++i) {
-    const Vec3 a = corners[3 * i], u = corners[3 * i + 1] - a, v = corners[3 * i + 2] - a, w = corners[3 * i + 2] - corners[3 * i + 1];
+    const Vec3 a = corners[3 * i], u = corners[3 * i + 1] - a, v = corners[3 * i + 2] - a,
+               w = corners[3 * i + 2] - corners[3 * i + 1];
     const Vec3 n = u.cross(v).normalized();
     const double uu = u.dot(u), uv = u.dot(v), vv = v.dot(v), det = uu * vv - uv * uv;
-    const double row[rows] = {a.x(), a.y(), a.z(), u.x(), u.y(), u.z(), v.x(), v.y(), v.z(), w.x(), w.y(), w.z(),
-                              n.x(), n.y(), n.z(), 1 / uu, 1 / vv, 1 / w.dot(w), vv / det, -uv / det, uu / det};
+    const double row[rows] = {a.x(), a.y(),  a.z(),  u.x(),        u.y(),    u.z(),     v.x(),
+                              v.y(), v.z(),  w.x(),  w.y(),        w.z(),    n.x(),     n.y(),
+                              n.z(), 1 / uu, 1 / vv, 1 / w.dot(w), vv / det, -uv / det, uu / det};
     for (int r = 0; r < rows; ++r) rows_[r * n_ + i] = row[r];
   }
 }
@@ -42,7 +44,8 @@ double VectorBrute::squared_distance(const Vec3& p) const {
     const double Vx = A[vx * m + i], Vy = A[vy * m + i], Vz = A[vz * m + i];
     const double Wx = A[wx * m + i], Wy = A[wy * m + i], Wz = A[wz * m + i];
     const double du = qx * Ux + qy * Uy + qz * Uz, dv = qx * Vx + qy * Vy + qz * Vz;
-    const double s = A[g00 * m + i] * du + A[g01 * m + i] * dv, t = A[g01 * m + i] * du + A[g11 * m + i] * dv; // barycentric
+    const double s = A[g00 * m + i] * du + A[g01 * m + i] * dv,
+                 t = A[g01 * m + i] * du + A[g11 * m + i] * dv; // barycentric
     const double h = qx * A[nx * m + i] + qy * A[ny * m + i] + qz * A[nz * m + i];
     const double tu = clamp01(du * A[iu * m + i]), tv = clamp01(dv * A[iv * m + i]);
     const double rx = qx - Ux, ry = qy - Uy, rz = qz - Uz; // p - b

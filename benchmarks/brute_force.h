@@ -11,12 +11,12 @@ namespace ffit::bench {
 
 /// Scalar: ffit's closest point on each triangle (Ericson's Voronoi regions, distance/src/triangle.h).
 class ScalarBrute {
-public:
+ public:
   /// `corners`: three a triangle.
   explicit ScalarBrute(std::vector<Vec3> corners) : c_(std::move(corners)) {}
   double squared_distance(const Vec3& p) const;
 
-private:
+ private:
   std::vector<Vec3> c_;
 };
 
@@ -25,11 +25,11 @@ private:
 /// squared distance (the face's plane where the projection falls inside, else the nearest of the
 /// three edges) in a loop GCC vectorises at -O3 (SSE2: two doubles a vector).
 class VectorBrute {
-public:
+ public:
   explicit VectorBrute(const std::vector<Vec3>& corners);
   double squared_distance(const Vec3& p) const;
 
-private:
+ private:
   std::size_t n_ = 0;
   std::vector<double> rows_;       // row r of triangle i at rows_[r * n_ + i]
   mutable std::vector<double> d2_; // per-triangle squared distances of the last query

@@ -15,8 +15,10 @@ inline void summary(const std::string& what, double measured, const std::string&
   const char* path = std::getenv("FFIT_BENCH_SUMMARY");
   if (!path || !*path) return;
   char row[512];
-  const std::string verdict = measured <= target ? "met" : "missed, " + std::to_string(measured / target).substr(0, 4) + " x the target";
-  std::snprintf(row, sizeof row, "| %s | %.3g %s | %.3g %s | %s |\n", what.c_str(), measured, unit.c_str(), target, unit.c_str(), verdict.c_str());
+  const std::string verdict =
+      measured <= target ? "met" : "missed, " + std::to_string(measured / target).substr(0, 4) + " x the target";
+  std::snprintf(row, sizeof row, "| %s | %.3g %s | %.3g %s | %s |\n", what.c_str(), measured, unit.c_str(), target,
+                unit.c_str(), verdict.c_str());
   std::ofstream(path, std::ios::app) << row;
 }
 

@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <random>
 
-#include <CGAL/boost/graph/IO/polygon_mesh_io.h>
 #include <CGAL/Simple_cartesian.h>
 #include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/IO/polygon_mesh_io.h>
 
 #include <ffit/cgal.h>
 
@@ -34,13 +34,14 @@ int main(int argc, char** argv) {
     const ffit::FeatureParameters parameters = c.parameters();
     const auto* bump = std::get_if<ffit::BumpParams>(&parameters);
     const K::Plane_3 base = ffit::cgal::base_plane<K>(*c.fitted);
-    std::printf("height %.4f, radii %.4f x %.4f, base plane %.4f x + %.4f y + %.4f z + %.4f = 0\n", bump->height, bump->radius_u,
-                bump->radius_v, base.a(), base.b(), base.c(), base.d());
+    std::printf("height %.4f, radii %.4f x %.4f, base plane %.4f x + %.4f y + %.4f z + %.4f = 0\n", bump->height,
+                bump->radius_u, bump->radius_v, base.a(), base.b(), base.c(), base.d());
     if (argc > 1) {
       SurfaceMesh fitted = ffit::cgal::inner_surface<K>(*c.fitted, 40);
       CGAL::IO::write_polygon_mesh(argv[1], fitted);
     }
-    const bool right = std::abs(bump->height / truth.height - 1) < 0.02 && std::abs(bump->radius_u / truth.radius_u - 1) < 0.02 &&
+    const bool right = std::abs(bump->height / truth.height - 1) < 0.02 &&
+                       std::abs(bump->radius_u / truth.radius_u - 1) < 0.02 &&
                        std::abs(bump->radius_v / truth.radius_v - 1) < 0.02;
     return right ? 0 : 1;
   }

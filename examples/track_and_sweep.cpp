@@ -20,7 +20,8 @@ int main(int argc, char** argv) {
   const std::vector<ffit::Vec3> axis = ffit::helix_centerline(5, 6, 1, 400);
   ffit::ScanOptions scan;
   scan.points = 15000, scan.noise = 0.01, scan.seed = 3, scan.with_normals = false;
-  const ffit::Geometry wall = ffit::sample_surface(ffit::sweep_circle(axis, std::vector<double>(axis.size(), 1.0), false, 32), scan);
+  const ffit::Geometry wall =
+      ffit::sample_surface(ffit::sweep_circle(axis, std::vector<double>(axis.size(), 1.0), false, 32), scan);
   std::vector<K::Point_3> points;
   for (const ffit::Point& p : wall.points) points.emplace_back(p.x(), p.y(), p.z());
 
@@ -31,16 +32,18 @@ int main(int argc, char** argv) {
   // (its options, then CGAL's named parameters last, as in Polygon Mesh Processing; the callback
   // sees one sweep from 0 to 1, the points' search tree included)
   const ffit::Track track = ffit::cgal::track_tube(points, start, options, CGAL::parameters::callback([](double done) {
-    std::fprintf(stderr, "\r%3.0f%%", 100 * done);
-    return true;
-  }));
+                                                     std::fprintf(stderr, "\r%3.0f%%", 100 * done);
+                                                     return true;
+                                                   }));
   std::fprintf(stderr, "\n");
   double radius = 0;
   for (const ffit::TrackStep& s : track.steps) radius += s.value("radius") / static_cast<double>(track.steps.size());
   const std::vector<K::Point_3> path = ffit::cgal::path<K>(track);
-  std::printf("%zu steps from (%.2f, %.2f, %.2f) to (%.2f, %.2f, %.2f), %.1f long, mean radius %.4f; stopped: %s / %s\n",
-              track.steps.size(), path.front().x(), path.front().y(), path.front().z(), path.back().x(), path.back().y(), path.back().z(),
-              track.length, radius, ffit::to_string(track.stopped_because).c_str(), ffit::to_string(track.stopped_back).c_str());
+  std::printf(
+      "%zu steps from (%.2f, %.2f, %.2f) to (%.2f, %.2f, %.2f), %.1f long, mean radius %.4f; stopped: %s / %s\n",
+      track.steps.size(), path.front().x(), path.front().y(), path.front().z(), path.back().x(), path.back().y(),
+      path.back().z(), track.length, radius, ffit::to_string(track.stopped_because).c_str(),
+      ffit::to_string(track.stopped_back).c_str());
   CGAL::Surface_mesh<K::Point_3> swept;
   ffit::cgal::swept_surface(track, swept); // (into any FaceGraph of any kernel)
   if (argc > 1) CGAL::IO::write_polygon_mesh(argv[1], swept);

@@ -1,6 +1,7 @@
 // Shapes with analytic answers and small file helpers for the tests.
 #pragma once
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -11,7 +12,6 @@
 #include <random>
 #include <string>
 #include <vector>
-#include <unistd.h>
 
 #include "ffit/distance/engine.h"
 #include "ffit/kernel/types.h"
@@ -56,8 +56,7 @@ inline void print_confusion(const char* title, const std::map<std::string, std::
 inline Geometry plane_grid(int n, double L, double height = 0) {
   Geometry g;
   for (int i = 0; i < n; ++i)
-    for (int j = 0; j < n; ++j)
-      g.points.emplace_back(-L / 2 + L * i / (n - 1), -L / 2 + L * j / (n - 1), height);
+    for (int j = 0; j < n; ++j) g.points.emplace_back(-L / 2 + L * i / (n - 1), -L / 2 + L * j / (n - 1), height);
   for (int i = 0; i + 1 < n; ++i)
     for (int j = 0; j + 1 < n; ++j) {
       const auto a = static_cast<std::uint32_t>(i * n + j);
@@ -94,7 +93,9 @@ inline Geometry sphere_mesh(int rings, int segments, double r) {
   }
   g.points.emplace_back(0, 0, -r);
   const auto S = static_cast<std::uint32_t>(segments);
-  auto ring = [&](int i, int j) { return 1 + static_cast<std::uint32_t>(i - 1) * S + static_cast<std::uint32_t>(j % segments); };
+  auto ring = [&](int i, int j) {
+    return 1 + static_cast<std::uint32_t>(i - 1) * S + static_cast<std::uint32_t>(j % segments);
+  };
   const auto south = static_cast<std::uint32_t>(g.points.size() - 1);
   for (int j = 0; j < segments; ++j) {
     g.faces.push_back({0, ring(1, j), ring(1, j + 1)});

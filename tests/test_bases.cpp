@@ -40,7 +40,8 @@ std::vector<std::unique_ptr<FeatureTemplate>> on_base(const Base& base) {
 }
 
 std::vector<Base> curved_bases() {
-  return {{BaseType::cylinder, -0.07, 0, 0.4}, {BaseType::sphere, 0.06, 0.06, 0}, {BaseType::quadric, -0.05, 0.03, -0.7}};
+  return {
+      {BaseType::cylinder, -0.07, 0, 0.4}, {BaseType::sphere, 0.06, 0.06, 0}, {BaseType::quadric, -0.05, 0.03, -0.7}};
 }
 
 } // namespace
@@ -73,7 +74,8 @@ TEST_CASE("a cylinder and a sphere base are exact: the flat surround lies at the
     BumpTemplate sphere(BumpParams{pose, 0.0, 1, 1}, patch);
     sphere.base = {BaseType::sphere, k, k, 0};
     double worst = 0;
-    for (const Sample& s : sphere.layout(12).inner.samples) worst = std::max(worst, std::abs((sphere.point(s) - center).norm() - R));
+    for (const Sample& s : sphere.layout(12).inner.samples)
+      worst = std::max(worst, std::abs((sphere.point(s) - center).norm() - R));
     CHECK(worst < 1e-12 * R);
     // the cylinder's axis along y' = the direction at angle + 90 degrees
     const double a = 0.6;
@@ -119,7 +121,8 @@ TEST_CASE("curved bases: points' and distances' Jacobians match central differen
       for (std::size_t i = 0; i < samples.size(); i += 2) {
         Eigen::Matrix3Xd J;
         const Vec3 p = t->point(samples[i], J);
-        worst_batch = std::max(worst_batch, (p - batch[i]).norm() + (J - JB.middleRows<3>(3 * static_cast<Eigen::Index>(i))).norm());
+        worst_batch = std::max(worst_batch,
+                               (p - batch[i]).norm() + (J - JB.middleRows<3>(3 * static_cast<Eigen::Index>(i))).norm());
         for (Eigen::Index k = 0; k < q0.size(); ++k) {
           const double h = 1e-6 * std::max(1.0, std::abs(q0[k]));
           Eigen::VectorXd qp = q0, qm = q0;
@@ -136,8 +139,8 @@ TEST_CASE("curved bases: points' and distances' Jacobians match central differen
       // the distances of points on and off the surface
       const Pose pose = t->pose();
       std::vector<Vec3> points;
-      for (const Vec3& l : {Vec3(0.3, 0.2, 1.4), Vec3(1.1, -0.6, 0.5), Vec3(-1.8, 0.9, -0.3), Vec3(4.0, 3.0, 0.2), Vec3(0.5, 1.2, -0.4),
-                            Vec3(2.0, -1.0, -1.1), Vec3(-3.5, -2.5, 0.6)})
+      for (const Vec3& l : {Vec3(0.3, 0.2, 1.4), Vec3(1.1, -0.6, 0.5), Vec3(-1.8, 0.9, -0.3), Vec3(4.0, 3.0, 0.2),
+                            Vec3(0.5, 1.2, -0.4), Vec3(2.0, -1.0, -1.1), Vec3(-3.5, -2.5, 0.6)})
         points.push_back(pose.to_world(l));
       Eigen::VectorXd d;
       Eigen::MatrixXd J;
@@ -167,13 +170,15 @@ TEST_CASE("a template on a curved base keeps its surface through its canonical f
       INFO(t->name() << " on a " << to_string(base.type));
       // its canonical form on bare points: a groove's normal flipped, a bump's axes swapped
       auto c = t->clone();
-      if (auto* b = dynamic_cast<BumpTemplate*>(c.get())) b->params.height = -1.2, std::swap(b->params.radius_u, b->params.radius_v);
+      if (auto* b = dynamic_cast<BumpTemplate*>(c.get()))
+        b->params.height = -1.2, std::swap(b->params.radius_u, b->params.radius_v);
       auto original = c->clone();
       const Pose before = c->pose();
       c->kind().canonicalize(*c, false);
       carry_base(*c, before);
       std::vector<Vec3> points;
-      for (int i = 0; i < 30; ++i) points.push_back(before.to_world(Vec3(-4 + 0.27 * i, 2.5 - 0.19 * i, 0.3 * std::cos(i))));
+      for (int i = 0; i < 30; ++i)
+        points.push_back(before.to_world(Vec3(-4 + 0.27 * i, 2.5 - 0.19 * i, 0.3 * std::cos(i))));
       Eigen::VectorXd d0, d1;
       original->surface_distances(points, d0, nullptr);
       c->surface_distances(points, d1, nullptr);
@@ -201,10 +206,10 @@ TEST_CASE("a template on a curved base keeps its surface through its canonical f
 namespace {
 
 struct CurvedCase {
-  std::string name;     // what it is
-  std::string type;     // the type it is ("none": the base alone)
-  Base base;            // the truth's base (its curvature in 1 / patch units of 16)
-  double height;        // bump, ridge, step: h; hole: radius_u
+  std::string name; // what it is
+  std::string type; // the type it is ("none": the base alone)
+  Base base;        // the truth's base (its curvature in 1 / patch units of 16)
+  double height;    // bump, ridge, step: h; hole: radius_u
 };
 
 std::string text(const Eigen::VectorXd& q) {
@@ -220,11 +225,16 @@ std::unique_ptr<FeatureTemplate> curved_truth(const CurvedCase& c, double spin) 
   Patch patch;
   patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = 16;
   std::unique_ptr<FeatureTemplate> t;
-  if (c.type == "bump") t = std::make_unique<BumpTemplate>(BumpParams{pose, c.height, 3.2, 2.2}, patch);
-  else if (c.type == "ridge") t = std::make_unique<RidgeTemplate>(RidgeParams{pose, c.height, 1.6}, patch);
-  else if (c.type == "step") t = std::make_unique<StepTemplate>(StepParams{pose, c.height, 1.6}, patch);
-  else if (c.type == "hole") t = std::make_unique<HoleTemplate>(HoleParams{pose, c.height, 0.8 * c.height, 0.0}, patch);
-  else t = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, 3, 3}, patch);
+  if (c.type == "bump")
+    t = std::make_unique<BumpTemplate>(BumpParams{pose, c.height, 3.2, 2.2}, patch);
+  else if (c.type == "ridge")
+    t = std::make_unique<RidgeTemplate>(RidgeParams{pose, c.height, 1.6}, patch);
+  else if (c.type == "step")
+    t = std::make_unique<StepTemplate>(StepParams{pose, c.height, 1.6}, patch);
+  else if (c.type == "hole")
+    t = std::make_unique<HoleTemplate>(HoleParams{pose, c.height, 0.8 * c.height, 0.0}, patch);
+  else
+    t = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, 3, 3}, patch);
   t->base = c.base;
   return t;
 }
@@ -275,9 +285,10 @@ TEST_CASE("features on cylinders and spheres: the type, the base and the sizes",
       CHECK(to_string(rec.type) == c.type);
       if (to_string(rec.type) != c.type)
         for (const FitResult& f : rec.candidates)
-          std::printf("    %s on a %s: found %d, bic %.1f against %.1f; %s\n", to_string(f.type).c_str(), to_string(f.fitted->base.type).c_str(),
-                      f.found, f.score.bic, rec.none.bic, f.failure.c_str()),
-          std::printf("      %s\n      start %s\n", text(f.fitted->parameters()).c_str(), text(f.start->parameters()).c_str());
+          std::printf("    %s on a %s: found %d, bic %.1f against %.1f; %s\n", to_string(f.type).c_str(),
+                      to_string(f.fitted->base.type).c_str(), f.found, f.score.bic, rec.none.bic, f.failure.c_str()),
+              std::printf("      %s\n      start %s\n", text(f.fitted->parameters()).c_str(),
+                          text(f.start->parameters()).c_str());
       const double R = 1 / std::abs(c.base.k1);
       if (!rec.type) {
         INFO("the base alone: a " << to_string(rec.none_base.type) << " of radius " << 1 / std::abs(rec.none_base.k1));
@@ -342,7 +353,8 @@ TEST_CASE("a hole through a pipe wall, fitted on a cylinder: the rim moves on th
 // A feature the region cuts, on a curved base: the panel's bump with the region ending across
 // it. Its sizes are right, or the report says its footprint leaves the region (issue 15, part 6).
 TEST_CASE("a bump on a panel cut by the region: right, or warned", "[suite][bases]") {
-  const std::unique_ptr<FeatureTemplate> truth = curved_truth({"bump", "bump", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 1.5}, 0.5);
+  const std::unique_ptr<FeatureTemplate> truth =
+      curved_truth({"bump", "bump", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 1.5}, 0.5);
   const Pose pose = truth->pose();
   std::size_t count = 0;
   for (double cut : {2.0, 0.0, -1.0}) { // the region ends this far along u from the bump's center (its radius is 3.2)
@@ -359,13 +371,14 @@ TEST_CASE("a bump on a panel cut by the region: right, or warned", "[suite][base
         const BumpParams& b = dynamic_cast<const BumpTemplate&>(*f.fitted).params;
         bool leaves = false;
         for (const FitWarning& w : f.warnings) leaves = leaves || w.code == "leaves_region";
-        const bool right = std::abs(b.height / 1.5 - 1) < 0.05 && std::abs(b.radius_u / 3.2 - 1) < 0.05 && std::abs(b.radius_v / 2.2 - 1) < 0.05;
-        INFO("height " << b.height << ", radii " << b.radius_u << " x " << b.radius_v << ", leaves_region " << leaves << ", on a "
-                       << to_string(f.fitted->base.type));
+        const bool right = std::abs(b.height / 1.5 - 1) < 0.05 && std::abs(b.radius_u / 3.2 - 1) < 0.05 &&
+                           std::abs(b.radius_v / 2.2 - 1) < 0.05;
+        INFO("height " << b.height << ", radii " << b.radius_u << " x " << b.radius_v << ", leaves_region " << leaves
+                       << ", on a " << to_string(f.fitted->base.type));
         CHECK((right || leaves));
         if (cut <= 0) CHECK(leaves); // half of its footprint or more lies outside
-        std::printf("cut at %4.1f: height %.4f radii %.4f x %.4f on a %s, leaves_region %d\n", cut, b.height, b.radius_u, b.radius_v,
-                    to_string(f.fitted->base.type).c_str(), leaves);
+        std::printf("cut at %4.1f: height %.4f radii %.4f x %.4f on a %s, leaves_region %d\n", cut, b.height,
+                    b.radius_u, b.radius_v, to_string(f.fitted->base.type).c_str(), leaves);
       }
   }
 }

@@ -106,7 +106,8 @@ TEST_CASE("a FaceGraph of another kernel: recognized, its faces checked, results
 
   // a quad is refused, not dropped
   CGAL::Surface_mesh<Simple::Point_3> quad;
-  const auto a = quad.add_vertex({0, 0, 0}), b = quad.add_vertex({1, 0, 0}), c = quad.add_vertex({1, 1, 0}), d = quad.add_vertex({0, 1, 0});
+  const auto a = quad.add_vertex({0, 0, 0}), b = quad.add_vertex({1, 0, 0}), c = quad.add_vertex({1, 1, 0}),
+             d = quad.add_vertex({0, 1, 0});
   quad.add_face(a, b, c, d);
   CHECK_THROWS_WITH(cgal::from_mesh(quad), Catch::StartsWith("the mesh: face 0 has 4 vertices"));
 }
@@ -167,10 +168,13 @@ TEST_CASE("every entry point on a Point_set_3, with and without normals, with ev
     answers.push_back(cgal::recognize(points));
     answers.push_back(cgal::recognize(points, CGAL::parameters::point_map(points.point_map())));
     answers.push_back(cgal::recognize(points, CGAL::parameters::callback(seen[0].callback())));
-    answers.push_back(cgal::recognize(points, RecognizeOptions{}, CGAL::parameters::point_map(points.point_map()).callback(seen[1].callback())));
+    answers.push_back(cgal::recognize(points, RecognizeOptions{},
+                                      CGAL::parameters::point_map(points.point_map()).callback(seen[1].callback())));
     if (normals) {
-      answers.push_back(cgal::recognize(points, CGAL::parameters::point_map(points.point_map()).normal_map(points.normal_map())));
-      answers.push_back(cgal::recognize(points, CGAL::parameters::normal_map(points.normal_map()).callback(seen[2].callback())));
+      answers.push_back(
+          cgal::recognize(points, CGAL::parameters::point_map(points.point_map()).normal_map(points.normal_map())));
+      answers.push_back(
+          cgal::recognize(points, CGAL::parameters::normal_map(points.normal_map()).callback(seen[2].callback())));
     } else {
       // a normal map the set does not have is refused, not read
       CHECK_THROWS_AS(cgal::recognize(points, CGAL::parameters::normal_map(points.normal_map())), InvalidArgument);
@@ -183,7 +187,8 @@ TEST_CASE("every entry point on a Point_set_3, with and without normals, with ev
     for (int k = 0; k < (normals ? 3 : 2); ++k) CHECK(seen[k].one_sweep());
     // fit, with and without options and named parameters
     const FitResult a = cgal::fit(points, TemplateType::bump);
-    const FitResult b = cgal::fit(points, TemplateType::bump, FitOptions{}, CGAL::parameters::callback(seen[3].callback()));
+    const FitResult b =
+        cgal::fit(points, TemplateType::bump, FitOptions{}, CGAL::parameters::callback(seen[3].callback()));
     CHECK(seen[3].one_sweep());
     CHECK(a.fitted->parameters() == b.fitted->parameters());
     CHECK(a.found);
@@ -209,7 +214,10 @@ TEST_CASE("every entry point on a Point_set_3, with and without normals, with ev
   }
 }
 
-TEST_CASE("a track in CGAL's conventions: one sweep of progress, its edits and swept surface into any graph, every branch's path", "[cgal][extend]") {
+TEST_CASE(
+    "a track in CGAL's conventions: one sweep of progress, its edits and swept surface into any graph, every branch's "
+    "path",
+    "[cgal][extend]") {
   const std::vector<Vec3> c = helix_centerline(5, 6, 1, 400);
   ScanOptions so;
   so.points = 12000, so.noise = 0.01, so.seed = 4, so.with_normals = true;
@@ -217,7 +225,8 @@ TEST_CASE("a track in CGAL's conventions: one sweep of progress, its edits and s
   const auto points = point_set<Simple>(g, false);
   const Vec3 s = c[200] + any_perpendicular((c[201] - c[199]).normalized());
   Seen seen;
-  const Track track = cgal::track_tube(points, Simple::Point_3(s.x(), s.y(), s.z()), CGAL::parameters::callback(seen.callback()));
+  const Track track =
+      cgal::track_tube(points, Simple::Point_3(s.x(), s.y(), s.z()), CGAL::parameters::callback(seen.callback()));
   REQUIRE(track.steps.size() > 10);
   CHECK(seen.one_sweep());
   // the track's progress is spread over it, not a climb to a tenth and a jump to the end
@@ -231,7 +240,8 @@ TEST_CASE("a track in CGAL's conventions: one sweep of progress, its edits and s
   CHECK(swept.number_of_faces() > 100);
   CHECK(CGAL::is_triangle_mesh(swept));
   // the tube made thicker in a mesh of its own, through the track: its wall's middle 1.5 times as far from the axis
-  CGAL::Surface_mesh<Simple::Point_3> tube = cgal::to_surface_mesh<Simple>(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32));
+  CGAL::Surface_mesh<Simple::Point_3> tube =
+      cgal::to_surface_mesh<Simple>(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 32));
   std::vector<Simple::Point_3> before;
   for (const auto v : tube.vertices()) before.push_back(tube.point(v));
   cgal::deform_in_place(tube, track, {Edit::scale("radius", 1.5)});

@@ -72,7 +72,7 @@ TEST_CASE("a call's callback sees its progress from 0 to 1 and stops that call a
     } catch (const Interrupted& e) {
       CHECK(std::string(e.what()) == "stopped by its callback");
     }
-    CHECK(calls == 3); // (not asked again once it said stop)
+    CHECK(calls == 3);             // (not asked again once it said stop)
     CHECK_FALSE(stop_requested()); // (nothing process-wide)
     const Recognition again = recognize(region, plain);
     CHECK(again.type == reference.type);
@@ -161,7 +161,8 @@ TEST_CASE("a call's threads are its own, and its answers the same on any number"
   o1.fit.control.threads = 1, o2.fit.control.threads = 2;
   const Recognition r1 = recognize(region, o1), r2 = recognize(region, o2);
   REQUIRE(r1.candidates.size() == r2.candidates.size());
-  for (std::size_t k = 0; k < r1.candidates.size(); ++k) CHECK(r1.candidates[k].fitted->parameters() == r2.candidates[k].fitted->parameters());
+  for (std::size_t k = 0; k < r1.candidates.size(); ++k)
+    CHECK(r1.candidates[k].fitted->parameters() == r2.candidates[k].fitted->parameters());
 }
 
 TEST_CASE("the library checks its options' ranges as the CLI does", "[control]") {
@@ -203,7 +204,8 @@ TEST_CASE("a scan in memory is checked as a file is", "[control][input]") {
   CHECK_THROWS_WITH(prepare_region(g, "my scan"), "my scan: point 17 has a non-finite coordinate (NaN or Inf)");
   g = bump_scan(500, 9);
   g.points[3] = Point(0, std::numeric_limits<float>::max(), 0);
-  CHECK_THROWS_WITH(prepare_region(g, "my scan"), Catch::StartsWith("my scan: point 3 has the coordinate") && Catch::Contains("FLT_MAX"));
+  CHECK_THROWS_WITH(prepare_region(g, "my scan"),
+                    Catch::StartsWith("my scan: point 3 has the coordinate") && Catch::Contains("FLT_MAX"));
   g = bump_scan(500, 9);
   g.normals.resize(10);
   CHECK_THROWS_WITH(prepare_region(g, "my scan"), "my scan: 10 normals for 500 points (none, or one a point)");
@@ -212,7 +214,8 @@ TEST_CASE("a scan in memory is checked as a file is", "[control][input]") {
   CHECK_THROWS_WITH(prepare_region(g, "my scan"), "my scan: face 0 refers to vertex 900 of 500");
 }
 
-TEST_CASE("a fit's, a recognition's and a track's reports are written and read back by the library", "[control][report]") {
+TEST_CASE("a fit's, a recognition's and a track's reports are written and read back by the library",
+          "[control][report]") {
   const Region region = prepare_region(bump_scan(3000, 11));
   const Recognition r = recognize(region);
   REQUIRE(r.type == TemplateType::bump);

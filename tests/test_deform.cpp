@@ -65,7 +65,8 @@ std::vector<TrackStep> interior(const Track& t, double margin) {
   std::vector<TrackStep> out;
   double arc = 0;
   std::vector<double> arcs{0};
-  for (std::size_t i = 1; i < t.steps.size(); ++i) arcs.push_back(arc += (t.steps[i].center - t.steps[i - 1].center).norm());
+  for (std::size_t i = 1; i < t.steps.size(); ++i)
+    arcs.push_back(arc += (t.steps[i].center - t.steps[i - 1].center).norm());
   for (std::size_t i = 0; i < t.steps.size(); ++i)
     if (arcs[i] >= margin && arcs[i] <= arc - margin) out.push_back(t.steps[i]);
   return out;
@@ -102,9 +103,12 @@ TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tub
     const Track refit = track_tube(tree_of(edited), edited[0]);
     REQUIRE(refit.steps.size() > 40);
     double worst_radius = 0;
-    for (const TrackStep& s : interior(refit, 4)) worst_radius = std::max(worst_radius, std::abs(s.value("radius") / (1.8 * 1.0) - 1));
-    std::printf("deform tube radius x1.8: %zu wall points, distance ratio within %.3f%% of 1.8; refit %zu steps, radius within %.2f%% of 1.8 r\n",
-                checked, 100 * worst, refit.steps.size(), 100 * worst_radius);
+    for (const TrackStep& s : interior(refit, 4))
+      worst_radius = std::max(worst_radius, std::abs(s.value("radius") / (1.8 * 1.0) - 1));
+    std::printf(
+        "deform tube radius x1.8: %zu wall points, distance ratio within %.3f%% of 1.8; refit %zu steps, radius within "
+        "%.2f%% of 1.8 r\n",
+        checked, 100 * worst, refit.steps.size(), 100 * worst_radius);
     CHECK(checked > 20000);
     CHECK(worst <= 0.01);
     CHECK(worst_radius <= 0.02);
@@ -121,9 +125,11 @@ TEST_CASE("deforming a tube: identity, radius x1.8, straightened", "[deform][tub
       deviation = std::max(deviation, ((s.center - a) - (s.center - a).dot(d) * d).norm());
       worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
     }
-    std::printf("deform tube straightened: refit %zu steps, length %.3f against the fitted path's %.3f (%.2f%%), largest deviation from a line %.4f r, "
-                "radius within %.2f%%\n",
-                refit.steps.size(), refit.length, t.length, 100 * (refit.length / t.length - 1), deviation, 100 * worst_radius);
+    std::printf(
+        "deform tube straightened: refit %zu steps, length %.3f against the fitted path's %.3f (%.2f%%), largest "
+        "deviation from a line %.4f r, "
+        "radius within %.2f%%\n",
+        refit.steps.size(), refit.length, t.length, 100 * (refit.length / t.length - 1), deviation, 100 * worst_radius);
     CHECK(deviation <= 0.02);
     CHECK(std::abs(refit.length / t.length - 1) <= 0.01);
     CHECK(worst_radius <= 0.02);
@@ -154,8 +160,9 @@ TEST_CASE("deforming a tube: a wave along a straight tube", "[deform][tube]") {
     worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
   }
   const double amplitude = num / den;
-  std::printf("deform tube wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), radius within %.2f%%\n", A, lambda,
-              refit.steps.size(), amplitude, 100 * (amplitude / A - 1), 100 * worst_radius);
+  std::printf(
+      "deform tube wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), radius within %.2f%%\n", A,
+      lambda, refit.steps.size(), amplitude, 100 * (amplitude / A - 1), 100 * worst_radius);
   CHECK(std::abs(amplitude / A - 1) <= 0.03);
   CHECK(worst_radius <= 0.02);
 }
@@ -192,7 +199,8 @@ std::size_t moved_outside(const std::vector<Vec3>& a, const std::vector<Vec3>& b
   std::size_t n = 0;
   for (std::size_t i = 0; i < a.size(); ++i) {
     const Vec3 d = a[i] - f.c;
-    const bool outside = std::abs(d.dot(f.e1)) > fitted.base_patch()->length_x / 2 || std::abs(d.dot(f.e2)) > fitted.base_patch()->length_y / 2;
+    const bool outside = std::abs(d.dot(f.e1)) > fitted.base_patch()->length_x / 2 ||
+                         std::abs(d.dot(f.e2)) > fitted.base_patch()->length_y / 2;
     n += outside && a[i] != b[i];
   }
   return n;
@@ -215,9 +223,11 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
     const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("height", 0.5)});
     const FitResult refit = fit_template(prepare_region(geometry_of(edited, pc.region)), TemplateType::bump);
     const auto& after = dynamic_cast<const BumpTemplate&>(*refit.fitted).params;
-    std::printf("deform bump height x0.5: %.4f -> %.4f (%.2f%% off half), radii %.3f, %.3f -> %.3f, %.3f; %zu points outside the patch moved\n",
-                before.height, after.height, 100 * (after.height / (0.5 * before.height) - 1), before.radius_u, before.radius_v,
-                after.radius_u, after.radius_v, moved_outside(pc.all, edited, *fit.fitted));
+    std::printf(
+        "deform bump height x0.5: %.4f -> %.4f (%.2f%% off half), radii %.3f, %.3f -> %.3f, %.3f; %zu points outside "
+        "the patch moved\n",
+        before.height, after.height, 100 * (after.height / (0.5 * before.height) - 1), before.radius_u, before.radius_v,
+        after.radius_u, after.radius_v, moved_outside(pc.all, edited, *fit.fitted));
     CHECK(std::abs(after.height / (0.5 * before.height) - 1) <= 0.02);
     CHECK(std::abs(after.radius_u / before.radius_u - 1) <= 0.02);
     CHECK(std::abs(after.radius_v / before.radius_v - 1) <= 0.02);
@@ -233,9 +243,12 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
     const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("radius", 1.3)});
     const FitResult refit = fit_template(prepare_region(geometry_of(edited, pc.region)), TemplateType::hole);
     const auto& after = dynamic_cast<const HoleTemplate&>(*refit.fitted).params;
-    std::printf("deform hole radius x1.3: %.4f x %.4f -> %.4f x %.4f (%.2f%%, %.2f%% off 1.3x); %zu points outside the patch moved\n",
-                before.radius_u, before.radius_v, after.radius_u, after.radius_v, 100 * (after.radius_u / (1.3 * before.radius_u) - 1),
-                100 * (after.radius_v / (1.3 * before.radius_v) - 1), moved_outside(pc.all, edited, *fit.fitted));
+    std::printf(
+        "deform hole radius x1.3: %.4f x %.4f -> %.4f x %.4f (%.2f%%, %.2f%% off 1.3x); %zu points outside the patch "
+        "moved\n",
+        before.radius_u, before.radius_v, after.radius_u, after.radius_v,
+        100 * (after.radius_u / (1.3 * before.radius_u) - 1), 100 * (after.radius_v / (1.3 * before.radius_v) - 1),
+        moved_outside(pc.all, edited, *fit.fitted));
     CHECK(std::abs(after.radius_u / (1.3 * before.radius_u) - 1) <= 0.02);
     CHECK(std::abs(after.radius_v / (1.3 * before.radius_v) - 1) <= 0.02);
     CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
@@ -268,7 +281,8 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
     REQUIRE(fit.found);
     const auto& before = dynamic_cast<const StepTemplate&>(*fit.fitted).params;
     CHECK(largest_move(pc.all, deform(pc.all, *fit.fitted, {})) <= 1e-9 * L);
-    const std::vector<Vec3> edited = deform(pc.all, *fit.fitted, {Edit::scale("height", 0.5), Edit::scale("half_width", 1.5)});
+    const std::vector<Vec3> edited =
+        deform(pc.all, *fit.fitted, {Edit::scale("height", 0.5), Edit::scale("half_width", 1.5)});
     // the step runs on past the patch, where the edit fades out: refitted inside the band that
     // the falloff leaves alone
     std::vector<std::size_t> inner;
@@ -278,9 +292,12 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
     }
     const FitResult refit = fit_template(prepare_region(geometry_of(edited, inner)), TemplateType::step);
     const auto& after = dynamic_cast<const StepTemplate&>(*refit.fitted).params;
-    std::printf("deform step height x0.5, half-width x1.5: %.4f, %.4f -> %.4f, %.4f (%.2f%%, %.2f%% off); %zu points outside the patch moved\n",
-                before.height, before.half_width, after.height, after.half_width, 100 * (after.height / (0.5 * before.height) - 1),
-                100 * (after.half_width / (1.5 * before.half_width) - 1), moved_outside(pc.all, edited, *fit.fitted));
+    std::printf(
+        "deform step height x0.5, half-width x1.5: %.4f, %.4f -> %.4f, %.4f (%.2f%%, %.2f%% off); %zu points outside "
+        "the patch moved\n",
+        before.height, before.half_width, after.height, after.half_width,
+        100 * (after.height / (0.5 * before.height) - 1), 100 * (after.half_width / (1.5 * before.half_width) - 1),
+        moved_outside(pc.all, edited, *fit.fitted));
     CHECK(std::abs(after.height / (0.5 * before.height) - 1) <= 0.02);
     CHECK(std::abs(after.half_width / (1.5 * before.half_width) - 1) <= 0.02);
     CHECK(moved_outside(pc.all, edited, *fit.fitted) == 0);
@@ -296,7 +313,8 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
   }
 }
 
-TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation and no new self-intersections", "[deform][mesh]") {
+TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation and no new self-intersections",
+          "[deform][mesh]") {
   // lobes whose tightest bend (curvature radius 3.3) leaves room for a radius of 1.8 (the size-10
   // figure eight of the tracking tests bends to 2.1: its inner wall would fold)
   const std::vector<Vec3> c = figure_eight_centerline(16, 0.5, 480);
@@ -308,7 +326,8 @@ TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation 
   for (const Vector& n : mesh.normals) normals.push_back(to_eigen(n));
   // (straightening a closed tube opens it at its seam: the faces across the seam then span the
   // whole line, so a mesh that keeps its faces cannot be straightened without them crossing)
-  for (const std::vector<Edit>& edits : {std::vector<Edit>{Edit::scale("radius", 1.8)}, std::vector<Edit>{Edit::wave(1.0, 12.0)}}) {
+  for (const std::vector<Edit>& edits :
+       {std::vector<Edit>{Edit::scale("radius", 1.8)}, std::vector<Edit>{Edit::wave(1.0, 12.0)}}) {
     Geometry edited = mesh;
     const std::vector<Vec3> moved = deform(vertices, t, edits, {}, normals);
     for (std::size_t i = 0; i < moved.size(); ++i) edited.points[i] = to_point(moved[i]);
@@ -321,9 +340,11 @@ TEST_CASE("deforming a mesh of a figure-eight tube keeps its faces, orientation 
         for (int k = 0; k < 3; ++k) centroid += moved[mesh.faces[f][k]] / 3, original += vertices[mesh.faces[f][k]] / 3;
         far += original.norm() > 3 * 1.8;
       }
-    std::printf("deform figure-eight mesh (%s): %zu faces kept, valid %d, outward %d, %zu degenerate, %zu intersecting pairs, %zu faces of them away from the crossing\n",
-                edits[0].kind == Edit::Kind::scale ? "radius x1.8" : "wave",
-                edited.faces.size(), check.valid, check.outward_oriented, check.degenerate_faces, check.self_intersections, far);
+    std::printf(
+        "deform figure-eight mesh (%s): %zu faces kept, valid %d, outward %d, %zu degenerate, %zu intersecting pairs, "
+        "%zu faces of them away from the crossing\n",
+        edits[0].kind == Edit::Kind::scale ? "radius x1.8" : "wave", edited.faces.size(), check.valid,
+        check.outward_oriented, check.degenerate_faces, check.self_intersections, far);
     CHECK(edited.faces == mesh.faces);
     CHECK(check.valid);
     CHECK(check.outward_oriented);
@@ -348,19 +369,25 @@ TEST_CASE("deforming a ridge that runs on past its patch: no step at the border"
   // the falloff's steepest slope (15/8 over its band) allows
   std::vector<std::pair<double, double>> crest; // (x, displacement)
   for (std::size_t i = 0; i < pc.all.size(); ++i)
-    if (std::abs(pc.all[i].y()) < 0.05 * p.half_width) crest.emplace_back(pc.all[i].x(), (edited[i] - pc.all[i]).norm());
+    if (std::abs(pc.all[i].y()) < 0.05 * p.half_width)
+      crest.emplace_back(pc.all[i].x(), (edited[i] - pc.all[i]).norm());
   std::sort(crest.begin(), crest.end());
-  const double band = DeformOptions{}.falloff * fit.fitted->base_patch()->length_x, allowed = 1.875 * std::abs(before.height) / band;
+  const double band = DeformOptions{}.falloff * fit.fitted->base_patch()->length_x,
+               allowed = 1.875 * std::abs(before.height) / band;
   double steepest = 0, inside = 0, outside = 0;
   for (std::size_t i = 1; i < crest.size(); ++i)
-    if (crest[i].first - crest[i - 1].first > 0.02) steepest = std::max(steepest, std::abs(crest[i].second - crest[i - 1].second) / (crest[i].first - crest[i - 1].first));
+    if (crest[i].first - crest[i - 1].first > 0.02)
+      steepest =
+          std::max(steepest, std::abs(crest[i].second - crest[i - 1].second) / (crest[i].first - crest[i - 1].first));
   for (const auto& [x, d] : crest) {
     if (std::abs(x) < 0.2 * L) inside = std::max(inside, d);
     if (std::abs(x) > 0.5 * fit.fitted->base_patch()->length_x + 0.5) outside = std::max(outside, d);
   }
-  std::printf("deform ridge height x2 across its patch border: %zu crest points, steepest displacement slope %.3f (the falloff allows %.3f), "
-              "%.3f at the middle (h %.3f), %.3g beyond the patch\n",
-              crest.size(), steepest, allowed, inside, before.height, outside);
+  std::printf(
+      "deform ridge height x2 across its patch border: %zu crest points, steepest displacement slope %.3f (the falloff "
+      "allows %.3f), "
+      "%.3f at the middle (h %.3f), %.3g beyond the patch\n",
+      crest.size(), steepest, allowed, inside, before.height, outside);
   CHECK(crest.size() > 100);
   CHECK(steepest <= 1.3 * allowed); // (noise along the normal moves the samples' own offsets a little)
   CHECK(std::abs(inside / std::abs(before.height) - 1) <= 0.02);
@@ -416,9 +443,11 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
 
   SECTION("no change moves nothing") {
     CHECK(largest_move(rc.scan, deform(rc.scan, rc.track, {})) <= 1e-9);
-    CHECK(largest_move(rc.scan, deform(rc.scan, rc.track, {Edit::scale("height", 1.0), Edit::scale("half_width", 1.0)})) <= 1e-9);
+    CHECK(largest_move(rc.scan, deform(rc.scan, rc.track,
+                                       {Edit::scale("height", 1.0), Edit::scale("half_width", 1.0)})) <= 1e-9);
   }
-  for (const auto& [name, factor] : {std::pair{"height", 1.6}, std::pair{"height", 0.4}, std::pair{"half_width", 1.4}}) {
+  for (const auto& [name, factor] :
+       {std::pair{"height", 1.6}, std::pair{"height", 0.4}, std::pair{"half_width", 1.4}}) {
     SECTION(std::string("scaled: ") + name + " x" + std::to_string(factor)) {
       const Track refit = retrack(deform(rc.scan, rc.track, {Edit::scale(name, factor)}), rc.scan[rc.crest]);
       const std::vector<TrackStep> in = middle(refit);
@@ -429,8 +458,10 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
         worst = std::max(worst, std::abs(s.value(name) / ((height ? kRidgeH : kRidgeW) * factor) - 1));
         other = std::max(other, std::abs(s.value(height ? "half_width" : "height") / (height ? kRidgeW : kRidgeH) - 1));
       }
-      std::printf("deform ridge track %s x%.1f: refit %zu steps (%zu inside), %s within %.2f%% of x%.1f, the other parameter within %.2f%%\n", name, factor,
-                  refit.steps.size(), in.size(), name, 100 * worst, factor, 100 * other);
+      std::printf(
+          "deform ridge track %s x%.1f: refit %zu steps (%zu inside), %s within %.2f%% of x%.1f, the other parameter "
+          "within %.2f%%\n",
+          name, factor, refit.steps.size(), in.size(), name, 100 * worst, factor, 100 * other);
       CHECK(worst <= 0.03);
       CHECK(other <= 0.03);
     }
@@ -438,7 +469,8 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
   SECTION("a wave, sideways in the base") {
     const double A = 0.6, lambda = 12;
     const std::vector<Vec3> edited = deform(rc.scan, rc.track, {Edit::wave(A, lambda)});
-    const Track refit = retrack(edited, path.centers[mid] + A * std::sin(2 * M_PI * path.arc[mid] / lambda) * across + kRidgeH * path.normals[mid]);
+    const Track refit = retrack(edited, path.centers[mid] + A * std::sin(2 * M_PI * path.arc[mid] / lambda) * across +
+                                            kRidgeH * path.normals[mid]);
     // the refitted crest's sideways offset from the fitted path, against A sin(2 pi s / lambda)
     double num = 0, den = 0, worst_z = 0, worst_h = 0;
     for (const TrackStep& s : middle(refit)) {
@@ -452,16 +484,19 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
       worst_h = std::max(worst_h, std::abs(s.value("height") / kRidgeH - 1));
     }
     const double amplitude = num / den;
-    std::printf("deform ridge track wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), the crest's foot within %.4f of the base, "
-                "height within %.2f%%\n",
-                A, lambda, refit.steps.size(), amplitude, 100 * (amplitude / A - 1), worst_z, 100 * worst_h);
+    std::printf(
+        "deform ridge track wave (A %.2f, lambda %.1f): refit %zu steps, amplitude %.4f (%.2f%%), the crest's foot "
+        "within %.4f of the base, "
+        "height within %.2f%%\n",
+        A, lambda, refit.steps.size(), amplitude, 100 * (amplitude / A - 1), worst_z, 100 * worst_h);
     CHECK(std::abs(amplitude / A - 1) <= 0.05);
     CHECK(worst_z <= 0.02);
     CHECK(worst_h <= 0.03);
   }
   SECTION("straightened") {
-    const Track refit = retrack(deform(rc.scan, rc.track, {Edit::straighten()}),
-                                path.centers.front() + path.arc[mid] * path.frames.front().tangent + kRidgeH * path.normals.front());
+    const Track refit =
+        retrack(deform(rc.scan, rc.track, {Edit::straighten()}),
+                path.centers.front() + path.arc[mid] * path.frames.front().tangent + kRidgeH * path.normals.front());
     const std::vector<TrackStep> in = middle(refit);
     REQUIRE(in.size() >= 8);
     const Vec3 a = in.front().center, d = (in.back().center - a).normalized();
@@ -470,8 +505,11 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
       deviation = std::max(deviation, ((s.center - a) - (s.center - a).dot(d) * d).norm());
       worst_h = std::max(worst_h, std::abs(s.value("height") / kRidgeH - 1));
     }
-    std::printf("deform ridge track straightened: refit %zu steps, length %.3f against %.3f (%.2f%%), largest deviation from a line %.4f w, height within %.2f%%\n",
-                refit.steps.size(), refit.length, rc.track.length, 100 * (refit.length / rc.track.length - 1), deviation / kRidgeW, 100 * worst_h);
+    std::printf(
+        "deform ridge track straightened: refit %zu steps, length %.3f against %.3f (%.2f%%), largest deviation from a "
+        "line %.4f w, height within %.2f%%\n",
+        refit.steps.size(), refit.length, rc.track.length, 100 * (refit.length / rc.track.length - 1),
+        deviation / kRidgeW, 100 * worst_h);
     INFO("stopped: " << refit.stop_detail << " / " << refit.stop_detail_back);
     CHECK(deviation <= 0.05 * kRidgeW);
     // as long as the fitted track, give or take its ends: the ridge is lowered about a half-width
@@ -481,7 +519,8 @@ TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened",
     CHECK(worst_h <= 0.03);
   }
   SECTION("a tube's parameter is refused, naming the ridge's") {
-    CHECK_THROWS_WITH(deform(rc.scan, rc.track, {Edit::scale("radius", 2.0)}), Catch::Contains("has no parameter 'radius'") && Catch::Contains("height, half_width"));
+    CHECK_THROWS_WITH(deform(rc.scan, rc.track, {Edit::scale("radius", 2.0)}),
+                      Catch::Contains("has no parameter 'radius'") && Catch::Contains("height, half_width"));
   }
 }
 
@@ -500,27 +539,38 @@ EditCase edit_case(int k, std::mt19937& rng) {
   EditCase c;
   c.L = 10 + 6 * u(rng);
   const double L = c.L;
-  const Pose pose = Pose::from_axes(Vec3(u(rng), u(rng), u(rng)), Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(),
-                                    Vec3(1, u(rng) - 0.5, 0));
+  const Pose pose =
+      Pose::from_axes(Vec3(u(rng), u(rng), u(rng)), Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(),
+                      Vec3(1, u(rng) - 0.5, 0));
   Patch patch;
   patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = L;
   // tall ones too: a height of up to a quarter of the patch (the edits' fall-off once stopped at a
   // quarter of it above the base, so that a tall bump's apex or a step's far level did not move)
   const double tall = k % 2 == 0 ? 0.1 : 0.22;
   switch (k % 4) {
-  case 0:
-    c.truth = std::make_unique<BumpTemplate>(BumpParams{pose, (tall + 0.05 * u(rng)) * L, 0.2 * L, 0.14 * L}, patch), c.type = "bump";
-    break;
-  case 1: c.truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, (tall + 0.05 * u(rng)) * L, 0.12 * L}, patch), c.type = "ridge"; break;
-  case 2: c.truth = std::make_unique<StepTemplate>(StepParams{pose, (tall + 0.05 * u(rng)) * L, 0.1 * L}, patch), c.type = "step"; break;
-  default: c.truth = std::make_unique<HoleTemplate>(HoleParams{pose, 0.18 * L, 0.13 * L, k % 8 == 3 ? 0.0 : 0.1 * L}, patch), c.type = "hole";
+    case 0:
+      c.truth = std::make_unique<BumpTemplate>(BumpParams{pose, (tall + 0.05 * u(rng)) * L, 0.2 * L, 0.14 * L}, patch),
+      c.type = "bump";
+      break;
+    case 1:
+      c.truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, (tall + 0.05 * u(rng)) * L, 0.12 * L}, patch),
+      c.type = "ridge";
+      break;
+    case 2:
+      c.truth = std::make_unique<StepTemplate>(StepParams{pose, (tall + 0.05 * u(rng)) * L, 0.1 * L}, patch),
+      c.type = "step";
+      break;
+    default:
+      c.truth = std::make_unique<HoleTemplate>(HoleParams{pose, 0.18 * L, 0.13 * L, k % 8 == 3 ? 0.0 : 0.1 * L}, patch),
+      c.type = "hole";
   }
   return c;
 }
 
 } // namespace
 
-TEST_CASE("every parameter an edit takes does what it says, checked by refitting; what it cannot do is refused", "[deform][refit]") {
+TEST_CASE("every parameter an edit takes does what it says, checked by refitting; what it cannot do is refused",
+          "[deform][refit]") {
   // bumps, ridges, steps of heights 0.1 to 0.27 of their patch, holes in sheets and through
   // plates; each parameter scaled by 0.7 and 1.4: the refitted value (inside the patch's fall-off
   // bands, where the edit holds in full) within 1% of the one asked, the others within 1% of the
@@ -564,7 +614,8 @@ TEST_CASE("every parameter an edit takes does what it says, checked by refitting
         Geometry eg;
         for (const Vec3& p : edited) {
           const Vec3 d = p - frame.c;
-          if (std::abs(d.dot(frame.e1)) <= 0.34 * patch.length_x && std::abs(d.dot(frame.e2)) <= 0.34 * patch.length_y) eg.points.push_back(to_point(p));
+          if (std::abs(d.dot(frame.e1)) <= 0.34 * patch.length_x && std::abs(d.dot(frame.e2)) <= 0.34 * patch.length_y)
+            eg.points.push_back(to_point(p));
         }
         const FitResult refit = fit_template(prepare_region(eg, "edited"), type);
         INFO("refit: " << refit.failure);
@@ -573,7 +624,8 @@ TEST_CASE("every parameter an edit takes does what it says, checked by refitting
         Eigen::VectorXd want = q0;
         want[at] *= factor;
         // (a bump's or hole's radii keep their order: a >= b)
-        const auto ru = std::find(names.begin(), names.end(), "radius_u"), rv = std::find(names.begin(), names.end(), "radius_v");
+        const auto ru = std::find(names.begin(), names.end(), "radius_u"),
+                   rv = std::find(names.begin(), names.end(), "radius_v");
         if (ru != names.end() && rv != names.end() && want[ru - names.begin()] < want[rv - names.begin()])
           std::swap(want[ru - names.begin()], want[rv - names.begin()]);
         for (const ParameterSpec& other : fit.fitted->kind().intrinsics()) {

@@ -29,8 +29,8 @@ struct Scan {
   double L = 10, noise = 0;
 };
 
-// Scan `k` of the suite (its truth in the canonical form a fit reports): the types in turn at random poses, sizes, aspect ratios and noise
-// (0.02% to 1% of the patch).
+// Scan `k` of the suite (its truth in the canonical form a fit reports): the types in turn at random poses, sizes,
+// aspect ratios and noise (0.02% to 1% of the patch).
 Scan feature_scan(int k, std::mt19937& rng) {
   std::uniform_real_distribution<double> u(0, 1);
   Scan s;
@@ -44,32 +44,33 @@ Scan feature_scan(int k, std::mt19937& rng) {
   patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = L;
   s.noise = L * std::pow(10.0, -3.7 + 1.7 * u(rng)); // 0.0002 L to 0.01 L
   switch (k % 4) {
-  case 0: {
-    BumpParams p;
-    p.pose = pose, p.radius_u = (0.15 + 0.12 * u(rng)) * L, p.height = (0.08 + 0.12 * u(rng)) * L;
-    p.radius_v = p.radius_u / (1 + 1.5 * u(rng));
-    s.truth = std::make_unique<BumpTemplate>(p, patch), s.type = "bump";
-    break;
-  }
-  case 1: {
-    RidgeParams p;
-    p.pose = pose, p.half_width = (0.08 + 0.1 * u(rng)) * L, p.height = (0.06 + 0.1 * u(rng)) * L;
-    s.truth = std::make_unique<RidgeTemplate>(p, patch), s.type = "ridge";
-    break;
-  }
-  case 2: {
-    HoleParams p;
-    p.pose = pose, p.radius_u = (0.12 + 0.1 * u(rng)) * L;
-    p.radius_v = p.radius_u / (1 + 1.2 * u(rng));
-    s.truth = std::make_unique<HoleTemplate>(p, patch), s.type = "hole";
-    break;
-  }
-  default: {
-    StepParams p;
-    p.pose = pose, p.half_width = (0.08 + 0.1 * u(rng)) * L, p.height = (u(rng) < 0.5 ? -1 : 1) * (0.06 + 0.1 * u(rng)) * L;
-    s.truth = std::make_unique<StepTemplate>(p, patch), s.type = "step";
-    break;
-  }
+    case 0: {
+      BumpParams p;
+      p.pose = pose, p.radius_u = (0.15 + 0.12 * u(rng)) * L, p.height = (0.08 + 0.12 * u(rng)) * L;
+      p.radius_v = p.radius_u / (1 + 1.5 * u(rng));
+      s.truth = std::make_unique<BumpTemplate>(p, patch), s.type = "bump";
+      break;
+    }
+    case 1: {
+      RidgeParams p;
+      p.pose = pose, p.half_width = (0.08 + 0.1 * u(rng)) * L, p.height = (0.06 + 0.1 * u(rng)) * L;
+      s.truth = std::make_unique<RidgeTemplate>(p, patch), s.type = "ridge";
+      break;
+    }
+    case 2: {
+      HoleParams p;
+      p.pose = pose, p.radius_u = (0.12 + 0.1 * u(rng)) * L;
+      p.radius_v = p.radius_u / (1 + 1.2 * u(rng));
+      s.truth = std::make_unique<HoleTemplate>(p, patch), s.type = "hole";
+      break;
+    }
+    default: {
+      StepParams p;
+      p.pose = pose, p.half_width = (0.08 + 0.1 * u(rng)) * L,
+      p.height = (u(rng) < 0.5 ? -1 : 1) * (0.06 + 0.1 * u(rng)) * L;
+      s.truth = std::make_unique<StepTemplate>(p, patch), s.type = "step";
+      break;
+    }
   }
   ScanOptions o;
   o.points = 4000 + static_cast<std::size_t>(4000 * u(rng));
@@ -118,7 +119,8 @@ std::optional<Eigen::VectorXd> recognized(const Region& region, const std::strin
 
 } // namespace
 
-TEST_CASE("a dense cluster of most of the points neither detaches the scan nor erases its feature", "[density][robustness]") {
+TEST_CASE("a dense cluster of most of the points neither detaches the scan nor erases its feature",
+          "[density][robustness]") {
   // 24 scans (the types in turn) with a re-scanned patch of 2% to 6% of the patch's side holding
   // 50% to 90% of the points, on the feature, at its edge or in a corner: the type recognized as
   // without the cluster, its intrinsic parameters within 3 standard errors and 5% of the truth's
@@ -138,9 +140,10 @@ TEST_CASE("a dense cluster of most of the points neither detaches the scan nor e
     if (place == 2) at = Vec3(0.35 * scan.L * (u(rng) < 0.5 ? -1 : 1), 0.35 * scan.L * (u(rng) < 0.5 ? -1 : 1), 0);
     const unsigned seed = static_cast<unsigned>(rng());
     if (static_cast<std::size_t>(k) % every != 0) continue;
-    if (scan.type == "hole" && place < 2) at = Vec3(0.4 * scan.L * std::cos(turn), 0.4 * scan.L * std::sin(turn), 0); // (not in its void)
-    INFO("scan " << k << ": a " << scan.type << ", L " << scan.L << ", noise " << scan.noise << ", cluster of side " << side << " at "
-                 << at.transpose() << ", " << share << " of the points");
+    if (scan.type == "hole" && place < 2)
+      at = Vec3(0.4 * scan.L * std::cos(turn), 0.4 * scan.L * std::sin(turn), 0); // (not in its void)
+    INFO("scan " << k << ": a " << scan.type << ", L " << scan.L << ", noise " << scan.noise << ", cluster of side "
+                 << side << " at " << at.transpose() << ", " << share << " of the points");
     const Region clean = prepare_region(scan.points, "clean");
     const Recognition reference = recognize(clean);
     REQUIRE(to_string(reference.type) == scan.type);
@@ -170,8 +173,8 @@ TEST_CASE("a dense cluster of most of the points neither detaches the scan nor e
       const Eigen::VectorXd q = f->fitted->parameters().tail(truth.size());
       for (Eigen::Index i = 0; i < truth.size(); ++i) {
         const double tolerance = 3 * f->standard_errors.intrinsic[i] + 0.05 * std::abs(truth[i]);
-        INFO((f == fit ? "without" : "with") << " the cluster, parameter " << i << ": " << q[i] << " against " << truth[i]
-                                             << " (tolerance " << tolerance << ")");
+        INFO((f == fit ? "without" : "with") << " the cluster, parameter " << i << ": " << q[i] << " against "
+                                             << truth[i] << " (tolerance " << tolerance << ")");
         CHECK(std::abs(q[i] - truth[i]) <= tolerance);
         within = within && std::abs(q[i] - truth[i]) <= tolerance;
       }
@@ -181,7 +184,8 @@ TEST_CASE("a dense cluster of most of the points neither detaches the scan nor e
   std::printf("\ndense clusters: %d of %d scans recognized with the truth's parameters\n", right, cases);
 }
 
-TEST_CASE("a pile of copies of one point inside the scan is thinned, and a glitch beyond a gap detached", "[density][robustness]") {
+TEST_CASE("a pile of copies of one point inside the scan is thinned, and a glitch beyond a gap detached",
+          "[density][robustness]") {
   std::mt19937 rng(7);
   const Scan scan = feature_scan(0, rng); // a bump
   const Region clean = prepare_region(scan.points, "clean");
@@ -201,7 +205,8 @@ TEST_CASE("a pile of copies of one point inside the scan is thinned, and a glitc
   CHECK(((*q) - *q0).cwiseAbs().maxCoeff() < 0.01 * scan.L);
   // the pile's points are the input's: the region's `source` names the one it kept (the first)
   CHECK(std::count(piled.source.begin(), piled.source.end(), 17u) == 1);
-  CHECK(std::count_if(piled.source.begin(), piled.source.end(), [&](std::uint32_t i) { return i >= scan.points.points.size(); }) == 0);
+  CHECK(std::count_if(piled.source.begin(), piled.source.end(),
+                      [&](std::uint32_t i) { return i >= scan.points.points.size(); }) == 0);
   // a pile far beyond the scan (a thousand region sizes, past an empty gap; a third of the points)
   // is detached, not thinned
   Geometry far = scan.points;
@@ -220,8 +225,10 @@ TEST_CASE("a pile of copies of one point inside the scan is thinned, and a glitc
   CHECK(most.detached + most.thinned == 4 * copies);
   // points along the scan's own extent, however far from a dense cluster's median, stay
   Geometry strip;
-  for (int i = 0; i < 3000; ++i) strip.points.emplace_back(0.01 * (i % 40), 0.01 * (i / 40), 0); // a dense 0.4 x 0.75 corner
-  for (int i = 0; i < 1500; ++i) strip.points.emplace_back(0.2 * (i % 50), 0.2 * (i / 50), 0.001 * (i % 7)); // the plate, 10 x 6
+  for (int i = 0; i < 3000; ++i)
+    strip.points.emplace_back(0.01 * (i % 40), 0.01 * (i / 40), 0); // a dense 0.4 x 0.75 corner
+  for (int i = 0; i < 1500; ++i)
+    strip.points.emplace_back(0.2 * (i % 50), 0.2 * (i / 50), 0.001 * (i % 7)); // the plate, 10 x 6
   const Region whole = prepare_region(strip, "strip");
   CHECK(whole.detached == 0);
   CHECK(whole.thinned > 0);
@@ -258,8 +265,9 @@ TEST_CASE("stray points about a surface are no sparser surface: nothing is thinn
     Scan scan = feature_scan(k, rng);
     if (k % 2 == 0) { // untilted: the strays' box a slab
       const Pose flat = Pose::from_axes(scan.truth->pose().center, Vec3::UnitZ(), Vec3::UnitX());
-      scan.truth = transformed(*scan.truth, flat.matrix() * scan.truth->pose().matrix().transpose(),
-                               flat.center - flat.matrix() * scan.truth->pose().matrix().transpose() * scan.truth->pose().center, 1.0);
+      scan.truth = transformed(
+          *scan.truth, flat.matrix() * scan.truth->pose().matrix().transpose(),
+          flat.center - flat.matrix() * scan.truth->pose().matrix().transpose() * scan.truth->pose().center, 1.0);
     }
     ScanOptions o;
     o.points = 6000, o.noise = scan.noise, o.seed = 100 + static_cast<unsigned>(k), o.with_normals = false;

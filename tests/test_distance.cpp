@@ -63,7 +63,7 @@ TEST_CASE("a template against points sampled from itself: M small, and falling w
     const Geometry R = sample_template(bump, o);
     const double m = mdhd(T, PointSetDistance(R.points));
     INFO(n << " points: M = " << m);
-    CHECK(m < 0.01 * 10); // below 1% of the patch size
+    CHECK(m < 0.01 * 10);      // below 1% of the patch size
     CHECK(m < 0.8 * previous); // falls (about as 1/sqrt(n): the nearest sample's distance)
     previous = m;
   }
@@ -193,8 +193,9 @@ TEST_CASE("the Embree back end answers as the CGAL AABB tree does, far from the 
     double worst = 0;
     for (int i = 0; i < 2000; ++i) {
       // near the surface (a vertex moved a little) and anywhere in the box
-      const Vec3 q = i % 2 ? to_eigen(mesh.points[rng() % mesh.points.size()]) + 0.01 * size * Vec3(u(rng), u(rng), u(rng))
-                           : Vec3(lo + (hi - lo).cwiseProduct(Vec3(u(rng), u(rng), u(rng))));
+      const Vec3 q =
+          i % 2 ? to_eigen(mesh.points[rng() % mesh.points.size()]) + 0.01 * size * Vec3(u(rng), u(rng), u(rng))
+                : Vec3(lo + (hi - lo).cwiseProduct(Vec3(u(rng), u(rng), u(rng))));
       const Closest a = cgal.closest(q), b = embree.closest(q);
       worst = std::max(worst, std::abs(a.distance - b.distance));
       CHECK(std::abs((b.point - q).norm() - b.distance) <= 1e-9 * size);

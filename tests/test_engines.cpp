@@ -71,7 +71,10 @@ TEST_CASE("recognition and fits give the same answers on both engines", "[engine
     ScanOptions o;
     o.points = 12000, o.noise = 0.05, o.seed = 21, o.outlier_fraction = 0.05, o.with_normals = false;
     const Pose pose = truth->pose();
-    o.missing = [pose](const Vec3& p) { const Vec3 l = pose.to_local(p); return l.x() > 4 && l.y() > 4; };
+    o.missing = [pose](const Vec3& p) {
+      const Vec3 l = pose.to_local(p);
+      return l.x() > 4 && l.y() > 4;
+    };
     const Geometry scan = sample_template(*truth, o);
     RecognizeOptions cgal_options, embree_options;
     embree_options.fit.engine = Engine::embree;

@@ -57,10 +57,12 @@ struct EstimatorComparison {
   }
 };
 
-PointSetDistance scan_of(const std::vector<Vec3>& centerline, bool closed, double radius, std::size_t points, double noise, unsigned seed) {
+PointSetDistance scan_of(const std::vector<Vec3>& centerline, bool closed, double radius, std::size_t points,
+                         double noise, unsigned seed) {
   ScanOptions o;
   o.points = points, o.noise = noise, o.seed = seed, o.with_normals = false;
-  const Geometry g = sample_surface(sweep_circle(centerline, std::vector<double>(centerline.size(), radius), closed, 48), o);
+  const Geometry g =
+      sample_surface(sweep_circle(centerline, std::vector<double>(centerline.size(), radius), closed, 48), o);
   return PointSetDistance(g.points);
 }
 
@@ -103,7 +105,8 @@ SweptVsTruth compare_tube(const Mesh& swept, const std::vector<Vec3>& c, bool cl
   out.from_truth = mdhd(sweep_circle(covered, std::vector<double>(covered.size(), r), closed, 64), MeshDistance(swept));
   for (Mesh::Face_index f : swept.faces()) {
     const Vec3 p = face_centroid(swept, f);
-    if (closed && p.norm() < 3 * r) continue; // at the figure eight's crossing the nearest centerline may be the other branch's
+    if (closed && p.norm() < 3 * r)
+      continue; // at the figure eight's crossing the nearest centerline may be the other branch's
     std::size_t nearest = 0;
     for (std::size_t i = 1; i < c.size(); ++i)
       if ((c[i] - p).squaredNorm() < (c[nearest] - p).squaredNorm()) nearest = i;
@@ -123,8 +126,11 @@ TEST_CASE("swept surfaces: one oriented mesh through the instances, near the tru
     const Mesh swept = swept_surface(t);
     const SurfaceCheck check = check_surface(swept);
     const SweptVsTruth cmp = compare_tube(swept, c, false, r, t);
-    std::printf("swept helix: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections, %zu boundary loops, %zu inward faces\n",
-                static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, check.boundary_loops, cmp.inward_faces);
+    std::printf(
+        "swept helix: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections, %zu boundary "
+        "loops, %zu inward faces\n",
+        static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r,
+        check.self_intersections, check.boundary_loops, cmp.inward_faces);
     CHECK(check.ok());
     CHECK(check.boundary_loops == 2);
     CHECK(cmp.inward_faces == 0);
@@ -142,11 +148,14 @@ TEST_CASE("swept surfaces: one oriented mesh through the instances, near the tru
     // the data's two branches overlap within a few radii of the crossing, at the origin
     std::size_t far_from_crossing = 0;
     for (const auto& pair : check.intersecting_faces)
-      for (std::size_t f : pair) far_from_crossing += face_centroid(swept, Mesh::Face_index(static_cast<Mesh::size_type>(f))).norm() > 3 * r;
-    std::printf("swept figure eight: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections (%zu faces of them beyond 3 r of the crossing), "
-                "closed %d, outward %d, %zu inward faces\n",
-                static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r, check.self_intersections, far_from_crossing, check.closed(),
-                check.outward_oriented, cmp.inward_faces);
+      for (std::size_t f : pair)
+        far_from_crossing += face_centroid(swept, Mesh::Face_index(static_cast<Mesh::size_type>(f))).norm() > 3 * r;
+    std::printf(
+        "swept figure eight: %zu faces, MDHD to the true tube %.4f r, from it %.4f r, %zu self-intersections (%zu "
+        "faces of them beyond 3 r of the crossing), "
+        "closed %d, outward %d, %zu inward faces\n",
+        static_cast<std::size_t>(swept.number_of_faces()), cmp.to_truth / r, cmp.from_truth / r,
+        check.self_intersections, far_from_crossing, check.closed(), check.outward_oriented, cmp.inward_faces);
     CHECK(check.valid);
     CHECK(check.degenerate_faces == 0);
     CHECK(check.closed());
@@ -182,11 +191,15 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
       monotone = monotone && on.arc > previous;
       previous = on.arc;
     }
-    const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
+    const double covered =
+        (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
     cmp.add(e, t);
-    std::printf("helix, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
-                to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
-                worst_center / r, 100 * worst_radius, 100 * covered, 1e3 * t.time_s, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+    std::printf(
+        "helix, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within "
+        "%.2f%%, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
+        to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline],
+        cmp.prediction[e == Estimator::bspline] / r, worst_center / r, 100 * worst_radius, 100 * covered,
+        1e3 * t.time_s, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05 * r);
     CHECK(worst_radius <= 0.03);
     CHECK(monotone);
@@ -199,7 +212,8 @@ TEST_CASE("tracking a helix tube from a point on its wall", "[extend][tube]") {
   cmp.check();
 }
 
-TEST_CASE("tracking a figure-eight tube straight through the crossing where it meets itself", "[extend][tube][crossing]") {
+TEST_CASE("tracking a figure-eight tube straight through the crossing where it meets itself",
+          "[extend][tube][crossing]") {
   const double r = 1.0;
   const std::vector<Vec3> c = figure_eight_centerline(10, 0.5, 1200); // lobes 0.5 r apart at the crossing
   const PointSetDistance data = scan_of(c, true, r, 40000, 0.01 * r, 12);
@@ -227,9 +241,12 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
       }
     }
     cmp.add(e, t);
-    std::printf("figure eight, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s\n",
-                to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline], cmp.prediction[e == Estimator::bspline] / r,
-                worst_center / r, 100 * worst_radius, 100 * (travelled + t.step) / L, 1e3 * t.time_s, to_string(t.stopped_because).c_str());
+    std::printf(
+        "figure eight, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f r, center within %.3f r, radius "
+        "within %.2f%%, covers %.1f%%, %.0f ms; stopped: %s\n",
+        to_string(e).c_str(), t.steps.size(), cmp.iterations[e == Estimator::bspline],
+        cmp.prediction[e == Estimator::bspline] / r, worst_center / r, 100 * worst_radius,
+        100 * (travelled + t.step) / L, 1e3 * t.time_s, to_string(t.stopped_because).c_str());
     CHECK(t.closed);
     CHECK(t.stopped_because == TrackStop::closed_loop);
     CHECK(t.branches.empty());
@@ -241,12 +258,14 @@ TEST_CASE("tracking a figure-eight tube straight through the crossing where it m
   cmp.check();
 }
 
-TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its surface missing in patches", "[extend][tube]") {
+TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its surface missing in patches",
+          "[extend][tube]") {
   const std::vector<Vec3> c = helix_centerline(6, 8, 1.5, 900);
   const double L = polyline_length(c, false);
   SECTION("radius varying along the tube") {
     std::vector<double> radii;
-    for (std::size_t i = 0; i < c.size(); ++i) radii.push_back(1.0 + 0.3 * std::sin(2 * M_PI * 2.0 * static_cast<double>(i) / c.size()));
+    for (std::size_t i = 0; i < c.size(); ++i)
+      radii.push_back(1.0 + 0.3 * std::sin(2 * M_PI * 2.0 * static_cast<double>(i) / c.size()));
     ScanOptions o;
     o.points = 40000, o.noise = 0.01, o.seed = 21, o.with_normals = false;
     const PointSetDistance data(sample_surface(sweep_circle(c, radii, false, 48), o).points);
@@ -260,9 +279,12 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
       worst_center = std::max(worst_center, project(c, false, s.center).distance / radii[nearest]);
       worst_radius = std::max(worst_radius, std::abs(s.value("radius") / radii[nearest] - 1));
     }
-    const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
-    std::printf("varying radius: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n", t.steps.size(),
-                worst_center, 100 * worst_radius, 100 * covered, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+    const double covered =
+        (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
+    std::printf(
+        "varying radius: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n",
+        t.steps.size(), worst_center, 100 * worst_radius, 100 * covered, to_string(t.stopped_because).c_str(),
+        to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05);
     CHECK(worst_radius <= 0.03);
     CHECK(covered >= 0.95);
@@ -271,7 +293,9 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
     ScanOptions o;
     o.points = 40000, o.noise = 0.03, o.seed = 22, o.with_normals = false;
     // patches about a radius across
-    o.missing = [](const Vec3& p) { return std::sin(2.6 * p.x() + 0.7) * std::sin(2.2 * p.y() + 0.3) * std::sin(1.8 * p.z() + 1.1) > 0.12; };
+    o.missing = [](const Vec3& p) {
+      return std::sin(2.6 * p.x() + 0.7) * std::sin(2.2 * p.y() + 0.3) * std::sin(1.8 * p.z() + 1.1) > 0.12;
+    };
     const Geometry g = sample_surface(sweep_circle(c, std::vector<double>(c.size(), 1.0), false, 48), o);
     const double missing = 1 - static_cast<double>(g.points.size()) / 40000;
     const PointSetDistance data(g.points);
@@ -281,9 +305,13 @@ TEST_CASE("tracking a tube whose radius varies, and a noisy tube with 30% of its
       worst_center = std::max(worst_center, project(c, false, s.center).distance);
       worst_radius = std::max(worst_radius, std::abs(s.value("radius") - 1));
     }
-    const double covered = (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
-    std::printf("30%% missing (%.0f%% dropped), noise 3%%: %zu steps, center within %.3f r, radius within %.2f%%, covers %.1f%%; stopped: %s / %s\n",
-                100 * missing, t.steps.size(), worst_center, 100 * worst_radius, 100 * covered, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+    const double covered =
+        (project(c, false, t.steps.back().center).arc - project(c, false, t.steps.front().center).arc) / L;
+    std::printf(
+        "30%% missing (%.0f%% dropped), noise 3%%: %zu steps, center within %.3f r, radius within %.2f%%, covers "
+        "%.1f%%; stopped: %s / %s\n",
+        100 * missing, t.steps.size(), worst_center, 100 * worst_radius, 100 * covered,
+        to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(missing > 0.25);
     CHECK(missing < 0.35);
     CHECK(worst_center <= 0.05);
@@ -322,7 +350,8 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
     bool monotone = true;
     for (const TrackStep& s : t.steps) {
       // the center on the crest's base: radius 10 in the plane z = 0; the angle decreases along +x
-      worst_center = std::max(worst_center, std::hypot(std::hypot(s.center.x(), s.center.y()) - arc_radius, s.center.z()));
+      worst_center =
+          std::max(worst_center, std::hypot(std::hypot(s.center.x(), s.center.y()) - arc_radius, s.center.z()));
       worst_h = std::max(worst_h, std::abs(s.value("height") / ridge_h - 1));
       worst_w = std::max(worst_w, std::abs(s.value("half_width") / ridge_w - 1));
       worst_normal = std::max(worst_normal, std::acos(std::min(1.0, std::abs(s.normal().z()))));
@@ -339,14 +368,18 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
     const double covered = (std::abs(a1 - a0) + t.step) / L;
     if (!monotone) { // tracked the other way: decreasing throughout?
       monotone = true;
-      for (std::size_t i = 1; i < t.steps.size(); ++i) monotone = monotone && arc_of(t.steps[i].center) < arc_of(t.steps[i - 1].center);
+      for (std::size_t i = 1; i < t.steps.size(); ++i)
+        monotone = monotone && arc_of(t.steps[i].center) < arc_of(t.steps[i - 1].center);
     }
     const double n = static_cast<double>(t.steps.size());
     cmp.add(e, t);
-    std::printf("curved ridge, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f w, center within %.3f w, height within %.2f%%, "
-                "half-width within %.2f%%, normal within %.2f deg, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
-                to_string(e).c_str(), t.steps.size(), iterations / n, predicted / n / ridge_w, worst_center / ridge_w, 100 * worst_h,
-                100 * worst_w, worst_normal * 180 / M_PI, 100 * covered, 1e3 * t.time_s, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+    std::printf(
+        "curved ridge, %-7s: %zu steps, %.1f iterations a step, prediction off by %.3f w, center within %.3f w, height "
+        "within %.2f%%, "
+        "half-width within %.2f%%, normal within %.2f deg, covers %.1f%%, %.0f ms; stopped: %s / %s\n",
+        to_string(e).c_str(), t.steps.size(), iterations / n, predicted / n / ridge_w, worst_center / ridge_w,
+        100 * worst_h, 100 * worst_w, worst_normal * 180 / M_PI, 100 * covered, 1e3 * t.time_s,
+        to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(worst_center <= 0.05 * ridge_w);
     CHECK(worst_h <= 0.03);
     CHECK(worst_w <= 0.03);
@@ -371,9 +404,13 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       // (the strip reaches 1.5 w across: past the scan's border at its ends, so the truth is the
       // same ridge over a larger rectangle)
       const Mesh wider = height_field(arc_ridge, -12, 12, 0, 13, 481, 261);
-      const double to_truth = mdhd(strip, MeshDistance(wider)), from_truth = mdhd(swept_surface(truth), MeshDistance(strip));
-      std::printf("swept ridge: %zu faces, MDHD to the true surface %.4f w, from the true strip %.4f w, %zu self-intersections, %zu faces facing down\n",
-                  static_cast<std::size_t>(strip.number_of_faces()), to_truth / ridge_w, from_truth / ridge_w, check.self_intersections, downward);
+      const double to_truth = mdhd(strip, MeshDistance(wider)),
+                   from_truth = mdhd(swept_surface(truth), MeshDistance(strip));
+      std::printf(
+          "swept ridge: %zu faces, MDHD to the true surface %.4f w, from the true strip %.4f w, %zu "
+          "self-intersections, %zu faces facing down\n",
+          static_cast<std::size_t>(strip.number_of_faces()), to_truth / ridge_w, from_truth / ridge_w,
+          check.self_intersections, downward);
       CHECK(check.ok());
       CHECK(check.boundary_loops == 1);
       CHECK(downward == 0);
@@ -384,7 +421,8 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
   cmp.check();
 }
 
-TEST_CASE("tracking survives duplicated points, and a track that cannot close ahead closes from behind", "[extend][tube]") {
+TEST_CASE("tracking survives duplicated points, and a track that cannot close ahead closes from behind",
+          "[extend][tube]") {
   SECTION("every point twice (an unwelded mesh): the spacing is still the points'") {
     const std::vector<Vec3> c = helix_centerline(5, 6, 2, 800);
     ScanOptions o;
@@ -402,8 +440,9 @@ TEST_CASE("tracking survives duplicated points, and a track that cannot close ah
     o.step = 0.2;
     const Track t = track_tube(PointSetDistance(g.points), Vec3(17, 0, 0), o);
     const double L = polyline_length(figure_eight_centerline(16, 0.5, 4000), true);
-    std::printf("figure eight, step 0.2 r: %zu steps, length %.1f of %.1f, closed %d; stopped: %s / %s\n", t.steps.size(), t.length, L, t.closed,
-                to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+    std::printf("figure eight, step 0.2 r: %zu steps, length %.1f of %.1f, closed %d; stopped: %s / %s\n",
+                t.steps.size(), t.length, L, t.closed, to_string(t.stopped_because).c_str(),
+                to_string(t.stopped_back).c_str());
     CHECK(t.closed);
     CHECK(t.length < 1.02 * L); // no stretch tracked twice
     CHECK(t.length > 0.98 * L);

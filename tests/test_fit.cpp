@@ -35,7 +35,7 @@ Mesh height_field(const Pose& pose, double L, const std::function<double(double,
 
 struct Case {
   std::string name;
-  std::string type; // expected recognition
+  std::string type;                       // expected recognition
   std::unique_ptr<FeatureTemplate> truth; // null for shapes that are not a template
   double L = 10;
   bool degraded = false;
@@ -56,7 +56,7 @@ std::vector<Case> make_suite() {
   };
   auto options = [&](double L, bool degraded, const Pose& pose, double a, double b, bool hole) {
     ScanOptions o;
-    o.points = 20000; // see the tolerances below for why not fewer
+    o.points = 20000;                       // see the tolerances below for why not fewer
     o.noise = (0.003 + 0.007 * u(rng)) * L; // up to 1% of the patch
     o.seed = static_cast<unsigned>(rng());
     o.with_normals = false;
@@ -177,9 +177,12 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
   st.pose = b.pose, st.height = -1.1, st.half_width = 1.8;
   for (int type = 0; type < 3; ++type) {
     std::unique_ptr<FeatureTemplate> truth;
-    if (type == 0) truth = std::make_unique<BumpTemplate>(b, patch);
-    else if (type == 1) truth = std::make_unique<HoleTemplate>(h, patch);
-    else truth = std::make_unique<StepTemplate>(st, patch);
+    if (type == 0)
+      truth = std::make_unique<BumpTemplate>(b, patch);
+    else if (type == 1)
+      truth = std::make_unique<HoleTemplate>(h, patch);
+    else
+      truth = std::make_unique<StepTemplate>(st, patch);
     ScanOptions o;
     o.points = 3000, o.noise = 0.05, o.seed = 3;
     const Region region = prepare_region(sample_template(*truth, o));
@@ -197,7 +200,8 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
         Eigen::VectorXd xp = x0, xm = x0;
         xp[k] += step, xm[k] -= step;
         const double fd = (f(xp, scratch) - f(xm, scratch)) / (2 * step);
-        INFO(truth->name() << " " << to_string(direction) << " parameter " << k << ": analytic " << g[k] << " differences " << fd);
+        INFO(truth->name() << " " << to_string(direction) << " parameter " << k << ": analytic " << g[k]
+                           << " differences " << fd);
         // frozen closest points make the gradient exact almost everywhere; a difference step
         // that changes a nearest neighbour shows as a small mismatch
         CHECK(std::abs(fd - g[k]) <= 2e-3 * std::max(1.0, std::abs(g[k])) + 1e-4);
@@ -253,19 +257,24 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
     std::string worst_name;
     for (std::size_t i = 6; i < names.size(); ++i) {
       if (names[i] == "depth") continue;
-      if (names[i] == "chamfer") { // none in the truth: none measured (refine_wall), or one within 2% of the minor radius
+      if (names[i] ==
+          "chamfer") { // none in the truth: none measured (refine_wall), or one within 2% of the minor radius
         INFO(c.name << ": chamfer " << got[static_cast<Eigen::Index>(i)] << " measured where the truth has none");
         CHECK(got[static_cast<Eigen::Index>(i)] <= 0.02 * truth[7]);
         continue;
       }
       const double error = got[static_cast<Eigen::Index>(i)] / truth[static_cast<Eigen::Index>(i)] - 1;
       if (std::abs(error) > worst) worst = std::abs(error), worst_name = names[i];
-      INFO(names[i] << ": truth " << truth[static_cast<Eigen::Index>(i)] << " fitted " << got[static_cast<Eigen::Index>(i)]);
+      INFO(names[i] << ": truth " << truth[static_cast<Eigen::Index>(i)] << " fitted "
+                    << got[static_cast<Eigen::Index>(i)]);
       CHECK(std::abs(error) <= tol);
     }
-    std::printf("%-22s recognized %-5s  worst parameter error %5.2f%% (%-10s)  normal %5.2f deg  axis %5.2f deg  sigma %.4f  %.0f ms\n",
-                c.name.c_str(), to_string(rec.type).c_str(), 100 * worst, worst_name.c_str(), angle_deg(fp.normal(), tp.normal(), c.type == "hole"),
-                angle_deg(fp.axis(), tp.axis(), true), fit->sigma, 1e3 * rec.time_s);
+    std::printf(
+        "%-22s recognized %-5s  worst parameter error %5.2f%% (%-10s)  normal %5.2f deg  axis %5.2f deg  sigma %.4f  "
+        "%.0f ms\n",
+        c.name.c_str(), to_string(rec.type).c_str(), 100 * worst, worst_name.c_str(),
+        angle_deg(fp.normal(), tp.normal(), c.type == "hole"), angle_deg(fp.axis(), tp.axis(), true), fit->sigma,
+        1e3 * rec.time_s);
     CHECK(angle_deg(fp.normal(), tp.normal(), c.type == "hole") <= 2.0); // a hole has no up
     const Vec3 offset = fp.center - tp.center;
     if (c.type == "ridge" || c.type == "step") {
@@ -284,11 +293,12 @@ TEST_CASE("recognition and parameter recovery on the generated suite", "[fitting
               (suite.size() + every - 1) / every, correct, total_time);
   std::printf("%8s %6s %6s %6s %6s %6s\n", "", "bump", "ridge", "hole", "step", "none");
   for (const char* t : {"bump", "ridge", "hole", "step", "none"})
-    std::printf("%8s %6d %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"], confusion[t]["step"],
-                confusion[t]["none"]);
+    std::printf("%8s %6d %6d %6d %6d %6d\n", t, confusion[t]["bump"], confusion[t]["ridge"], confusion[t]["hole"],
+                confusion[t]["step"], confusion[t]["none"]);
 }
 
-TEST_CASE("the paper's direction answers on every type and region, with found: false at worst", "[fitting][suite][forward]") {
+TEST_CASE("the paper's direction answers on every type and region, with found: false at worst",
+          "[fitting][suite][forward]") {
   // 15 scans (bumps, ridges, holes in sheets and through plates, steps, flat plates; 1,600 to
   // 6,000 points at random poses and sizes, noise 0 to 1% of the patch) and plates of 15 and 40
   // points: every type fitted with the paper's objective and recognized, none throwing (a bump of
@@ -300,8 +310,9 @@ TEST_CASE("the paper's direction answers on every type and region, with found: f
   const auto every = test::suite_every();
   for (int k = 0; k < 17; ++k) {
     const double L = 8 + 8 * u(rng);
-    const Pose pose = Pose::from_axes(Vec3(L * (u(rng) - 0.5), 0, 0), Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(),
-                                      Vec3(1, u(rng) - 0.5, 0));
+    const Pose pose =
+        Pose::from_axes(Vec3(L * (u(rng) - 0.5), 0, 0),
+                        Vec3(0.3 * (u(rng) - 0.5), 0.3 * (u(rng) - 0.5), 1).normalized(), Vec3(1, u(rng) - 0.5, 0));
     Patch patch;
     patch.center = pose.center, patch.reference = pose.axis(), patch.length_x = patch.length_y = L;
     ScanOptions o;
@@ -313,12 +324,24 @@ TEST_CASE("the paper's direction answers on every type and region, with found: f
     std::string type;
     const double a = (0.1 + 0.15 * u(rng)) * L, b = a / (1 + u(rng)), h = (0.05 + 0.15 * u(rng)) * L;
     switch (k >= 15 ? 5 : k % 6) {
-    case 0: truth = std::make_unique<BumpTemplate>(BumpParams{pose, h, a, b}, patch), type = "bump"; break;
-    case 1: truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, h, b}, patch), type = "ridge"; break;
-    case 2: truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.0}, patch), type = "hole"; break;
-    case 3: truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.5 * a}, patch), type = "hole"; break;
-    case 4: truth = std::make_unique<StepTemplate>(StepParams{pose, h, b}, patch), type = "step"; break;
-    default: truth = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, a, a}, patch), type = "none"; break;
+      case 0:
+        truth = std::make_unique<BumpTemplate>(BumpParams{pose, h, a, b}, patch), type = "bump";
+        break;
+      case 1:
+        truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, h, b}, patch), type = "ridge";
+        break;
+      case 2:
+        truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.0}, patch), type = "hole";
+        break;
+      case 3:
+        truth = std::make_unique<HoleTemplate>(HoleParams{pose, a, b, 0.5 * a}, patch), type = "hole";
+        break;
+      case 4:
+        truth = std::make_unique<StepTemplate>(StepParams{pose, h, b}, patch), type = "step";
+        break;
+      default:
+        truth = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, a, a}, patch), type = "none";
+        break;
     }
     if (static_cast<std::size_t>(k) % every != 0) continue;
     INFO("scan " << k << ": a " << type << " on a patch of " << L << ", " << o.points << " points, noise " << o.noise);
@@ -344,7 +367,8 @@ TEST_CASE("the paper's direction answers on every type and region, with found: f
   std::printf("\nthe paper's direction: %d of %d bumps, ridges and steps recognized\n", right, told);
 }
 
-TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times the ridge's smaller", "[fitting][paper]") {
+TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times the ridge's smaller",
+          "[fitting][paper]") {
   BumpParams p;
   p.pose = Pose::from_axes(Vec3::Zero(), Vec3::UnitZ(), Vec3::UnitX());
   p.height = 2.0, p.radius_u = 3.0, p.radius_v = 2.5;
@@ -359,7 +383,8 @@ TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times t
     if (c.type == TemplateType::bump) bump = c.sigma;
     if (c.type == TemplateType::ridge) ridge = c.sigma;
   }
-  std::printf("\npaper's experiment: sigma bump %.4f, ridge %.4f, ratio %.1f (paper: 0.857 vs 4.311, 5.0)\n", bump, ridge, ridge / bump);
+  std::printf("\npaper's experiment: sigma bump %.4f, ridge %.4f, ratio %.1f (paper: 0.857 vs 4.311, 5.0)\n", bump,
+              ridge, ridge / bump);
   CHECK(to_string(rec.type) == "bump");
   CHECK(ridge / bump >= 3.0);
 }
@@ -401,13 +426,15 @@ TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step
   int cases = 0, index = 0;
   const auto every = static_cast<int>(test::suite_every());
   for (double half_x : {0.06, 0.09, 0.12})
-    for (const auto& [y0, y1] : {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}, std::pair{0.22, 0.29}})
+    for (const auto& [y0, y1] :
+         {std::pair{0.2, 0.32}, std::pair{0.21, 0.31}, std::pair{0.215, 0.30}, std::pair{0.22, 0.29}})
       for (int variant = 0; variant < 3; ++variant) {
         if (index++ % every) continue;
         Geometry scan = cube;
         if (variant == 1) { // every second point
           Geometry half;
-          for (std::size_t i = 0; i < cube.points.size(); i += 2) half.points.push_back(cube.points[i]), half.normals.push_back(cube.normals[i]);
+          for (std::size_t i = 0; i < cube.points.size(); i += 2)
+            half.points.push_back(cube.points[i]), half.normals.push_back(cube.normals[i]);
           scan = half;
         } else if (variant == 2) { // noise 0.02% of the box's long side along the (unoriented) normals
           std::mt19937 random(static_cast<unsigned>(100 * half_x + 1000 * y0));
@@ -421,15 +448,17 @@ TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step
         INFO(box << ", variant " << variant << ": " << region.points.size() << " points");
         CHECK(to_string(rec.type) == "step");
         const FitResult* step = nullptr;
-        for (const FitResult& c : rec.candidates) if (c.type == TemplateType::step) step = &c;
+        for (const FitResult& c : rec.candidates)
+          if (c.type == TemplateType::step) step = &c;
         REQUIRE(step);
         const auto& f = dynamic_cast<const StepTemplate&>(*step->fitted).params;
         const Vec3 n = f.pose.normal();
         const double lower = f.pose.center.z(), upper = lower + f.height * n.z();
-        std::printf("%-36s %d %5zu points: %-5s step found %d height %.5f levels %.4f %.4f y %.4f runner-up %s %.1f\n", box, variant,
-                    region.points.size(), to_string(rec.type).c_str(), step->found, f.height, lower, upper, f.pose.center.y(),
-                    to_string(rec.margin.runner_up_type).c_str(), rec.margin.runner_up);
-        INFO("levels " << lower << " and " << upper << ", height " << f.height << ", center " << f.pose.center.transpose());
+        std::printf("%-36s %d %5zu points: %-5s step found %d height %.5f levels %.4f %.4f y %.4f runner-up %s %.1f\n",
+                    box, variant, region.points.size(), to_string(rec.type).c_str(), step->found, f.height, lower,
+                    upper, f.pose.center.y(), to_string(rec.margin.runner_up_type).c_str(), rec.margin.runner_up);
+        INFO("levels " << lower << " and " << upper << ", height " << f.height << ", center "
+                       << f.pose.center.transpose());
         CHECK(std::abs(std::abs(f.height) / 0.0513 - 1) < 0.02);
         CHECK(std::abs(std::min(lower, upper) - 0.3205) < 0.001);
         CHECK(std::abs(std::max(lower, upper) - 0.3718) < 0.001);
@@ -510,7 +539,8 @@ TEST_CASE("a mesh's region keeps its surface, cut to the region, for its distanc
     const double r = 1.9 * (k % 7) / 7.0, a = 0.1 * k; // within the disk of radius 2
     const Vec3 q(1 + r * std::cos(a), r * std::sin(a), 1.01);
     worst_surface = std::max(worst_surface, std::abs(region.tree->distance(region.to_local(q)) * region.scale - 0.01));
-    worst_points = std::max(worst_points, std::abs(points_only.tree->distance(points_only.to_local(q)) * points_only.scale - 0.01));
+    worst_points = std::max(worst_points,
+                            std::abs(points_only.tree->distance(points_only.to_local(q)) * points_only.scale - 0.01));
   }
   CHECK(worst_surface < 1e-12);
   CHECK(worst_points > 1e-3); // the samples are about 0.07 apart
@@ -564,7 +594,8 @@ TEST_CASE("a hopeless candidate's exact measures are skipped without changing th
         CHECK_FALSE(e.stopped_early);
         CHECK(c.stopped_early == (c.type != a.type));
         if (!c.stopped_early) {
-          CHECK(c.sigma == Approx(e.sigma).epsilon(1e-9)); // (its local template recomputed from the world one: rounding)
+          CHECK(c.sigma ==
+                Approx(e.sigma).epsilon(1e-9)); // (its local template recomputed from the world one: rounding)
           continue;
         }
         ++stopped;
@@ -574,7 +605,8 @@ TEST_CASE("a hopeless candidate's exact measures are skipped without changing th
         // the first-order distances to its own surface (continued beyond its patch as its base)
         // against the exact ones to its mesh (which ends at the patch: the points beyond it add
         // their distance to its edge, 0.011 in quadrature here, half the sigma at noise 0.01)
-        INFO("sigma " << c.sigma << " exact " << e.sigma << " mdhd_reverse " << c.mdhd_reverse << " exact " << e.mdhd_reverse);
+        INFO("sigma " << c.sigma << " exact " << e.sigma << " mdhd_reverse " << c.mdhd_reverse << " exact "
+                      << e.mdhd_reverse);
         CHECK(c.sigma <= 1.05 * e.sigma);
         if (expected[k] != "bump") CHECK(std::abs(c.sigma / noise - 1) < 0.03); // (a flat plate: the noise itself)
       }
@@ -593,7 +625,8 @@ TEST_CASE("a Gauss-Newton start reaches the same fit in fewer evaluations", "[fi
   b.pose = tilted, b.height = 1.5, b.radius_u = 3, b.radius_v = 1.8;
   const BumpTemplate bump(b, patch);
   const RidgeTemplate ridge(RidgeParams{tilted, 1.2, 2.0}, patch);
-  for (const FeatureTemplate* truth : {static_cast<const FeatureTemplate*>(&bump), static_cast<const FeatureTemplate*>(&ridge)})
+  for (const FeatureTemplate* truth :
+       {static_cast<const FeatureTemplate*>(&bump), static_cast<const FeatureTemplate*>(&ridge)})
     for (double noise : {0.01, 0.05}) {
       ScanOptions o;
       o.points = 8000, o.noise = noise, o.seed = 17;
@@ -602,7 +635,8 @@ TEST_CASE("a Gauss-Newton start reaches the same fit in fewer evaluations", "[fi
       gn.gauss_newton_start = true;
       const TemplateType type = truth == &bump ? TemplateType::bump : TemplateType::ridge;
       const FitResult a = fit_template(region, type), g = fit_template(region, type, gn);
-      INFO(truth->name() << " at noise " << noise << ": " << a.evaluations << " evaluations, " << g.evaluations << " from Gauss-Newton");
+      INFO(truth->name() << " at noise " << noise << ": " << a.evaluations << " evaluations, " << g.evaluations
+                         << " from Gauss-Newton");
       REQUIRE(a.found);
       REQUIRE(g.found);
       CHECK(g.evaluations < a.evaluations);

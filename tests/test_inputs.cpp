@@ -31,7 +31,8 @@ using ffit::test::write_file;
 
 namespace {
 
-template <class F> std::string input_error(F f) {
+template <class F>
+std::string input_error(F f) {
   try {
     f();
   } catch (const InvalidInput& e) {
@@ -40,7 +41,8 @@ template <class F> std::string input_error(F f) {
   return "";
 }
 
-template <class F> std::string argument_error(F f) {
+template <class F>
+std::string argument_error(F f) {
   try {
     f();
   } catch (const InvalidArgument& e) {
@@ -86,7 +88,8 @@ Geometry bump_scan(std::size_t n, unsigned seed) {
 TEST_CASE("text formats are read by lines and checked against what they declare", "[io][robustness]") {
   const auto dir = test::temp_dir("lines");
   // decimal commas, as European locales export, are named, not read as more columns
-  check_refused(write_file(dir / "comma.xyz", "-4,88 -4,87 0,003\n1,5 2,5 0,1\n"), "line 1 writes a number with a decimal comma ('-4,88')");
+  check_refused(write_file(dir / "comma.xyz", "-4,88 -4,87 0,003\n1,5 2,5 0,1\n"),
+                "line 1 writes a number with a decimal comma ('-4,88')");
   check_refused(write_file(dir / "semicolon.xyz", "-4,88;-4,87;0,003\n"), "decimal comma");
   // CSV with commas or semicolons between numbers is read
   CHECK(read_geometry(write_file(dir / "csv.xyz", "1.5,2.5,3.5\n1, 2, 3\n4;5;6\n")).points.size() == 3);
@@ -94,7 +97,8 @@ TEST_CASE("text formats are read by lines and checked against what they declare"
   check_refused(write_file(dir / "four.xyz", "0 0 0 1\n"), "line 1 is malformed: it holds 4 numbers");
   // a count line must hold
   CHECK(read_geometry(write_file(dir / "count.xyz", "3\n0 0 0\n1 0 0\n0 1 0\n")).points.size() == 3);
-  check_refused(write_file(dir / "lying.xyz", "4\n0 0 0\n1 0 0\n0 1 0\n"), "line 1 declares 4 points, the file holds 3");
+  check_refused(write_file(dir / "lying.xyz", "4\n0 0 0\n1 0 0\n0 1 0\n"),
+                "line 1 declares 4 points, the file holds 3");
   // colours are not normals; normals are
   const Geometry rgb = read_geometry(write_file(dir / "rgb.xyz", "0 0 0 255 128 0\n1 0 0 12 200 3\n0 1 0 0 0 255\n"));
   CHECK(rgb.points.size() == 3);
@@ -102,35 +106,57 @@ TEST_CASE("text formats are read by lines and checked against what they declare"
   const Geometry normals = read_geometry(write_file(dir / "normals.xyz", "0 0 0 0 0 1\n1 0 0 0 0 2\n0 1 0 0 1 0\n"));
   CHECK(normals.has_normals());
   // numbers a double cannot hold are named as such (an underflow is not "non-finite")
-  check_refused(write_file(dir / "under.xyz", "1e-400 0 0\n"), "line 1 has a number too small for a double to hold ('1e-400'");
-  check_refused(write_file(dir / "over.xyz", "0 0 0\n1e400 0 0\n"), "line 2 has a number too large for a double ('1e400'");
+  check_refused(write_file(dir / "under.xyz", "1e-400 0 0\n"),
+                "line 1 has a number too small for a double to hold ('1e-400'");
+  check_refused(write_file(dir / "over.xyz", "0 0 0\n1e400 0 0\n"),
+                "line 2 has a number too large for a double ('1e400'");
   CHECK(read_geometry(write_file(dir / "subnormal.xyz", "1e-310 0 0\n")).points[0].x() == 1e-310);
   // a UTF-8 byte-order mark is skipped, in every text format
-  CHECK(read_geometry(write_file(dir / "bom.xyz", "\xEF\xBB\xBF" "0 0 0\n1 0 0\n")).points.size() == 2);
-  CHECK(read_geometry(write_file(dir / "bom.off", "\xEF\xBB\xBF" "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")).faces.size() == 1);
-  CHECK(read_geometry(write_file(dir / "bom.obj", "\xEF\xBB\xBF" "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")).faces.size() == 1);
+  CHECK(read_geometry(write_file(dir / "bom.xyz",
+                                 "\xEF\xBB\xBF"
+                                 "0 0 0\n1 0 0\n"))
+            .points.size() == 2);
+  CHECK(read_geometry(write_file(dir / "bom.off",
+                                 "\xEF\xBB\xBF"
+                                 "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"))
+            .faces.size() == 1);
+  CHECK(read_geometry(write_file(dir / "bom.obj",
+                                 "\xEF\xBB\xBF"
+                                 "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))
+            .faces.size() == 1);
 
   // ASCII PLY: one element a line, exactly what the header declares
-  const std::string head = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
   check_refused(write_file(dir / "extra.ply", head + "end_header\n0 0 0 0.5\n1 0 0 0.5\n0 1 0 0.5\n"),
                 "line 8 (vertex 0) holds 4 values, more than the 3 its header declares for a vertex");
-  check_refused(write_file(dir / "missing.ply", head + "end_header\n0.000 0.000 0.000\n1.000 0.000\n0.000 1.000 0.000\n"),
-                "line 9 (vertex 1) holds 2 values; the header declares 3 for a vertex");
+  check_refused(
+      write_file(dir / "missing.ply", head + "end_header\n0.000 0.000 0.000\n1.000 0.000\n0.000 1.000 0.000\n"),
+      "line 9 (vertex 1) holds 2 values; the header declares 3 for a vertex");
   check_refused(write_file(dir / "more.ply", head + "end_header\n0 0 0\n1 0 0\n0 1 0\n5 5 5\n"),
                 "line 11 holds data after the last element its header declares");
-  check_refused(write_file(dir / "list.ply", head + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n"),
-                "line 13 (face 0) has a list of 3 items but 2 values follow");
+  check_refused(
+      write_file(
+          dir / "list.ply",
+          head + "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n"),
+      "line 13 (face 0) has a list of 3 items but 2 values follow");
   check_refused(write_file(dir / "short.ply", head + "end_header\n0 0 0\n1 0 0\n"), "is truncated");
   {
     // a header of 10,000 comments is a header
     std::string comments = "ply\nformat ascii 1.0\n";
     for (int i = 0; i < 10000; ++i) comments += "comment line " + std::to_string(i) + "\n";
-    CHECK(read_geometry(write_file(dir / "comments.ply", comments + "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"))
+    CHECK(read_geometry(
+              write_file(
+                  dir / "comments.ply",
+                  comments +
+                      "element vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n"))
               .points.size() == 1);
   }
   {
     // binary PLY: bytes after the declared data mean its counts are wrong
-    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\nproperty double z\nend_header\n";
+    std::string text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\nproperty double "
+        "z\nend_header\n";
     const double v[6] = {1, 2, 3, 4, 5, 6};
     text.append(reinterpret_cast<const char*>(v), sizeof v);
     check_refused(write_file(dir / "over.ply", text), "holds 24 bytes after the data its header declares");
@@ -139,25 +165,32 @@ TEST_CASE("text formats are read by lines and checked against what they declare"
   // OFF: nothing after the faces it declares
   check_refused(write_file(dir / "more.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 2 1\n"),
                 "line 7 holds more than the 3 vertices and 1 face its header declares");
-  CHECK(read_geometry(write_file(dir / "colour.off", "OFF\n3 1 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2 0.5 0.5 0.5\n")).faces.size() == 1);
+  CHECK(read_geometry(write_file(dir / "colour.off",
+                                 "OFF\n3 1 0\n0 0 0 255 0 0\n1 0 0 0 255 0\n0 1 0 0 0 255\n3 0 1 2 0.5 0.5 0.5\n"))
+            .faces.size() == 1);
 
   // OBJ: a file of vertices is a point set; negative references count back; texture refs
-  const Geometry cloud = read_geometry(write_file(dir / "points.obj", "# points\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 1\n"));
+  const Geometry cloud =
+      read_geometry(write_file(dir / "points.obj", "# points\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 1\n"));
   CHECK(cloud.points.size() == 4);
   CHECK_FALSE(cloud.is_mesh());
-  const Geometry refs = read_geometry(write_file(dir / "refs.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf -3/1/1 -2/1/1 -1/1/1\nf 1//1 2//1 3//1\n"));
+  const Geometry refs = read_geometry(write_file(
+      dir / "refs.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf -3/1/1 -2/1/1 -1/1/1\nf 1//1 2//1 3//1\n"));
   REQUIRE(refs.faces.size() == 2);
   CHECK(refs.faces[0] == Face{0, 1, 2});
-  check_refused(write_file(dir / "zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"), "line 4: face 0 has a vertex reference '0'");
-  check_refused(write_file(dir / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"), "face 0 has 4 vertices");
+  check_refused(write_file(dir / "zero.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n"),
+                "line 4: face 0 has a vertex reference '0'");
+  check_refused(write_file(dir / "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n"),
+                "face 0 has 4 vertices");
   check_refused(write_file(dir / "junk.obj", "v 0 0 0\nwhat is this\n"), "line 2 is not an OBJ statement ('what')");
   check_refused(write_file(dir / "short.obj", "v 0 0\n"), "line 1: a vertex takes 3 numbers");
 
   // STL: corners at one position are one vertex; the point limit counts vertices, not corners
   std::string stl = "solid s\n";
   for (int i = 0; i < 8; ++i) // a fan of 8 triangles around the origin: 10 vertices, 24 corners
-    stl += "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex " + std::to_string(std::cos(i)) + " " + std::to_string(std::sin(i)) +
-           " 0\nvertex " + std::to_string(std::cos(i + 1)) + " " + std::to_string(std::sin(i + 1)) + " 0\nendloop\nendfacet\n";
+    stl += "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex " + std::to_string(std::cos(i)) + " " +
+           std::to_string(std::sin(i)) + " 0\nvertex " + std::to_string(std::cos(i + 1)) + " " +
+           std::to_string(std::sin(i + 1)) + " 0\nendloop\nendfacet\n";
   stl += "endsolid s\n";
   const std::string fan = write_file(dir / "fan.stl", stl);
   ReadOptions ten;
@@ -165,7 +198,9 @@ TEST_CASE("text formats are read by lines and checked against what they declare"
   const Geometry fan_mesh = read_geometry(fan, ten);
   CHECK(fan_mesh.points.size() == 10);
   CHECK(fan_mesh.faces.size() == 8);
-  check_refused(write_file(dir / "four.stl", "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid s\n"),
+  check_refused(write_file(dir / "four.stl",
+                           "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\nvertex "
+                           "0 1 0\nendloop\nendfacet\nendsolid s\n"),
                 "facet 0 has 4 vertices");
   {
     std::string binary(80, ' ');
@@ -175,13 +210,16 @@ TEST_CASE("text formats are read by lines and checked against what they declare"
     binary.append(reinterpret_cast<const char*>(tri), sizeof tri);
     binary.append(2, '\0');
     CHECK(read_geometry(write_file(dir / "one.stl", binary)).faces.size() == 1);
-    check_refused(write_file(dir / "padded.stl", binary + std::string(50, '\0')), "holds 50 bytes more than the 1 triangle its header declares");
+    check_refused(write_file(dir / "padded.stl", binary + std::string(50, '\0')),
+                  "holds 50 bytes more than the 1 triangle its header declares");
     // a binary file whose header starts with "solid" is binary by its size
     CHECK(read_geometry(write_file(dir / "solid-header.stl", "solid" + binary.substr(5))).faces.size() == 1);
   }
   // placeholders for missing values are named
-  check_refused(write_file(dir / "fltmax.xyz", "0 0 0\n3.40282347e+38 0 0\n"), "point 1 has the coordinate 3.40282e+38 (the largest float, FLT_MAX)");
-  check_refused(write_file(dir / "dblmax.off", "OFF\n3 0 0\n0 0 0\n1.7976931348623157e308 0 0\n0 1 0\n"), "(the largest double, DBL_MAX)");
+  check_refused(write_file(dir / "fltmax.xyz", "0 0 0\n3.40282347e+38 0 0\n"),
+                "point 1 has the coordinate 3.40282e+38 (the largest float, FLT_MAX)");
+  check_refused(write_file(dir / "dblmax.off", "OFF\n3 0 0\n0 0 0\n1.7976931348623157e308 0 0\n0 1 0\n"),
+                "(the largest double, DBL_MAX)");
 }
 
 TEST_CASE("an input is opened once and read as a stream: a named pipe loses nothing", "[io][robustness]") {
@@ -223,7 +261,9 @@ TEST_CASE("an input is opened once and read as a stream: a named pipe loses noth
   binary.append(reinterpret_cast<const char*>(&count), 4);
   const float tris[2][12] = {{0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0}, {0, 0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 0}};
   for (const auto& t : tris) binary.append(reinterpret_cast<const char*>(t), sizeof t), binary.append(2, '\0');
-  const std::string ascii = "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid s\n";
+  const std::string ascii =
+      "solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid "
+      "s\n";
   for (const std::string* bytes : std::vector<const std::string*>{&binary, &ascii}) {
     const std::string pipe_stl = (dir / (bytes == &binary ? "binary.stl" : "ascii.stl")).string();
     REQUIRE(::mkfifo(pipe_stl.c_str(), 0600) == 0);
@@ -265,7 +305,8 @@ TEST_CASE("outputs onto devices, pipes and links are written to, never replaced"
     }
   }
   CHECK_FALSE(std::filesystem::exists(other));
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);
+  for (const auto& entry : std::filesystem::directory_iterator(dir))
+    CHECK(entry.path().filename().string().find(".tmp-") == std::string::npos);
   // a named pipe: written to its reader
   const std::string fifo = (dir / "out.json").string();
   REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
@@ -294,14 +335,20 @@ TEST_CASE("outputs onto devices, pipes and links are written to, never replaced"
   CHECK(std::filesystem::is_symlink(dangling));
   // two names of one file are one target; a descriptor of this process is a stream
   CHECK(resolve_output(link).identity == resolve_output(target).identity);
-  CHECK(resolve_output((dir / "." / "new.json").string()).identity == resolve_output((dir / "new.json").string()).identity);
+  CHECK(resolve_output((dir / "." / "new.json").string()).identity ==
+        resolve_output((dir / "new.json").string()).identity);
   CHECK(resolve_output("/dev/stdout").kind == OutputTarget::Kind::stream);
   CHECK(resolve_output("/dev/stdout").fd == 1);
   CHECK(resolve_output("-").identity == resolve_output("/proc/self/fd/1").identity);
   // what cannot be written is refused before any work, with a reason
-  CHECK(argument_error([&] { resolve_output("/proc/ffit-test.json", "--json"); }).find("is on /proc, a kernel file system") != std::string::npos);
-  CHECK(argument_error([&] { resolve_output((dir / "missing" / "x.json").string(), "--json"); }).find("does not exist") != std::string::npos);
-  CHECK(argument_error([&] { resolve_output((dir / std::string(300, 'n')).string(), "--json"); }).find("--json '") == 0);
+  CHECK(argument_error([&] {
+          resolve_output("/proc/ffit-test.json", "--json");
+        }).find("is on /proc, a kernel file system") != std::string::npos);
+  CHECK(argument_error([&] {
+          resolve_output((dir / "missing" / "x.json").string(), "--json");
+        }).find("does not exist") != std::string::npos);
+  CHECK(argument_error([&] { resolve_output((dir / std::string(300, 'n')).string(), "--json"); }).find("--json '") ==
+        0);
   // a name of 250 bytes is written (its temporary file's name is shortened)
   const std::string long_name = (dir / (std::string(245, 'l') + ".json")).string();
   write_text_file(long_name, "long");
@@ -401,7 +448,8 @@ TEST_CASE("a glitch far off neither moves nor stretches the fit; a placeholder i
   }
   Geometry sentinel = clean;
   sentinel.points.emplace_back(1e30, 0, 0);
-  CHECK(input_error([&] { prepare_region(sentinel, "bump.xyz"); }).find("bump.xyz: point 3000 (1e+30, 0, 0) lies") == 0);
+  CHECK(input_error([&] { prepare_region(sentinel, "bump.xyz"); }).find("bump.xyz: point 3000 (1e+30, 0, 0) lies") ==
+        0);
   // the same scan at 1e200 and at 1e-200: the same fit, scaled (no square overflows)
   for (double s : {1e200, 1e-200}) {
     Geometry g = clean;
@@ -413,14 +461,16 @@ TEST_CASE("a glitch far off neither moves nor stretches the fit; a placeholder i
   }
 }
 
-TEST_CASE("a featureless region is none, and a fit of a type that is not there fails as no feature", "[fitting][robustness][suite]") {
+TEST_CASE("a featureless region is none, and a fit of a type that is not there fails as no feature",
+          "[fitting][robustness][suite]") {
   // 72 noisy flat plates (12 seeds, noise 0.0001 to 0.03 of a 16 x 16 plate): one in five used to
   // throw "a mesh distance needs at least one non-degenerate face" from a bump start of NaN width
   int found = 0, regions = 0;
   const auto every = static_cast<unsigned>(test::suite_every());
   for (unsigned seed = 0; seed < 12; seed += every)
     for (double noise : {0.0001, 0.001, 0.003, 0.01, 0.02, 0.03}) {
-      const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)), "plate.xyz", test::engine());
+      const Region region = prepare_region(plate(1600, noise, 100 * seed + static_cast<unsigned>(noise * 1e4)),
+                                           "plate.xyz", test::engine());
       RecognizeOptions options;
       options.fit.engine = test::engine();
       const Recognition rec = recognize(region, options);
@@ -492,12 +542,15 @@ TEST_CASE("a track is the same at any scale of the data", "[extend][robustness]"
   }
 }
 
-TEST_CASE("outputs are replaced all or none, and one that cannot be replaced is refused before the work", "[io][robustness]") {
+TEST_CASE("outputs are replaced all or none, and one that cannot be replaced is refused before the work",
+          "[io][robustness]") {
   const auto dir = test::temp_dir("replace");
   // an immutable or append-only file (where the file system takes the flags): refused at once
   const std::string locked = write_file(dir / "locked.json", "old");
   if (std::system(("chattr +i '" + locked + "' 2>/dev/null").c_str()) == 0) {
-    CHECK(argument_error([&] { resolve_output(locked, "--json"); }).find("cannot be replaced (it is immutable or append-only") != std::string::npos);
+    CHECK(argument_error([&] {
+            resolve_output(locked, "--json");
+          }).find("cannot be replaced (it is immutable or append-only") != std::string::npos);
     CHECK(std::system(("chattr -i '" + locked + "'").c_str()) == 0);
   }
   // two outputs, the second's folder made immutable after they were checked: the first keeps its old contents
@@ -507,22 +560,26 @@ TEST_CASE("outputs are replaced all or none, and one that cannot be replaced is 
   OutputFiles outputs;
   write_text_file(outputs, first, "new first");
   write_text_file(outputs, second, "new second");
-  if (std::system(("chattr +i '" + (dir / "sub").string() + "' 2>/dev/null").c_str()) != 0) return; // (no such flags here)
+  if (std::system(("chattr +i '" + (dir / "sub").string() + "' 2>/dev/null").c_str()) != 0)
+    return; // (no such flags here)
   CHECK_THROWS_AS(outputs.commit(), IOError);
   CHECK(std::system(("chattr -i '" + (dir / "sub").string() + "'").c_str()) == 0);
   CHECK(test::read_text(first) == "old first");
   CHECK(!std::filesystem::exists(second));
   std::size_t left = 0; // (no temporary file or second name left behind)
-  for (const auto& e : std::filesystem::directory_iterator(dir)) left += e.path().filename().string().find(".tmp-") != std::string::npos;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    left += e.path().filename().string().find(".tmp-") != std::string::npos;
   CHECK(left == 0);
 }
 
-TEST_CASE("faces and normals a reader does not take are refused, never read past; colours are not normals", "[io][robustness]") {
+TEST_CASE("faces and normals a reader does not take are refused, never read past; colours are not normals",
+          "[io][robustness]") {
   const auto dir = test::temp_dir("columns");
   // PLY faces in forms ffit does not read, ASCII and binary: a single index, strips, faces under another name
   for (const bool binary : {false, true}) {
     const std::string format = binary ? "binary_little_endian" : "ascii";
-    const std::string head = "ply\nformat " + format + " 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+    const std::string head =
+        "ply\nformat " + format + " 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
     const struct {
       const char* element;
       const char* property;
@@ -539,18 +596,23 @@ TEST_CASE("faces and normals a reader does not take are refused, never read past
     }
   }
   // a non-finite normal in a PLY, ASCII and binary, is refused (it was set to zero); a huge one is normalized
-  const std::string normals = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
-                              "property float nx\nproperty float ny\nproperty float nz\nend_header\n";
+  const std::string normals =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "property float nx\nproperty float ny\nproperty float nz\nend_header\n";
   for (const char* bad : {"nan 0 1", "0 inf 1", "0 0 -inf"})
-    check_refused(write_file(dir / "nan.ply", normals + "0 0 0 0 0 1\n1 0 0 " + bad + "\n0 1 0 0 0 1\n"), "vertex 1 has a non-finite normal (NaN or Inf)");
+    check_refused(write_file(dir / "nan.ply", normals + "0 0 0 0 0 1\n1 0 0 " + bad + "\n0 1 0 0 0 1\n"),
+                  "vertex 1 has a non-finite normal (NaN or Inf)");
   {
-    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\n"
-                       "property double nx\nproperty double ny\nproperty double nz\nend_header\n";
+    std::string text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\nproperty double y\nproperty double "
+        "z\n"
+        "property double nx\nproperty double ny\nproperty double nz\nend_header\n";
     const double values[] = {0, 0, 0, 0, 0, 1, 1, 0, 0, std::nan(""), 0, 1};
     text.append(reinterpret_cast<const char*>(values), sizeof values);
     check_refused(write_file(dir / "nan-binary.ply", text), "vertex 1 has a non-finite normal");
   }
-  const Geometry huge = read_geometry(write_file(dir / "huge.ply", normals + "0 0 0 0 0 1e38\n1 0 0 1e38 0 0\n0 1 0 0 1 0\n"));
+  const Geometry huge =
+      read_geometry(write_file(dir / "huge.ply", normals + "0 0 0 0 0 1e38\n1 0 0 1e38 0 0\n0 1 0 0 1 0\n"));
   REQUIRE(huge.has_normals());
   CHECK(huge.normals[0] == Vector(0, 0, 1));
   CHECK(huge.normals[1] == Vector(1, 0, 0));
@@ -562,7 +624,9 @@ TEST_CASE("faces and normals a reader does not take are refused, never read past
     for (int i = 0; i < 50; ++i) text += std::to_string(u(rng)) + " " + std::to_string(u(rng)) + " 0 " + extra() + "\n";
     return text;
   };
-  const auto fraction = [&] { return std::to_string(u(rng)) + " " + std::to_string(u(rng)) + " " + std::to_string(u(rng)); };
+  const auto fraction = [&] {
+    return std::to_string(u(rng)) + " " + std::to_string(u(rng)) + " " + std::to_string(u(rng));
+  };
   const auto byte = [&] { return std::to_string(static_cast<int>(255 * u(rng))) + " 7 200"; };
   const auto unit = [&] {
     Vec3 n(u(rng), u(rng), u(rng) + 0.1); // (in the positive octant: no negative value to tell them by)
@@ -582,9 +646,12 @@ TEST_CASE("a report is bounded in what it may hold, and says it at once", "[io][
   const auto dir = test::temp_dir("bounds");
   std::string steps;
   for (std::size_t i = 0; i < max_report_steps + 1; ++i)
-    steps += std::string(i ? "," : "") + "{\"center\":[" + std::to_string(i) + ",0,0],\"axis\":[1,0,0],\"radius_u\":1,\"radius_v\":1}";
+    steps += std::string(i ? "," : "") + "{\"center\":[" + std::to_string(i) +
+             ",0,0],\"axis\":[1,0,0],\"radius_u\":1,\"radius_v\":1}";
   const std::string many = "{\"template\":\"tube\",\"steps\":[" + steps + "]}";
-  CHECK(input_error([&] { parse_report(many, "many.json"); }).find("holds 200002 steps, more than a track of ffit holds") != std::string::npos);
+  CHECK(input_error([&] {
+          parse_report(many, "many.json");
+        }).find("holds 200002 steps, more than a track of ffit holds") != std::string::npos);
   // a file larger than a report may be is refused from its size, before a byte is read
   const std::string big = (dir / "big.json").string();
   {

@@ -20,7 +20,8 @@ using ffit::test::write_file;
 namespace {
 
 // The message of the InvalidInput that `f` throws ("" if it throws none).
-template <class F> std::string input_error(F f) {
+template <class F>
+std::string input_error(F f) {
   try {
     f();
   } catch (const InvalidInput& e) {
@@ -170,45 +171,56 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
   check(write_file(dir / "malformed.xyz", "0 0 0\n1 0 zero\n"), "line 2 is malformed");
   check(write_file(dir / "four.xyz", "0 0 0\n1 0 0 1\n"), "line 2 is malformed");
   check(write_file(dir / "mixed.xyz", "0 0 0\n1 0 0 0 0 1\n"), "line 2 has 6 numbers");
-  check(write_file(dir / "quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"),
-        "face 0 has 4 vertices");
-  check(write_file(dir / "garbage.off", "OFF\n3 1 0\n0 0 0\nbanana banana banana\n"), "line 4 should hold vertex 1 as 'x y z'");
-  check(write_file(dir / "short.off", "OFF\n300 1 0\n0 0 0\n1 0 0\n"), "is truncated: its header declares 300 vertices and 1 face");
-  check(write_file(dir / "cut.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "is truncated: it ends after 1 of its 2 faces");
+  check(write_file(dir / "quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"), "face 0 has 4 vertices");
+  check(write_file(dir / "garbage.off", "OFF\n3 1 0\n0 0 0\nbanana banana banana\n"),
+        "line 4 should hold vertex 1 as 'x y z'");
+  check(write_file(dir / "short.off", "OFF\n300 1 0\n0 0 0\n1 0 0\n"),
+        "is truncated: its header declares 300 vertices and 1 face");
+  check(write_file(dir / "cut.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+        "is truncated: it ends after 1 of its 2 faces");
   check(write_file(dir / "negative.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n-10 0 1 2\n"), "line 6 should hold face 0");
   check(write_file(dir / "noheader.off", "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "has no OFF header");
   {
     // element sizes that sum past 2^64 must not wrap around to a size the file holds
-    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 20000000\nproperty float x\nproperty float y\nproperty float z\n";
+    std::string text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 20000000\nproperty float x\nproperty float y\nproperty "
+        "float z\n";
     for (int i = 0; i < 16; ++i) text += "element e" + std::to_string(i) + " 144115188075855871\nproperty double d\n";
     text += "end_header\n";
     check(write_file(dir / "wrap.ply", text), "is truncated: its header declares 20000000 vertices");
   }
   check(write_file(dir / "early.ply", "ply\nformat ascii 1.0\nproperty float x\nelement vertex 1\nend_header\n0\n"),
         "PLY header: a property comes before any element");
-  check(write_file(dir / "off-content.ply", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "holds an OFF file, not PLY");
-  check(write_file(dir / "ply-content.off", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
-                                           "property float z\nend_header\n0 0 0\n"),
+  check(write_file(dir / "off-content.ply", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+        "holds an OFF file, not PLY");
+  check(write_file(dir / "ply-content.off",
+                   "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+                   "property float z\nend_header\n0 0 0\n"),
         "holds a PLY file, not OFF");
-  check(write_file(dir / "off-content.xyz", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "holds an OFF file, not XYZ");
-  check(write_file(dir / "badtype.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
+  check(write_file(dir / "off-content.xyz", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+        "holds an OFF file, not XYZ");
+  check(write_file(dir / "badtype.ply",
+                   "ply\nformat ascii 1.0\nelement vertex 1\nproperty quaternion x\nend_header\n0\n"),
         "property 'x' has an unknown type 'quaternion'");
   check(write_file(dir / "notply.ply", "hello\n"), "not a PLY file");
   {
     // binary PLY with a NaN coordinate
-    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\n"
-                       "property double y\nproperty double z\nend_header\n";
+    std::string text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty double x\n"
+        "property double y\nproperty double z\nend_header\n";
     const double values[6] = {0, 0, 0, 1, std::numeric_limits<double>::quiet_NaN(), 0};
     text.append(reinterpret_cast<const char*>(values), sizeof values);
     check(write_file(dir / "nan.ply", text), "point 1 has a non-finite coordinate");
   }
   {
     // truncated binary PLY: the header promises more vertices than the file holds
-    std::string text = "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty double x\n"
-                       "property double y\nproperty double z\nend_header\n";
+    std::string text =
+        "ply\nformat binary_little_endian 1.0\nelement vertex 100\nproperty double x\n"
+        "property double y\nproperty double z\nend_header\n";
     const double values[3] = {0, 0, 0};
     text.append(reinterpret_cast<const char*>(values), sizeof values);
-    check(write_file(dir / "short.ply", text), "is truncated: its header declares 100 vertices and 0 faces, at least 2400 bytes");
+    check(write_file(dir / "short.ply", text),
+          "is truncated: its header declares 100 vertices and 0 faces, at least 2400 bytes");
   }
   {
     // truncated binary STL: 10 triangles declared, 2 there
@@ -216,7 +228,8 @@ TEST_CASE("bad input throws InvalidInput naming the file and the problem", "[ker
     const std::uint32_t count = 10;
     text.append(reinterpret_cast<const char*>(&count), 4);
     text.append(100, '\0');
-    check(write_file(dir / "short.stl", text), "is truncated: its header declares 10 triangles (584 bytes), the file has 184");
+    check(write_file(dir / "short.stl", text),
+          "is truncated: its header declares 10 triangles (584 bytes), the file has 184");
     check(write_file(dir / "tiny.stl", "abc"), "is truncated: a binary STL file has an 84-byte header");
   }
 }
@@ -228,8 +241,9 @@ TEST_CASE("inputs above the point limit are refused before they are read", "[ker
   const auto message = [&](const std::string& path) { return input_error([&] { read_geometry(path, options); }); };
   const std::string five = write_file(dir / "five.xyz", "0 0 0\n1 0 0\n0 1 0\n0 0 1\n1 1 1\n");
   CHECK(message(five) == five + ": holds more than the limit of 4 points (ReadOptions::max_points)");
-  const std::string ply = write_file(dir / "five.ply", "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\n"
-                                                        "property float y\nproperty float z\nend_header\n");
+  const std::string ply = write_file(dir / "five.ply",
+                                     "ply\nformat binary_little_endian 1.0\nelement vertex 5\nproperty float x\n"
+                                     "property float y\nproperty float z\nend_header\n");
   CHECK(message(ply) == ply + ": declares 5 vertices, more than the limit of 4 points (ReadOptions::max_points)");
   // a header that claims far more than any file holds is refused at once, allocating nothing
   const std::string claim = write_file(dir / "claim.off", "OFF\n4000000000000 1 0\n0 0 0\n");
@@ -255,7 +269,7 @@ TEST_CASE("output files appear together on commit, or not at all", "[kernel][io]
     write_geometry(outputs, b, test::plane_grid(3, 1.0));
     CHECK(!std::filesystem::exists(a));
     CHECK(files_in_dir() == 2); // the temporary files
-  } // not committed: both removed
+  }                             // not committed: both removed
   CHECK(files_in_dir() == 0);
   write_file(dir / "a.txt", "kept");
   {
@@ -309,8 +323,8 @@ TEST_CASE("surface checks find self-intersections and degenerate faces", "[kerne
   CHECK(clean.boundary_loops == 1);
   // Two triangles that cross each other.
   Geometry crossing;
-  crossing.points = {Point(0, 0, 0), Point(2, 0, 0), Point(0, 2, 0), Point(0.5, 0.5, -1), Point(0.5, 0.5, 1),
-                     Point(3, 3, 0)};
+  crossing.points = {Point(0, 0, 0),      Point(2, 0, 0),     Point(0, 2, 0),
+                     Point(0.5, 0.5, -1), Point(0.5, 0.5, 1), Point(3, 3, 0)};
   crossing.faces = {{0, 1, 2}, {3, 4, 5}};
   const SurfaceCheck crossed = check_surface(to_mesh(crossing));
   CHECK(crossed.self_intersections == 1);

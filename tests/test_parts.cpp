@@ -44,8 +44,8 @@ namespace {
 struct PartCase {
   const char* file;
   std::string roi;
-  std::string truth;          // "hole", "none", "step"
-  Vec3 center = Vec3::Zero(); // a hole's rim's center
+  std::string truth;           // "hole", "none", "step"
+  Vec3 center = Vec3::Zero();  // a hole's rim's center
   double rim = 0, chamfer = 0; // the rim's radius (circumradius), the chamfer (0: a square rim)
   int sides = 0;               // the rim's polygon
   double height = 0;           // a step's
@@ -65,11 +65,14 @@ std::vector<PartCase> part_cases() {
     for (double k : {1.5, 2.0}) out.push_back({file, sphere(c, k * rim), "hole", c, rim, chamfer, sides});
   };
   const char* coupling = "cgal/couplingdown.off";
-  for (const Vec3& c : {Vec3(0, 0.4182, -0.1824), Vec3(0, -0.4182, -0.1824), Vec3(-0.4182, 0, -0.1824)}) hole(coupling, c, 0.0708, 0.0079, 24);
+  for (const Vec3& c : {Vec3(0, 0.4182, -0.1824), Vec3(0, -0.4182, -0.1824), Vec3(-0.4182, 0, -0.1824)})
+    hole(coupling, c, 0.0708, 0.0079, 24);
   // the bolt holes in boxes: across the flange, out past its rim, up into the bore
   out.push_back({coupling, "box:-0.1,0.33,-0.2,0.1,0.5,-0.165", "hole", Vec3(0, 0.4182, -0.1824), 0.0708, 0.0079, 24});
-  out.push_back({coupling, "box:-0.1,-0.5,-0.2,0.1,-0.33,-0.165", "hole", Vec3(0, -0.4182, -0.1824), 0.0708, 0.0079, 24});
-  out.push_back({coupling, "box:-0.5,-0.1,-0.2,-0.33,0.1,-0.165", "hole", Vec3(-0.4182, 0, -0.1824), 0.0708, 0.0079, 24});
+  out.push_back(
+      {coupling, "box:-0.1,-0.5,-0.2,0.1,-0.33,-0.165", "hole", Vec3(0, -0.4182, -0.1824), 0.0708, 0.0079, 24});
+  out.push_back(
+      {coupling, "box:-0.5,-0.1,-0.2,-0.33,0.1,-0.165", "hole", Vec3(-0.4182, 0, -0.1824), 0.0708, 0.0079, 24});
   hole(coupling, Vec3(0.3459, 0, -0.1824), 0.1336, 0.0078, 32);
   hole(coupling, Vec3(-0.4182, 0, 0.1572), 0.0346, 0, 18);
   hole(coupling, Vec3(-0.0660, 0, 0.0535), 0.0818, 0, 26);
@@ -77,8 +80,9 @@ std::vector<PartCase> part_cases() {
   for (const Vec3& c : {Vec3(0.0975, 0, 0), Vec3(-0.2296, 0, 0), Vec3(-0.0660, 0.1635, 0), Vec3(-0.0660, -0.1635, 0)})
     for (double z : {0.0283, -0.0252}) hole(coupling, Vec3(c.x(), c.y(), z), 0.0220, 0, 14);
   const char* fixture = "vtk-data/42400-IDGH.stl";
-  for (const Vec3& c : {Vec3(124.0759, 89.7959, 226.4310), Vec3(126.8681, 89.1993, 226.4310), Vec3(128.1737, 90.9861, 226.4310),
-                        Vec3(127.4521, 82.3002, 226.0560), Vec3(129.9091, 84.0539, 226.0560), Vec3(130.8521, 81.2407, 226.0560)})
+  for (const Vec3& c :
+       {Vec3(124.0759, 89.7959, 226.4310), Vec3(126.8681, 89.1993, 226.4310), Vec3(128.1737, 90.9861, 226.4310),
+        Vec3(127.4521, 82.3002, 226.0560), Vec3(129.9091, 84.0539, 226.0560), Vec3(130.8521, 81.2407, 226.0560)})
     hole(fixture, c, 0.1929, 0, 22);
   for (double r : {0.05, 0.08}) out.push_back({coupling, sphere(Vec3(0.2, -0.35, -0.1824), r), "none"});
   for (const Vec3& c : {Vec3(0.2, 0.35, 0.1572), Vec3(-0.2, -0.33, 0.1572)})
@@ -88,7 +92,8 @@ std::vector<PartCase> part_cases() {
 
 } // namespace
 
-TEST_CASE("holes in real mechanical parts are found and measured: CGAL's coupling, VTK's pipe fixture", "[fitting][data][parts]") {
+TEST_CASE("holes in real mechanical parts are found and measured: CGAL's coupling, VTK's pipe fixture",
+          "[fitting][data][parts]") {
   std::map<std::string, Geometry> meshes;
   std::map<std::string, std::map<std::string, int>> confusion;
   const std::vector<PartCase> cases = part_cases();
@@ -118,11 +123,13 @@ TEST_CASE("holes in real mechanical parts are found and measured: CGAL's couplin
       const Vec3 n = h.pose.normal();
       const Vec3 off = h.pose.center - c.center;
       const double bore = std::sqrt(h.radius_u * h.radius_v) - h.chamfer;
-      std::printf("%-24s %-44s %-5s rim %.4f %.4f (%.4f) chamfer %.4f (%.4f) bore %.4f (%.4f) depth %.4f center off %.1e strays %.0f%%\n",
-                  c.file, c.roi.c_str(), got.c_str(), h.radius_u, h.radius_v, c.rim, h.chamfer, c.chamfer, bore, c.rim - c.chamfer, h.depth,
-                  off.norm(), 100 * fit->score.contamination);
-      INFO("rim " << h.radius_u << " x " << h.radius_v << ", chamfer " << h.chamfer << ", depth " << h.depth << ", center "
-                  << h.pose.center.transpose() << ", normal " << n.transpose());
+      std::printf(
+          "%-24s %-44s %-5s rim %.4f %.4f (%.4f) chamfer %.4f (%.4f) bore %.4f (%.4f) depth %.4f center off %.1e "
+          "strays %.0f%%\n",
+          c.file, c.roi.c_str(), got.c_str(), h.radius_u, h.radius_v, c.rim, h.chamfer, c.chamfer, bore,
+          c.rim - c.chamfer, h.depth, off.norm(), 100 * fit->score.contamination);
+      INFO("rim " << h.radius_u << " x " << h.radius_v << ", chamfer " << h.chamfer << ", depth " << h.depth
+                  << ", center " << h.pose.center.transpose() << ", normal " << n.transpose());
       CHECK(std::abs(n.z()) > std::cos(M_PI / 180));
       CHECK((off - off.dot(n) * n).norm() < 0.02 * c.rim);
       CHECK(std::abs(off.dot(n)) < 0.02 * c.rim);
@@ -177,11 +184,13 @@ TEST_CASE("a chamfered hole's rim, chamfer and bore are recovered on generated p
             if (r.type == TemplateType::hole) fit = &r;
           REQUIRE(fit);
           const HoleParams& h = dynamic_cast<const HoleTemplate&>(*fit->fitted).params;
-          std::printf("hole %.1f x %.1f chamfer %.1f pose %d noise %.4f%s: %-5s rim %.4f x %.4f chamfer %.4f depth %.4f\n", a, b, chamfer,
-                      pose_index, noise, o.outlier_fraction > 0 ? " +5% strays" : "", to_string(rec.type).c_str(), h.radius_u, h.radius_v,
-                      h.chamfer, h.depth);
-          INFO("hole " << a << " x " << b << ", chamfer " << chamfer << ", pose " << pose_index << ", noise " << noise << ": rim "
-                       << h.radius_u << " x " << h.radius_v << ", chamfer " << h.chamfer << ", depth " << h.depth);
+          std::printf(
+              "hole %.1f x %.1f chamfer %.1f pose %d noise %.4f%s: %-5s rim %.4f x %.4f chamfer %.4f depth %.4f\n", a,
+              b, chamfer, pose_index, noise, o.outlier_fraction > 0 ? " +5% strays" : "", to_string(rec.type).c_str(),
+              h.radius_u, h.radius_v, h.chamfer, h.depth);
+          INFO("hole " << a << " x " << b << ", chamfer " << chamfer << ", pose " << pose_index << ", noise " << noise
+                       << ": rim " << h.radius_u << " x " << h.radius_v << ", chamfer " << h.chamfer << ", depth "
+                       << h.depth);
           // degraded: stray points, or noise of 0.25% of the patch and more (a wall's top strip
           // then narrows a square rim: 2.8% at worst, README)
           const bool degraded = o.outlier_fraction > 0 || noise >= 0.04;
@@ -189,8 +198,10 @@ TEST_CASE("a chamfered hole's rim, chamfer and bore are recovered on generated p
           CHECK(to_string(rec.type) == "hole");
           CHECK(std::abs(h.radius_u / a - 1) < tol);
           CHECK(std::abs(h.radius_v / b - 1) < tol);
-          if (chamfer > 0) CHECK(std::abs(h.chamfer - chamfer) < 0.1 * chamfer + 2 * noise);
-          else CHECK(h.chamfer <= 0.02 * b);
+          if (chamfer > 0)
+            CHECK(std::abs(h.chamfer - chamfer) < 0.1 * chamfer + 2 * noise);
+          else
+            CHECK(h.chamfer <= 0.02 * b);
           CHECK(std::abs(h.depth / p.depth - 1) < 2.5 * tol);
         }
 }

@@ -64,14 +64,16 @@ TEST_CASE("a ridge track follows the true ridge or is refused, from any start", 
     const RidgeScan scan = ridge_scan(arc, h, w, noise, seed);
     // the start: across the crest at x0 by `off` (on an arc: along its radius), on the surface
     Vec3 start;
-    if (kind == 2) start = Vec3(x0, 5.7, 0);
+    if (kind == 2)
+      start = Vec3(x0, 5.7, 0);
     else {
       const Vec3 dir = arc ? Vec3(x0, 10, 0).normalized() : Vec3(0, 1, 0);
       const Vec3 crest = arc ? Vec3(x0, -10, 0) + 10 * dir : Vec3(x0, 0, 0);
       start = crest + off * dir;
       start.z() = h * phi(off / w) + (kind == 1 ? (0.5 + 1.5 * u(rng)) * h : 0.0);
     }
-    INFO("ridge " << k << (arc ? " (arc)" : " (straight)") << ": half-width " << w << ", noise " << noise << ", start " << start.transpose());
+    INFO("ridge " << k << (arc ? " (arc)" : " (straight)") << ": half-width " << w << ", noise " << noise << ", start "
+                  << start.transpose());
     ++cases;
     try {
       const Track t = track_ridge(PointSetDistance(scan.points), start);
@@ -82,7 +84,8 @@ TEST_CASE("a ridge track follows the true ridge or is refused, from any start", 
       }
       // every step on the true ridge: its crest within a tenth of a half-width, its size within 5%
       for (const TrackStep& s : t.steps) {
-        INFO("step " << s.index << " at " << s.center.transpose() << ": height " << s.value("height") << ", half-width " << s.width());
+        INFO("step " << s.index << " at " << s.center.transpose() << ": height " << s.value("height") << ", half-width "
+                     << s.width());
         CHECK(std::abs(scan.across(s.center)) < 0.1 * w);
         CHECK(std::abs(std::abs(s.value("height")) / h - 1) < 0.05);
         CHECK(std::abs(s.width() / w - 1) < 0.05);

@@ -51,14 +51,17 @@ TEST_CASE("the fuzz targets take empty, tiny and hostile inputs", "[robustness][
     run(target, std::string(1000, '\xff'));
   }
   run("ply", "ply\nformat binary_little_endian 1.0\nelement vertex 99999999999\nproperty float x\nend_header\n");
-  run("ply", "ply\nformat ascii 1.0\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n3 0 1 2\n3 0 1 2\n3 5 5 5\n");
+  run("ply",
+      "ply\nformat ascii 1.0\nelement face 3\nproperty list uchar int vertex_indices\nend_header\n3 0 1 2\n3 0 1 2\n3 "
+      "5 5 5\n");
   run("off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
   run("off", "OFF\n3 99999999 0\n0 0 0\n1 0 0\n0 1 0\n");
   run("obj", "v 0 0 0\nv 1 0 0\nf 1 2 9\n");
   run("obj", "v nan 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   run("stl", "solid x\nfacet normal 0 0 0\nouter loop\nvertex 0 0 0\nvertex 1 0\n");
   run("xyz", "1e400 0 0\n");
-  run("report", "{\"template\": \"bump\", \"params\": {\"center\": [0, 0, 0], \"normal\": [0, 0, 1], \"axis\": [0, 0, 1]}}");
+  run("report",
+      "{\"template\": \"bump\", \"params\": {\"center\": [0, 0, 0], \"normal\": [0, 0, 1], \"axis\": [0, 0, 1]}}");
   run("report", "{\"template\": \"tube\", \"steps\": [{\"center\": [0, 0, 0], \"axis\": [1, 0, 0], \"radius\": 1}]}");
   run("region", std::string(1, '\x03') + std::string(600, '\0')); // recognize 100 identical points
 }

@@ -27,7 +27,9 @@ struct TubeTruth {
   std::vector<CurveFrame> frames;
   std::vector<double> arc;
 
-  Vec3 major(std::size_t i) const { return std::cos(angle[i]) * frames[i].normal + std::sin(angle[i]) * frames[i].binormal; }
+  Vec3 major(std::size_t i) const {
+    return std::cos(angle[i]) * frames[i].normal + std::sin(angle[i]) * frames[i].binormal;
+  }
   double length() const { return arc.back(); }
   void finish() {
     frames = rotation_minimizing_frames(c, false);
@@ -67,9 +69,12 @@ SectionErrors compare(const Track& t, const TubeTruth& truth) {
     lo = std::min(lo, f.arc), hi = std::max(hi, f.arc);
     const std::size_t i = f.i;
     if (std::getenv("FFIT_DEBUG_SECTIONS"))
-      std::printf("  step %d arc %.2f: center off %.3f, axis off %.1f deg, a %.4f (%.4f), b %.4f (%.4f), objective %.4g, iterations %d, points %zu\n",
-                  s.index, f.arc, f.distance, std::acos(std::min(1.0, std::abs(s.axis.dot(truth.frames[i].tangent)))) * 180 / M_PI, s.value("radius_u"),
-                  truth.a[i], s.value("radius_v"), truth.b[i], s.objective, s.iterations, s.points);
+      std::printf(
+          "  step %d arc %.2f: center off %.3f, axis off %.1f deg, a %.4f (%.4f), b %.4f (%.4f), objective %.4g, "
+          "iterations %d, points %zu\n",
+          s.index, f.arc, f.distance,
+          std::acos(std::min(1.0, std::abs(s.axis.dot(truth.frames[i].tangent)))) * 180 / M_PI, s.value("radius_u"),
+          truth.a[i], s.value("radius_v"), truth.b[i], s.objective, s.iterations, s.points);
     e.center = std::max(e.center, f.distance / truth.b[i]);
     e.a = std::max(e.a, std::abs(s.value("radius_u") / truth.a[i] - 1));
     e.b = std::max(e.b, std::abs(s.value("radius_v") / truth.b[i] - 1));
@@ -83,7 +88,8 @@ SectionErrors compare(const Track& t, const TubeTruth& truth) {
   return e;
 }
 
-PointSetDistance scan_of(const TubeTruth& truth, std::size_t points, double noise, double strays, bool holes, unsigned seed) {
+PointSetDistance scan_of(const TubeTruth& truth, std::size_t points, double noise, double strays, bool holes,
+                         unsigned seed) {
   ScanOptions o;
   o.points = points, o.noise = noise, o.seed = seed, o.with_normals = false, o.outlier_fraction = strays;
   // missing patches: balls of one major semi-axis about every 7th unit of the path, on one side
@@ -112,7 +118,9 @@ TEST_CASE("tracking tubes of elliptic sections: semi-axes and the turning sectio
     for (const double twist : {0.0, 0.05}) // the section's turn per unit of path, radians
       for (const double noise : {0.0002, 0.01, 0.03}) {
         if (count++ % test::suite_every()) continue;
-        if (const char* only = std::getenv("FFIT_SECTIONS_CASE"); only && std::atoi(only) != static_cast<int>(count - 1)) continue;
+        if (const char* only = std::getenv("FFIT_SECTIONS_CASE");
+            only && std::atoi(only) != static_cast<int>(count - 1))
+          continue;
         ++cases;
         TubeTruth truth;
         truth.c = path;
@@ -121,13 +129,17 @@ TEST_CASE("tracking tubes of elliptic sections: semi-axes and the turning sectio
           truth.a.push_back(1.0), truth.b.push_back(1.0 / aspect), truth.angle.push_back(0.3 + twist * truth.arc[i]);
         // the noisiest also with 3% strays and missing patches
         const bool rough = noise == 0.03;
-        const PointSetDistance data = scan_of(truth, 40000, noise, rough ? 0.03 : 0.0, rough, 300 + static_cast<unsigned>(count));
+        const PointSetDistance data =
+            scan_of(truth, 40000, noise, rough ? 0.03 : 0.0, rough, 300 + static_cast<unsigned>(count));
         const Track t = track_tube(data, wall_start(truth));
         const SectionErrors e = compare(t, truth);
-        std::printf("elliptic tube aspect %.1f, twist %.2f, noise %.2f%%%s: %zu steps, center within %.3f b, a within %.2f%%, b within %.2f%%, "
-                    "axis within %.1f deg, covers %.1f%%; stopped: %s / %s\n",
-                    aspect, twist, 100 * noise, rough ? " (3% strays, patches missing)" : "", e.steps, e.center, 100 * e.a, 100 * e.b, e.axis_deg,
-                    100 * e.covered, to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
+        std::printf(
+            "elliptic tube aspect %.1f, twist %.2f, noise %.2f%%%s: %zu steps, center within %.3f b, a within %.2f%%, "
+            "b within %.2f%%, "
+            "axis within %.1f deg, covers %.1f%%; stopped: %s / %s\n",
+            aspect, twist, 100 * noise, rough ? " (3% strays, patches missing)" : "", e.steps, e.center, 100 * e.a,
+            100 * e.b, e.axis_deg, 100 * e.covered, to_string(t.stopped_because).c_str(),
+            to_string(t.stopped_back).c_str());
         CHECK(e.center <= 0.05);
         CHECK(e.a <= 0.03);
         CHECK(e.b <= 0.03);
@@ -141,7 +153,8 @@ TEST_CASE("a round tube's section stays round, its axis carried without spin", "
   TubeTruth truth;
   truth.c = helix_centerline(8, 12, 1.1, 700);
   truth.finish();
-  for (std::size_t i = 0; i < truth.c.size(); ++i) truth.a.push_back(1.0), truth.b.push_back(1.0), truth.angle.push_back(0.0);
+  for (std::size_t i = 0; i < truth.c.size(); ++i)
+    truth.a.push_back(1.0), truth.b.push_back(1.0), truth.angle.push_back(0.0);
   const Track t = track_tube(scan_of(truth, 40000, 0.01, 0.0, false, 31), wall_start(truth));
   std::size_t round = 0;
   double turn = 0; // the largest turn of the section axis about the path between consecutive steps
@@ -152,8 +165,8 @@ TEST_CASE("a round tube's section stays round, its axis carried without spin", "
     turn = std::max(turn, std::abs(std::atan2(a.cross(b).dot(u), a.dot(b))) * 180 / M_PI);
   }
   const SectionErrors e = compare(t, truth);
-  std::printf("round tube: %zu steps, %zu round, section axis turns at most %.2f deg a step, radius within %.2f%%\n", t.steps.size(), round, turn,
-              100 * std::max(e.a, e.b));
+  std::printf("round tube: %zu steps, %zu round, section axis turns at most %.2f deg a step, radius within %.2f%%\n",
+              t.steps.size(), round, turn, 100 * std::max(e.a, e.b));
   CHECK(round >= t.steps.size() * 95 / 100);
   CHECK(turn < 3);
   CHECK(e.a <= 0.01);
@@ -171,9 +184,10 @@ TEST_CASE("tracking lofts: a circle that flattens, a radius that halves", "[exte
     const char* name;
     std::function<double(double)> a, b; // of the fraction along
   };
-  const std::vector<Loft> lofts{{"circle to an ellipse of aspect 2", [](double) { return 1.0; }, [](double f) { return 1.0 - 0.5 * f; }},
-                                {"radius halving", [](double f) { return 1.0 - 0.5 * f; }, [](double f) { return 1.0 - 0.5 * f; }},
-                                {"ellipse to circle, halving", [](double f) { return 1.2 - 0.7 * f; }, [](double f) { return 0.6 - 0.1 * f; }}};
+  const std::vector<Loft> lofts{
+      {"circle to an ellipse of aspect 2", [](double) { return 1.0; }, [](double f) { return 1.0 - 0.5 * f; }},
+      {"radius halving", [](double f) { return 1.0 - 0.5 * f; }, [](double f) { return 1.0 - 0.5 * f; }},
+      {"ellipse to circle, halving", [](double f) { return 1.2 - 0.7 * f; }, [](double f) { return 0.6 - 0.1 * f; }}};
   std::size_t count = 0;
   for (const Loft& loft : lofts)
     for (const double noise : {0.002, 0.02}) {
@@ -185,12 +199,15 @@ TEST_CASE("tracking lofts: a circle that flattens, a radius that halves", "[exte
         const double f = truth.arc[i] / truth.arc.back();
         truth.a.push_back(loft.a(f)), truth.b.push_back(loft.b(f)), truth.angle.push_back(0.7);
       }
-      const Track t = track_tube(scan_of(truth, 40000, noise, 0.0, false, 50 + static_cast<unsigned>(count)), wall_start(truth));
+      const Track t =
+          track_tube(scan_of(truth, 40000, noise, 0.0, false, 50 + static_cast<unsigned>(count)), wall_start(truth));
       const SectionErrors e = compare(t, truth);
-      std::printf("loft, %s, noise %.1f%%: %zu steps, center within %.3f b, a within %.2f%%, b within %.2f%%, axis within %.1f deg, covers %.1f%%; "
-                  "stopped: %s / %s\n",
-                  loft.name, 100 * noise, e.steps, e.center, 100 * e.a, 100 * e.b, e.axis_deg, 100 * e.covered, to_string(t.stopped_because).c_str(),
-                  to_string(t.stopped_back).c_str());
+      std::printf(
+          "loft, %s, noise %.1f%%: %zu steps, center within %.3f b, a within %.2f%%, b within %.2f%%, axis within %.1f "
+          "deg, covers %.1f%%; "
+          "stopped: %s / %s\n",
+          loft.name, 100 * noise, e.steps, e.center, 100 * e.a, 100 * e.b, e.axis_deg, 100 * e.covered,
+          to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
       CHECK(e.center <= 0.05);
       CHECK(e.a <= 0.03);
       CHECK(e.b <= 0.03);

@@ -88,7 +88,8 @@ FourTemplates four_templates() {
   FourTemplates x;
   x.bump = BumpTemplate(BumpParams{pose, 0.6, 1.7, 1.1}, patch);
   x.ridge = RidgeTemplate(RidgeParams{pose, 0.5, 0.8}, patch);
-  x.hole = HoleTemplate(HoleParams{pose, 1.2, 0.7, 0.4, 0.13}, patch); // (the chamfer ends between two rows of the wall: at a row, the points bend there)
+  x.hole = HoleTemplate(HoleParams{pose, 1.2, 0.7, 0.4, 0.13},
+                        patch); // (the chamfer ends between two rows of the wall: at a row, the points bend there)
   x.tube = TubeTemplate(TubeParams{pose, 0.4}, 1.0);
   return x;
 }
@@ -194,13 +195,15 @@ TEST_CASE("tube: an elliptic section's distances against the ellipse's, its cano
     const TubeTemplate tube(TubeParams{pose, a, b}, 2.0);
     // the ellipse densely: y = b cos t along v, z = a sin t along n
     std::vector<Eigen::Vector2d> ellipse;
-    for (int k = 0; k < 20000; ++k) ellipse.emplace_back(b * std::cos(2 * M_PI * k / 20000), a * std::sin(2 * M_PI * k / 20000));
+    for (int k = 0; k < 20000; ++k)
+      ellipse.emplace_back(b * std::cos(2 * M_PI * k / 20000), a * std::sin(2 * M_PI * k / 20000));
     std::vector<Vec3> pts;
     std::vector<double> truth;
     for (int k = 0; k < 48; ++k)
       for (const double off : {-0.3, -0.1, -0.02, 0.0, 0.02, 0.1, 0.3}) {
         const double t = 2 * M_PI * (k + 0.37) / 48;
-        const Eigen::Vector2d on(b * std::cos(t), a * std::sin(t)), normal = Eigen::Vector2d(std::cos(t) / b, std::sin(t) / a).normalized();
+        const Eigen::Vector2d on(b * std::cos(t), a * std::sin(t)),
+            normal = Eigen::Vector2d(std::cos(t) / b, std::sin(t) / a).normalized();
         const Eigen::Vector2d q = on + off * b * normal;
         double best = std::numeric_limits<double>::infinity();
         for (const Eigen::Vector2d& e : ellipse) best = std::min(best, (e - q).norm());
@@ -295,11 +298,13 @@ void check_batch(const FeatureTemplate& t, const PartLayout& part) {
   std::vector<Vec3> plain;
   t.points(part.samples, plain);
   double worst_plain = 0;
-  for (std::size_t i = 0; i < part.samples.size(); ++i) worst_plain = std::max(worst_plain, (t.point(part.samples[i]) - plain[i]).cwiseAbs().maxCoeff());
+  for (std::size_t i = 0; i < part.samples.size(); ++i)
+    worst_plain = std::max(worst_plain, (t.point(part.samples[i]) - plain[i]).cwiseAbs().maxCoeff());
   CHECK(worst_plain == 0.0);
 }
 
-TEST_CASE("points(samples) gives point(sample) and point(sample, J) for every sample, bit for bit", "[templates][derivatives]") {
+TEST_CASE("points(samples) gives point(sample) and point(sample, J) for every sample, bit for bit",
+          "[templates][derivatives]") {
   const FourTemplates x = four_templates();
   check_batch(x.bump, x.bump.layout(9).inner);
   check_batch(x.ridge, x.ridge.layout(9).inner);
@@ -430,9 +435,9 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
   // distances and their Jacobians are a closed form: beyond the bump's ellipse, the ridge's and the
   // step's band on either side, over the hole's plate, near its rim too), inside the hole's rim and
   // below it, around the tube
-  std::vector<Vec3> local = {{0.3, 0.2, 1.4}, {1.1, -0.6, 0.5}, {-1.8, 0.9, -0.3}, {4.0, 3.0, 0.2},
-                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9}, {2.35, 0.05, -0.1},
-                             {1.0, -2.5, 0.4}, {-2.0, 2.2, 1.3}, {-3.0, -4.0, -0.6}, {2.9, 0.3, 0.25}};
+  std::vector<Vec3> local = {{0.3, 0.2, 1.4},  {1.1, -0.6, 0.5},  {-1.8, 0.9, -0.3},  {4.0, 3.0, 0.2},
+                             {0.5, 1.2, -0.4}, {2.0, -1.0, -1.1}, {0.2, 0.4, 1.9},    {2.35, 0.05, -0.1},
+                             {1.0, -2.5, 0.4}, {-2.0, 2.2, 1.3},  {-3.0, -4.0, -0.6}, {2.9, 0.3, 0.25}};
   std::vector<Vec3> points;
   for (const Vec3& l : local) points.push_back(pose.to_world(l));
   for (const auto& tmpl : all) {
@@ -453,7 +458,8 @@ TEST_CASE("surface distances' parameter Jacobians match central differences for 
       plus->surface_distances(points, dp, nullptr);
       minus->surface_distances(points, dm, nullptr);
       const Eigen::VectorXd fd = (dp - dm) / (2 * step);
-      INFO(tmpl->name() << " parameter " << k << ": analytic " << J.col(k).transpose() << " differences " << fd.transpose());
+      INFO(tmpl->name() << " parameter " << k << ": analytic " << J.col(k).transpose() << " differences "
+                        << fd.transpose());
       CHECK((fd - J.col(k)).cwiseAbs().maxCoeff() <= 1e-5 * std::max(1.0, J.col(k).cwiseAbs().maxCoeff()));
     }
   }
@@ -483,7 +489,8 @@ TEST_CASE("swept tubes: radius, rotation-minimizing frames, closed rings and cro
     ScanOptions o;
     o.points = 3000, o.seed = 5;
     double worst = 0;
-    for (const Point& p : sample_surface(tube, o).points) worst = std::max(worst, std::abs(polyline_distance(c, false, to_eigen(p)) - 1.0));
+    for (const Point& p : sample_surface(tube, o).points)
+      worst = std::max(worst, std::abs(polyline_distance(c, false, to_eigen(p)) - 1.0));
     CHECK(worst < 0.01); // chords of 32 vertices around and of the polyline
   }
   SECTION("a closed figure eight: no twist at the seam; crossing itself when its lobes pass closer than 2r") {
@@ -499,7 +506,8 @@ TEST_CASE("swept tubes: radius, rotation-minimizing frames, closed rings and cro
     const std::size_t n = c.size();
     auto longest_between = [&](std::size_t i, std::size_t j) {
       double longest = 0;
-      for (std::size_t k = 0; k < 24; ++k) longest = std::max(longest, (to_eigen(g.points[j * 24 + k]) - to_eigen(g.points[i * 24 + k])).norm());
+      for (std::size_t k = 0; k < 24; ++k)
+        longest = std::max(longest, (to_eigen(g.points[j * 24 + k]) - to_eigen(g.points[i * 24 + k])).norm());
       return longest;
     };
     CHECK(longest_between(n - 1, 0) < 1.1 * longest_between(n - 2, n - 1));

@@ -52,7 +52,8 @@ TEST_CASE("too few points for any choice are said as such, whatever they hold", 
       if (kind == 0)
         for (std::size_t i = 0; i < n; ++i) g.points.emplace_back(u(rng), u(rng), u(rng));
       else
-        g = plate(n, 8, 0.02, static_cast<unsigned>(rng()), [&](double x, double y) { return kind == 2 ? bump(x, y, 0, 0, 1.5, 2, 1.5) : 0.0; });
+        g = plate(n, 8, 0.02, static_cast<unsigned>(rng()),
+                  [&](double x, double y) { return kind == 2 ? bump(x, y, 0, 0, 1.5, 2, 1.5) : 0.0; });
       INFO(n << " points, " << (kind == 0 ? "a cloud" : kind == 1 ? "a plate" : "a bump"));
       const Recognition r = recognize(prepare_region(g, "few"));
       ++cases;
@@ -61,7 +62,8 @@ TEST_CASE("too few points for any choice are said as such, whatever they hold", 
     }
   }
   CHECK(flagged >= cases / 2);
-  const Recognition enough = recognize(prepare_region(plate(300, 8, 0.02, 5, [](double x, double y) { return bump(x, y, 0, 0, 1.5, 2, 1.5); }), "enough"));
+  const Recognition enough = recognize(prepare_region(
+      plate(300, 8, 0.02, 5, [](double x, double y) { return bump(x, y, 0, 0, 1.5, 2, 1.5); }), "enough"));
   CHECK(to_string(enough.type) == "bump");
   CHECK(!warns(enough, "too_few_points"));
 }
@@ -81,11 +83,14 @@ TEST_CASE("a region holding two features is said to; one holding one is not", "[
     const unsigned seed = static_cast<unsigned>(rng());
     if (static_cast<std::size_t>(k) % every != 0) continue;
     const auto first = [&](double x, double y) {
-      return kind == 1 ? (std::abs(x + apart / 2) < a ? h * std::pow(1 - std::pow((x + apart / 2) / a, 2), 3) : 0.0) : bump(x, y, -apart / 2, 0, h, a, 0.8 * a);
+      return kind == 1 ? (std::abs(x + apart / 2) < a ? h * std::pow(1 - std::pow((x + apart / 2) / a, 2), 3) : 0.0)
+                       : bump(x, y, -apart / 2, 0, h, a, 0.8 * a);
     };
     const auto second = [&](double x, double y) {
       return kind == 0 ? bump(x, y, apart / 2, 0, 0.8 * h, 0.9 * a, 0.7 * a)
-                       : (std::abs(x - apart / 2) < 0.7 * a ? 0.8 * h * std::pow(1 - std::pow((x - apart / 2) / (0.7 * a), 2), 3) : 0.0);
+                       : (std::abs(x - apart / 2) < 0.7 * a
+                              ? 0.8 * h * std::pow(1 - std::pow((x - apart / 2) / (0.7 * a), 2), 3)
+                              : 0.0);
     };
     // a strip L long and 2.5 a wide
     Geometry g, one;
@@ -97,7 +102,11 @@ TEST_CASE("a region holding two features is said to; one holding one is not", "[
       g.points.emplace_back(x, y, first(x, y) + second(x, y) + z);
       one.points.emplace_back(x, y, first(x, y) + z);
     }
-    INFO("pair " << k << ": " << (kind == 0 ? "two bumps" : kind == 1 ? "two ridges" : "a bump and a ridge") << " " << apart << " apart, noise " << noise);
+    INFO("pair " << k << ": "
+                 << (kind == 0   ? "two bumps"
+                     : kind == 1 ? "two ridges"
+                                 : "a bump and a ridge")
+                 << " " << apart << " apart, noise " << noise);
     const Recognition both = recognize(prepare_region(g, "two"));
     ++pairs;
     CHECK(both.type);
@@ -126,7 +135,8 @@ TEST_CASE("a hole's void with stray points in it is still a hole", "[told][robus
         g.points.emplace_back(x, y, e(rng));
       }
       std::uniform_real_distribution<double> z(-0.04, 0.04), w(-8.4, 8.4);
-      for (std::size_t i = 0; i < static_cast<std::size_t>(strays * static_cast<double>(n)); ++i) g.points.emplace_back(w(rng), w(rng), z(rng));
+      for (std::size_t i = 0; i < static_cast<std::size_t>(strays * static_cast<double>(n)); ++i)
+        g.points.emplace_back(w(rng), w(rng), z(rng));
       INFO(n << " points, " << strays << " stray");
       const Recognition r = recognize(prepare_region(g, "hole"));
       ++cases;

@@ -97,8 +97,8 @@ TreeErrors compare(const Track& t, const TrueTree& tree) {
   std::vector<std::vector<double>> feet(tree.tubes.size());
   for (const TrackBranch& b : branches) {
     if (std::getenv("FFIT_DEBUG_TREES"))
-      std::printf(" branch %d of %d: %zu steps, stopped %s / %s\n", b.id, b.parent, b.steps.size(), to_string(b.stopped_because).c_str(),
-                  to_string(b.stopped_inward).c_str());
+      std::printf(" branch %d of %d: %zu steps, stopped %s / %s\n", b.id, b.parent, b.steps.size(),
+                  to_string(b.stopped_because).c_str(), to_string(b.stopped_inward).c_str());
     for (const TrackStep& s : b.steps) {
       ++e.steps;
       std::size_t best = 0;
@@ -108,8 +108,12 @@ TreeErrors compare(const Track& t, const TrueTree& tree) {
         if (d / tree.tubes[k].r < off) off = d / tree.tubes[k].r, best = k, arc = a;
       }
       if (std::getenv("FFIT_DEBUG_TREES"))
-        std::printf("  branch %d step %d: tube %zu arc %.2f, center off %.3f r, radius %.4f (%.4f; %.4f x %.4f, axis %.3f %.3f %.3f, objective %.3g, %d iterations, %zu points)%s\n", b.id, s.index, best, arc, off, s.local_radius(), tree.tubes[best].r, s.value("radius_u"), s.value("radius_v"), s.axis.x(), s.axis.y(), s.axis.z(), s.objective, s.iterations, s.points,
-                    near_junction(s.center, 0) ? " (junction)" : "");
+        std::printf(
+            "  branch %d step %d: tube %zu arc %.2f, center off %.3f r, radius %.4f (%.4f; %.4f x %.4f, axis %.3f %.3f "
+            "%.3f, objective %.3g, %d iterations, %zu points)%s\n",
+            b.id, s.index, best, arc, off, s.local_radius(), tree.tubes[best].r, s.value("radius_u"),
+            s.value("radius_v"), s.axis.x(), s.axis.y(), s.axis.z(), s.objective, s.iterations, s.points,
+            near_junction(s.center, 0) ? " (junction)" : "");
       if (near_junction(s.center, 0)) continue;
       if (off > 0.5) {
         ++e.stray_steps;
@@ -125,7 +129,9 @@ TreeErrors compare(const Track& t, const TrueTree& tree) {
     std::size_t seen = 0, all = 0;
     for (std::size_t i = 0; i < tube.c.size(); ++i) {
       // (a tube's end at a junction, and the ends of the scan, which a step's half length may not reach)
-      if (near_junction(tube.c[i], tube.r) || tube.arc[i] < 0.5 * tube.r || tube.arc[i] > tube.arc.back() - 0.5 * tube.r) continue;
+      if (near_junction(tube.c[i], tube.r) || tube.arc[i] < 0.5 * tube.r ||
+          tube.arc[i] > tube.arc.back() - 0.5 * tube.r)
+        continue;
       ++all;
       bool near = false;
       for (double a : feet[k]) near = near || std::abs(a - tube.arc[i]) <= tube.r;
@@ -175,7 +181,8 @@ TrueTree three_levels() {
     const Vec3 across = Vec3::UnitY();
     for (const double turn : {1.0, -1.0}) {
       const Vec3 e = Eigen::AngleAxisd(turn * h, d.cross(across).normalized()) * d;
-      t.tubes.push_back({limb(at, (e + turn * 0.0 * across).normalized(), 9, 0.2, d.cross(e).normalized()), side > 0 ? 0.64 : (turn > 0 ? 0.64 : 0.5)});
+      t.tubes.push_back({limb(at, (e + turn * 0.0 * across).normalized(), 9, 0.2, d.cross(e).normalized()),
+                         side > 0 ? 0.64 : (turn > 0 ? 0.64 : 0.5)});
     }
   }
   for (TrueTube& tube : t.tubes) tube.finish();
@@ -207,8 +214,10 @@ Vec3 start_on(const TrueTree& tree, std::size_t k) {
 void check_tree(const char* what, const PointSetDistance& data, const Vec3& start, const TrueTree& tree) {
   const Track t = track_tube(data, start);
   const TreeErrors e = compare(t, tree);
-  std::printf("%s: %zu branches, %zu junctions, %zu steps (%zu on no tube), center within %.3f r, radius within %.2f%%, every tube %.0f%% covered\n",
-              what, e.branches, t.junctions.size(), e.steps, e.stray_steps, e.center, 100 * e.radius, 100 * e.covered);
+  std::printf(
+      "%s: %zu branches, %zu junctions, %zu steps (%zu on no tube), center within %.3f r, radius within %.2f%%, every "
+      "tube %.0f%% covered\n",
+      what, e.branches, t.junctions.size(), e.steps, e.stray_steps, e.center, 100 * e.radius, 100 * e.covered);
   CHECK(t.junctions.size() == tree.junctions.size());
   CHECK(e.stray_steps == 0);
   CHECK(e.center <= 0.05);
@@ -240,16 +249,21 @@ TEST_CASE("tracking branching tubes: Y and T junctions", "[extend][tree]") {
   for (const Case& c : cases)
     for (const double noise : {0.0002, 0.01, 0.03}) {
       if (count++ % test::suite_every()) continue;
-      if (const char* only = std::getenv("FFIT_TREES_CASE"); only && std::atoi(only) != static_cast<int>(count - 1)) continue;
+      if (const char* only = std::getenv("FFIT_TREES_CASE"); only && std::atoi(only) != static_cast<int>(count - 1))
+        continue;
       ++ran;
       // each in a pose of its own (turned, scaled by 0.05 to 20), started on one of its tubes in turn
-      const Mat3 R = Eigen::AngleAxisd(0.7 * static_cast<double>(count), Vec3(1, 2, 3 + static_cast<double>(count % 4)).normalized()).toRotationMatrix();
+      const Mat3 R = Eigen::AngleAxisd(0.7 * static_cast<double>(count),
+                                       Vec3(1, 2, 3 + static_cast<double>(count % 4)).normalized())
+                         .toRotationMatrix();
       const double scale = std::pow(10.0, -1.3 + 2.6 * static_cast<double>((count * 7) % 11) / 10);
       const TrueTree tree = posed(c.tree, R, scale, Vec3(3, -2, 5) * scale);
       const std::size_t on = count % tree.tubes.size();
-      const PointSetDistance data = scan_of(tree, 150 / (scale * scale), noise, noise == 0.03 ? 0.02 : 0.0, 700 + static_cast<unsigned>(count));
+      const PointSetDistance data =
+          scan_of(tree, 150 / (scale * scale), noise, noise == 0.03 ? 0.02 : 0.0, 700 + static_cast<unsigned>(count));
       char what[200];
-      std::snprintf(what, sizeof what, "%s, noise %.2f%%, scale %.3g, start on tube %zu", c.name.c_str(), 100 * noise, scale, on);
+      std::snprintf(what, sizeof what, "%s, noise %.2f%%, scale %.3g, start on tube %zu", c.name.c_str(), 100 * noise,
+                    scale, on);
       check_tree(what, data, start_on(tree, on), tree);
     }
   CHECK(ran > 0);
@@ -280,9 +294,11 @@ TEST_CASE("a tube crossing itself is one track through the crossing, not a tree"
     const PointSetDistance data = scan_of(tree, 150, noise, 0.0, 77);
     const Track t = track_tube(data, start_on(tree, 0));
     const TreeErrors e = compare(t, tree);
-    std::printf("open figure eight, noise %.1f%%: %zu branches, %zu steps, center within %.3f r, radius within %.2f%%, %.0f%% covered; stopped: %s / %s\n",
-                100 * noise, e.branches, e.steps, e.center, 100 * e.radius, 100 * e.covered, to_string(t.stopped_because).c_str(),
-                to_string(t.stopped_back).c_str());
+    std::printf(
+        "open figure eight, noise %.1f%%: %zu branches, %zu steps, center within %.3f r, radius within %.2f%%, %.0f%% "
+        "covered; stopped: %s / %s\n",
+        100 * noise, e.branches, e.steps, e.center, 100 * e.radius, 100 * e.covered,
+        to_string(t.stopped_because).c_str(), to_string(t.stopped_back).c_str());
     CHECK(t.branches.empty());
     CHECK(t.junctions.empty());
     CHECK(e.center <= 0.05);

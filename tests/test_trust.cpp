@@ -48,11 +48,16 @@ Shape make_shape(const std::string& type, double height, double spin, double k =
   const Patch patch = square_patch(pose, 16 * k);
   Shape s;
   s.type = type;
-  if (type == "bump") s.truth = std::make_unique<BumpTemplate>(BumpParams{pose, height, 3.2 * k, 2.2 * k}, patch);
-  else if (type == "ridge") s.truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, height, 1.6 * k}, patch);
-  else if (type == "step") s.truth = std::make_unique<StepTemplate>(StepParams{pose, height, 1.6 * k}, patch);
-  else if (type == "hole") s.truth = std::make_unique<HoleTemplate>(HoleParams{pose, 3.0 * k, 2.0 * k, 0.0}, patch);
-  else s.truth = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, 3.0 * k, 3.0 * k}, patch), s.type = "none";
+  if (type == "bump")
+    s.truth = std::make_unique<BumpTemplate>(BumpParams{pose, height, 3.2 * k, 2.2 * k}, patch);
+  else if (type == "ridge")
+    s.truth = std::make_unique<RidgeTemplate>(RidgeParams{pose, height, 1.6 * k}, patch);
+  else if (type == "step")
+    s.truth = std::make_unique<StepTemplate>(StepParams{pose, height, 1.6 * k}, patch);
+  else if (type == "hole")
+    s.truth = std::make_unique<HoleTemplate>(HoleParams{pose, 3.0 * k, 2.0 * k, 0.0}, patch);
+  else
+    s.truth = std::make_unique<BumpTemplate>(BumpParams{pose, 0.0, 3.0 * k, 3.0 * k}, patch), s.type = "none";
   return s;
 }
 
@@ -88,48 +93,51 @@ TEST_CASE("one decision from noise 0.02% to 3% of the patch", "[trust][decision]
     bool missing;
   } variants[] = {{1, 0.4, 0, false}, {0.3, 1.3, 0.05, true}, {25, 2.2, 0, true}};
   for (const auto& v : variants)
-  for (double share : {0.0002, 0.001, 0.005, 0.01, 0.03}) {
-    const double noise = share * 16 * v.k;
-    for (const std::string type : {"none", "bump", "ridge", "step", "hole"}) {
-      if (cases++ % test::suite_every()) continue;
-      // a feature three noise levels tall (a hole: any noise)
-      const Shape s = make_shape(type, 3 * noise, v.spin, v.k);
-      Geometry scan = scan_of(*s.truth, noise, 11 + static_cast<unsigned>(cases), 8000, v.outliers);
-      if (v.missing) { // a corner of the patch (an enclosed void would be a hole)
-        const Pose pose = s.truth->pose();
-        Geometry kept;
-        for (const Point& p : scan.points)
-          if ((pose.to_local(to_eigen(p)).head<2>() - Eigen::Vector2d(8, -8) * v.k).norm() > 4 * v.k) kept.points.push_back(p);
-        scan = kept;
-      }
-      const Region region = prepare_region(scan);
-      const Recognition rec = recognize(region);
-      confusion[s.type][to_string(rec.type)]++;
-      std::printf("size %5.1f noise %5.2f%%  %-5s -> %-5s  margin %8.1f (%s), none %8.1f%s\n", 16 * v.k, 100 * share, s.type.c_str(),
-                  to_string(rec.type).c_str(), rec.margin.runner_up, to_string(rec.margin.runner_up_type).c_str(), rec.margin.none,
-                  rec.ambiguous ? " ambiguous" : "");
-      if (std::getenv("FFIT_TRUST_DEBUG"))
-        for (const FitResult& c : rec.candidates)
-          std::printf("      %-5s bic %10.1f  base %10.1f  void %8.1f  noise %.5f e %.4f  on a %s  %s\n", to_string(c.type).c_str(), c.score.bic,
-                    c.base_score.bic, c.score.void_log_likelihood, c.score.noise, c.score.contamination,
-                    to_string(c.fitted->base.type).c_str(), c.failure.c_str());
-      if (std::getenv("FFIT_TRUST_DEBUG"))
-        for (const FitResult& c : rec.candidates) {
-          const Eigen::VectorXd q = c.fitted->parameters();
-          std::printf("        %s:", to_string(c.type).c_str());
-          for (Eigen::Index i = 0; i < q.size(); ++i) std::printf(" %.4g", q[i]);
-          std::printf("  support %zu  se", c.support);
-          for (Eigen::Index i = 0; i < c.standard_errors.intrinsic.size(); ++i) std::printf(" %.3g", c.standard_errors.intrinsic[i]);
-          std::printf("\n");
-          const Eigen::VectorXd q0 = c.start->parameters();
-          std::printf("        start:");
-          for (Eigen::Index i = 0; i < q0.size(); ++i) std::printf(" %.4g", q0[i]);
-          std::printf("\n");
+    for (double share : {0.0002, 0.001, 0.005, 0.01, 0.03}) {
+      const double noise = share * 16 * v.k;
+      for (const std::string type : {"none", "bump", "ridge", "step", "hole"}) {
+        if (cases++ % test::suite_every()) continue;
+        // a feature three noise levels tall (a hole: any noise)
+        const Shape s = make_shape(type, 3 * noise, v.spin, v.k);
+        Geometry scan = scan_of(*s.truth, noise, 11 + static_cast<unsigned>(cases), 8000, v.outliers);
+        if (v.missing) { // a corner of the patch (an enclosed void would be a hole)
+          const Pose pose = s.truth->pose();
+          Geometry kept;
+          for (const Point& p : scan.points)
+            if ((pose.to_local(to_eigen(p)).head<2>() - Eigen::Vector2d(8, -8) * v.k).norm() > 4 * v.k)
+              kept.points.push_back(p);
+          scan = kept;
         }
-      INFO(s.type << " at noise " << 100 * share << "% on a patch of " << 16 * v.k);
-      CHECK(to_string(rec.type) == s.type);
+        const Region region = prepare_region(scan);
+        const Recognition rec = recognize(region);
+        confusion[s.type][to_string(rec.type)]++;
+        std::printf("size %5.1f noise %5.2f%%  %-5s -> %-5s  margin %8.1f (%s), none %8.1f%s\n", 16 * v.k, 100 * share,
+                    s.type.c_str(), to_string(rec.type).c_str(), rec.margin.runner_up,
+                    to_string(rec.margin.runner_up_type).c_str(), rec.margin.none, rec.ambiguous ? " ambiguous" : "");
+        if (std::getenv("FFIT_TRUST_DEBUG"))
+          for (const FitResult& c : rec.candidates)
+            std::printf("      %-5s bic %10.1f  base %10.1f  void %8.1f  noise %.5f e %.4f  on a %s  %s\n",
+                        to_string(c.type).c_str(), c.score.bic, c.base_score.bic, c.score.void_log_likelihood,
+                        c.score.noise, c.score.contamination, to_string(c.fitted->base.type).c_str(),
+                        c.failure.c_str());
+        if (std::getenv("FFIT_TRUST_DEBUG"))
+          for (const FitResult& c : rec.candidates) {
+            const Eigen::VectorXd q = c.fitted->parameters();
+            std::printf("        %s:", to_string(c.type).c_str());
+            for (Eigen::Index i = 0; i < q.size(); ++i) std::printf(" %.4g", q[i]);
+            std::printf("  support %zu  se", c.support);
+            for (Eigen::Index i = 0; i < c.standard_errors.intrinsic.size(); ++i)
+              std::printf(" %.3g", c.standard_errors.intrinsic[i]);
+            std::printf("\n");
+            const Eigen::VectorXd q0 = c.start->parameters();
+            std::printf("        start:");
+            for (Eigen::Index i = 0; i < q0.size(); ++i) std::printf(" %.4g", q0[i]);
+            std::printf("\n");
+          }
+        INFO(s.type << " at noise " << 100 * share << "% on a patch of " << 16 * v.k);
+        CHECK(to_string(rec.type) == s.type);
+      }
     }
-  }
   test::print_confusion("Confusion matrix", confusion);
 }
 
@@ -149,16 +157,17 @@ TEST_CASE("the region's noise from sparse scans to scans far denser than their n
     std::size_t points;
     double noise; // (the patch is 16 wide)
   };
-  const std::vector<Case> cases{{"bump", 2000, 0.05},   {"step", 2000, 0.3},     {"none", 20000, 0.16},
-                                {"ridge", 20000, 0.02}, {"bump", 300000, 0.3},   {"step", 300000, 0.48},
-                                {"none", 300000, 0.3},  {"hole", 300000, 0.2},   {"ridge", 100000, 0.4}};
+  const std::vector<Case> cases{{"bump", 2000, 0.05},   {"step", 2000, 0.3},   {"none", 20000, 0.16},
+                                {"ridge", 20000, 0.02}, {"bump", 300000, 0.3}, {"step", 300000, 0.48},
+                                {"none", 300000, 0.3},  {"hole", 300000, 0.2}, {"ridge", 100000, 0.4}};
   std::size_t k = 0;
   for (const Case& c : cases) {
     if (k++ % test::suite_every()) continue;
     const Shape s = make_shape(c.type, 1.5, 0.4 * static_cast<double>(k), 1);
     const Region region = prepare_region(scan_of(*s.truth, c.noise, 40 + static_cast<unsigned>(k), c.points));
     const double read = region.noise * region.scale;
-    INFO(c.type << ", " << c.points << " points, noise " << c.noise << ": read " << read << " (spacing " << region.spacing * region.scale << ")");
+    INFO(c.type << ", " << c.points << " points, noise " << c.noise << ": read " << read << " (spacing "
+                << region.spacing * region.scale << ")");
     CHECK(std::abs(read / c.noise - 1) < 0.2);
   }
 }
@@ -166,7 +175,8 @@ TEST_CASE("the region's noise from sparse scans to scans far denser than their n
 TEST_CASE("two standard errors hold the truth 90-98% of the time, for each type", "[trust][coverage]") {
   const int seeds = 60;
   for (const std::string type : {"bump", "ridge", "step", "hole"}) {
-    const double noise = (std::getenv("FFIT_COVERAGE_NOISE") ? std::atof(std::getenv("FFIT_COVERAGE_NOISE")) : 0.005) * 16;
+    const double noise =
+        (std::getenv("FFIT_COVERAGE_NOISE") ? std::atof(std::getenv("FFIT_COVERAGE_NOISE")) : 0.005) * 16;
     const Shape s = make_shape(type, 1.2, 0.4);
     const Eigen::VectorXd truth = s.truth->parameters();
     const std::vector<std::string> names = s.truth->parameter_names();
@@ -197,8 +207,8 @@ TEST_CASE("two standard errors hold the truth 90-98% of the time, for each type"
     }
     const double runs = std::ceil(static_cast<double>(seeds) / static_cast<double>(test::suite_every()));
     for (const auto& [name, count] : held)
-      std::printf("%-5s %-10s held %5.1f%%   mean |error| %.5f   mean SE %.5f\n", type.c_str(), name.c_str(), 100 * count / runs,
-                  mean_error[name] / runs, mean_se[name] / runs);
+      std::printf("%-5s %-10s held %5.1f%%   mean |error| %.5f   mean SE %.5f\n", type.c_str(), name.c_str(),
+                  100 * count / runs, mean_error[name] / runs, mean_se[name] / runs);
     const double share = static_cast<double>(total_held) / total;
     std::printf("%-5s all        held %5.1f%% of %d\n", type.c_str(), 100 * share, total);
     INFO(type << ": two standard errors held the truth in " << 100 * share << "% of " << total);
@@ -225,11 +235,14 @@ TEST_CASE("experiment: a hole's rim errors against the point density and the sha
         const Vec3 d = pose.to_local(h.pose.center);
         Eigen::Vector4d e(h.radius_u - a, h.radius_v - b, d.x(), d.y());
         sum += e, sum2 += e.cwiseAbs2();
-        se += Eigen::Vector4d(fit.standard_errors.intrinsic[0], fit.standard_errors.intrinsic[1], fit.standard_errors.center, 0);
+        se += Eigen::Vector4d(fit.standard_errors.intrinsic[0], fit.standard_errors.intrinsic[1],
+                              fit.standard_errors.center, 0);
       }
       const Eigen::VectorXd mean = sum / runs, sd = (sum2 / runs - mean.cwiseAbs2()).cwiseSqrt();
-      std::printf("a %.1f b %.1f n %5zu: a bias %+.4f sd %.4f (SE %.4f)  b bias %+.4f sd %.4f (SE %.4f)  center sd %.4f %.4f (SE %.4f)\n", a, b, n,
-                  mean[0], sd[0], se[0] / runs, mean[1], sd[1], se[1] / runs, sd[2], sd[3], se[2] / runs);
+      std::printf(
+          "a %.1f b %.1f n %5zu: a bias %+.4f sd %.4f (SE %.4f)  b bias %+.4f sd %.4f (SE %.4f)  center sd %.4f %.4f "
+          "(SE %.4f)\n",
+          a, b, n, mean[0], sd[0], se[0] / runs, mean[1], sd[1], se[1] / runs, sd[2], sd[3], se[2] / runs);
     }
 }
 
@@ -237,7 +250,8 @@ TEST_CASE("experiment: a hole's rim errors against the point density and the sha
 // patch, a good laser scanner) and a round one at noise 0.004 were recognized as none: every
 // candidate's sigma was about 1.5 times the base plane's.
 TEST_CASE("low-noise holes are holes", "[trust][decision]") {
-  for (const auto& [a, b, noise] : std::vector<std::tuple<double, double, double>>{{3, 2, 0.01}, {2.5, 2.5, 0.004}, {4, 1.6, 0.0032}}) {
+  for (const auto& [a, b, noise] :
+       std::vector<std::tuple<double, double, double>>{{3, 2, 0.01}, {2.5, 2.5, 0.004}, {4, 1.6, 0.0032}}) {
     const Pose pose = tilted(0.9);
     const HoleTemplate truth(HoleParams{pose, a, b, 0.0}, square_patch(pose, 16));
     const Region region = prepare_region(scan_of(truth, noise, 5));
@@ -282,14 +296,16 @@ TEST_CASE("cavities, grooves, sparse and noisy scans", "[trust][decision]") {
     std::size_t points;
     bool normals;
   };
-  const std::vector<Case> cases = {{"bump", -1.5, 0.01, 8000, true},  {"bump", -1.5, 0.01, 8000, false}, {"ridge", -1.2, 0.01, 8000, true},
-                                   {"ridge", -1.2, 0.01, 8000, false}, {"bump", 1.5, 0.02, 400, false},  {"ridge", 1.2, 0.02, 400, false},
+  const std::vector<Case> cases = {{"bump", -1.5, 0.01, 8000, true},  {"bump", -1.5, 0.01, 8000, false},
+                                   {"ridge", -1.2, 0.01, 8000, true}, {"ridge", -1.2, 0.01, 8000, false},
+                                   {"bump", 1.5, 0.02, 400, false},   {"ridge", 1.2, 0.02, 400, false},
                                    {"bump", 1.5, 0.075, 8000, false}, {"ridge", 1.2, 0.06, 8000, false}};
   for (const Case& c : cases) {
     const Shape s = make_shape(c.type, c.height, 2.0);
     const Region region = prepare_region(scan_of(*s.truth, c.noise, 21, c.points, 0, c.normals));
     const Recognition rec = recognize(region);
-    INFO(c.type << " of height " << c.height << ", " << c.points << " points, noise " << c.noise << (c.normals ? ", normals" : ""));
+    INFO(c.type << " of height " << c.height << ", " << c.points << " points, noise " << c.noise
+                << (c.normals ? ", normals" : ""));
     REQUIRE(to_string(rec.type) == c.type);
     const FitResult& fit = candidate(rec, template_type_from_string(c.type));
     const Eigen::VectorXd truth = s.truth->parameters(), q = fit.fitted->parameters();
@@ -297,11 +313,13 @@ TEST_CASE("cavities, grooves, sparse and noisy scans", "[trust][decision]") {
     CHECK(std::abs(q[6] / expected - 1) < 0.03);
     if (c.type == "bump") CHECK(std::abs(q[7] / truth[7] - 1) < 0.03);
     if (c.type == "ridge") CHECK(std::abs(q[7] / truth[7] - 1) < 0.03);
-    const double normal = std::acos(std::clamp(fit.fitted->pose().normal().dot(s.truth->pose().normal()), -1.0, 1.0)) * 180 / M_PI;
+    const double normal =
+        std::acos(std::clamp(fit.fitted->pose().normal().dot(s.truth->pose().normal()), -1.0, 1.0)) * 180 / M_PI;
     CHECK((c.normals || c.height > 0 ? normal : 180 - normal) < 1.5);
-    std::printf("%-5s h %+.1f %5zu points noise %.3f%s: height %.4f (SE %.4f), %s %.4f (SE %.4f), normal %.2f deg%s\n", c.type.c_str(),
-                c.height, c.points, c.noise, c.normals ? " normals" : "", q[6], fit.standard_errors.intrinsic[0],
-                fit.fitted->parameter_names()[7].c_str(), q[7], fit.standard_errors.intrinsic[1], normal, fit.warnings.empty() ? "" : " (warned)");
+    std::printf("%-5s h %+.1f %5zu points noise %.3f%s: height %.4f (SE %.4f), %s %.4f (SE %.4f), normal %.2f deg%s\n",
+                c.type.c_str(), c.height, c.points, c.noise, c.normals ? " normals" : "", q[6],
+                fit.standard_errors.intrinsic[0], fit.fitted->parameter_names()[7].c_str(), q[7],
+                fit.standard_errors.intrinsic[1], normal, fit.warnings.empty() ? "" : " (warned)");
   }
 }
 

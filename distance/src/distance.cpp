@@ -15,9 +15,9 @@
 #include <CGAL/Orthogonal_k_neighbor_search.h>
 #include <CGAL/Search_traits_3.h>
 #include <CGAL/Search_traits_adapter.h>
+#include <CGAL/Spatial_sort_traits_adapter_3.h>
 #include <CGAL/property_map.h>
 #include <CGAL/spatial_sort.h>
-#include <CGAL/Spatial_sort_traits_adapter_3.h>
 #include <boost/iterator/counting_iterator.hpp>
 
 #include "ffit/kernel/error.h"
@@ -37,8 +37,9 @@ constexpr double smallest_mesh = 1e-90;
 
 void check_range(const Vec3& p, const char* what) {
   if (!(p.cwiseAbs().maxCoeff() < largest_coordinate))
-    throw InvalidArgument(std::string(what) + " has a coordinate beyond 1e100 in magnitude, where the distance trees' products overflow; "
-                                              "measure in a frame of the data (ffit/kernel/frame.h)");
+    throw InvalidArgument(std::string(what) +
+                          " has a coordinate beyond 1e100 in magnitude, where the distance trees' products overflow; "
+                          "measure in a frame of the data (ffit/kernel/frame.h)");
 }
 
 } // namespace
@@ -74,7 +75,9 @@ LargeVector<std::size_t> morton_order(const std::vector<P>& points) {
   };
   LargeVector<std::pair<std::uint64_t, std::size_t>> keyed(points.size());
   for (std::size_t i = 0; i < points.size(); ++i) {
-    const Vec3 t = ((as_vec3(points[i]) - lo).cwiseQuotient(extent) * 2097151.0).cwiseMax(Vec3::Zero()).cwiseMin(Vec3::Constant(2097151.0));
+    const Vec3 t = ((as_vec3(points[i]) - lo).cwiseQuotient(extent) * 2097151.0)
+                       .cwiseMax(Vec3::Zero())
+                       .cwiseMin(Vec3::Constant(2097151.0));
     keyed[i] = {spread(static_cast<std::uint64_t>(t.x())) | spread(static_cast<std::uint64_t>(t.y())) << 1 |
                     spread(static_cast<std::uint64_t>(t.z())) << 2,
                 i};
@@ -101,7 +104,10 @@ struct PointSetDistance::Impl {
 
   template <class P>
   explicit Impl(const std::vector<P>& input)
-      : input_index(morton_order(input)), position(input.size()), points(sorted(input, input_index)), map(points.data()),
+      : input_index(morton_order(input)),
+        position(input.size()),
+        points(sorted(input, input_index)),
+        map(points.data()),
         tree(boost::counting_iterator<std::size_t>(0), boost::counting_iterator<std::size_t>(points.size()),
              Tree::Splitter(), Traits(map)) {
     for (std::size_t k = 0; k < input_index.size(); ++k) position[input_index[k]] = k;
@@ -129,7 +135,8 @@ const std::vector<P>& checked_points(const std::vector<P>& points) {
 } // namespace
 
 PointSetDistance::PointSetDistance(std::vector<Point> points) : impl_(std::make_unique<Impl>(checked_points(points))) {}
-PointSetDistance::PointSetDistance(const std::vector<Vec3>& points) : impl_(std::make_unique<Impl>(checked_points(points))) {}
+PointSetDistance::PointSetDistance(const std::vector<Vec3>& points)
+    : impl_(std::make_unique<Impl>(checked_points(points))) {}
 PointSetDistance::~PointSetDistance() = default;
 
 Closest PointSetDistance::closest(const Vec3& q) const {
@@ -168,7 +175,9 @@ std::vector<std::size_t> PointSetDistance::within(const Vec3& q, double radius) 
 
 Vec3 PointSetDistance::point(std::size_t i) const { return to_eigen(impl_->points[impl_->position.at(i)]); }
 
-std::vector<std::size_t> PointSetDistance::spatial_order() const { return {impl_->input_index.begin(), impl_->input_index.end()}; }
+std::vector<std::size_t> PointSetDistance::spatial_order() const {
+  return {impl_->input_index.begin(), impl_->input_index.end()};
+}
 
 std::size_t PointSetDistance::size() const { return impl_->points.size(); }
 
@@ -196,10 +205,12 @@ struct MeshDistance::Impl {
     if (triangles.empty()) throw InvalidArgument("a mesh distance needs at least one non-degenerate face");
     double size = 0;
     for (const Triangle& t : triangles)
-      for (int k = 0; k < 3; ++k) size = std::max(size, (to_eigen(t[(k + 1) % 3]) - to_eigen(t[k])).cwiseAbs().maxCoeff());
+      for (int k = 0; k < 3; ++k)
+        size = std::max(size, (to_eigen(t[(k + 1) % 3]) - to_eigen(t[k])).cwiseAbs().maxCoeff());
     if (size < smallest_mesh)
-      throw InvalidArgument("a mesh distance's triangles are all below 1e-90 in size, where the distance tree's products underflow; "
-                            "measure in a frame of the data (ffit/kernel/frame.h)");
+      throw InvalidArgument(
+          "a mesh distance's triangles are all below 1e-90 in size, where the distance tree's products underflow; "
+          "measure in a frame of the data (ffit/kernel/frame.h)");
     tree.insert(triangles.cbegin(), triangles.cend());
     tree.build();
     // the closest-point search starts from the nearest of the mesh's vertices (each with a
@@ -211,7 +222,8 @@ struct MeshDistance::Impl {
     for (std::size_t k = 0; k < triangles.size(); ++k) {
       const Face& f = g.faces[face_of[k]];
       for (int j = 0; j < 3; ++j)
-        if (!seen[f[j]]) seen[f[j]] = 1, hints.emplace_back(g.points[f[j]], triangles.cbegin() + static_cast<std::ptrdiff_t>(k));
+        if (!seen[f[j]])
+          seen[f[j]] = 1, hints.emplace_back(g.points[f[j]], triangles.cbegin() + static_cast<std::ptrdiff_t>(k));
     }
     tree.accelerate_distance_queries(hints.cbegin(), hints.cend());
   }
@@ -417,7 +429,8 @@ std::vector<Vec3> surface_samples(const Geometry& A, double spacing) {
   return samples;
 }
 
-double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing, HausdorffSampling* sampling, std::size_t budget) {
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing, HausdorffSampling* sampling,
+                          std::size_t budget) {
   double h = 0;
   std::size_t taken = 0;
   const auto sample = [&](const Vec3& p) {
@@ -429,13 +442,12 @@ double directed_hausdorff(const Geometry& A, const DistanceField& B, double spac
   if (A.is_mesh() && spacing > 0) {
     std::vector<double> longest(A.faces.size());
     for (std::size_t f = 0; f < A.faces.size(); ++f) {
-      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]), c = to_eigen(A.points[A.faces[f][2]]);
+      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]),
+                 c = to_eigen(A.points[A.faces[f][2]]);
       longest[f] = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
     }
     // a face of k subdivisions an edge takes (k + 1)(k + 2)/2 - 3 samples besides its corners
-    const auto subdivisions = [](double edge, double h) {
-      return std::max(1.0, std::min(std::ceil(edge / h), 1e6));
-    };
+    const auto subdivisions = [](double edge, double h) { return std::max(1.0, std::min(std::ceil(edge / h), 1e6)); };
     const double room = static_cast<double>(budget > A.points.size() ? budget - A.points.size() : 0);
     // a face of edge e takes about (e / h)^2 / 2 samples: the spacing the budget allows, to start
     double area_units = 0;
@@ -451,7 +463,8 @@ double directed_hausdorff(const Geometry& A, const DistanceField& B, double spac
       h_face *= std::max(1.01, std::sqrt(total / std::max(room, 1.0)));
     }
     for (std::size_t f = 0; f < A.faces.size(); ++f) {
-      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]), c = to_eigen(A.points[A.faces[f][2]]);
+      const Vec3 a = to_eigen(A.points[A.faces[f][0]]), b = to_eigen(A.points[A.faces[f][1]]),
+                 c = to_eigen(A.points[A.faces[f][2]]);
       const int k = static_cast<int>(subdivisions(longest[f], h_face));
       achieved = std::max(achieved, longest[f] / k);
       // a grid of edge length longest/k leaves no point farther than longest/k from a sample

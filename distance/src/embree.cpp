@@ -21,7 +21,8 @@ namespace {
 // geometry's callback narrows it, with `search` as its user data.
 void point_query(RTCScene scene, const Vec3& local, void* search) {
   RTCPointQuery query;
-  query.x = static_cast<float>(local.x()), query.y = static_cast<float>(local.y()), query.z = static_cast<float>(local.z());
+  query.x = static_cast<float>(local.x()), query.y = static_cast<float>(local.y()),
+  query.z = static_cast<float>(local.z());
   query.time = 0;
   query.radius = std::numeric_limits<float>::infinity();
   RTCPointQueryContext context;
@@ -35,7 +36,8 @@ struct Scene {
   RTCScene scene = nullptr;
   Scene() {
     device = rtcNewDevice(nullptr);
-    if (!device) throw InvalidArgument("Embree: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
+    if (!device)
+      throw InvalidArgument("Embree: rtcNewDevice failed (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
     scene = rtcNewScene(device);
   }
   ~Scene() {
@@ -56,9 +58,9 @@ struct Scene {
 
 struct EmbreeMeshDistance::Impl {
   Scene embree;
-  Vec3 origin = Vec3::Zero();             // the bounding box's centre: Embree's frame is relative to it
-  std::vector<Vec3> a, b, c;              // the triangles in double precision, relative to origin
-  std::vector<std::size_t> face_of;       // input face index of each triangle
+  Vec3 origin = Vec3::Zero();       // the bounding box's centre: Embree's frame is relative to it
+  std::vector<Vec3> a, b, c;        // the triangles in double precision, relative to origin
+  std::vector<std::size_t> face_of; // input face index of each triangle
 
   explicit Impl(const Geometry& g) {
     Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
@@ -75,8 +77,10 @@ struct EmbreeMeshDistance::Impl {
     if (a.empty()) throw InvalidArgument("a mesh distance needs at least one non-degenerate face");
     RTCGeometry geom = rtcNewGeometry(embree.device, RTC_GEOMETRY_TYPE_TRIANGLE);
     const std::size_t n = a.size();
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 3 * n));
-    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), n));
+    auto* v = static_cast<float*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 3 * n));
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), n));
     for (std::size_t t = 0; t < n; ++t) {
       const Vec3* corner[3] = {&a[t], &b[t], &c[t]};
       for (int k = 0; k < 3; ++k) {
@@ -179,7 +183,8 @@ struct EmbreePointSetDistance::Impl {
     auto* s = static_cast<Search*>(args->userPtr);
     const unsigned i = args->primID;
     const double d2 = (s->set->p[i] - s->query).squaredNorm();
-    if (d2 > s->best_d2 || (d2 == s->best_d2 && i > s->prim)) return false; // ties: the lowest index, as the kd-tree's order may not be
+    if (d2 > s->best_d2 || (d2 == s->best_d2 && i > s->prim))
+      return false; // ties: the lowest index, as the kd-tree's order may not be
     s->best_d2 = d2, s->prim = i;
     const float r = std::nextafter(static_cast<float>(std::sqrt(d2)), std::numeric_limits<float>::infinity());
     if (r < args->query->radius) {
@@ -190,7 +195,8 @@ struct EmbreePointSetDistance::Impl {
   }
 };
 
-EmbreePointSetDistance::EmbreePointSetDistance(const std::vector<Point>& points) : impl_(std::make_unique<Impl>(points)) {}
+EmbreePointSetDistance::EmbreePointSetDistance(const std::vector<Point>& points)
+    : impl_(std::make_unique<Impl>(points)) {}
 EmbreePointSetDistance::~EmbreePointSetDistance() = default;
 std::size_t EmbreePointSetDistance::size() const { return impl_->p.size(); }
 
@@ -214,7 +220,8 @@ namespace ffit {
 struct EmbreeMeshDistance::Impl {};
 
 EmbreeMeshDistance::EmbreeMeshDistance(const Geometry&) {
-  throw InvalidArgument("this ffit was built without Embree (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
+  throw InvalidArgument(
+      "this ffit was built without Embree (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
 }
 EmbreeMeshDistance::~EmbreeMeshDistance() = default;
 std::size_t EmbreeMeshDistance::face_count() const { return 0; }
@@ -224,7 +231,8 @@ Closest EmbreeMeshDistance::closest(const Vec3&) const { return {}; }
 struct EmbreePointSetDistance::Impl {};
 
 EmbreePointSetDistance::EmbreePointSetDistance(const std::vector<Point>&) {
-  throw InvalidArgument("this ffit was built without Embree (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
+  throw InvalidArgument(
+      "this ffit was built without Embree (configure with -DFFIT_WITH_EMBREE=ON, needs libembree-dev)");
 }
 EmbreePointSetDistance::~EmbreePointSetDistance() = default;
 std::size_t EmbreePointSetDistance::size() const { return 0; }

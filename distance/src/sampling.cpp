@@ -42,8 +42,10 @@ SurfaceSampling surface_sampling(const std::vector<Vec3>& points, const std::vec
   std::vector<Vec3> dense;
   std::vector<std::size_t> sparse;
   for (std::size_t i = 0; i < kth.size() && i < points.size(); ++i) {
-    if (kth[i] > q50 / dense_share_of_kth) sparse.push_back(i);
-    else dense.push_back(points[i]);
+    if (kth[i] > q50 / dense_share_of_kth)
+      sparse.push_back(i);
+    else
+      dense.push_back(points[i]);
   }
   if (dense.empty() || static_cast<double>(sparse.size()) < 0.1 * static_cast<double>(kth.size())) return out;
   const PointSetDistance to_dense(dense);
@@ -58,7 +60,8 @@ SurfaceSampling surface_sampling(const std::vector<Vec3>& points, const std::vec
   return out;
 }
 
-std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const LargeVector<double>& kth, double typical) {
+std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const LargeVector<double>& kth,
+                                          double typical) {
   if (!(typical > 0)) return {};
   const double bound = dense_share_of_kth * typical;
   std::size_t dense = 0;
@@ -69,7 +72,8 @@ std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const
   kept.reserve(points.size() - dense);
   for (std::size_t i = 0; i < points.size(); ++i) {
     const double share = 3 * (kth[i] / typical) * (kth[i] / typical);
-    if (!(kth[i] < bound) || taken.insert(cell_key(points[i], typical)).second || unit_hash(i) < share) kept.push_back(i);
+    if (!(kth[i] < bound) || taken.insert(cell_key(points[i], typical)).second || unit_hash(i) < share)
+      kept.push_back(i);
   }
   if (kept.size() == points.size()) kept.clear();
   return kept;

@@ -48,7 +48,8 @@ BSplineCurve::BSplineCurve() : impl_(std::make_unique<Impl>()) {}
 
 BSplineCurve BSplineCurve::least_squares(const Eigen::MatrixXd& points, int degree, int spans) {
   using Spline = Impl::Spline;
-  if (degree < 1 || spans < 1) throw InvalidArgument("a least-squares B-spline needs a degree and a span count of at least 1");
+  if (degree < 1 || spans < 1)
+    throw InvalidArgument("a least-squares B-spline needs a degree and a span count of at least 1");
   const Eigen::Index n = points.cols(), controls = degree + spans;
   if (n < controls) throw InvalidArgument("a least-squares B-spline needs at least as many points as control points");
   BSplineCurve curve;
@@ -81,7 +82,8 @@ BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(st
   impl_->degree = static_cast<int>(std::min<Eigen::Index>(std::max(degree, 1), n - 1));
   if (n <= dense_interpolation_limit) {
     for (int d = 0; d < impl_->dim; ++d)
-      impl_->channels.push_back(Eigen::SplineFitting<Spline>::Interpolate(Eigen::MatrixXd(points.row(d)), impl_->degree, u));
+      impl_->channels.push_back(
+          Eigen::SplineFitting<Spline>::Interpolate(Eigen::MatrixXd(points.row(d)), impl_->degree, u));
     return;
   }
   // Eigen's interpolation (its knot averaging, the ends clamped) with its collocation matrix
@@ -101,9 +103,11 @@ BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(st
   Eigen::SparseMatrix<double, Eigen::ColMajor, Eigen::Index> A(n, n);
   A.setFromTriplets(entries.begin(), entries.end());
   Eigen::SparseLU<Eigen::SparseMatrix<double, Eigen::ColMajor, Eigen::Index>> lu(A);
-  if (lu.info() != Eigen::Success) throw InvalidArgument("a B-spline's interpolation matrix is singular (points repeated along the path?)");
+  if (lu.info() != Eigen::Success)
+    throw InvalidArgument("a B-spline's interpolation matrix is singular (points repeated along the path?)");
   const Eigen::MatrixXd controls = lu.solve(Eigen::MatrixXd(points.transpose())); // n x D
-  for (int d = 0; d < impl_->dim; ++d) impl_->channels.emplace_back(knots, Eigen::MatrixXd(controls.col(d).transpose()));
+  for (int d = 0; d < impl_->dim; ++d)
+    impl_->channels.emplace_back(knots, Eigen::MatrixXd(controls.col(d).transpose()));
 }
 
 BSplineCurve::~BSplineCurve() = default;

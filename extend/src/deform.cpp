@@ -38,7 +38,8 @@ std::map<std::string, double> scale_factors(const std::vector<Edit>& edits, cons
       throw InvalidEdit(std::string(e.kind == Edit::Kind::wave ? "a wave" : "straightening") + ": " + what +
                         " has no path to bend; waves and straightening apply to an extended tube or ridge");
     if (!(e.factor > 0) || !std::isfinite(e.factor))
-      throw InvalidEdit("the scale of " + e.parameter + " by " + message_number(e.factor) + ": the factor must be a positive number");
+      throw InvalidEdit("the scale of " + e.parameter + " by " + message_number(e.factor) +
+                        ": the factor must be a positive number");
     const auto n = names.find(e.parameter);
     if (n == names.end()) throw InvalidEdit(what + " has no parameter '" + e.parameter + "' (" + list + ")");
     for (const std::string& name : n->second) f[name] *= e.factor;
@@ -114,7 +115,8 @@ Path path_of(const TrackPath& tp, bool round) {
     p.ru.push_back(round ? tp.radii[i] : std::max(q[0], 0.1 * tp.radii[i]));
     p.rv.push_back(round ? tp.radii[i] : std::max(q[1], 0.1 * tp.radii[i]));
     // the axis's angle, unwrapped by half turns (an ellipse turned by 180 degrees is itself)
-    double a = round ? 0.0 : std::atan2(tp.normals[i].dot(tp.frames[i].binormal), tp.normals[i].dot(tp.frames[i].normal));
+    double a =
+        round ? 0.0 : std::atan2(tp.normals[i].dot(tp.frames[i].binormal), tp.normals[i].dot(tp.frames[i].normal));
     if (i > 0) a = last + std::remainder(a - last, M_PI);
     p.angle.push_back(last = a);
   }
@@ -205,7 +207,8 @@ struct RidgePath : Polyline {
   }
 };
 
-std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o) {
+std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
+                               const DeformOptions& o) {
   if (track.closed) throw InvalidEdit("a closed ridge track cannot be edited (its crest closes on itself)");
   const TrackPath tp = track_path(track, 16);
   RidgePath old;
@@ -225,7 +228,8 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
       check_wave(e);
       std::vector<Vec3> across(now.c.size());
       for (std::size_t i = 0; i < now.c.size(); ++i) across[i] = now.n[i].cross(now.tangent(i)).normalized();
-      for (std::size_t i = 0; i < now.c.size(); ++i) now.c[i] += end_weight[i] * e.amplitude * std::sin(2 * M_PI * now.arc[i] / e.wavelength) * across[i];
+      for (std::size_t i = 0; i < now.c.size(); ++i)
+        now.c[i] += end_weight[i] * e.amplitude * std::sin(2 * M_PI * now.arc[i] / e.wavelength) * across[i];
       now.square_normals();
       now.update_arc();
     } else {
@@ -239,7 +243,8 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
   const auto reach_of = [](const RidgePath& p) {
     double w_max = 0, h_max = 0, segment_max = 0;
     for (std::size_t i = 0; i < p.segments(); ++i)
-      w_max = std::max(w_max, p.w[i]), h_max = std::max(h_max, std::abs(p.h[i])), segment_max = std::max(segment_max, (p.c[i + 1] - p.c[i]).norm());
+      w_max = std::max(w_max, p.w[i]), h_max = std::max(h_max, std::abs(p.h[i])),
+      segment_max = std::max(segment_max, (p.c[i + 1] - p.c[i]).norm());
     return 1.1 * std::hypot(w_max, h_max) + segment_max;
   };
   const PointSetDistance old_samples = samples_of(old.c), new_samples = samples_of(now.c);
@@ -267,7 +272,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
                          const DeformOptions& o) {
   if (!(o.falloff > 0) || !(o.falloff < 0.5)) throw InvalidArgument("deform: the falloff must lie in (0, 0.5)");
   const TemplateKind& kind = fitted.kind();
-  if (fitted.base_patch() == nullptr) throw InvalidArgument("deform: a " + kind.name() + " instance has no patch; deform its track");
+  if (fitted.base_patch() == nullptr)
+    throw InvalidArgument("deform: a " + kind.name() + " instance has no patch; deform its track");
   const std::map<std::string, double> factors = scale_factors(edits, kind);
   // an extent the data did not resolve has nothing to scale (a sharp step's half-width)
   const std::vector<std::string> names = fitted.parameter_names();
@@ -276,29 +282,32 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
     const ParameterSpec& spec = kind.intrinsics()[i];
     const double value = q[6 + static_cast<Eigen::Index>(i)];
     if (spec.role == ParameterRole::extent && factors.at(spec.name) != 1 && std::abs(value) < o.resolution)
-      throw InvalidEdit("the " + kind.name() + "'s " + spec.name + " " + message_number(value) + " is below the scan's point spacing " +
-                            message_number(o.resolution) + ": the data measured no " + spec.name + " to scale, so it cannot be scaled");
+      throw InvalidEdit("the " + kind.name() + "'s " + spec.name + " " + message_number(value) +
+                        " is below the scan's point spacing " + message_number(o.resolution) +
+                        ": the data measured no " + spec.name + " to scale, so it cannot be scaled");
   }
   return kind.deform(points, fitted, factors, o.falloff);
 }
 
-std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& o,
-                         const std::vector<Vec3>& normals) {
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
+                         const DeformOptions& o, const std::vector<Vec3>& normals) {
   const bool with_normals = !normals.empty();
   if (with_normals && normals.size() != points.size()) throw InvalidArgument("deform: one normal per point, or none");
   if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
   if (track.type == TemplateType::ridge) return deform_ridge(points, track, edits, o);
-  if (track.type != TemplateType::tube) throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited; a tube's or a ridge's can");
+  if (track.type != TemplateType::tube)
+    throw InvalidArgument("deform: a " + to_string(track.type) + " track cannot be edited; a tube's or a ridge's can");
   bool round = true;
   for (const TrackStep& s : track.steps) round = round && s.instance && s.instance->kind().turns_freely(*s.instance);
   const Path old = path_of(track_path(track, 16), round);
   // The edits, in order, on a copy of the path; the points are rebuilt around it, so their
-  // cross-sections keep their shape (round, or the fitted ellipses, scaled by the edits). On an open path the radius and the wave fade in over the first
-  // and last `end_band` radii, so that the tube's ends stay where they were (a tube that runs on
-  // into data not tracked meets it without a step); straightening moves the whole tube.
+  // cross-sections keep their shape (round, or the fitted ellipses, scaled by the edits). On an open path the radius
+  // and the wave fade in over the first and last `end_band` radii, so that the tube's ends stay where they were (a tube
+  // that runs on into data not tracked meets it without a step); straightening moves the whole tube.
   Path now = old;
   bool closed = old.closed;
-  const std::vector<double> end_weight = old.closed ? std::vector<double>(old.c.size(), 1.0) : old.end_weights(old.r, o.end_band);
+  const std::vector<double> end_weight =
+      old.closed ? std::vector<double>(old.c.size(), 1.0) : old.end_weights(old.r, o.end_band);
   for (const Edit& e : edits) {
     if (e.kind == Edit::Kind::scale) {
       // radius_u, radius_v, or radius (both)
@@ -367,7 +376,9 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
       }
     }
     if (!best.inside) continue;
-    const auto r_old = [&](const TubeCoordinates& c) { return (1 - c.f) * old.r[c.segment] + c.f * old.r[c.segment + 1]; };
+    const auto r_old = [&](const TubeCoordinates& c) {
+      return (1 - c.f) * old.r[c.segment] + c.f * old.r[c.segment + 1];
+    };
     const double rel = std::hypot(best.x, best.y);
     // the tube's region: within 1.6 local radii of the path, fading out by 2.2; beyond an open
     // path's ends (where the data runs on past the last instance's center), a radius past them,
@@ -380,7 +391,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
       Vec3 t, n, b;
       path.frame_at(best.segment, best.f, t, n, b);
       const Vec3 foot = (1 - best.f) * path.c[best.segment] + best.f * path.c[best.segment + 1];
-      return Vec3(foot + best.along * t + path.at(path.ru, best.segment, best.f) * best.x * n + path.at(path.rv, best.segment, best.f) * best.y * b);
+      return Vec3(foot + best.along * t + path.at(path.ru, best.segment, best.f) * best.x * n +
+                  path.at(path.rv, best.segment, best.f) * best.y * b);
     };
     p += w * (rebuilt(now) - rebuilt(old));
   }

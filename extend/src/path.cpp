@@ -50,7 +50,8 @@ void TrackPath::update(const Vec3* first_normal) {
 
 TrackPath track_path(const Track& track, int per_step) {
   const std::size_t n = track.steps.size();
-  if (n < (track.closed ? 3u : 2u)) throw InvalidArgument("a track's path needs at least " + std::to_string(track.closed ? 3 : 2) + " steps");
+  if (n < (track.closed ? 3u : 2u))
+    throw InvalidArgument("a track's path needs at least " + std::to_string(track.closed ? 3 : 2) + " steps");
   if (per_step < 1) throw InvalidArgument("a track's path needs at least one sample a step");
   // A closed track is interpolated with three instances wrapped on either side, so that the
   // spline is smooth across the seam; its samples then run once around.
@@ -83,7 +84,9 @@ TrackPath track_path(const Track& track, int per_step) {
   // the width: the first extent among the intrinsics (TrackStep::width)
   const std::vector<ParameterSpec>& specs = track.steps[0].instance->kind().intrinsics();
   Eigen::Index width = 0;
-  while (width + 1 < static_cast<Eigen::Index>(specs.size()) && specs[static_cast<std::size_t>(width)].role != ParameterRole::extent) ++width;
+  while (width + 1 < static_cast<Eigen::Index>(specs.size()) &&
+         specs[static_cast<std::size_t>(width)].role != ParameterRole::extent)
+    ++width;
   // an interpolating spline can overshoot between instances of very different widths: keep the
   // widths at least a tenth of the smallest instance's
   double smallest = std::numeric_limits<double>::infinity();

@@ -20,18 +20,23 @@ std::string number(double x) {
 std::string escape(const std::string& s) {
   std::string out;
   for (char c : s) {
-    if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '&') out += "&amp;";
-    else if (c == '"') out += "&quot;";
-    else out += c;
+    if (c == '<')
+      out += "&lt;";
+    else if (c == '>')
+      out += "&gt;";
+    else if (c == '&')
+      out += "&amp;";
+    else if (c == '"')
+      out += "&quot;";
+    else
+      out += c;
   }
   return out;
 }
 
 // One panel: y over the step index in the box (x0, y0, width, height), with ticks at 0, max/2, max.
-void panel(std::ostringstream& svg, const std::vector<double>& y, double limit, const std::string& label, const std::string& colour,
-           double x0, double y0, double width, double height) {
+void panel(std::ostringstream& svg, const std::vector<double>& y, double limit, const std::string& label,
+           const std::string& colour, double x0, double y0, double width, double height) {
   double top = 0;
   for (double v : y) top = std::max(top, v);
   // a gate far above the values (--gate 1e308) is named at the top rather than drawn off scale
@@ -45,15 +50,15 @@ void panel(std::ostringstream& svg, const std::vector<double>& y, double limit, 
   svg << "<rect x='" << x0 << "' y='" << y0 << "' width='" << width << "' height='" << height
       << "' fill='none' stroke='#888'/>\n";
   for (double f : {0.0, 0.5, 1.0}) {
-    svg << "<text x='" << x0 - 6 << "' y='" << Y(f * top / 1.1) + 4 << "' font-size='11' text-anchor='end'>" << number(f * top / 1.1)
-        << "</text>\n";
+    svg << "<text x='" << x0 - 6 << "' y='" << Y(f * top / 1.1) + 4 << "' font-size='11' text-anchor='end'>"
+        << number(f * top / 1.1) << "</text>\n";
     svg << "<line x1='" << x0 << "' y1='" << Y(f * top / 1.1) << "' x2='" << x0 + width << "' y2='" << Y(f * top / 1.1)
         << "' stroke='#ddd'/>\n";
   }
   svg << "<text x='" << x0 + 4 << "' y='" << y0 + 14 << "' font-size='12'>" << escape(label) << "</text>\n";
   if (limit > 0 && !gate_drawn)
-    svg << "<text x='" << x0 + width - 4 << "' y='" << y0 + 14 << "' font-size='11' text-anchor='end' fill='#c00'>gate " << number(limit)
-        << " (above the plot)</text>\n";
+    svg << "<text x='" << x0 + width - 4 << "' y='" << y0 + 14 << "' font-size='11' text-anchor='end' fill='#c00'>gate "
+        << number(limit) << " (above the plot)</text>\n";
   if (gate_drawn)
     svg << "<line x1='" << x0 << "' y1='" << Y(limit) << "' x2='" << x0 + width << "' y2='" << Y(limit)
         << "' stroke='#c00' stroke-dasharray='6,4'/><text x='" << x0 + width - 4 << "' y='" << Y(limit) - 4
@@ -75,15 +80,17 @@ std::string steps_svg(const Track& track, const std::string& title) {
   }
   const double W = 760, H = 520, left = 70, width = 660, height = 190;
   std::ostringstream svg;
-  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << ' ' << H
-      << "' font-family='sans-serif'>\n<rect width='100%' height='100%' fill='white'/>\n";
+  svg << "<svg xmlns='http://www.w3.org/2000/svg' width='" << W << "' height='" << H << "' viewBox='0 0 " << W << ' '
+      << H << "' font-family='sans-serif'>\n<rect width='100%' height='100%' fill='white'/>\n";
   std::string heading = title.empty() ? std::string("ffit extend") : title;
   heading += ": " + std::to_string(track.steps.size()) + " steps, stopped: " + to_string(track.stopped_because);
   if (track.stopped_back != TrackStop::none) heading += " / " + to_string(track.stopped_back);
   svg << "<text x='" << left << "' y='22' font-size='14'>" << escape(heading) << "</text>\n";
-  panel(svg, objective, track.gate, "objective (mean capped |distance|, data units)", "#1f5fbf", left, 36, width, height);
+  panel(svg, objective, track.gate, "objective (mean capped |distance|, data units)", "#1f5fbf", left, 36, width,
+        height);
   panel(svg, ms, 0, "time per step (ms)", "#2a8a2a", left, 36 + height + 40, width, height);
-  svg << "<text x='" << left + width / 2 << "' y='" << H - 12 << "' font-size='12' text-anchor='middle'>step index along the track</text>\n";
+  svg << "<text x='" << left + width / 2 << "' y='" << H - 12
+      << "' font-size='12' text-anchor='middle'>step index along the track</text>\n";
   svg << "</svg>\n";
   return svg.str();
 }

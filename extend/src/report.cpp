@@ -42,13 +42,20 @@ json params_json(const FeatureTemplate& t) {
 json patch_json(const FeatureTemplate& t) {
   const Patch* patch = t.base_patch();
   if (!patch) return nullptr;
-  return {{"center", to_array(patch->center)}, {"reference", to_array(patch->reference)},
-          {"length_x", patch->length_x}, {"length_y", patch->length_y}};
+  return {{"center", to_array(patch->center)},
+          {"reference", to_array(patch->reference)},
+          {"length_x", patch->length_x},
+          {"length_y", patch->length_y}};
 }
 
 json score_json(const Score& s) {
-  return {{"bic", s.bic}, {"log_likelihood", s.log_likelihood}, {"void_log_likelihood", s.void_log_likelihood},
-          {"parameters", s.parameters}, {"points", s.points}, {"noise", s.noise}, {"contamination", s.contamination}};
+  return {{"bic", s.bic},
+          {"log_likelihood", s.log_likelihood},
+          {"void_log_likelihood", s.void_log_likelihood},
+          {"parameters", s.parameters},
+          {"points", s.points},
+          {"noise", s.noise},
+          {"contamination", s.contamination}};
 }
 
 // INTERFACE.md's standard_errors: the pose's as a length and two angles (degrees), each intrinsic
@@ -79,7 +86,8 @@ json base_json(const Base& base, const Pose& pose) {
   j["k1"] = base.k1, j["k2"] = base.k2;
   j["direction"] = to_array(d1);
   j["angle"] = base.angle * 180 / M_PI;
-  if (base.type == BaseType::cylinder) j["radius"] = 1 / std::abs(base.k1), j["cylinder_axis"] = to_array(pose.normal().cross(d1));
+  if (base.type == BaseType::cylinder)
+    j["radius"] = 1 / std::abs(base.k1), j["cylinder_axis"] = to_array(pose.normal().cross(d1));
   if (base.type == BaseType::sphere) j["radius"] = 1 / std::abs(base.k1);
   return j;
 }
@@ -88,9 +96,16 @@ json base_json(const FeatureTemplate& t) { return base_json(t.base, t.pose()); }
 json fit_json(const FitResult& r) {
   json stages = json::array();
   for (const StageReport& s : r.stages)
-    stages.push_back({{"name", s.name}, {"density", s.density}, {"points", s.points}, {"robust_scale", s.robust_scale},
-                      {"lambda", s.lambda}, {"objective", s.objective}, {"iterations", s.iterations},
-                      {"evaluations", s.evaluations}, {"status", to_string(s.status)}, {"time_s", s.time_s}});
+    stages.push_back({{"name", s.name},
+                      {"density", s.density},
+                      {"points", s.points},
+                      {"robust_scale", s.robust_scale},
+                      {"lambda", s.lambda},
+                      {"objective", s.objective},
+                      {"iterations", s.iterations},
+                      {"evaluations", s.evaluations},
+                      {"status", to_string(s.status)},
+                      {"time_s", s.time_s}});
   json j = {{"template", to_string(r.type)},
             {"params", params_json(*r.fitted)},
             {"patch", patch_json(*r.fitted)},
@@ -119,8 +134,13 @@ json fit_json(const FitResult& r) {
             {"base_evidence", score_json(r.base_score)},
             {"time_s", r.time_s},
             // where the time went (each key ends in time_s: the reports of two runs compare without them)
-            {"phases", {{"start_time_s", r.phases.start}, {"stages_time_s", r.phases.stages}, {"refine_time_s", r.phases.refine},
-                        {"measures_time_s", r.phases.measures}, {"score_time_s", r.phases.score}, {"errors_time_s", r.phases.errors}}}};
+            {"phases",
+             {{"start_time_s", r.phases.start},
+              {"stages_time_s", r.phases.stages},
+              {"refine_time_s", r.phases.refine},
+              {"measures_time_s", r.phases.measures},
+              {"score_time_s", r.phases.score},
+              {"errors_time_s", r.phases.errors}}}};
   if (!r.found) j["failure"] = r.failure;
   // a candidate that could no longer win: its sigma and mdhd_reverse from its own surface
   j["stopped_early"] = r.stopped_early;
@@ -146,10 +166,18 @@ json track_json(const Track& track, Estimator estimator) {
   };
   json steps = json::array();
   for (const TrackStep& s : track.steps) steps.push_back(step_json(s));
-  json report = {{"template", to_string(track.type)}, {"estimator", to_string(estimator)}, {"steps", steps},
-                 {"stopped_because", to_string(track.stopped_because)}, {"stopped_back", to_string(track.stopped_back)},
-                 {"stop_detail", track.stop_detail}, {"stop_detail_back", track.stop_detail_back}, {"closed", track.closed},
-                 {"length", track.length}, {"step", track.step}, {"gate", track.gate}, {"noise", track.noise},
+  json report = {{"template", to_string(track.type)},
+                 {"estimator", to_string(estimator)},
+                 {"steps", steps},
+                 {"stopped_because", to_string(track.stopped_because)},
+                 {"stopped_back", to_string(track.stopped_back)},
+                 {"stop_detail", track.stop_detail},
+                 {"stop_detail_back", track.stop_detail_back},
+                 {"closed", track.closed},
+                 {"length", track.length},
+                 {"step", track.step},
+                 {"gate", track.gate},
+                 {"noise", track.noise},
                  {"time_s", track.time_s}};
   // a tree (INTERFACE.md): every branch (the first is `steps`) and where they meet
   if (!track.branches.empty()) {
@@ -157,11 +185,15 @@ json track_json(const Track& track, Estimator estimator) {
     for (const TrackBranch& b : track.branches) {
       json bs = json::array();
       for (const TrackStep& s : b.steps) bs.push_back(step_json(s));
-      branches.push_back({{"id", b.id}, {"parent", b.parent < 0 ? json(nullptr) : json(b.parent)}, {"steps", bs},
-                          {"stopped_because", to_string(b.stopped_because)}, {"stopped_inward", to_string(b.stopped_inward)},
+      branches.push_back({{"id", b.id},
+                          {"parent", b.parent < 0 ? json(nullptr) : json(b.parent)},
+                          {"steps", bs},
+                          {"stopped_because", to_string(b.stopped_because)},
+                          {"stopped_inward", to_string(b.stopped_inward)},
                           {"stop_detail", b.stop_detail}});
     }
-    for (const TrackJunction& j : track.junctions) junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
+    for (const TrackJunction& j : track.junctions)
+      junctions.push_back({{"center", vec(j.center)}, {"branches", j.branches}});
     report["branches"] = branches;
     report["junctions"] = junctions;
     report["branch_limit"] = track.branch_limit;
@@ -175,23 +207,31 @@ json recognition_json(const Recognition& rec) {
   bool converged = true;
   for (const FitResult& c : rec.candidates) converged = converged && c.converged;
   const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
-  return {{"type", to_string(rec.type)}, {"candidates", candidates}, {"plane_sigma", rec.plane_sigma}, {"converged", converged},
-          {"margin", {{"runner_up", finite(rec.margin.runner_up)}, {"runner_up_type", to_string(rec.margin.runner_up_type)},
-                      {"none", rec.margin.none}}},
-          {"ambiguous", rec.ambiguous}, {"warnings", warnings_json(rec.warnings)}, {"none", score_json(rec.none)},
+  return {{"type", to_string(rec.type)},
+          {"candidates", candidates},
+          {"plane_sigma", rec.plane_sigma},
+          {"converged", converged},
+          {"margin",
+           {{"runner_up", finite(rec.margin.runner_up)},
+            {"runner_up_type", to_string(rec.margin.runner_up_type)},
+            {"none", rec.margin.none}}},
+          {"ambiguous", rec.ambiguous},
+          {"warnings", warnings_json(rec.warnings)},
+          {"none", score_json(rec.none)},
           {"none_base", base_json(rec.none_base, rec.none_pose)},
-          {"time_s", rec.time_s}, {"nulls_time_s", rec.nulls_s}};
+          {"time_s", rec.time_s},
+          {"nulls_time_s", rec.nulls_s}};
 }
 
 // ---- reading ----------------------------------------------------------------------------------
 
-
-
 Vec3 json_vec3(const json& j, const std::string& key, const std::string& path) {
-  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3) throw InvalidInput(path, "has no three-number '" + key + "'");
+  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+    throw InvalidInput(path, "has no three-number '" + key + "'");
   Vec3 v;
   for (int k = 0; k < 3; ++k) {
-    if (!j[key][static_cast<std::size_t>(k)].is_number()) throw InvalidInput(path, "'" + key + "' holds something that is not a number");
+    if (!j[key][static_cast<std::size_t>(k)].is_number())
+      throw InvalidInput(path, "'" + key + "' holds something that is not a number");
     v[k] = j[key][static_cast<std::size_t>(k)].get<double>();
   }
   if (!v.allFinite()) throw InvalidInput(path, "'" + key + "' is not finite");
@@ -222,7 +262,8 @@ FittedFeature read_report(const std::string& path) {
   constexpr std::size_t most = std::size_t{256} << 20;
   struct stat st {};
   if (::stat(path.c_str(), &st) == 0 && S_ISREG(st.st_mode) && static_cast<std::uintmax_t>(st.st_size) > most)
-    throw InvalidInput(path, "holds " + std::to_string(static_cast<std::uintmax_t>(st.st_size) >> 20) + " MB, more than 256 MB: not a report of ffit");
+    throw InvalidInput(path, "holds " + std::to_string(static_cast<std::uintmax_t>(st.st_size) >> 20) +
+                                 " MB, more than 256 MB: not a report of ffit");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InvalidInput(path, std::string("cannot be opened (") + std::strerror(errno) + ")");
   std::string text;
@@ -250,7 +291,8 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
   if (!r.is_object()) throw InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
   // the region's point spacing, where the report gives it (the tool's reports of fits)
   double spacing = 0;
-  if (r.contains("region") && r["region"].is_object() && r["region"].contains("spacing") && r["region"]["spacing"].is_number())
+  if (r.contains("region") && r["region"].is_object() && r["region"].contains("spacing") &&
+      r["region"]["spacing"].is_number())
     spacing = r["region"]["spacing"].get<double>();
   if (!std::isfinite(spacing) || spacing < 0) throw InvalidInput(path, "'region.spacing' is not a length");
   FittedFeature::Source source;
@@ -268,7 +310,9 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
     json chosen;
     if (!r["candidates"].is_array()) throw InvalidInput(path, "'candidates' is not a list");
     for (const json& c : r["candidates"])
-      if (c.is_object() && c.contains("template") && c["template"].is_string() && c["template"].get<std::string>() == type) chosen = c;
+      if (c.is_object() && c.contains("template") && c["template"].is_string() &&
+          c["template"].get<std::string>() == type)
+        chosen = c;
     if (chosen.is_null()) throw InvalidInput(path, "recognized '" + type + "': no feature to deform");
     r = chosen;
   }
@@ -289,8 +333,9 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
   if (r.contains("steps")) {
     if (!r["steps"].is_array()) throw InvalidInput(path, "'steps' is not a list");
     if (r["steps"].size() > max_report_steps)
-      throw InvalidInput(path, "holds " + std::to_string(r["steps"].size()) + " steps, more than a track of ffit holds (" +
-                                   std::to_string(max_report_steps) + ": 100,000 each way of its start)");
+      throw InvalidInput(path, "holds " + std::to_string(r["steps"].size()) +
+                                   " steps, more than a track of ffit holds (" + std::to_string(max_report_steps) +
+                                   ": 100,000 each way of its start)");
     if (r.contains("closed") && !r["closed"].is_boolean()) throw InvalidInput(path, "'closed' is not true or false");
     f.is_track = true;
     f.track.type = t;
@@ -299,7 +344,8 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
     // intrinsics by name, each checked against its role
     const TemplateKind& kind = template_kind(t);
     const std::vector<ParameterSpec>& specs = kind.intrinsics();
-    const double step_length = r.contains("step") && r["step"].is_number() && r["step"].get<double>() > 0 ? r["step"].get<double>() : 1.0;
+    const double step_length =
+        r.contains("step") && r["step"].is_number() && r["step"].get<double>() > 0 ? r["step"].get<double>() : 1.0;
     for (const json& s : r["steps"]) {
       TrackStep step;
       step.index = static_cast<int>(f.track.steps.size());
@@ -309,11 +355,12 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
       step.axis.normalize();
       // a ridge's normal, a tube's section axis (a report of a round tube before issue 16 has none)
       const bool with_normal = kind.fitted_in_region();
-      const Vec3 normal = with_normal                   ? json_vec3(s, "normal", path)
-                                : s.contains("section_axis") ? json_vec3(s, "section_axis", path)
-                                                             : any_perpendicular(step.axis);
+      const Vec3 normal = with_normal                  ? json_vec3(s, "normal", path)
+                          : s.contains("section_axis") ? json_vec3(s, "section_axis", path)
+                                                       : any_perpendicular(step.axis);
       if (!(normal.cross(step.axis).norm() > 1e-9 * normal.norm()))
-        throw InvalidInput(path, std::string("a step's '") + (with_normal ? "normal" : "section_axis") + "' and 'axis' do not make a frame");
+        throw InvalidInput(path, std::string("a step's '") + (with_normal ? "normal" : "section_axis") +
+                                     "' and 'axis' do not make a frame");
       Eigen::VectorXd q(static_cast<Eigen::Index>(specs.size()));
       for (std::size_t i = 0; i < specs.size(); ++i) {
         // a parameter a report written before it lacks, where the report holds the alias that
@@ -339,8 +386,10 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
     // a path through the centers needs consecutive centers apart, and no step straight back
     for (std::size_t i = 0; i < n; ++i) {
       if (!f.track.closed && i + 1 >= n) break;
-      if (!((st[(i + 1) % n].center - st[i].center).norm() > 0)) throw InvalidInput(path, "holds two consecutive steps at the same center");
-      if ((f.track.closed || (i >= 1 && i + 1 < n)) && !((st[(i + 1) % n].center - st[(i + n - 1) % n].center).norm() > 0))
+      if (!((st[(i + 1) % n].center - st[i].center).norm() > 0))
+        throw InvalidInput(path, "holds two consecutive steps at the same center");
+      if ((f.track.closed || (i >= 1 && i + 1 < n)) &&
+          !((st[(i + 1) % n].center - st[(i + n - 1) % n].center).norm() > 0))
         throw InvalidInput(path, "holds a step that goes straight back to the one before");
     }
     return f;
@@ -350,7 +399,8 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
   const json& p = r["params"];
   const json& q = r["patch"];
   const Vec3 normal = json_vec3(p, "normal", path), axis = json_vec3(p, "axis", path);
-  if (!(normal.norm() > 0) || !(normal.normalized().cross(axis).norm() > 1e-9)) throw InvalidInput(path, "'normal' and 'axis' do not make a frame");
+  if (!(normal.norm() > 0) || !(normal.normalized().cross(axis).norm() > 1e-9))
+    throw InvalidInput(path, "'normal' and 'axis' do not make a frame");
   const Pose pose = Pose::from_axes(json_vec3(p, "center", path), normal.normalized(), axis);
   Patch patch;
   patch.center = json_vec3(q, "center", path);
@@ -361,13 +411,17 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
   // the intrinsics by name, each checked against its role
   const TemplateKind& kind = template_kind(t);
   if (!kind.fitted_in_region())
-    throw InvalidInput(path, "template '" + type + "' without steps: a " + type + " is deformed from its 'extend' report");
+    throw InvalidInput(path,
+                       "template '" + type + "' without steps: a " + type + " is deformed from its 'extend' report");
   const std::vector<ParameterSpec>& specs = kind.intrinsics();
   Eigen::VectorXd intrinsic(static_cast<Eigen::Index>(specs.size()));
   for (std::size_t i = 0; i < specs.size(); ++i) {
-    const double x = specs[i].if_absent && !p.contains(specs[i].name) ? *specs[i].if_absent : json_number(p, specs[i].name, path);
-    if (specs[i].role == ParameterRole::extent && !(x > 0)) throw InvalidInput(path, "'" + specs[i].name + "' is not positive");
-    if (specs[i].role == ParameterRole::depth && !(x >= 0)) throw InvalidInput(path, "'" + specs[i].name + "' is negative");
+    const double x =
+        specs[i].if_absent && !p.contains(specs[i].name) ? *specs[i].if_absent : json_number(p, specs[i].name, path);
+    if (specs[i].role == ParameterRole::extent && !(x > 0))
+      throw InvalidInput(path, "'" + specs[i].name + "' is not positive");
+    if (specs[i].role == ParameterRole::depth && !(x >= 0))
+      throw InvalidInput(path, "'" + specs[i].name + "' is negative");
     intrinsic[static_cast<Eigen::Index>(i)] = x;
   }
   f.single = kind.make(pose, intrinsic, patch);
@@ -386,7 +440,8 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
       base.angle = json_number(b, "angle", path) * M_PI / 180;
       const double most = 1 / std::min(patch.length_x, patch.length_y);
       if (!(std::abs(base.k1) <= most && std::abs(base.k2) <= most))
-        throw InvalidInput(path, "the base bends more than its patch allows (a radius of curvature below the patch's side)");
+        throw InvalidInput(path,
+                           "the base bends more than its patch allows (a radius of curvature below the patch's side)");
       Eigen::VectorXd q = f.single->parameters();
       f.single->base = base;
       Eigen::VectorXd with_base(q.size() + 3);

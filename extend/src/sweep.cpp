@@ -30,7 +30,8 @@ void join_rows(std::size_t rows, std::size_t m, bool closed_rows, bool closed_co
   const std::size_t row_pairs = closed_rows ? rows : rows - 1, column_pairs = closed_columns ? m : m - 1;
   for (std::size_t i = 0; i < row_pairs; ++i)
     for (std::size_t k = 0; k < column_pairs; ++k) {
-      const std::size_t a = i * m + k, b = ((i + 1) % rows) * m + k, a1 = i * m + (k + 1) % m, b1 = ((i + 1) % rows) * m + (k + 1) % m;
+      const std::size_t a = i * m + k, b = ((i + 1) % rows) * m + k, a1 = i * m + (k + 1) % m,
+                        b1 = ((i + 1) % rows) * m + (k + 1) % m;
       if (flip) {
         faces.push_back({a, b1, b});
         faces.push_back({a, a1, b1});
@@ -64,8 +65,10 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
 namespace {
 Mesh swept_branch(const Track& track, const SweepOptions& o) {
   const std::size_t n = track.steps.size();
-  if (n < (track.closed ? 3u : 2u)) throw InvalidArgument("a swept surface needs at least " + std::to_string(track.closed ? 3 : 2) + " steps");
-  if (o.per_step < 1 || o.around < 3 || o.across < 2 || !(o.extent > 0)) throw InvalidArgument("swept surface: bad sampling options");
+  if (n < (track.closed ? 3u : 2u))
+    throw InvalidArgument("a swept surface needs at least " + std::to_string(track.closed ? 3 : 2) + " steps");
+  if (o.per_step < 1 || o.around < 3 || o.across < 2 || !(o.extent > 0))
+    throw InvalidArgument("swept surface: bad sampling options");
   const TrackPath path = track_path(track, o.per_step);
   const std::size_t count = path.size();
   const std::vector<Vec3>& centers = path.centers;
@@ -94,7 +97,8 @@ Mesh swept_branch(const Track& track, const SweepOptions& o) {
     patch.center = centers[i], patch.reference = t;
     if (!first.base_patch()) patch.length_x = track.step > 0 ? track.step : 1.0;
     const std::unique_ptr<FeatureTemplate> instance = kind.make(pose, path.intrinsics[i], patch);
-    const Section section = kind.section(*instance, kind.turns_freely() || !first.base_patch() ? o.around : o.across, o.extent);
+    const Section section =
+        kind.section(*instance, kind.turns_freely() || !first.base_patch() ? o.around : o.across, o.extent);
     instance->points(section.samples, section_points);
     for (const Vec3& p : section_points) points.push_back(to_point(p));
     width = section.samples.size(), closed_section = section.closed;

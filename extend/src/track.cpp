@@ -76,8 +76,8 @@ struct InstanceFit {
 // common factor (a tube's section kept in shape, a circle kept round).
 enum class Intrinsics { free, held, one_scale };
 
-InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, double width, double c, WarmStart* warm = nullptr,
-                  Intrinsics mode = Intrinsics::free) {
+InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, double width, double c,
+                  WarmStart* warm = nullptr, Intrinsics mode = Intrinsics::free) {
   const Pose frame = start.pose();
   std::vector<Vec3> pts;
   pts.reserve(world.size());
@@ -94,7 +94,8 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
     Eigen::VectorXd q = q0;
     q.head(6 + K) << 0, width * x[0], width * x[1], x[2], x[3], x[4], q0.segment(6, K);
     if (mode == Intrinsics::free)
-      for (Eigen::Index k = 0; k < K; ++k) q[6 + k] = role(k) == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
+      for (Eigen::Index k = 0; k < K; ++k)
+        q[6 + k] = role(k) == ParameterRole::height ? q0[6 + k] + width * x[5 + k] : q0[6 + k] * std::exp(x[5 + k]);
     if (mode == Intrinsics::one_scale)
       for (Eigen::Index k = 0; k < K; ++k)
         if (role(k) == ParameterRole::extent) q[6 + k] = q0[6 + k] * std::exp(x[5]);
@@ -147,8 +148,10 @@ double step_for(const TrackOptions& o, const TrackStep& s) { return o.step > 0 ?
 // A copy of an instance a step long: a tube's segment, a ridge's strip.
 std::shared_ptr<FeatureTemplate> with_length(const FeatureTemplate& t, double step) {
   std::shared_ptr<FeatureTemplate> out = t.clone();
-  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get())) tube->length = step;
-  else if (Patch* patch = out->base_patch()) patch->length_x = step;
+  if (auto* tube = dynamic_cast<TubeTemplate*>(out.get()))
+    tube->length = step;
+  else if (Patch* patch = out->base_patch())
+    patch->length_x = step;
   return out;
 }
 
@@ -258,7 +261,8 @@ std::optional<Ellipse2> fit_ellipse(const std::vector<Eigen::Vector2d>& pts) {
 // of the way round (9 of 12 sectors), an ellipse of aspect 1.02 or less, one over kMaxAspect, one
 // far from the circle (longer than kMaxAspect radii, its centre beyond its major semi-axis), or
 // one that leaves over a fifth of the points beyond the robust scale `c` leave `t` as it is.
-std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t, double c) {
+std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t,
+                                                    double c) {
   const auto& tube = static_cast<const TubeTemplate&>(t);
   const TubeParams& p = tube.params;
   if (p.radius_u > 1.1 * p.radius_v) return t.clone(); // an ellipse already: the prediction carries it
@@ -272,7 +276,8 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
     across.emplace_back(l.y(), l.z());
     ++sectors[sector_of(l)];
   }
-  if (across.size() < 30 || std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < 9) return t.clone();
+  if (across.size() < 30 || std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < 9)
+    return t.clone();
   std::optional<Ellipse2> e = fit_ellipse(across);
   // each point's distance to an ellipse, to first order
   const auto offsets = [&across](const Ellipse2& e) {
@@ -281,7 +286,8 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
     for (const auto& q : across) {
       const Eigen::Vector2d d = q - e.center;
       const double u = d.dot(e.major_axis), v = d.dot(minor_axis);
-      const double g = std::hypot(u / e.major, v / e.minor), h = std::hypot(u / (e.major * e.major), v / (e.minor * e.minor));
+      const double g = std::hypot(u / e.major, v / e.minor),
+                   h = std::hypot(u / (e.major * e.major), v / (e.minor * e.minor));
       off.push_back(h > 0 ? std::abs(g * (g - 1) / h) : e.minor);
     }
     return off;
@@ -300,16 +306,18 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
   // region holds another surface, a crossing tube's wall, it is not)
   if (e) {
     const std::vector<double> off = offsets(*e);
-    if (std::count_if(off.begin(), off.end(), [c](double x) { return x <= c; }) < 0.8 * static_cast<double>(off.size())) return t.clone();
+    if (std::count_if(off.begin(), off.end(), [c](double x) { return x <= c; }) < 0.8 * static_cast<double>(off.size()))
+      return t.clone();
   }
   // (a round start at the end of an elliptic section's major axis has about its curvature
   // there, b^2 / a: the ellipse may be kMaxAspect times as long and its centre as far)
-  if (!e || !(e->major > 1.02 * e->minor) || !(e->major <= kMaxAspect * e->minor) || !(e->minor > 0.25 * r) || !(e->major < kMaxAspect * r) ||
-      !(e->center.norm() < e->major))
+  if (!e || !(e->major > 1.02 * e->minor) || !(e->major <= kMaxAspect * e->minor) || !(e->minor > 0.25 * r) ||
+      !(e->major < kMaxAspect * r) || !(e->center.norm() < e->major))
     return t.clone();
   const Vec3 v = p.pose.v(), n = p.pose.normal();
   TubeParams q = p;
-  q.pose = pose_along(p.pose.center + e->center.x() * v + e->center.y() * n, p.pose.axis(), e->major_axis.x() * v + e->major_axis.y() * n);
+  q.pose = pose_along(p.pose.center + e->center.x() * v + e->center.y() * n, p.pose.axis(),
+                      e->major_axis.x() * v + e->major_axis.y() * n);
   q.radius_u = e->major;
   q.radius_v = e->minor;
   return std::make_shared<TubeTemplate>(q, tube.length);
@@ -373,7 +381,8 @@ std::vector<Vec3> gather(const PointSetDistance& data, const std::vector<std::si
 
 // The points near a tube instance: within `half_length` along the axis of `center` and within
 // `reach` of the axis.
-std::vector<Vec3> local_region(const PointSetDistance& data, const Vec3& center, const Vec3& axis, double half_length, double reach) {
+std::vector<Vec3> local_region(const PointSetDistance& data, const Vec3& center, const Vec3& axis, double half_length,
+                               double reach) {
   std::vector<Vec3> out;
   for (std::size_t i : data.within(center, std::hypot(half_length, reach))) {
     const Vec3 d = data.point(i) - center;
@@ -386,7 +395,8 @@ std::vector<Vec3> local_region(const PointSetDistance& data, const Vec3& center,
 // The instance at the start: balls of growing size around the start, a tube from each of the
 // three principal directions of the points in it (from Kasa's circle across), the best kept;
 // done when the ball is 1.5 times the radius it finds. The instance's length is `length`.
-TrackStep fit_start(const PointSetDistance& data, const Vec3& start, double spacing, double length, const std::string& source) {
+TrackStep fit_start(const PointSetDistance& data, const Vec3& start, double spacing, double length,
+                    const std::string& source) {
   TrackStep best;
   bool found = false;
   for (double R = 6 * spacing; R < 200 * spacing; R *= 1.6) {
@@ -406,7 +416,8 @@ TrackStep fit_start(const PointSetDistance& data, const Vec3& start, double spac
       if (!(c0.radius > 0.5 * spacing) || !(c0.radius < 4 * R)) continue;
       // (round: a patch of wall in a small ball is fitted nearly as well by two planes, an
       // ellipse of any length; the section is fitted on the start's region, in `track`)
-      const InstanceFit f = refit(pts, *tube_instance(c0.center, c0.axis, c0.radius, length), c0.radius, 0.2 * c0.radius, nullptr, Intrinsics::one_scale);
+      const InstanceFit f = refit(pts, *tube_instance(c0.center, c0.axis, c0.radius, length), c0.radius,
+                                  0.2 * c0.radius, nullptr, Intrinsics::one_scale);
       if (f.loss < fit.loss) fit = f;
     }
     if (!std::isfinite(fit.loss)) continue;
@@ -433,9 +444,11 @@ std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s,
   const double reach = 2.0 * w;
   const double lo = std::min(0.0, h) - 0.75 * w, hi = std::max(0.0, h) + 0.75 * w;
   std::vector<Vec3> out;
-  for (std::size_t i : data.within(s.center, std::sqrt(half_length * half_length + reach * reach + std::max(lo * lo, hi * hi)))) {
+  for (std::size_t i :
+       data.within(s.center, std::sqrt(half_length * half_length + reach * reach + std::max(lo * lo, hi * hi)))) {
     const Vec3 l = pose.to_local(data.point(i));
-    if (std::abs(l.x()) <= half_length && std::abs(l.y()) <= reach && l.z() >= lo && l.z() <= hi) out.push_back(data.point(i));
+    if (std::abs(l.x()) <= half_length && std::abs(l.y()) <= reach && l.z() >= lo && l.z() <= hi)
+      out.push_back(data.point(i));
   }
   return out;
 }
@@ -447,14 +460,16 @@ std::vector<Vec3> ridge_region(const PointSetDistance& data, const TrackStep& s,
 // spread of its points along its normal (half again their 2% to 98% range and three noise
 // levels): a template flown off its data, a "ridge" fitted across a cylinder. `pts`: the
 // instance's region.
-std::string ridge_unsupported(const PointSetDistance& data, const std::vector<Vec3>& pts, const TrackStep& s, double noise,
-                              double spacing) {
+std::string ridge_unsupported(const PointSetDistance& data, const std::vector<Vec3>& pts, const TrackStep& s,
+                              double noise, double spacing) {
   const double h = s.value("height");
   const Vec3 crest = s.center + h * s.normal();
   const double reach = 3 * noise + 5 * spacing + 0.1 * std::abs(h), off = data.closest(crest).distance;
   char text[240];
   if (!(off <= reach)) {
-    std::snprintf(text, sizeof text, "the ridge's crest at (%.4g, %.4g, %.4g) lies %.4g from the data (more than %.4g: three noise levels, five spacings and a tenth of its height)",
+    std::snprintf(text, sizeof text,
+                  "the ridge's crest at (%.4g, %.4g, %.4g) lies %.4g from the data (more than %.4g: three noise "
+                  "levels, five spacings and a tenth of its height)",
                   crest.x(), crest.y(), crest.z(), off, reach);
     return text;
   }
@@ -462,7 +477,8 @@ std::string ridge_unsupported(const PointSetDistance& data, const std::vector<Ve
   for (const Vec3& p : pts) along.push_back((p - s.center).dot(s.normal()));
   const double spread = along.size() >= 10 ? quantile(along, 0.98) - quantile(along, 0.02) : 0.0;
   if (!(std::abs(h) <= 1.5 * spread + 3 * noise)) {
-    std::snprintf(text, sizeof text, "the ridge's height %.4g is beyond its points' spread along its normal (%.4g)", h, spread);
+    std::snprintf(text, sizeof text, "the ridge's height %.4g is beyond its points' spread along its normal (%.4g)", h,
+                  spread);
     return text;
   }
   return "";
@@ -482,7 +498,8 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
   // ball holds no ridge of the surface with `at` over its foot and near its surface)
   // (`strip`: only the ball's points within `strip` of `at` along that ridge's axis and 2.5 of its
   // half-widths across it: a short piece of a curved ridge is straight)
-  const auto ridge_in = [&](const Vec3& at, double R, double* noise, const TrackStep* strip = nullptr) -> std::optional<TrackStep> {
+  const auto ridge_in = [&](const Vec3& at, double R, double* noise,
+                            const TrackStep* strip = nullptr) -> std::optional<TrackStep> {
     std::vector<std::size_t> idx = data.within(at, R);
     if (strip) {
       const Pose frame = Pose::from_axes(at, strip->normal(), strip->axis);
@@ -527,8 +544,8 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     const Vec3 l = p.pose.to_local(at);
     Eigen::VectorXd d;
     s.instance->surface_distances({at}, d);
-    if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * *noise) || !(p.half_width < R) || !(std::abs(p.height) < R) ||
-        !(std::abs(l.y()) < p.half_width) || !(std::abs(d[0]) < 0.25 * p.half_width))
+    if (!(p.half_width > 2 * spacing) || !(std::abs(p.height) > 4 * *noise) || !(p.half_width < R) ||
+        !(std::abs(p.height) < R) || !(std::abs(l.y()) < p.half_width) || !(std::abs(d[0]) < 0.25 * p.half_width))
       return std::nullopt;
     return s;
   };
@@ -550,9 +567,11 @@ TrackStep fit_ridge_start(const PointSetDistance& data, const Vec3& start, doubl
     // (its own crest's ball: the same ridge there, or none)
     const double w = candidate->width(), h = candidate->value("height");
     double n = 0;
-    const std::optional<TrackStep> again = ridge_in(candidate->center + h * candidate->normal(), 3 * w, &n, &*candidate);
+    const std::optional<TrackStep> again =
+        ridge_in(candidate->center + h * candidate->normal(), 3 * w, &n, &*candidate);
     if (again && std::abs(again->width() / w - 1) < 0.25 && std::abs(std::abs(again->value("height") / h) - 1) < 0.25 &&
-        std::abs(again->axis.dot(candidate->axis)) > std::cos(20 * M_PI / 180) && (again->center - candidate->center).norm() < 0.25 * w)
+        std::abs(again->axis.dot(candidate->axis)) > std::cos(20 * M_PI / 180) &&
+        (again->center - candidate->center).norm() < 0.25 * w)
       found = candidate;
   }
   if (!found) throw InvalidInput(source, "no ridge fits the data near the start point");
@@ -630,7 +649,8 @@ struct InstanceModel {
     const Vec3 across = s.normal().cross(s.axis);
     const double w = s.width();
     for (const Vec3& p : pts)
-      count += (p - s.center).dot(s.axis) > 0 && (type != TemplateType::ridge || std::abs((p - s.center).dot(across)) < w);
+      count +=
+          (p - s.center).dot(s.axis) > 0 && (type != TemplateType::ridge || std::abs((p - s.center).dot(across)) < w);
     return count;
   }
   // The mean |distance| of the points, each capped at 3 noise levels.
@@ -679,7 +699,7 @@ bool inside_any(const Vec3& p, const std::vector<TrackStep>& steps) {
 struct Direction1 {
   std::vector<TrackStep> steps; // after the start, in tracking order
   TrackStop stopped_because = TrackStop::none;
-  std::string detail;           // why, in words (`Track::stop_detail`)
+  std::string detail; // why, in words (`Track::stop_detail`)
   bool closed = false;
 };
 
@@ -719,7 +739,8 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
   if (estimator == Estimator::linear || static_cast<int>(so_far.size()) < 5) {
     c.center = last.center + step * last.axis;
   } else {
-    const auto n = static_cast<Eigen::Index>(std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 5))));
+    const auto n =
+        static_cast<Eigen::Index>(std::min<std::size_t>(so_far.size(), static_cast<std::size_t>(std::max(window, 5))));
     Eigen::MatrixXd P(3, n);
     for (Eigen::Index i = 0; i < n; ++i) P.col(i) = so_far[so_far.size() - static_cast<std::size_t>(n - i)].center;
     const Eigen::MatrixXd before = P.leftCols(n - 1);
@@ -736,7 +757,8 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
     c.axis = next.axis;
   }
   // the instance moved there, along the predicted axis, its normal kept square to it, a step long
-  std::shared_ptr<FeatureTemplate> next = with_length(*moved(*last.instance, pose_along(c.center, c.axis, last.normal())), step);
+  std::shared_ptr<FeatureTemplate> next =
+      with_length(*moved(*last.instance, pose_along(c.center, c.axis, last.normal())), step);
   if (auto* tube = dynamic_cast<TubeTemplate*>(next.get())) {
     // a loft: each semi-axis carried on at its rate over the last steps (the least-squares slope
     // of its logarithm over up to 5 steps, at most 10% a step), as the pose is; a round section
@@ -746,7 +768,8 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
     const auto rate = [&](const std::function<double(const TubeParams&)>& of) {
       double sx = 0, sy = 0, sxx = 0, sxy = 0;
       for (std::size_t i = 0; i < m; ++i) {
-        const double x = static_cast<double>(i), y = std::log(of(static_cast<const TubeTemplate&>(*so_far[so_far.size() - m + i].instance).params));
+        const double x = static_cast<double>(i),
+                     y = std::log(of(static_cast<const TubeTemplate&>(*so_far[so_far.size() - m + i].instance).params));
         sx += x, sy += y, sxx += x * x, sxy += x * y;
       }
       const double md = static_cast<double>(m);
@@ -757,7 +780,8 @@ TrackStep predict(const std::vector<TrackStep>& so_far, double step, Estimator e
       if (p.radius_u == p.radius_v) {
         p.radius_u = p.radius_v = p.radius_u * rate([](const TubeParams& q) { return q.radius(); });
       } else {
-        const double fu = rate([](const TubeParams& q) { return q.radius_u; }), fv = rate([](const TubeParams& q) { return q.radius_v; });
+        const double fu = rate([](const TubeParams&q) { return q.radius_u; }),
+                     fv = rate([](const TubeParams&q) { return q.radius_v; });
         p.radius_u *= fu, p.radius_v *= fv;
         canonicalize(p);
       }
@@ -790,9 +814,9 @@ void step_done(const InstanceModel& model, const TrackOptions& o, const TrackSte
 
 // `step` is the start's; unless `fixed_step`, each step is that times the last instance's
 // local radius over the start's.
-Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step, bool fixed_step,
-                         double noise, double gate, const TrackOptions& o, TrackProgress& counter, const std::vector<TrackStep>& other = {},
-                         const std::vector<TrackStep>& avoid = {}) {
+Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, const Vec3& travel, double step,
+                         bool fixed_step, double noise, double gate, const TrackOptions& o, TrackProgress& counter,
+                         const std::vector<TrackStep>& other = {}, const std::vector<TrackStep>& avoid = {}) {
   Direction1 out;
   std::vector<TrackStep> so_far{first};
   so_far.back().axis = travel.normalized();
@@ -830,7 +854,8 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       const double ahead = ahead_of(pts);
       return static_cast<double>(pts.size()) < std::max(20.0, scale_points * static_cast<double>(first_points) / 4) ||
              ahead < 0.3 * static_cast<double>(pts.size()) ||
-             (model.type == TemplateType::ridge && model.core_ahead(pts, pred) < 0.5 * widen * scale_points * static_cast<double>(first_core));
+             (model.type == TemplateType::ridge &&
+              model.core_ahead(pts, pred) < 0.5 * widen * scale_points * static_cast<double>(first_core));
     };
     std::vector<Vec3> pts;
     bool ends = true;
@@ -840,7 +865,8 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     }
     if (ends) {
       out.stopped_because = TrackStop::left_region;
-      out.detail = "the data ends ahead of step " + std::to_string(k + 1) + " (" + std::to_string(pts.size()) + " points about its prediction)";
+      out.detail = "the data ends ahead of step " + std::to_string(k + 1) + " (" + std::to_string(pts.size()) +
+                   " points about its prediction)";
       return out;
     }
     // a tube's step refitted round from a circle of `r` (the same radius both ways)
@@ -861,11 +887,12 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       // wall, a step at a time. The step is refitted round from a circle of the predicted
       // section's mean radius, as a round tube's is (a crossing is then gone straight through,
       // and where a vessel widens into its trunk the circle follows it).
-      const std::size_t back = std::min<std::size_t>(so_far.size() - 1, static_cast<std::size_t>(std::ceil(2 * last.local_radius() / step_k)));
+      const std::size_t back = std::min<std::size_t>(
+          so_far.size() - 1, static_cast<std::size_t>(std::ceil(2 * last.local_radius() / step_k)));
       const TubeParams& was = static_cast<const TubeTemplate&>(*so_far[so_far.size() - 1 - back].instance).params;
       const TubeParams& now = static_cast<const TubeTemplate&>(*s.instance).params;
-      if (std::abs(std::log(now.radius_u / was.radius_u)) > 0.3 || std::abs(std::log(now.radius_v / was.radius_v)) > 0.3 ||
-          !(now.radius_u <= kMaxAspect * now.radius_v)) {
+      if (std::abs(std::log(now.radius_u / was.radius_u)) > 0.3 ||
+          std::abs(std::log(now.radius_v / was.radius_v)) > 0.3 || !(now.radius_u <= kMaxAspect * now.radius_v)) {
         s = round_fit(pred.local_radius());
         round_refit = true;
       }
@@ -889,14 +916,22 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       t.objective = model.objective(pts, t, local_noise);
       const double width = t.width();
       const bool width_jumps = fixed_step ? !(width < 3 * width0) || !(width > width0 / 3)
-                                          : !(width < 1.5 * last_width) || !(width > last_width / 1.5) || !(width < 10 * width0) || !(width > width0 / 10);
+                                          : !(width < 1.5 * last_width) || !(width > last_width / 1.5) ||
+                                                !(width < 10 * width0) || !(width > width0 / 10);
       char text[200];
-      if (!(t.objective <= local_gate)) std::snprintf(text, sizeof text, "step %d's objective %.4g is over the gate %.4g", k + 1, t.objective, local_gate);
-      else if (width_jumps) std::snprintf(text, sizeof text, "step %d's width %.4g jumps from the last one's %.4g", k + 1, width, last_width);
+      if (!(t.objective <= local_gate))
+        std::snprintf(text, sizeof text, "step %d's objective %.4g is over the gate %.4g", k + 1, t.objective,
+                      local_gate);
+      else if (width_jumps)
+        std::snprintf(text, sizeof text, "step %d's width %.4g jumps from the last one's %.4g", k + 1, width,
+                      last_width);
       else if (!(t.prediction_error < width))
-        std::snprintf(text, sizeof text, "step %d's fit lies %.4g from its prediction, more than its width %.4g", k + 1, t.prediction_error, width);
-      else if (!((t.center - last.center).dot(pred.axis) >= 0.25 * step_k)) std::snprintf(text, sizeof text, "step %d does not advance", k + 1);
-      else text[0] = 0;
+        std::snprintf(text, sizeof text, "step %d's fit lies %.4g from its prediction, more than its width %.4g", k + 1,
+                      t.prediction_error, width);
+      else if (!((t.center - last.center).dot(pred.axis) >= 0.25 * step_k))
+        std::snprintf(text, sizeof text, "step %d does not advance", k + 1);
+      else
+        text[0] = 0;
       why = text;
       if (why.empty() && model.type == TemplateType::ridge) {
         const std::string unsupported = ridge_unsupported(model.data, pts, t, local_noise, model.spacing);
@@ -923,8 +958,11 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
       // (a step that fails where the data ends within it, under 45% of its points ahead of the
       // predicted center, is the data's end: an open end's last ring of wall fits no instance of
       // the segment's length, and its objective rises past the gate there)
-      out.stopped_because = ahead_of(pts) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
-      out.detail = out.stopped_because == TrackStop::gate ? why : "the data ends within step " + std::to_string(k + 1) + " (" + why + ")";
+      out.stopped_because =
+          ahead_of(pts) < 0.45 * static_cast<double>(pts.size()) ? TrackStop::left_region : TrackStop::gate;
+      out.detail = out.stopped_because == TrackStop::gate
+                       ? why
+                       : "the data ends within step " + std::to_string(k + 1) + " (" + why + ")";
       return out;
     }
     // closed: back at the start, heading the way the track began; or, on the way back, onto the
@@ -933,8 +971,10 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     bool meets = false;
     if (so_far.size() >= 3)
       for (const TrackStep& f : other) // (not the way ahead's first steps, next to the start)
-        meets = meets || ((f.center - first.center).norm() > 2 * near && (s.center - f.center).norm() < near && std::abs(s.axis.dot(f.axis)) > 0.5);
-    if ((so_far.size() >= 6 && (s.center - first.center).norm() < near && s.axis.dot(so_far.front().axis) > 0.5) || meets) {
+        meets = meets || ((f.center - first.center).norm() > 2 * near && (s.center - f.center).norm() < near &&
+                          std::abs(s.axis.dot(f.axis)) > 0.5);
+    if ((so_far.size() >= 6 && (s.center - first.center).norm() < near && s.axis.dot(so_far.front().axis) > 0.5) ||
+        meets) {
       out.stopped_because = TrackStop::closed_loop;
       out.closed = true;
       return out;
@@ -978,17 +1018,20 @@ double point_spacing(const PointSetDistance& data) {
   for (std::size_t k = 0; k < nn.size(); ++k)
     if (!(kth[k] < dense_share_of_kth * sampling.kth)) rest.push_back(nn[k]);
   // (where the dense points are a tenth of the sample or more, as thin_dense_parts thins them)
-  const bool dense = sampling.dense_parts && static_cast<double>(nn.size() - rest.size()) > 0.1 * static_cast<double>(nn.size());
+  const bool dense =
+      sampling.dense_parts && static_cast<double>(nn.size() - rest.size()) > 0.1 * static_cast<double>(nn.size());
   return std::max(median(dense && !rest.empty() ? rest : nn), 1e-12);
 }
 
-void check_start(const PointSetDistance& data, const Vec3& start, double spacing, const char* what, const std::string& source) {
+void check_start(const PointSetDistance& data, const Vec3& start, double spacing, const char* what,
+                 const std::string& source) {
   if (!start.allFinite()) throw InvalidArgument("the start point must be finite");
   const double off = data.closest(start).distance;
   // (a start on a tube's axis lies a radius from its wall: the start fit grows balls to 200 spacings)
   if (off > 150 * spacing) {
     char text[200];
-    std::snprintf(text, sizeof text, "the start point lies %.4g from the nearest data point (over 150 point spacings): not %s", off, what);
+    std::snprintf(text, sizeof text,
+                  "the start point lies %.4g from the nearest data point (over 150 point spacings): not %s", off, what);
     throw InvalidInput(source, text);
   }
 }
@@ -1055,13 +1098,20 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   const double slab = std::max(model.half_length_per_step * track.step, 0.5 * first.local_radius());
   std::string unseen;
   if (model.type == TemplateType::tube) {
-    const int sectors = sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab);
+    const int sectors =
+        sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab);
     const double share = sectors >= 5 ? on_wall_share(model.data, first) : 1.0;
     char text[200];
-    if (sectors < 5) std::snprintf(text, sizeof text, "the tube at the start is seen %d twelfths of the way round (a tube's wall 5 or more)", sectors);
+    if (sectors < 5)
+      std::snprintf(text, sizeof text,
+                    "the tube at the start is seen %d twelfths of the way round (a tube's wall 5 or more)", sectors);
     else if (!(share >= 0.75))
-      std::snprintf(text, sizeof text, "%.0f%% of the points about the tube at the start lie on its wall (a tube's 75%% or more): not a tube", 100 * share);
-    else text[0] = 0;
+      std::snprintf(
+          text, sizeof text,
+          "%.0f%% of the points about the tube at the start lie on its wall (a tube's 75%% or more): not a tube",
+          100 * share);
+    else
+      text[0] = 0;
     unseen = text;
   }
   const bool seen = unseen.empty();
@@ -1091,8 +1141,10 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   track.stopped_back = backward.stopped_because;
   track.stop_detail = forward.detail;
   track.stop_detail_back = backward.detail;
-  for (std::size_t i = 1; i < track.steps.size(); ++i) track.length += (track.steps[i].center - track.steps[i - 1].center).norm();
-  if (track.closed && track.steps.size() > 1) track.length += (track.steps.front().center - track.steps.back().center).norm();
+  for (std::size_t i = 1; i < track.steps.size(); ++i)
+    track.length += (track.steps[i].center - track.steps[i - 1].center).norm();
+  if (track.closed && track.steps.size() > 1)
+    track.length += (track.steps.front().center - track.steps.back().center).norm();
   track.time_s = seconds_since(t0);
   return track;
 }
@@ -1114,7 +1166,9 @@ std::vector<bool> explained(const std::vector<Vec3>& pts, const std::vector<Trac
     Eigen::VectorXd d;
     e.instance->surface_distances(pts, d, nullptr);
     for (std::size_t i = 0; i < pts.size(); ++i)
-      if (!out[i] && std::abs(d[static_cast<Eigen::Index>(i)]) <= tol && std::abs((pts[i] - e.center).dot(e.axis)) <= half) out[i] = true;
+      if (!out[i] && std::abs(d[static_cast<Eigen::Index>(i)]) <= tol &&
+          std::abs((pts[i] - e.center).dot(e.axis)) <= half)
+        out[i] = true;
   }
   return out;
 }
@@ -1128,19 +1182,21 @@ std::vector<bool> explained(const std::vector<Vec3>& pts, const std::vector<Trac
 // track is not grown: a crossing is gone straight through (its section stays the tube's, so
 // the track neither stops nor leaves unexplained wall beside it).
 class TreeGrower {
-public:
-  TreeGrower(const InstanceModel& model, const PointSetDistance& data, double spacing, const TrackOptions& o, const std::string& source,
-             Track& track)
+ public:
+  TreeGrower(const InstanceModel& model, const PointSetDistance& data, double spacing, const TrackOptions& o,
+             const std::string& source, Track& track)
       : model_(model), data_(data), spacing_(spacing), o_(o), source_(source), track_(track) {}
 
   void grow() {
     TrackBranch root;
-    root.id = 0, root.parent = -1, root.steps = track_.steps, root.stopped_because = track_.stopped_because, root.stopped_inward = track_.stopped_back;
+    root.id = 0, root.parent = -1, root.steps = track_.steps, root.stopped_because = track_.stopped_because,
+    root.stopped_inward = track_.stopped_back;
     root.stop_detail = track_.stop_detail;
     branches_.push_back(root);
     for (const TrackStep& s : track_.steps) all_.push_back(s);
     counter_.steps = static_cast<int>(track_.steps.size());
-    for (const TrackStep& s : track_.steps) counter_.covered += static_cast<double>(s.points) / (2 * model_.half_length_per_step);
+    for (const TrackStep& s : track_.steps)
+      counter_.covered += static_cast<double>(s.points) / (2 * model_.half_length_per_step);
     // the ends of the first branch where it may divide (`may_divide`), then each new branch's far end
     std::vector<std::pair<int, bool>> ends; // (branch, its last step: else its first)
     if (may_divide(track_.stopped_because)) ends.emplace_back(0, true);
@@ -1161,7 +1217,8 @@ public:
       const double typical = median(majors);
       std::size_t overrun = 0;
       const bool at_gate = (last ? branch.stopped_because : branch.stopped_inward) == TrackStop::gate;
-      while (at_gate && overrun + 2 < branch.steps.size() && (last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun]).width() >= 1.2 * typical)
+      while (at_gate && overrun + 2 < branch.steps.size() &&
+             (last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun]).width() >= 1.2 * typical)
         ++overrun;
       const TrackStep& kept_end = last ? branch.steps[branch.steps.size() - 1 - overrun] : branch.steps[overrun];
       end.center = kept_end.center;
@@ -1170,7 +1227,8 @@ public:
       // its last steps may have turned into one of the branches, the other then lying behind them)
       {
         const std::size_t n = branch.steps.size();
-        const std::size_t back = std::min<std::size_t>(n - 1 - overrun, static_cast<std::size_t>(std::ceil(2 * r / step_for(o_, kept_end))) + overrun);
+        const std::size_t back = std::min<std::size_t>(
+            n - 1 - overrun, static_cast<std::size_t>(std::ceil(2 * r / step_for(o_, kept_end))) + overrun);
         const TrackStep& steady = last ? branch.steps[n - 1 - back] : branch.steps[back];
         end.axis = last ? steady.axis : Vec3(-steady.axis);
       }
@@ -1199,8 +1257,10 @@ public:
         if (may_divide(c.stopped_because)) ends.emplace_back(child, true);
       }
       TrackBranch& trimmed = branches_[static_cast<std::size_t>(id)];
-      for (std::size_t i = 0; i < overrun; ++i) last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
-      while (trimmed.steps.size() > 2 && inside_any(last ? trimmed.steps.back().center : trimmed.steps.front().center, theirs))
+      for (std::size_t i = 0; i < overrun; ++i)
+        last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
+      while (trimmed.steps.size() > 2 &&
+             inside_any(last ? trimmed.steps.back().center : trimmed.steps.front().center, theirs))
         last ? trimmed.steps.pop_back() : void(trimmed.steps.erase(trimmed.steps.begin()));
       (last ? trimmed.stopped_because : trimmed.stopped_inward) = TrackStop::junction;
       add_junction(id, last ? trimmed.steps.back().center : trimmed.steps.front().center, children);
@@ -1216,7 +1276,8 @@ public:
         for (std::size_t j : data_.within(s.center, 3 * s.width() + segment_length(s))) {
           const Vec3 d = data_.point(j) - s.center;
           const double along = d.dot(s.axis), radial = (d - along * s.axis).norm();
-          if (std::abs(along) <= 0.5 * segment_length(s) && radial > 1.5 * s.width() && radial < 3 * s.width()) beside.push_back(data_.point(j));
+          if (std::abs(along) <= 0.5 * segment_length(s) && radial > 1.5 * s.width() && radial < 3 * s.width())
+            beside.push_back(data_.point(j));
         }
         const std::vector<bool> known = explained(beside, all_, tol(r));
         std::vector<Vec3> unknown;
@@ -1255,14 +1316,15 @@ public:
       // keep why it ended there (INTERFACE.md's words: `junction` is a branch's, in `branches`)
       track_.steps = branches_[0].steps;
       track_.length = 0;
-      for (std::size_t i = 1; i < track_.steps.size(); ++i) track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
+      for (std::size_t i = 1; i < track_.steps.size(); ++i)
+        track_.length += (track_.steps[i].center - track_.steps[i - 1].center).norm();
       track_.branches = branches_;
       track_.junctions = junctions_;
       track_.branch_limit = branches_.size() >= kMaxTreeBranches;
     }
   }
 
-private:
+ private:
   void rebuild_all() {
     all_.clear();
     for (const TrackBranch& b : branches_) all_.insert(all_.end(), b.steps.begin(), b.steps.end());
@@ -1273,7 +1335,8 @@ private:
   void add_junction(int parent, const Vec3& end, const std::vector<int>& children) {
     Vec3 centre = end;
     std::vector<int> ids{parent};
-    for (int child : children) ids.push_back(child), centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
+    for (int child : children)
+      ids.push_back(child), centre += branches_[static_cast<std::size_t>(child)].steps.front().center;
     junctions_.push_back({centre / static_cast<double>(children.size() + 1), ids});
   }
 
@@ -1303,9 +1366,12 @@ private:
   void merge_junctions() {
     for (std::size_t a = 0; a < junctions_.size(); ++a)
       for (std::size_t b = a + 1; b < junctions_.size();) {
-        if ((junctions_[a].center - junctions_[b].center).norm() < std::max(zone_of(junctions_[a]), zone_of(junctions_[b]))) {
+        if ((junctions_[a].center - junctions_[b].center).norm() <
+            std::max(zone_of(junctions_[a]), zone_of(junctions_[b]))) {
           for (int id : junctions_[b].branches)
-            if (std::find(junctions_[a].branches.begin(), junctions_[a].branches.end(), id) == junctions_[a].branches.end()) junctions_[a].branches.push_back(id);
+            if (std::find(junctions_[a].branches.begin(), junctions_[a].branches.end(), id) ==
+                junctions_[a].branches.end())
+              junctions_[a].branches.push_back(id);
           junctions_[a].center = 0.5 * (junctions_[a].center + junctions_[b].center);
           junctions_.erase(junctions_.begin() + static_cast<std::ptrdiff_t>(b));
         } else {
@@ -1327,8 +1393,11 @@ private:
     for (int id : j.branches) {
       std::vector<TrackStep>& st = branches_[static_cast<std::size_t>(id)].steps;
       if (st.size() < 4) continue;
-      const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(st.size()), k = static_cast<std::ptrdiff_t>(nearest(st, j.center));
-      const auto inside = [&](std::ptrdiff_t i) { return (st[static_cast<std::size_t>(i)].center - j.center).norm() < zone; };
+      const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(st.size()),
+                           k = static_cast<std::ptrdiff_t>(nearest(st, j.center));
+      const auto inside = [&](std::ptrdiff_t i) {
+        return (st[static_cast<std::size_t>(i)].center - j.center).norm() < zone;
+      };
       const auto r_of = [&](std::ptrdiff_t i) { return st[static_cast<std::size_t>(i)].local_radius(); };
       std::vector<bool> keep(st.size(), true);
       bool nearest_follows = false, nearest_judged = false;
@@ -1366,14 +1435,16 @@ private:
   // explains, 1.5 to 3 radii out, each at least a radius from the others; a tube fitted at one
   // (of 0.15 to 4 times r, not inside a tracked tube) is tracked into a branch of `parent`.
   // Returns the new branches.
-  std::vector<int> search(int parent, const Vec3& from, const Vec3& out, double r, bool ahead, const std::vector<TrackStep>& tracked) {
+  std::vector<int> search(int parent, const Vec3& from, const Vec3& out, double r, bool ahead,
+                          const std::vector<TrackStep>& tracked) {
     std::vector<Vec3> pts;
     for (std::size_t j : data_.within(from + 1.5 * r * out, 3 * r)) pts.push_back(data_.point(j));
     const std::vector<bool> known = explained(pts, tracked, tol(r));
     std::vector<Vec3> candidates;
     for (std::size_t j = 0; j < pts.size(); ++j) {
       const double dist = (pts[j] - from).norm();
-      if (!known[j] && dist > 1.5 * r && dist < 3 * r && (pts[j] - from).dot(out) > (ahead ? 0.5 : 1.0) * r) candidates.push_back(pts[j]);
+      if (!known[j] && dist > 1.5 * r && dist < 3 * r && (pts[j] - from).dot(out) > (ahead ? 0.5 : 1.0) * r)
+        candidates.push_back(pts[j]);
     }
     std::vector<int> found;
     if (candidates.size() < 30) return found;
@@ -1399,7 +1470,9 @@ private:
       if (branches_.size() >= kMaxTreeBranches) break;
       // (a branch found from an earlier seed may have taken it)
       std::vector<TrackStep> now = tracked;
-      for (int id : made) now.insert(now.end(), branches_[static_cast<std::size_t>(id)].steps.begin(), branches_[static_cast<std::size_t>(id)].steps.end());
+      for (int id : made)
+        now.insert(now.end(), branches_[static_cast<std::size_t>(id)].steps.begin(),
+                   branches_[static_cast<std::size_t>(id)].steps.end());
       if (explained({seed}, now, tol(r))[0]) continue;
       TrackStep child;
       try {
@@ -1439,11 +1512,13 @@ private:
     first.instance = moved(*first.instance, pose_along(first.center, away, first.normal()));
     first.iterations = 0;
     const double step = step_for(o_, first);
-    t.outward = track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    t.outward =
+        track_one_way(model_, first, away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
     TrackStep back = first;
     back.axis = -away;
     back.instance = moved(*first.instance, pose_along(first.center, -away, first.normal()));
-    t.inward = track_one_way(model_, back, -away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
+    t.inward =
+        track_one_way(model_, back, -away, step, o_.step > 0, track_.noise, track_.gate, o_, counter_, {}, tracked);
     for (auto it = t.inward.steps.rbegin(); it != t.inward.steps.rend(); ++it) {
       TrackStep s = *it;
       s.axis = -s.axis;
@@ -1460,7 +1535,8 @@ private:
   // branches into the next, running into no tracked tube): it is split at its step nearest
   // `junction`, and each piece of 3 steps or more becomes a branch of `parent`, in order from the
   // junction outwards. Returns them.
-  std::vector<int> branch_from(int parent, const TrackStep& seed, const Vec3& junction, const std::vector<TrackStep>& tracked) {
+  std::vector<int> branch_from(int parent, const TrackStep& seed, const Vec3& junction,
+                               const std::vector<TrackStep>& tracked) {
     Traced t = trace(seed, junction, tracked);
     if (t.path.empty()) return {};
     // Tracked again from its step farthest from the junction (a new start there, round): a start
@@ -1488,8 +1564,10 @@ private:
     // (not a path that ran into a tracked tube: it is one branch, from that end out; a tube
     // passing beside the one searched from, as a bifurcation's other branch does, is not split
     // where it passes nearest)
-    if (inward.stopped_because == TrackStop::junction) k = 0;
-    else if (outward.stopped_because == TrackStop::junction) k = path.size();
+    if (inward.stopped_because == TrackStop::junction)
+      k = 0;
+    else if (outward.stopped_because == TrackStop::junction)
+      k = path.size();
     std::vector<int> made;
     const auto add = [&](std::vector<TrackStep> steps, const Direction1& far_end) {
       if (steps.size() < 3) return;
@@ -1579,12 +1657,18 @@ Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s) {
 
 std::string to_string(TrackStop stop) {
   switch (stop) {
-  case TrackStop::none: return "";
-  case TrackStop::gate: return "gate";
-  case TrackStop::left_region: return "left_region";
-  case TrackStop::max_steps: return "max_steps";
-  case TrackStop::closed_loop: return "closed_loop";
-  case TrackStop::junction: return "junction";
+    case TrackStop::none:
+      return "";
+    case TrackStop::gate:
+      return "gate";
+    case TrackStop::left_region:
+      return "left_region";
+    case TrackStop::max_steps:
+      return "max_steps";
+    case TrackStop::closed_loop:
+      return "closed_loop";
+    case TrackStop::junction:
+      return "junction";
   }
   return "";
 }
@@ -1599,24 +1683,30 @@ Estimator estimator_from_string(const std::string& name) {
 
 void validate(const TrackOptions& o) {
   if (!(o.step >= 0) || !std::isfinite(o.step))
-    throw InvalidArgument("TrackOptions::step " + message_number(o.step) + ": expected 0 (0.8 of the local radius) or a finite positive length");
+    throw InvalidArgument("TrackOptions::step " + message_number(o.step) +
+                          ": expected 0 (0.8 of the local radius) or a finite positive length");
   if (!(o.gate >= 0) || !std::isfinite(o.gate))
-    throw InvalidArgument("TrackOptions::gate " + message_number(o.gate) + ": expected 0 (2.5 noise levels) or a finite positive objective");
+    throw InvalidArgument("TrackOptions::gate " + message_number(o.gate) +
+                          ": expected 0 (2.5 noise levels) or a finite positive objective");
   if (o.max_steps < 1 || o.max_steps > 100000)
-    throw InvalidArgument("TrackOptions::max_steps " + std::to_string(o.max_steps) + ": expected a whole number from 1 to 100000");
+    throw InvalidArgument("TrackOptions::max_steps " + std::to_string(o.max_steps) +
+                          ": expected a whole number from 1 to 100000");
   if (o.bspline_window < 5 || o.bspline_window > 1000)
-    throw InvalidArgument("TrackOptions::bspline_window " + std::to_string(o.bspline_window) + ": expected a whole number from 5 to 1000");
+    throw InvalidArgument("TrackOptions::bspline_window " + std::to_string(o.bspline_window) +
+                          ": expected a whole number from 5 to 1000");
   if (o.direction && !(o.direction->allFinite() && o.direction->norm() > 0))
     throw InvalidArgument("TrackOptions::direction: expected a finite vector other than zero");
   if (o.control.threads < 0 || o.control.threads > 65536)
-    throw InvalidArgument("TrackOptions::control.threads " + std::to_string(o.control.threads) + ": expected a whole number from 0 to 65536");
+    throw InvalidArgument("TrackOptions::control.threads " + std::to_string(o.control.threads) +
+                          ": expected a whole number from 0 to 65536");
 }
 
 namespace {
 
 Track tracked_tube(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
   const auto t0 = Clock::now();
-  if (data.size() < 30) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
+  if (data.size() < 30)
+    throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a tube needs at least 30");
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or inside a tube", source);
   TrackStep first = fit_start(data, start, spacing, 1.0, source);
@@ -1635,7 +1725,8 @@ Track tracked_tube(const PointSetDistance& data, const Vec3& start, const TrackO
 
 Track tracked_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& o, const std::string& source) {
   const auto t0 = Clock::now();
-  if (data.size() < 60) throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
+  if (data.size() < 60)
+    throw InvalidInput(source, "holds " + std::to_string(data.size()) + " points; a ridge needs at least 60");
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or near a ridge", source);
   require_engine(o.engine);

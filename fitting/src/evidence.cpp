@@ -7,8 +7,8 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "ffit/kernel/error.h"
 #include "ffit/kernel/bfgs.h"
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "staged.h"
 
@@ -62,7 +62,8 @@ Mixture mixture(const std::vector<double>& r, double u, double noise_start, doub
   std::vector<double> a(r.size());
   for (std::size_t i = 0; i < r.size(); ++i) a[i] = std::abs(r[i]);
   const double mad = std::max(1.4826 * median(std::move(a)), noise_floor);
-  const double beyond = static_cast<double>(std::count_if(r.begin(), r.end(), [&](double x) { return std::abs(x) > 3 * mad; }));
+  const double beyond =
+      static_cast<double>(std::count_if(r.begin(), r.end(), [&](double x) { return std::abs(x) > 3 * mad; }));
   const double e = std::clamp(beyond / static_cast<double>(r.size()), 1e-6, 0.5);
   const Mixture robust = mixture_from(r, u, mad, e, noise_floor);
   return robust.log_likelihood > best.log_likelihood ? robust : best;
@@ -107,7 +108,8 @@ std::size_t inlier_count(const Region& region) {
 
 std::vector<Vec3> score_points(const Region& region, std::size_t count) {
   const std::size_t inliers = inlier_count(region);
-  const double stride = std::max(1.0, static_cast<double>(inliers) / static_cast<double>(std::max<std::size_t>(count, 1)));
+  const double stride =
+      std::max(1.0, static_cast<double>(inliers) / static_cast<double>(std::max<std::size_t>(count, 1)));
   std::vector<Vec3> out;
   double next = 0;
   std::size_t k = 0;
@@ -157,7 +159,9 @@ BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points) {
 
 // The free entries of a curved base beyond the plane's three: a sphere's curvature, a
 // cylinder's curvature and direction, a quadric's two curvatures and direction.
-int base_parameters(BaseType type) { return type == BaseType::sphere ? 1 : type == BaseType::cylinder ? 2 : type == BaseType::quadric ? 3 : 0; }
+int base_parameters(BaseType type) {
+  return type == BaseType::sphere ? 1 : type == BaseType::cylinder ? 2 : type == BaseType::quadric ? 3 : 0;
+}
 
 // From the plane: the quadric height field z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 over
 // it by least squares reweighted with the residuals' EM weights (its points off the surface, a
@@ -180,7 +184,8 @@ QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points
       const double x = l[i].x(), y = l[i].y();
       r[i] = l[i].z() - (a[0] + a[1] * x + a[2] * y + a[3] * x * x + a[4] * x * y + a[5] * y * y);
     }
-    m = round == 0 ? mixture(r, u, s, floor) : mixture_from(r, u, m.noise, m.contamination, floor); // (as plane_fit's rounds)
+    m = round == 0 ? mixture(r, u, s, floor)
+                   : mixture_from(r, u, m.noise, m.contamination, floor); // (as plane_fit's rounds)
     s = m.noise;
     Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
@@ -328,7 +333,7 @@ StandardErrors standard_errors(const Region& region, const FeatureTemplate& loca
     curvature += g * (1 - 2 * x * x) / c; // rho'' of RobustLoss
     weight[i] = g / c;                    // rho' / r
     weights += weight[i];
-    pull[i] = g * x;                      // rho'
+    pull[i] = g * x; // rho'
   }
   weight *= std::max(curvature, 0.0) / std::max(weights, 1e-300);
   std::vector<int> skip = fixed_parameters(*own);
@@ -373,7 +378,8 @@ StandardErrors standard_errors(const Region& region, const FeatureTemplate& loca
   // angle (degrees); its held entries 0
   if (own->base.type != BaseType::plane) {
     const Eigen::Index b = N - 3;
-    for (Eigen::Index k = b; k < b + 2; ++k) se.intrinsic[k - 6] = std::sqrt(variance[k]) <= 10 / L ? std::sqrt(variance[k]) / region.scale : inf;
+    for (Eigen::Index k = b; k < b + 2; ++k)
+      se.intrinsic[k - 6] = std::sqrt(variance[k]) <= 10 / L ? std::sqrt(variance[k]) / region.scale : inf;
     se.intrinsic[b + 2 - 6] = angle(variance[b + 2]);
   }
   return se;
@@ -400,7 +406,8 @@ std::optional<FitWarning> points_left_out(const Region& region) {
            " far from the region beyond an empty gap as wide as the scan (detached)";
   if (region.thinned > 0)
     what += (what.empty() ? "" : "; ") + std::to_string(region.thinned) +
-            " points of a part sampled nine times as densely as the rest or more were thinned to about three times its density (thinned)";
+            " points of a part sampled nine times as densely as the rest or more were thinned to about three times its "
+            "density (thinned)";
   return FitWarning{"points_left_out", what + ": they take no part in the fit"};
 }
 
@@ -424,21 +431,24 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
     if (!(share >= at_bound_share)) return;
     const std::size_t i = static_cast<std::size_t>(k - 6);
     if (i >= kind.intrinsics().size()) { // a curved base's curvature
-      out.push_back({"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] / region.scale, 4) +
-                                     " is at " + message_number(100 * share, 4) +
-                                     "% of the most its map allows (a radius of curvature of the patch's smaller side, " +
-                                     message_number(1 / bound * region.scale, 4) + "): the base bends more than a base of this region can"});
+      out.push_back(
+          {"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] / region.scale, 4) + " is at " +
+                           message_number(100 * share, 4) +
+                           "% of the most its map allows (a radius of curvature of the patch's smaller side, " +
+                           message_number(1 / bound * region.scale, 4) +
+                           "): the base bends more than a base of this region can"});
       return;
     }
     const ParameterRole role = kind.intrinsics()[i].role;
-    const char* what = role == ParameterRole::extent ? "half the patch's smaller side"
+    const char* what = role == ParameterRole::extent   ? "half the patch's smaller side"
                        : role == ParameterRole::height ? "twice the patch's smaller side"
                                                        : "the patch's smaller side";
-    out.push_back({"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] * region.scale, 4) + " is at " +
-                                   message_number(100 * share, 4) + "% of the most its map allows (" +
-                                   message_number(bound * region.scale, 4) + ", " + what +
-                                   "): it is a limit of the fit, not a measurement; the region may not hold the whole " + name +
-                                   ", or not this shape"});
+    out.push_back(
+        {"at_bound", names[static_cast<std::size_t>(k)] + " " + message_number(q[k] * region.scale, 4) + " is at " +
+                         message_number(100 * share, 4) + "% of the most its map allows (" +
+                         message_number(bound * region.scale, 4) + ", " + what +
+                         "): it is a limit of the fit, not a measurement; the region may not hold the whole " + name +
+                         ", or not this shape"});
   };
   for (const auto& [k, bound] : map.positive) at_bound(k, bound);
   for (const auto& [k, bound] : map.symmetric) at_bound(k, bound);
@@ -449,10 +459,11 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
     int off = 0;
     for (const Vec3& p : border) off += region.inlier_tree->distance(p) > reach;
     if (3 * off > static_cast<int>(border.size()))
-      out.push_back({"leaves_region", "the " + name + "'s footprint runs out of the region's data: " + std::to_string(off) + " of " +
-                                          std::to_string(border.size()) + " points of its border have no point within " +
-                                          message_number(reach * region.scale, 4) +
-                                          ", so its size is a lower bound, not a measurement; a larger region would hold it"});
+      out.push_back(
+          {"leaves_region", "the " + name + "'s footprint runs out of the region's data: " + std::to_string(off) +
+                                " of " + std::to_string(border.size()) + " points of its border have no point within " +
+                                message_number(reach * region.scale, 4) +
+                                ", so its size is a lower bound, not a measurement; a larger region would hold it"});
   }
   // noise near the surface's radius of curvature: orthogonal distances are biased there (measured
   // by simulation, tests/test_trust.cpp: at noise 0.9 of a ridge's crest radius two standard
@@ -460,22 +471,25 @@ std::vector<FitWarning> fit_warnings(const Region& region, const FeatureTemplate
   // bend is narrower than the noise (a sharp step's edge: the biased points are a sliver about it)
   const double noise = result.score.noise / region.scale, radius = kind.curvature_radius(local);
   if (noise > 0.25 * radius && noise < kind.bend_width(local))
-    out.push_back({"noise_vs_curvature", "the noise (" + message_number(result.score.noise, 4) + ") is " +
-                                             message_number(noise / radius, 4) + " of the " + name +
-                                             "'s smallest radius of curvature (" + message_number(radius * region.scale, 4) +
-                                             "): orthogonal distances are biased there, so its parameters may be off by more than "
-                                             "their standard errors"});
+    out.push_back({"noise_vs_curvature",
+                   "the noise (" + message_number(result.score.noise, 4) + ") is " + message_number(noise / radius, 4) +
+                       " of the " + name + "'s smallest radius of curvature (" +
+                       message_number(radius * region.scale, 4) +
+                       "): orthogonal distances are biased there, so its parameters may be off by more than "
+                       "their standard errors"});
   // a mesh's region whose points lie off the feature in a large share: on other faces (fit.cpp)
   if (region.surface_faces > 0 && result.score.contamination > max_stray_share)
-    out.push_back({"other_surfaces", message_number(100 * result.score.contamination, 3) + "% of the region's points lie off the " + name +
-                                         ", on other surfaces of the mesh (more than a quarter): the region holds more than the " + name +
-                                         " and its base; its fit is of the part of the region they explain"});
+    out.push_back({"other_surfaces",
+                   message_number(100 * result.score.contamination, 3) + "% of the region's points lie off the " +
+                       name + ", on other surfaces of the mesh (more than a quarter): the region holds more than the " +
+                       name + " and its base; its fit is of the part of the region they explain"});
   if (std::optional<FitWarning> left_out = points_left_out(region)) out.push_back(std::move(*left_out));
   const auto needed = static_cast<std::size_t>(10 * std::max(result.score.parameters, 1));
   if (result.support < needed)
-    out.push_back({"low_support", "only " + std::to_string(result.support) + " points lie on the " + name + " for its " +
-                                      std::to_string(result.score.parameters) + " free parameters (" + std::to_string(needed) +
-                                      " or more hold a fit well): its numbers rest on few points, see standard_errors"});
+    out.push_back(
+        {"low_support", "only " + std::to_string(result.support) + " points lie on the " + name + " for its " +
+                            std::to_string(result.score.parameters) + " free parameters (" + std::to_string(needed) +
+                            " or more hold a fit well): its numbers rest on few points, see standard_errors"});
   return out;
 }
 

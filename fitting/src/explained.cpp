@@ -19,11 +19,13 @@ std::vector<char> explained_points(const std::vector<Vec3>& points, const FitRes
   const double band = 3 * fit.score.noise;
   const TemplateKind& kind = fit.fitted->kind();
   for (std::size_t i = 0; i < points.size(); ++i)
-    out[i] = std::abs(d[static_cast<Eigen::Index>(i)]) <= band && (!on_feature || kind.supports(*fit.fitted, points[i]));
+    out[i] =
+        std::abs(d[static_cast<Eigen::Index>(i)]) <= band && (!on_feature || kind.supports(*fit.fitted, points[i]));
   return out;
 }
 
-std::vector<double> distances_to_template(const std::vector<Vec3>& points, const FeatureTemplate& t, int density, Engine engine) {
+std::vector<double> distances_to_template(const std::vector<Vec3>& points, const FeatureTemplate& t, int density,
+                                          Engine engine) {
   if (points.empty()) return {};
   // in a frame of the points where their squares could overflow or underflow (frame.h)
   Frame frame = robust_frame(points);

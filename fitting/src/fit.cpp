@@ -34,9 +34,15 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
     for (std::size_t i = 0; i < specs.size(); ++i) {
       double& x = q[6 + static_cast<Eigen::Index>(i)];
       switch (specs[i].role) {
-      case ParameterRole::extent: x = width; break;
-      case ParameterRole::height: x = 3 * region.noise; break;
-      case ParameterRole::depth: x = std::isfinite(x) ? x : 0.0; break;
+        case ParameterRole::extent:
+          x = width;
+          break;
+        case ParameterRole::height:
+          x = 3 * region.noise;
+          break;
+        case ParameterRole::depth:
+          x = std::isfinite(x) ? x : 0.0;
+          break;
       }
     }
     t->set_parameters(q);
@@ -47,22 +53,26 @@ std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateTy
 void validate(const FitOptions& o) {
   const auto range = [](const char* name, long long value, long long lo, long long hi) {
     if (value < lo || value > hi)
-      throw InvalidArgument(std::string("FitOptions::") + name + " " + std::to_string(value) + ": expected a whole number from " +
-                            std::to_string(lo) + " to " + std::to_string(hi));
+      throw InvalidArgument(std::string("FitOptions::") + name + " " + std::to_string(value) +
+                            ": expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi));
   };
   range("coarse_density", o.coarse_density, 2, 400);
   range("fine_density", o.fine_density, 2, 400);
   range("sigma_density", o.sigma_density, 2, 400);
   range("max_iterations", o.max_iterations, 1, 100000);
   range("control.threads", o.control.threads, 0, 65536);
-  const std::pair<const char*, std::size_t> counts[] = {
-      {"coarse_points", o.coarse_points}, {"fine_points", o.fine_points}, {"fine_stage_points", o.fine_stage_points}, {"score_points", o.score_points}};
+  const std::pair<const char*, std::size_t> counts[] = {{"coarse_points", o.coarse_points},
+                                                        {"fine_points", o.fine_points},
+                                                        {"fine_stage_points", o.fine_stage_points},
+                                                        {"score_points", o.score_points}};
   for (const auto& [name, n] : counts)
     if (n < 1) throw InvalidArgument(std::string("FitOptions::") + name + " 0: expected at least 1 point");
   if (!(o.truncation > 0) || !std::isfinite(o.truncation))
-    throw InvalidArgument("FitOptions::truncation " + message_number(o.truncation) + ": expected a finite positive number of noise levels");
+    throw InvalidArgument("FitOptions::truncation " + message_number(o.truncation) +
+                          ": expected a finite positive number of noise levels");
   for (double l : o.lambda)
-    if (!(l >= 0) || !std::isfinite(l)) throw InvalidArgument("FitOptions::lambda " + message_number(l) + ": expected finite weights of 0 or more");
+    if (!(l >= 0) || !std::isfinite(l))
+      throw InvalidArgument("FitOptions::lambda " + message_number(l) + ": expected finite weights of 0 or more");
 }
 
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& given) {
@@ -98,7 +108,8 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
     const int fewer = base_parameters(BaseType::quadric) - base_parameters(type);
     if (!options.base && type != BaseType::quadric && !(quadric_bic - fewer * log_n < out.plane.score.bic)) continue;
     BaseFit fit = curved_fit(region, points, type, field);
-    if (type == BaseType::quadric && std::isfinite(fit.score.bic)) quadric_bic = fit.score.bic; // (else the others are tried)
+    if (type == BaseType::quadric && std::isfinite(fit.score.bic))
+      quadric_bic = fit.score.bic; // (else the others are tried)
     if (!std::isfinite(fit.score.bic)) continue;
     if (!out.curved || fit.score.bic < out.curved->score.bic) out.curved = fit;
   }
@@ -125,7 +136,8 @@ Region flattened(const Region& region, const BaseFit& base) {
     if (!flat.outlier[i]) inliers.push_back(all.back());
   }
   flat.tree = std::make_shared<PointSetDistance>(std::move(all));
-  flat.inlier_tree = inliers.size() == flat.points.size() ? flat.tree : std::make_shared<PointSetDistance>(std::move(inliers));
+  flat.inlier_tree =
+      inliers.size() == flat.points.size() ? flat.tree : std::make_shared<PointSetDistance>(std::move(inliers));
   return flat;
 }
 
@@ -169,7 +181,8 @@ bool base_measured(const FitResult& r) {
   if (b.type == BaseType::plane) return true;
   const Eigen::VectorXd& se = r.standard_errors.intrinsic;
   const Eigen::Index at = se.size() - 3;
-  const bool first = std::abs(b.k1) > 2 * se[at], second = b.type == BaseType::quadric && std::abs(b.k2) > 2 * se[at + 1];
+  const bool first = std::abs(b.k1) > 2 * se[at],
+             second = b.type == BaseType::quadric && std::abs(b.k2) > 2 * se[at + 1];
   return first || second;
 }
 
@@ -178,7 +191,8 @@ void add_time(FitResult& into, const FitResult& other) {
   into.time_s += other.time_s;
   FitPhases& a = into.phases;
   const FitPhases& b = other.phases;
-  a.start += b.start, a.stages += b.stages, a.refine += b.refine, a.measures += b.measures, a.score += b.score, a.errors += b.errors;
+  a.start += b.start, a.stages += b.stages, a.refine += b.refine, a.measures += b.measures, a.score += b.score,
+      a.errors += b.errors;
 }
 
 // The better of two fits of one type: one that is there over one that is not, one on a base the
@@ -195,7 +209,8 @@ bool better(const FitResult& a, const FitResult& b) {
 // a feature on a flat base for a curved base where the feature bends it (the flanks of a bump
 // three noise levels high bent a quadric past the plane); off the feature it is flat. Without a
 // winner, or with too few points off it, the curved fits are tried.
-bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, const FitResult* winner, const Nulls& nulls) {
+bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, const FitResult* winner,
+                        const Nulls& nulls) {
   if (!winner) return true;
   const std::unique_ptr<FeatureTemplate> local = to_frame(*winner->fitted, region.offset, region.scale);
   const TemplateKind& kind = local->kind();
@@ -204,7 +219,8 @@ bool curved_off_feature(const Region& region, const std::vector<Vec3>& points, c
     if (!kind.supports(*local, p)) off.push_back(kind.onto_base(*local, p));
   if (off.size() < 200) return true;
   const BaseFit plane = plane_fit(region, off);
-  return curved_fit(region, off, nulls.curved->base.type, quadric_field(region, off, plane)).score.bic < plane.score.bic;
+  return curved_fit(region, off, nulls.curved->base.type, quadric_field(region, off, plane)).score.bic <
+         plane.score.bic;
 }
 
 // The order in which threads take the fits (parallel_each): the longest first, as their kinds'
@@ -220,8 +236,9 @@ std::vector<std::size_t> longest_first(const std::vector<TemplateType>& types, b
 
 } // namespace
 
-std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
-                                 const std::vector<Vec3>& points, Nulls& nulls, double* nulls_s) {
+std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types,
+                                 const FitOptions& options, const std::vector<Vec3>& points, Nulls& nulls,
+                                 double* nulls_s) {
   const bool on_plane = !options.base || *options.base == BaseType::plane;
   const auto fit_nulls = [&] {
     const auto t0 = Clock::now();
@@ -240,9 +257,12 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
     const std::vector<std::size_t> order = longest_first(types, true);
     std::atomic<std::size_t> done{0};
     parallel_each(order, [&](std::size_t i) {
-      if (i == types.size()) fit_nulls();
-      else pending[i] = fit_unjudged(region, types[i], options, points);
-      report_progress(0.7 * static_cast<double>(++done) / static_cast<double>(order.size())); // (the fits on a curved base after)
+      if (i == types.size())
+        fit_nulls();
+      else
+        pending[i] = fit_unjudged(region, types[i], options, points);
+      report_progress(0.7 * static_cast<double>(++done) /
+                      static_cast<double>(order.size())); // (the fits on a curved base after)
     });
     for (std::size_t i = 0; i < types.size(); ++i) plane[i] = judged(region, std::move(pending[i]), nulls.best.score);
   } else {
@@ -267,15 +287,17 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   // a curved base given that the region's base alone could not be fitted as: said, on the plane
   if (options.base && *options.base != BaseType::plane && !nulls.curved)
     for (FitResult& f : plane)
-      f.warnings.push_back({"base_not_fitted", "the region's base alone could not be fitted as a " + to_string(*options.base) +
-                                                   " (its radius of curvature below the patch's side, or no fit): the " +
-                                                   to_string(f.type) + " was fitted on a plane"});
+      f.warnings.push_back(
+          {"base_not_fitted", "the region's base alone could not be fitted as a " + to_string(*options.base) +
+                                  " (its radius of curvature below the patch's side, or no fit): the " +
+                                  to_string(f.type) + " was fitted on a plane"});
   if (!on_curve) return plane;
   std::vector<FitResult> out(types.size());
   const Region flat = flattened(region, *nulls.curved); // (once for all the types' starts)
   std::atomic<std::size_t> done{0};
   parallel_each(longest_first(types, false), [&](std::size_t i) {
-    FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points, curved_start(flat, types[i], *nulls.curved).get());
+    FitResult curved = fit_scored(region, types[i], options, nulls.best.score, points,
+                                  curved_start(flat, types[i], *nulls.curved).get());
     if (!on_plane || better(curved, plane[i])) { // (a curved base given: the curved fit alone)
       add_time(curved, plane[i]);
       out[i] = std::move(curved);
@@ -288,7 +310,8 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   return out;
 }
 
-FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points) {
+FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls,
+                      const std::vector<Vec3>& points) {
   // a quadric that wins is tried as its special cases, a cylinder (its larger curvature) and a
   // sphere (their mean), from where it ended: fewer parameters, chosen by the same criterion
   // (the base alone chose the quadric with the feature in it, which a quadric bends to best)
@@ -314,8 +337,8 @@ FitResult specialized(const Region& region, FitResult fit, const FitOptions& opt
   return fit;
 }
 
-void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner, const FitOptions& options,
-                    FitResult& result) {
+void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner,
+                    const FitOptions& options, FitResult& result) {
   const double cap = sigma_cap(region);
   std::vector<double> to(region.points.size());
   if (!dense_inner) {
@@ -347,21 +370,23 @@ void measure_exactly(const Region& region, FitResult& result, const FitOptions& 
   const Layout dense = local->layout(options.sigma_density);
   const Geometry dense_inner = part_geometry(*local, dense.inner);
   const Geometry dense_outer = part_geometry(*local, dense.outer);
-  if (!has_area(dense_inner)) return; // (its first-order measures stand: a template without area has no mesh to measure against)
+  if (!has_area(dense_inner))
+    return; // (its first-order measures stand: a template without area has no mesh to measure against)
   // (the points' distances to the dense T^I, whose tree is built first, beside the template's
   // distances to the points, which need no tree of their own)
   parallel_invoke([&] { point_measures(region, *local, &dense_inner, options, result); },
                   [&] {
                     result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
-                    if (has_area(dense_outer)) result.void_distance = mdhd(dense_outer, *region.inlier_tree) * region.scale;
+                    if (has_area(dense_outer))
+                      result.void_distance = mdhd(dense_outer, *region.inlier_tree) * region.scale;
                   });
   result.stopped_early = false, result.stop_bound = 0;
   const double spent = seconds_since(t0);
   result.phases.measures += spent, result.time_s += spent;
 }
 
-Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options, const std::vector<Vec3>& points,
-                      const FeatureTemplate* start) {
+Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options,
+                      const std::vector<Vec3>& points, const FeatureTemplate* start) {
   const auto t0 = Clock::now();
   Unjudged out;
   FitResult& result = out.result;
@@ -439,7 +464,8 @@ Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions&
   // soup, without building the mesh)
   const auto tm = Clock::now();
   // (a fit that cannot win is measured on a coarser mesh: `stopped_early`)
-  const int density = options.stop_hopeless ? std::min(options.sigma_density, options.fine_density) : options.sigma_density;
+  const int density =
+      options.stop_hopeless ? std::min(options.sigma_density, options.fine_density) : options.sigma_density;
   Layout dense = current->layout(density);
   Geometry dense_inner = part_geometry(*current, dense.inner);
   // (a hole's T^O too: the paper's forward objective can close a hole's disk into a slit, its
@@ -468,13 +494,15 @@ Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions&
   result.stopped_early = options.stop_hopeless;
   point_measures(region, *current, result.stopped_early ? nullptr : &dense_inner, options, result);
   result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
-  if (!dense.outer.samples.empty()) result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
+  if (!dense.outer.samples.empty())
+    result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
   result.phases.measures += seconds_since(tx);
   const auto te = Clock::now();
   result.standard_errors = standard_errors(region, *current, options, void_evidence);
   result.phases.errors = seconds_since(te);
-  for (std::size_t i = 0; i < region.points.size(); ++i) result.support += !region.outlier[i] && kind.supports(*current, region.points[i]);
+  for (std::size_t i = 0; i < region.points.size(); ++i)
+    result.support += !region.outlier[i] && kind.supports(*current, region.points[i]);
   result.plane_sigma = base_plane_sigma(region);
   result.time_s = seconds_since(t0);
   out.local = std::move(current);
@@ -509,8 +537,10 @@ FitResult judged(const Region& region, Unjudged fit, const Score& base) {
     // (`other_surfaces`, fit_warnings), not a refusal.
     if (result.found && result.score.contamination > max_stray_share && region.surface_faces == 0) {
       char text[160];
-      std::snprintf(text, sizeof text, "%.0f%% of the region's points lie off it (more than a quarter): the region is not a surface it explains",
-                    100 * result.score.contamination);
+      std::snprintf(
+          text, sizeof text,
+          "%.0f%% of the region's points lie off it (more than a quarter): the region is not a surface it explains",
+          100 * result.score.contamination);
       result.found = false;
       result.failure = text;
     }
@@ -522,8 +552,8 @@ FitResult judged(const Region& region, Unjudged fit, const Score& base) {
       if (!std::isfinite(result.standard_errors.intrinsic[static_cast<Eigen::Index>(i)]) &&
           !(bound_share(*current, 6 + static_cast<int>(i)) >= at_bound_share)) {
         result.found = false;
-        result.failure = "the data does not bound its " + specs[i].name + " (its standard error is unbounded): no " + kind.name() +
-                         " is measured here";
+        result.failure = "the data does not bound its " + specs[i].name + " (its standard error is unbounded): no " +
+                         kind.name() + " is measured here";
       }
   }
   result.warnings = fit_warnings(region, *current, result);

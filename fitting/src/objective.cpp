@@ -36,11 +36,19 @@ StageSetup stage_setup(const Region& region, const FitOptions& o, int stage) {
   const double L = patch_size(region.patch);
   const double noise_scale = o.truncation * region.noise;
   StageSetup s;
-  s.lambda = o.lambda.empty() ? 0.5 : o.lambda[std::min<std::size_t>(static_cast<std::size_t>(stage), o.lambda.size() - 1)];
+  s.lambda =
+      o.lambda.empty() ? 0.5 : o.lambda[std::min<std::size_t>(static_cast<std::size_t>(stage), o.lambda.size() - 1)];
   switch (stage) {
-  case 0: s.density = o.coarse_density, s.points = o.coarse_points, s.scale = std::max(noise_scale, 0.05 * L); break;
-  case 1: s.density = o.fine_density, s.points = std::min(o.fine_stage_points, o.fine_points), s.scale = std::max(noise_scale, 0.01 * L); break;
-  default: s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.002 * L); break;
+    case 0:
+      s.density = o.coarse_density, s.points = o.coarse_points, s.scale = std::max(noise_scale, 0.05 * L);
+      break;
+    case 1:
+      s.density = o.fine_density, s.points = std::min(o.fine_stage_points, o.fine_points),
+      s.scale = std::max(noise_scale, 0.01 * L);
+      break;
+    default:
+      s.density = o.fine_density, s.points = o.fine_points, s.scale = std::max(noise_scale, 0.002 * L);
+      break;
   }
   return s;
 }
@@ -73,7 +81,8 @@ StageObjective::StageObjective(const Region& region, const FeatureTemplate& star
     // frozen quadrature weights: the vertex areas at the stage's start, normalized
     weights_inner_ = vertex_weights(*tmpl_, inner_);
   }
-  StageContext context{region, o.direction, setup_.density, setup_.scale, setup_.lambda, [this](const Vec3& p) { return closest_data(p); }};
+  StageContext context{region,       o.direction,   setup_.density,
+                       setup_.scale, setup_.lambda, [this](const Vec3& p) { return closest_data(p); }};
   term_ = kind.objective_term(context, *tmpl_);
 }
 
@@ -128,7 +137,8 @@ Eigen::MatrixXd StageObjective::gauss_newton_inverse(const Eigen::VectorXd& x) {
   w.resize(d.size());
   for (Eigen::Index i = 0; i < d.size(); ++i) w[i] = loss.weight(d[i]);
   const Eigen::MatrixXd Jx = J * dq_dx.asDiagonal();
-  const Eigen::MatrixXd H = Jx.transpose() * w.asDiagonal() * Jx / static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
+  const Eigen::MatrixXd H =
+      Jx.transpose() * w.asDiagonal() * Jx / static_cast<double>(std::max<Eigen::Index>(d.size(), 1));
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(H);
   if (eigen.info() != Eigen::Success || !(eigen.eigenvalues().maxCoeff() > 0)) return {};
   const double floor = 1e-4 * eigen.eigenvalues().maxCoeff();
@@ -168,7 +178,8 @@ double base_plane_sigma(const Region& region) {
   const double cap = sigma_cap(region);
   std::vector<double> plane;
   for (std::size_t i = 0; i < region.points.size(); ++i)
-    if (!region.outlier[i]) plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
+    if (!region.outlier[i])
+      plane.push_back(std::min(std::abs((region.points[i] - region.base.center).dot(region.base.normal())), cap));
   return (plane.size() >= 2 ? sigma(plane) : 0.0) * region.scale;
 }
 

@@ -27,7 +27,8 @@ std::optional<FitWarning> too_few_points(const Recognition& r, std::size_t score
   for (const FitResult& c : r.candidates) most = std::max(most, c.score.parameters);
   const auto needed = static_cast<std::size_t>(10 * std::max(most, 1));
   if (scored >= needed) return std::nullopt;
-  return FitWarning{"too_few_points", "the region's " + std::to_string(scored) + " points are too few to tell its hypotheses apart (" +
+  return FitWarning{"too_few_points", "the region's " + std::to_string(scored) +
+                                          " points are too few to tell its hypotheses apart (" +
                                           std::to_string(needed) + " or more for their up to " + std::to_string(most) +
                                           " free parameters): the choice is not one to trust"};
 }
@@ -48,7 +49,8 @@ bool leaves_a_cluster(const Region& region, const FitResult& winner, const std::
       const Vec3 l = base.to_local(points[i]);
       off.emplace_back(l.x(), l.y(), 0);
     }
-  const std::size_t needed = std::max<std::size_t>(10 * static_cast<std::size_t>(std::max(winner.score.parameters, 1)), points.size() / 100);
+  const std::size_t needed =
+      std::max<std::size_t>(10 * static_cast<std::size_t>(std::max(winner.score.parameters, 1)), points.size() / 100);
   if (off.size() < needed) return false;
   const PointSetDistance tree(off);
   double sum = 0;
@@ -64,7 +66,8 @@ bool leaves_a_cluster(const Region& region, const FitResult& winner, const std::
 // A second feature beside the winner: the points it explains on its feature moved onto its base,
 // the region recognized again; a feature found there decisively (ahead of none and the runner-up
 // by the ambiguity), whose center is off the winner's feature and the winner's off its, is one.
-std::optional<FitWarning> several_features(const Region& region, const FitResult& winner, const RecognizeOptions& options) {
+std::optional<FitWarning> several_features(const Region& region, const FitResult& winner,
+                                           const RecognizeOptions& options) {
   const std::unique_ptr<FeatureTemplate> local = to_frame(*winner.fitted, region.offset, region.scale);
   const TemplateKind& kind = local->kind();
   Eigen::VectorXd d;
@@ -92,12 +95,15 @@ std::optional<FitWarning> several_features(const Region& region, const FitResult
   for (const FitResult& c : second.candidates) {
     if (c.type != *second.type) continue;
     const Vec3 there = c.fitted->pose().center, here = winner.fitted->pose().center;
-    if (winner.fitted->kind().supports(*winner.fitted, there) || c.fitted->kind().supports(*c.fitted, here)) return std::nullopt;
+    if (winner.fitted->kind().supports(*winner.fitted, there) || c.fitted->kind().supports(*c.fitted, here))
+      return std::nullopt;
     char text[320];
     std::snprintf(text, sizeof text,
-                  "the region holds more than one feature: beside this %s, a %s at (%.6g, %.6g, %.6g), %.4g from it, %.1f ahead of none "
+                  "the region holds more than one feature: beside this %s, a %s at (%.6g, %.6g, %.6g), %.4g from it, "
+                  "%.1f ahead of none "
                   "without the first; the fit describes one of them (a region about each measures each)",
-                  kind.name().c_str(), to_string(c.type).c_str(), there.x(), there.y(), there.z(), (there - here).norm(), second.margin.none);
+                  kind.name().c_str(), to_string(c.type).c_str(), there.x(), there.y(), there.z(),
+                  (there - here).norm(), second.margin.none);
     return FitWarning{"several_features", text};
   }
   return std::nullopt;
@@ -125,7 +131,8 @@ Recognition recognized(const Region& region, const RecognizeOptions& options, bo
     if (c.found && c.score.bic < best) best = c.score.bic, out.type = c.type;
   // the winner on a quadric tried as its cylinder and sphere (it can only gain)
   for (FitResult& c : out.candidates)
-    if (out.type == c.type) c = staged::specialized(region, std::move(c), options.fit, nulls, points), best = std::min(best, c.score.bic);
+    if (out.type == c.type)
+      c = staged::specialized(region, std::move(c), options.fit, nulls, points), best = std::min(best, c.score.bic);
   double second = out.type ? out.none.bic : std::numeric_limits<double>::infinity();
   for (const FitResult& c : out.candidates) {
     const bool refused = !c.found && c.score.bic < out.none.bic;
@@ -135,8 +142,10 @@ Recognition recognized(const Region& region, const RecognizeOptions& options, bo
   // the winner measured exactly against its dense T^I; the others could not win: first-order
   // measures, and the BIC they had to be below (FitOptions::stop_hopeless)
   for (FitResult& c : out.candidates) {
-    if (out.type == c.type) staged::measure_exactly(region, c, options.fit);
-    else if (c.stopped_early) c.stop_bound = best;
+    if (out.type == c.type)
+      staged::measure_exactly(region, c, options.fit);
+    else if (c.stopped_early)
+      c.stop_bound = best;
   }
   out.margin.runner_up = second - best;
   out.margin.none = out.none.bic - best;
@@ -148,7 +157,8 @@ Recognition recognized(const Region& region, const RecognizeOptions& options, bo
     for (const FitResult& c : out.candidates) {
       if (out.type != c.type || !leaves_a_cluster(region, c, points)) continue;
       std::optional<FitWarning> more;
-      without_progress([&] { more = several_features(region, c, options); }); // (the second look reports no progress of its own)
+      without_progress(
+          [&] { more = several_features(region, c, options); }); // (the second look reports no progress of its own)
       if (more) out.warnings.push_back(std::move(*more));
     }
   }
@@ -161,7 +171,8 @@ Recognition recognized(const Region& region, const RecognizeOptions& options, bo
 Recognition recognize(const Region& region, const RecognizeOptions& options) {
   validate(options.fit);
   if (!(options.ambiguity >= 0) || !std::isfinite(options.ambiguity))
-    throw InvalidArgument("RecognizeOptions::ambiguity " + message_number(options.ambiguity) + ": expected a finite BIC difference of 0 or more");
+    throw InvalidArgument("RecognizeOptions::ambiguity " + message_number(options.ambiguity) +
+                          ": expected a finite BIC difference of 0 or more");
   Recognition out;
   run_controlled(options.fit.control, [&] { out = recognized(region, options, true); });
   return out;

@@ -47,8 +47,8 @@ Pose pca_plane(const std::vector<Vec3>& pts, const std::vector<char>& use, Vec3*
 // is why the 3-D estimate runs low where the noise exceeds the spacing (4 times at noise 3% of a
 // 16 x 16 patch of 8,000 points); neighbours in the plane are not chosen by height. 0 where too
 // few points have neighbours enough.
-double height_field_noise(const std::vector<Vec3>& points, const std::vector<char>& outlier, const Pose& base, double spacing,
-                          std::size_t stride) {
+double height_field_noise(const std::vector<Vec3>& points, const std::vector<char>& outlier, const Pose& base,
+                          double spacing, std::size_t stride) {
   const double R = 6 * spacing;
   if (!(R > 0)) return 0;
   const Vec3 e1 = base.axis(), e2 = base.v(), n = base.normal();
@@ -84,40 +84,44 @@ double height_field_noise(const std::vector<Vec3>& points, const std::vector<cha
   // every stride-th point's quadric, independently: in parallel, results by probe, gathered in order
   const std::size_t probes = (points.size() + stride - 1) / stride;
   std::vector<double> residual(probes, -1.0), count(probes, 0.0); // (-1: no quadric)
-  parallel_for(probes, [&](std::size_t begin, std::size_t end) {
-    for (std::size_t at = begin; at < end; ++at) {
-      const std::size_t i = at * stride;
-      if (outlier[i]) continue;
-      const Vec3& p = local[i];
-      const auto [cx, cy] = cell_of(p);
-      Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-      Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
-      std::size_t m = 0;
-      for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y)
-        for (int x = std::max(cx - 1, 0); x <= std::min(cx + 1, nx - 1); ++x) {
-          const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x);
-          for (std::size_t k = first[c]; k < first[c + 1]; ++k) {
-            const std::size_t j = members[k];
-            if (j == i) continue;
-            const double u = (local[j].x() - p.x()) / R, v = (local[j].y() - p.y()) / R;
-            if (u * u + v * v > 1) continue;
-            Eigen::Matrix<double, 6, 1> row;
-            row << 1, u, v, u * u, u * v, v * v;
-            for (int col = 0; col < 6; ++col) // (the lower half: all LDLT reads)
-              for (int at_row = col; at_row < 6; ++at_row) A(at_row, col) += row[at_row] * row[col];
-            b += row * local[j].z();
-            ++m;
-          }
+  parallel_for(
+      probes,
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t at = begin; at < end; ++at) {
+          const std::size_t i = at * stride;
+          if (outlier[i]) continue;
+          const Vec3& p = local[i];
+          const auto [cx, cy] = cell_of(p);
+          Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+          Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+          std::size_t m = 0;
+          for (int y = std::max(cy - 1, 0); y <= std::min(cy + 1, ny - 1); ++y)
+            for (int x = std::max(cx - 1, 0); x <= std::min(cx + 1, nx - 1); ++x) {
+              const std::size_t c =
+                  static_cast<std::size_t>(y) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(x);
+              for (std::size_t k = first[c]; k < first[c + 1]; ++k) {
+                const std::size_t j = members[k];
+                if (j == i) continue;
+                const double u = (local[j].x() - p.x()) / R, v = (local[j].y() - p.y()) / R;
+                if (u * u + v * v > 1) continue;
+                Eigen::Matrix<double, 6, 1> row;
+                row << 1, u, v, u * u, u * v, v * v;
+                for (int col = 0; col < 6; ++col) // (the lower half: all LDLT reads)
+                  for (int at_row = col; at_row < 6; ++at_row) A(at_row, col) += row[at_row] * row[col];
+                b += row * local[j].z();
+                ++m;
+              }
+            }
+          if (m < 12) continue;
+          const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
+          if (ldlt.info() != Eigen::Success) continue;
+          const Eigen::Matrix<double, 6, 1> coef = ldlt.solve(b);
+          if (!coef.allFinite()) continue;
+          residual[at] = std::abs(p.z() - coef[0]); // the quadric at the point itself (u = v = 0)
+          count[at] = static_cast<double>(m);
         }
-      if (m < 12) continue;
-      const Eigen::LDLT<Eigen::Matrix<double, 6, 6>> ldlt(A);
-      if (ldlt.info() != Eigen::Success) continue;
-      const Eigen::Matrix<double, 6, 1> coef = ldlt.solve(b);
-      if (!coef.allFinite()) continue;
-      residual[at] = std::abs(p.z() - coef[0]); // the quadric at the point itself (u = v = 0)
-      count[at] = static_cast<double>(m);
-    }
-  }, 64);
+      },
+      64);
   std::vector<double> residuals, counts;
   for (std::size_t at = 0; at < probes; ++at)
     if (residual[at] >= 0) residuals.push_back(residual[at]), counts.push_back(count[at]);
@@ -149,8 +153,10 @@ std::vector<char> attached_points(const std::vector<Point>& points, const Frame&
   double reach = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
     distance[i] = safe_distance(to_eigen(points[i]), robust.offset);
-    if (distance[i] <= limit) reach = std::max(reach, distance[i]);
-    else beyond.push_back(distance[i]);
+    if (distance[i] <= limit)
+      reach = std::max(reach, distance[i]);
+    else
+      beyond.push_back(distance[i]);
   }
   std::sort(beyond.begin(), beyond.end());
   for (double d : beyond) {
@@ -165,7 +171,8 @@ std::vector<char> attached_points(const std::vector<Point>& points, const Frame&
 // The region's points kept where a dense part is thinned (`thin_dense_parts`), the surface's
 // typical 10th-neighbour distance taken from every `stride`-th point's (`surface_sampling`).
 // Empty where nothing is thinned.
-std::vector<std::size_t> dense_parts_thinned(const std::vector<Vec3>& points, const LargeVector<double>& kth, std::size_t stride) {
+std::vector<std::size_t> dense_parts_thinned(const std::vector<Vec3>& points, const LargeVector<double>& kth,
+                                             std::size_t stride) {
   std::vector<Vec3> at;
   std::vector<double> sample;
   for (std::size_t i = 0; i < kth.size(); i += stride) at.push_back(points[i]), sample.push_back(kth[i]);
@@ -177,8 +184,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
 
 // The region set up again from the points of `g` kept where `r`'s dense parts were thinned
 // (`kept`: indices of `r.points`), with the counts of both passes and the input index of each point.
-Region thinned_region(const Geometry& g, const Region& r, const std::vector<std::size_t>& kept, const std::string& source, Engine engine,
-                      const Geometry* surface) {
+Region thinned_region(const Geometry& g, const Region& r, const std::vector<std::size_t>& kept,
+                      const std::string& source, Engine engine, const Geometry* surface) {
   const auto input_index = [&](std::size_t i) -> std::size_t { return r.source.empty() ? i : r.source[i]; };
   Geometry fewer;
   fewer.points.reserve(kept.size());
@@ -188,7 +195,8 @@ Region thinned_region(const Geometry& g, const Region& r, const std::vector<std:
   }
   Region out = set_up(fewer, source, engine, surface, false);
   std::vector<std::uint32_t> from(out.points.size());
-  for (std::size_t m = 0; m < from.size(); ++m) from[m] = static_cast<std::uint32_t>(input_index(kept[out.source.empty() ? m : out.source[m]]));
+  for (std::size_t m = 0; m < from.size(); ++m)
+    from[m] = static_cast<std::uint32_t>(input_index(kept[out.source.empty() ? m : out.source[m]]));
   out.source = std::move(from);
   out.detached += r.detached;
   out.thinned = r.points.size() - kept.size();
@@ -200,7 +208,8 @@ Region thinned_region(const Geometry& g, const Region& r, const std::vector<std:
 Region set_up(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, bool thin) {
   require_engine(engine);
   check_geometry(g, source); // (as a file's points are checked)
-  if (g.points.size() < 10) throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
+  if (g.points.size() < 10)
+    throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
   Region r;
   // The frame: the centroid and RMS radius of the points attached to the region (within
   // `detached_distance` median distances of the median, or reached from there without a gap), so
@@ -222,7 +231,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
   c /= static_cast<double>(near);
   double rms = 0;
   for (std::size_t i = 0; i < g.points.size(); ++i)
-    if (in_frame[i]) rms += ((moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]))) - c).squaredNorm();
+    if (in_frame[i])
+      rms += ((moderate ? to_eigen(g.points[i]) : robust.to_local(to_eigen(g.points[i]))) - c).squaredNorm();
   rms = std::sqrt(rms / static_cast<double>(near)) * unit;
   if (!moderate) c = robust.to_world(c);
   if (!(rms > 0) || !std::isfinite(rms)) throw InvalidInput(source, "all points of the region are identical");
@@ -238,8 +248,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
   }
   r.detached = g.points.size() - near;
   if (r.points.size() < 10)
-    throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " + std::to_string(r.detached) +
-                                   " detached from it; at least 10 are needed");
+    throw InvalidInput(source, "the region holds " + std::to_string(r.points.size()) + " points besides the " +
+                                   std::to_string(r.detached) + " detached from it; at least 10 are needed");
   // (Above glibc's largest mmap threshold, 32 MB, every large array is a fresh mapping whose pages
   // the system faults in, and gives back when freed: at 5,000,000 points that made the set-up grow
   // faster than n log n. Its arrays are therefore reserved once and reused, on huge pages where
@@ -256,24 +266,27 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
   // every point's neighbours, independently: in parallel, results by index, asked in the tree's
   // own spatial order (at 1,000,000 points random order cost the pass half again as much)
   const std::vector<std::size_t> order = kd->spatial_order();
-  parallel_for(r.points.size(), [&](std::size_t begin, std::size_t end) {
-    for (std::size_t at = begin; at < end; ++at) {
-      const std::size_t i = order[at];
-      const std::vector<std::size_t> nn = kd->nearest(r.points[i], k + 1);
-      first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
-      kth[i] = (r.points[nn.back()] - r.points[i]).norm();
-      if (i % probe_stride == 0 && nn.size() >= 6) {
-        // residual of the point from the plane of its neighbours
-        Vec3 m = Vec3::Zero();
-        for (std::size_t j : nn) m += r.points[j];
-        m /= static_cast<double>(nn.size());
-        Mat3 C = Mat3::Zero();
-        for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
-        const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
-        probe_residual[i / probe_stride] = std::abs((r.points[i] - m).dot(es.eigenvectors().col(0)));
-      }
-    }
-  }, 64);
+  parallel_for(
+      r.points.size(),
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t at = begin; at < end; ++at) {
+          const std::size_t i = order[at];
+          const std::vector<std::size_t> nn = kd->nearest(r.points[i], k + 1);
+          first[i] = nn.size() > 1 ? (r.points[nn[1]] - r.points[i]).norm() : 0;
+          kth[i] = (r.points[nn.back()] - r.points[i]).norm();
+          if (i % probe_stride == 0 && nn.size() >= 6) {
+            // residual of the point from the plane of its neighbours
+            Vec3 m = Vec3::Zero();
+            for (std::size_t j : nn) m += r.points[j];
+            m /= static_cast<double>(nn.size());
+            Mat3 C = Mat3::Zero();
+            for (std::size_t j : nn) C += (r.points[j] - m) * (r.points[j] - m).transpose();
+            const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+            probe_residual[i / probe_stride] = std::abs((r.points[i] - m).dot(es.eigenvectors().col(0)));
+          }
+        }
+      },
+      64);
   report_progress(0.7);
   if (thin) {
     const std::vector<std::size_t> kept = dense_parts_thinned(r.points, kth, probe_stride);
@@ -319,7 +332,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
       return out;
     };
     r.tree = point_distance(as_points(r.points), engine);
-    r.inlier_tree = outliers == 0 ? r.tree : std::shared_ptr<const DistanceField>(point_distance(as_points(inliers), engine));
+    r.inlier_tree =
+        outliers == 0 ? r.tree : std::shared_ptr<const DistanceField>(point_distance(as_points(inliers), engine));
   }
   // MAD of the residuals, corrected for the point's own weight in its plane (k + 1 points, 3 dof)
   const double kk = static_cast<double>(k + 1);
@@ -417,7 +431,8 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
 
 } // namespace
 
-Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface, const CallControl& control) {
+Region prepare_region(const Geometry& g, const std::string& source, Engine engine, const Geometry* surface,
+                      const CallControl& control) {
   Region r;
   run_controlled(control, [&] { r = set_up(g, source, engine, surface, true); });
   return r;

@@ -30,14 +30,12 @@ struct RobustLoss {
   double weight(double d) const { return std::exp(-d * d / (c * c)) / c; }
 };
 
-
 struct StageSetup {
   int density = 5;
   std::size_t points = 1500;
   double scale = 1;
   double lambda = 1;
 };
-
 
 StageSetup stage_setup(const Region& region, const FitOptions& o, int stage);
 
@@ -53,7 +51,7 @@ const Patch& patch_of(const FeatureTemplate& t);
 // The objective of one stage, in the start frame (the start's pose is the identity there): the
 // distance term of the direction, and the type's own term (a hole's void).
 class StageObjective {
-public:
+ public:
   StageObjective(const Region& region, const FeatureTemplate& start_local, const FitOptions& o, int stage);
 
   Eigen::VectorXd x0() const { return map_.to_x(tmpl_->parameters()); }
@@ -67,7 +65,7 @@ public:
   // The fitted template of this stage, back in the region's local frame.
   std::unique_ptr<FeatureTemplate> result(const Eigen::VectorXd& x) const;
 
-private:
+ private:
   // Mean robust loss of the points' first-order distances to T^I.
   double reverse_term(Eigen::VectorXd& g);
   // The paper's M(T^I, R), distances capped at a tenth of the patch.
@@ -83,11 +81,11 @@ private:
   std::unique_ptr<FeatureTemplate> tmpl_;
   ParameterMap map_;
   std::vector<Vec3> points_;
-  PartLayout inner_;                  // T^I's layout (the forward direction)
+  PartLayout inner_; // T^I's layout (the forward direction)
   std::vector<double> weights_inner_;
   std::unique_ptr<ObjectiveTerm> term_;
-  std::vector<Vec3> sample_points_;   // a part's samples at the current parameters (reused)
-  Eigen::MatrixXd sample_jacobians_;  // and their 3 x P Jacobians, stacked
+  std::vector<Vec3> sample_points_;  // a part's samples at the current parameters (reused)
+  Eigen::MatrixXd sample_jacobians_; // and their 3 x P Jacobians, stacked
   // the reverse term's distances, their Jacobian and the loss's derivatives, kept between
   // evaluations (a Jacobian of 10,000 points is 0.8 MB: allocated afresh, its pages were faulted
   // in at every evaluation)
@@ -117,9 +115,10 @@ BaseFit plane_fit(const Region& region, const std::vector<Vec3>& points);
 // The quadric height field over the plane's fit that every curved base starts from (least squares
 // reweighted by the residuals' EM weights; not valid for fewer than 20 points or a singular fit).
 struct QuadricField {
-  Pose plane;                                // the plane it stands on
-  Eigen::Matrix<double, 6, 1> coefficients = Eigen::Matrix<double, 6, 1>::Zero(); // z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 there
-  double noise = 0;                          // the last round's EM noise
+  Pose plane; // the plane it stands on
+  Eigen::Matrix<double, 6, 1> coefficients =
+      Eigen::Matrix<double, 6, 1>::Zero(); // z = a0 + a1 x + a2 y + a3 x^2 + a4 x y + a5 y^2 there
+  double noise = 0;                        // the last round's EM noise
   bool valid = false;
 };
 QuadricField quadric_field(const Region& region, const std::vector<Vec3>& points, const BaseFit& plane);
@@ -159,16 +158,16 @@ struct Unjudged {
   FitResult result;
   std::unique_ptr<FeatureTemplate> local;
 };
-Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options, const std::vector<Vec3>& points,
-                      const FeatureTemplate* start = nullptr);
+Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions& options,
+                      const std::vector<Vec3>& points, const FeatureTemplate* start = nullptr);
 // The fit with its verdict against the base's score (`fit_scored`'s second half).
 FitResult judged(const Region& region, Unjudged fit, const Score& base);
 
 // The region's points' distances to a fitted template (local units) into `result`'s sigma,
 // mdhd_reverse and robust_cap: to its dense T^I's mesh `dense_inner` (exact), or without one to
 // first order to its own surface (continued beyond its patch as its base).
-void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner, const FitOptions& options,
-                    FitResult& result);
+void point_measures(const Region& region, const FeatureTemplate& local, const Geometry* dense_inner,
+                    const FitOptions& options, FitResult& result);
 // A fit whose measures are first-order (`stopped_early`) measured exactly: a recognition's winner.
 void measure_exactly(const Region& region, FitResult& result, const FitOptions& options);
 
@@ -183,15 +182,17 @@ Nulls null_hypotheses(const Region& region, const std::vector<Vec3>& points, con
 
 // A fit on a quadric tried again as the quadric's cylinder and sphere (from where it ended): the
 // better by the criterion. (Only the winner's: the type's choice does not need it.)
-FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls, const std::vector<Vec3>& points);
+FitResult specialized(const Region& region, FitResult fit, const FitOptions& options, const Nulls& nulls,
+                      const std::vector<Vec3>& points);
 
 // The hypotheses without a feature into `nulls` (their time into `nulls_s`, if given), and the
 // types fitted on the plane (side by side with the nulls: only their verdicts need them), and on
 // the curved base where `nulls.best` is curved and the points off the plane fits' winner are
 // curved too (or the options give a curved base): for each, the better fit by the criterion. In
 // the order of `types`.
-std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types, const FitOptions& options,
-                                 const std::vector<Vec3>& points, Nulls& nulls, double* nulls_s = nullptr);
+std::vector<FitResult> fit_types(const Region& region, const std::vector<TemplateType>& types,
+                                 const FitOptions& options, const std::vector<Vec3>& points, Nulls& nulls,
+                                 double* nulls_s = nullptr);
 
 // Distances beyond this count as this in sigma (isolated points are left out of sigma).
 double sigma_cap(const Region& region);

@@ -9,10 +9,14 @@ namespace ffit {
 
 std::string to_string(BfgsStatus status) {
   switch (status) {
-  case BfgsStatus::converged: return "converged";
-  case BfgsStatus::max_iterations: return "max_iterations";
-  case BfgsStatus::line_search_stall: return "line_search_stall";
-  case BfgsStatus::non_finite: return "non_finite";
+    case BfgsStatus::converged:
+      return "converged";
+    case BfgsStatus::max_iterations:
+      return "max_iterations";
+    case BfgsStatus::line_search_stall:
+      return "line_search_stall";
+    case BfgsStatus::non_finite:
+      return "non_finite";
   }
   return "unknown";
 }
@@ -38,13 +42,12 @@ double cubic_step(const LinePoint& a, const LinePoint& b) {
 }
 
 class LineSearch {
-public:
-  LineSearch(const Objective& f, const BfgsOptions& o, int& evaluations)
-      : f_(f), o_(o), evaluations_(evaluations) {}
+ public:
+  LineSearch(const Objective& f, const BfgsOptions& o, int& evaluations) : f_(f), o_(o), evaluations_(evaluations) {}
 
   // Strong-Wolfe line search along p from (x0, f0, g0). Returns false on a stall.
-  bool run(const Eigen::VectorXd& x0, double f0, const Eigen::VectorXd& g0, const Eigen::VectorXd& p,
-           double alpha1, LinePoint& out) {
+  bool run(const Eigen::VectorXd& x0, double f0, const Eigen::VectorXd& g0, const Eigen::VectorXd& p, double alpha1,
+           LinePoint& out) {
     x0_ = &x0, p_ = &p;
     LinePoint zero;
     zero.alpha = 0, zero.f = f0, zero.slope = g0.dot(p), zero.x = x0, zero.g = g0;
@@ -66,7 +69,7 @@ public:
     return false;
   }
 
-private:
+ private:
   LinePoint eval(double alpha) {
     LinePoint pt;
     pt.alpha = alpha;
@@ -96,7 +99,8 @@ private:
       // decrease) is taken. It is a kink of the objective (a rough one's, at its optimum) that
       // brings this about: no point there meets the curvature condition and the bracket closes on
       // the kink (on a smooth objective a point meeting it is mostly found first).
-      if (lo.alpha > 0 && lo.f < f0_ && std::abs(lo.slope * (hi.alpha - lo.alpha)) <= o_.f_tolerance * std::max(1.0, std::abs(f0_)))
+      if (lo.alpha > 0 && lo.f < f0_ &&
+          std::abs(lo.slope * (hi.alpha - lo.alpha)) <= o_.f_tolerance * std::max(1.0, std::abs(f0_)))
         return out = lo, true;
     }
     // No strong-Wolfe point; accept a sufficient decrease if one was found.

@@ -10,8 +10,8 @@ namespace ffit::detail {
 
 struct CallState {
   std::function<bool(double)> callback;
-  std::mutex mutex;          // one callback at a time; guards `reported`
-  double reported = -1;      // the largest fraction reported (-1: none yet)
+  std::mutex mutex;     // one callback at a time; guards `reported`
+  double reported = -1; // the largest fraction reported (-1: none yet)
   // the callback's last call (steady clock, ns): read without the lock by the polls' fast path
   std::atomic<long long> last_ns{0};
   std::atomic<bool> stopped{false};
@@ -36,13 +36,13 @@ void report_done(CallState& state);
 
 // Sets this thread's context while it lives (a worker running a task of a controlled call).
 class CallContextGuard {
-public:
+ public:
   explicit CallContextGuard(const CallContext& context) : saved_(current_call()) { current_call() = context; }
   ~CallContextGuard() { current_call() = saved_; }
   CallContextGuard(const CallContextGuard&) = delete;
   CallContextGuard& operator=(const CallContextGuard&) = delete;
 
-private:
+ private:
   CallContext saved_;
 };
 

@@ -53,9 +53,12 @@ void check_far_points(const std::vector<Point>& points, const Frame& frame, cons
     const double d = safe_distance(to_eigen(points[i]), frame.offset);
     if (d > limit) {
       char text[200];
-      std::snprintf(text, sizeof text, "point %zu (%g, %g, %g) lies %.2g times the points' typical distance from their middle", i,
+      std::snprintf(text, sizeof text,
+                    "point %zu (%g, %g, %g) lies %.2g times the points' typical distance from their middle", i,
                     points[i].x(), points[i].y(), points[i].z(), d / frame.scale);
-      throw InvalidInput(source, std::string(text) + ": a placeholder or a glitch, not a measurement (remove it, or leave it out of the region)");
+      throw InvalidInput(
+          source, std::string(text) +
+                      ": a placeholder or a glitch, not a measurement (remove it, or leave it out of the region)");
     }
   }
 }

@@ -27,7 +27,8 @@ namespace detail {
 namespace {
 
 std::string upper(std::string text) {
-  std::transform(text.begin(), text.end(), text.begin(), [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
   return text;
 }
 
@@ -101,7 +102,8 @@ Input::Input(const std::string& path, const ReadOptions& options) : path_(path) 
   regular_ = S_ISREG(st.st_mode);
   size_ = regular_ ? static_cast<std::uintmax_t>(st.st_size) : 0;
   // a stream's size is not known: it may bring at most what the point limit could need
-  byte_limit_ = std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
+  byte_limit_ =
+      std::max<std::uintmax_t>(std::uintmax_t{1} << 20, 256 * static_cast<std::uintmax_t>(options.max_points));
   limit_name_ = options.limit_name;
   ending_ = reader_ending(path);
   try {
@@ -152,7 +154,8 @@ bool Input::fill(std::size_t n) {
     throw_if_stop_requested();
     if (!regular_ && consumed_ + buffer_.size() > byte_limit_)
       throw InvalidInput(path_, "is a stream of more than " + std::to_string(byte_limit_) +
-                                    " bytes, more than the point limit allows (256 bytes a point; " + limit_name_ + ")");
+                                    " bytes, more than the point limit allows (256 bytes a point; " + limit_name_ +
+                                    ")");
   }
   return buffer_.size() - at_ >= n;
 }
@@ -185,8 +188,8 @@ bool Input::line(std::string_view& out) {
       used = length + 1;
     } else if (available > max_line) {
       check_not_other_format(ending_);
-      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) + " is longer than " + std::to_string(max_line) +
-                                    " bytes (not a text file of this format)");
+      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) + " is longer than " +
+                                    std::to_string(max_line) + " bytes (not a text file of this format)");
     } else if (!ended_) {
       scanned = available;
       fill(available + 1);
@@ -197,15 +200,16 @@ bool Input::line(std::string_view& out) {
       length = used = available; // the last line, without a newline
     }
     if (length > max_line)
-      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) + " is longer than " + std::to_string(max_line) +
-                                    " bytes (not a text file of this format)");
+      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) + " is longer than " +
+                                    std::to_string(max_line) + " bytes (not a text file of this format)");
     out = std::string_view(begin, length);
     if (!out.empty() && out.back() == '\r') out.remove_suffix(1);
     if (std::memchr(out.data(), '\r', out.size())) {
       check_not_other_format(ending_);
-      throw InvalidInput(path_, "line " + std::to_string(line_number_ + 1) +
-                                    " holds a carriage return: its lines end in '\\r' alone (as old Mac OS wrote them); "
-                                    "ffit reads lines that end in '\\n' or '\\r\\n'");
+      throw InvalidInput(path_,
+                         "line " + std::to_string(line_number_ + 1) +
+                             " holds a carriage return: its lines end in '\\r' alone (as old Mac OS wrote them); "
+                             "ffit reads lines that end in '\\n' or '\\r\\n'");
     }
     at_ += used;
     consumed_ += used;
@@ -227,8 +231,8 @@ bool Input::at_end() { return !fill(1); }
 
 void Input::check_not_other_format(const std::string& ending) const {
   if (!sniffed_.empty() && sniffed_ != ending)
-    throw InvalidInput(path_, "holds " + holds_text(sniffed_) + ", not " + upper(ending) + " (its ending says ." + ending +
-                                  "; rename it to ." + sniffed_ + ")");
+    throw InvalidInput(path_, "holds " + holds_text(sniffed_) + ", not " + upper(ending) + " (its ending says ." +
+                                  ending + "; rename it to ." + sniffed_ + ")");
 }
 
 NumberStatus parse_number(std::string_view word, double& value) {
@@ -252,12 +256,16 @@ NumberStatus parse_number(std::string_view word, double& value) {
 
 std::string number_problem(NumberStatus status, std::string_view word) {
   switch (status) {
-  case NumberStatus::ok: return "is fine";
-  case NumberStatus::not_a_number: return "holds '" + shown(word) + "', which is not a number";
-  case NumberStatus::non_finite: return "has a non-finite number (NaN or Inf)";
-  case NumberStatus::too_large: return "has a number too large for a double ('" + shown(word) + "', beyond 1.8e308)";
-  case NumberStatus::too_small:
-    return "has a number too small for a double to hold ('" + shown(word) + "', below 4.9e-324: it would read as 0)";
+    case NumberStatus::ok:
+      return "is fine";
+    case NumberStatus::not_a_number:
+      return "holds '" + shown(word) + "', which is not a number";
+    case NumberStatus::non_finite:
+      return "has a non-finite number (NaN or Inf)";
+    case NumberStatus::too_large:
+      return "has a number too large for a double ('" + shown(word) + "', beyond 1.8e308)";
+    case NumberStatus::too_small:
+      return "has a number too small for a double to hold ('" + shown(word) + "', below 4.9e-324: it would read as 0)";
   }
   return {};
 }
@@ -289,12 +297,15 @@ std::string count_text(std::uintmax_t n, const std::string& what) {
   return std::to_string(n) + " " + (what == "vertex" ? std::string("vertices") : what + "s");
 }
 
-void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options, const std::string& what) {
+void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options,
+                       const std::string& what) {
   if (points > options.max_points)
-    throw InvalidInput(path, what + ", more than the limit of " + std::to_string(options.max_points) + " points (" + options.limit_name + ")");
+    throw InvalidInput(path, what + ", more than the limit of " + std::to_string(options.max_points) + " points (" +
+                                 options.limit_name + ")");
 }
 
-void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options, const std::string& what) {
+void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options,
+                      const std::string& what) {
   if (faces / 4 > options.max_points)
     throw InvalidInput(path, what + " " + count_text(faces, "face") + ", more than four times the limit of " +
                                  std::to_string(options.max_points) + " points (" + options.limit_name + ")");
@@ -341,7 +352,8 @@ void check_geometry(const Geometry& g, const std::string& path) {
   for (std::size_t i = 0; i < g.points.size(); ++i) {
     const Point& p = g.points[i];
     for (int k = 0; k < 3; ++k) {
-      if (!std::isfinite(p[k])) throw InvalidInput(path, "point " + std::to_string(i) + " has a non-finite coordinate (NaN or Inf)");
+      if (!std::isfinite(p[k]))
+        throw InvalidInput(path, "point " + std::to_string(i) + " has a non-finite coordinate (NaN or Inf)");
       if (const char* name = sentinel_name(p[k])) {
         char value[32];
         std::snprintf(value, sizeof value, "%g", p[k]);
@@ -356,10 +368,12 @@ void check_geometry(const Geometry& g, const std::string& path) {
         throw InvalidInput(path, "face " + std::to_string(i) + " refers to vertex " + std::to_string(v) + " of " +
                                      std::to_string(g.points.size()));
   if (!g.normals.empty() && g.normals.size() != g.points.size())
-    throw InvalidInput(path, std::to_string(g.normals.size()) + " normals for " + std::to_string(g.points.size()) + " points (none, or one a point)");
+    throw InvalidInput(path, std::to_string(g.normals.size()) + " normals for " + std::to_string(g.points.size()) +
+                                 " points (none, or one a point)");
   for (std::size_t i = 0; i < g.normals.size(); ++i)
     for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(g.normals[i][k])) throw InvalidInput(path, "normal " + std::to_string(i) + " has a non-finite coordinate (NaN or Inf)");
+      if (!std::isfinite(g.normals[i][k]))
+        throw InvalidInput(path, "normal " + std::to_string(i) + " has a non-finite coordinate (NaN or Inf)");
 }
 
 namespace {
@@ -377,7 +391,8 @@ std::string file_ending(const std::string& path) {
   const std::size_t dot = name.find_last_of('.');
   if (dot == std::string::npos || dot == 0) return {};
   std::string ending = name.substr(dot + 1);
-  std::transform(ending.begin(), ending.end(), ending.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ending.begin(), ending.end(), ending.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ending;
 }
 
@@ -385,7 +400,8 @@ Geometry read_geometry(const std::string& path, const ReadOptions& options) {
   detail::check_input_file(path); // before the ending: a missing file is missing, whatever its name
   const std::string ending = detail::reader_ending(path);
   if (ending != "xyz" && ending != "ply" && ending != "off" && ending != "obj" && ending != "stl")
-    throw InvalidInput(path, "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .pwn .ply .off .obj .stl)");
+    throw InvalidInput(path,
+                       "unknown file ending '" + detail::shown(ending) + "' (expected .xyz .pwn .ply .off .obj .stl)");
   Geometry g;
   run_controlled(options.control, [&] {
     detail::Input in(path, options);

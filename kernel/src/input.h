@@ -18,7 +18,7 @@ namespace ffit::detail {
 /// (a named pipe, a character device) is a stream, read as its bytes come, at most `byte_limit`
 /// of them. Reads poll the stop flag and give way to a signal (EINTR) when a stop was asked.
 class Input {
-public:
+ public:
   /// Opens `path` (which `check_input_file` found there). \throw InvalidInput naming it when it
   /// cannot be opened or read.
   Input(const std::string& path, const ReadOptions& options);
@@ -59,7 +59,7 @@ public:
 
   static constexpr std::size_t max_line = std::size_t{1} << 20;
 
-private:
+ private:
   bool fill(std::size_t n); // at least n unread bytes buffered; false if the input ends first
 
   std::string path_;
@@ -67,11 +67,11 @@ private:
   bool regular_ = false;
   std::uintmax_t size_ = 0;
   std::uintmax_t byte_limit_ = 0;
-  std::string limit_name_;   // what messages call the limit
+  std::string limit_name_; // what messages call the limit
   std::string buffer_;
-  std::size_t at_ = 0;            // the first unread byte of buffer_
-  std::uintmax_t consumed_ = 0;   // bytes consumed since the start
-  bool ended_ = false;            // the input gave its last byte
+  std::size_t at_ = 0;          // the first unread byte of buffer_
+  std::uintmax_t consumed_ = 0; // bytes consumed since the start
+  bool ended_ = false;          // the input gave its last byte
   std::size_t line_number_ = 0;
   std::string sniffed_;
   std::string ending_; // the reader's format, for the message when the content is another's
@@ -105,9 +105,11 @@ std::string reader_ending(const std::string& path);
 std::string count_text(std::uintmax_t n, const std::string& what);
 
 /// Refuses `points` beyond `options.max_points`; `what` says how the count is known.
-void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options, const std::string& what);
+void check_point_limit(const std::string& path, std::uintmax_t points, const ReadOptions& options,
+                       const std::string& what);
 /// A mesh has about twice as many faces as vertices: four times the point limit is refused.
-void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options, const std::string& what = "declares");
+void check_face_limit(const std::string& path, std::uintmax_t faces, const ReadOptions& options,
+                      const std::string& what = "declares");
 
 [[noreturn]] void throw_not_triangle(const std::string& path, std::size_t face, std::uintmax_t corners);
 /// A face's vertex index as a Face holds it. \throw InvalidInput unless a whole number below 2^32 - 1.

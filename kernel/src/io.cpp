@@ -21,8 +21,8 @@ void put(std::ostream& out, T value) {
 void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& properties) {
   for (const auto& [name, values] : properties)
     if (values.size() != g.points.size())
-      throw InvalidArgument("property '" + name + "' has " + std::to_string(values.size()) +
-                            " values for " + std::to_string(g.points.size()) + " points");
+      throw InvalidArgument("property '" + name + "' has " + std::to_string(values.size()) + " values for " +
+                            std::to_string(g.points.size()) + " points");
   out << "ply\nformat binary_little_endian 1.0\ncomment written by ffit\n";
   out << "element vertex " << g.points.size() << "\n";
   out << "property double x\nproperty double y\nproperty double z\n";
@@ -103,7 +103,8 @@ std::string geometry_format(const std::string& path) {
 
 void check_geometry_ending(const std::string& path) { geometry_format(path); }
 
-void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& g, const ScalarProperties& properties) {
+void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& g,
+                    const ScalarProperties& properties) {
   const std::string format = geometry_format(path);
   std::ostream& out = outputs.add(path);
   if (format == "ply") return write_ply(out, g, properties);

@@ -25,8 +25,10 @@ void* allocate_large(std::size_t bytes) {
 
 void free_large(void* p, std::size_t bytes) noexcept {
   if (!p) return;
-  if (bytes < large) ::operator delete(p);
-  else std::free(p);
+  if (bytes < large)
+    ::operator delete(p);
+  else
+    std::free(p);
 }
 
 } // namespace ffit::detail

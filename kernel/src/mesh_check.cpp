@@ -21,7 +21,8 @@ SurfaceCheck check_surface(const Mesh& mesh) {
   std::vector<std::pair<Mesh::Face_index, Mesh::Face_index>> pairs;
   PMP::self_intersections(mesh, std::back_inserter(pairs));
   check.self_intersections = pairs.size();
-  for (const auto& [f, g] : pairs) check.intersecting_faces.push_back({static_cast<std::size_t>(f), static_cast<std::size_t>(g)});
+  for (const auto& [f, g] : pairs)
+    check.intersecting_faces.push_back({static_cast<std::size_t>(f), static_cast<std::size_t>(g)});
   std::vector<Mesh::Halfedge_index> loops;
   PMP::extract_boundary_cycles(mesh, std::back_inserter(loops));
   check.boundary_loops = loops.size();

@@ -24,7 +24,8 @@ double median_of(double* first, double* last) {
 
 double quantile_of(double* first, double* last, double q) {
   if (first == last) return 0;
-  double* const k = first + static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(last - first - 1));
+  double* const k =
+      first + static_cast<std::ptrdiff_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(last - first - 1));
   std::nth_element(first, k, last);
   return *k;
 }

@@ -33,17 +33,27 @@ const char* kernel_file_system(const std::string& folder) {
   struct statfs s {};
   if (::statfs(folder.c_str(), &s) != 0) return nullptr;
   switch (static_cast<unsigned long>(s.f_type)) {
-  case PROC_SUPER_MAGIC: return "/proc";
-  case SYSFS_MAGIC: return "/sys";
-  case CGROUP_SUPER_MAGIC:
-  case CGROUP2_SUPER_MAGIC: return "a cgroup file system";
-  case DEBUGFS_MAGIC: return "debugfs";
-  case TRACEFS_MAGIC: return "tracefs";
-  case SECURITYFS_MAGIC: return "securityfs";
-  case BPF_FS_MAGIC: return "bpffs";
-  case PSTOREFS_MAGIC: return "pstore";
-  case EFIVARFS_MAGIC: return "efivarfs";
-  default: return nullptr;
+    case PROC_SUPER_MAGIC:
+      return "/proc";
+    case SYSFS_MAGIC:
+      return "/sys";
+    case CGROUP_SUPER_MAGIC:
+    case CGROUP2_SUPER_MAGIC:
+      return "a cgroup file system";
+    case DEBUGFS_MAGIC:
+      return "debugfs";
+    case TRACEFS_MAGIC:
+      return "tracefs";
+    case SECURITYFS_MAGIC:
+      return "securityfs";
+    case BPF_FS_MAGIC:
+      return "bpffs";
+    case PSTOREFS_MAGIC:
+      return "pstore";
+    case EFIVARFS_MAGIC:
+      return "efivarfs";
+    default:
+      return nullptr;
   }
 }
 
@@ -85,11 +95,11 @@ bool write_all(int fd, const char* data, std::size_t size) {
 
 // A stream buffer on a descriptor that keeps the errno of its first failed write.
 class FdBuffer : public std::streambuf {
-public:
+ public:
   explicit FdBuffer(int fd) : fd_(fd) { setp(buffer_, buffer_ + sizeof buffer_); }
   int error() const { return error_; }
 
-protected:
+ protected:
   int_type overflow(int_type c) override {
     if (!drain()) return traits_type::eof();
     if (!traits_type::eq_int_type(c, traits_type::eof())) {
@@ -105,7 +115,7 @@ protected:
     return n;
   }
 
-private:
+ private:
   bool put(const char* s, std::size_t n) {
     if (error_ != 0) return false;
     if (!write_all(fd_, s, n)) {
@@ -152,9 +162,14 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
   t.given = given;
   const auto descriptor = [&](int fd) {
     const int flags = ::fcntl(fd, F_GETFL);
-    if (flags < 0) throw InvalidArgument(quoted + ": " + (fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(fd)) + " is not open");
+    if (flags < 0)
+      throw InvalidArgument(quoted + ": " +
+                            (fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(fd)) +
+                            " is not open");
     if ((flags & O_ACCMODE) == O_RDONLY)
-      throw InvalidArgument(quoted + ": " + (fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(fd)) + " is not open for writing");
+      throw InvalidArgument(quoted + ": " +
+                            (fd == 1 ? std::string("standard output") : "descriptor " + std::to_string(fd)) +
+                            " is not open for writing");
     t.kind = OutputTarget::Kind::stream;
     t.fd = fd;
     t.path = fd == 1 ? "stdout" : fd == 2 ? "stderr" : given;
@@ -183,7 +198,8 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
       throw InvalidArgument(quoted + ": its folder '" + folder_text + "' cannot be reached (" + ec.message() + ")");
     }
     const std::string folder = real.string();
-    if (!fs::is_directory(real, ec)) throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is not a folder");
+    if (!fs::is_directory(real, ec))
+      throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is not a folder");
     const bool digits = name.find_first_not_of("0123456789") == std::string::npos && name.size() < 9;
     if (digits && is_descriptor_folder(folder)) return descriptor(std::stoi(name)); // /dev/stdout, /dev/fd/N
     const std::string full = (real / name).string();
@@ -200,18 +216,23 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
         continue;
       }
       if (S_ISDIR(st.st_mode)) throw InvalidArgument(quoted + " is a folder");
-      if (S_ISSOCK(st.st_mode)) throw InvalidArgument(quoted + " is a socket; ffit writes to files, character devices and named pipes");
-      if (S_ISBLK(st.st_mode)) throw InvalidArgument(quoted + " is a block device (a disk or a partition); ffit does not write onto disks");
+      if (S_ISSOCK(st.st_mode))
+        throw InvalidArgument(quoted + " is a socket; ffit writes to files, character devices and named pipes");
+      if (S_ISBLK(st.st_mode))
+        throw InvalidArgument(quoted + " is a block device (a disk or a partition); ffit does not write onto disks");
       if (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode)) {
         t.kind = OutputTarget::Kind::device;
         t.path = full;
-        t.identity = (S_ISCHR(st.st_mode) ? "chr:" : "inode:") + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
+        t.identity =
+            (S_ISCHR(st.st_mode) ? "chr:" : "inode:") + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
         t.shareable = S_ISCHR(st.st_mode);
-        if (::access(full.c_str(), W_OK) != 0) throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
+        if (::access(full.c_str(), W_OK) != 0)
+          throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
         return t;
       }
       if (st.st_nlink > 1) { // replaced, its other names would keep the old content
-        if (::access(full.c_str(), W_OK) != 0) throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
+        if (::access(full.c_str(), W_OK) != 0)
+          throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
         t.kind = OutputTarget::Kind::linked;
         t.path = full;
         t.identity = "inode:" + std::to_string(st.st_dev) + ":" + std::to_string(st.st_ino);
@@ -221,12 +242,16 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
       // (opened for writing, not truncated: EPERM; a read-only file of one's own is replaced, as
       // its folder allows), nor another user's in a sticky folder (/tmp)
       const int probe = ::open(full.c_str(), O_WRONLY | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
-      if (probe >= 0) ::close(probe);
-      else if (errno == EPERM) throw InvalidArgument(quoted + ": cannot be replaced (it is immutable or append-only: chattr +i or +a)");
+      if (probe >= 0)
+        ::close(probe);
+      else if (errno == EPERM)
+        throw InvalidArgument(quoted + ": cannot be replaced (it is immutable or append-only: chattr +i or +a)");
       struct stat dir {};
       const uid_t me = ::geteuid();
-      if (me != 0 && ::stat(folder.c_str(), &dir) == 0 && (dir.st_mode & S_ISVTX) && st.st_uid != me && dir.st_uid != me)
-        throw InvalidArgument(quoted + ": belongs to another user in the sticky folder '" + folder_text + "', where it cannot be replaced");
+      if (me != 0 && ::stat(folder.c_str(), &dir) == 0 && (dir.st_mode & S_ISVTX) && st.st_uid != me &&
+          dir.st_uid != me)
+        throw InvalidArgument(quoted + ": belongs to another user in the sticky folder '" + folder_text +
+                              "', where it cannot be replaced");
       exists = true;
     } else if (errno != ENOENT) {
       throw InvalidArgument(quoted + ": cannot be written (" + reason(errno) + ")");
@@ -243,8 +268,10 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
     const int fd = create_temp(folder, name, temp);
     if (fd < 0) {
       const int e = errno;
-      if (e == EACCES || e == EPERM) throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is not writable");
-      if (e == EROFS) throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is on a read-only file system");
+      if (e == EACCES || e == EPERM)
+        throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is not writable");
+      if (e == EROFS)
+        throw InvalidArgument(quoted + ": its folder '" + folder_text + "' is on a read-only file system");
       throw InvalidArgument(quoted + ": cannot be written in its folder '" + folder_text + "' (" + reason(e) + ")");
     }
     ::close(fd);
@@ -259,8 +286,8 @@ OutputTarget resolve_output(const std::string& given, const std::string& label) 
 struct OutputFiles::Impl {
   struct File {
     OutputTarget target;
-    std::string temp;   // file: the temporary file
-    int fd = -1;        // file: the temporary file's descriptor; device: opened at commit
+    std::string temp; // file: the temporary file
+    int fd = -1;      // file: the temporary file's descriptor; device: opened at commit
     std::unique_ptr<FdBuffer> buffer;
     std::ostringstream memory; // stream and device: the bytes, written at commit
     std::unique_ptr<std::ostream> out;
@@ -294,7 +321,8 @@ std::ostream& OutputFiles::add(const std::string& path) {
     f->fd = create_temp(target.parent_path().string(), target.filename().string(), f->temp);
     if (f->fd < 0) throw IOError(path + ": cannot be written (" + reason(errno) + ")");
     struct stat st {};
-    if (::stat(f->target.path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) ::fchmod(f->fd, st.st_mode & 07777); // a replaced file keeps its mode
+    if (::stat(f->target.path.c_str(), &st) == 0 && S_ISREG(st.st_mode))
+      ::fchmod(f->fd, st.st_mode & 07777); // a replaced file keeps its mode
     f->buffer = std::make_unique<FdBuffer>(f->fd);
     f->out = std::make_unique<std::ostream>(f->buffer.get());
   } else {
@@ -365,8 +393,10 @@ void OutputFiles::commit() {
   std::vector<Replaced> replaced;
   const auto restore = [&] {
     for (auto r = replaced.rbegin(); r != replaced.rend(); ++r) {
-      if (!r->backup.empty()) std::rename(r->backup.c_str(), r->target.c_str());
-      else ::unlink(r->target.c_str());
+      if (!r->backup.empty())
+        std::rename(r->backup.c_str(), r->target.c_str());
+      else
+        ::unlink(r->target.c_str());
     }
   };
   for (auto& f : files) {
@@ -379,7 +409,8 @@ void OutputFiles::commit() {
       if (fd >= 0) {
         ::close(fd);
         ::unlink(backup.c_str());
-        if (::link(f->target.path.c_str(), backup.c_str()) != 0) backup.clear(); // (no backup: as before, it cannot be restored)
+        if (::link(f->target.path.c_str(), backup.c_str()) != 0)
+          backup.clear(); // (no backup: as before, it cannot be restored)
       } else {
         backup.clear();
       }

@@ -51,13 +51,16 @@ void parallel_each(const std::vector<std::size_t>& order, const std::function<vo
   // finishes early takes what is left, whatever TBB's split)
   std::atomic<std::size_t> next{0};
   const detail::CallContext context = detail::current_call();
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, order.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    const detail::CallContextGuard guard(context);
-    for (std::size_t n = r.begin(); n < r.end(); ++n) {
-      throw_if_stop_requested();
-      body(order[next++]);
-    }
-  }, tbb::simple_partitioner());
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, order.size(), 1),
+      [&](const tbb::blocked_range<std::size_t>& r) {
+        const detail::CallContextGuard guard(context);
+        for (std::size_t n = r.begin(); n < r.end(); ++n) {
+          throw_if_stop_requested();
+          body(order[next++]);
+        }
+      },
+      tbb::simple_partitioner());
 }
 
 void parallel_invoke(const std::function<void()>& first, const std::function<void()>& second) {
@@ -79,7 +82,8 @@ void parallel_invoke(const std::function<void()>& first, const std::function<voi
 }
 
 void run_controlled(const CallControl& control, const std::function<void()>& work) {
-  if (control.threads < 0) throw InvalidArgument("a call's threads must be 0 (the arena's) or more, not " + std::to_string(control.threads));
+  if (control.threads < 0)
+    throw InvalidArgument("a call's threads must be 0 (the arena's) or more, not " + std::to_string(control.threads));
   detail::CallContext& outer = detail::current_call();
   if (control.empty() && outer.state) {
     // part of the call it is in: its progress that call's share given by `progress_span`, or none
@@ -107,7 +111,8 @@ void run_controlled(const CallControl& control, const std::function<void()>& wor
 
 struct ThreadLimit::Impl {
   tbb::global_control control;
-  explicit Impl(int threads) : control(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads)) {}
+  explicit Impl(int threads)
+      : control(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads)) {}
 };
 
 ThreadLimit::ThreadLimit(int threads) {
@@ -118,7 +123,8 @@ ThreadLimit::~ThreadLimit() = default;
 int max_threads() {
   // (the process's limit, and the arena's where a call has one of its own)
   const auto limit = tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
-  return static_cast<int>(std::min<std::size_t>(limit, static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()))));
+  return static_cast<int>(
+      std::min<std::size_t>(limit, static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()))));
 }
 
 void start_worker_threads() {

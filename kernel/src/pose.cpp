@@ -51,13 +51,11 @@ Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
 
 Eigen::Vector3d any_perpendicular(const Eigen::Vector3d& n) {
   const Eigen::Vector3d m = n.normalized();
-  const Eigen::Vector3d helper =
-      std::abs(m.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d helper = std::abs(m.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return (helper - helper.dot(m) * m).normalized();
 }
 
-Pose Pose::from_axes(const Eigen::Vector3d& center, const Eigen::Vector3d& normal,
-                     const Eigen::Vector3d& axis) {
+Pose Pose::from_axes(const Eigen::Vector3d& center, const Eigen::Vector3d& normal, const Eigen::Vector3d& axis) {
   const Eigen::Vector3d n = normal.normalized();
   Eigen::Vector3d u = axis - axis.dot(n) * n;
   u = u.norm() > 1e-12 * (axis.norm() + 1) ? u.normalized() : any_perpendicular(n);

@@ -57,7 +57,8 @@ Geometry read_off(Input& in, const ReadOptions& options) {
     throw InvalidInput(path, "has no OFF header (its first line should be 'OFF')");
   }
   if (magic.find_first_of("4n") != std::string_view::npos)
-    throw InvalidInput(path, "is a " + std::string(magic) + " file (not three-dimensional); ffit reads OFF of points in 3-D");
+    throw InvalidInput(path,
+                       "is a " + std::string(magic) + " file (not three-dimensional); ffit reads OFF of points in 3-D");
   std::size_t first_count = 1;
   if (words.size() > 1 && words[1] == "BINARY") throw InvalidInput(path, "is a binary OFF file; ffit reads ASCII OFF");
   if (words.size() == 1) {
@@ -65,8 +66,9 @@ Geometry read_off(Input& in, const ReadOptions& options) {
     first_count = 0;
   }
   long long counts[3] = {0, 0, 0};
-  if (words.size() < first_count + 2 || !whole_number(words[first_count], counts[0]) || !whole_number(words[first_count + 1], counts[1]) ||
-      counts[0] < 0 || counts[1] < 0 || words.size() > first_count + 3 ||
+  if (words.size() < first_count + 2 || !whole_number(words[first_count], counts[0]) ||
+      !whole_number(words[first_count + 1], counts[1]) || counts[0] < 0 || counts[1] < 0 ||
+      words.size() > first_count + 3 ||
       (words.size() == first_count + 3 && !whole_number(words[first_count + 2], counts[2])))
     throw InvalidInput(path, where() + " should give the counts of vertices and faces (and edges)");
   const auto vertices = static_cast<std::size_t>(counts[0]), faces = static_cast<std::size_t>(counts[1]);
@@ -76,11 +78,13 @@ Geometry read_off(Input& in, const ReadOptions& options) {
   double extra = 0;
   for (std::size_t i = 0; i < vertices; ++i) {
     if (!next_line())
-      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(vertices, "vertex"));
+      throw InvalidInput(
+          path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(vertices, "vertex"));
     double v[3];
     if (words.size() > 12) // x y z, a normal, a colour of 4, texture coordinates
-      throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " numbers, more than vertex " + std::to_string(i) +
-                                   " takes (x y z and at most a normal, a colour and texture coordinates: one vertex a line)");
+      throw InvalidInput(
+          path, where() + " holds " + std::to_string(words.size()) + " numbers, more than vertex " + std::to_string(i) +
+                    " takes (x y z and at most a normal, a colour and texture coordinates: one vertex a line)");
     for (std::size_t k = 0; k < words.size(); ++k) {
       double& out = k < 3 ? v[k] : extra;
       const NumberStatus status = parse_number(words[k], out);
@@ -90,14 +94,16 @@ Geometry read_off(Input& in, const ReadOptions& options) {
                                      (k >= 3 ? " (and numbers after it: '" + shown(words[k]) + "' is not one)" : ""));
       throw InvalidInput(path, where() + " (vertex " + std::to_string(i) + ") " + number_problem(status, words[k]));
     }
-    if (words.size() < 3) throw InvalidInput(path, where() + " should hold vertex " + std::to_string(i) + " as 'x y z'");
+    if (words.size() < 3)
+      throw InvalidInput(path, where() + " should hold vertex " + std::to_string(i) + " as 'x y z'");
     g.points.emplace_back(v[0], v[1], v[2]);
   }
   g.faces.reserve(std::min<std::size_t>(faces, std::size_t{1} << 20));
   std::size_t last_words = 0; // of the last face line: a line of many faces reads as one with a colour
   for (std::size_t i = 0; i < faces; ++i) {
     if (!next_line())
-      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " + count_text(faces, "face") +
+      throw InvalidInput(path, "is truncated: it ends after " + std::to_string(i) + " of its " +
+                                   count_text(faces, "face") +
                                    (last_words > 4 ? " (the last face's line held " + std::to_string(last_words) +
                                                          " numbers, its colour among them: one face a line?)"
                                                    : std::string()));
@@ -110,21 +116,23 @@ Geometry read_off(Input& in, const ReadOptions& options) {
     for (std::size_t j = 0; j < 3; ++j) {
       long long index = 0;
       if (!whole_number(words[j + 1], index))
-        throw InvalidInput(path, where() + ": face " + std::to_string(i) + " has a vertex index that is not a whole number >= 0");
+        throw InvalidInput(
+            path, where() + ": face " + std::to_string(i) + " has a vertex index that is not a whole number >= 0");
       f[j] = face_index(path, i, static_cast<double>(index));
     }
     if (words.size() > 8)
-      throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " numbers, more than face " + std::to_string(i) +
+      throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " numbers, more than face " +
+                                   std::to_string(i) +
                                    " takes ('3 i1 i2 i3' and a colour of at most 4: one face a line)");
     for (std::size_t j = 4; j < words.size(); ++j) // a colour: numbers only
       if (parse_number(words[j], extra) != NumberStatus::ok)
-        throw InvalidInput(path, where() + " should hold face " + std::to_string(i) + " as '3 i1 i2 i3' and a colour, not '" +
-                                     shown(words[j]) + "'");
+        throw InvalidInput(path, where() + " should hold face " + std::to_string(i) +
+                                     " as '3 i1 i2 i3' and a colour, not '" + shown(words[j]) + "'");
     g.faces.push_back(f);
   }
   if (next_line())
-    throw InvalidInput(path, where() + " holds more than the " + count_text(vertices, "vertex") + " and " + count_text(faces, "face") +
-                                 " its header declares");
+    throw InvalidInput(path, where() + " holds more than the " + count_text(vertices, "vertex") + " and " +
+                                 count_text(faces, "face") + " its header declares");
   return g;
 }
 

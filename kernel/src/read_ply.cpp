@@ -57,15 +57,20 @@ struct PlyHeader {
 
 std::size_t ply_type_size(PlyType t) {
   switch (t) {
-  case PlyType::i8:
-  case PlyType::u8: return 1;
-  case PlyType::i16:
-  case PlyType::u16: return 2;
-  case PlyType::i32:
-  case PlyType::u32:
-  case PlyType::f32: return 4;
-  case PlyType::f64: return 8;
-  case PlyType::none: break;
+    case PlyType::i8:
+    case PlyType::u8:
+      return 1;
+    case PlyType::i16:
+    case PlyType::u16:
+      return 2;
+    case PlyType::i32:
+    case PlyType::u32:
+    case PlyType::f32:
+      return 4;
+    case PlyType::f64:
+      return 8;
+    case PlyType::none:
+      break;
   }
   return 0;
 }
@@ -76,7 +81,8 @@ bool ply_integer_type(PlyType t) { return t != PlyType::f32 && t != PlyType::f64
 // Whether a value read as text fits an integer type: whole, and within its range.
 bool fits_integer_type(PlyType t, double v) {
   const bool is_signed = t == PlyType::i8 || t == PlyType::i16 || t == PlyType::i32;
-  const double top = std::ldexp(1.0, static_cast<int>(8 * ply_type_size(t)) - (is_signed ? 1 : 0)); // 2^bits or 2^(bits-1)
+  const double top =
+      std::ldexp(1.0, static_cast<int>(8 * ply_type_size(t)) - (is_signed ? 1 : 0)); // 2^bits or 2^(bits-1)
   return v == std::floor(v) && v <= top - 1 && v >= (is_signed ? -top : 0.0);
 }
 
@@ -108,15 +114,19 @@ PlyHeader read_header(Input& in) {
         const PlyProperty* indices = nullptr;
         for (const PlyProperty& p : e.properties)
           if (p.name == "vertex_indices" || p.name == "vertex_index") indices = &p;
-        if (e.name == "face" && !indices) bad("element 'face' has no list of vertex indices ('property list uchar int vertex_indices'): its faces cannot be read");
+        if (e.name == "face" && !indices)
+          bad("element 'face' has no list of vertex indices ('property list uchar int vertex_indices'): its faces "
+              "cannot be read");
         if (indices && indices->count_type.empty())
           bad("'" + shown(indices->name) + "' of element '" + shown(e.name) + "' is a single " + shown(indices->type) +
               ", not a list (expected 'property list uchar int " + shown(indices->name) + "')");
         if (indices && e.name != "face")
-          bad("element '" + shown(e.name) + "' holds vertex indices (" + (e.name == "tristrips" ? "triangle strips" : "faces under another name") +
+          bad("element '" + shown(e.name) + "' holds vertex indices (" +
+              (e.name == "tristrips" ? "triangle strips" : "faces under another name") +
               "); ffit reads faces from element 'face' only (convert the strips to triangles)");
         std::uintmax_t bytes = 0;
-        for (const PlyProperty& p : e.properties) bytes += header.binary ? ply_type_size(p.count_type.empty() ? p.type : p.count_type) : 2;
+        for (const PlyProperty& p : e.properties)
+          bytes += header.binary ? ply_type_size(p.count_type.empty() ? p.type : p.count_type) : 2;
         // saturating at 2^62, far beyond any file: no sum of elements can wrap around
         constexpr std::uintmax_t most = std::uintmax_t{1} << 62;
         if (bytes > 0 && e.count > (most - header.min_data_bytes) / bytes)
@@ -140,7 +150,8 @@ PlyHeader read_header(Input& in) {
       PlyElement e;
       e.name = word(1);
       const std::string number = word(2);
-      const bool digits = !number.empty() && number.size() <= 18 && number.find_first_not_of("0123456789") == std::string::npos;
+      const bool digits =
+          !number.empty() && number.size() <= 18 && number.find_first_not_of("0123456789") == std::string::npos;
       if (!digits) bad("element '" + shown(e.name) + "' has no count");
       e.count = std::stoull(number);
       for (const PlyElement& other : header.elements)
@@ -199,15 +210,23 @@ double binary_value(const char* at, PlyType type, bool swap) {
     return static_cast<double>(v);
   };
   switch (type) {
-  case PlyType::i8: return as(std::int8_t{});
-  case PlyType::u8: return as(std::uint8_t{});
-  case PlyType::i16: return as(std::int16_t{});
-  case PlyType::u16: return as(std::uint16_t{});
-  case PlyType::i32: return as(std::int32_t{});
-  case PlyType::u32: return as(std::uint32_t{});
-  case PlyType::f32: return as(float{});
-  case PlyType::f64:
-  case PlyType::none: break;
+    case PlyType::i8:
+      return as(std::int8_t{});
+    case PlyType::u8:
+      return as(std::uint8_t{});
+    case PlyType::i16:
+      return as(std::int16_t{});
+    case PlyType::u16:
+      return as(std::uint16_t{});
+    case PlyType::i32:
+      return as(std::int32_t{});
+    case PlyType::u32:
+      return as(std::uint32_t{});
+    case PlyType::f32:
+      return as(float{});
+    case PlyType::f64:
+    case PlyType::none:
+      break;
   }
   return as(double{});
 }
@@ -234,7 +253,8 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
     if (is_vertex && (x < 0 || y < 0 || z < 0)) throw InvalidInput(path, "PLY vertices have no x, y and z");
     const bool with_normals = is_vertex && nx >= 0 && ny >= 0 && nz >= 0;
     // (no more than the file can hold: an ASCII header's counts are checked by its lines)
-    const std::size_t room = static_cast<std::size_t>(std::min<std::uintmax_t>(e.count, in.regular() ? in.size() / 2 + 1 : std::uintmax_t{1} << 20));
+    const std::size_t room = static_cast<std::size_t>(
+        std::min<std::uintmax_t>(e.count, in.regular() ? in.size() / 2 + 1 : std::uintmax_t{1} << 20));
     if (is_vertex) g.points.reserve(room), normals.reserve(with_normals ? room : 0);
     if (is_face) g.faces.reserve(static_cast<std::size_t>(std::min<std::uintmax_t>(e.count, std::uintmax_t{1} << 24)));
     std::size_t declared_values = 0; // an ASCII line's values when the element has no list
@@ -260,8 +280,9 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
         const auto value = [&](PlyType type, double& out) {
           if (at == words.size()) {
             if (!has_list)
-              throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + (words.size() == 1 ? " value" : " values") +
-                                           "; the header declares " + std::to_string(declared_values) + " for a " + element);
+              throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) +
+                                           (words.size() == 1 ? " value" : " values") + "; the header declares " +
+                                           std::to_string(declared_values) + " for a " + element);
             throw InvalidInput(path, where() + " ends before the values its header declares");
           }
           const std::string_view word = words[at++];
@@ -286,9 +307,10 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
           // (a count that the line does not hold first: a vertex line read as a face, when the
           // header's vertex count is too small, is named as such rather than as a polygon)
           if (count > static_cast<double>(words.size() - at))
-            throw InvalidInput(path, where() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) + " items but " +
-                                         std::to_string(words.size() - at) + " values follow");
-          if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
+            throw InvalidInput(path, where() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) +
+                                         " items but " + std::to_string(words.size() - at) + " values follow");
+          if (indices && count != 3)
+            throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
           for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
             double item = 0;
             value(p.code, item);
@@ -298,7 +320,8 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
         }
         if (at != words.size())
           throw InvalidInput(path, where() + " holds " + std::to_string(words.size()) + " values, more than the " +
-                                       (has_list ? std::to_string(at) : std::to_string(declared_values)) + " its header declares for a " + element);
+                                       (has_list ? std::to_string(at) : std::to_string(declared_values)) +
+                                       " its header declares for a " + element);
       } else {
         const auto value = [&](PlyType type) {
           const std::size_t size = ply_type_size(type);
@@ -314,11 +337,15 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
             continue;
           }
           const double count = value(p.count_code);
-          if (!(count >= 0)) throw InvalidInput(path, what() + " has a list of " + std::to_string(static_cast<long long>(count)) + " items");
+          if (!(count >= 0))
+            throw InvalidInput(path,
+                               what() + " has a list of " + std::to_string(static_cast<long long>(count)) + " items");
           const bool indices = is_face && (p.name == "vertex_indices" || p.name == "vertex_index");
-          if (indices && count != 3) throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
+          if (indices && count != 3)
+            throw_not_triangle(path, static_cast<std::size_t>(i), static_cast<std::uintmax_t>(count));
           const std::uintmax_t item_size = ply_type_size(p.code);
-          if (in.regular() && count * static_cast<double>(item_size) > static_cast<double>(in.size() - std::min(in.size(), in.offset())))
+          if (in.regular() && count * static_cast<double>(item_size) >
+                                  static_cast<double>(in.size() - std::min(in.size(), in.offset())))
             throw InvalidInput(path, what() + " has a list of " + std::to_string(static_cast<std::uintmax_t>(count)) +
                                          " items, more than the file holds");
           for (std::size_t j = 0; j < static_cast<std::size_t>(count); ++j) {
@@ -329,9 +356,11 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
         }
       }
       if (is_vertex) {
-        g.points.emplace_back(v[static_cast<std::size_t>(x)], v[static_cast<std::size_t>(y)], v[static_cast<std::size_t>(z)]);
+        g.points.emplace_back(v[static_cast<std::size_t>(x)], v[static_cast<std::size_t>(y)],
+                              v[static_cast<std::size_t>(z)]);
         if (with_normals) {
-          const Vec3 n(v[static_cast<std::size_t>(nx)], v[static_cast<std::size_t>(ny)], v[static_cast<std::size_t>(nz)]);
+          const Vec3 n(v[static_cast<std::size_t>(nx)], v[static_cast<std::size_t>(ny)],
+                       v[static_cast<std::size_t>(nz)]);
           if (!n.allFinite()) throw InvalidInput(path, what() + " has a non-finite normal (NaN or Inf)");
           // (in units of its largest component: a normal of 1e200 does not overflow to zero)
           const double m = n.cwiseAbs().maxCoeff();
@@ -346,8 +375,9 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
     while (in.line(line)) {
       split_words(line, words);
       if (!words.empty())
-        throw InvalidInput(path, "line " + std::to_string(in.line_number()) +
-                                     " holds data after the last element its header declares (are its counts too small?)");
+        throw InvalidInput(path,
+                           "line " + std::to_string(in.line_number()) +
+                               " holds data after the last element its header declares (are its counts too small?)");
     }
   } else {
     if (!in.regular()) in.read_all(); // a file's size says what is left without reading it
@@ -355,7 +385,8 @@ Geometry read_ply(Input& in, const ReadOptions& options) {
     const std::string_view rest = in.take(static_cast<std::size_t>(std::min<std::uintmax_t>(left, 64)));
     const bool blank = left <= 64 && rest.find_first_not_of(std::string_view(" \t\r\n\0", 5)) == std::string_view::npos;
     if (left > 0 && !blank)
-      throw InvalidInput(path, "holds " + std::to_string(left) + " bytes after the data its header declares (are its counts too small?)");
+      throw InvalidInput(path, "holds " + std::to_string(left) +
+                                   " bytes after the data its header declares (are its counts too small?)");
   }
   if (g.faces.empty() && normals.size() == g.points.size()) g.normals = std::move(normals);
   return g;

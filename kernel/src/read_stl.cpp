@@ -34,7 +34,7 @@ struct CornerHash {
 
 // The triangles read so far, their corners merged by position.
 class Corners {
-public:
+ public:
   Corners(const std::string& path, const ReadOptions& options) : path_(path), options_(options) {}
   std::uint32_t add(double x, double y, double z, std::size_t facet) {
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
@@ -43,20 +43,22 @@ public:
     const auto [it, added] = index_.emplace(key, static_cast<std::uint32_t>(g.points.size()));
     if (added) {
       if (g.points.size() == options_.max_points)
-        throw InvalidInput(path_, "holds more than the limit of " + std::to_string(options_.max_points) + " points (" + options_.limit_name + ")");
+        throw InvalidInput(path_, "holds more than the limit of " + std::to_string(options_.max_points) + " points (" +
+                                      options_.limit_name + ")");
       g.points.emplace_back(x, y, z);
     }
     return it->second;
   }
   void face(const Face& f) {
     if (g.faces.size() / 4 >= options_.max_points)
-      throw InvalidInput(path_, "holds more than " + count_text(4 * options_.max_points, "triangle") + ", four times the limit of " +
-                                    std::to_string(options_.max_points) + " points (" + options_.limit_name + ")");
+      throw InvalidInput(path_, "holds more than " + count_text(4 * options_.max_points, "triangle") +
+                                    ", four times the limit of " + std::to_string(options_.max_points) + " points (" +
+                                    options_.limit_name + ")");
     g.faces.push_back(f);
   }
   Geometry g;
 
-private:
+ private:
   const std::string& path_;
   const ReadOptions& options_;
   std::unordered_map<CornerKey, std::uint32_t, CornerHash> index_;
@@ -90,7 +92,8 @@ Geometry read_ascii(Input& in, const ReadOptions& options) {
     std::string_view w;
     if (!next(w)) throw InvalidInput(path, "is truncated: it ends inside facet " + std::to_string(facet));
     if (lower(w) != keyword)
-      throw InvalidInput(path, where() + " should hold '" + keyword + "' in facet " + std::to_string(facet) + ", not '" + shown(w) + "'");
+      throw InvalidInput(path, where() + " should hold '" + keyword + "' in facet " + std::to_string(facet) +
+                                   ", not '" + shown(w) + "'");
   };
   const auto number = [&](std::size_t facet, bool finite) {
     std::string_view w;
@@ -98,7 +101,8 @@ Geometry read_ascii(Input& in, const ReadOptions& options) {
     double v = 0;
     const NumberStatus status = parse_number(w, v);
     if (status == NumberStatus::ok || (status == NumberStatus::non_finite && !finite)) return v;
-    if (status == NumberStatus::non_finite) throw InvalidInput(path, "facet " + std::to_string(facet) + " has a non-finite coordinate (NaN or Inf)");
+    if (status == NumberStatus::non_finite)
+      throw InvalidInput(path, "facet " + std::to_string(facet) + " has a non-finite coordinate (NaN or Inf)");
     throw InvalidInput(path, where() + " (facet " + std::to_string(facet) + ") " + number_problem(status, w));
   };
   std::string_view w;
@@ -114,7 +118,8 @@ Geometry read_ascii(Input& in, const ReadOptions& options) {
       at = words.size();
       continue;
     }
-    if (keyword != "facet") throw InvalidInput(path, where() + " should hold 'facet' or 'endsolid', not '" + shown(w) + "'");
+    if (keyword != "facet")
+      throw InvalidInput(path, where() + " should hold 'facet' or 'endsolid', not '" + shown(w) + "'");
     expect("normal", facet);
     for (int k = 0; k < 3; ++k) number(facet, false); // the normal: the corners' order is what counts
     expect("outer", facet);
@@ -124,11 +129,15 @@ Geometry read_ascii(Input& in, const ReadOptions& options) {
       if (!next(w)) throw InvalidInput(path, "is truncated: it ends inside facet " + std::to_string(facet));
       const std::string k = lower(w);
       if (k == "endloop") break;
-      if (k != "vertex") throw InvalidInput(path, where() + " should hold 'vertex' or 'endloop' in facet " + std::to_string(facet) + ", not '" + shown(w) + "'");
+      if (k != "vertex")
+        throw InvalidInput(path, where() + " should hold 'vertex' or 'endloop' in facet " + std::to_string(facet) +
+                                     ", not '" + shown(w) + "'");
       const double x = number(facet, true), y = number(facet, true), z = number(facet, true);
       loop.push_back(corners.add(x, y, z, facet));
     }
-    if (loop.size() != 3) throw InvalidInput(path, "facet " + std::to_string(facet) + " has " + std::to_string(loop.size()) + " vertices; ffit reads triangle meshes only");
+    if (loop.size() != 3)
+      throw InvalidInput(path, "facet " + std::to_string(facet) + " has " + std::to_string(loop.size()) +
+                                   " vertices; ffit reads triangle meshes only");
     expect("endfacet", facet);
     corners.face({loop[0], loop[1], loop[2]});
     ++facet;
@@ -149,19 +158,22 @@ Geometry read_stl(Input& in, const ReadOptions& options) {
   const bool sized_binary = in.regular() && head.size() >= 84 && need == in.size();
   std::string_view text = head.substr(0, 3) == "\xEF\xBB\xBF" ? head.substr(3) : head;
   text.remove_prefix(std::min(text.size(), text.find_first_not_of(" \t\r\n")));
-  const bool ascii = !sized_binary && text.size() >= 5 && lower(text.substr(0, 5)) == "solid" && head.find('\0') == std::string_view::npos;
+  const bool ascii = !sized_binary && text.size() >= 5 && lower(text.substr(0, 5)) == "solid" &&
+                     head.find('\0') == std::string_view::npos;
   if (ascii) return read_ascii(in, options);
   in.check_not_other_format("stl"); // an OFF or PLY named .stl would read as a binary STL's header
   if (head.size() < 84)
-    throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " + std::to_string(head.size()) + " bytes");
+    throw InvalidInput(path, "is truncated: a binary STL file has an 84-byte header, this one has " +
+                                 std::to_string(head.size()) + " bytes");
   if (triangles / 4 > options.max_points)
     throw InvalidInput(path, "declares " + count_text(triangles, "triangle") + ", more than four times the limit of " +
                                  std::to_string(options.max_points) + " points (" + options.limit_name + ")");
   if (in.regular() && in.size() < need)
-    throw InvalidInput(path, "is truncated: its header declares " + count_text(triangles, "triangle") + " (" + std::to_string(need) +
-                                 " bytes), the file has " + std::to_string(in.size()));
+    throw InvalidInput(path, "is truncated: its header declares " + count_text(triangles, "triangle") + " (" +
+                                 std::to_string(need) + " bytes), the file has " + std::to_string(in.size()));
   if (in.regular() && in.size() > need)
-    throw InvalidInput(path, "holds " + std::to_string(in.size() - need) + " bytes more than the " + count_text(triangles, "triangle") +
+    throw InvalidInput(path, "holds " + std::to_string(in.size() - need) + " bytes more than the " +
+                                 count_text(triangles, "triangle") +
                                  " its header declares (84 + 50 bytes a triangle): its triangle count is wrong");
   Corners corners(path, options);
   corners.g.faces.reserve(std::min<std::uint32_t>(triangles, 1u << 20));
@@ -170,8 +182,8 @@ Geometry read_stl(Input& in, const ReadOptions& options) {
     if ((t & 0xffff) == 0) throw_if_stop_requested();
     const std::string_view record = in.take(50);
     if (record.size() < 50)
-      throw InvalidInput(path, "is truncated: it ends in triangle " + std::to_string(t) + " of the " + count_text(triangles, "triangle") +
-                                   " its header declares");
+      throw InvalidInput(path, "is truncated: it ends in triangle " + std::to_string(t) + " of the " +
+                                   count_text(triangles, "triangle") + " its header declares");
     Face f{};
     for (int k = 0; k < 3; ++k) {
       float v[3];

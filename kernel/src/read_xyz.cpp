@@ -20,9 +20,11 @@ bool decimal_comma(std::string_view word) {
   const std::size_t comma = word.find(',');
   if (comma == std::string_view::npos || comma == 0 || comma + 1 == word.size()) return false;
   for (std::size_t i = 0; i < word.size(); ++i)
-    if (i != comma && !std::isdigit(static_cast<unsigned char>(word[i])) && word[i] != 'e' && word[i] != 'E' && word[i] != '-' && word[i] != '+')
+    if (i != comma && !std::isdigit(static_cast<unsigned char>(word[i])) && word[i] != 'e' && word[i] != 'E' &&
+        word[i] != '-' && word[i] != '+')
       return false;
-  return std::isdigit(static_cast<unsigned char>(word[comma - 1])) && std::isdigit(static_cast<unsigned char>(word[comma + 1]));
+  return std::isdigit(static_cast<unsigned char>(word[comma - 1])) &&
+         std::isdigit(static_cast<unsigned char>(word[comma + 1]));
 }
 
 std::string_view trimmed(std::string_view s) {
@@ -78,8 +80,10 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
       // the fields: apart by semicolons, or by commas, or else by spaces and tabs
       char separator = ' ';
       for (char c : line)
-        if (c == ';') separator = ';';
-        else if (c == ',' && separator == ' ') separator = ',';
+        if (c == ';')
+          separator = ';';
+        else if (c == ',' && separator == ' ')
+          separator = ',';
       if (separator == ' ') {
         split_words(line, fields);
       } else {
@@ -100,8 +104,10 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
         }
         for (std::string_view w : words)
           if (decimal_comma(w))
-            throw InvalidInput(path, where() + " writes a number with a decimal comma ('" + shown(w) +
-                                         "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
+            throw InvalidInput(
+                path,
+                where() + " writes a number with a decimal comma ('" + shown(w) +
+                    "'); ffit reads numbers with a decimal point (export the scan with '.' as the decimal separator)");
         bool fields_whole = true; // every field one word
         for (std::string_view f : fields) {
           split_words(f, words);
@@ -118,7 +124,8 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
         if (status == NumberStatus::ok) continue;
         if (status == NumberStatus::not_a_number) {
           if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-          throw InvalidInput(path, where() + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
+          throw InvalidInput(path,
+                             where() + " is malformed (" + expected + "): '" + shown(fields[k]) + "' is not a number");
         }
         throw InvalidInput(path, where() + " " + number_problem(status, fields[k]));
       }
@@ -127,24 +134,29 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
     if (g.points.empty() && declared < 0 && count == 1 && v[0] >= 0 && v[0] == std::floor(v[0]) && v[0] < 9e18) {
       declared = static_cast<long long>(v[0]);
       declared_line = in.line_number();
-      check_point_limit(path, static_cast<std::uintmax_t>(declared), options, where() + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point"));
+      check_point_limit(path, static_cast<std::uintmax_t>(declared), options,
+                        where() + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point"));
       continue;
     }
     if (count != 3 && count != 6) {
       if (g.points.empty() && declared < 0) in.check_not_other_format("xyz");
-      throw InvalidInput(path, where() + " is malformed: it holds " + std::to_string(count) + (count == 1 ? " number" : " numbers") + " (" + expected + ")");
+      throw InvalidInput(path, where() + " is malformed: it holds " + std::to_string(count) +
+                                   (count == 1 ? " number" : " numbers") + " (" + expected + ")");
     }
     if (columns == 0) columns = static_cast<int>(count);
     if (static_cast<int>(count) != columns)
-      throw InvalidInput(path, where() + " has " + std::to_string(count) + " numbers, earlier lines " + std::to_string(columns));
+      throw InvalidInput(
+          path, where() + " has " + std::to_string(count) + " numbers, earlier lines " + std::to_string(columns));
     if (g.points.size() == options.max_points)
-      throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (" + options.limit_name + ")");
+      throw InvalidInput(path, "holds more than the limit of " + std::to_string(options.max_points) + " points (" +
+                                   options.limit_name + ")");
     g.points.emplace_back(v[0], v[1], v[2]);
     if (count == 6) extra.push_back({v[3], v[4], v[5]});
   }
   if (declared >= 0 && static_cast<std::uintmax_t>(declared) != g.points.size())
-    throw InvalidInput(path, "line " + std::to_string(declared_line) + " declares " + count_text(static_cast<std::uintmax_t>(declared), "point") +
-                                 ", the file holds " + std::to_string(g.points.size()));
+    throw InvalidInput(path, "line " + std::to_string(declared_line) + " declares " +
+                                 count_text(static_cast<std::uintmax_t>(declared), "point") + ", the file holds " +
+                                 std::to_string(g.points.size()));
   if (!extra.empty()) {
     // normals (a negative value among them, or nine rows in ten of length 1: normalized here) or
     // colours (whole numbers 0-255, or fractions 0-1: read past); anything else is refused, not
@@ -164,7 +176,9 @@ Geometry read_xyz(Input& in, const ReadOptions& options) {
     // (whole numbers with half their rows of length 1 or more: normals, as 0 0 1 and 0 1 0 are)
     const bool normals = negative || 10 * unit >= 9 * extra.size() || (bytes && 2 * unit >= extra.size());
     if (!normals && !bytes && !fractions)
-      throw InvalidInput(path, "its columns 4 to 6 are neither normals (of length 1, or with negative values) nor colours (whole numbers 0 to 255, or fractions 0 to 1)");
+      throw InvalidInput(path,
+                         "its columns 4 to 6 are neither normals (of length 1, or with negative values) nor colours "
+                         "(whole numbers 0 to 255, or fractions 0 to 1)");
     if (normals) {
       g.normals.reserve(extra.size());
       for (const auto& e : extra) {

@@ -21,7 +21,9 @@ std::vector<double> parse_numbers(const std::string& roi, const std::string& lis
     const std::string item = list.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
     double value = 0;
     if (!parse_decimal(item, value))
-      throw InvalidArgument(name + " '" + roi + "': " + (item.empty() ? std::string("an empty number (a comma too many?)") : "'" + item + "' is not a finite number"));
+      throw InvalidArgument(name + " '" + roi + "': " +
+                            (item.empty() ? std::string("an empty number (a comma too many?)")
+                                          : "'" + item + "' is not a finite number"));
     values.push_back(value);
     if (comma == std::string::npos) break;
     at = comma + 1;
@@ -33,9 +35,12 @@ std::vector<double> parse_numbers(const std::string& roi, const std::string& lis
 
 bool Roi::contains(const Vec3& p) const {
   switch (kind) {
-  case Kind::all: return true;
-  case Kind::sphere: return safe_distance(p, center) <= radius; // no square to overflow at 1e300
-  case Kind::box: return (p.array() >= min.array()).all() && (p.array() <= max.array()).all();
+    case Kind::all:
+      return true;
+    case Kind::sphere:
+      return safe_distance(p, center) <= radius; // no square to overflow at 1e300
+    case Kind::box:
+      return (p.array() >= min.array()).all() && (p.array() <= max.array()).all();
   }
   return false;
 }
@@ -54,7 +59,8 @@ Roi Roi::parse(const std::string& text, const std::string& name) {
     roi.center = Vec3(v[0], v[1], v[2]);
     roi.radius = v[3];
   } else {
-    if (v.size() != 6) throw InvalidArgument(name + " '" + text + "': a box takes 6 numbers XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
+    if (v.size() != 6)
+      throw InvalidArgument(name + " '" + text + "': a box takes 6 numbers XMIN,YMIN,ZMIN,XMAX,YMAX,ZMAX");
     roi.kind = Kind::box;
     roi.min = Vec3(v[0], v[1], v[2]);
     roi.max = Vec3(v[3], v[4], v[5]);
@@ -126,8 +132,8 @@ void clip_to_box(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, cons
 // crosses the sphere split in four until its sides are below `tolerance` (then kept where its
 // centroid is inside). The surface so kept differs from the exact cut by less than `tolerance`
 // along the sphere.
-void clip_to_sphere(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, const Vec3& c, double tolerance, int depth,
-                    double& area) {
+void clip_to_sphere(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, const Vec3& c, double tolerance,
+                    int depth, double& area) {
   const bool ia = roi.contains(a), ib = roi.contains(b), ic = roi.contains(c);
   if (ia && ib && ic) return add_triangle(g, a, b, c, area); // a sphere is convex
   const Vec3 m = (a + b + c) / 3;
@@ -147,8 +153,8 @@ void clip_to_sphere(Geometry& g, const Roi& roi, const Vec3& a, const Vec3& b, c
 
 } // namespace
 
-Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target, RegionSampling* how,
-                   Geometry* surface) {
+Geometry region_of(const Geometry& input, const Roi& roi, const std::string& source, std::size_t target,
+                   RegionSampling* how, Geometry* surface) {
   RegionSampling info;
   if (surface) *surface = Geometry{};
   if (input.faces.empty()) {
@@ -177,9 +183,12 @@ Geometry region_of(const Geometry& input, const Roi& roi, const std::string& sou
     for (std::size_t f : meeting) {
       const Face& t = input.faces[f];
       const Vec3 a = to_eigen(input.points[t[0]]), b = to_eigen(input.points[t[1]]), c = to_eigen(input.points[t[2]]);
-      if (roi.kind == Roi::Kind::box) clip_to_box(*surface, roi, a, b, c, info.surface_area);
-      else if (roi.kind == Roi::Kind::sphere) clip_to_sphere(*surface, roi, a, b, c, tolerance, 0, info.surface_area);
-      else add_triangle(*surface, a, b, c, info.surface_area);
+      if (roi.kind == Roi::Kind::box)
+        clip_to_box(*surface, roi, a, b, c, info.surface_area);
+      else if (roi.kind == Roi::Kind::sphere)
+        clip_to_sphere(*surface, roi, a, b, c, tolerance, 0, info.surface_area);
+      else
+        add_triangle(*surface, a, b, c, info.surface_area);
     }
     info.surface_faces = surface->faces.size();
   }
@@ -218,8 +227,8 @@ Geometry region_of(const Geometry& input, const Roi& roi, const std::string& sou
   }
   if (g.points.size() < min_region_points)
     throw InvalidInput(source, (roi.kind == Roi::Kind::all ? "the region holds " : "the region of interest selects ") +
-                                   std::to_string(g.points.size()) + (g.points.size() == 1 ? " point" : " points") + "; at least " +
-                                   std::to_string(min_region_points) + " are needed");
+                                   std::to_string(g.points.size()) + (g.points.size() == 1 ? " point" : " points") +
+                                   "; at least " + std::to_string(min_region_points) + " are needed");
   if (how) *how = info;
   return g;
 }
@@ -239,7 +248,8 @@ Geometry select_region(const Geometry& geometry, const Roi& roi, const std::stri
   }
   if (region.points.size() < min_region_points)
     throw InvalidInput(source, (roi.kind == Roi::Kind::all ? "the region holds " : "the region of interest selects ") +
-                                   std::to_string(region.points.size()) + (region.points.size() == 1 ? " point" : " points") + "; at least " +
+                                   std::to_string(region.points.size()) +
+                                   (region.points.size() == 1 ? " point" : " points") + "; at least " +
                                    std::to_string(min_region_points) + " are needed");
   for (const Face& f : geometry.faces) {
     const Face g{remap[f[0]], remap[f[1]], remap[f[2]]};

@@ -19,7 +19,8 @@ constexpr auto poll_interval = std::chrono::milliseconds(50);
 const char* const stopped_message = "stopped by its callback";
 
 long long now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
 }
 
 // Asks the callback (under its lock): `report`, with a fraction larger than any before (else

@@ -28,8 +28,10 @@ Geometry to_geometry(const Mesh& mesh) {
       ++k;
     }
     if (k != 3)
-      throw InvalidInput("the mesh", "face " + std::to_string(f.idx()) + " has " + std::to_string(k) +
-                                        " vertices: ffit takes triangles (CGAL::Polygon_mesh_processing::triangulate_faces makes them)");
+      throw InvalidInput(
+          "the mesh",
+          "face " + std::to_string(f.idx()) + " has " + std::to_string(k) +
+              " vertices: ffit takes triangles (CGAL::Polygon_mesh_processing::triangulate_faces makes them)");
     g.faces.push_back(face);
   }
   g.normals = vertex_normals(g.points, g.faces);
@@ -46,16 +48,15 @@ Mesh to_mesh(const Geometry& geometry) {
     const Mesh::Face_index added =
         mesh.add_face(Mesh::Vertex_index(f[0]), Mesh::Vertex_index(f[1]), Mesh::Vertex_index(f[2]));
     if (added == Mesh::null_face())
-      throw InvalidInput("", "face " + std::to_string(i) +
-                                 " makes the surface non-manifold or inconsistently oriented");
+      throw InvalidInput("",
+                         "face " + std::to_string(i) + " makes the surface non-manifold or inconsistently oriented");
   }
   return mesh;
 }
 
 bool has_area(const Geometry& g) {
-  return std::any_of(g.faces.begin(), g.faces.end(), [&](const Face& f) {
-    return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]);
-  });
+  return std::any_of(g.faces.begin(), g.faces.end(),
+                     [&](const Face& f) { return !CGAL::collinear(g.points[f[0]], g.points[f[1]], g.points[f[2]]); });
 }
 
 double bounding_diagonal(const std::vector<Point>& points) {
@@ -111,7 +112,8 @@ std::string fingerprint(const Geometry& g) {
       mix(bits);
     }
   mix(g.faces.size());
-  for (const Face& f : g.faces) mix((static_cast<std::uint64_t>(f[0]) << 32) ^ (static_cast<std::uint64_t>(f[1]) << 16) ^ f[2]);
+  for (const Face& f : g.faces)
+    mix((static_cast<std::uint64_t>(f[0]) << 32) ^ (static_cast<std::uint64_t>(f[1]) << 16) ^ f[2]);
   char text[17];
   std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
   return text;

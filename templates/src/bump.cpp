@@ -13,7 +13,8 @@ namespace {
 using namespace surface;
 
 // (on its base: the patch point lifted onto the base, the bump's height added along the normal)
-template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
@@ -22,13 +23,15 @@ template <class T, class Q> V3<T> bump_point(const Q& q, const FrameT<T>& fr, co
   return on_base<T>(base, q, 9, p, b) + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
   return bump_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h phi(rho) of the bump and its slopes, in any scalar type S; false beyond the ellipse,
 // where they are 0.
-template <class S> bool bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
+template <class S>
+bool bump_field(const S& h, const S& a, const S& b, const S& x, const S& y, S& f, S& fx, S& fy) {
   const S u = x / a, v = y / b;
   const S r2 = u * u + v * v;
   if (value_of(r2) >= 1.0) {
@@ -43,10 +46,11 @@ template <class S> bool bump_field(const S& h, const S& a, const S& b, const S& 
 }
 
 // q: the intrinsics, then the base's entries
-template <class T, class Q> T bump_distance(const V3<T>& l, const Q& q, BaseType base) {
+template <class T, class Q>
+T bump_distance(const V3<T>& l, const Q& q, BaseType base) {
   return height_field_distance<T>(l, plus_base<T>(base, q, 3, [&](const T& x, const T& y, T& f, T& fx, T& fy) {
-    bump_field<T>(q[0], q[1], q[2], x, y, f, fx, fy);
-  }));
+                                    bump_field<T>(q[0], q[1], q[2], x, y, f, fx, fy);
+                                  }));
 }
 
 } // namespace
@@ -61,16 +65,17 @@ void BumpTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 9, "bump", base);
   params.height = q[6], params.radius_u = q[7], params.radius_v = q[8];
 }
-Vec3 BumpTemplate::point(const Sample& s) const {
-  return bump_point<double>(parameters(), patch, s, base.type);
-}
+Vec3 BumpTemplate::point(const Sample& s) const { return bump_point<double>(parameters(), patch, s, base.type); }
 Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<9>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
-      using T = typename std::decay_t<decltype(q)>::Scalar;
-      return bump_point<T>(q, frame, s, base.type);
-    }, out, J);
+    patch_points_with_jacobian<decltype(n)::value>(
+        parameters(), patch, samples,
+        [&](const auto& q, const auto& frame, const Sample& s) {
+          using T = typename std::decay_t<decltype(q)>::Scalar;
+          return bump_point<T>(q, frame, s, base.type);
+        },
+        out, J);
   });
 }
 void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
@@ -81,22 +86,29 @@ void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
 }
 void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   with_base_size<9>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
-      using T = typename std::decay_t<decltype(l)>::Scalar;
-      return bump_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-      // beyond the ellipse at every step of the foot: the base alone (on a plane, the foot stays
-      // at the point's projection)
-      if (type == BaseType::plane) {
-        const double u = l.x() / q[1], v = l.y() / q[2];
-        if (!(u * u + v * v >= 1.0)) return false;
-        value = flat_height_distance(l.z(), 0.0, gl.z());
-        return true;
-      }
-      return base_alone<3>(type, q, l, [&](double x, double y, double& f, double& fx, double& fy) {
-        return bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) ? Flat::no : Flat::zero;
-      }, value, gl, gq);
-    }, d, J);
+    distances_with_jacobian<decltype(n)::value>(
+        parameters(), pts,
+        [type = base.type](const auto& l, const auto& q) {
+          using T = typename std::decay_t<decltype(l)>::Scalar;
+          return bump_distance<T>(l, q, type);
+        },
+        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+          // beyond the ellipse at every step of the foot: the base alone (on a plane, the foot stays
+          // at the point's projection)
+          if (type == BaseType::plane) {
+            const double u = l.x() / q[1], v = l.y() / q[2];
+            if (!(u * u + v * v >= 1.0)) return false;
+            value = flat_height_distance(l.z(), 0.0, gl.z());
+            return true;
+          }
+          return base_alone<3>(
+              type, q, l,
+              [&](double x, double y, double& f, double& fx, double& fy) {
+                return bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) ? Flat::no : Flat::zero;
+              },
+              value, gl, gq);
+        },
+        d, J);
   });
 }
 Layout BumpTemplate::layout(int n) const {
@@ -109,13 +121,12 @@ Layout BumpTemplate::layout(int n) const {
   return {grid_layout(graded_positions(n, -X, X, at.s, ex), graded_positions(n, -Y, Y, at.t, ey)), {}};
 }
 
-
 // ---- the kind ---------------------------------------------------------------------------------
 
 namespace {
 
 class BumpKind final : public TemplateKind {
-public:
+ public:
   TemplateType type() const override { return TemplateType::bump; }
   std::string name() const override { return "bump"; }
   const std::vector<ParameterSpec>& intrinsics() const override {
@@ -142,7 +153,8 @@ public:
     p.radius_u = std::clamp(std::sqrt(10 * m.var_major), floor, 0.9 * bound);
     p.radius_v = std::clamp(std::sqrt(10 * m.var_minor), floor, 0.9 * bound);
     const double a = p.radius_u, b = p.radius_v;
-    p.height = starts::fit_height(p.pose, region, z, sign, [&](const Vec3& l) { return profile(std::hypot(l.x() / a, l.y() / b)); });
+    p.height = starts::fit_height(p.pose, region, z, sign,
+                                  [&](const Vec3& l) { return profile(std::hypot(l.x() / a, l.y() / b)); });
     return std::make_unique<BumpTemplate>(p, region.patch);
   }
 
@@ -180,8 +192,8 @@ public:
   }
 
   // z_T changes; the points move along the normal
-  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
-                           double falloff) const override {
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                           const std::map<std::string, double>& factors, double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
     const BumpParams& b = static_cast<const BumpTemplate&>(fitted).params;
     const BumpParams& a = static_cast<const BumpTemplate&>(*after).params;

@@ -25,7 +25,8 @@ namespace {
 using namespace surface;
 
 // (on its base: the plate's and disk's points lifted onto the base, the wall down from the lifted rim)
-template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   using std::sqrt;
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
@@ -36,17 +37,20 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const FrameT<T>& fr, co
   const T rim = T(1) / sqrt(du * du + dv * dv); // polar radius of the ellipse along dir
   const V3<T> E = p.o + rim * dir;
   switch (smp.piece) {
-  case 0: return on_base<T>(base, q, 10, p, V3<T>(E + T(smp.w) * (S - E)));
-  case 1: { // the wall at depth t below the rim: the rim inset along the ray by min(t, chamfer)
-    const T t = T(smp.w) * q[8];
-    const T inset = value_of(t) < value_of(q[9]) ? t : T(q[9]);
-    return on_base<T>(base, q, 10, p, E) - inset * dir - t * p.n;
-  }
-  default: return on_base<T>(base, q, 10, p, V3<T>(p.o + (T(smp.w) * rim) * dir));
+    case 0:
+      return on_base<T>(base, q, 10, p, V3<T>(E + T(smp.w) * (S - E)));
+    case 1: { // the wall at depth t below the rim: the rim inset along the ray by min(t, chamfer)
+      const T t = T(smp.w) * q[8];
+      const T inset = value_of(t) < value_of(q[9]) ? t : T(q[9]);
+      return on_base<T>(base, q, 10, p, E) - inset * dir - t * p.n;
+    }
+    default:
+      return on_base<T>(base, q, 10, p, V3<T>(p.o + (T(smp.w) * rim) * dir));
   }
 }
 
-template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
   return hole_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
@@ -58,7 +62,8 @@ template <class T, class Q> V3<T> hole_point(const Q& q, const Patch& patch, con
 // distance is that height over sqrt(1 + |grad z_B|^2) (exact to first order; the wall is along
 // the normal, so its horizontal distance is as on a plane). q: the intrinsics, then the base's.
 // (`plate`, if given: set where the answer is the plate's, |z| / slope.)
-template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseType base, bool* plate = nullptr) {
+template <class T, class Q>
+T hole_distance(const V3<T>& at, const Q& q, BaseType base, bool* plate = nullptr) {
   using std::sqrt;
   const T a = q[0], b = q[1], depth = q[2];
   const T chamfer = value_of(q[3]) < value_of(depth) ? T(q[3]) : depth;
@@ -89,11 +94,13 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
   }
   // the bore: the vertical segment s = -c, z in [-d, -c]
   const T ds = horizontal + chamfer;
-  const T dz_wall = value_of(l.z()) > -value_of(chamfer) ? l.z() + chamfer : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
+  const T dz_wall = value_of(l.z()) > -value_of(chamfer) ? l.z() + chamfer
+                                                         : (value_of(l.z()) < -value_of(depth) ? l.z() + depth : T(0));
   T to_wall = sqrt(ds * ds + dz_wall * dz_wall + T(1e-300));
   if (value_of(chamfer) > 0) { // the chamfer: the segment from (0, 0) along (-1, -1) / sqrt 2 for sqrt 2 c
     const T along = -(horizontal + l.z()) / T(M_SQRT2);
-    const T at = value_of(along) < 0 ? T(0) : (value_of(along) > M_SQRT2 * value_of(chamfer) ? T(M_SQRT2) * chamfer : along);
+    const T at =
+        value_of(along) < 0 ? T(0) : (value_of(along) > M_SQRT2 * value_of(chamfer) ? T(M_SQRT2) * chamfer : along);
     const T ex = horizontal + at / T(M_SQRT2), ez = l.z() + at / T(M_SQRT2);
     const T to_chamfer = sqrt(ex * ex + ez * ez + T(1e-300));
     if (value_of(to_chamfer) < value_of(to_wall)) to_wall = to_chamfer;
@@ -109,7 +116,8 @@ template <class T, class Q> T hole_distance(const V3<T>& at, const Q& q, BaseTyp
 // hole_distance's plate answer on a curved base, |z - z_B| / sqrt(1 + |grad z_B|^2), in 6 dual
 // directions (l, the base's entries q[4..6]) instead of 3 + 7: the same operations on the same
 // numbers. The value; its derivatives in l into `gl`, in the base's entries into `gb[0..2]`.
-template <class Q> double plate_distance(BaseType base, const Q& q, const Vec3& at, Vec3& gl, double* gb) {
+template <class Q>
+double plate_distance(BaseType base, const Q& q, const Vec3& at, Vec3& gl, double* gb) {
   using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, 6, 1>>;
   V3<AD> l(AD(at.x(), 6, 0), AD(at.y(), 6, 1), AD(at.z(), 6, 2));
   AD f, fx, fy;
@@ -134,16 +142,17 @@ void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 10, "hole", base);
   params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8], params.chamfer = q[9];
 }
-Vec3 HoleTemplate::point(const Sample& s) const {
-  return hole_point<double>(parameters(), patch, s, base.type);
-}
+Vec3 HoleTemplate::point(const Sample& s) const { return hole_point<double>(parameters(), patch, s, base.type); }
 Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<10>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
-      using T = typename std::decay_t<decltype(q)>::Scalar;
-      return hole_point<T>(q, frame, s, base.type);
-    }, out, J);
+    patch_points_with_jacobian<decltype(n)::value>(
+        parameters(), patch, samples,
+        [&](const auto& q, const auto& frame, const Sample& s) {
+          using T = typename std::decay_t<decltype(q)>::Scalar;
+          return hole_point<T>(q, frame, s, base.type);
+        },
+        out, J);
   });
 }
 void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
@@ -154,42 +163,46 @@ void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
 }
 void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   with_base_size<10>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
-      using T = typename std::decay_t<decltype(l)>::Scalar;
-      return hole_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-      // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
-      // plate's distance in the base's entries alone
-      if (type != BaseType::plane) {
-        if constexpr (on_curved_base<4, decltype(gq)>) {
+    distances_with_jacobian<decltype(n)::value>(
+        parameters(), pts,
+        [type = base.type](const auto& l, const auto& q) {
+          using T = typename std::decay_t<decltype(l)>::Scalar;
+          return hole_distance<T>(l, q, type);
+        },
+        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+          // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
+          // plate's distance in the base's entries alone
+          if (type != BaseType::plane) {
+            if constexpr (on_curved_base<4, decltype(gq)>) {
+              bool plate = false;
+              hole_distance<double>(l, q, type, &plate);
+              if (!plate) return false;
+              value = plate_distance(type, q, l, gl, gq.data() + 4);
+              return true;
+            }
+            return false;
+          }
+          // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
+          // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
+          // and the wall lies beyond it (hole_distance). Near the rim the bound is tight, and
+          // hole_distance's 1 - 1 / rho errs by about 4e-16 / (rho^2 - 1) relatively: beyond
+          // rho^2 - 1 = 1e-6 that is far below the 1e-6 margin (at 1e-12 a point could take the
+          // plate where hole_distance takes the wall); nearer points are left to hole_distance
+          const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
+          const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
+          const double up = l.z() < 0 ? -l.z() : l.z();
+          if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-6 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
+            value = up / 1.0;
+            gl.z() = l.z() < 0 ? -1.0 : 1.0;
+            return true;
+          }
           bool plate = false;
-          hole_distance<double>(l, q, type, &plate);
+          value = hole_distance<double>(l, q, type, &plate);
           if (!plate) return false;
-          value = plate_distance(type, q, l, gl, gq.data() + 4);
+          gl.z() = l.z() < 0 ? -1.0 : 1.0;
           return true;
-        }
-        return false;
-      }
-      // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
-      // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
-      // and the wall lies beyond it (hole_distance). Near the rim the bound is tight, and
-      // hole_distance's 1 - 1 / rho errs by about 4e-16 / (rho^2 - 1) relatively: beyond
-      // rho^2 - 1 = 1e-6 that is far below the 1e-6 margin (at 1e-12 a point could take the
-      // plate where hole_distance takes the wall); nearer points are left to hole_distance
-      const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
-      const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
-      const double up = l.z() < 0 ? -l.z() : l.z();
-      if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-6 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
-        value = up / 1.0;
-        gl.z() = l.z() < 0 ? -1.0 : 1.0;
-        return true;
-      }
-      bool plate = false;
-      value = hole_distance<double>(l, q, type, &plate);
-      if (!plate) return false;
-      gl.z() = l.z() < 0 ? -1.0 : 1.0;
-      return true;
-    }, d, J);
+        },
+        d, J);
   });
 }
 Layout HoleTemplate::layout(int n) const {
@@ -230,7 +243,6 @@ Layout HoleTemplate::layout(int n) const {
   return layout;
 }
 
-
 // ---- the kind ---------------------------------------------------------------------------------
 
 namespace {
@@ -258,7 +270,7 @@ constexpr double void_weight = 0.25;
 // order only while the disk is inside the hole. Forward objective: the paper's M(T^O, R),
 // distances capped at the minor radius b. The objective subtracts lambda times it.
 class VoidTerm final : public ObjectiveTerm {
-public:
+ public:
   VoidTerm(const StageContext& context, const HoleTemplate& start) : c_(context) {
     // T^O needs fewer samples than T^I: its term is a mean over a flat disk
     outer_ = start.layout(std::min(context.density, 12)).outer;
@@ -280,7 +292,7 @@ public:
     gq[1] += 0.4 * c_.scale * r2 * q[1] / (start_radius_ * start_radius_);
   }
 
-private:
+ private:
   double void_value(const FeatureTemplate& t, const Eigen::VectorXd& q, Eigen::VectorXd& g, bool reverse) {
     // (forward: the cap is the minor radius, whichever of q[6], q[7] it is during the fit: capped
     // at q[7] alone, a fit with q[6] -> 0 kept a disk's reward from a slit whose samples pile up
@@ -299,7 +311,8 @@ private:
     // it has moved since is still beyond the cap (the triangle inequality): it is not asked again.
     t.points(outer_.samples, points_);
     closest_.resize(points_.size());
-    if (asked_at_.size() != points_.size()) asked_at_.assign(points_.size(), Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
+    if (asked_at_.size() != points_.size())
+      asked_at_.assign(points_.size(), Vec3::Constant(std::numeric_limits<double>::quiet_NaN()));
     asked_.resize(points_.size());
     near_.clear();
     for (std::size_t i = 0; i < points_.size(); ++i) {
@@ -346,15 +359,14 @@ private:
   std::vector<Closest> closest_; // their nearest data points (a distance of at least the cap: capped)
   std::vector<Closest> asked_;   // each sample's answer when last asked, and where it was then
   std::vector<Vec3> asked_at_;
-  std::vector<Sample> near_;     // the samples nearer the data than the cap
+  std::vector<Sample> near_; // the samples nearer the data than the cap
   std::vector<Vec3> near_points_;
-  Eigen::MatrixXd jacobians_;    // and their 3 x P Jacobians, stacked
+  Eigen::MatrixXd jacobians_; // and their 3 x P Jacobians, stacked
   double patch_area_ = 1;
   double start_radius_ = 1;
 };
 
 // ---- a hole's rim: the largest ellipse that the plate's points leave empty -----------------------
-
 
 // The plate's points are a uniform sample of the plate: the likelihood of a rim is that of no
 // point inside it, and grows with the area it frees, so the best rim is the largest ellipse the
@@ -429,7 +441,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
         const AD u = c * dx + s * dy, v = c * dy - s * dx;
         const AD e = (u * u) / (a * a) + (v * v) / (b * b) - 1.0;
         const AD gn = 2.0 * sqrt((u * u) / (a * a * a * a) + (v * v) / (b * b * b * b) + 1e-300);
-        const AD inside = -e / gn / tau; // > 0 inside the ellipse, in units of tau
+        const AD inside = -e / gn / tau;    // > 0 inside the ellipse, in units of tau
         if (inside.value() < -40) continue; // costs nothing
         // softplus, bounded at rim_point_cost points
         const AD soft = inside.value() > 30 ? AD(inside) : AD(log(1.0 + exp(inside)));
@@ -468,8 +480,9 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
   // radii below L/2) is not a refinement of it
   const Vec3 shift = current.pose.center - start.pose.center;
   const double bound = patch_size(region.patch) / 2;
-  if (!done || !(std::abs(current.radius_u / start.radius_u - 1) < 0.5 && std::abs(current.radius_v / start.radius_v - 1) < 0.5 &&
-                     shift.norm() < 0.6 * start.radius_v && std::max(current.radius_u, current.radius_v) < bound))
+  if (!done || !(std::abs(current.radius_u / start.radius_u - 1) < 0.5 &&
+                 std::abs(current.radius_v / start.radius_v - 1) < 0.5 && shift.norm() < 0.6 * start.radius_v &&
+                 std::max(current.radius_u, current.radius_v) < bound))
     return std::nullopt;
   hole.params = current;
   hole.base = base;
@@ -523,8 +536,10 @@ std::vector<double> wall_depths(const Region& region, const HoleTemplate& hole, 
   std::size_t beside = 0;
   for (const WallPoint& w : wall_candidates(region, hole, band, 2 * band)) {
     const double off = std::abs(w.inset - offset - std::min(w.t, c));
-    if (off < band) depths.push_back(w.t), ++covered[w.sector];
-    else beside += off < 2 * band;
+    if (off < band)
+      depths.push_back(w.t), ++covered[w.sector];
+    else
+      beside += off < 2 * band;
   }
   int around = 0;
   for (int k : covered) around += k >= 2;
@@ -585,7 +600,8 @@ void refine_wall(const Region& region, HoleTemplate& hole) {
     }
   // the residuals as Laplace's: the log-likelihood ratio n ln(none / best), for one parameter more
   const double n = static_cast<double>(wall.size());
-  const bool chamfered = !(h.chamfer > 0) && (best > 0 ? n * std::log(none / best) > 3 * std::log(n) : none > 0) && chamfer > 0.5 * band;
+  const bool chamfered =
+      !(h.chamfer > 0) && (best > 0 ? n * std::log(none / best) > 3 * std::log(n) : none > 0) && chamfer > 0.5 * band;
   HoleTemplate measured = hole;
   if (chamfered) measured.params.chamfer = chamfer;
   const std::vector<double> depths = wall_depths(region, measured, chamfered ? best_offset : none_offset);
@@ -632,14 +648,17 @@ Pose hole_plate(const Region& region, double band) {
   Pose plane = region.base;
   std::size_t best = 0;
   for (int trial = 0; trial < 400; ++trial) {
-    const Vec3 &a = region.points[use[pick(random)]], &b = region.points[use[pick(random)]], &c = region.points[use[pick(random)]];
+    const Vec3 &a = region.points[use[pick(random)]], &b = region.points[use[pick(random)]],
+               &c = region.points[use[pick(random)]];
     Vec3 n = (b - a).cross(c - a);
     if (!(n.norm() > min_area)) continue;
     n.normalize();
     if (std::abs(n.dot(region.base.normal())) < std::cos(M_PI / 6)) continue;
     std::size_t count = 0;
     for (std::size_t k = 0; k < use.size(); k += stride) count += std::abs((region.points[use[k]] - a).dot(n)) <= band;
-    if (count > best) best = count, plane = Pose::from_axes(a, n.dot(region.base.normal()) < 0 ? -n : n, region.base.axis() - region.base.axis().dot(n) * n);
+    if (count > best)
+      best = count, plane = Pose::from_axes(a, n.dot(region.base.normal()) < 0 ? -n : n,
+                                            region.base.axis() - region.base.axis().dot(n) * n);
   }
   for (int round = 0; round < 10; ++round) {
     const std::vector<std::size_t> on = within(plane);
@@ -661,7 +680,8 @@ Pose hole_plate(const Region& region, double band) {
   double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
   for (std::size_t i : on) {
     const Vec3 d = region.points[i] - f.c;
-    x0 = std::min(x0, d.dot(f.e1)), x1 = std::max(x1, d.dot(f.e1)), y0 = std::min(y0, d.dot(f.e2)), y1 = std::max(y1, d.dot(f.e2));
+    x0 = std::min(x0, d.dot(f.e1)), x1 = std::max(x1, d.dot(f.e1)), y0 = std::min(y0, d.dot(f.e2)),
+    y1 = std::max(y1, d.dot(f.e2));
   }
   const bool plate = on.size() > 1.5 * static_cast<double>(own) && x1 - x0 >= 0.6 * X && y1 - y0 >= 0.6 * Y &&
                      plane.normal().dot(region.base.normal()) > std::cos(M_PI / 6);
@@ -676,14 +696,16 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   const PatchFrame f = patch_frame(region.patch, base);
   const double X = region.patch.length_x / 2, Y = region.patch.length_y / 2;
   const double cell = std::max(2.5 * region.spacing, 1e-3 * patch_size(region.patch));
-  const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200), ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
+  const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200),
+            ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
   std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
   std::vector<double> z(region.points.size());
   for (std::size_t i = 0; i < z.size(); ++i) z[i] = (region.points[i] - base.center).dot(base.normal());
   for (std::size_t i = 0; i < region.points.size(); ++i) {
     if (region.outlier[i] || std::abs(z[i]) > plate_band) continue;
     const Vec3 d = region.points[i] - f.c;
-    const int ix = static_cast<int>((d.dot(f.e1) + X) / (2 * X) * nx), iy = static_cast<int>((d.dot(f.e2) + Y) / (2 * Y) * ny);
+    const int ix = static_cast<int>((d.dot(f.e1) + X) / (2 * X) * nx),
+              iy = static_cast<int>((d.dot(f.e2) + Y) / (2 * Y) * ny);
     if (ix >= 0 && ix < nx && iy >= 0 && iy < ny) ++count[static_cast<std::size_t>(iy * nx + ix)];
   }
   // A cell is occupied with two points or more: a lone (outlier) point does not close a hole.
@@ -702,13 +724,15 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     for (const auto& n : nb) {
       if (n[0] < 0 || n[1] < 0 || n[0] >= nx || n[1] >= ny) continue;
       const int k = n[1] * nx + n[0];
-      if (dist[static_cast<std::size_t>(k)] < 0) dist[static_cast<std::size_t>(k)] = dist[static_cast<std::size_t>(c)] + 1, queue.push_back(k);
+      if (dist[static_cast<std::size_t>(k)] < 0)
+        dist[static_cast<std::size_t>(k)] = dist[static_cast<std::size_t>(c)] + 1, queue.push_back(k);
     }
   }
   // march from (x, y) along angle a: the distance (in cells) to the first occupied cell, or -1 at the border
   auto ray = [&](double x, double y, double a) {
     for (double t = 0.5;; t += 0.5) {
-      const int ix = static_cast<int>(std::floor(x + t * std::cos(a))), iy = static_cast<int>(std::floor(y + t * std::sin(a)));
+      const int ix = static_cast<int>(std::floor(x + t * std::cos(a))),
+                iy = static_cast<int>(std::floor(y + t * std::sin(a)));
       if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1.0;
       if (occupied(ix, iy)) return t;
     }
@@ -716,7 +740,8 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   std::vector<int> order;
   for (int c = 0; c < nx * ny; ++c)
     if (dist[static_cast<std::size_t>(c)] >= 2) order.push_back(c);
-  std::sort(order.begin(), order.end(), [&](int a, int b) { return dist[static_cast<std::size_t>(a)] > dist[static_cast<std::size_t>(b)]; });
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return dist[static_cast<std::size_t>(a)] > dist[static_cast<std::size_t>(b)]; });
   int center = -1;
   for (std::size_t i = 0; i < order.size() && center < 0; ++i) {
     const double x = order[i] % nx + 0.5, y = order[i] / nx + 0.5;
@@ -822,7 +847,8 @@ bool enclosed(const Region& region, const HoleParams& world, const Base& base) {
   int found = 0;
   for (int k = 0; k < 16; ++k) {
     const double a = 2 * M_PI * k / 16;
-    const Vec3 rim = world.pose.to_world(lifted(base, Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0)));
+    const Vec3 rim = world.pose.to_world(
+        lifted(base, Vec3(1.15 * world.radius_u * std::cos(a), 1.15 * world.radius_v * std::sin(a), 0)));
     const double d = region.inlier_tree->distance(region.to_local(rim));
     found += d <= std::max(3 * region.spacing, 0.1 * world.radius_v / region.scale);
   }
@@ -831,32 +857,38 @@ bool enclosed(const Region& region, const HoleParams& world, const Base& base) {
 
 // ---- deform: the rim moves, the plate follows ----------------------------------------------------
 
-std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole, const std::map<std::string, double>& f,
-                              double falloff) {
+std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplate& hole,
+                              const std::map<std::string, double>& f, double falloff) {
   const HoleParams& h = hole.params;
   const double ka = f.at("radius_u"), kb = f.at("radius_v"), kd = f.at("depth");
   if (f.at("chamfer") != 1)
-    throw InvalidEdit("a hole's chamfer is measured, not edited: it cannot be scaled (scale its radius or depth; the chamfer moves with the rim)");
+    throw InvalidEdit(
+        "a hole's chamfer is measured, not edited: it cannot be scaled (scale its radius or depth; the chamfer moves "
+        "with the rim)");
   if (kd != 1 && !(h.depth > 0))
-    throw InvalidEdit("a hole in a sheet (depth 0) has no depth to scale: it cannot be deepened (its wall was not measured)");
+    throw InvalidEdit(
+        "a hole in a sheet (depth 0) has no depth to scale: it cannot be deepened (its wall was not measured)");
   const PatchFrame frame = patch_frame(hole.patch, h.pose);
   // The plate follows the rim out to the elliptic radius rho_out, inside the patch: points with
   // elliptic radius under rho_out lie within rho_out a of the center.
   const Vec3 c = h.pose.center - frame.c;
-  const double room = std::min(hole.patch.length_x / 2 - std::abs(c.dot(frame.e1)), hole.patch.length_y / 2 - std::abs(c.dot(frame.e2)));
+  const double room = std::min(hole.patch.length_x / 2 - std::abs(c.dot(frame.e1)),
+                               hole.patch.length_y / 2 - std::abs(c.dot(frame.e2)));
   const double a_max = std::max({h.radius_u, h.radius_v, ka * h.radius_u, kb * h.radius_v});
   const double rho_out = room * (1 - falloff) / a_max;
   // along a ray the plate's map rho -> rho (1 + (k - 1) sigma(rho)) must not fold: its slope
   // 1 + (k - 1) (sigma + rho sigma') stays positive
   if (!(rho_out > 1.05))
-    throw InvalidEdit("the hole's patch leaves no room around its rim to move the plate: it cannot be scaled; fit it with a larger region");
+    throw InvalidEdit(
+        "the hole's patch leaves no room around its rim to move the plate: it cannot be scaled; fit it with a larger "
+        "region");
   for (double k : {ka, kb})
     for (int i = 0; i <= 200; ++i) {
       const double rho = 1 + (rho_out - 1) * i / 200.0, x = (rho_out - rho) / (rho_out - 1);
       const double slope = 1 + (k - 1) * (smoothstep(x) - rho * smoothstep_slope(x) / (rho_out - 1));
       if (!(slope > 0.1))
         throw InvalidEdit("the hole cannot change by a factor " + message_number(k) +
-                              " within its patch (the plate around it would fold over); fit it with a larger region");
+                          " within its patch (the plate around it would fold over); fit it with a larger region");
     }
   std::vector<Vec3> out(points);
   Eigen::VectorXd off; // (each point's distance from the hole's surface: its wall's points are on it)
@@ -885,14 +917,17 @@ std::vector<Vec3> deform_hole(const std::vector<Vec3>& points, const HoleTemplat
 }
 
 class HoleKind final : public TemplateKind {
-public:
+ public:
   TemplateType type() const override { return TemplateType::hole; }
   std::string name() const override { return "hole"; }
-  double fit_cost() const override { return 2.5; } // (its void term and rim: 2 to 7 times a bump's in benchmarks/REPORT.md)
+  double fit_cost() const override {
+    return 2.5;
+  } // (its void term and rim: 2 to 7 times a bump's in benchmarks/REPORT.md)
   const std::vector<ParameterSpec>& intrinsics() const override {
-    static const std::vector<ParameterSpec> specs{
-        {"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}, {"depth", ParameterRole::depth},
-        {"chamfer", ParameterRole::depth, 0.0}};
+    static const std::vector<ParameterSpec> specs{{"radius_u", ParameterRole::extent},
+                                                  {"radius_v", ParameterRole::extent},
+                                                  {"depth", ParameterRole::depth},
+                                                  {"chamfer", ParameterRole::depth, 0.0}};
     return specs;
   }
   std::vector<std::pair<std::string, std::vector<std::string>>> scale_aliases() const override {
@@ -903,8 +938,11 @@ public:
   }
   std::unique_ptr<FeatureTemplate> start(const Region& region) const override { return start_hole(region); }
   // a >= b, the axis's largest component positive (a hole has no up: its normal stays the base's)
-  void canonicalize(FeatureTemplate& t, bool) const override { ffit::canonicalize(static_cast<HoleTemplate&>(t).params); }
-  std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context, const FeatureTemplate& start) const override {
+  void canonicalize(FeatureTemplate& t, bool) const override {
+    ffit::canonicalize(static_cast<HoleTemplate&>(t).params);
+  }
+  std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context,
+                                                const FeatureTemplate& start) const override {
     return std::make_unique<VoidTerm>(context, static_cast<const HoleTemplate&>(start));
   }
   // The reverse direction fits the rim itself; without that (the forward direction, or a rim
@@ -917,7 +955,8 @@ public:
     if (!rim) {
       const double gap = hole_gap_spacings * region.spacing;
       HoleParams& p = hole.params;
-      p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u), p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
+      p.radius_u = std::max(p.radius_u - gap, 0.5 * p.radius_u),
+      p.radius_v = std::max(p.radius_v - gap, 0.5 * p.radius_v);
     }
     refine_wall(region, hole);
     return rim;
@@ -928,7 +967,8 @@ public:
   Verdict judge(const Region& region, const FeatureTemplate& world, const Evidence& e) const override {
     const HoleParams& h = static_cast<const HoleTemplate&>(world).params;
     Verdict v = TemplateKind::judge(region, world, e);
-    if (!enclosed(region, h, world.base)) v.found = false, v.failure = "its T^O does not lie in a void the data surrounds";
+    if (!enclosed(region, h, world.base))
+      v.found = false, v.failure = "its T^O does not lie in a void the data surrounds";
     return v;
   }
 
@@ -949,8 +989,10 @@ public:
         if (rho < inner) column.push_back(region.points[i]);
         continue;
       }
-      if (rho < inner) ++out.inside;
-      else if (rho >= 1 && rho <= 1.6) ++ring;
+      if (rho < inner)
+        ++out.inside;
+      else if (rho >= 1 && rho <= 1.6)
+        ++ring;
     }
     if (!column.empty()) {
       Eigen::VectorXd d;
@@ -972,7 +1014,8 @@ public:
   // deviation is 1 / (lambda S), with S per parameter: a center shift across a semi-axis 2 times
   // the other semi-axis, a radius (pi / 2) times the other, a turn |a^2 - b^2| (none for a circle,
   // whose turn is free); `rim_error_factor` makes it the root-mean-square error.
-  void boundary_variances(const Region&, const FeatureTemplate& own, const VoidEvidence* evidence, Eigen::VectorXd& variance) const override {
+  void boundary_variances(const Region&, const FeatureTemplate& own, const VoidEvidence* evidence,
+                          Eigen::VectorXd& variance) const override {
     const HoleParams& h = static_cast<const HoleTemplate&>(own).params;
     const double lambda = evidence ? evidence->density : 0.0;
     const double a = h.radius_u, b = h.radius_v;
@@ -999,7 +1042,8 @@ public:
     std::vector<Vec3> out;
     for (int k = 0; k < count; ++k) {
       const double a = 2 * M_PI * k / count;
-      out.push_back(h.pose.to_world(lifted(t.base, Vec3(1.15 * h.radius_u * std::cos(a), 1.15 * h.radius_v * std::sin(a), 0))));
+      out.push_back(
+          h.pose.to_world(lifted(t.base, Vec3(1.15 * h.radius_u * std::cos(a), 1.15 * h.radius_v * std::sin(a), 0))));
     }
     return out;
   }
@@ -1010,8 +1054,8 @@ public:
     const double rho = std::hypot(l.x() / h.radius_u, l.y() / h.radius_v);
     return (rho > 0.9 && rho < 1.5) || (rho < 1.1 && above_base(t.base, l) < 0);
   }
-  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
-                           double falloff) const override {
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                           const std::map<std::string, double>& factors, double falloff) const override {
     return deform_hole(points, static_cast<const HoleTemplate&>(fitted), factors, falloff);
   }
 };

@@ -25,7 +25,8 @@ const std::vector<const TemplateKind*>& template_kinds() {
   static const std::vector<const TemplateKind*> kinds = [] {
     std::vector<const TemplateKind*> k{&bump_kind(), &ridge_kind(), &hole_kind(), &tube_kind(), &step_kind()};
     for (std::size_t i = 0; i < k.size(); ++i)
-      if (static_cast<std::size_t>(k[i]->type()) != i) throw std::logic_error("the registry of template types is out of order");
+      if (static_cast<std::size_t>(k[i]->type()) != i)
+        throw std::logic_error("the registry of template types is out of order");
     return k;
   }();
   return kinds;
@@ -99,7 +100,8 @@ Eigen::VectorXd ParameterMap::to_x(const Eigen::VectorXd& q) const {
 // ---- what a kind does unless it says otherwise -----------------------------------------------------
 
 std::unique_ptr<FeatureTemplate> TemplateKind::start(const Region&) const {
-  throw InvalidArgument("a " + name() + " is not fitted in a region" + (type() == TemplateType::tube ? ": tubes are fitted by extend" : ""));
+  throw InvalidArgument("a " + name() + " is not fitted in a region" +
+                        (type() == TemplateType::tube ? ": tubes are fitted by extend" : ""));
 }
 
 void TemplateKind::canonicalize(FeatureTemplate&, bool) const {}
@@ -115,12 +117,18 @@ ParameterMap TemplateKind::parameter_map(const FeatureTemplate& t, const Patch& 
   for (std::size_t i = 0; i < specs.size(); ++i) {
     const int k = 6 + static_cast<int>(i);
     switch (specs[i].role) {
-    case ParameterRole::extent: m.positive.emplace_back(k, half); break;
-    case ParameterRole::height: m.symmetric.emplace_back(k, 4 * half); break;
-    case ParameterRole::depth:
-      if (q[k] > 0) m.positive.emplace_back(k, 2 * half);
-      else m.frozen.emplace_back(k, 0.0);
-      break;
+      case ParameterRole::extent:
+        m.positive.emplace_back(k, half);
+        break;
+      case ParameterRole::height:
+        m.symmetric.emplace_back(k, 4 * half);
+        break;
+      case ParameterRole::depth:
+        if (q[k] > 0)
+          m.positive.emplace_back(k, 2 * half);
+        else
+          m.frozen.emplace_back(k, 0.0);
+        break;
     }
   }
   // a curved base: curvatures within 1 / L (a radius of at least the patch, whose corners then
@@ -129,15 +137,18 @@ ParameterMap TemplateKind::parameter_map(const FeatureTemplate& t, const Patch& 
   if (t.base.type != BaseType::plane) {
     const int b = 6 + static_cast<int>(specs.size());
     m.symmetric.emplace_back(b, 1 / (2 * half));
-    if (t.base.type == BaseType::quadric) m.symmetric.emplace_back(b + 1, 1 / (2 * half));
-    else m.frozen.emplace_back(b + 1, t.base.type == BaseType::sphere ? q[b] : 0.0);
+    if (t.base.type == BaseType::quadric)
+      m.symmetric.emplace_back(b + 1, 1 / (2 * half));
+    else
+      m.frozen.emplace_back(b + 1, t.base.type == BaseType::sphere ? q[b] : 0.0);
     if (t.base.type == BaseType::sphere) m.frozen.emplace_back(b + 2, 0.0);
   }
   return m;
 }
 
 bool base_keeps_slides(const FeatureTemplate& t) {
-  return t.base.type == BaseType::plane || (t.base.type == BaseType::cylinder && std::abs(std::cos(t.base.angle)) < 1e-3);
+  return t.base.type == BaseType::plane ||
+         (t.base.type == BaseType::cylinder && std::abs(std::cos(t.base.angle)) < 1e-3);
 }
 
 void carry_base(FeatureTemplate& t, const Pose& before) {
@@ -152,9 +163,13 @@ void carry_base(FeatureTemplate& t, const Pose& before) {
   b.angle = b.type == BaseType::sphere ? 0.0 : a;
 }
 
-std::unique_ptr<ObjectiveTerm> TemplateKind::objective_term(const StageContext&, const FeatureTemplate&) const { return nullptr; }
+std::unique_ptr<ObjectiveTerm> TemplateKind::objective_term(const StageContext&, const FeatureTemplate&) const {
+  return nullptr;
+}
 
-std::optional<Refinement> TemplateKind::refine(const Region&, FeatureTemplate&, Direction) const { return std::nullopt; }
+std::optional<Refinement> TemplateKind::refine(const Region&, FeatureTemplate&, Direction) const {
+  return std::nullopt;
+}
 
 Verdict TemplateKind::judge(const Region&, const FeatureTemplate&, const Evidence& e) const {
   Verdict v;
@@ -162,7 +177,8 @@ Verdict TemplateKind::judge(const Region&, const FeatureTemplate&, const Evidenc
   if (!v.found) {
     char text[200];
     std::snprintf(text, sizeof text,
-                  "it explains the points no better than its flat base alone for its extra parameters (BIC %.4g against %.4g; sigma %.4g "
+                  "it explains the points no better than its flat base alone for its extra parameters (BIC %.4g "
+                  "against %.4g; sigma %.4g "
                   "against %.4g)",
                   e.bic, e.base_bic, e.sigma, e.plane_sigma);
     v.failure = text;
@@ -170,9 +186,12 @@ Verdict TemplateKind::judge(const Region&, const FeatureTemplate&, const Evidenc
   return v;
 }
 
-void TemplateKind::boundary_variances(const Region&, const FeatureTemplate&, const VoidEvidence*, Eigen::VectorXd&) const {}
+void TemplateKind::boundary_variances(const Region&, const FeatureTemplate&, const VoidEvidence*,
+                                      Eigen::VectorXd&) const {}
 
-std::optional<VoidEvidence> TemplateKind::void_evidence(const Region&, const FeatureTemplate&) const { return std::nullopt; }
+std::optional<VoidEvidence> TemplateKind::void_evidence(const Region&, const FeatureTemplate&) const {
+  return std::nullopt;
+}
 
 std::vector<Vec3> TemplateKind::footprint_border(const FeatureTemplate&, int) const { return {}; }
 
@@ -182,8 +201,10 @@ Vec3 TemplateKind::onto_base(const FeatureTemplate&, const Vec3& p) const { retu
 double TemplateKind::curvature_radius(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
 double TemplateKind::bend_width(const FeatureTemplate&) const { return std::numeric_limits<double>::infinity(); }
 
-std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTemplate&, const std::map<std::string, double>&, double) const {
-  throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" + (type() == TemplateType::tube ? "; deform its track" : ""));
+std::vector<Vec3> TemplateKind::deform(const std::vector<Vec3>&, const FeatureTemplate&,
+                                       const std::map<std::string, double>&, double) const {
+  throw InvalidArgument("deform: a " + name() + " instance has no patch to edit in" +
+                        (type() == TemplateType::tube ? "; deform its track" : ""));
 }
 
 Section TemplateKind::section(const FeatureTemplate&, int, double) const {
@@ -209,7 +230,8 @@ double patch_weight(const PatchFrame& frame, const Patch& patch, const Vec3& p, 
   const double s = d.dot(frame.e1), t = d.dot(frame.e2);
   const double side = std::min(patch.length_x, patch.length_y);
   return smoothstep((patch.length_x / 2 - std::abs(s)) / (falloff * patch.length_x)) *
-         smoothstep((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) * smoothstep((side / 2 - std::abs(offset)) / (falloff * side));
+         smoothstep((patch.length_y / 2 - std::abs(t)) / (falloff * patch.length_y)) *
+         smoothstep((side / 2 - std::abs(offset)) / (falloff * side));
 }
 
 std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,

@@ -12,7 +12,8 @@ namespace {
 
 using namespace surface;
 
-template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
@@ -20,12 +21,14 @@ template <class T, class Q> V3<T> ridge_point(const Q& q, const FrameT<T>& fr, c
   return on_base<T>(base, q, 8, p, b) + (q[6] * profile_sq<T>(y * y)) * p.n;
 }
 
-template <class T, class Q> V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
   return ridge_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h phi(y / w) of the ridge and its slopes; false beyond the band, where they are 0.
-template <class S> bool ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+template <class S>
+bool ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
   const S v = y / w;
   fx = S(0);
   if (value_of(v * v) >= 1.0) {
@@ -39,10 +42,11 @@ template <class S> bool ridge_field(const S& h, const S& w, const S& y, S& f, S&
 }
 
 // q: the intrinsics, then the base's entries
-template <class T, class Q> T ridge_distance(const V3<T>& l, const Q& q, BaseType base) {
+template <class T, class Q>
+T ridge_distance(const V3<T>& l, const Q& q, BaseType base) {
   return height_field_distance<T>(l, plus_base<T>(base, q, 2, [&](const T&, const T& y, T& f, T& fx, T& fy) {
-    ridge_field<T>(q[0], q[1], y, f, fx, fy);
-  }));
+                                    ridge_field<T>(q[0], q[1], y, f, fx, fy);
+                                  }));
 }
 
 } // namespace
@@ -57,16 +61,17 @@ void RidgeTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 8, "ridge", base);
   params.height = q[6], params.half_width = q[7];
 }
-Vec3 RidgeTemplate::point(const Sample& s) const {
-  return ridge_point<double>(parameters(), patch, s, base.type);
-}
+Vec3 RidgeTemplate::point(const Sample& s) const { return ridge_point<double>(parameters(), patch, s, base.type); }
 Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<8>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
-      using T = typename std::decay_t<decltype(q)>::Scalar;
-      return ridge_point<T>(q, frame, s, base.type);
-    }, out, J);
+    patch_points_with_jacobian<decltype(n)::value>(
+        parameters(), patch, samples,
+        [&](const auto& q, const auto& frame, const Sample& s) {
+          using T = typename std::decay_t<decltype(q)>::Scalar;
+          return ridge_point<T>(q, frame, s, base.type);
+        },
+        out, J);
   });
 }
 void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
@@ -77,21 +82,28 @@ void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>
 }
 void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   with_base_size<8>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
-      using T = typename std::decay_t<decltype(l)>::Scalar;
-      return ridge_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-      // beyond the band at every step of the foot: the base alone
-      if (type == BaseType::plane) {
-        const double v = l.y() / q[1];
-        if (!(v * v >= 1.0)) return false;
-        value = flat_height_distance(l.z(), 0.0, gl.z());
-        return true;
-      }
-      return base_alone<2>(type, q, l, [&](double, double y, double& f, double& fx, double& fy) {
-        return ridge_field<double>(q[0], q[1], y, f, fx, fy) ? Flat::no : Flat::zero;
-      }, value, gl, gq);
-    }, d, J);
+    distances_with_jacobian<decltype(n)::value>(
+        parameters(), pts,
+        [type = base.type](const auto& l, const auto& q) {
+          using T = typename std::decay_t<decltype(l)>::Scalar;
+          return ridge_distance<T>(l, q, type);
+        },
+        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+          // beyond the band at every step of the foot: the base alone
+          if (type == BaseType::plane) {
+            const double v = l.y() / q[1];
+            if (!(v * v >= 1.0)) return false;
+            value = flat_height_distance(l.z(), 0.0, gl.z());
+            return true;
+          }
+          return base_alone<2>(
+              type, q, l,
+              [&](double, double y, double& f, double& fx, double& fy) {
+                return ridge_field<double>(q[0], q[1], y, f, fx, fy) ? Flat::no : Flat::zero;
+              },
+              value, gl, gq);
+        },
+        d, J);
   });
 }
 Layout RidgeTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
@@ -101,11 +113,12 @@ Layout RidgeTemplate::layout(int n) const { return band_layout(n, patch, params.
 namespace {
 
 class RidgeKind final : public TemplateKind {
-public:
+ public:
   TemplateType type() const override { return TemplateType::ridge; }
   std::string name() const override { return "ridge"; }
   const std::vector<ParameterSpec>& intrinsics() const override {
-    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height}, {"half_width", ParameterRole::extent}};
+    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height},
+                                                  {"half_width", ParameterRole::extent}};
     return specs;
   }
   std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
@@ -150,17 +163,21 @@ public:
     const RidgeParams& r = static_cast<const RidgeTemplate&>(t).params;
     return r.half_width * r.half_width / (6 * std::abs(r.height));
   }
-  double bend_width(const FeatureTemplate& t) const override { return static_cast<const RidgeTemplate&>(t).params.half_width; }
+  double bend_width(const FeatureTemplate& t) const override {
+    return static_cast<const RidgeTemplate&>(t).params.half_width;
+  }
 
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const RidgeTemplate&>(instance).params.half_width);
   }
-  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
-                           double falloff) const override {
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                           const std::map<std::string, double>& factors, double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
     const RidgeParams& b = static_cast<const RidgeTemplate&>(fitted).params;
     const RidgeParams& a = static_cast<const RidgeTemplate&>(*after).params;
-    const auto z = [](const RidgeParams& p) { return [p](double, double y) { return p.height * profile(y / p.half_width); }; };
+    const auto z = [](const RidgeParams& p) {
+      return [p](double, double y) { return p.height * profile(y / p.half_width); };
+    };
     return deform_height_field(points, fitted, falloff, z(b), z(a));
   }
 };

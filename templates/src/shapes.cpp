@@ -22,7 +22,8 @@ Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
     const Vec3 a = to_eigen(soup.points[f[0]]), b = to_eigen(soup.points[f[1]]), c = to_eigen(soup.points[f[2]]);
     areas.push_back(0.5 * (b - a).cross(c - a).norm());
   }
-  if (!(std::accumulate(areas.begin(), areas.end(), 0.0) > 0)) throw InvalidArgument("cannot sample a surface without area");
+  if (!(std::accumulate(areas.begin(), areas.end(), 0.0) > 0))
+    throw InvalidArgument("cannot sample a surface without area");
   std::mt19937_64 rng(o.seed);
   std::discrete_distribution<std::size_t> pick(areas.begin(), areas.end());
   std::uniform_real_distribution<double> unit(0.0, 1.0);
@@ -64,7 +65,8 @@ Geometry sample_template(const FeatureTemplate& tmpl, const ScanOptions& options
 
 std::vector<CurveFrame> rotation_minimizing_frames(const std::vector<Vec3>& centers, bool closed) {
   const std::size_t n = centers.size();
-  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a frame along a path needs at least " + std::to_string(closed ? 3 : 2) + " points");
+  if (n < (closed ? 3u : 2u))
+    throw InvalidArgument("a frame along a path needs at least " + std::to_string(closed ? 3 : 2) + " points");
   auto at = [&](std::ptrdiff_t i) -> const Vec3& {
     const auto m = static_cast<std::ptrdiff_t>(n);
     return centers[static_cast<std::size_t>(closed ? (i % m + m) % m : std::clamp<std::ptrdiff_t>(i, 0, m - 1))];
@@ -136,7 +138,9 @@ Geometry sample_tube_tree(const std::vector<TreeTube>& tubes, const ScanOptions&
         if (j != k && off(tubes[j].centerline, p) < 0.999 * tubes[j].radius) return true;
       return o.missing && o.missing(p);
     };
-    const Geometry part = sample_surface(sweep_circle(tubes[k].centerline, std::vector<double>(tubes[k].centerline.size(), tubes[k].radius), false, 64), each);
+    const Geometry part = sample_surface(
+        sweep_circle(tubes[k].centerline, std::vector<double>(tubes[k].centerline.size(), tubes[k].radius), false, 64),
+        each);
     scan.points.insert(scan.points.end(), part.points.begin(), part.points.end());
     scan.normals.insert(scan.normals.end(), part.normals.begin(), part.normals.end());
   }
@@ -148,14 +152,17 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
   return sweep_ellipse(centers, radii, radii, std::vector<double>(centers.size(), 0.0), closed, around);
 }
 
-Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u, const std::vector<double>& radii_v,
-                   const std::vector<double>& angles, bool closed, int around) {
+Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u,
+                   const std::vector<double>& radii_v, const std::vector<double>& angles, bool closed, int around) {
   const std::size_t n = centers.size();
-  if (n < (closed ? 3u : 2u)) throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
-  if (radii_u.size() != n || radii_v.size() != n || angles.size() != n) throw InvalidArgument("a swept tube needs one section per center");
+  if (n < (closed ? 3u : 2u))
+    throw InvalidArgument("a swept tube needs at least " + std::to_string(closed ? 3 : 2) + " centers");
+  if (radii_u.size() != n || radii_v.size() != n || angles.size() != n)
+    throw InvalidArgument("a swept tube needs one section per center");
   if (around < 3) throw InvalidArgument("a swept tube needs at least 3 vertices around");
   for (std::size_t i = 0; i < n; ++i)
-    if (!(radii_u[i] > 0) || !(radii_v[i] > 0) || !std::isfinite(angles[i])) throw InvalidArgument("a swept tube's radii must be positive");
+    if (!(radii_u[i] > 0) || !(radii_v[i] > 0) || !std::isfinite(angles[i]))
+      throw InvalidArgument("a swept tube's radii must be positive");
   const std::vector<CurveFrame> frames = rotation_minimizing_frames(centers, closed);
   Geometry g;
   for (std::size_t i = 0; i < n; ++i) {
@@ -180,8 +187,10 @@ Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& 
   return to_mesh(g);
 }
 
-Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx, int ny) {
-  if (nx < 2 || ny < 2 || !(x1 > x0) || !(y1 > y0)) throw InvalidArgument("a height field needs a non-empty rectangle and at least 2 x 2 vertices");
+Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx,
+                  int ny) {
+  if (nx < 2 || ny < 2 || !(x1 > x0) || !(y1 > y0))
+    throw InvalidArgument("a height field needs a non-empty rectangle and at least 2 x 2 vertices");
   Geometry g;
   for (int j = 0; j < ny; ++j)
     for (int i = 0; i < nx; ++i) {

@@ -102,8 +102,10 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
       // (a window's row of cells is one run of `values`: the cells are sorted row by row)
       const int x0 = std::max(x - 2, 0), x1 = std::min(x + 2, nx - 1);
       for (int wy = std::max(y - 2, 0); wy <= std::min(y + 2, ny - 1); ++wy) {
-        const std::size_t from = first[static_cast<std::size_t>(wy * nx + x0)], to = first[static_cast<std::size_t>(wy * nx + x1) + 1];
-        window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(from), values.begin() + static_cast<std::ptrdiff_t>(to));
+        const std::size_t from = first[static_cast<std::size_t>(wy * nx + x0)],
+                          to = first[static_cast<std::size_t>(wy * nx + x1) + 1];
+        window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(from),
+                      values.begin() + static_cast<std::ptrdiff_t>(to));
       }
       cell_count[own] = static_cast<long>(window.size());
       if (!window.empty()) {

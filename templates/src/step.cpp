@@ -22,7 +22,8 @@ using namespace surface;
 
 // S(t) of the step and its slope, in any scalar type: 1/2 + 35/32 (t - t^3 + 3/5 t^5 - 1/7 t^7)
 // inside the band, 0 and 1 beyond it.
-template <class S> void step_shape(const S& t, S& value, S& slope) {
+template <class S>
+void step_shape(const S& t, S& value, S& slope) {
   if (value_of(t) <= -1.0) {
     value = S(0), slope = S(0);
     return;
@@ -37,7 +38,8 @@ template <class S> void step_shape(const S& t, S& value, S& slope) {
   slope = S(35.0 / 32.0) * g * g * g;
 }
 
-template <class T, class Q> V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   const PoseT<T>& p = fr.p;
   const PatchFrameT<T>& f = fr.f;
   const V3<T> b = f.c + T(smp.s) * f.e1 + T(smp.t) * f.e2;
@@ -46,12 +48,14 @@ template <class T, class Q> V3<T> step_point(const Q& q, const FrameT<T>& fr, co
   return on_base<T>(base, q, 8, p, b) + (q[6] * value) * p.n;
 }
 
-template <class T, class Q> V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
+template <class T, class Q>
+V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
   return step_point<T>(q, frame_t<T>(q, patch), smp, base);
 }
 
 // z = h S(y / w) and its slopes.
-template <class S> void step_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
+template <class S>
+void step_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
   S value, slope;
   step_shape<S>(y / w, value, slope);
   f = h * value;
@@ -60,10 +64,11 @@ template <class S> void step_field(const S& h, const S& w, const S& y, S& f, S& 
 }
 
 // q: the intrinsics, then the base's entries
-template <class T, class Q> T step_distance(const V3<T>& l, const Q& q, BaseType base) {
+template <class T, class Q>
+T step_distance(const V3<T>& l, const Q& q, BaseType base) {
   return height_field_distance<T>(l, plus_base<T>(base, q, 2, [&](const T&, const T& y, T& f, T& fx, T& fy) {
-    step_field<T>(q[0], q[1], y, f, fx, fy);
-  }));
+                                    step_field<T>(q[0], q[1], y, f, fx, fy);
+                                  }));
 }
 
 } // namespace
@@ -74,7 +79,9 @@ double step_profile(double t) {
   return value;
 }
 
-std::vector<std::string> StepTemplate::parameter_names() const { return with_pose_names({"height", "half_width"}, base); }
+std::vector<std::string> StepTemplate::parameter_names() const {
+  return with_pose_names({"height", "half_width"}, base);
+}
 Eigen::VectorXd StepTemplate::parameters() const { return pack(params.pose, {params.height, params.half_width}, base); }
 void StepTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 8, "step", base);
@@ -84,10 +91,13 @@ Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(para
 Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
 void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   with_base_size<8>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(parameters(), patch, samples, [&](const auto& q, const auto& frame, const Sample& s) {
-      using T = typename std::decay_t<decltype(q)>::Scalar;
-      return step_point<T>(q, frame, s, base.type);
-    }, out, J);
+    patch_points_with_jacobian<decltype(n)::value>(
+        parameters(), patch, samples,
+        [&](const auto& q, const auto& frame, const Sample& s) {
+          using T = typename std::decay_t<decltype(q)>::Scalar;
+          return step_point<T>(q, frame, s, base.type);
+        },
+        out, J);
   });
 }
 void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
@@ -98,33 +108,40 @@ void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>&
 }
 void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
   with_base_size<8>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(parameters(), pts, [type = base.type](const auto& l, const auto& q) {
-      using T = typename std::decay_t<decltype(l)>::Scalar;
-      return step_distance<T>(l, q, type);
-    }, [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-      // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
-      // first two branches); on a curved base, on one level at every step of the foot (the field's
-      // three evaluations): the base alone, raised by the height on the upper level
-      if (type == BaseType::plane) {
-        // (step_field's slope h 0 / w is NaN for a zero width or a height not finite: the dual
-        // numbers' answer then, not this one)
-        if (!(std::isfinite(q[0]) && q[1] != 0)) return false;
-        const double t = l.y() / q[1];
-        if (t <= -1.0) {
-          value = flat_height_distance(l.z(), 0.0, gl.z());
-          return true;
-        }
-        if (!(t >= 1.0)) return false;
-        value = flat_height_distance(l.z(), q[0], gl.z());
-        gq[0] = -gl.z();
-        return true;
-      }
-      return base_alone<2>(type, q, l, [&](double, double y, double& f, double& fx, double& fy) {
-        step_field<double>(q[0], q[1], y, f, fx, fy);
-        const double t = y / q[1];
-        return t <= -1.0 ? Flat::zero : t >= 1.0 ? Flat::height : Flat::no;
-      }, value, gl, gq);
-    }, d, J);
+    distances_with_jacobian<decltype(n)::value>(
+        parameters(), pts,
+        [type = base.type](const auto& l, const auto& q) {
+          using T = typename std::decay_t<decltype(l)>::Scalar;
+          return step_distance<T>(l, q, type);
+        },
+        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+          // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
+          // first two branches); on a curved base, on one level at every step of the foot (the field's
+          // three evaluations): the base alone, raised by the height on the upper level
+          if (type == BaseType::plane) {
+            // (step_field's slope h 0 / w is NaN for a zero width or a height not finite: the dual
+            // numbers' answer then, not this one)
+            if (!(std::isfinite(q[0]) && q[1] != 0)) return false;
+            const double t = l.y() / q[1];
+            if (t <= -1.0) {
+              value = flat_height_distance(l.z(), 0.0, gl.z());
+              return true;
+            }
+            if (!(t >= 1.0)) return false;
+            value = flat_height_distance(l.z(), q[0], gl.z());
+            gq[0] = -gl.z();
+            return true;
+          }
+          return base_alone<2>(
+              type, q, l,
+              [&](double, double y, double& f, double& fx, double& fy) {
+                step_field<double>(q[0], q[1], y, f, fx, fy);
+                const double t = y / q[1];
+                return t <= -1.0 ? Flat::zero : t >= 1.0 ? Flat::height : Flat::no;
+              },
+              value, gl, gq);
+        },
+        d, J);
   });
 }
 Layout StepTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
@@ -194,7 +211,8 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
       };
       std::vector<Pt> pts;
       for (std::size_t i = 0; i < xyz.size(); i += k)
-        pts.push_back({across.x() * xyz[i].x() + across.y() * xyz[i].y(), -across.y() * xyz[i].x() + across.x() * xyz[i].y(), xyz[i].z()});
+        pts.push_back({across.x() * xyz[i].x() + across.y() * xyz[i].y(),
+                       -across.y() * xyz[i].x() + across.x() * xyz[i].y(), xyz[i].z()});
       std::sort(pts.begin(), pts.end(), [](const Pt& a, const Pt& b) { return a.t < b.t; });
       // all points: sums of x x^T over (1, s, t) and of x z; beyond each index (suffix): of 1, s, t, z
       Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
@@ -205,11 +223,13 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
         A += x * x.transpose(), b += x * q.z, zz += q.z * q.z;
       }
       std::vector<Eigen::Vector4d> suffix(pts.size() + 1, Eigen::Vector4d::Zero());
-      for (std::size_t i = pts.size(); i-- > 0;) suffix[i] = suffix[i + 1] + Eigen::Vector4d(1, pts[i].s, pts[i].t, pts[i].z);
+      for (std::size_t i = pts.size(); i-- > 0;)
+        suffix[i] = suffix[i + 1] + Eigen::Vector4d(1, pts[i].s, pts[i].t, pts[i].z);
       Split best;
       best.across = across;
       for (double q = lo; q <= hi + 1e-9; q += dq) {
-        const double t0 = pts[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(pts.size() - 1))].t;
+        const double t0 =
+            pts[static_cast<std::size_t>(std::clamp(q, 0.0, 1.0) * static_cast<double>(pts.size() - 1))].t;
         // the points beyond the split: t > t0
         const std::size_t first = static_cast<std::size_t>(
             std::upper_bound(pts.begin(), pts.end(), t0, [](double v, const Pt& p) { return v < p.t; }) - pts.begin());
@@ -238,11 +258,16 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     double best_angle = 0;
     {
       std::vector<Split> splits(18);
-      parallel_for(splits.size(), [&](std::size_t begin, std::size_t end) {
-        for (std::size_t k = begin; k < end; ++k) splits[k] = best_split(direction(static_cast<double>(k) * M_PI / 18), 0.05, 0.95, 0.025, coarse);
-      }, 1);
+      parallel_for(
+          splits.size(),
+          [&](std::size_t begin, std::size_t end) {
+            for (std::size_t k = begin; k < end; ++k)
+              splits[k] = best_split(direction(static_cast<double>(k) * M_PI / 18), 0.05, 0.95, 0.025, coarse);
+          },
+          1);
       for (int k = 0; k < 18; ++k)
-        if (splits[static_cast<std::size_t>(k)].sse < best.sse) best = splits[static_cast<std::size_t>(k)], best_angle = k * M_PI / 18;
+        if (splits[static_cast<std::size_t>(k)].sse < best.sse)
+          best = splits[static_cast<std::size_t>(k)], best_angle = k * M_PI / 18;
     }
     for (int k = -5; k <= 5; ++k) {
       const double angle = best_angle + k * M_PI / 90;
@@ -314,12 +339,13 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
 }
 
 class StepKind final : public TemplateKind {
-public:
+ public:
   TemplateType type() const override { return TemplateType::step; }
   std::string name() const override { return "step"; }
   double fit_cost() const override { return 1.3; } // (its start, on one thread, is a third of it)
   const std::vector<ParameterSpec>& intrinsics() const override {
-    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height}, {"half_width", ParameterRole::extent}};
+    static const std::vector<ParameterSpec> specs{{"height", ParameterRole::height},
+                                                  {"half_width", ParameterRole::extent}};
     return specs;
   }
   std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& q, const Patch& patch) const override {
@@ -366,7 +392,9 @@ public:
     const StepParams& p = static_cast<const StepTemplate&>(t).params;
     return p.half_width * p.half_width / (35.0 / 32.0 * 1.717 * std::abs(p.height));
   }
-  double bend_width(const FeatureTemplate& t) const override { return static_cast<const StepTemplate&>(t).params.half_width; }
+  double bend_width(const FeatureTemplate& t) const override {
+    return static_cast<const StepTemplate&>(t).params.half_width;
+  }
 
   Section section(const FeatureTemplate& instance, int count, double extent) const override {
     return band_section(count, extent, static_cast<const StepTemplate&>(instance).params.half_width);
@@ -377,15 +405,18 @@ public:
   // narrower than the noise, their y says nothing of where on the riser they are: at their y they
   // would jump to one level or the other, and the riser would open a gap). The half-width: at the
   // point's y, the profile's change, as for a bump's or ridge's edit.
-  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::map<std::string, double>& factors,
-                           double falloff) const override {
+  std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                           const std::map<std::string, double>& factors, double falloff) const override {
     const std::unique_ptr<FeatureTemplate> after = scaled(fitted, factors);
     const StepParams& b = static_cast<const StepTemplate&>(fitted).params;
     const StepParams& a = static_cast<const StepTemplate&>(*after).params;
-    const auto z = [](const StepParams& p) { return [p](double, double y) { return p.height * step_profile(y / p.half_width); }; };
+    const auto z = [](const StepParams& p) {
+      return [p](double, double y) { return p.height * step_profile(y / p.half_width); };
+    };
     StepParams wide = b; // (the width first: the height then on the new width's profile)
     wide.half_width = a.half_width;
-    std::vector<Vec3> out = a.half_width == b.half_width ? points : deform_height_field(points, fitted, falloff, z(b), z(wide));
+    std::vector<Vec3> out =
+        a.half_width == b.half_width ? points : deform_height_field(points, fitted, falloff, z(b), z(wide));
     if (a.height == b.height) return out;
     const Patch& patch = static_cast<const StepTemplate&>(fitted).patch;
     const PatchFrame frame = patch_frame(patch, b.pose);
@@ -402,8 +433,10 @@ public:
       double lo = y - reach, hi = y + reach;
       for (int i = 0; i < 60 && hi - lo > 1e-12 * (std::abs(y) + w); ++i) {
         const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
-        if (squared(m1) < squared(m2)) hi = m2;
-        else lo = m1;
+        if (squared(m1) < squared(m2))
+          hi = m2;
+        else
+          lo = m1;
       }
       const double yf = 0.5 * (lo + hi);
       const double weight = patch_weight(frame, patch, out[k], zl - h * step_profile(yf / w), falloff);

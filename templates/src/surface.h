@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <cmath>
 #include <initializer_list>
-#include <type_traits>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -21,20 +21,27 @@
 
 namespace ffit::surface {
 
-template <class T> using V3 = Eigen::Matrix<T, 3, 1>;
-template <class T> using M3 = Eigen::Matrix<T, 3, 3>;
+template <class T>
+using V3 = Eigen::Matrix<T, 3, 1>;
+template <class T>
+using M3 = Eigen::Matrix<T, 3, 3>;
 
 inline double value_of(double x) { return x; }
-template <class D> double value_of(const Eigen::AutoDiffScalar<D>& x) { return x.value(); }
+template <class D>
+double value_of(const Eigen::AutoDiffScalar<D>& x) {
+  return x.value();
+}
 
-template <class T> M3<T> skew_t(const V3<T>& a) {
+template <class T>
+M3<T> skew_t(const V3<T>& a) {
   M3<T> K;
   K << T(0), -a.z(), a.y(), a.z(), T(0), -a.x(), -a.y(), a.x(), T(0);
   return K;
 }
 
 // Rodrigues' formula; the truncated series near the identity keeps the derivative finite there.
-template <class T> M3<T> rotation_t(const V3<T>& w) {
+template <class T>
+M3<T> rotation_t(const V3<T>& w) {
   using std::cos;
   using std::sin;
   using std::sqrt;
@@ -47,20 +54,24 @@ template <class T> M3<T> rotation_t(const V3<T>& w) {
 }
 
 // The pose part of a parameter vector: q[0..2] center, q[3..5] rotation vector.
-template <class T> struct PoseT {
+template <class T>
+struct PoseT {
   V3<T> o, u, v, n;
 };
-template <class T, class Q> PoseT<T> pose_t(const Q& q) {
+template <class T, class Q>
+PoseT<T> pose_t(const Q& q) {
   const V3<T> o(q[0], q[1], q[2]);
   const M3<T> R = rotation_t<T>(V3<T>(q[3], q[4], q[5]));
   return {o, R.col(0), R.col(1), R.col(2)};
 }
 
 // The base-plane frame of the patch at a pose (see PatchFrame).
-template <class T> struct PatchFrameT {
+template <class T>
+struct PatchFrameT {
   V3<T> c, e1, e2;
 };
-template <class T> PatchFrameT<T> patch_frame_t(const Patch& patch, const PoseT<T>& p) {
+template <class T>
+PatchFrameT<T> patch_frame_t(const Patch& patch, const PoseT<T>& p) {
   using std::sqrt;
   const V3<T> ref = patch.reference.cast<T>();
   V3<T> e1 = ref - ref.dot(p.n) * p.n;
@@ -78,27 +89,30 @@ template <class T> PatchFrameT<T> patch_frame_t(const Patch& patch, const PoseT<
 }
 
 // phi as a function of t^2, so that no square root is needed.
-template <class T> T profile_sq(const T& t2) {
+template <class T>
+T profile_sq(const T& t2) {
   if (value_of(t2) >= 1.0) return T(0);
   const T a = T(1) - t2;
   return a * a * a;
 }
 
 // The pose and the patch frame: what every sample of a bump, ridge or hole shares.
-template <class T> struct FrameT {
+template <class T>
+struct FrameT {
   PoseT<T> p;
   PatchFrameT<T> f;
 };
-template <class T, class Q> FrameT<T> frame_t(const Q& q, const Patch& patch) {
+template <class T, class Q>
+FrameT<T> frame_t(const Q& q, const Patch& patch) {
   const PoseT<T> p = pose_t<T>(q);
   return {p, patch_frame_t(patch, p)};
 }
 
-
 // ---- the base a feature sits on (templates.h, Base) ---------------------------------------------
 
 inline bool same_scalar(double a, double b) { return a == b; }
-template <class D> bool same_scalar(const Eigen::AutoDiffScalar<D>& a, const Eigen::AutoDiffScalar<D>& b) {
+template <class D>
+bool same_scalar(const Eigen::AutoDiffScalar<D>& a, const Eigen::AutoDiffScalar<D>& b) {
   return a.value() == b.value() && a.derivatives().size() == b.derivatives().size() &&
          (a.derivatives().array() == b.derivatives().array()).all();
 }
@@ -107,7 +121,8 @@ template <class D> bool same_scalar(const Eigen::AutoDiffScalar<D>& a, const Eig
 // evaluation, so each thread keeps its last answer per scalar type: a curved base's distances
 // took a sine and cosine (and their derivatives) three times a point, a tenth of a recognition
 // on a cylinder. The same numbers as computing them.
-template <class S> void angle_cos_sin(const S& a, S& c, S& s) {
+template <class S>
+void angle_cos_sin(const S& a, S& c, S& s) {
   using std::cos;
   using std::sin;
   struct Last {
@@ -127,15 +142,18 @@ void base_field(BaseType type, const S& k1, const S& k2, const S& a, const S& x,
   using std::sqrt;
   const auto root = [](const S& g) { return value_of(g) > 1e-3 ? sqrt(g) : S(std::sqrt(1e-3)); };
   switch (type) {
-  case BaseType::plane: f = fx = fy = S(0); return;
-  case BaseType::sphere: {
-    const S r2 = x * x + y * y, q = root(S(1) - k1 * k1 * r2);
-    f = k1 * r2 / (S(1) + q);
-    const S g = k1 / q; // (d f / d r) / r
-    fx = g * x, fy = g * y;
-    return;
-  }
-  default: break;
+    case BaseType::plane:
+      f = fx = fy = S(0);
+      return;
+    case BaseType::sphere: {
+      const S r2 = x * x + y * y, q = root(S(1) - k1 * k1 * r2);
+      f = k1 * r2 / (S(1) + q);
+      const S g = k1 / q; // (d f / d r) / r
+      fx = g * x, fy = g * y;
+      return;
+    }
+    default:
+      break;
   }
   S c, s;
   angle_cos_sin(a, c, s);
@@ -157,14 +175,18 @@ inline int base_entries(const Base& b) { return b.type == BaseType::plane ? 0 : 
 
 // `f(std::integral_constant<int, N>)` for a template of N parameters on a plane, N + 3 on a curved
 // base: the fixed sizes of the automatic differentiation.
-template <int N, class F> void with_base_size(const Base& b, F f) {
-  if (b.type == BaseType::plane) f(std::integral_constant<int, N>());
-  else f(std::integral_constant<int, N + 3>());
+template <int N, class F>
+void with_base_size(const Base& b, F f) {
+  if (b.type == BaseType::plane)
+    f(std::integral_constant<int, N>());
+  else
+    f(std::integral_constant<int, N + 3>());
 }
 
 // A point b (world) of the template's plane lifted onto its base along the normal; the base's
 // parameters at q[at], q[at + 1], q[at + 2].
-template <class T, class Q> V3<T> on_base(BaseType type, const Q& q, int at, const PoseT<T>& p, const V3<T>& b) {
+template <class T, class Q>
+V3<T> on_base(BaseType type, const Q& q, int at, const PoseT<T>& p, const V3<T>& b) {
   if (type == BaseType::plane) return b;
   const V3<T> d = b - p.o;
   T f, fx, fy;
@@ -189,7 +211,8 @@ inline Vec3 batch_point(const FeatureTemplate& t, const Sample& sample, Eigen::M
 Pose move_on_base(const Pose& pose, Base& base, double sx, double sy, const Vec3& axis);
 
 // A height field `field(x, y, f, fx, fy)` with the base's added (its parameters q[at..at + 2]).
-template <class T, class Q, class Field> auto plus_base(BaseType type, const Q& q, int at, Field field) {
+template <class T, class Q, class Field>
+auto plus_base(BaseType type, const Q& q, int at, Field field) {
   return [type, &q, at, field](const T& x, const T& y, T& f, T& fx, T& fy) {
     field(x, y, f, fx, fy);
     if (type == BaseType::plane) return;
@@ -209,7 +232,8 @@ template <class T, class Q, class Field> auto plus_base(BaseType type, const Q& 
 // the foot fixed and differentiating only the last distance, by the envelope theorem, is right
 // only where the foot has converged: beyond a curved top's center of curvature it does not,
 // and the derivatives were off by up to 100%.)
-template <class T, class Field> T height_field_distance(const V3<T>& l, Field field) {
+template <class T, class Field>
+T height_field_distance(const V3<T>& l, Field field) {
   using std::sqrt;
   T x = l.x(), y = l.y();
   for (int step = 0; step < 2; ++step) {
@@ -217,7 +241,7 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
     field(x, y, h, hx, hy);
     const T rz = h - l.z();
     const T g0 = (x - l.x()) + hx * rz, g1 = (y - l.y()) + hy * rz; // J^T r
-    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;     // J^T J
+    const T a = T(1) + hx * hx, b = hx * hy, c = T(1) + hy * hy;    // J^T J
     const T det = a * c - b * b;
     x -= (c * g0 - b * g1) / det;
     y -= (a * g1 - b * g0) / det;
@@ -228,8 +252,6 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
   const T d = sqrt(dx * dx + dy * dy + dz * dz + T(1e-300));
   return value_of(dz) >= 0 ? d : -d;
 }
-
-
 
 // Distances of all points and their N-parameter Jacobian (N = 6 pose + the intrinsics). The
 // pose is differentiated once per call: the distance `f(l, q)` sees the point's local
@@ -247,8 +269,8 @@ template <class T, class Field> T height_field_distance(const V3<T>& l, Field fi
 // else false. (Such points are most of a region's, and each cost the differentiation in 3 + K
 // directions, 5 to 7 times the distance on a plane.)
 template <int N, class F, class Plain>
-void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Plain plain, Eigen::VectorXd& d,
-                             Eigen::MatrixXd* J) {
+void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Plain plain,
+                             Eigen::VectorXd& d, Eigen::MatrixXd* J) {
   d.resize(static_cast<Eigen::Index>(points.size()));
   const PoseT<double> p = pose_t<double>(q0);
   M3<double> Rt;
@@ -256,7 +278,8 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
   if (!J) {
     const Eigen::Matrix<double, N - 6, 1> intrinsic = q0.tail<N - 6>();
     parallel_for(points.size(), [&](std::size_t begin, std::size_t end) {
-      for (std::size_t i = begin; i < end; ++i) d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), intrinsic);
+      for (std::size_t i = begin; i < end; ++i)
+        d[static_cast<Eigen::Index>(i)] = f(V3<double>(Rt * (points[i] - p.o)), intrinsic);
     });
     return;
   }
@@ -301,13 +324,15 @@ void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>&
 // Whether a `plain` callback's intrinsics' derivatives `gq` are those of a template of
 // `intrinsics` entries on a curved base (the base's three after them), at compile time: the
 // callback is instantiated for both sizes.
-template <int intrinsics, class G> constexpr bool on_curved_base = std::decay_t<G>::SizeAtCompileTime == intrinsics + 3;
+template <int intrinsics, class G>
+constexpr bool on_curved_base = std::decay_t<G>::SizeAtCompileTime == intrinsics + 3;
 
 // `distances_with_jacobian` without a closed form for any point.
 template <int N, class F>
 void distances_with_jacobian(const Eigen::VectorXd& q0, const std::vector<Vec3>& points, F f, Eigen::VectorXd& d,
                              Eigen::MatrixXd* J) {
-  distances_with_jacobian<N>(q0, points, f, [](const Vec3&, const auto&, double&, Vec3&, auto&) { return false; }, d, J);
+  distances_with_jacobian<N>(
+      q0, points, f, [](const Vec3&, const auto&, double&, Vec3&, auto&) { return false; }, d, J);
 }
 
 // `height_field_distance` where the field is flat, z = h with zero slopes, about the point's
@@ -332,17 +357,18 @@ enum class Flat { zero, height, no };
 // derivative in h, where h is a parameter) instead of 3 + K, each derivative by the same
 // operations on the same numbers. The value; the derivatives in l into `gl`, in the base's
 // entries into `gb[0..2]`.
-template <class Q> double base_only_distance(BaseType type, const Q& q, int at, const Vec3& l, Vec3& gl, double* gb,
-                                             double h = 0, double* gh = nullptr) {
+template <class Q>
+double base_only_distance(BaseType type, const Q& q, int at, const Vec3& l, Vec3& gl, double* gb, double h = 0,
+                          double* gh = nullptr) {
   const auto run = [&](auto width) {
     constexpr int W = decltype(width)::value;
     using AD = Eigen::AutoDiffScalar<Eigen::Matrix<double, W, 1>>;
     const V3<AD> la(AD(l.x(), W, 0), AD(l.y(), W, 1), AD(l.z(), W, 2));
     const Eigen::Matrix<AD, 3, 1> b(AD(q[at], W, 3), AD(q[at + 1], W, 4), AD(q[at + 2], W, 5));
     const AD level = W == 7 ? AD(h, W, 6) : AD(0);
-    const AD d = height_field_distance<AD>(la, plus_base<AD>(type, b, 0, [&](const AD&, const AD&, AD& f, AD& fx, AD& fy) {
-      f = level, fx = fy = AD(0);
-    }));
+    const AD d = height_field_distance<AD>(
+        la,
+        plus_base<AD>(type, b, 0, [&](const AD&, const AD&, AD& f, AD& fx, AD& fy) { f = level, fx = fy = AD(0); }));
     gl = d.derivatives().template head<3>();
     for (int k = 0; k < 3; ++k) gb[k] = d.derivatives()[3 + k];
     if constexpr (W == 7) *gh = d.derivatives()[6];
@@ -359,13 +385,17 @@ template <int intrinsics, class Q, class G, class Field>
 bool base_alone(BaseType type, const Q& q, const Vec3& l, Field field, double& value, Vec3& gl, G& gq) {
   if constexpr (on_curved_base<intrinsics, G>) {
     int zero = 0, height = 0;
-    height_field_distance<double>(l, plus_base<double>(type, q, intrinsics, [&](double x, double y, double& f, double& fx, double& fy) {
-      const Flat flat = field(x, y, f, fx, fy);
-      zero += flat == Flat::zero, height += flat == Flat::height;
-    }));
-    if (zero == 3) value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics);
-    else if (height == 3) value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics, q[0], &gq[0]);
-    else return false;
+    height_field_distance<double>(
+        l, plus_base<double>(type, q, intrinsics, [&](double x, double y, double& f, double& fx, double& fy) {
+          const Flat flat = field(x, y, f, fx, fy);
+          zero += flat == Flat::zero, height += flat == Flat::height;
+        }));
+    if (zero == 3)
+      value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics);
+    else if (height == 3)
+      value = base_only_distance(type, q, intrinsics, l, gl, gq.data() + intrinsics, q[0], &gq[0]);
+    else
+      return false;
     return true;
   } else {
     return false;
@@ -373,7 +403,8 @@ bool base_alone(BaseType type, const Q& q, const Vec3& l, Field field, double& v
 }
 
 // Evaluates `f(q)` with forward automatic differentiation: the value and the 3 x N Jacobian.
-template <int N, class F> Vec3 with_jacobian(const Eigen::VectorXd& q0, F f, Eigen::Matrix3Xd& J) {
+template <int N, class F>
+Vec3 with_jacobian(const Eigen::VectorXd& q0, F f, Eigen::Matrix3Xd& J) {
   using Deriv = Eigen::Matrix<double, N, 1>;
   using AD = Eigen::AutoDiffScalar<Deriv>;
   Eigen::Matrix<AD, N, 1> q;

@@ -199,8 +199,7 @@ using namespace surface;
 
 Mesh build_mesh(const FeatureTemplate& tmpl, const PartLayout& part) {
   Mesh mesh;
-  mesh.reserve(static_cast<Mesh::size_type>(part.samples.size()), 0,
-               static_cast<Mesh::size_type>(part.faces.size()));
+  mesh.reserve(static_cast<Mesh::size_type>(part.samples.size()), 0, static_cast<Mesh::size_type>(part.faces.size()));
   std::vector<Vec3> points;
   tmpl.points(part.samples, points);
   for (const Vec3& p : points) mesh.add_vertex(to_point(p));
@@ -244,10 +243,14 @@ double profile(double t) { return profile_sq<double>(t * t); }
 
 std::string to_string(BaseType type) {
   switch (type) {
-  case BaseType::plane: return "plane";
-  case BaseType::cylinder: return "cylinder";
-  case BaseType::sphere: return "sphere";
-  case BaseType::quadric: return "quadric";
+    case BaseType::plane:
+      return "plane";
+    case BaseType::cylinder:
+      return "cylinder";
+    case BaseType::sphere:
+      return "sphere";
+    case BaseType::quadric:
+      return "quadric";
   }
   return "plane";
 }
@@ -266,13 +269,18 @@ double base_height(const Base& base, double x, double y, double* slope_x, double
   return f;
 }
 
-void base_distances(const Pose& pose, const Base& base, const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* J) {
+void base_distances(const Pose& pose, const Base& base, const std::vector<Vec3>& points, Eigen::VectorXd& d,
+                    Eigen::MatrixXd* J) {
   Eigen::VectorXd q(9);
   q << pose.center, pose.rotation, base.k1, base.k2, base.angle;
-  distances_with_jacobian<9>(q, points, [type = base.type](const auto& l, const auto& k) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return height_field_distance<T>(l, plus_base<T>(type, k, 0, [](const T&, const T&, T& f, T& fx, T& fy) { f = fx = fy = T(0); }));
-  }, d, J);
+  distances_with_jacobian<9>(
+      q, points,
+      [type = base.type](const auto& l, const auto& k) {
+        using T = typename std::decay_t<decltype(l)>::Scalar;
+        return height_field_distance<T>(
+            l, plus_base<T>(type, k, 0, [](const T&, const T&, T& f, T& fx, T& fy) { f = fx = fy = T(0); }));
+      },
+      d, J);
 }
 
 Pose surface::move_on_base(const Pose& pose, Base& base, double sx, double sy, const Vec3& axis) {
@@ -301,7 +309,8 @@ PatchFrame patch_frame(const Patch& patch, const Pose& pose) {
 }
 
 namespace {
-template <class P> void canonicalize_axes(P& params) {
+template <class P>
+void canonicalize_axes(P& params) {
   Mat3 R = params.pose.matrix();
   if (params.radius_v > params.radius_u) {
     std::swap(params.radius_u, params.radius_v);
@@ -354,6 +363,5 @@ Digitized FeatureTemplate::digitize(const Layout& layout) const {
   d.layout = layout;
   return d;
 }
-
 
 } // namespace ffit

@@ -14,7 +14,8 @@ namespace {
 
 using namespace surface;
 
-template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
+template <class T, class Q>
+V3<T> tube_point(const Q& q, const Sample& smp) {
   using std::cos;
   using std::sin;
   const PoseT<T> p = pose_t<T>(q);
@@ -28,13 +29,15 @@ template <class T, class Q> V3<T> tube_point(const Q& q, const Sample& smp) {
 // of g = sqrt((y / b)^2 + (z / a)^2), exact for a circle and along either semi-axis, corrected
 // once from the foot it gives (the error left is third order in the distance over the smallest
 // radius of curvature b^2 / a). Inside negative.
-template <class T> T sampson(const T& y, const T& z, const T& a, const T& b) {
+template <class T>
+T sampson(const T& y, const T& z, const T& a, const T& b) {
   using std::sqrt;
   const T g = sqrt(y * y / (b * b) + z * z / (a * a));
   const T h = sqrt(y * y / (b * b * b * b) + z * z / (a * a * a * a)); // g |grad g|
   return g * (g - T(1)) / h;
 }
-template <class T> T tube_distance(const V3<T>& l, const T& a, const T& b) {
+template <class T>
+T tube_distance(const V3<T>& l, const T& a, const T& b) {
   using std::sqrt;
   const T y = l.y(), z = l.z();
   if constexpr (std::is_same_v<T, double>)
@@ -60,7 +63,9 @@ template <class T> T tube_distance(const V3<T>& l, const T& a, const T& b) {
 
 } // namespace
 
-std::vector<std::string> TubeTemplate::parameter_names() const { return with_pose_names({"radius_u", "radius_v"}, base); }
+std::vector<std::string> TubeTemplate::parameter_names() const {
+  return with_pose_names({"radius_u", "radius_v"}, base);
+}
 Eigen::VectorXd TubeTemplate::parameters() const { return pack(params.pose, {params.radius_u, params.radius_v}, base); }
 void TubeTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 8, "tube", base);
@@ -69,15 +74,17 @@ void TubeTemplate::set_parameters(const Eigen::VectorXd& q) {
 }
 Vec3 TubeTemplate::point(const Sample& s) const { return tube_point<double>(parameters(), s); }
 Vec3 TubeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const {
-  return with_jacobian<8>(parameters(), [&](const auto& q) {
-    return tube_point<typename std::decay_t<decltype(q)>::Scalar>(q, s);
-  }, J);
+  return with_jacobian<8>(
+      parameters(), [&](const auto& q) { return tube_point<typename std::decay_t<decltype(q)>::Scalar>(q, s); }, J);
 }
 void TubeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  distances_with_jacobian<8>(parameters(), pts, [](const auto& l, const auto& q) {
-    using T = typename std::decay_t<decltype(l)>::Scalar;
-    return tube_distance<T>(l, q[0], q[1]);
-  }, d, J);
+  distances_with_jacobian<8>(
+      parameters(), pts,
+      [](const auto& l, const auto& q) {
+        using T = typename std::decay_t<decltype(l)>::Scalar;
+        return tube_distance<T>(l, q[0], q[1]);
+      },
+      d, J);
 }
 Layout TubeTemplate::layout(int n) const {
   check_density(n);
@@ -91,8 +98,7 @@ Layout TubeTemplate::layout(int n) const {
   const auto A = static_cast<std::uint32_t>(angles);
   for (std::uint32_t i = 0; i + 1 < static_cast<std::uint32_t>(n); ++i)
     for (std::uint32_t j = 0; j < A; ++j) {
-      const std::uint32_t a = i * A + j, b = i * A + (j + 1) % A, c = (i + 1) * A + (j + 1) % A,
-                          d = (i + 1) * A + j;
+      const std::uint32_t a = i * A + j, b = i * A + (j + 1) % A, c = (i + 1) * A + (j + 1) % A, d = (i + 1) * A + j;
       wall.faces.push_back({a, b, c});
       wall.faces.push_back({a, c, d});
     }
@@ -106,18 +112,18 @@ Layout TubeTemplate::layout(int n) const {
   return layout;
 }
 
-
 // ---- the kind ---------------------------------------------------------------------------------
 
 namespace {
 
 // A tube is tracked (extend), not fitted in a region: it has no base patch, start or region edit.
 class TubeKind final : public TemplateKind {
-public:
+ public:
   TemplateType type() const override { return TemplateType::tube; }
   std::string name() const override { return "tube"; }
   const std::vector<ParameterSpec>& intrinsics() const override {
-    static const std::vector<ParameterSpec> specs{{"radius_u", ParameterRole::extent}, {"radius_v", ParameterRole::extent}};
+    static const std::vector<ParameterSpec> specs{{"radius_u", ParameterRole::extent},
+                                                  {"radius_v", ParameterRole::extent}};
     return specs;
   }
   // "radius" scales the section (both semi-axes)
@@ -125,7 +131,9 @@ public:
     return {{"radius", {"radius_u", "radius_v"}}};
   }
   // a >= b: the major semi-axis along the normal
-  void canonicalize(FeatureTemplate& t, bool) const override { ffit::canonicalize(static_cast<TubeTemplate&>(t).params); }
+  void canonicalize(FeatureTemplate& t, bool) const override {
+    ffit::canonicalize(static_cast<TubeTemplate&>(t).params);
+  }
   bool fitted_in_region() const override { return false; }
   bool turns_freely() const override { return true; }
   bool turns_freely(const FeatureTemplate& t) const override {

@@ -19,6 +19,7 @@ int main() {
   const ffit::Geometry scan = ffit::sample_template(bump, options);
   const ffit::Mesh inner = bump.digitize(30).inner;
   const double m = ffit::mdhd(inner, ffit::PointSetDistance(scan.points));
-  std::printf("ffit %s: M(T^I, R) = %.4f over %zu template vertices\n", ffit::version(), m, static_cast<std::size_t>(inner.number_of_vertices()));
+  std::printf("ffit %s: M(T^I, R) = %.4f over %zu template vertices\n", ffit::version(), m,
+              static_cast<std::size_t>(inner.number_of_vertices()));
   return m < 0.1 ? 0 : 1;
 }

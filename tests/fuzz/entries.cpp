@@ -1,19 +1,19 @@
 // The fuzzed entry points (entries.h).
 #include "entries.h"
 
+#include <unistd.h>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
 
+#include "../../apps/fit_report.h"
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
-#include "../../apps/fit_report.h"
 
 namespace ffit::fuzz {
 namespace {
@@ -29,10 +29,10 @@ bool finite(const Vec3& v) { return v.allFinite(); }
 
 // The bytes as a file with the given ending, removed when done.
 class TempFile {
-public:
+ public:
   TempFile(const std::uint8_t* data, std::size_t size, const std::string& ending)
-      : path_((std::filesystem::temp_directory_path() /
-               ("ffit-fuzz-" + std::to_string(::getpid()) + "." + ending)).string()) {
+      : path_((std::filesystem::temp_directory_path() / ("ffit-fuzz-" + std::to_string(::getpid()) + "." + ending))
+                  .string()) {
     std::ofstream out(path_, std::ios::binary | std::ios::trunc);
     out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
     check(static_cast<bool>(out), "the fuzz input could not be written to a temporary file");
@@ -42,7 +42,7 @@ public:
   TempFile& operator=(const TempFile&) = delete;
   const std::string& path() const { return path_; }
 
-private:
+ private:
   std::string path_;
 };
 
@@ -56,7 +56,8 @@ void read_file(const std::uint8_t* data, std::size_t size, const std::string& en
     return;
   }
   check(!g.points.empty(), "a successful read holds no points");
-  for (const Point& p : g.points) check(std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()), "a point is not finite");
+  for (const Point& p : g.points)
+    check(std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()), "a point is not finite");
   check(g.normals.empty() || g.normals.size() == g.points.size(), "normals do not match points");
   for (const Face& f : g.faces)
     for (std::uint32_t v : f) check(v < g.points.size(), "a face refers to a vertex that is not there");
@@ -75,7 +76,7 @@ void read_report(const std::uint8_t* data, std::size_t size) {
 
 // Little-endian reads off the front of the bytes; zeros once they run out.
 class Bytes {
-public:
+ public:
   Bytes(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
   std::uint8_t byte() { return at_ < size_ ? data_[at_++] : 0; }
   double int16(double unit) {
@@ -84,7 +85,7 @@ public:
   }
   std::size_t left() const { return size_ - std::min(at_, size_); }
 
-private:
+ private:
   const std::uint8_t* data_;
   std::size_t size_;
   std::size_t at_ = 0;
@@ -158,7 +159,8 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
       track_options.max_steps = 4;
       const Point& middle = region_geometry.points[region_geometry.points.size() / 2];
       const Vec3 start(middle.x(), middle.y(), middle.z());
-      const Track t = work == 4 ? track_tube(tree, start, track_options, "fuzz") : track_ridge(tree, start, track_options, "fuzz");
+      const Track t =
+          work == 4 ? track_tube(tree, start, track_options, "fuzz") : track_ridge(tree, start, track_options, "fuzz");
       for (const TrackStep& s : t.steps) check(finite(s.center) && finite(s.axis), "a track step is not finite");
       check(t.stopped_because != TrackStop::none, "a track does not say why it stopped");
     }

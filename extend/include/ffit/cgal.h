@@ -96,8 +96,10 @@ const char* range_name() {
 /// cannot (it converts to false); any other map can (for this header's own use).
 template <class Map>
 bool readable(const Map& map) {
-  if constexpr (std::is_constructible<bool, const Map&>::value) return static_cast<bool>(map);
-  else return true;
+  if constexpr (std::is_constructible<bool, const Map&>::value)
+    return static_cast<bool>(map);
+  else
+    return true;
 }
 
 /// The named parameters' callback, or `otherwise` where none is given (for this header's own use).
@@ -145,7 +147,8 @@ Geometry from_points(const PointRange& points, const NamedParameters& np = CGAL:
     if (normals) {
       const auto normal_map = Helper::get_normal_map(points, np);
       if (!internal::readable(normal_map))
-        throw InvalidArgument(name + ": the normal map given holds no normals (a Point_set_3's normal_map() before add_normal_map()?)");
+        throw InvalidArgument(
+            name + ": the normal map given holds no normals (a Point_set_3's normal_map() before add_normal_map()?)");
       for (const auto& item : points) g.normals.push_back(to_vector(internal::as_vec3(get(normal_map, item))));
     }
   }
@@ -163,7 +166,8 @@ Geometry from_mesh(const FaceGraph& graph, const NamedParameters& np = CGAL::par
   using CGAL::parameters::choose_parameter;
   using CGAL::parameters::get_parameter;
   using vertex_descriptor = typename boost::graph_traits<FaceGraph>::vertex_descriptor;
-  const auto vpm = choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point), get_const_property_map(CGAL::vertex_point, graph));
+  const auto vpm = choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point),
+                                    get_const_property_map(CGAL::vertex_point, graph));
   Geometry g;
   std::unordered_map<vertex_descriptor, std::uint32_t> index;
   for (vertex_descriptor v : vertices(graph)) {
@@ -179,8 +183,10 @@ Geometry from_mesh(const FaceGraph& graph, const NamedParameters& np = CGAL::par
       ++corners;
     }
     if (corners != 3)
-      throw InvalidInput("the mesh", "face " + std::to_string(k) + " has " + std::to_string(corners) +
-                                         " vertices: ffit takes triangles (CGAL::Polygon_mesh_processing::triangulate_faces makes them)");
+      throw InvalidInput(
+          "the mesh",
+          "face " + std::to_string(k) + " has " + std::to_string(corners) +
+              " vertices: ffit takes triangles (CGAL::Polygon_mesh_processing::triangulate_faces makes them)");
     g.faces.push_back(face);
     ++k;
   }
@@ -192,14 +198,16 @@ Geometry from_mesh(const FaceGraph& graph, const NamedParameters& np = CGAL::par
 /// `ffit::prepare_region` on a range of points (`from_points`), its distances on `engine`; the
 /// `callback` named parameter is the set-up's (`CallControl`).
 template <class PointRange, class NamedParameters = internal::Default>
-Region prepare_region(const PointRange& points, Engine engine, const NamedParameters& np = CGAL::parameters::default_values()) {
+Region prepare_region(const PointRange& points, Engine engine,
+                      const NamedParameters& np = CGAL::parameters::default_values()) {
   CallControl control;
   control.callback = internal::callback_of(np, {});
   return ffit::prepare_region(from_points(points, np), internal::range_name<PointRange>(), engine, nullptr, control);
 }
 
 /// The same on CGAL's engine.
-template <class PointRange, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class PointRange, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 Region prepare_region(const PointRange& points, const NamedParameters& np = CGAL::parameters::default_values()) {
   return prepare_region(points, Engine::cgal, np);
 }
@@ -221,14 +229,16 @@ Region surface_region(const FaceGraph& graph, Engine engine, const NamedParamete
 /// The region of a surface (`from_mesh`): its faces sampled by area where its vertices are sparse,
 /// and its distances measured to the surface itself (as `ffit recognize` does with a mesh file).
 template <class FaceGraph, class NamedParameters = internal::Default>
-Region prepare_surface_region(const FaceGraph& graph, Engine engine, const NamedParameters& np = CGAL::parameters::default_values()) {
+Region prepare_surface_region(const FaceGraph& graph, Engine engine,
+                              const NamedParameters& np = CGAL::parameters::default_values()) {
   Region out;
   run_controlled(internal::control_of(np, {}), [&] { out = internal::surface_region(graph, engine, np); });
   return out;
 }
 
 /// The same on CGAL's engine.
-template <class FaceGraph, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class FaceGraph, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 Region prepare_surface_region(const FaceGraph& graph, const NamedParameters& np = CGAL::parameters::default_values()) {
   return prepare_surface_region(graph, Engine::cgal, np);
 }
@@ -252,26 +262,31 @@ void set_up_and_run(const CallControl& control, SetUp&& set_up, Work&& work) {
 /// Recognizes the feature a range of points holds (its region set up, then `ffit::recognize`);
 /// the named parameters' `callback`, where given, is the call's (over `options.fit.control`'s).
 template <class PointRange, class NamedParameters = internal::Default>
-Recognition recognize(const PointRange& points, RecognizeOptions options, const NamedParameters& np = CGAL::parameters::default_values()) {
+Recognition recognize(const PointRange& points, RecognizeOptions options,
+                      const NamedParameters& np = CGAL::parameters::default_values()) {
   const CallControl control = internal::control_of(np, options.fit.control);
   options.fit.control = {}; // (the call's: the inner calls are its parts)
   Recognition out;
   internal::set_up_and_run(
       control,
-      [&] { return ffit::prepare_region(from_points(points, np), internal::range_name<PointRange>(), options.fit.engine); },
+      [&] {
+        return ffit::prepare_region(from_points(points, np), internal::range_name<PointRange>(), options.fit.engine);
+      },
       [&](const Region& region) { out = ffit::recognize(region, options); });
   return out;
 }
 
 /// The same with the default options.
-template <class PointRange, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class PointRange, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 Recognition recognize(const PointRange& points, const NamedParameters& np = CGAL::parameters::default_values()) {
   return recognize(points, RecognizeOptions{}, np);
 }
 
 /// Recognizes the feature a surface holds (`prepare_surface_region`, `ffit::recognize`).
 template <class FaceGraph, class NamedParameters = internal::Default>
-Recognition recognize_surface(const FaceGraph& graph, RecognizeOptions options, const NamedParameters& np = CGAL::parameters::default_values()) {
+Recognition recognize_surface(const FaceGraph& graph, RecognizeOptions options,
+                              const NamedParameters& np = CGAL::parameters::default_values()) {
   const CallControl control = internal::control_of(np, options.fit.control);
   options.fit.control = {};
   Recognition out;
@@ -282,26 +297,31 @@ Recognition recognize_surface(const FaceGraph& graph, RecognizeOptions options, 
 }
 
 /// The same with the default options.
-template <class FaceGraph, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class FaceGraph, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 Recognition recognize_surface(const FaceGraph& graph, const NamedParameters& np = CGAL::parameters::default_values()) {
   return recognize_surface(graph, RecognizeOptions{}, np);
 }
 
 /// Fits one type to a range of points (its region set up, then `ffit::fit_template`).
 template <class PointRange, class NamedParameters = internal::Default>
-FitResult fit(const PointRange& points, TemplateType type, FitOptions options, const NamedParameters& np = CGAL::parameters::default_values()) {
+FitResult fit(const PointRange& points, TemplateType type, FitOptions options,
+              const NamedParameters& np = CGAL::parameters::default_values()) {
   const CallControl control = internal::control_of(np, options.control);
   options.control = {};
   FitResult out;
   internal::set_up_and_run(
-      control, [&] { return ffit::prepare_region(from_points(points, np), internal::range_name<PointRange>(), options.engine); },
+      control,
+      [&] { return ffit::prepare_region(from_points(points, np), internal::range_name<PointRange>(), options.engine); },
       [&](const Region& region) { out = ffit::fit_template(region, type, options); });
   return out;
 }
 
 /// The same with the default options.
-template <class PointRange, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
-FitResult fit(const PointRange& points, TemplateType type, const NamedParameters& np = CGAL::parameters::default_values()) {
+template <class PointRange, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
+FitResult fit(const PointRange& points, TemplateType type,
+              const NamedParameters& np = CGAL::parameters::default_values()) {
   return fit(points, type, FitOptions{}, np);
 }
 
@@ -310,7 +330,8 @@ namespace internal {
 /// A track of a range of points as one controlled call (for this header's own use): the points'
 /// search tree built, then `track` (`ffit::track_tube` or `ffit::track_ridge`) from `start`.
 template <class PointRange, class Point3, class NamedParameters, class Tracker>
-Track tracked(const PointRange& points, const Point3& start, TrackOptions options, const NamedParameters& np, Tracker&& track) {
+Track tracked(const PointRange& points, const Point3& start, TrackOptions options, const NamedParameters& np,
+              Tracker&& track) {
   const CallControl control = control_of(np, options.control);
   options.control = {};
   Track out;
@@ -333,8 +354,10 @@ Track track_tube(const PointRange& points, const Point3& start, const TrackOptio
 }
 
 /// The same with the default options.
-template <class PointRange, class Point3, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
-Track track_tube(const PointRange& points, const Point3& start, const NamedParameters& np = CGAL::parameters::default_values()) {
+template <class PointRange, class Point3, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
+Track track_tube(const PointRange& points, const Point3& start,
+                 const NamedParameters& np = CGAL::parameters::default_values()) {
   return track_tube(points, start, TrackOptions{}, np);
 }
 
@@ -347,8 +370,10 @@ Track track_ridge(const PointRange& points, const Point3& start, const TrackOpti
 }
 
 /// The same with the default options.
-template <class PointRange, class Point3, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
-Track track_ridge(const PointRange& points, const Point3& start, const NamedParameters& np = CGAL::parameters::default_values()) {
+template <class PointRange, class Point3, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
+Track track_ridge(const PointRange& points, const Point3& start,
+                  const NamedParameters& np = CGAL::parameters::default_values()) {
   return track_ridge(points, start, TrackOptions{}, np);
 }
 
@@ -396,9 +421,9 @@ void distances_to_template(const PointRange& points, const FeatureTemplate& fitt
 /// The same into a `Point_set_3`'s property `name` (a `double` property, added where it has none),
 /// whose map is returned.
 template <class Point, class Vector>
-typename CGAL::Point_set_3<Point, Vector>::template Property_map<double>
-add_distance_map(CGAL::Point_set_3<Point, Vector>& points, const FeatureTemplate& fitted, const std::string& name = "distance",
-                 int density = 60) {
+typename CGAL::Point_set_3<Point, Vector>::template Property_map<double> add_distance_map(
+    CGAL::Point_set_3<Point, Vector>& points, const FeatureTemplate& fitted, const std::string& name = "distance",
+    int density = 60) {
   auto map = points.template add_property_map<double>(name, 0.0).first;
   distances_to_template(points, fitted, map, CGAL::parameters::default_values(), density);
   return map;
@@ -427,7 +452,8 @@ template <class FaceGraph, class NamedParameters>
 auto writable_vertex_points(FaceGraph& graph, const NamedParameters& np) {
   using CGAL::parameters::choose_parameter;
   using CGAL::parameters::get_parameter;
-  return choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point), get_property_map(CGAL::vertex_point, graph));
+  return choose_parameter(get_parameter(np, CGAL::internal_np::vertex_point),
+                          get_property_map(CGAL::vertex_point, graph));
 }
 
 } // namespace internal
@@ -435,8 +461,8 @@ auto writable_vertex_points(FaceGraph& graph, const NamedParameters& np) {
 /// Moves a FaceGraph's vertices in place by edits of a template fitted to it (`ffit::deform`),
 /// through its `vertex_point_map` (the kernel's points written back).
 template <class FaceGraph, class NamedParameters = internal::Default>
-void deform_in_place(FaceGraph& graph, const FeatureTemplate& fitted, const std::vector<Edit>& edits, const DeformOptions& options,
-                     const NamedParameters& np = CGAL::parameters::default_values()) {
+void deform_in_place(FaceGraph& graph, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                     const DeformOptions& options, const NamedParameters& np = CGAL::parameters::default_values()) {
   internal::deform_through(vertices(graph), internal::writable_vertex_points(graph, np),
                            [&](const std::vector<Vec3>& at) { return ffit::deform(at, fitted, edits, options); });
 }
@@ -448,12 +474,14 @@ void deform_in_place(FaceGraph& graph, const Track& track, const std::vector<Edi
                      const NamedParameters& np = CGAL::parameters::default_values()) {
   std::vector<Vec3> normals;
   for (const Vector& n : from_mesh(graph, np).normals) normals.push_back(to_eigen(n));
-  internal::deform_through(vertices(graph), internal::writable_vertex_points(graph, np),
-                           [&](const std::vector<Vec3>& at) { return ffit::deform(at, track, edits, options, normals); });
+  internal::deform_through(
+      vertices(graph), internal::writable_vertex_points(graph, np),
+      [&](const std::vector<Vec3>& at) { return ffit::deform(at, track, edits, options, normals); });
 }
 
 /// `deform_in_place` with the default options (a fitted template's or a track's edits).
-template <class FaceGraph, class Feature, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class FaceGraph, class Feature, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 void deform_in_place(FaceGraph& graph, const Feature& feature, const std::vector<Edit>& edits,
                      const NamedParameters& np = CGAL::parameters::default_values()) {
   deform_in_place(graph, feature, edits, DeformOptions{}, np);
@@ -463,7 +491,8 @@ void deform_in_place(FaceGraph& graph, const Feature& feature, const std::vector
 /// its `point_map` (which must be writable: a `Point_set_3`'s own, or the identity on a vector of
 /// points).
 template <class PointRange, class NamedParameters = internal::Default>
-void deform_points_in_place(PointRange& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits, const DeformOptions& options,
+void deform_points_in_place(PointRange& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                            const DeformOptions& options,
                             const NamedParameters& np = CGAL::parameters::default_values()) {
   using Helper = CGAL::Point_set_processing_3_np_helper<PointRange, NamedParameters>;
   internal::deform_through(points, Helper::get_point_map(points, np),
@@ -473,17 +502,20 @@ void deform_points_in_place(PointRange& points, const FeatureTemplate& fitted, c
 /// Moves a range's points in place by edits of a track through them (`ffit::deform`; a tube's
 /// points at a crossing go with the branch their normals face, where the range has normals).
 template <class PointRange, class NamedParameters = internal::Default>
-void deform_points_in_place(PointRange& points, const Track& track, const std::vector<Edit>& edits, const DeformOptions& options,
+void deform_points_in_place(PointRange& points, const Track& track, const std::vector<Edit>& edits,
+                            const DeformOptions& options,
                             const NamedParameters& np = CGAL::parameters::default_values()) {
   using Helper = CGAL::Point_set_processing_3_np_helper<PointRange, NamedParameters>;
   std::vector<Vec3> normals;
   for (const Vector& n : from_points(points, np).normals) normals.push_back(to_eigen(n));
-  internal::deform_through(points, Helper::get_point_map(points, np),
-                           [&](const std::vector<Vec3>& at) { return ffit::deform(at, track, edits, options, normals); });
+  internal::deform_through(points, Helper::get_point_map(points, np), [&](const std::vector<Vec3>& at) {
+    return ffit::deform(at, track, edits, options, normals);
+  });
 }
 
 /// `deform_points_in_place` with the default options (a fitted template's or a track's edits).
-template <class PointRange, class Feature, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class PointRange, class Feature, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 void deform_points_in_place(PointRange& points, const Feature& feature, const std::vector<Edit>& edits,
                             const NamedParameters& np = CGAL::parameters::default_values()) {
   deform_points_in_place(points, feature, edits, DeformOptions{}, np);
@@ -500,7 +532,8 @@ void swept_surface(const Track& track, FaceGraph& out, const SweepOptions& optio
 }
 
 /// The same with the default options.
-template <class FaceGraph, class NamedParameters = internal::Default, internal::if_named_parameters<NamedParameters> = 0>
+template <class FaceGraph, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
 void swept_surface(const Track& track, FaceGraph& out, const NamedParameters& np = CGAL::parameters::default_values()) {
   swept_surface(track, out, SweepOptions{}, np);
 }
@@ -544,7 +577,8 @@ template <class K>
 CGAL::Surface_mesh<typename K::Point_3> to_surface_mesh(const Mesh& mesh) {
   CGAL::Surface_mesh<typename K::Point_3> out;
   std::vector<typename CGAL::Surface_mesh<typename K::Point_3>::Vertex_index> index(mesh.num_vertices());
-  for (const Mesh::Vertex_index v : mesh.vertices()) index[v.idx()] = out.add_vertex(to_point_3<K>(to_eigen(mesh.point(v))));
+  for (const Mesh::Vertex_index v : mesh.vertices())
+    index[v.idx()] = out.add_vertex(to_point_3<K>(to_eigen(mesh.point(v))));
   for (const Mesh::Face_index f : mesh.faces()) {
     std::vector<typename CGAL::Surface_mesh<typename K::Point_3>::Vertex_index> corners;
     for (const Mesh::Vertex_index v : vertices_around_face(mesh.halfedge(f), mesh)) corners.push_back(index[v.idx()]);

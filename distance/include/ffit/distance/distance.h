@@ -23,7 +23,7 @@ namespace ffit {
 
 /// Distance to the nearest point of a point set (CGAL kd-tree, sliding-midpoint splits).
 class PointSetDistance final : public DistanceField {
-public:
+ public:
   /// \pre `points` is not empty.
   explicit PointSetDistance(std::vector<Point> points);
   /// The same from Eigen points, without a copy of them as CGAL points first (at millions of
@@ -44,7 +44,7 @@ public:
   /// The number of points.
   std::size_t size() const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -52,7 +52,7 @@ private:
 /// Distance to the nearest point of a triangle mesh or soup (CGAL AABB tree with accelerated
 /// distance queries). Degenerate (collinear) triangles are left out of the tree.
 class MeshDistance final : public DistanceField {
-public:
+ public:
   /// \pre `geometry` has at least one non-degenerate face.
   explicit MeshDistance(const Geometry& geometry);
   /// \pre `mesh` has at least one non-degenerate face.
@@ -62,7 +62,7 @@ public:
   /// Number of triangles in the tree (the non-degenerate faces).
   std::size_t face_count() const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -77,14 +77,14 @@ std::unique_ptr<DistanceField> make_distance_field(const Geometry& geometry);
 
 /// How `M(A, B)` integrates over the triangles of A.
 enum class Quadrature {
-  vertices,  ///< each vertex weighted by a third of its faces' area (exact for linear integrands)
-  midpoints  ///< edge midpoints, each weighted by a third of its faces' area (exact for quadratics)
+  vertices, ///< each vertex weighted by a third of its faces' area (exact for linear integrands)
+  midpoints ///< edge midpoints, each weighted by a third of its faces' area (exact for quadratics)
 };
 
 /// Points of A and their weights. For a mesh the weights are areas and sum to A's area; for a
 /// point set every point weighs 1 (a plain mean: a point set has no area).
 struct QuadratureRule {
-  std::vector<Vec3> points; ///< the rule's points
+  std::vector<Vec3> points;    ///< the rule's points
   std::vector<double> weights; ///< their weights
   /// The sum of the weights.
   double total_weight() const;
@@ -105,8 +105,8 @@ QuadratureRule quadrature(const FeatureTemplate& tmpl, const PartLayout& part);
 
 /// Options of `mdhd`.
 struct MdhdOptions {
-  Quadrature rule = Quadrature::vertices;                    ///< quadrature over A's triangles
-  double cap = std::numeric_limits<double>::infinity();      ///< each distance is min(d, cap) (data units)
+  Quadrature rule = Quadrature::vertices;               ///< quadrature over A's triangles
+  double cap = std::numeric_limits<double>::infinity(); ///< each distance is min(d, cap) (data units)
 };
 
 /// `M(A, B) = (integral over A of min(d(p, B), cap) dA) / area(A)`, the weighted mean over the
@@ -149,8 +149,8 @@ constexpr std::size_t hausdorff_sample_budget = 10'000'000;
 /// edges of at most `spacing` (or the coarser spacing the budget allows): a lower bound that is
 /// exact up to the achieved spacing (the distance is 1-Lipschitz), reported in `sampling`.
 /// Polls the stop flag (stop.h).
-double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing, HausdorffSampling* sampling = nullptr,
-                          std::size_t budget = hausdorff_sample_budget);
+double directed_hausdorff(const Geometry& A, const DistanceField& B, double spacing,
+                          HausdorffSampling* sampling = nullptr, std::size_t budget = hausdorff_sample_budget);
 
 /// Symmetric Hausdorff distance `max(h(A, B), h(B, A))`, exact up to `spacing` (or what the
 /// budget allows). `spacing <= 0` picks `default_hausdorff_spacing(A, B)`.

@@ -22,7 +22,7 @@ namespace ffit {
 /// Distance to the nearest point of a triangle mesh or soup, answered by Embree's `rtcPointQuery`.
 /// Degenerate (collinear) triangles are left out, as in `MeshDistance`.
 class EmbreeMeshDistance final : public DistanceField {
-public:
+ public:
   /// \pre `geometry` has at least one non-degenerate face.
   /// \throw InvalidArgument if ffit was built without Embree (see `available()`).
   explicit EmbreeMeshDistance(const Geometry& geometry);
@@ -33,7 +33,7 @@ public:
   /// Whether this build of ffit has the Embree back end (`FFIT_WITH_EMBREE`).
   static bool available();
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -43,7 +43,7 @@ private:
 /// boxes hold the double-precision point: for queries near the set, within a few of its extents,
 /// pruning never drops the nearest); the distances are computed in double precision.
 class EmbreePointSetDistance final : public DistanceField {
-public:
+ public:
   /// \pre `points` is not empty. \throw InvalidArgument if ffit was built without Embree.
   explicit EmbreePointSetDistance(const std::vector<Point>& points);
   ~EmbreePointSetDistance() override;
@@ -51,7 +51,7 @@ public:
   /// The number of points.
   std::size_t size() const;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -42,6 +42,7 @@ SurfaceSampling surface_sampling(const std::vector<Vec3>& points, const std::vec
 /// spread across the surface, which one point a cell would flatten), and at least the first in
 /// each cube `typical` wide (a pile of copies of one point keeps one); every other point is kept.
 /// Returns the indices kept, in order; empty where nothing is thinned.
-std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const LargeVector<double>& kth, double typical);
+std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const LargeVector<double>& kth,
+                                          double typical);
 
 } // namespace ffit

@@ -14,7 +14,7 @@ namespace ffit {
 /// A B-spline curve in R^D through given points at chord-length parameters in [0, 1]: the
 /// interpolating spline, or a least-squares (smoothing) one with fewer control points.
 class BSplineCurve {
-public:
+ public:
   /// Interpolates `points` (the columns, at least 2) with degree `min(degree, points - 1)`.
   /// \throw InvalidArgument with fewer than two points or coincident consecutive points.
   BSplineCurve(const Eigen::MatrixXd& points, int degree = 3);
@@ -44,7 +44,7 @@ public:
   /// two levels agree to 1e-10).
   double length(double a = 0, double b = 1) const;
 
-private:
+ private:
   BSplineCurve();
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -36,10 +36,10 @@ struct Edit {
   /// What an edit does.
   enum class Kind { scale, wave, straighten };
   Kind kind = Kind::scale; ///< what it does
-  std::string parameter; ///< scale: `radius`, `height`, `radius_u`, `radius_v`, `half_width` or `depth`
-  double factor = 1;     ///< scale: the new value over the old (> 0)
-  double amplitude = 0;  ///< wave: sideways displacement of the path, data units
-  double wavelength = 0; ///< wave: along the path's arc length, data units (> 0)
+  std::string parameter;   ///< scale: `radius`, `height`, `radius_u`, `radius_v`, `half_width` or `depth`
+  double factor = 1;       ///< scale: the new value over the old (> 0)
+  double amplitude = 0;    ///< wave: sideways displacement of the path, data units
+  double wavelength = 0;   ///< wave: along the path's arc length, data units (> 0)
 
   /// Multiplies a parameter by `factor`.
   static Edit scale(const std::string& parameter, double factor) { return {Kind::scale, parameter, factor, 0, 0}; }

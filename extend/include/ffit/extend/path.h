@@ -1,7 +1,7 @@
 /// \file
 /// The interpolated path of a track: its instances joined by a B-spline (their centers, normals
-/// and intrinsic parameters), sampled densely, with rotation-minimizing frames and arc length. The swept surface is built on it, and `deform`
-/// maps points to coordinates along it.
+/// and intrinsic parameters), sampled densely, with rotation-minimizing frames and arc length. The swept surface is
+/// built on it, and `deform` maps points to coordinates along it.
 #pragma once
 
 #include <vector>
@@ -16,14 +16,14 @@ namespace ffit {
 /// Samples of a track's path. A closed path's samples run once around; the segment from the
 /// last sample back to the first closes it.
 struct TrackPath {
-  TemplateType type = TemplateType::tube; ///< the tracked type
-  bool closed = false; ///< the track closed
-  std::vector<Vec3> centers; ///< the path's samples
-  std::vector<double> radii;       ///< the instances' width (`TrackStep::width`: a tube's r, a ridge's w)
-  std::vector<Vec3> normals;       ///< the instances' normal, square to the tangent
+  TemplateType type = TemplateType::tube;  ///< the tracked type
+  bool closed = false;                     ///< the track closed
+  std::vector<Vec3> centers;               ///< the path's samples
+  std::vector<double> radii;               ///< the instances' width (`TrackStep::width`: a tube's r, a ridge's w)
+  std::vector<Vec3> normals;               ///< the instances' normal, square to the tangent
   std::vector<Eigen::VectorXd> intrinsics; ///< the instances' intrinsic parameters (in their kind's order)
-  std::vector<CurveFrame> frames;  ///< rotation-minimizing frames of the centers
-  std::vector<double> arc;         ///< arc length of each sample from the first (polyline)
+  std::vector<CurveFrame> frames;          ///< rotation-minimizing frames of the centers
+  std::vector<double> arc;                 ///< arc length of each sample from the first (polyline)
 
   /// The number of samples.
   std::size_t size() const { return centers.size(); }

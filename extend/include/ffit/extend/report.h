@@ -9,8 +9,8 @@
 #include <string>
 
 #include "ffit/extend/track.h"
-#include "ffit/kernel/error.h"
 #include "ffit/fitting/fit.h"
+#include "ffit/kernel/error.h"
 #include "ffit/kernel/stop.h" // (Interrupted, which its calls throw when a stop is asked)
 #include "ffit/templates/templates.h"
 
@@ -24,7 +24,9 @@ namespace ffit {
 template <class Json>
 void check_finite(const Json& j, const std::string& key = "") {
   if (j.is_number_float() && !std::isfinite(j.template get<double>()))
-    throw Overflow("the result's '" + key + "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
+    throw Overflow(
+        "the result's '" + key +
+        "' is not a finite number (the input's numbers overflow what ffit computes in doubles); nothing written");
   if (j.is_object())
     for (const auto& [k, v] : j.items()) check_finite(v, key.empty() ? k : key + "." + k);
   if (j.is_array())

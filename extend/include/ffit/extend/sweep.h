@@ -13,10 +13,10 @@ namespace ffit {
 
 /// How densely the swept surface samples the track.
 struct SweepOptions {
-  int per_step = 4;     ///< cross-sections per step of the track
-  int around = 32;      ///< vertices around a closed cross-section (a tube's circle)
-  int across = 25;      ///< vertices across an open one (a ridge's)
-  double extent = 1.5;  ///< an open cross-section spans this many widths either side of the path (a ridge's crest)
+  int per_step = 4;    ///< cross-sections per step of the track
+  int around = 32;     ///< vertices around a closed cross-section (a tube's circle)
+  int across = 25;     ///< vertices across an open one (a ridge's)
+  double extent = 1.5; ///< an open cross-section spans this many widths either side of the path (a ridge's crest)
 };
 
 /// The swept surface through a track's instances. A tube is its wall (circles in

@@ -35,15 +35,15 @@ Estimator estimator_from_string(const std::string& name);
 /// fit went. `center` and `axis` are the track's path (the instance's center, and its axis turned
 /// the way the track runs); every other number is the instance's, by its parameter names.
 struct TrackStep {
-  int index = 0;           ///< position along the track, 0 at its first end
-  Vec3 center = Vec3::Zero(); ///< the instance's center, on the path
-  Vec3 axis = Vec3::UnitX(); ///< unit, pointing along the track
+  int index = 0;                                   ///< position along the track, 0 at its first end
+  Vec3 center = Vec3::Zero();                      ///< the instance's center, on the path
+  Vec3 axis = Vec3::UnitX();                       ///< unit, pointing along the track
   std::shared_ptr<const FeatureTemplate> instance; ///< the fitted instance (world units)
-  double objective = 0;    ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
-  int iterations = 0;      ///< BFGS iterations of this instance's fit
+  double objective = 0;        ///< mean of the points' |distance| to the instance, each capped at 3 noise levels
+  int iterations = 0;          ///< BFGS iterations of this instance's fit
   double prediction_error = 0; ///< distance from the estimator's predicted center to the refitted one
-  std::size_t points = 0;  ///< data points in its local region
-  double time_s = 0; ///< the step's time
+  std::size_t points = 0;      ///< data points in its local region
+  double time_s = 0;           ///< the step's time
 
   /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius_u" and
   /// "radius_v", a ridge's "height" and "half_width"), or the mean of those a scale alias names (a
@@ -62,12 +62,13 @@ struct TrackStep {
 /// Options of `track_tube`.
 struct TrackOptions {
   Estimator estimator = Estimator::bspline; ///< how the next pose is predicted
-  std::optional<Vec3> direction; ///< the direction to track in from the start; none: both ways
-  double step = 0;               ///< advance per step; 0: 0.8 times the local radius (a tube's mean radius, a ridge's half-width) of the last step
-  double gate = 0;               ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
-  int max_steps = 500;           ///< steps per direction
-  int bspline_window = 8;        ///< centers the B-spline runs through (it needs 5; before, the linear estimator is used)
-  bool warm_start = true;        ///< start each step's BFGS from the last step's inverse Hessian
+  std::optional<Vec3> direction;            ///< the direction to track in from the start; none: both ways
+  double step = 0; ///< advance per step; 0: 0.8 times the local radius (a tube's mean radius, a ridge's half-width) of
+                   ///< the last step
+  double gate = 0; ///< stop when a step's objective exceeds it; 0: 2.5 noise levels
+  int max_steps = 500;    ///< steps per direction
+  int bspline_window = 8; ///< centers the B-spline runs through (it needs 5; before, the linear estimator is used)
+  bool warm_start = true; ///< start each step's BFGS from the last step's inverse Hessian
   /// The engine of the ridge start's recognition (Algorithm 1 on balls about the start); the
   /// local regions are kd-tree range searches and the refits the instances' own distances, on
   /// either engine.
@@ -103,8 +104,8 @@ std::string to_string(TrackStop stop);
 
 /// One branch of a tracked tree of tubes.
 struct TrackBranch {
-  int id = 0;      ///< its index in `Track::branches`; 0 for the first (the track's own steps)
-  int parent = -1; ///< the branch it leaves; -1 for the first
+  int id = 0;                   ///< its index in `Track::branches`; 0 for the first (the track's own steps)
+  int parent = -1;              ///< the branch it leaves; -1 for the first
   std::vector<TrackStep> steps; ///< in order from its junction outwards (the first branch's: `Track::steps`)
   TrackStop stopped_because = TrackStop::none; ///< why it ended at its far end
   TrackStop stopped_inward = TrackStop::none;  ///< why it ended towards its parent (`junction` where it met it)
@@ -120,21 +121,21 @@ struct TrackJunction {
 /// A tracked tube or ridge.
 struct Track {
   TemplateType type = TemplateType::tube; ///< tube or ridge
-  std::vector<TrackStep> steps;  ///< in order along the path
+  std::vector<TrackStep> steps;           ///< in order along the path
   /// Why the track ended ahead (gate, left_region, max_steps, closed_loop: where it branches,
   /// why its first branch stopped before the tree was grown; `TrackBranch` says `junction`).
   TrackStop stopped_because = TrackStop::none;
-  TrackStop stopped_back = TrackStop::none;    ///< the same for the way back from the start (none when tracked one way)
+  TrackStop stopped_back = TrackStop::none; ///< the same for the way back from the start (none when tracked one way)
   /// Why, in words, where it says more than the word: the step that failed and the check it
   /// failed (its objective over the gate, its width jumping, its crest off the data, ...), or
   /// where the data ended; empty where nothing is said.
   std::string stop_detail;
   std::string stop_detail_back; ///< the same for the way back
-  bool closed = false;           ///< the path closed on its start
-  double noise = 0;              ///< noise estimated at the start (data units)
-  double step = 0;               ///< the advance per step at the start (each step's is 0.8 of its local radius unless one was given)
-  double gate = 0;               ///< the gate used
-  double length = 0;             ///< length of the polyline through the centers (closed: with the closing segment)
+  bool closed = false;          ///< the path closed on its start
+  double noise = 0;             ///< noise estimated at the start (data units)
+  double step = 0; ///< the advance per step at the start (each step's is 0.8 of its local radius unless one was given)
+  double gate = 0; ///< the gate used
+  double length = 0; ///< length of the polyline through the centers (closed: with the closing segment)
   double time_s = 0; ///< the whole track's time
   /// Every branch of a tube that branches (the first is `steps`), in the order found; empty for
   /// a track that does not branch.

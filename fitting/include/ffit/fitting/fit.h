@@ -52,14 +52,14 @@ Region prepare_region(const Geometry& geometry, const std::string& source = "reg
 
 /// Options of `fit_template`.
 struct FitOptions {
-  Direction direction = Direction::reverse; ///< which objective is minimized
-  int coarse_density = 5;                   ///< density of the first (low-density) stage
-  int fine_density = 30;                    ///< density of the last stage
-  int sigma_density = 60;                   ///< density of the dense T^I mesh for sigma and the report
+  Direction direction = Direction::reverse;     ///< which objective is minimized
+  int coarse_density = 5;                       ///< density of the first (low-density) stage
+  int fine_density = 30;                        ///< density of the last stage
+  int sigma_density = 60;                       ///< density of the dense T^I mesh for sigma and the report
   std::vector<double> lambda = {1.0, 0.5, 0.5}; ///< weight of the T^O term per stage
-  double truncation = 3.0;                  ///< robust scale of the last stage, in noise levels
-  std::size_t coarse_points = 1500;         ///< region points used in the first stage (a fixed subsample)
-  std::size_t fine_points = 20000;          ///< region points used in the final stage (and the standard errors)
+  double truncation = 3.0;                      ///< robust scale of the last stage, in noise levels
+  std::size_t coarse_points = 1500;             ///< region points used in the first stage (a fixed subsample)
+  std::size_t fine_points = 20000;              ///< region points used in the final stage (and the standard errors)
   /// Region points used in the fine (second) stage, at most `fine_points`: it only brings the
   /// coarse fit near the final optimum, which the final stage then reaches on `fine_points`
   /// (`fine_points` here too: the schedule before issue 17, each fine evaluation on every point).
@@ -77,7 +77,7 @@ struct FitOptions {
   /// as are those of the fits a type's choice between two bases discards. `fit_template`
   /// measures its fit exactly whatever this says.
   bool stop_hopeless = true;
-  int max_iterations = 200;                 ///< BFGS iterations per stage
+  int max_iterations = 200; ///< BFGS iterations per stage
   /// The engine of the exact measures (sigma, M(T^I, R) against the dense T^I); the region's
   /// own queries run on the engine it was prepared with.
   Engine engine = Engine::cgal;
@@ -112,11 +112,11 @@ void validate(const FitOptions& options);
 struct Score {
   double log_likelihood = 0;      ///< L, all of it
   double void_log_likelihood = 0; ///< the part of L from the void against the base's points there (0 without a void)
-  int parameters = 0;             ///< k, the hypothesis' free parameters (its noise and stray share, common to all, left out)
-  std::size_t points = 0;         ///< n, the points scored
-  double noise = 0;               ///< s at the optimum (world units)
-  double contamination = 0;       ///< e at the optimum
-  double bic = 0;                 ///< -2 L + k ln n
+  int parameters = 0;       ///< k, the hypothesis' free parameters (its noise and stray share, common to all, left out)
+  std::size_t points = 0;   ///< n, the points scored
+  double noise = 0;         ///< s at the optimum (world units)
+  double contamination = 0; ///< e at the optimum
+  double bic = 0;           ///< -2 L + k ln n
 };
 
 /// One standard error per parameter of a fit (world units; angles in degrees), from the sandwich
@@ -127,10 +127,11 @@ struct Score {
 /// the data does not bound it (the axis of a round bump; a length beyond ten patches, an angle
 /// beyond 90 degrees).
 struct StandardErrors {
-  double center = 0;          ///< length
-  double normal = 0;          ///< degrees
-  double axis = 0;            ///< degrees
-  Eigen::VectorXd intrinsic;  ///< one per intrinsic parameter, in the kind's order (0 for one held fixed: a sheet's depth)
+  double center = 0; ///< length
+  double normal = 0; ///< degrees
+  double axis = 0;   ///< degrees
+  Eigen::VectorXd
+      intrinsic; ///< one per intrinsic parameter, in the kind's order (0 for one held fixed: a sheet's depth)
 };
 
 /// A note on a fit that a person should read before believing its numbers.
@@ -153,16 +154,16 @@ std::optional<FitWarning> points_left_out(const Region& region);
 
 /// One stage of a fit.
 struct StageReport {
-  std::string name;         ///< "coarse", "fine", "final", or "rim" (a hole's rim refinement, reverse direction)
-  int density = 0;          ///< template density (0 for "rim")
-  std::size_t points = 0;   ///< region points used
-  double robust_scale = 0;  ///< c of the robust loss (local units)
-  double lambda = 0; ///< the stage's weight of the T^O term
-  double objective = 0;     ///< at the stage's optimum
-  int iterations = 0; ///< BFGS iterations
-  int evaluations = 0; ///< objective evaluations
+  std::string name;        ///< "coarse", "fine", "final", or "rim" (a hole's rim refinement, reverse direction)
+  int density = 0;         ///< template density (0 for "rim")
+  std::size_t points = 0;  ///< region points used
+  double robust_scale = 0; ///< c of the robust loss (local units)
+  double lambda = 0;       ///< the stage's weight of the T^O term
+  double objective = 0;    ///< at the stage's optimum
+  int iterations = 0;      ///< BFGS iterations
+  int evaluations = 0;     ///< objective evaluations
   BfgsStatus status = BfgsStatus::converged; ///< why BFGS stopped
-  double time_s = 0; ///< the stage's time
+  double time_s = 0;                         ///< the stage's time
 };
 
 /// Where a fit's time went (seconds; `FitResult::time_s` is their sum with what is left: the
@@ -172,29 +173,31 @@ struct FitPhases {
   double start = 0;    ///< the automatic start (`start_template`) or the copy of the given one
   double stages = 0;   ///< the BFGS stages ("coarse", "fine", "final")
   double refine = 0;   ///< the type's refinement (a hole's rim)
-  double measures = 0; ///< the measures: sigma, M(T^I, R), M(R, T^I), M(T^O, R) (against the dense T^I, or first-order: `FitResult::stopped_early`)
+  double measures = 0; ///< the measures: sigma, M(T^I, R), M(R, T^I), M(T^O, R) (against the dense T^I, or first-order:
+                       ///< `FitResult::stopped_early`)
   double score = 0;    ///< the decision's score (`Score`) with the void's evidence
   double errors = 0;   ///< the standard errors
 };
 
 /// The result of one fit. Geometry is in world units.
 struct FitResult {
-  TemplateType type = TemplateType::bump; ///< the type fitted
-  std::unique_ptr<FeatureTemplate> fitted; ///< the fitted template, in world coordinates
-  std::unique_ptr<FeatureTemplate> start;  ///< the automatic start, in world coordinates
+  TemplateType type = TemplateType::bump;   ///< the type fitted
+  std::unique_ptr<FeatureTemplate> fitted;  ///< the fitted template, in world coordinates
+  std::unique_ptr<FeatureTemplate> start;   ///< the automatic start, in world coordinates
   Direction direction = Direction::reverse; ///< the objective minimized
-  double objective = 0;     ///< the minimized objective (local units, as minimized)
-  double sigma = 0;         ///< robust sigma of the region's points against the dense T^I (world units; see `stopped_early`)
-  double mdhd = 0;          ///< M(T^I, R), area-weighted over the dense T^I (world units)
-  double mdhd_reverse = 0;  ///< M(R, T^I): mean over the points (isolated ones left out) of their exact distance (world units)
-  double void_distance = 0; ///< M(T^O, R) for a hole (world units), else 0
-  double robust_cap = 0;    ///< the distance cap used in sigma (world units)
-  int iterations = 0; ///< BFGS iterations, all stages
-  int evaluations = 0; ///< objective evaluations, all stages
-  bool converged = false; ///< the last stage converged (or stalled at its optimum)
+  double objective = 0;                     ///< the minimized objective (local units, as minimized)
+  double sigma = 0; ///< robust sigma of the region's points against the dense T^I (world units; see `stopped_early`)
+  double mdhd = 0;  ///< M(T^I, R), area-weighted over the dense T^I (world units)
+  double mdhd_reverse =
+      0; ///< M(R, T^I): mean over the points (isolated ones left out) of their exact distance (world units)
+  double void_distance = 0;                  ///< M(T^O, R) for a hole (world units), else 0
+  double robust_cap = 0;                     ///< the distance cap used in sigma (world units)
+  int iterations = 0;                        ///< BFGS iterations, all stages
+  int evaluations = 0;                       ///< objective evaluations, all stages
+  bool converged = false;                    ///< the last stage converged (or stalled at its optimum)
   BfgsStatus status = BfgsStatus::converged; ///< of the last stage
-  std::vector<StageReport> stages; ///< the stages, in order (with a type's refinement)
-  double plane_sigma = 0;   ///< robust sigma of the region's points against its base plane (world units)
+  std::vector<StageReport> stages;           ///< the stages, in order (with a type's refinement)
+  double plane_sigma = 0; ///< robust sigma of the region's points against its base plane (world units)
   /// The feature is there: its kind's verdict (`TemplateKind::judge`: by default its BIC below
   /// its base's alone, `score` against `base_score`), at most a quarter of the points left as
   /// strays (`Score::contamination`), and a size the data bounds (no infinite standard error on
@@ -202,14 +205,14 @@ struct FitResult {
   /// nothing, whose numbers are then the automatic start's. `recognize` chooses among the found
   /// candidates.
   bool found = true;
-  std::string failure;      ///< why not found ("" when found)
-  Score score;              ///< the fitted template's score (the decision's measure)
-  Score base_score;         ///< its base's alone on the same points (the flat hypothesis: the best of the bases fitted alone)
-  StandardErrors standard_errors; ///< of the fitted parameters
+  std::string failure; ///< why not found ("" when found)
+  Score score;         ///< the fitted template's score (the decision's measure)
+  Score base_score; ///< its base's alone on the same points (the flat hypothesis: the best of the bases fitted alone)
+  StandardErrors standard_errors;   ///< of the fitted parameters
   std::vector<FitWarning> warnings; ///< what to read before believing the numbers (empty: nothing)
-  std::size_t support = 0;  ///< the region's points on the feature (`TemplateKind::supports`)
-  double time_s = 0; ///< the fit's time
-  FitPhases phases;  ///< where it went
+  std::size_t support = 0;          ///< the region's points on the feature (`TemplateKind::supports`)
+  double time_s = 0;                ///< the fit's time
+  FitPhases phases;                 ///< where it went
   /// Its exact measures were skipped (`FitOptions::stop_hopeless`): its BIC was not below
   /// `stop_bound` (the recognition's winner's, or the flat base's alone), so it could not win;
   /// `sigma` and `mdhd_reverse` are then of the first-order distances to its own surface (the
@@ -240,8 +243,8 @@ FitResult fit_template(const Region& region, TemplateType type, const FitOptions
 /// start's frame, extents and depths through a logistic map onto their intervals and heights
 /// through `tanh` (`ParameterMap`, by the kind's roles). Exposed so the gradient can be checked
 /// against differences.
-Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options,
-                          int stage, Eigen::VectorXd& x0);
+Objective stage_objective(const Region& region, const FeatureTemplate& start, const FitOptions& options, int stage,
+                          Eigen::VectorXd& x0);
 
 /// Which of `points` (world units) a fit explains: within three of its noise levels
 /// (`Score::noise`) of its surface, the template continued beyond its patch as its own base (the
@@ -271,22 +274,22 @@ struct RecognizeOptions {
 struct Margin {
   double runner_up = 0; ///< the next best hypothesis' BIC minus the winner's (infinite when there is none)
   std::optional<TemplateType> runner_up_type; ///< the next best hypothesis (none: the flat base)
-  double none = 0;      ///< the flat base's BIC minus the winner's (0 when the winner is none)
+  double none = 0;                            ///< the flat base's BIC minus the winner's (0 when the winner is none)
 };
 
 /// Algorithm 1 with a stated model-selection rule: every type fitted, and the hypothesis with the
 /// smallest BIC (`Score`) chosen among the features that are there (`FitResult::found`) and the
 /// flat base alone ("none").
 struct Recognition {
-  std::optional<TemplateType> type; ///< the chosen type; none when no feature is there (`to_string`: "none")
+  std::optional<TemplateType> type;  ///< the chosen type; none when no feature is there (`to_string`: "none")
   std::vector<FitResult> candidates; ///< one fit a type, in the order of the types
-  double plane_sigma = 0;          ///< robust sigma of the points against the base plane (world units)
-  Score none;                      ///< the flat base alone (the best of the bases fitted alone, `none_base`)
+  double plane_sigma = 0;            ///< robust sigma of the points against the base plane (world units)
+  Score none;                        ///< the flat base alone (the best of the bases fitted alone, `none_base`)
   /// The surface of the hypothesis without a feature (world units): `none_base` at `none_pose`
   /// (its center at the region's middle, its normal, its axis as `Base::angle` measures it).
   Base none_base;
   Pose none_pose; ///< where `none_base` is (world units)
-  Margin margin;                   ///< how far the winner is ahead
+  Margin margin;  ///< how far the winner is ahead
   /// the winner is less than `RecognizeOptions::ambiguity` ahead of the runner-up, or the region
   /// holds too few points for any choice (`warnings`: "too_few_points")
   bool ambiguous = false;

@@ -18,8 +18,8 @@ struct CallControl {
   /// Called with the fraction of the call done (from 0 to 1, never decreasing) as the call goes,
   /// and at least every 50 ms or so while it runs (with the fraction so far); returning false
   /// stops the call, which then throws `Interrupted` ("stopped by its callback") and writes
-  /// nothing (its answer to the last call, with 1 once the work is done, stops nothing). It is called from the calling thread or from TBB's worker threads, never from two
-  /// at once; it must not call ffit itself. Empty: no callback.
+  /// nothing (its answer to the last call, with 1 once the work is done, stops nothing). It is called from the calling
+  /// thread or from TBB's worker threads, never from two at once; it must not call ffit itself. Empty: no callback.
   std::function<bool(double progress)> callback;
   /// At most this many threads for this call (a `tbb::task_arena` of its own: the application's
   /// other TBB work keeps its own limit); 0: the calling thread's arena's (one per core unless

@@ -14,14 +14,14 @@ namespace ffit {
 
 /// The answer to a closest-point query.
 struct Closest {
-  Vec3 point = Vec3::Zero();  ///< the nearest point of B
-  double distance = 0;        ///< |query - point|
-  std::size_t index = 0;      ///< the nearest point's index (point set) or the face's (mesh)
+  Vec3 point = Vec3::Zero(); ///< the nearest point of B
+  double distance = 0;       ///< |query - point|
+  std::size_t index = 0;     ///< the nearest point's index (point set) or the face's (mesh)
 };
 
 /// The distance to a fixed geometry B. Queries are const and safe to run from several threads.
 class DistanceField {
-public:
+ public:
   virtual ~DistanceField() = default;
   /// The nearest point of B to `query`.
   virtual Closest closest(const Vec3& query) const = 0;
@@ -30,11 +30,11 @@ public:
   /// Number of queries answered so far (for benchmarks and reports).
   std::size_t queries() const { return queries_.load(std::memory_order_relaxed); }
 
-protected:
+ protected:
   /// Counts one query (an engine calls it once per `closest`).
   void count_query() const { queries_.fetch_add(1, std::memory_order_relaxed); }
 
-private:
+ private:
   mutable std::atomic<std::size_t> queries_{0};
 };
 

@@ -26,7 +26,7 @@ inline std::string message_number(double x, int digits = 6) {
 
 /// Base of every exception ffit throws on purpose. Its message is one line (`one_line`).
 class Error : public std::runtime_error {
-public:
+ public:
   /// An error with this message (made one line).
   explicit Error(const std::string& message) : std::runtime_error(one_line(message)) {}
 };
@@ -34,7 +34,7 @@ public:
 /// The input cannot be used: unreadable or malformed file, no points, non-finite coordinates,
 /// a region of interest with too few points. The message is one line, `FILE: problem`.
 class InvalidInput : public Error {
-public:
+ public:
   /// The problem with a file (an empty `file`: the message is the problem alone).
   InvalidInput(const std::string& file, const std::string& problem)
       : Error(file.empty() ? problem : file + ": " + problem), file_(file), problem_(problem) {}
@@ -43,14 +43,14 @@ public:
   /// What is wrong with it.
   const std::string& problem() const { return problem_; }
 
-private:
+ private:
   std::string file_;
   std::string problem_;
 };
 
 /// Bad usage: an unknown flag value, contradictory options, a malformed `--roi`.
 class InvalidArgument : public Error {
-public:
+ public:
   using Error::Error; ///< an error with a message
 };
 
@@ -59,20 +59,20 @@ public:
 /// its surface cannot take (the plate around a hole folding over). The message says why in the
 /// edit's own terms (a parameter's name, a factor).
 class InvalidEdit : public InvalidArgument {
-public:
+ public:
   using InvalidArgument::InvalidArgument; ///< an error with a message
 };
 
 /// A number of a result that is not finite: an overflow somewhere (the input's numbers beyond what
 /// ffit computes in doubles). A report refuses it rather than write it as JSON's null.
 class Overflow : public Error {
-public:
+ public:
   using Error::Error; ///< an error with a message
 };
 
 /// Writing an output file failed.
 class IOError : public Error {
-public:
+ public:
   using Error::Error; ///< an error with a message
 };
 

@@ -2,8 +2,9 @@
 /// Reading scans and writing results. Readers pick the format by the file ending
 /// (`.xyz .ply .off .obj .stl`, case-insensitive); they are ffit's own (one file a format in
 /// kernel/src/, each reading its input once, forward, by lines for the text formats), not CGAL's.
-/// Writers write `.ply` (with per-vertex scalar properties), `.off` and `.xyz`. Every write goes to a temporary file in the target's folder that is
-/// renamed over the target only when complete, so a failed run never leaves a truncated file.
+/// Writers write `.ply` (with per-vertex scalar properties), `.off` and `.xyz`. Every write goes to a temporary file in
+/// the target's folder that is renamed over the target only when complete, so a failed run never leaves a truncated
+/// file.
 #pragma once
 
 #include <cstddef>
@@ -48,19 +49,18 @@ struct ReadOptions {
 /// refused); blank lines and lines
 /// starting with `#` are skipped, and a first line of one whole number is the point count the file
 /// must hold; `.pwn` (CGAL's points with normals) is read as `.xyz`. `.ply` (ASCII, one element a
-/// line, or binary; faces optional, normals `nx ny nz` read when present), `.off`, `.obj` (a file without faces is a point set), `.stl` (binary or
-/// ASCII; corners at one position are one vertex). A UTF-8 byte-order mark is skipped. A file
-/// with faces gives a mesh, whose `normals` are the faces' vertex normals (a point set keeps the
-/// file's normals).
+/// line, or binary; faces optional, normals `nx ny nz` read when present), `.off`, `.obj` (a file without faces is a
+/// point set), `.stl` (binary or ASCII; corners at one position are one vertex). A UTF-8 byte-order mark is skipped. A
+/// file with faces gives a mesh, whose `normals` are the faces' vertex normals (a point set keeps the file's normals).
 ///
 /// \throw InvalidInput, with the message `PATH: problem`, when the file is missing, is a folder
 ///   or a socket, has an unknown ending, is empty, holds no points, has a malformed line or
 ///   header (with its line), a number a double cannot hold, a non-finite coordinate, a
 ///   placeholder coordinate (the largest float or double), a non-finite normal, a face index out
 ///   of range, a face that is not a triangle, or faces in a form it does not read (a PLY's
-///   triangle strips, a single index for a face's list); when it holds less or more than its header declares (truncated, or
-///   data after the last element), or more points than `options.max_points`; and, when its
-///   ending's reader fails, names the format the content has if it is another one ffit reads.
+///   triangle strips, a single index for a face's list); when it holds less or more than its header declares
+///   (truncated, or data after the last element), or more points than `options.max_points`; and, when its ending's
+///   reader fails, names the format the content has if it is another one ffit reads.
 Geometry read_geometry(const std::string& path, const ReadOptions& options = {});
 
 /// Per-vertex scalar properties to write with a PLY file (name -> one value per point).
@@ -77,10 +77,10 @@ struct OutputTarget {
             ///< name sees the new content (not atomically: a failure while writing it leaves it cut)
   };
   Kind kind = Kind::file; ///< what it is
-  std::string given;    ///< the name as given
-  std::string path;     ///< the file or device written (a symbolic link's target), "stdout" for "-"
-  int fd = -1;          ///< a stream's descriptor
-  std::string identity; ///< the same for two names of one target (and for an input, file_identity)
+  std::string given;      ///< the name as given
+  std::string path;       ///< the file or device written (a symbolic link's target), "stdout" for "-"
+  int fd = -1;            ///< a stream's descriptor
+  std::string identity;   ///< the same for two names of one target (and for an input, file_identity)
   bool shareable = false; ///< a character device: two outputs may both go there (/dev/null)
 };
 
@@ -108,7 +108,7 @@ bool is_stream(const std::string& path);
 /// touched, and the temporary files of a batch that is not committed (an error, a stop) are
 /// removed when it is destroyed.
 class OutputFiles {
-public:
+ public:
   OutputFiles();
   ~OutputFiles();
   OutputFiles(const OutputFiles&) = delete;
@@ -122,7 +122,7 @@ public:
   ///   IOError, with the system's reason, when an output could not be written.
   void commit();
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
@@ -137,8 +137,7 @@ void write_text_file(OutputFiles& outputs, const std::string& path, const std::s
 /// Writes `geometry` (points, normals if present, faces if any) to `path` as binary little-endian
 /// PLY, with every entry of `properties` as a `double` vertex property of that name.
 /// \pre each property has one value per point. \throw IOError when the file cannot be written.
-void write_ply(const std::string& path, const Geometry& geometry,
-               const ScalarProperties& properties = {});
+void write_ply(const std::string& path, const Geometry& geometry, const ScalarProperties& properties = {});
 
 /// Writes `geometry` as ASCII OFF (17 significant digits). \throw IOError.
 void write_off(const std::string& path, const Geometry& geometry);
@@ -163,8 +162,7 @@ void check_geometry_ending(const std::string& path);
 void check_geometry(const Geometry& geometry, const std::string& source);
 
 /// Writes in `geometry_format(path)`. \throw InvalidArgument for an ending it does not write.
-void write_geometry(const std::string& path, const Geometry& geometry,
-                    const ScalarProperties& properties = {});
+void write_geometry(const std::string& path, const Geometry& geometry, const ScalarProperties& properties = {});
 
 /// Writes `text` to `path` through a temporary file and a rename. \throw IOError.
 void write_text_file(const std::string& path, const std::string& text);

@@ -35,10 +35,14 @@ struct LargeAllocator {
   void deallocate(T* p, std::size_t n) noexcept { detail::free_large(p, n * sizeof(T)); }
   /// Every instance can free what another allocated.
   template <class U>
-  bool operator==(const LargeAllocator<U>&) const noexcept { return true; }
+  bool operator==(const LargeAllocator<U>&) const noexcept {
+    return true;
+  }
   /// (see ==)
   template <class U>
-  bool operator!=(const LargeAllocator<U>&) const noexcept { return false; }
+  bool operator!=(const LargeAllocator<U>&) const noexcept {
+    return false;
+  }
 };
 
 /// A vector of millions of elements (see the file's description).

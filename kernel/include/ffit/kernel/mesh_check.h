@@ -13,11 +13,11 @@ namespace ffit {
 
 /// What `check_surface` found.
 struct SurfaceCheck {
-  bool valid = false;                   ///< the halfedge structure is valid (oriented, manifold)
-  std::size_t degenerate_faces = 0;     ///< faces with collinear vertices (exact test)
-  std::size_t self_intersections = 0;   ///< intersecting pairs of non-adjacent faces (exact test)
+  bool valid = false;                                         ///< the halfedge structure is valid (oriented, manifold)
+  std::size_t degenerate_faces = 0;                           ///< faces with collinear vertices (exact test)
+  std::size_t self_intersections = 0;                         ///< intersecting pairs of non-adjacent faces (exact test)
   std::vector<std::array<std::size_t, 2>> intersecting_faces; ///< those pairs, as face indices
-  std::size_t boundary_loops = 0;       ///< open rims
+  std::size_t boundary_loops = 0;                             ///< open rims
   /// For a closed mesh: its faces point away from the enclosed volume (exact orientation test
   /// at the extreme vertex). Always false for an open mesh.
   bool outward_oriented = false;

@@ -15,7 +15,8 @@ namespace ffit {
 /// (or inline when `n` is below `grain` or one thread is allowed). `body` must be safe to run
 /// concurrently on disjoint ranges. \throw Interrupted (stop.h) when a stop is requested: the
 /// loop asks between ranges (inline, ranges of 65,536 indices).
-void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body, std::size_t grain = 256);
+void parallel_for(std::size_t n, const std::function<void(std::size_t begin, std::size_t end)>& body,
+                  std::size_t grain = 256);
 
 /// Calls `body(k)` once for each `k` of `order`, taken in that order by whichever thread is free
 /// (one after the other where one thread is allowed): for a few long tasks of unequal length,
@@ -34,14 +35,14 @@ void parallel_invoke(const std::function<void()>& first, const std::function<voi
 /// application's own too, so it is for a program that is its own job (the `ffit` tool); a library
 /// call is limited by its own `CallControl::threads` (control.h).
 class ThreadLimit {
-public:
+ public:
   /// At most `threads` threads while it lives (0: one per core).
   explicit ThreadLimit(int threads);
   ~ThreadLimit();
   ThreadLimit(const ThreadLimit&) = delete;
   ThreadLimit& operator=(const ThreadLimit&) = delete;
 
-private:
+ private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

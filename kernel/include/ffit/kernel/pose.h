@@ -31,15 +31,12 @@ struct Pose {
   /// The pose with `center`, normal `normal` and principal direction `axis` (projected into
   /// the plane normal to `normal`; any perpendicular direction if `axis` is parallel to it).
   /// \pre `normal` is not zero.
-  static Pose from_axes(const Eigen::Vector3d& center, const Eigen::Vector3d& normal,
-                        const Eigen::Vector3d& axis);
+  static Pose from_axes(const Eigen::Vector3d& center, const Eigen::Vector3d& normal, const Eigen::Vector3d& axis);
 
   /// World coordinates of local `(x, y, z)`: `o + x u + y v + z n`.
   Eigen::Vector3d to_world(const Eigen::Vector3d& local) const { return center + matrix() * local; }
   /// Local coordinates of a world point.
-  Eigen::Vector3d to_local(const Eigen::Vector3d& world) const {
-    return matrix().transpose() * (world - center);
-  }
+  Eigen::Vector3d to_local(const Eigen::Vector3d& world) const { return matrix().transpose() * (world - center); }
 };
 
 /// A unit vector perpendicular to `n` (deterministic choice). \pre `n` is not zero.

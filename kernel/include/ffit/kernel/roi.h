@@ -15,7 +15,7 @@ namespace ffit {
 struct Roi {
   /// Its shape.
   enum class Kind { all, sphere, box };
-  Kind kind = Kind::all; ///< everything, a sphere or a box
+  Kind kind = Kind::all;      ///< everything, a sphere or a box
   Vec3 center = Vec3::Zero(); ///< sphere center
   double radius = 0;          ///< sphere radius (> 0)
   Vec3 min = Vec3::Zero();    ///< box corner with the smallest coordinates
@@ -52,7 +52,7 @@ struct RegionSampling {
   double area = 0;          ///< the area of the faces that meet the region (input units)
   /// the triangles of the surface cut to the region (`region_of`'s `surface`; 0 when not asked)
   std::size_t surface_faces = 0;
-  double surface_area = 0;  ///< their area (input units): the region's own area
+  double surface_area = 0; ///< their area (input units): the region's own area
 };
 
 /// The region of an input as a fit sees it. A point set: its points inside `roi`

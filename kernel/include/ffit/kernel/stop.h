@@ -12,7 +12,7 @@ namespace ffit {
 /// The work was stopped on request: by `request_stop`, or by a call's callback returning false
 /// (control.h).
 class Interrupted : public Error {
-public:
+ public:
   /// Stopped by `request_stop` ("interrupted").
   Interrupted() : Error("interrupted") {}
   /// Stopped so (its message).

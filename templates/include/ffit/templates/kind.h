@@ -6,8 +6,8 @@
 /// fit (a hole's rim), whether a fit found it, and what `deform` does to the points it covers.
 /// The kinds are found by type or name in one registry (`template_kind`, `template_kinds`);
 /// fitting, recognition, tracking's instances, swept surfaces, the report reader and writer and
-/// `deform` go through it and name no type. A kind depends only on the kernel's interfaces (distance fields, BFGS), not on an
-/// engine.
+/// `deform` go through it and name no type. A kind depends only on the kernel's interfaces (distance fields, BFGS), not
+/// on an engine.
 #pragma once
 
 #include <functional>
@@ -37,7 +37,7 @@ enum class ParameterRole {
 
 /// One intrinsic parameter: its name in TEMPLATES.md and reports, and its role.
 struct ParameterSpec {
-  std::string name; ///< its name
+  std::string name;                           ///< its name
   ParameterRole role = ParameterRole::extent; ///< what it is
   /// the value a report written without it means (a parameter added to its type later: a
   /// hole's `chamfer`, 0), or none where a report must have it
@@ -61,18 +61,18 @@ struct ParameterMap {
 /// What a type's own objective term sees in one stage of a fit. The stage works in the frame
 /// of its start (the start's pose is the identity there).
 struct StageContext {
-  const Region& region; ///< the region fitted
+  const Region& region;                     ///< the region fitted
   Direction direction = Direction::reverse; ///< the objective minimized
-  int density = 5;   ///< the stage's template density
-  double scale = 1;  ///< the robust scale c of the stage's loss (local units)
-  double lambda = 1; ///< the stage's weight of the T^O term
+  int density = 5;                          ///< the stage's template density
+  double scale = 1;                         ///< the robust scale c of the stage's loss (local units)
+  double lambda = 1;                        ///< the stage's weight of the T^O term
   /// The nearest of the region's inlier points to a point given in the stage's frame, in that frame.
   std::function<Closest(const Vec3&)> closest;
 };
 
 /// A term a type adds to the objective of each stage.
 class ObjectiveTerm {
-public:
+ public:
   virtual ~ObjectiveTerm() = default;
   /// Adds the term at the template's current parameters `q` (stage frame) into the objective
   /// `f`, and its derivative with respect to q into `grad`.
@@ -81,14 +81,14 @@ public:
 
 /// A stage a type runs after the staged fit (a hole's rim), for the report.
 struct Refinement {
-  std::string name;         ///< the stage's name in the report ("rim")
-  std::size_t points = 0;   ///< region points used
-  double robust_scale = 0;  ///< its scale (local units)
-  double objective = 0; ///< its objective at the end
-  int iterations = 0; ///< BFGS iterations
-  int evaluations = 0; ///< objective evaluations
+  std::string name;                          ///< the stage's name in the report ("rim")
+  std::size_t points = 0;                    ///< region points used
+  double robust_scale = 0;                   ///< its scale (local units)
+  double objective = 0;                      ///< its objective at the end
+  int iterations = 0;                        ///< BFGS iterations
+  int evaluations = 0;                       ///< objective evaluations
   BfgsStatus status = BfgsStatus::converged; ///< why it stopped
-  double time_s = 0; ///< its time
+  double time_s = 0;                         ///< its time
 };
 
 /// What a fit measured, for the decision whether its feature is there: the Bayesian information
@@ -112,7 +112,7 @@ struct VoidEvidence {
 
 /// Whether a fitted feature is there, and why not.
 struct Verdict {
-  bool found = true; ///< the feature is there
+  bool found = true;   ///< the feature is there
   std::string failure; ///< "" when found
 };
 
@@ -121,12 +121,12 @@ struct Verdict {
 /// path, sample k to k + 1, face the template's normal side.
 struct Section {
   std::vector<Sample> samples; ///< the samples, in order
-  bool closed = false; ///< around (the last joins the first), or across
+  bool closed = false;         ///< around (the last joins the first), or across
 };
 
 /// A template type (see the file's comment).
 class TemplateKind {
-public:
+ public:
   virtual ~TemplateKind() = default;
 
   /// The type.
@@ -148,7 +148,8 @@ public:
 
   /// A template of this type: its pose, intrinsics in the order of `intrinsics()`, and its
   /// patch (for a type without one, `length_x` is the segment length). \pre the sizes match.
-  virtual std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& intrinsic, const Patch& patch) const = 0;
+  virtual std::unique_ptr<FeatureTemplate> make(const Pose& pose, const Eigen::VectorXd& intrinsic,
+                                                const Patch& patch) const = 0;
   /// The automatic start in a region (local units). It may hold non-finite numbers where the
   /// region gives nothing to go on; the fitter replaces them from the roles.
   /// \throw InvalidArgument for a type not `fitted_in_region`.
@@ -159,7 +160,8 @@ public:
   /// The optimizer's maps for a template of this type in a patch (by default from the roles).
   virtual ParameterMap parameter_map(const FeatureTemplate& t, const Patch& patch) const;
   /// The type's own term of a stage's objective (a hole's void), or null.
-  virtual std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context, const FeatureTemplate& stage_start) const;
+  virtual std::unique_ptr<ObjectiveTerm> objective_term(const StageContext& context,
+                                                        const FeatureTemplate& stage_start) const;
   /// A refinement after the stages, on the fitted template in local units; none by default.
   virtual std::optional<Refinement> refine(const Region& region, FeatureTemplate& local, Direction direction) const;
   /// Whether the fitted feature (world units) is there: by default, it explains the points

@@ -22,9 +22,9 @@ namespace ffit {
 /// (`world = offset + scale * local`, RMS radius 1 over the points not detached), so fits are
 /// equally conditioned at any size and far from the origin.
 struct Region {
-  std::vector<Vec3> points;   ///< local coordinates
-  std::vector<Vec3> normals;  ///< empty, or one unit normal per point (file or mesh normals)
-  std::vector<char> outlier;  ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
+  std::vector<Vec3> points;  ///< local coordinates
+  std::vector<Vec3> normals; ///< empty, or one unit normal per point (file or mesh normals)
+  std::vector<char> outlier; ///< 1 for isolated points (10th neighbour beyond twice the median), else 0
   /// Points of the geometry left out as detached from the region: beyond 20 median distances of
   /// its median and beyond an empty gap as wide as the scan's reach before it (glitches,
   /// placeholders, another object: twenty copies of a 0,0,0 in a scan with UTM coordinates are

@@ -13,13 +13,14 @@ namespace ffit {
 
 /// Options of `sample_surface`.
 struct ScanOptions {
-  std::size_t points = 5000;   ///< samples drawn by area over the surface
-  double noise = 0;            ///< standard deviation of Gaussian noise along the face normal (data units)
-  double outlier_fraction = 0; ///< extra points, uniform in the bounding box grown by 5% per side, as a fraction of `points`
+  std::size_t points = 5000; ///< samples drawn by area over the surface
+  double noise = 0;          ///< standard deviation of Gaussian noise along the face normal (data units)
+  double outlier_fraction =
+      0; ///< extra points, uniform in the bounding box grown by 5% per side, as a fraction of `points`
   /// Points for which this returns true are dropped (a missing part). Empty: nothing dropped.
   std::function<bool(const Vec3&)> missing;
-  unsigned seed = 1;           ///< random seed (runs with the same seed give the same scan)
-  bool with_normals = true;    ///< give each sample its face's normal (outliers get none: zero)
+  unsigned seed = 1;        ///< random seed (runs with the same seed give the same scan)
+  bool with_normals = true; ///< give each sample its face's normal (outliers get none: zero)
 };
 
 /// Samples a triangle mesh by area into a point set.
@@ -58,8 +59,8 @@ Mesh sweep_circle(const std::vector<Vec3>& centers, const std::vector<double>& r
 /// `radii_u[i]` along `cos(angles[i]) normal + sin(angles[i]) binormal` of the rotation-minimizing
 /// frame and `radii_v[i]` square to it, otherwise as `sweep_circle` (which is this with equal radii).
 /// \throw InvalidArgument as `sweep_circle`, and for sizes that differ.
-Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u, const std::vector<double>& radii_v,
-                   const std::vector<double>& angles, bool closed, int around = 32);
+Mesh sweep_ellipse(const std::vector<Vec3>& centers, const std::vector<double>& radii_u,
+                   const std::vector<double>& radii_v, const std::vector<double>& angles, bool closed, int around = 32);
 
 /// One round tube of a tree (`sample_tube_tree`): its centerline and radius.
 struct TreeTube {
@@ -78,7 +79,8 @@ Geometry sample_tube_tree(const std::vector<TreeTube>& tubes, const ScanOptions&
 /// The graph of `z(x, y)` over the rectangle `[x0, x1] x [y0, y1]`, an `nx x ny` grid of
 /// vertices split into triangles facing +z. \throw InvalidArgument for an empty rectangle or
 /// fewer than 2 x 2 vertices.
-Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx, int ny);
+Mesh height_field(const std::function<double(double, double)>& z, double x0, double x1, double y0, double y1, int nx,
+                  int ny);
 
 /// `n` points of a helix about the z axis: radius, rise per turn, number of turns, from (radius, 0, 0).
 std::vector<Vec3> helix_centerline(double radius, double pitch, double turns, int n);

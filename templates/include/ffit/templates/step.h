@@ -13,9 +13,9 @@ namespace ffit {
 
 /// step: `z(x, y) = height * S(y / half_width)`, `S` the normalized integral of the profile.
 struct StepParams {
-  Pose pose;              ///< a point of the step's middle line on its lower base (z = 0 side), normal, axis (the step's direction)
-  double height = 1;      ///< h, signed: the surface rises by h along v = normal x axis (h < 0: it falls)
-  double half_width = 1;  ///< w, half the width of the band over which it rises (> 0)
+  Pose pose; ///< a point of the step's middle line on its lower base (z = 0 side), normal, axis (the step's direction)
+  double height = 1;     ///< h, signed: the surface rises by h along v = normal x axis (h < 0: it falls)
+  double half_width = 1; ///< w, half the width of the band over which it rises (> 0)
 };
 
 /// `S(t) = 0` for `t <= -1`, `1` for `t >= 1`, and between `1/2 + 35/32 (t - t^3 + 3 t^5 / 5 - t^7 / 7)`:
@@ -24,7 +24,7 @@ double step_profile(double t);
 
 /// A step on its patch (TEMPLATES-ADDED.md).
 class StepTemplate final : public FeatureTemplate {
-public:
+ public:
   StepParams params; ///< its parameters
   Patch patch;       ///< the patch it runs across
 

@@ -36,10 +36,10 @@ TemplateType template_type_from_string(const std::string& name);
 /// of the template's base plane, fixed for one fit. It follows the base plane as the normal
 /// tilts, but neither moves with the template's origin nor turns with its axis.
 struct Patch {
-  Vec3 center = Vec3::Zero();        ///< a point the patch center projects from (data units)
-  Vec3 reference = Vec3::UnitX();    ///< the patch's first in-plane direction, before projection
-  double length_x = 1;               ///< side along the projected `reference` (data units, > 0)
-  double length_y = 1;               ///< side along `normal x reference` (data units, > 0)
+  Vec3 center = Vec3::Zero();     ///< a point the patch center projects from (data units)
+  Vec3 reference = Vec3::UnitX(); ///< the patch's first in-plane direction, before projection
+  double length_x = 1;            ///< side along the projected `reference` (data units, > 0)
+  double length_y = 1;            ///< side along `normal x reference` (data units, > 0)
 };
 
 /// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"): a height field `z_B(x, y)` in
@@ -66,8 +66,8 @@ BaseType base_type_from_string(const std::string& name);
 /// cylinder's `base_k2`, are held: the fit does not move them).
 struct Base {
   BaseType type = BaseType::plane; ///< which surface
-  double k1 = 0;    ///< the first principal curvature (1 / data units), along `xa`
-  double k2 = 0;    ///< the second, along `ya` (0 for a cylinder, k1 for a sphere)
+  double k1 = 0;                   ///< the first principal curvature (1 / data units), along `xa`
+  double k2 = 0;                   ///< the second, along `ya` (0 for a cylinder, k1 for a sphere)
   double angle = 0; ///< a: the turn of the first principal direction from the axis about the normal (radians)
 };
 
@@ -86,37 +86,37 @@ double above_base(const Base& base, const Vec3& local);
 
 /// bump: `z(x, y) = height * phi(rho)`, `rho^2 = (x/radius_u)^2 + (y/radius_v)^2`.
 struct BumpParams {
-  Pose pose;             ///< center on the base plane, normal, axis (long semi-axis)
-  double height = 1;     ///< h, signed (h < 0 is a cavity), data units
-  double radius_u = 1;   ///< a, semi-axis along `axis` where the bump meets its base (> 0)
-  double radius_v = 1;   ///< b, semi-axis along `normal x axis` (> 0; a >= b by convention)
+  Pose pose;           ///< center on the base plane, normal, axis (long semi-axis)
+  double height = 1;   ///< h, signed (h < 0 is a cavity), data units
+  double radius_u = 1; ///< a, semi-axis along `axis` where the bump meets its base (> 0)
+  double radius_v = 1; ///< b, semi-axis along `normal x axis` (> 0; a >= b by convention)
 };
 
 /// ridge: `z(x, y) = height * phi(y / half_width)` across the whole patch.
 struct RidgeParams {
-  Pose pose;              ///< a point on the crest line's base, normal, axis (ridge direction)
-  double height = 1;      ///< h, signed (h < 0 is a groove), data units
-  double half_width = 1;  ///< w, half the width of the ridge's foot (> 0)
+  Pose pose;             ///< a point on the crest line's base, normal, axis (ridge direction)
+  double height = 1;     ///< h, signed (h < 0 is a groove), data units
+  double half_width = 1; ///< w, half the width of the ridge's foot (> 0)
 };
 
 /// hole: the base plane with the elliptical hole `(x/radius_u)^2 + (y/radius_v)^2 < 1`, `T^I`
 /// the patch minus the hole plus a wall of `depth` along `-normal` (its top `chamfer` inset at 45
 /// degrees), `T^O` the hole's disk.
 struct HoleParams {
-  Pose pose;             ///< hole center on the base plane, normal, axis (long semi-axis)
-  double radius_u = 1;   ///< a (> 0)
-  double radius_v = 1;   ///< b (> 0; a >= b by convention)
-  double depth = 0;      ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
-  double chamfer = 0;    ///< c >= 0: the wall's first c of depth runs in at 45 degrees (TEMPLATES-ADDED.md)
+  Pose pose;           ///< hole center on the base plane, normal, axis (long semi-axis)
+  double radius_u = 1; ///< a (> 0)
+  double radius_v = 1; ///< b (> 0; a >= b by convention)
+  double depth = 0;    ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
+  double chamfer = 0;  ///< c >= 0: the wall's first c of depth runs in at 45 degrees (TEMPLATES-ADDED.md)
 };
 
 /// tube: one instance is the wall `o + s u + b cos(t) v + a sin(t) n`, `|s| <= length / 2`, an
 /// elliptic section with semi-axes `a = radius_u` along n (the section axis) and `b = radius_v`
 /// along v (a circle of radius r when a = b = r); `T^O` is the section scaled by 0.8 at `s = 0`.
 struct TubeParams {
-  Pose pose;            ///< a point on the tube's axis; `axis` (u) is the tube's direction, `normal` (n) its section's major axis
-  double radius_u = 1;  ///< a (> 0): the semi-axis along n
-  double radius_v = 1;  ///< b (> 0; a >= b by convention): the semi-axis along v
+  Pose pose; ///< a point on the tube's axis; `axis` (u) is the tube's direction, `normal` (n) its section's major axis
+  double radius_u = 1; ///< a (> 0): the semi-axis along n
+  double radius_v = 1; ///< b (> 0; a >= b by convention): the semi-axis along v
 
   TubeParams() = default;
   /// A round section of radius `r`.
@@ -152,15 +152,15 @@ struct Layout {
 /// A digitized template. Vertex `i` of `inner` is `layout.inner.samples[i]` (the same for
 /// `outer`), so a Jacobian per vertex is `point(layout.inner.samples[i], J)`.
 struct Digitized {
-  Mesh inner; ///< T^I, consistently oriented (normal side = the template's `normal` side)
-  Mesh outer; ///< T^O
+  Mesh inner;    ///< T^I, consistently oriented (normal side = the template's `normal` side)
+  Mesh outer;    ///< T^O
   Layout layout; ///< where the vertices sit in the domain
 };
 
 /// The template interface. Parameter vector layout: `[center (3), rotation vector (3),
 /// intrinsic parameters in the order of TEMPLATES.md]`.
 class FeatureTemplate {
-public:
+ public:
   virtual ~FeatureTemplate() = default;
 
   /// The surface the template sits on (a plane unless a fit chose a curved one). A tube has none.
@@ -230,9 +230,9 @@ public:
 
 /// A bump on its patch (TEMPLATES.md).
 class BumpTemplate final : public FeatureTemplate {
-public:
+ public:
   BumpParams params; ///< its parameters
-  Patch patch;   ///< the patch it covers
+  Patch patch;       ///< the patch it covers
 
   BumpTemplate() = default;
   /// A bump of these parameters on this patch.
@@ -254,9 +254,9 @@ public:
 
 /// A ridge on its patch (TEMPLATES.md).
 class RidgeTemplate final : public FeatureTemplate {
-public:
+ public:
   RidgeParams params; ///< its parameters
-  Patch patch;   ///< the patch it covers
+  Patch patch;        ///< the patch it covers
 
   RidgeTemplate() = default;
   /// A ridge of these parameters on this patch.
@@ -278,9 +278,9 @@ public:
 
 /// A hole on its patch (TEMPLATES.md).
 class HoleTemplate final : public FeatureTemplate {
-public:
+ public:
   HoleParams params; ///< its parameters
-  Patch patch;   ///< the patch it covers
+  Patch patch;       ///< the patch it covers
 
   HoleTemplate() = default;
   /// A hole of these parameters on this patch.
@@ -304,7 +304,7 @@ public:
 
 /// One tube instance: a cylinder segment of a track (TEMPLATES.md).
 class TubeTemplate final : public FeatureTemplate {
-public:
+ public:
   TubeParams params; ///< its parameters
   double length = 1; ///< l, the segment length (the extension step), fixed per run (> 0)
 
