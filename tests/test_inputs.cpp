@@ -1,4 +1,4 @@
-// Issue 13, the library side of each class the adversarial probe found: text read by lines and
+// The library side of each class the adversarial probe found: text read by lines and
 // checked against what it declares, inputs read once (pipes), outputs onto special files,
 // numbers at the edges of double, far glitches, featureless regions.
 #include <catch2/catch.hpp>
@@ -560,10 +560,25 @@ TEST_CASE("outputs are replaced all or none, and one that cannot be replaced is 
   OutputFiles outputs;
   write_text_file(outputs, first, "new first");
   write_text_file(outputs, second, "new second");
-  if (std::system(("chattr +i '" + (dir / "sub").string() + "' 2>/dev/null").c_str()) != 0)
-    return; // (no such flags here)
+  // (the rename into it made to fail: by the immutable flag where the file system takes it, else
+  // by taking away the write permission, which holds for all but root)
+  const std::string sub = (dir / "sub").string();
+  const bool flagged = std::system(("chattr +i '" + sub + "' 2>/dev/null").c_str()) == 0;
+  if (!flagged) {
+    if (::geteuid() == 0) {
+      WARN("neither chattr nor permissions stop root here: the all-or-none replacement is not exercised");
+      return;
+    }
+    std::filesystem::permissions(sub,
+                                 std::filesystem::perms::owner_write | std::filesystem::perms::group_write |
+                                     std::filesystem::perms::others_write,
+                                 std::filesystem::perm_options::remove);
+  }
   CHECK_THROWS_AS(outputs.commit(), IOError);
-  CHECK(std::system(("chattr -i '" + (dir / "sub").string() + "'").c_str()) == 0);
+  if (flagged)
+    CHECK(std::system(("chattr -i '" + sub + "'").c_str()) == 0);
+  else
+    std::filesystem::permissions(sub, std::filesystem::perms::owner_all, std::filesystem::perm_options::add);
   CHECK(test::read_text(first) == "old first");
   CHECK(!std::filesystem::exists(second));
   std::size_t left = 0; // (no temporary file or second name left behind)

@@ -80,6 +80,7 @@ TEST_CASE("a ridge track follows the true ridge or is refused, from any start", 
       if (t.steps.size() < 2) {
         ++refused;
         CHECK(!t.stop_detail.empty());
+        CHECK(!(kind == 0 && std::abs(off) <= 0.5 * w)); // (as below: a start near the crest is followed)
         continue;
       }
       // every step on the true ridge: its crest within a tenth of a half-width, its size within 5%
@@ -99,6 +100,7 @@ TEST_CASE("a ridge track follows the true ridge or is refused, from any start", 
     }
   }
   std::printf("\nridge starts: %d followed the ridge, %d refused, of %d\n", followed, refused, cases);
+  CHECK(followed > 0);
 }
 
 TEST_CASE("a ridge asked of a cylinder, a tube asked of a sphere: refused, not phantoms", "[extend][phantom]") {

@@ -42,7 +42,7 @@ double bump(double x, double y, double cx, double cy, double h, double a, double
 
 TEST_CASE("too few points for any choice are said as such, whatever they hold", "[told][robustness]") {
   // 10 to 60 points: clouds in a cube, noisy plates, a plate with a bump; each either none or
-  // flagged too_few_points and ambiguous, never a decisive feature; 200 points of a bump: decided
+  // flagged too_few_points and ambiguous, never a decisive feature; 300 points of a bump: decided
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> u(-1, 1);
   int flagged = 0, cases = 0;

@@ -66,7 +66,7 @@ std::vector<std::size_t> thin_dense_parts(const std::vector<Vec3>& points, const
   const double bound = dense_share_of_kth * typical;
   std::size_t dense = 0;
   for (double d : kth) dense += d < bound;
-  if (!(static_cast<double>(dense) > 0.1 * static_cast<double>(points.size()))) return {};
+  if (!(static_cast<double>(dense) > thinned_share * static_cast<double>(points.size()))) return {};
   std::unordered_set<std::uint64_t> taken;
   std::vector<std::size_t> kept;
   kept.reserve(points.size() - dense);

@@ -251,9 +251,7 @@ std::vector<FitResult> fit_types(const Region& region, const std::vector<Templat
   if (on_plane) {
     std::vector<Unjudged> pending(types.size());
     // (the longest first: on TBB's fixed split of the five ranges one thread could be left with
-    // the longest two. The four bench scans of benchmarks/REPORT.md, two threads, the median of 10
-    // runs interleaved: the bases first then the types in the registry's order 66, 145, 86 and
-    // 196 ms; so 64, 139, 80 and 164)
+    // the longest two; benchmarks/REPORT.md measures the recognitions)
     const std::vector<std::size_t> order = longest_first(types, true);
     std::atomic<std::size_t> done{0};
     parallel_each(order, [&](std::size_t i) {
@@ -370,8 +368,12 @@ void measure_exactly(const Region& region, FitResult& result, const FitOptions& 
   const Layout dense = local->layout(options.sigma_density);
   const Geometry dense_inner = part_geometry(*local, dense.inner);
   const Geometry dense_outer = part_geometry(*local, dense.outer);
-  if (!has_area(dense_inner))
-    return; // (its first-order measures stand: a template without area has no mesh to measure against)
+  // (a template without area has no mesh to measure against: its first-order measures stand, and
+  // it is no hopeless fit)
+  if (!has_area(dense_inner)) {
+    result.stopped_early = false, result.stop_bound = 0;
+    return;
+  }
   // (the points' distances to the dense T^I, whose tree is built first, beside the template's
   // distances to the points, which need no tree of their own)
   parallel_invoke([&] { point_measures(region, *local, &dense_inner, options, result); },
@@ -492,10 +494,14 @@ Unjudged fit_unjudged(const Region& region, TemplateType type, const FitOptions&
   // surface for now (`recognize` measures its winner exactly, `measure_exactly`)
   const auto tx = Clock::now();
   result.stopped_early = options.stop_hopeless;
-  point_measures(region, *current, result.stopped_early ? nullptr : &dense_inner, options, result);
-  result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
-  if (!dense.outer.samples.empty())
-    result.void_distance = mdhd(part_geometry(*current, dense.outer), *region.inlier_tree) * region.scale;
+  // (a start without area too, after the fall-back: its first-order distances, no mesh measures)
+  const bool inner_area = has_area(dense_inner);
+  point_measures(region, *current, result.stopped_early || !inner_area ? nullptr : &dense_inner, options, result);
+  if (inner_area) result.mdhd = mdhd(dense_inner, *region.tree) * region.scale;
+  if (!dense.outer.samples.empty()) {
+    const Geometry outer = part_geometry(*current, dense.outer);
+    if (has_area(outer)) result.void_distance = mdhd(outer, *region.inlier_tree) * region.scale;
+  }
   result.fitted = transformed(*current, Mat3::Identity(), region.offset, region.scale);
   result.phases.measures += seconds_since(tx);
   const auto te = Clock::now();

@@ -210,6 +210,9 @@ Region set_up(const Geometry& g, const std::string& source, Engine engine, const
   check_geometry(g, source); // (as a file's points are checked)
   if (g.points.size() < 10)
     throw InvalidInput(source, "a region needs at least 10 points, got " + std::to_string(g.points.size()));
+  if (g.points.size() > std::numeric_limits<std::uint32_t>::max()) // (Region::source holds 32-bit indices)
+    throw InvalidInput(source, "holds " + std::to_string(g.points.size()) +
+                                   " points, more than a region holds (4,294,967,295): give a smaller region");
   Region r;
   // The frame: the centroid and RMS radius of the points attached to the region (within
   // `detached_distance` median distances of the median, or reached from there without a gap), so

@@ -389,21 +389,26 @@ void OutputFiles::commit() {
   // back (or go, where they were new)
   struct Replaced {
     std::string target, backup;
+    bool existed = false; // (a file that was there but could not be kept is left as it now is)
   };
   std::vector<Replaced> replaced;
   const auto restore = [&] {
     for (auto r = replaced.rbegin(); r != replaced.rend(); ++r) {
-      if (!r->backup.empty())
-        std::rename(r->backup.c_str(), r->target.c_str());
-      else
+      if (!r->backup.empty()) {
+        if (std::rename(r->backup.c_str(), r->target.c_str()) != 0)
+          std::fprintf(stderr, "warning: %s: its earlier contents could not be restored (they are in %s)\n",
+                       r->target.c_str(), r->backup.c_str());
+      } else if (!r->existed) {
         ::unlink(r->target.c_str());
+      }
     }
   };
   for (auto& f : files) {
     if (f->target.kind != OutputTarget::Kind::file) continue;
     std::string backup;
     struct stat st {};
-    if (::lstat(f->target.path.c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+    const bool existed = ::lstat(f->target.path.c_str(), &st) == 0;
+    if (existed && S_ISREG(st.st_mode)) {
       const fs::path target(f->target.path);
       const int fd = create_temp(target.parent_path().string(), target.filename().string(), backup);
       if (fd >= 0) {
@@ -422,7 +427,7 @@ void OutputFiles::commit() {
       fail(*f, e);
     }
     f->temp.clear();
-    replaced.push_back({f->target.path, backup});
+    replaced.push_back({f->target.path, backup, existed});
   }
   for (const Replaced& r : replaced)
     if (!r.backup.empty()) ::unlink(r.backup.c_str());

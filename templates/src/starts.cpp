@@ -145,13 +145,18 @@ std::vector<double> feature_weights(const Region& region, const Smoothed& s, int
 std::vector<double> heaviest_cluster(const Region& region, std::vector<double> w) {
   const Pose& base = region.base;
   const Vec3 e1 = base.axis(), e2 = base.v();
-  const double cell = 3 * region.spacing;
+  // (a region whose points mostly share their place, every point twice, has no spacing to tell
+  // clusters apart by: one cluster, all of them)
+  if (!(region.spacing > 0)) return w;
+  const double cell = std::max(3 * region.spacing, 1e-6 * std::max(region.patch.length_x, region.patch.length_y));
+  if (!std::isfinite(cell)) return w;
+  const auto cell_of = [&](double x) { return static_cast<long>(std::floor(std::clamp(x / cell, -1e9, 1e9))); };
   std::vector<std::pair<long, long>> at(w.size());
   std::map<std::pair<long, long>, int> label;
   for (std::size_t i = 0; i < w.size(); ++i) {
     if (w[i] <= 0) continue;
     const Vec3 d = region.points[i] - base.center;
-    at[i] = {static_cast<long>(std::floor(d.dot(e1) / cell)), static_cast<long>(std::floor(d.dot(e2) / cell))};
+    at[i] = {cell_of(d.dot(e1)), cell_of(d.dot(e2))};
     label[at[i]] = -1;
   }
   int next = 0;

@@ -139,7 +139,10 @@ void fit_region(const std::uint8_t* data, std::size_t size) {
     options.max_iterations = 25;
     if (work <= 3 || work >= 6) {
       const Region region = prepare_region(region_geometry, "fuzz");
-      check(region.points.size() + region.detached == region_geometry.points.size(), "the region lost points");
+      check(region.points.size() + region.detached + region.thinned == region_geometry.points.size(),
+            "the region lost points");
+      check(region.source.empty() || region.source.size() == region.points.size(),
+            "the region's sources are not one a point");
       check(region.points.size() >= region.detached, "the region left out most of its points as detached");
       check(std::isfinite(region.scale) && region.scale > 0, "the region's scale is not positive");
       if (work != 3) {

@@ -16,6 +16,9 @@ namespace ffit {
 /// A part of a scan is dense where its points' k-th neighbour lies closer than this share of the
 /// surface's typical k-th distance (`surface_kth`): nine times the density of the rest or more.
 constexpr double dense_share_of_kth = 1.0 / 3;
+/// The share of a scan's points a dense part must hold to be thinned (`thin_dense_parts`): a
+/// denser patch with fewer points is detail, not a pile that outweighs the rest.
+constexpr double thinned_share = 0.1;
 
 /// How a scan samples its surface, from a sample of its points.
 struct SurfaceSampling {

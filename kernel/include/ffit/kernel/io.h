@@ -44,7 +44,8 @@ struct ReadOptions {
 /// named pipe or a device reads as a stream (at most 256 bytes a point of the limit).
 ///
 /// `.xyz`: `x y z`, `x y z nx ny nz` or `x y z r g b` per line (numbers apart by spaces, tabs,
-/// commas or semicolons; normals where a value is negative or nine rows in ten are of length 1,
+/// commas or semicolons; normals where a value is negative, nine rows in ten are of length 1, or
+/// the values are whole numbers and half their rows or more of length 1 (`0 0 1`, `0 1 0`);
 /// colours, whole numbers 0-255 or fractions 0-1, read past, and columns that are neither
 /// refused); blank lines and lines
 /// starting with `#` are skipped, and a first line of one whole number is the point count the file
