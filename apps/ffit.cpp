@@ -22,6 +22,7 @@
 #include <boost/program_options.hpp>
 #include <nlohmann/json.hpp>
 
+#include "ffit/distance/compare.h"
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
 #include "ffit/extend/deform.h"
@@ -264,34 +265,6 @@ json input_json(const std::string& path, const ffit::Geometry& g) {
   return j;
 }
 
-// A mesh none of whose faces has an area is measured as the point set of its vertices.
-ffit::Geometry measurable(ffit::Geometry g) {
-  if (!ffit::has_area(g)) g.faces.clear();
-  return g;
-}
-
-// The frame to compute in for points of this magnitude: the identity where their squares fit a
-// double with room to spare (within 1e100), else a frame of the points (frame.h), so that no
-// distance tree meets a square it cannot hold.
-ffit::Frame working_frame(const std::vector<ffit::Point>& points) {
-  const ffit::Frame frame = ffit::robust_frame(points);
-  double largest = 0;
-  for (const ffit::Point& p : points) largest = std::max({largest, std::abs(p.x()), std::abs(p.y()), std::abs(p.z())});
-  const bool moderate = largest < 1e100 && (!(frame.scale > 0) || frame.scale > 1e-100);
-  return moderate || !(frame.scale > 0) ? ffit::Frame{} : frame;
-}
-
-// A template moved into a frame (`world = frame.offset + frame.scale * local`), and back.
-std::unique_ptr<ffit::FeatureTemplate> template_to_local(const ffit::FeatureTemplate& t, const ffit::Frame& frame) {
-  return ffit::to_frame(t, frame.offset, frame.scale);
-}
-
-// `g` in a frame: its points moved and scaled (normals and faces stay).
-ffit::Geometry in_frame(ffit::Geometry g, const ffit::Frame& frame) {
-  for (ffit::Point& p : g.points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));
-  return g;
-}
-
 // "1 step", "3 steps"
 std::string plural(std::size_t n, const std::string& what) {
   return std::to_string(n) + " " + what + (n == 1 ? "" : "s");
@@ -327,33 +300,20 @@ int run_distance(int argc, char** argv) {
   ffit::Geometry A = ffit::read_geometry(a_path, read_options);
   if (!roi_text.empty()) A = ffit::select_region(A, roi, a_path);
   const ffit::Geometry B = ffit::read_geometry(b_path, read_options);
-  // measured in a frame of both (the numbers scaled back): no square overflows or underflows at
-  // 1e200 or 1e-200, and a glitch far off is named rather than measured
-  std::vector<ffit::Point> both = A.points;
-  both.insert(both.end(), B.points.begin(), B.points.end());
-  ffit::Frame frame = ffit::robust_frame(both);
-  if (!(frame.scale > 0)) frame.scale = 1; // every point identical: distances are 0 in any frame
-  ffit::check_far_points(A.points, frame, a_path);
-  ffit::check_far_points(B.points, frame, b_path);
-  const ffit::Geometry a = measurable(in_frame(A, frame)), b = measurable(in_frame(B, frame));
-  const auto field_a = ffit::make_distance_field(a, engine);
-  const auto field_b = ffit::make_distance_field(b, engine);
-  const double asked = spacing > 0 ? spacing / frame.scale : ffit::default_hausdorff_spacing(a, b);
-  ffit::HausdorffSampling sa, sb;
-  const double h = std::max(ffit::directed_hausdorff(a, *field_b, asked, &sa, budget),
-                            ffit::directed_hausdorff(b, *field_a, asked, &sb, budget));
-  const double s = frame.scale;
-  json report = {{"mdhd_ab", ffit::mdhd(a, *field_b) * s},
-                 {"mdhd_ba", ffit::mdhd(b, *field_a) * s},
-                 {"hausdorff", h * s},
-                 {"sigma_ab", a.points.size() >= 2 ? ffit::sigma(ffit::point_distances(a.points, *field_b)) * s : 0.0},
+  ffit::CompareOptions options;
+  options.hausdorff_spacing = spacing, options.hausdorff_samples = budget, options.engine = engine;
+  const ffit::Comparison c = ffit::compare(A, B, options, a_path, b_path); // (in a frame of both)
+  json report = {{"mdhd_ab", c.mdhd_ab},
+                 {"mdhd_ba", c.mdhd_ba},
+                 {"hausdorff", c.hausdorff},
+                 {"sigma_ab", c.sigma_ab},
                  {"a", describe(a_path, A)},
                  {"b", describe(b_path, B)},
                  // the spacing the faces were sampled at (what was asked, or coarser where that would take
                  // more than the sample budget): the true Hausdorff distance lies within it above `hausdorff`
-                 {"hausdorff_spacing", std::max(sa.spacing, sb.spacing) * s},
-                 {"hausdorff_spacing_requested", asked * s},
-                 {"hausdorff_samples", sa.samples + sb.samples},
+                 {"hausdorff_spacing", c.hausdorff_spacing},
+                 {"hausdorff_spacing_requested", c.hausdorff_spacing_requested},
+                 {"hausdorff_samples", c.hausdorff_samples},
                  {"time_s", ffit::seconds_since(start)}};
   Outputs out;
   out.report(report, json_path);
@@ -447,14 +407,12 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
 }
 
 // The fitted T^I and T^O as one mesh, with a vertex property `part` (0 for T^I, 1 for T^O),
-// digitized in `frame` (the region's working frame) and moved back.
+// digitized in the working frame of the region's points (frame.h) and moved back.
 void write_template_mesh(ffit::OutputFiles& files, const std::string& path, const ffit::FeatureTemplate& t, int density,
-                         const ffit::Frame& frame) {
-  const ffit::Digitized d = template_to_local(t, frame)->digitize(density);
+                         const ffit::Geometry& region) {
+  const ffit::Digitized d = ffit::digitize_in_frame(t, density, region.points); // (in a frame of the data)
   ffit::Geometry g = ffit::to_geometry(d.inner);
-  ffit::Geometry outer = ffit::to_geometry(d.outer);
-  for (ffit::Geometry* part : {&g, &outer})
-    for (ffit::Point& p : part->points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
+  const ffit::Geometry outer = ffit::to_geometry(d.outer);
   const auto offset = static_cast<std::uint32_t>(g.points.size());
   std::vector<double> part(g.points.size(), 0.0);
   for (std::size_t i = 0; i < outer.points.size(); ++i) {
@@ -466,18 +424,15 @@ void write_template_mesh(ffit::OutputFiles& files, const std::string& path, cons
   ffit::write_geometry(files, path, g, {{"part", part}});
 }
 
-// The region's points with their exact distance to the fitted T^I (a heat map), measured in
-// `frame` (the region's working frame).
+// The region's points with their exact distance to the fitted T^I (a heat map).
 void write_distances(ffit::OutputFiles& files, const std::string& path, const ffit::Geometry& region,
-                     const ffit::FeatureTemplate& t, int density, const ffit::Frame& frame, ffit::Engine engine) {
-  const auto field =
-      ffit::mesh_distance(ffit::to_geometry(template_to_local(t, frame)->digitize(density).inner), engine);
-  std::vector<double> d = ffit::point_distances(in_frame(region, frame).points, *field);
-  for (double& x : d) x *= frame.scale;
-  ffit::Geometry points;
-  points.points = region.points;
-  points.normals = region.normals;
-  ffit::write_geometry(files, path, points, {{"distance", d}});
+                     const ffit::FeatureTemplate& t, int density, ffit::Engine engine) {
+  std::vector<ffit::Vec3> points;
+  for (const ffit::Point& p : region.points) points.push_back(ffit::to_eigen(p));
+  ffit::Geometry out;
+  out.points = region.points;
+  out.normals = region.normals;
+  ffit::write_geometry(files, path, out, {{"distance", ffit::distances_to_template(points, t, density, engine)}});
 }
 
 int run_fit(int argc, char** argv) {
@@ -530,10 +485,10 @@ int run_fit(int argc, char** argv) {
   report["region"] = region_json(input, region, &how);
   report["input"] = input_json(input, whole);
   Outputs out;
-  const ffit::Frame frame = working_frame(region_geometry.points);
-  if (!mesh_path.empty()) write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density, frame);
+  if (!mesh_path.empty())
+    write_template_mesh(out.files(), mesh_path, *result.fitted, options.sigma_density, region_geometry);
   if (!distances_path.empty())
-    write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density, frame,
+    write_distances(out.files(), distances_path, region_geometry, *result.fitted, options.sigma_density,
                     options.engine);
   out.report(report, json_path);
   out.commit();
@@ -609,8 +564,7 @@ int run_recognize(int argc, char** argv) {
   if (!mesh_path.empty()) {
     for (const ffit::FitResult& c : rec.candidates)
       if (rec.type == c.type)
-        write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density,
-                            working_frame(region_geometry.points));
+        write_template_mesh(out.files(), mesh_path, *c.fitted, options.fit.sigma_density, region_geometry);
   }
   out.report(report, json_path);
   out.commit();
@@ -673,11 +627,6 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag) {
   return {v[0], v[1], v[2]};
 }
 
-// A track moved by a frame: `to_world` maps local coordinates to the world's.
-ffit::Track track_to_world(const ffit::Track& track, const ffit::Frame& frame) {
-  return ffit::transformed(track, ffit::Mat3::Identity(), frame.offset, frame.scale);
-}
-
 int run_extend(int argc, char** argv) {
   std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path,
                                                                 mesh_path, plot_path;
@@ -729,9 +678,6 @@ int run_extend(int argc, char** argv) {
   if (!mesh_path.empty()) ffit::check_geometry_ending(mesh_path); // before any work
   const ffit::Geometry whole = ffit::read_geometry(input, read_options);
   const ffit::Geometry region = select(whole, input, roi_text);
-  // at magnitudes whose squares a double cannot hold (beyond 1e100 or below 1e-100) the track
-  // runs in a frame of the data, its numbers scaled back
-  ffit::check_far_points(region.points, ffit::robust_frame(region.points), input);
   // a start or a step far beyond the data is named as the flag it is, at any magnitude
   {
     ffit::Vec3 lo = ffit::Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
@@ -754,19 +700,11 @@ int run_extend(int argc, char** argv) {
       throw ffit::InvalidArgument(text);
     }
   }
-  const ffit::Frame frame = working_frame(region.points);
-  std::vector<ffit::Point> points = region.points;
-  for (ffit::Point& p : points) p = ffit::to_point(frame.to_local(ffit::to_eigen(p)));
-  ffit::TrackOptions local = options;
-  local.step /= frame.scale, local.gate /= frame.scale;
-  local.progress = [&](const ffit::TrackStep& s, int count) {
-    std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective * frame.scale, 1e3 * s.time_s);
+  options.progress = [&](const ffit::TrackStep& s, int count) {
+    std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
   };
-  const ffit::PointSetDistance data(points);
-  const ffit::Vec3 start_local = frame.to_local(start);
-  const ffit::Track local_track =
-      ridge ? ffit::track_ridge(data, start_local, local, input) : ffit::track_tube(data, start_local, local, input);
-  const ffit::Track track = track_to_world(local_track, frame);
+  const ffit::Track track = ridge ? ffit::track_ridge(region.points, start, options, input)
+                                  : ffit::track_tube(region.points, start, options, input);
   json report = json::parse(ffit::track_report(track, options.estimator));
   report["region"] = describe(input, region);
   report["input"] = input_json(input, whole);
@@ -804,10 +742,8 @@ int run_extend(int argc, char** argv) {
   }
   if (!plot_path.empty()) plot_text = ffit::steps_svg(track, input);
   ffit::Geometry swept;
-  if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) { // swept in the frame
-    swept = ffit::to_geometry(ffit::swept_surface(local_track));
-    for (ffit::Point& p : swept.points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
-  }
+  if (!mesh_path.empty() && track.steps.size() >= (track.closed ? 3u : 2u)) // (in a frame of the track)
+    swept = ffit::to_geometry(ffit::swept_surface(track));
   Outputs out;
   if (!csv_path.empty()) ffit::write_text_file(out.files(), csv_path, csv_text);
   if (!plot_path.empty()) ffit::write_text_file(out.files(), plot_path, plot_text);
@@ -941,33 +877,20 @@ int run_deform(int argc, char** argv) {
                       "), not from INPUT '" + input + "' (" + plural(geometry.points.size(), "point") +
                       ", another scan); give the report of a fit to it, or --allow-other-input to edit it anyway");
   check_within_scan(feature, geometry, fit_path, input);
-  // edited in a frame of the scan where its magnitude would overflow a square (frame.h)
-  const ffit::Frame frame = working_frame(geometry.points);
-  std::vector<ffit::Vec3> points, local, normals;
-  for (const ffit::Point& p : geometry.points)
-    points.push_back(ffit::to_eigen(p)), local.push_back(frame.to_local(points.back()));
+  // (the library edits in a frame of the scan where its magnitude would overflow a square: frame.h)
+  std::vector<ffit::Vec3> points, normals;
+  for (const ffit::Point& p : geometry.points) points.push_back(ffit::to_eigen(p));
   if (geometry.has_normals())
     for (const ffit::Vector& n : geometry.normals) normals.push_back(ffit::to_eigen(n));
-  std::vector<ffit::Edit> local_edits = edits;
-  for (ffit::Edit& e : local_edits) e.amplitude /= frame.scale, e.wavelength /= frame.scale;
   std::vector<ffit::Vec3> moved;
   try {
     if (feature.is_track) {
-      // moved, then scaled: (c - offset) / scale stays exact for a scan far from the origin (in
-      // two factors where 1 / scale would overflow: a scan of 1e-310)
-      ffit::Track track = ffit::transformed(feature.track, ffit::Mat3::Identity(), -frame.offset, 1.0);
-      if (std::isfinite(1 / frame.scale))
-        track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / frame.scale);
-      else
-        for (int half = 0; half < 2; ++half)
-          track = ffit::transformed(track, ffit::Mat3::Identity(), ffit::Vec3::Zero(), 1 / std::sqrt(frame.scale));
-      moved = ffit::deform(local, track, local_edits, {}, normals);
+      moved = ffit::deform(points, feature.track, edits, {}, normals);
     } else {
       ffit::DeformOptions options;
-      options.resolution = feature.spacing / frame.scale; // (a width below the region's spacing is refused)
-      moved = ffit::deform(local, *template_to_local(*feature.single, frame), local_edits, options);
+      options.resolution = feature.spacing; // (a width below the region's spacing is refused)
+      moved = ffit::deform(points, *feature.single, edits, options);
     }
-    for (ffit::Vec3& p : moved) p = frame.to_world(p);
   } catch (const ffit::InvalidEdit& e) { // an edit that cannot be made: named by its flags
     throw ffit::InvalidArgument(edit_flags + ": " + e.what());
   } catch (const ffit::InvalidArgument& e) { // any other problem is the report's
@@ -1043,17 +966,14 @@ int run_sample(int argc, char** argv) {
   ffit::check_geometry_ending(out_path);
   const ffit::Geometry mesh = ffit::read_geometry(mesh_path, read_options);
   if (!mesh.is_mesh()) throw ffit::InvalidInput(mesh_path, "has no faces to sample");
-  // sampled in a frame of the mesh where its magnitude would overflow an area, scaled back
-  const ffit::Frame frame = working_frame(mesh.points);
-  const ffit::Geometry local = in_frame(mesh, frame);
-  double area = 0;
-  for (const ffit::Face& f : local.faces)
-    area += std::sqrt(CGAL::squared_area(local.points[f[0]], local.points[f[1]], local.points[f[2]]));
-  if (!(area > 0)) throw ffit::InvalidInput(mesh_path, "has no face with an area to sample");
-  ffit::ScanOptions local_options = options;
-  local_options.noise /= frame.scale;
-  ffit::Geometry scan = ffit::sample_surface(local, local_options); // a soup: Klein bottles and non-manifold meshes too
-  for (ffit::Point& p : scan.points) p = ffit::to_point(frame.to_world(ffit::to_eigen(p)));
+  if (!ffit::has_area(mesh)) throw ffit::InvalidInput(mesh_path, "has no face with an area to sample");
+  // (the library samples in a frame of the mesh where its magnitude would overflow an area)
+  ffit::Geometry scan;
+  try {
+    scan = ffit::sample_surface(mesh, options); // a soup: Klein bottles and non-manifold meshes too
+  } catch (const ffit::InvalidArgument& e) {    // (faces of areas below what a double holds)
+    throw ffit::InvalidInput(mesh_path, std::string("cannot be sampled: ") + e.what());
+  }
   for (const ffit::Point& p : scan.points)
     if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.z()))
       throw ffit::InvalidArgument("--noise " + std::to_string(options.noise) +

@@ -1,4 +1,4 @@
-ffit_library(distance SOURCES src/distance.cpp src/embree.cpp src/engine.cpp src/sampling.cpp DEPENDS ffit_templates)
+ffit_library(distance SOURCES src/compare.cpp src/distance.cpp src/embree.cpp src/engine.cpp src/sampling.cpp DEPENDS ffit_templates)
 
 # The optional Embree back end (embree.h): off by default; CGAL's AABB tree is always there.
 if(FFIT_WITH_EMBREE)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <functional>
 #include <iterator>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -16,6 +17,7 @@
 #include "ffit/cgal.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/templates/shapes.h"
+#include "support.h"
 
 using namespace ffit;
 
@@ -103,6 +105,17 @@ TEST_CASE("a FaceGraph of another kernel: recognized, its faces checked, results
   const Simple::Line_3 axis = cgal::axis_line<Simple>(*r.candidates[0].fitted);
   CHECK(std::abs(axis.to_vector().x()) / std::sqrt(axis.to_vector().squared_length()) > 0.999);
   CHECK(cgal::to_surface_mesh<Simple>(r.candidates[0].fitted->digitize(20).inner).number_of_faces() > 0);
+
+  // the set-up alone is one controlled call too: its callback sees it end at 1, never going back
+  std::vector<double> seen;
+  const Region region = cgal::prepare_surface_region(mesh, CGAL::parameters::callback([&](double f) {
+                                                       seen.push_back(f);
+                                                       return true;
+                                                     }));
+  CHECK(region.points.size() > 1000);
+  REQUIRE(!seen.empty());
+  CHECK(seen.back() == 1);
+  CHECK(std::is_sorted(seen.begin(), seen.end()));
 
   // a quad is refused, not dropped
   CGAL::Surface_mesh<Simple::Point_3> quad;
@@ -256,4 +269,59 @@ TEST_CASE(
   }
   REQUIRE(ratio.size() > 100);
   CHECK(median(ratio) == Approx(1.5).epsilon(0.03));
+}
+
+TEST_CASE("far-off and tiny scans: the library tracks, sweeps and edits in a frame of the data, as the tool does",
+          "[cgal][extend][robustness]") {
+  // the bundled figure-eight tube (radius 1) at 1e200 and 1e-200, and 1e10 radii off the origin
+  // at 1e150: ffit::track_tube on its points and ffit::cgal::track_tube give the same track, the
+  // unit tube's scaled; its swept surface and a thicker tube come back in the data's coordinates
+  const Geometry tube = read_geometry(test::data_file("samples/figure-eight-tube.off"));
+  const Track unit = track_tube(tube.points, Vec3(17, 0, 0));
+  REQUIRE(unit.stopped_because == TrackStop::closed_loop);
+  const Mesh unit_swept = swept_surface(unit);
+  const auto to_unit_swept = mesh_distance(to_geometry(unit_swept));
+  // (at 1e150, the radius 1e140: the data hold 1e-6 of a radius, and the answers as much)
+  for (const auto& [s, o] : {std::pair<double, double>{1e200, 0}, {1e-200, 0}, {1e140, 1e150}}) {
+    INFO("scale " << s << ", offset " << o);
+    const double tolerance = o == 0 ? 1e-6 : 1e-4;
+    std::vector<Point> points;
+    std::vector<Simple::Point_3> range;
+    for (const Point& p : tube.points) {
+      points.emplace_back(o + p.x() * s, o + p.y() * s, o + p.z() * s);
+      range.emplace_back(points.back().x(), points.back().y(), points.back().z());
+    }
+    const Vec3 start = Vec3::Constant(o) + s * Vec3(17, 0, 0);
+    const Track t = track_tube(points, start);
+    const Track c = cgal::track_tube(range, Simple::Point_3(start.x(), start.y(), start.z()));
+    REQUIRE(t.steps.size() == unit.steps.size());
+    REQUIRE(c.steps.size() == t.steps.size());
+    CHECK(t.stopped_because == TrackStop::closed_loop);
+    for (std::size_t i = 0; i < t.steps.size(); ++i) {
+      CHECK((t.steps[i].center - c.steps[i].center).norm() == 0);
+      CHECK(t.steps[i].value("radius") / s == Approx(unit.steps[i].value("radius")).epsilon(tolerance));
+      CHECK(((t.steps[i].center - Vec3::Constant(o)) / s - unit.steps[i].center).norm() < tolerance);
+    }
+    // the swept surface: the unit tube's (each vertex within the facets' sagitta of it, around and
+    // along the path: 2% of a radius; where a section's seam lies may differ)
+    const Mesh swept = swept_surface(t);
+    REQUIRE(swept.number_of_faces() == unit_swept.number_of_faces());
+    double worst = 0;
+    for (const auto v : swept.vertices())
+      worst = std::max(worst, to_unit_swept->distance(to_eigen(swept.point(v)) / s - Vec3::Constant(o / s)));
+    CHECK(worst < 0.02);
+    // 1.5 times as thick: the wall's points 1.5 radii from the path, in the data's coordinates
+    std::vector<Vec3> at;
+    for (const Point& p : points) at.push_back(to_eigen(p));
+    const std::vector<Vec3> moved = deform(at, t, {Edit::scale("radius", 1.5)});
+    std::size_t near = 0, checked = 0;
+    for (std::size_t i = 0; i < moved.size(); i += 97) {
+      const Vec3 p = (moved[i] - Vec3::Constant(o)) / s;
+      REQUIRE(p.allFinite());
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const TrackStep& step : unit.steps) nearest = std::min(nearest, (p - step.center).norm());
+      ++checked, near += std::abs(nearest - 1.5) < 0.2;
+    }
+    CHECK(near > checked * 3 / 4);
+  }
 }

@@ -9,6 +9,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/extend/path.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
@@ -152,7 +153,7 @@ struct TubeCoordinates {
 
 // ---- ridges -------------------------------------------------------------------------------------
 
-// A tracked ridge edited along its path (issue 16, part 5). Its path's samples carry the
+// A tracked ridge edited along its path. Its path's samples carry the
 // instances' centers (the crest's foot on the base), normals and intrinsics (height h, half-width
 // w). A ridge is a relief on a surface, so its edits, as a fitted ridge's, move the points along
 // the normal only: each point loses the old ridge's height above it, `h phi(y / w)` with y its
@@ -200,7 +201,7 @@ struct RidgePath : Polyline {
     out.y = (p - ((1 - out.f) * c[out.seg] + out.f * c[out.seg + 1])).dot(out.normal.cross(t));
     return true;
   }
-  // The ridge's height `h phi(y / w)` at a foot (phi of TEMPLATES.md; zero beyond a half-width).
+  // The ridge's height `h phi(y / w)` at a foot (phi of docs/templates.md; zero beyond a half-width).
   double height_at(const Foot& ft) const {
     const double v = ft.y / at(w, ft.seg, ft.f);
     return std::abs(v) < 1 ? at(h, ft.seg, ft.f) * std::pow(1 - v * v, 3) : 0.0;
@@ -266,10 +267,8 @@ std::vector<Vec3> deform_ridge(const std::vector<Vec3>& points, const Track& tra
   return out;
 }
 
-} // namespace
-
-std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
-                         const DeformOptions& o) {
+std::vector<Vec3> deform_fitted(const std::vector<Vec3>& points, const FeatureTemplate& fitted,
+                                const std::vector<Edit>& edits, const DeformOptions& o) {
   if (!(o.falloff > 0) || !(o.falloff < 0.5)) throw InvalidArgument("deform: the falloff must lie in (0, 0.5)");
   const TemplateKind& kind = fitted.kind();
   if (fitted.base_patch() == nullptr)
@@ -289,8 +288,8 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
   return kind.deform(points, fitted, factors, o.falloff);
 }
 
-std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
-                         const DeformOptions& o, const std::vector<Vec3>& normals) {
+std::vector<Vec3> deform_tracked(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
+                                 const DeformOptions& o, const std::vector<Vec3>& normals) {
   const bool with_normals = !normals.empty();
   if (with_normals && normals.size() != points.size()) throw InvalidArgument("deform: one normal per point, or none");
   if (!(o.end_band > 0)) throw InvalidArgument("deform: the end band must be positive");
@@ -397,6 +396,48 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, co
     p += w * (rebuilt(now) - rebuilt(old));
   }
   return out;
+}
+
+// The points in their working frame (frame.h), the edits' lengths with them; identity frames
+// (every scan of moderate magnitude) leave the numbers as they are.
+struct Framed {
+  Frame frame;
+  std::vector<Vec3> points;
+  std::vector<Edit> edits;
+  DeformOptions options;
+  bool identity() const { return frame.scale == 1 && frame.offset.isZero(0); }
+};
+
+Framed framed(const std::vector<Vec3>& points, const std::vector<Edit>& edits, const DeformOptions& o) {
+  Framed f{working_frame(points), points, edits, o};
+  if (f.identity()) return f;
+  for (Vec3& p : f.points) p = f.frame.to_local(p);
+  for (Edit& e : f.edits) e.amplitude /= f.frame.scale, e.wavelength /= f.frame.scale;
+  f.options.resolution /= f.frame.scale;
+  return f;
+}
+
+std::vector<Vec3> to_world(std::vector<Vec3> moved, const Frame& frame) {
+  for (Vec3& p : moved) p = frame.to_world(p);
+  return moved;
+}
+
+} // namespace
+
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
+                         const DeformOptions& o) {
+  const Framed f = framed(points, edits, o);
+  if (f.identity()) return deform_fitted(points, fitted, edits, o);
+  return to_world(deform_fitted(f.points, *to_frame(fitted, f.frame.offset, f.frame.scale), f.edits, f.options),
+                  f.frame);
+}
+
+std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
+                         const DeformOptions& o, const std::vector<Vec3>& normals) {
+  const Framed f = framed(points, edits, o);
+  if (f.identity()) return deform_tracked(points, track, edits, o, normals);
+  const Track local = to_frame(track, f.frame.offset, f.frame.scale);
+  return to_world(deform_tracked(f.points, local, f.edits, f.options, normals), f.frame);
 }
 
 } // namespace ffit

@@ -13,6 +13,7 @@
 
 #include "ffit/extend/path.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
@@ -48,7 +49,9 @@ namespace {
 Mesh swept_branch(const Track& track, const SweepOptions& o);
 } // namespace
 
-Mesh swept_surface(const Track& track, const SweepOptions& o) {
+namespace {
+
+Mesh swept_tree(const Track& track, const SweepOptions& o) {
   if (track.branches.size() <= 1) return swept_branch(track, o);
   // a tree: every branch swept on its own, the pieces in one mesh
   Mesh out;
@@ -59,6 +62,21 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
     const Mesh piece = swept_branch(one, o);
     out.join(piece);
   }
+  return out;
+}
+
+} // namespace
+
+Mesh swept_surface(const Track& track, const SweepOptions& o) {
+  // swept in a frame of its centers where their magnitude would overflow a square (frame.h)
+  std::vector<Vec3> centers;
+  for (const TrackStep& s : track.steps) centers.push_back(s.center);
+  for (const TrackBranch& b : track.branches)
+    for (const TrackStep& s : b.steps) centers.push_back(s.center);
+  const Frame frame = working_frame(centers);
+  if (frame.scale == 1 && frame.offset.isZero(0)) return swept_tree(track, o);
+  Mesh out = swept_tree(to_frame(track, frame.offset, frame.scale), o);
+  for (const auto v : out.vertices()) out.point(v) = to_point(frame.to_world(to_eigen(out.point(v))));
   return out;
 }
 

@@ -21,6 +21,7 @@
 #include "ffit/kernel/bfgs.h"
 #include "ffit/kernel/control.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
@@ -142,7 +143,7 @@ InstanceFit refit(const std::vector<Vec3>& world, const FeatureTemplate& start, 
   return out;
 }
 
-// The step from an instance: the one given, else 0.8 of its local radius (TEMPLATES-ADDED.md).
+// The step from an instance: the one given, else 0.8 of its local radius (docs/templates.md).
 double step_for(const TrackOptions& o, const TrackStep& s) { return o.step > 0 ? o.step : 0.8 * s.local_radius(); }
 
 // A copy of an instance a step long: a tube's segment, a ridge's strip.
@@ -840,7 +841,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // (length / 2)^2 / 2 rho). The data ends where it holds few points, or most of them behind
     // the predicted center; before stopping, regions three and six times as long are tried, to
     // bridge a gap in the data. (Not enough for a stretch of two radii with 80% of the points
-    // missing: that still ends a track; see the README's notes.)
+    // missing: that still ends a track; see docs/limitations.md, "Tracking".)
     // (a region's points grow with the section's size and the step's length: the start's counts
     // are scaled by both)
     const double scale_points = grow * (fixed_step ? 1.0 : grow);
@@ -1017,9 +1018,9 @@ double point_spacing(const PointSetDistance& data) {
   std::vector<double> rest;
   for (std::size_t k = 0; k < nn.size(); ++k)
     if (!(kth[k] < dense_share_of_kth * sampling.kth)) rest.push_back(nn[k]);
-  // (where the dense points are a tenth of the sample or more, as thin_dense_parts thins them)
-  const bool dense =
-      sampling.dense_parts && static_cast<double>(nn.size() - rest.size()) > 0.1 * static_cast<double>(nn.size());
+  // (where the dense points are as large a share of the sample as thin_dense_parts thins)
+  const bool dense = sampling.dense_parts &&
+                     static_cast<double>(nn.size() - rest.size()) > thinned_share * static_cast<double>(nn.size());
   return std::max(median(dense && !rest.empty() ? rest : nn), 1e-12);
 }
 
@@ -1062,7 +1063,8 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
     c = std::max(3 * noise, 0.02 * first.width());
   }
   // a ridge's first instance where its data supports it: its crest on the data and its height
-  // within its points' spread
+  // within its points' spread (checked at the start's search on its own ball, and here again on
+  // the strip and noise the steps are judged by, which the search did not have)
   if (model.type == TemplateType::ridge) {
     const std::string why = ridge_unsupported(model.data, region, first, noise, spacing);
     if (!why.empty()) throw InvalidInput(source, "no ridge fits the data near the start point: " + why);
@@ -1173,7 +1175,7 @@ std::vector<bool> explained(const std::vector<Vec3>& pts, const std::vector<Trac
   return out;
 }
 
-// Algorithm 2 grown into a tree (issue 16): where a branch ends at the gate, or its wall has
+// Algorithm 2 grown into a tree: where a branch ends at the gate, or its wall has
 // points beside it that it does not explain, the region there is searched for tubes not yet
 // tracked; each is tracked both ways from a start in it, away from the branch to its own end and
 // back until it runs into the tracked tubes (the junction), and searched from in turn.
@@ -1639,20 +1641,62 @@ double TrackStep::width() const {
   return 0;
 }
 
+namespace {
+
+// A step moved by the similarity `world = o + s R local`.
+void move_step(TrackStep& step, const Mat3& R, const Vec3& o, double s) {
+  step.center = o + s * R * step.center;
+  step.axis = R * step.axis;
+  if (step.instance) step.instance = std::shared_ptr<FeatureTemplate>(transformed(*step.instance, R, o, s));
+  step.objective *= s, step.prediction_error *= s;
+}
+
+// A track of points in their working frame: the points moved into it, the options' lengths
+// scaled into it, each step the progress callback sees and the track moved back.
+Track tracked_in_frame(const std::vector<Point>& points, const Vec3& start, const TrackOptions& o,
+                       const std::string& source,
+                       Track (*track)(const PointSetDistance&, const Vec3&, const TrackOptions&, const std::string&)) {
+  validate(o);
+  check_far_points(points, robust_frame(points), source);
+  const Frame frame = working_frame(points);
+  Track out;
+  run_controlled(o.control, [&] {
+    std::vector<Point> local = points;
+    for (Point& p : local) p = to_point(frame.to_local(to_eigen(p)));
+    TrackOptions lo = o;
+    lo.control = {};
+    lo.step /= frame.scale, lo.gate /= frame.scale;
+    if (o.progress)
+      lo.progress = [&](const TrackStep& step, int count) {
+        TrackStep world = step;
+        move_step(world, Mat3::Identity(), frame.offset, frame.scale);
+        o.progress(world, count);
+      };
+    const PointSetDistance data(std::move(local));
+    out = transformed(track(data, frame.to_local(start), lo, source), Mat3::Identity(), frame.offset, frame.scale);
+  });
+  return out;
+}
+
+} // namespace
+
 Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s) {
   Track out = track;
-  const auto move = [&](TrackStep& step) {
-    step.center = o + s * R * step.center;
-    step.axis = R * step.axis;
-    if (step.instance) step.instance = std::shared_ptr<FeatureTemplate>(transformed(*step.instance, R, o, s));
-    step.objective *= s, step.prediction_error *= s;
-  };
+  const auto move = [&](TrackStep& step) { move_step(step, R, o, s); };
   for (TrackStep& step : out.steps) move(step);
   for (TrackBranch& b : out.branches)
     for (TrackStep& step : b.steps) move(step);
   for (TrackJunction& j : out.junctions) j.center = o + s * R * j.center;
   out.noise *= s, out.step *= s, out.gate *= s, out.length *= s;
   return out;
+}
+
+Track to_frame(const Track& track, const Vec3& offset, double scale) {
+  // moved, then scaled: (c - offset) / scale stays exact for a track far from the origin
+  Track local = transformed(track, Mat3::Identity(), -offset, 1.0);
+  if (std::isfinite(1 / scale)) return transformed(local, Mat3::Identity(), Vec3::Zero(), 1 / scale);
+  for (int half = 0; half < 2; ++half) local = transformed(local, Mat3::Identity(), Vec3::Zero(), 1 / std::sqrt(scale));
+  return local;
 }
 
 std::string to_string(TrackStop stop) {
@@ -1710,7 +1754,7 @@ Track tracked_tube(const PointSetDistance& data, const Vec3& start, const TrackO
   const double spacing = point_spacing(data);
   check_start(data, start, spacing, "on or inside a tube", source);
   TrackStep first = fit_start(data, start, spacing, 1.0, source);
-  // the instance's length is the step (TEMPLATES.md's segment length)
+  // the instance's length is the step (docs/templates.md's segment length)
   auto tube = std::make_shared<TubeTemplate>(static_cast<const TubeTemplate&>(*first.instance));
   tube->length = step_for(o, first);
   first.instance = tube;
@@ -1731,7 +1775,7 @@ Track tracked_ridge(const PointSetDistance& data, const Vec3& start, const Track
   check_start(data, start, spacing, "on or near a ridge", source);
   require_engine(o.engine);
   TrackStep first = fit_ridge_start(data, start, spacing, 1.0, o.engine, source);
-  // the strip is a step long (TEMPLATES.md's segment length)
+  // the strip is a step long (docs/templates.md's segment length)
   auto ridge = std::make_shared<RidgeTemplate>(static_cast<const RidgeTemplate&>(*first.instance));
   ridge->patch.length_x = step_for(o, first);
   first.instance = ridge;
@@ -1752,6 +1796,20 @@ Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOp
   Track out;
   run_controlled(o.control, [&] { out = tracked_ridge(data, start, o, source); });
   return out;
+}
+
+Track track_tube(const std::vector<Point>& points, const Vec3& start, const TrackOptions& o,
+                 const std::string& source) {
+  return tracked_in_frame(points, start, o, source,
+                          [](const PointSetDistance& d, const Vec3& s, const TrackOptions& lo,
+                             const std::string& name) { return tracked_tube(d, s, lo, name); });
+}
+
+Track track_ridge(const std::vector<Point>& points, const Vec3& start, const TrackOptions& o,
+                  const std::string& source) {
+  return tracked_in_frame(points, start, o, source,
+                          [](const PointSetDistance& d, const Vec3& s, const TrackOptions& lo,
+                             const std::string& name) { return tracked_ridge(d, s, lo, name); });
 }
 
 } // namespace ffit

@@ -14,13 +14,21 @@ namespace ffit {
 std::vector<char> explained_points(const std::vector<Vec3>& points, const FitResult& fit, bool on_feature) {
   std::vector<char> out(points.size(), 0);
   if (!fit.fitted || points.empty()) return out;
+  // in a frame of the points where their squares could overflow or underflow (frame.h)
+  const Frame frame = working_frame(points);
+  const bool identity = frame.scale == 1 && frame.offset.isZero(0);
+  std::vector<Vec3> local_points;
+  if (!identity)
+    for (const Vec3& p : points) local_points.push_back(frame.to_local(p));
+  const std::vector<Vec3>& at = identity ? points : local_points;
+  const std::unique_ptr<FeatureTemplate> local = identity ? nullptr : to_frame(*fit.fitted, frame.offset, frame.scale);
+  const FeatureTemplate& t = identity ? *fit.fitted : *local;
   Eigen::VectorXd d;
-  fit.fitted->surface_distances(points, d, nullptr);
-  const double band = 3 * fit.score.noise;
-  const TemplateKind& kind = fit.fitted->kind();
+  t.surface_distances(at, d, nullptr);
+  const double band = 3 * fit.score.noise / frame.scale;
+  const TemplateKind& kind = t.kind();
   for (std::size_t i = 0; i < points.size(); ++i)
-    out[i] =
-        std::abs(d[static_cast<Eigen::Index>(i)]) <= band && (!on_feature || kind.supports(*fit.fitted, points[i]));
+    out[i] = std::abs(d[static_cast<Eigen::Index>(i)]) <= band && (!on_feature || kind.supports(t, at[i]));
   return out;
 }
 
@@ -28,10 +36,7 @@ std::vector<double> distances_to_template(const std::vector<Vec3>& points, const
                                           Engine engine) {
   if (points.empty()) return {};
   // in a frame of the points where their squares could overflow or underflow (frame.h)
-  Frame frame = robust_frame(points);
-  double largest = 0;
-  for (const Vec3& p : points) largest = std::max(largest, p.cwiseAbs().maxCoeff());
-  if ((largest < 1e100 && frame.scale > 1e-100) || !(frame.scale > 0)) frame = Frame{};
+  const Frame frame = working_frame(points);
   const std::unique_ptr<FeatureTemplate> local = to_frame(t, frame.offset, frame.scale);
   const std::unique_ptr<DistanceField> field = mesh_distance(to_geometry(local->digitize(density).inner), engine);
   std::vector<double> out(points.size());

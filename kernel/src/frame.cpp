@@ -46,6 +46,27 @@ double safe_distance(const Vec3& a, const Vec3& b) {
 Frame robust_frame(const std::vector<Point>& points) { return frame_of<Point>(points, of_point); }
 Frame robust_frame(const std::vector<Vec3>& points) { return frame_of<Vec3>(points, of_vec); }
 
+namespace {
+
+template <class P>
+Frame working_frame_of(const std::vector<P>& points, Vec3 (*get)(const P&)) {
+  const Frame frame = frame_of<P>(points, get);
+  double largest = 0;
+  for (const P& p : points) largest = std::max(largest, get(p).cwiseAbs().maxCoeff());
+  const bool moderate = largest < 1e100 && (!(frame.scale > 0) || frame.scale > 1e-100);
+  return moderate || !(frame.scale > 0) ? Frame{} : frame;
+}
+
+} // namespace
+
+Frame working_frame(const std::vector<Point>& points) { return working_frame_of<Point>(points, of_point); }
+Frame working_frame(const std::vector<Vec3>& points) { return working_frame_of<Vec3>(points, of_vec); }
+
+Geometry in_frame(Geometry g, const Frame& frame) {
+  for (Point& p : g.points) p = to_point(frame.to_local(to_eigen(p)));
+  return g;
+}
+
 void check_far_points(const std::vector<Point>& points, const Frame& frame, const std::string& source) {
   if (!(frame.scale > 0)) return;
   const double limit = far_point_limit * frame.scale;

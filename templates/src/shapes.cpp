@@ -8,6 +8,7 @@
 #include <string>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
 
@@ -15,7 +16,9 @@ namespace ffit {
 
 Geometry sample_surface(const Mesh& mesh, const ScanOptions& o) { return sample_surface(to_geometry(mesh), o); }
 
-Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
+namespace {
+
+Geometry sample_soup(const Geometry& soup, const ScanOptions& o) {
   std::vector<double> areas;
   areas.reserve(soup.faces.size());
   for (const Face& f : soup.faces) {
@@ -56,6 +59,20 @@ Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
       if (o.with_normals) scan.normals.push_back(CGAL::NULL_VECTOR);
     }
   }
+  return scan;
+}
+
+} // namespace
+
+Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
+  // in a frame of the surface where its magnitude would overflow an area (frame.h), scaled back
+  const Frame frame = working_frame(soup.points);
+  if (frame.scale == 1 && frame.offset.isZero(0)) return sample_soup(soup, o);
+  ScanOptions local = o;
+  local.noise /= frame.scale;
+  if (o.missing) local.missing = [&](const Vec3& p) { return o.missing(frame.to_world(p)); };
+  Geometry scan = sample_soup(in_frame(soup, frame), local);
+  for (Point& p : scan.points) p = to_point(frame.to_world(to_eigen(p)));
   return scan;
 }
 

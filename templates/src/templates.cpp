@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/parallel.h"
 #include "surface.h"
 
@@ -229,6 +230,15 @@ std::unique_ptr<FeatureTemplate> to_frame(const FeatureTemplate& t, const Vec3& 
   const double half = 1 / std::sqrt(scale);
   const std::unique_ptr<FeatureTemplate> moved = transformed(t, Mat3::Identity(), -offset, 1);
   return transformed(*transformed(*moved, Mat3::Identity(), Vec3::Zero(), half), Mat3::Identity(), Vec3::Zero(), half);
+}
+
+Digitized digitize_in_frame(const FeatureTemplate& t, int density, const std::vector<Point>& points) {
+  const Frame frame = working_frame(points);
+  if (frame.scale == 1 && frame.offset.isZero(0)) return t.digitize(density);
+  Digitized d = to_frame(t, frame.offset, frame.scale)->digitize(density);
+  for (Mesh* part : {&d.inner, &d.outer})
+    for (const auto v : part->vertices()) part->point(v) = to_point(frame.to_world(to_eigen(part->point(v))));
+  return d;
 }
 
 void FeatureTemplate::move_support(const Mat3& R, const Vec3& o, double s) {

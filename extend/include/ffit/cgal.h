@@ -232,7 +232,8 @@ template <class FaceGraph, class NamedParameters = internal::Default>
 Region prepare_surface_region(const FaceGraph& graph, Engine engine,
                               const NamedParameters& np = CGAL::parameters::default_values()) {
   Region out;
-  run_controlled(internal::control_of(np, {}), [&] { out = internal::surface_region(graph, engine, np); });
+  run_controlled(internal::control_of(np, {}),
+                 [&] { progress_span(0, 1, [&] { out = internal::surface_region(graph, engine, np); }); });
   return out;
 }
 
@@ -327,8 +328,9 @@ FitResult fit(const PointRange& points, TemplateType type,
 
 namespace internal {
 
-/// A track of a range of points as one controlled call (for this header's own use): the points'
-/// search tree built, then `track` (`ffit::track_tube` or `ffit::track_ridge`) from `start`.
+/// A track of a range of points as one controlled call (for this header's own use): the points
+/// read, then `track` (`ffit::track_tube` or `ffit::track_ridge` on points: in their working
+/// frame, as the tool tracks) from `start`.
 template <class PointRange, class Point3, class NamedParameters, class Tracker>
 Track tracked(const PointRange& points, const Point3& start, TrackOptions options, const NamedParameters& np,
               Tracker&& track) {
@@ -336,9 +338,9 @@ Track tracked(const PointRange& points, const Point3& start, TrackOptions option
   options.control = {};
   Track out;
   run_controlled(control, [&] {
-    std::unique_ptr<PointSetDistance> data;
-    progress_span(0, 0.02, [&] { data = std::make_unique<PointSetDistance>(from_points(points, np).points); });
-    progress_span(0.02, 1, [&] { out = track(*data, as_vec3(start), options, range_name<PointRange>()); });
+    Geometry data;
+    progress_span(0, 0.01, [&] { data = from_points(points, np); });
+    progress_span(0.01, 1, [&] { out = track(data.points, as_vec3(start), options, range_name<PointRange>()); });
   });
   return out;
 }
@@ -377,6 +379,26 @@ Track track_ridge(const PointRange& points, const Point3& start,
   return track_ridge(points, start, TrackOptions{}, np);
 }
 
+namespace internal {
+
+/// A range's points as vectors, read through its point map (for this header's own use).
+template <class PointRange, class NamedParameters>
+std::vector<Vec3> as_vec3s(const PointRange& points, const NamedParameters& np) {
+  std::vector<Vec3> at;
+  for (const Point& p : from_points(points, np).points) at.push_back(to_eigen(p));
+  return at;
+}
+
+/// The positions of the set flags, written to `out` (for this header's own use).
+template <class OutputIterator>
+OutputIterator flagged_indices(const std::vector<char>& flags, OutputIterator out) {
+  for (std::size_t i = 0; i < flags.size(); ++i)
+    if (flags[i]) *out++ = i;
+  return out;
+}
+
+} // namespace internal
+
 /// Writes to `out` the position (in the range's order, from 0; a `Point_set_3`'s index where none
 /// was removed) of every point of `points` that a fit explains (`ffit::explained_points`: within
 /// three of its noise levels of its surface), as CGAL's Efficient RANSAC gives a shape's
@@ -384,12 +406,7 @@ Track track_ridge(const PointRange& points, const Point3& start,
 template <class PointRange, class OutputIterator, class NamedParameters = internal::Default>
 OutputIterator explained_points(const PointRange& points, const FitResult& fit, OutputIterator out,
                                 const NamedParameters& np = CGAL::parameters::default_values()) {
-  std::vector<Vec3> at;
-  for (const Point& p : from_points(points, np).points) at.push_back(to_eigen(p));
-  const std::vector<char> flags = ffit::explained_points(at, fit);
-  for (std::size_t i = 0; i < flags.size(); ++i)
-    if (flags[i]) *out++ = i;
-  return out;
+  return internal::flagged_indices(ffit::explained_points(internal::as_vec3s(points, np), fit), out);
 }
 
 /// The same for the points on the feature itself (`FitResult::support`'s: a bump's footprint, a
@@ -397,12 +414,7 @@ OutputIterator explained_points(const PointRange& points, const FitResult& fit, 
 template <class PointRange, class OutputIterator, class NamedParameters = internal::Default>
 OutputIterator support_points(const PointRange& points, const FitResult& fit, OutputIterator out,
                               const NamedParameters& np = CGAL::parameters::default_values()) {
-  std::vector<Vec3> at;
-  for (const Point& p : from_points(points, np).points) at.push_back(to_eigen(p));
-  const std::vector<char> flags = ffit::explained_points(at, fit, true);
-  for (std::size_t i = 0; i < flags.size(); ++i)
-    if (flags[i]) *out++ = i;
-  return out;
+  return internal::flagged_indices(ffit::explained_points(internal::as_vec3s(points, np), fit, true), out);
 }
 
 /// Puts each point's distance to a fitted template's `T^I` (exact, against its mesh digitized at
@@ -411,9 +423,7 @@ OutputIterator support_points(const PointRange& points, const FitResult& fit, Ou
 template <class PointRange, class DistanceMap, class NamedParameters = internal::Default>
 void distances_to_template(const PointRange& points, const FeatureTemplate& fitted, DistanceMap distance_map,
                            const NamedParameters& np = CGAL::parameters::default_values(), int density = 60) {
-  std::vector<Vec3> at;
-  for (const Point& p : from_points(points, np).points) at.push_back(to_eigen(p));
-  const std::vector<double> d = ffit::distances_to_template(at, fitted, density);
+  const std::vector<double> d = ffit::distances_to_template(internal::as_vec3s(points, np), fitted, density);
   std::size_t k = 0;
   for (const auto& item : points) put(distance_map, item, d[k++]);
 }

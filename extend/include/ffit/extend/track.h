@@ -45,14 +45,14 @@ struct TrackStep {
   std::size_t points = 0;      ///< data points in its local region
   double time_s = 0;           ///< the step's time
 
-  /// An intrinsic parameter of the instance by its name in TEMPLATES.md (a tube's "radius_u" and
+  /// An intrinsic parameter of the instance by its name in docs/templates.md (a tube's "radius_u" and
   /// "radius_v", a ridge's "height" and "half_width"), or the mean of those a scale alias names (a
   /// tube's "radius"). \throw InvalidArgument for a name it does not have.
   double value(const std::string& name) const;
   /// The width that sets the region: the instance's first extent (a tube's major semi-axis
   /// `radius_u`, a ridge's half-width).
   double width() const;
-  /// The size that sets the step (0.8 of it, TEMPLATES-ADDED.md): a tube's mean radius (its
+  /// The size that sets the step (0.8 of it, docs/templates.md): a tube's mean radius (its
   /// `radius`), a ridge's half-width.
   double local_radius() const;
   /// The instance's normal (a ridge's base normal; a tube's, the direction its frame carries).
@@ -151,6 +151,10 @@ constexpr std::size_t kMaxTreeBranches = 512;
 /// A copy of a track moved by the similarity `world = o + s R local`: centers, axes and instances.
 Track transformed(const Track& track, const Mat3& R, const Vec3& o, double s);
 
+/// A track in a frame, `world = offset + scale * local` undone, as `to_frame` of a template
+/// (templates.h): moved first and scaled, in two factors where `1 / scale` overflows.
+Track to_frame(const Track& track, const Vec3& offset, double scale);
+
 /// Tracks a tube through `data` from `start` (a point on or inside the tube).
 /// \throw InvalidInput naming `source` when no tube can be fitted at the start (too few points
 ///   near it). A tube at the start seen less than 5 twelfths of the way round (a plane), or whose
@@ -169,6 +173,21 @@ Track track_tube(const PointSetDistance& data, const Vec3& start, const TrackOpt
 /// \throw InvalidInput naming `source` when no ridge fits near the start, or the data does not
 ///   support the one fitted there (its crest off the data, its height beyond the data's spread).
 Track track_ridge(const PointSetDistance& data, const Vec3& start, const TrackOptions& options = {},
+                  const std::string& source = "input");
+
+/// Tracks a tube through the points `points` from `start`, as the overload on a search tree, in
+/// the points' `working_frame` (frame.h): at magnitudes whose squares a double cannot hold
+/// (coordinates beyond 1e100, spacings below 1e-100) the track runs in a frame of the data and
+/// comes back in the points' coordinates, as do `options.step`, `options.gate` and the steps
+/// `options.progress` sees. This is what `ffit extend` and `ffit::cgal::track_tube` call.
+/// \throw InvalidInput naming `source` as the overload on a search tree, and for a point farther
+///   than `far_point_limit` typical distances from the others (frame.h).
+Track track_tube(const std::vector<Point>& points, const Vec3& start, const TrackOptions& options = {},
+                 const std::string& source = "input");
+
+/// Tracks a ridge of the points `points` from `start`, in their working frame as `track_tube` on
+/// points. \throw InvalidInput as `track_ridge` on a search tree, and for a point far off.
+Track track_ridge(const std::vector<Point>& points, const Vec3& start, const TrackOptions& options = {},
                   const std::string& source = "input");
 
 } // namespace ffit

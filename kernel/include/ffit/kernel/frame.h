@@ -38,6 +38,18 @@ Frame robust_frame(const std::vector<Point>& points);
 /// The same for points given as vectors.
 Frame robust_frame(const std::vector<Vec3>& points);
 
+/// The frame to compute in for points of their magnitude: the identity where their squares fit a
+/// double with room to spare (every coordinate within 1e100, their `robust_frame`'s scale above
+/// 1e-100, or all of them equal), else their `robust_frame`, so that no square overflows or
+/// underflows. Every entry point that measures distances works in it, its numbers scaled back:
+/// below those magnitudes the answers are those of the data's own coordinates.
+Frame working_frame(const std::vector<Point>& points);
+/// The same for points given as vectors.
+Frame working_frame(const std::vector<Vec3>& points);
+
+/// `g` in `frame`: its points moved and scaled (normals and faces stay).
+Geometry in_frame(Geometry g, const Frame& frame);
+
 /// The distance between two points without overflow or underflow (infinite only where a
 /// coordinate difference itself is).
 double safe_distance(const Vec3& a, const Vec3& b);

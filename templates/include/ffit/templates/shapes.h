@@ -27,7 +27,9 @@ struct ScanOptions {
 Geometry sample_surface(const Mesh& mesh, const ScanOptions& options);
 
 /// The same for a triangle soup: it need not be manifold or orientable (a Klein bottle); faces
-/// without area are never drawn. \throw InvalidArgument when no face has an area.
+/// without area are never drawn. At magnitudes whose squares a double cannot hold it samples in
+/// the points' working frame (frame.h), the scan in their coordinates.
+/// \throw InvalidArgument when no face has an area.
 /// \throw Interrupted when a stop is asked.
 Geometry sample_surface(const Geometry& soup, const ScanOptions& options);
 

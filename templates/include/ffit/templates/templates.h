@@ -1,6 +1,6 @@
 /// \file
-/// The feature templates of TEMPLATES.md: bump, ridge, hole and tube. Each is a plain parameter
-/// struct (names exactly as TEMPLATES.md gives them) wrapped in a small template interface:
+/// The feature templates of docs/templates.md: bump, ridge, hole and tube. Each is a plain parameter
+/// struct (names exactly as docs/templates.md gives them) wrapped in a small template interface:
 /// parameter vector in and out, digitizing into `T^I` and `T^O` meshes at an `N x N` density,
 /// and the derivative of a surface point with respect to every parameter, pose included.
 ///
@@ -27,12 +27,12 @@ enum class TemplateType { bump, ridge, hole, tube, step };
 
 class TemplateKind;
 
-/// The type's name in TEMPLATES.md: "bump", "ridge", "hole", "tube", "step".
+/// The type's name in docs/templates.md: "bump", "ridge", "hole", "tube", "step".
 std::string to_string(TemplateType type);
 /// Inverse of `to_string`. \throw InvalidArgument for any other name.
 TemplateType template_type_from_string(const std::string& name);
 
-/// The patch (TEMPLATES.md, "The patch"): the rectangle `|s| <= length_x/2, |t| <= length_y/2`
+/// The patch (docs/templates.md, "The patch"): the rectangle `|s| <= length_x/2, |t| <= length_y/2`
 /// of the template's base plane, fixed for one fit. It follows the base plane as the normal
 /// tilts, but neither moves with the template's origin nor turns with its axis.
 struct Patch {
@@ -42,7 +42,7 @@ struct Patch {
   double length_y = 1;            ///< side along `normal x reference` (data units, > 0)
 };
 
-/// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"): a height field `z_B(x, y)` in
+/// The surface a feature sits on (docs/templates.md, "Bases"): a height field `z_B(x, y)` in
 /// the template's own frame (x along its axis, y along `normal x axis`, z along its normal), zero
 /// with zero slope at the template's center, to which the feature's own height field (or plate,
 /// for a hole) is added along the normal: heights, depths and radii are measured from the base.
@@ -107,7 +107,7 @@ struct HoleParams {
   double radius_u = 1; ///< a (> 0)
   double radius_v = 1; ///< b (> 0; a >= b by convention)
   double depth = 0;    ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
-  double chamfer = 0;  ///< c >= 0: the wall's first c of depth runs in at 45 degrees (TEMPLATES-ADDED.md)
+  double chamfer = 0;  ///< c >= 0: the wall's first c of depth runs in at 45 degrees (docs/templates.md)
 };
 
 /// tube: one instance is the wall `o + s u + b cos(t) v + a sin(t) n`, `|s| <= length / 2`, an
@@ -158,7 +158,7 @@ struct Digitized {
 };
 
 /// The template interface. Parameter vector layout: `[center (3), rotation vector (3),
-/// intrinsic parameters in the order of TEMPLATES.md]`.
+/// intrinsic parameters in the order of docs/templates.md]`.
 class FeatureTemplate {
  public:
   virtual ~FeatureTemplate() = default;
@@ -174,9 +174,9 @@ class FeatureTemplate {
   const TemplateKind& kind() const;
 
   /// Names of the entries of `parameters()`: "center_x" ... "rotation_z", then the intrinsic
-  /// names of TEMPLATES.md ("height", "radius_u", ...).
+  /// names of docs/templates.md ("height", "radius_u", ...).
   virtual std::vector<std::string> parameter_names() const = 0;
-  /// The parameter vector: center (3), rotation vector (3), the intrinsics in the order of TEMPLATES.md.
+  /// The parameter vector: center (3), rotation vector (3), the intrinsics in the order of docs/templates.md.
   virtual Eigen::VectorXd parameters() const = 0;
   /// \pre `q.size() == parameters().size()`.
   virtual void set_parameters(const Eigen::VectorXd& q) = 0;
@@ -228,7 +228,7 @@ class FeatureTemplate {
   Digitized digitize(const Layout& layout) const;
 };
 
-/// A bump on its patch (TEMPLATES.md).
+/// A bump on its patch (docs/templates.md).
 class BumpTemplate final : public FeatureTemplate {
  public:
   BumpParams params; ///< its parameters
@@ -252,7 +252,7 @@ class BumpTemplate final : public FeatureTemplate {
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
 };
 
-/// A ridge on its patch (TEMPLATES.md).
+/// A ridge on its patch (docs/templates.md).
 class RidgeTemplate final : public FeatureTemplate {
  public:
   RidgeParams params; ///< its parameters
@@ -276,7 +276,7 @@ class RidgeTemplate final : public FeatureTemplate {
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
 };
 
-/// A hole on its patch (TEMPLATES.md).
+/// A hole on its patch (docs/templates.md).
 class HoleTemplate final : public FeatureTemplate {
  public:
   HoleParams params; ///< its parameters
@@ -302,7 +302,7 @@ class HoleTemplate final : public FeatureTemplate {
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
 };
 
-/// One tube instance: a cylinder segment of a track (TEMPLATES.md).
+/// One tube instance: a cylinder segment of a track (docs/templates.md).
 class TubeTemplate final : public FeatureTemplate {
  public:
   TubeParams params; ///< its parameters
@@ -356,5 +356,10 @@ std::unique_ptr<FeatureTemplate> transformed(const FeatureTemplate& t, const Mat
 /// `-offset / scale` and `1 / scale`, or where `1 / scale` overflows (a frame of data below
 /// 5.6e-309) moved first and scaled in two factors, so that nothing overflows at any scale.
 std::unique_ptr<FeatureTemplate> to_frame(const FeatureTemplate& t, const Vec3& offset, double scale);
+
+/// `t` digitized at `density` in the working frame of `points` (frame.h: the data it was fitted
+/// to), its vertices moved back: at magnitudes whose squares a double cannot hold the surfaces
+/// are built where they can be, and below them this is `t.digitize(density)`.
+Digitized digitize_in_frame(const FeatureTemplate& t, int density, const std::vector<Point>& points);
 
 } // namespace ffit
