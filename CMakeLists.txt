@@ -38,12 +38,10 @@ if(FFIT_FUZZ)
 endif()
 
 # The headers every source of ffit includes through ffit/kernel/types.h take most of the build's
-# time: a source that includes nothing else spends about 10 s on them at -O2 (Epick alone about
-# 8 s), and 57 sources do. They are precompiled once, with the kernel library, and every other
-# target reuses that header (a precompiled header serves only the flags it was built with: hence
+# time, and nearly every source includes them. They are precompiled once, with the kernel
+# library, and every other target reuses that header (a precompiled header serves only the flags it was built with: hence
 # position-independent code everywhere, -fPIC in the programs too, where CMake would say -fPIE).
-# A clean Release build on 2 cores: 9 minutes without, 6 with. The sources still include what they
-# use; a build with FFIT_PCH=OFF is the check that they do.
+# The sources still include what they use; a build with FFIT_PCH=OFF is the check that they do.
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 function(ffit_precompile target)
   if(NOT FFIT_PCH)
@@ -109,8 +107,10 @@ install(FILES README.md CHANGELOG.md docs/manual.md docs/cli.md docs/library.md 
   docs/accuracy.md docs/reliability.md docs/limitations.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 # the examples, one scenario each, with the CMake project that builds them against the package
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
-# the HTML reference, where Doxygen made it (`doxygen tools/Doxyfile` writes build/doxygen/html)
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/build/doxygen/html DESTINATION ${CMAKE_INSTALL_DOCDIR} OPTIONAL)
+# the HTML reference, where Doxygen made it (`doxygen tools/Doxyfile` writes build/doxygen/html in the
+# source tree; FFIT_DOXYGEN_HTML_DIR names another place)
+set(FFIT_DOXYGEN_HTML_DIR "${PROJECT_SOURCE_DIR}/build/doxygen/html" CACHE PATH "the HTML reference to install")
+install(DIRECTORY ${FFIT_DOXYGEN_HTML_DIR}/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/html OPTIONAL)
 
 if(FFIT_BUILD_APPS)
   add_subdirectory(apps)

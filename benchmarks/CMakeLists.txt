@@ -1,5 +1,5 @@
 # Benchmarks: a small harness of our own (median and interquartile range over repeats, one
-# report file), so that ratios measured in one process sit side by side. Issue 6 extends it.
+# report file), so that ratios measured in one process sit side by side.
 add_executable(bench_distance bench_distance.cpp)
 target_link_libraries(bench_distance PRIVATE ffit::ffit)
 ffit_precompile(bench_distance)

@@ -141,11 +141,11 @@ int main(int argc, char** argv) {
   }
   {
     char text[300];
-    std::snprintf(text, sizeof text,
-                  "\nFollowing branches (the default since issue 16) costs this tube %.1f ms against %.1f ms with "
-                  "`--no-branches` (x%.2f): "
-                  "the search for walls no step explains beside every step and beyond both ends.\n",
-                  headline.total_ms, single.total_ms, headline.total_ms / single.total_ms);
+    std::snprintf(
+        text, sizeof text,
+        "\nFollowing branches (the default) costs this tube %.1f ms against %.1f ms with `--no-branches` (x%.2f): "
+        "the search for walls no step explains beside every step and beyond both ends.\n",
+        headline.total_ms, single.total_ms, headline.total_ms / single.total_ms);
     md << text;
   }
 
@@ -183,9 +183,9 @@ int main(int argc, char** argv) {
     md << text;
   }
 
-  // 3. issue 16: an elliptic tube and a tree
+  // 3. an elliptic tube and a tree
   {
-    md << "\n## An elliptic tube and a tree (issue 16)\n\n"
+    md << "\n## An elliptic tube and a tree\n\n"
        << "The helix above with an elliptic section (semi-axes 1 and 0.5, the major axis turning 0.05 rad per unit of "
           "path), "
           "30,000 points, noise 0.01: each step fits the ellipse (a direct least-squares ellipse fit about the "

@@ -84,14 +84,14 @@ std::vector<std::pair<std::string, std::unique_ptr<FeatureTemplate>>> type_scans
   return out;
 }
 
-// The fit schedules compared: before issue 17 (the fine stage on every point, every candidate
+// The fit schedules compared: the exhaustive one (the fine stage on every point, every candidate
 // measured exactly), the default now, and the default with BFGS started from Gauss-Newton.
 std::vector<std::pair<std::string, FitOptions>> schedules() {
   FitOptions before;
   before.fine_stage_points = before.fine_points, before.stop_hopeless = false;
   FitOptions gauss_newton;
   gauss_newton.gauss_newton_start = true;
-  return {{"before issue 17", before}, {"now (default)", FitOptions{}}, {"now + Gauss-Newton start", gauss_newton}};
+  return {{"exhaustive", before}, {"now (default)", FitOptions{}}, {"now + Gauss-Newton start", gauss_newton}};
 }
 
 // The number after `"key": ` in a JSON text (NaN when absent).
@@ -248,7 +248,7 @@ int main(int argc, char** argv) {
            << ' ' << to_string(rec.type) << '\n';
       return line.str();
     });
-    // the set-up's growth (issue 17): read and set up cold, each in a fresh process (this program
+    // the set-up's growth: read and set up cold, each in a fresh process (this program
     // again, `--cold-setup FILE`: a forked child would inherit this one's heap, whose free memory
     // spares the smaller input's arrays their faults), three times at 1,000,000 and at 5,000,000
     // points (the median of each: a single run varies by a tenth)
@@ -339,32 +339,19 @@ int main(int argc, char** argv) {
        << ") | | " << region.points.size() << " | | | | " << (r.time_s - staged) * 1e3 << " |\n";
   }
 
-  // issue 17: the schedules side by side in this run, per scan, type and phase
-  md << "\n## Recognition's cost by schedule, type and phase (issue 17)\n\n"
+  // the schedules side by side in this run, per scan, type and phase
+  md << "\n## Recognition's cost by schedule, type and phase\n\n"
      << "One scan of each type (10,000 points, noise 0.05, a 16 x 16 patch, tilted), recognized with each schedule in "
         "this "
-        "process, one thread; ms, the median of 3 runs (evaluations in brackets, the same every run). *before issue "
-        "17*: "
+        "process, one thread; ms, the median of 3 runs (evaluations in brackets, the same every run). *exhaustive*: "
         "the fine stage on every point and every candidate measured exactly against its dense T^I (`fine_stage_points "
         "= "
         "fine_points`, `stop_hopeless = false`); *now*: the fine stage on "
      << FitOptions{}.fine_stage_points
      << " points, the final on all, and every candidate but the winner (and the fit a type's choice of base discards) "
         "measured on its own surface "
-        "(`stopped_early`). The changes of this issue without a switch are in every column (so that *before* is "
-        "below the figures of before; benchmarks/REPORT.md at 14:37 UTC on 2026-12-18 has them without the last five): "
-        "a step's start (its splits from sorted suffix sums, 117 ms at 10,000 points before), one smoothing of the "
-        "heights a start (twice before), BFGS's line search taking its best decrease at a kink (it ran 40 evaluations "
-        "there), a step's upper level lowered onto its lower one before the test of a curved base off the winner (the "
-        "step scan's types were all fitted again on a cylinder), the bases' quadric height field once for the three "
-        "curved types, a hole's T^O Jacobians only near the data, the robust loss's value and slope from one "
-        "exponential; and since 18:04 UTC (the same answers): the distances' Jacobians in closed form where a "
-        "feature's surface is flat about the point on a plane (its surround; the dual numbers cost 5 to 7 times the "
-        "distance there) and from the base's entries alone there on a curved base, a start's smoothed heights once a "
-        "cell, and a mesh distance's search started from its vertices; and on 2026-12-22: the flat and quadric bases' "
-        "reweighting rounds started from the last round's EM maximum (the bases' answers move by at most 3e-9 of "
-        "themselves), a pose's rotation kept for the next point's question (the same answers), M(A, B)'s queries in "
-        "parallel (one thread here). *nulls*: the bases alone (on two threads fitted side by side with the types)."
+        "(`stopped_early`). *nulls*: the bases alone (on two threads fitted side by side with the types). What the "
+        "schedules' history was is in CHANGELOG.md."
         "\n\n| scan | schedule | recognized | total | nulls |";
   for (TemplateType t : region_types()) md << " " << to_string(t) << " |";
   md << "\n|---|---|---|---|---|";
@@ -389,11 +376,10 @@ int main(int argc, char** argv) {
                  "alternation, 41 pairs after a warm-up: the medians (us), and the median of the pairs' ratios. "
                  "What the evaluation adds to that is the robust loss (an exponential a point, about 4 us a thousand "
                  "points; Eigen's vectorized exponential took 1.6 times as long here, SSE2 only), the gradient's "
-                 "product with the Jacobian, the parameter map and, for the hole, the term's bookkeeping. Until "
-                 "2026-12-22 the raw work held the queries alone, without T^O's own points and Jacobians (the "
-                 "reverse term's Jacobians were in it): the last two columns, on that definition, say what it read "
-                 "(the hole's first evaluation 1.42 on 2026-12-18: its T^O Jacobians, about 280 ns a sample by dual "
-                 "numbers, are half of what it added). The hole's void term does not ask again the T^O samples it "
+                 "product with the Jacobian, the parameter map and, for the hole, the term's bookkeeping. The last two "
+                 "columns compare the evaluation with the queries alone, without T^O's own points and Jacobians (a "
+                 "hole's T^O Jacobians, by dual numbers, are about half of what its evaluation adds). The hole's void "
+                 "term does not ask again the T^O samples it "
                  "knows to lie beyond its cap (their distance when last asked exceeds the cap by more than they have "
                  "moved since): at a point evaluated again it asks only the near ones again, so the hole has a second "
                  "row, the first evaluation of a fresh objective.\n\n"

@@ -1,4 +1,4 @@
-// Raw distance-query engines side by side in one process (issue 6, point 2): CGAL's AABB tree
+// Raw distance-query engines side by side in one process: CGAL's AABB tree
 // plain, with accelerate_distance_queries, and with a hint carried from the previous evaluation;
 // Embree 3's rtcPointQuery (through ffit's optional back end, when built with FFIT_WITH_EMBREE);
 // brute force over triangles, scalar and vectorised, and the crossover below which a tree does not

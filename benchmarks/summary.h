@@ -1,4 +1,4 @@
-// The targets a benchmark measures against (issue 6): each program appends a line per target to
+// The targets a benchmark measures against: each program appends a line per target to
 // the file named by FFIT_BENCH_SUMMARY (set by benchmarks/run), which puts them at the top of
 // benchmarks/REPORT.md. Without the variable nothing is written.
 #pragma once

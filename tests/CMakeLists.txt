@@ -33,6 +33,6 @@ if(FFIT_SANITIZE)
   set_tests_properties(unit PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 50)
   # the tube sections' and trees' generated suites ([section]: 18 elliptic tubes, 6 lofts;
   # [tree]: 30 junctions, 14 starts on a three-level tree), every eighth (their noise levels in
-  # turn; every fifth of them and of [deform] took 9 minutes on two threads)
+  # turn; the whole of them runs under FFIT_SUITE_EVERY=1)
   set_tests_properties(extend PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 60)
 endif()

@@ -89,7 +89,7 @@ import json, sys
 a, b = [[c for c in json.load(open(f))['candidates'] if c['template'] == 'step'][0]['params'] for f in ('$work/main.json', '$work/main-plane.json')]
 sys.exit(0 if abs(a['height'] - b['height']) < 1e-9 and json.load(open('$work/main-plane.json'))['none_base']['type'] == 'plane' else 1)" \
   && pass || fail "--base plane changes the main job's step, or its none_base is not the plane"
-# a bump on a curved panel (issue 15: a cylinder of radius 25, the bump 1.5 high on it, noise 0.02):
+# a bump on a curved panel (a cylinder of radius 25, the bump 1.5 high on it, noise 0.02):
 # fitted on a cylinder, its base in the report; deform reads the base back and raises the bump on it
 python3 - "$work/panel.xyz" <<'PY'
 import math, random, sys
@@ -133,7 +133,7 @@ roi="sphere:-4.5,6,13,5.5"
 grep -q '"type": "bump"' "$work/rec.json" && pass || fail "the peak is not recognized as a bump: $(grep '"type"' "$work/rec.json" | tail -1)"
 grep -q "recognized: bump" "$work/stderr" && pass || fail "recognize does not print the recognized type"
 [ "$(grep -c '"template":' "$work/rec.json")" -eq 4 ] && pass || fail "recognize does not report a candidate for each of bump, ridge, hole and step"
-# issue 15: the peak's bump runs to the ends of its maps (the sphere holds only its top): the
+# the peak's bump runs to the ends of its maps (the sphere holds only its top): the
 # report and stderr say so; margins, standard errors and the base are in the report
 grep -q "^warning: at_bound: height" "$work/stderr" && pass || fail "recognize does not print the bump's at_bound warning on stderr"
 python3 - "$work/rec.json" <<'PY' && pass || fail "the recognize report lacks margin, ambiguous, standard_errors, warnings or base"
@@ -158,7 +158,7 @@ expect_error "negative thread count" "--threads" recognize "$peak" --roi "$roi" 
 expect_keys "fit report" "$work/fit.json" objective sigma mdhd iterations time_s height radius_u radius_v
 grep -q '"converged": true' "$work/fit.json" && pass || fail "the fit did not converge"
 for key in center normal axis; do grep -q "\"$key\": \[" "$work/fit.json" && pass || fail "fit report lacks $key"; done
-# a mesh's region: sampled by area, its distances to its surface cut to the ROI (issue 15, part 4)
+# a mesh's region: sampled by area, its distances to its surface cut to the ROI
 python3 - "$work/fit.json" <<'PY' && pass || fail "the mesh region's sampling: $(grep -A12 '"sampling"' "$work/fit.json")"
 import json, sys
 s = json.load(open(sys.argv[1]))["region"]["sampling"]
@@ -169,7 +169,7 @@ head -c 400 "$work/fit.ply" | grep -q "element face" && pass || fail "--mesh wro
 "$ffit" fit "$peak" --roi "$roi" --template bump --direction forward --json "$work/forward.json" 2>/dev/null
 [ $? -le 1 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
 # a type that is not there: the fit runs, says so (found: false, status no_feature) and exits 1.
-# (Since issue 15 a ridge over this peak beats the flat base by BIC, as any curved sheet would: it
+# (A ridge over this peak beats the flat base by BIC, as any curved sheet would: it
 # is found, with its footprint outside the data, and recognition takes the bump; a hole is not.)
 "$ffit" fit "$peak" --roi "$roi" --template hole --json "$work/nohole.json" 2>"$work/stderr"
 status=$?
@@ -201,7 +201,7 @@ expect_error "missing operand" "no B given (usage: ffit distance A B" distance "
 expect_error "unknown flag" "unrecognised option '--frobnicate'" distance "$good" "$good" --frobnicate
 
 expect_error "unknown template" "unknown template 'blob'" fit "$good" --template blob
-# the distance engine (issue 14): a name it does not know, and Embree where it was not built
+# the distance engine: a name it does not know, and Embree where it was not built
 expect_error "unknown engine" "unknown engine 'optix' (expected cgal or embree)" distance "$good" "$good" --engine optix
 expect_error "unknown engine on fit" "unknown engine 'optix'" fit "$good" --template bump --engine optix
 if "$ffit" distance "$good" "$good" --engine embree >/dev/null 2>"$work/stderr"; then
@@ -304,7 +304,7 @@ print("  median ratio %.3f over %d interior steps" % (ratios[len(ratios) // 2], 
 PY
 done
 grep -q "^step 1/" "$work/aorta.err" && pass || fail "extend shows no step counter on stderr"
-# the whole tree (issue 16): from a start in the trunk, and from one in each iliac artery, the
+# the whole tree: from a start in the trunk, and from one in each iliac artery, the
 # branches together cover both of vmtk's lines (inlet to each outlet) within 0.3 r of them, their
 # radii 0.95-1.15 of vmtk's, away from vmtk's bifurcation (1.5 of the largest radius there,
 # where the wall is no tube's) and the lines' ends; the junction reported lies at vmtk's
@@ -399,7 +399,7 @@ lines = open(sys.argv[2]).read().splitlines()
 assert lines[0].startswith("index,x,y,z,axis_x,axis_y,axis_z,normal_x") and len(lines) == len(steps) + 1
 PY
 [ -s "$work/ridge.ply" ] && pass || fail "extend --template ridge --mesh wrote no swept strip"
-# deform on the ridge's track (issue 16): the mesh made 1.6 times as high along the crest, then its
+# deform on the ridge's track: the mesh made 1.6 times as high along the crest, then its
 # crest waved sideways; the mesh keeps its faces and its vertices' places in the plane, the crest rises
 "$ffit" extend "$work/arc-ridge.off" --template ridge --start 0.3,10,0.5 --json "$work/ridge-mesh.json" 2>/dev/null
 "$ffit" deform "$work/arc-ridge.off" --fit "$work/ridge-mesh.json" --scale height=1.6 --out "$work/ridge-high.off" 2>"$work/deform.err" \
@@ -500,7 +500,7 @@ assert all(p == q for p, q in zip(a, b) if across(p) > reach * 1.0001 + 1e-9)
 assert json.load(open(sys.argv[4]))["largest_move"] > 0.7 * 0.5 * abs(fit["params"]["height"]), json.load(open(sys.argv[4]))["largest_move"]
 PY
 
-# --- the bad-input catalogue (README "Reliability"): each through the CLI ------------------------
+# --- the bad-input catalogue (docs/reliability.md): each through the CLI ------------------------
 # unreadable: as root, permissions do not stop reads, so the run drops to 'nobody'
 printf '0 0 0\n1 0 0\n0 1 0\n' >"$work/locked.xyz"
 chmod 000 "$work/locked.xyz"
@@ -652,7 +652,7 @@ for i in $(seq 0 19); do for j in $(seq 0 19); do echo "$i $j 5"; done; done >"$
 "$ffit" recognize "$work/plane.xyz" --json "$work/plane.json" 2>/dev/null
 [ $? -eq 0 ] && grep -q '"type": "none"' "$work/plane.json" && pass || fail "a plane is not recognized as none"
 "$ffit" extend "$work/plane.xyz" --template tube --start 10,10,5 --json "$work/plane-tube.json" 2>/dev/null
-# (since issue 16 a start not seen round, 5 twelfths of the way or more, ends at the gate at once;
+# (a start not seen round, 5 twelfths of the way or more, ends at the gate at once;
 # before, the tube grew along the plane until the data ran out, left_region)
 [ $? -eq 1 ] && grep -Eq '"stopped_because": "(gate|left_region)"' "$work/plane-tube.json" && pass || fail "a tube tracked on a plane does not fail with a reason"
 # no feature: uniform noise in a box is none, not a confident bump
@@ -718,7 +718,7 @@ for delay in $delays; do
 done
 [ $interrupted -ge 1 ] && pass || fail "no Ctrl-C stopped an extend"
 
-# --- the bad-input catalogue, round two (issue 13: an adversarial probe's classes) -------------
+# --- the bad-input catalogue, round two (an adversarial probe's classes) -------------
 # expect_refused NAME SUBSTRING ARGS...: exit 2, one stderr line containing SUBSTRING, nothing on
 # stdout; the caller checks its own output files.
 expect_refused() {
@@ -967,7 +967,7 @@ expect_refused "a stream of zeros as an STL" "$work/zero.stl: holds more bytes t
 expect_refused "a stream of zeros as a report" "/dev/zero: holds more than 256 MB: not a report of ffit" deform "$peak" --fit /dev/zero --scale height=2 --out "$work/never.off"
 printf '0 0 0\r1 0 0\r0 1 0\r' >"$work/cr.xyz"
 expect_refused "line ends of CR alone" "line 1 holds a carriage return: its lines end in '\\r' alone" distance "$work/cr.xyz" "$mesh"
-# (the default budget, 10,000,000 samples a direction, takes 15 s in Release: a smaller one here)
+# (the default budget, 10,000,000 samples a direction, takes long: a smaller one here)
 timeout 60 "$ffit" distance "$good" "$good" --hausdorff-spacing 1e-300 --hausdorff-samples 100000 --json "$work/tiny-spacing.json" 2>/dev/null
 [ $? -eq 0 ] && python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert r['hausdorff_spacing'] > 1e-6 and r['hausdorff_samples'] <= 2 * 10**5, r" "$work/tiny-spacing.json" \
   && pass || fail "--hausdorff-spacing 1e-300 does not end with the spacing the budget allows"
@@ -1169,7 +1169,7 @@ a, b = (json.load(open(p))["params"] for p in sys.argv[1:3])
 assert a == b, (a, b)
 PY
 expect_refused "columns 4-6 neither normals nor colours" "dent-mixed.xyz: its columns 4 to 6 are neither normals" fit "$work/dent-mixed.xyz" --template bump
-# a report of 2 GB is refused from its size, before it is read (it took 6.6 s and 563 MB)
+# a report of 2 GB is refused from its size, before it is read (not read through first)
 truncate -s 2G "$work/huge.json"
 start=$(date +%s%N)
 expect_refused "a 2 GB --fit" "huge.json: holds 2048 MB, more than 256 MB: not a report of ffit" deform "$work/dent.xyz" --fit "$work/huge.json" --scale height=2 --out "$work/never.xyz"

@@ -1,4 +1,4 @@
-// Curved bases (TEMPLATES-ADDED.md, "Bases"): the surfaces, their exact derivatives, and the
+// Curved bases (docs/templates.md, "Bases"): the surfaces, their exact derivatives, and the
 // forms a template keeps through its canonical form and a similarity.
 #include <catch2/catch.hpp>
 
@@ -351,7 +351,7 @@ TEST_CASE("a hole through a pipe wall, fitted on a cylinder: the rim moves on th
 }
 
 // A feature the region cuts, on a curved base: the panel's bump with the region ending across
-// it. Its sizes are right, or the report says its footprint leaves the region (issue 15, part 6).
+// it. Its sizes are right, or the report says its footprint leaves the region.
 TEST_CASE("a bump on a panel cut by the region: right, or warned", "[suite][bases]") {
   const std::unique_ptr<FeatureTemplate> truth =
       curved_truth({"bump", "bump", {BaseType::cylinder, -1 / 25.0, 0, 0.4}, 1.5}, 0.5);

@@ -1,4 +1,4 @@
-// The library as an application calls it (issue 18): per-call control (ffit/kernel/control.h: a
+// The library as an application calls it: per-call control (ffit/kernel/control.h: a
 // callback that sees a call's progress and stops it, a thread limit of the call's own), the
 // options' ranges checked by the library, in-memory input checked as files are, and the reports
 // written and read back by the library (ffit/extend/report.h).

@@ -1,4 +1,4 @@
-// Shape control (issue 5): edits through the fitted template's parameters, checked by refitting.
+// Shape control: edits through the fitted template's parameters, checked by refitting.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -273,7 +273,7 @@ TEST_CASE("deforming a bump, a hole and a step through their parameters", "[defo
     CHECK(wall > 500);
     CHECK(worst < 0.02);
   }
-  SECTION("step height x0.5, half-width x1.5 (issue 14: through its kind alone)") {
+  SECTION("step height x0.5, half-width x1.5 (through its kind alone)") {
     StepParams p;
     p.pose = pose, p.height = -1.6, p.half_width = 1.5;
     const PatchCase pc = patch_scan(StepTemplate(p, wide), pose, L, 55);

@@ -1,4 +1,4 @@
-// The distance engines behind one interface (issue 14): Embree's point-set field against CGAL's
+// The distance engines behind one interface: Embree's point-set field against CGAL's
 // kd-tree, and fits, recognition and a ridge track on both engines giving the same answers.
 // Built without Embree, the engine says so.
 #include <catch2/catch.hpp>

@@ -362,7 +362,7 @@ TEST_CASE("tracking a curved ridge of a surface from a point on its crest", "[ex
       predicted += s.prediction_error;
     }
     const auto arc_of = [](const Vec3& p) { return arc_radius * (arc_end - std::atan2(p.y(), p.x())); };
-    // the steps may run either way along the arc; each instance spans a step (TEMPLATES.md), so
+    // the steps may run either way along the arc; each instance spans a step (docs/templates.md), so
     // the track covers the arc between its end centers and half a step beyond each
     const double a0 = arc_of(t.steps.front().center), a1 = arc_of(t.steps.back().center);
     const double covered = (std::abs(a1 - a0) + t.step) / L;

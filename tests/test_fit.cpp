@@ -116,7 +116,7 @@ std::vector<Case> make_suite() {
     c.name = c.type + (degraded ? " degraded " : " clean ") + std::to_string(k);
     suite.push_back(std::move(c));
   }
-  // Features whose profile is not TEMPLATES.md's, and flat patches.
+  // Features whose profile is not docs/templates.md's, and flat patches.
   for (int k = 0; k < 12; ++k) {
     const bool degraded = k % 4 == 3;
     const double L = 12;
@@ -139,7 +139,7 @@ std::vector<Case> make_suite() {
     c.scan = sample_surface(height_field(pose, L, f), options(L, degraded, pose, a, a, false));
     suite.push_back(std::move(c));
   }
-  // Steps (issue 14), up and down, with the ridges' sizes: drawn after the others, from their
+  // Steps, up and down, with the ridges' sizes: drawn after the others, from their
   // own seed, so that the cases above stay what they were.
   rng.seed(20261216);
   for (int k = 0; k < 9; ++k) {
@@ -210,14 +210,14 @@ TEST_CASE("the stage objectives' gradients match central differences", "[fitting
   }
 }
 
-// Issue 3's tolerances: 2% (clean) / 5% (degraded) relative for the intrinsic parameters, 2
+// The tolerances: 2% (clean) / 5% (degraded) relative for the intrinsic parameters, 2
 // degrees for normal and axis (the axis of a near-circular bump or hole, aspect below 1.2,
 // excepted), the center within 2% of the patch. Measured on this suite (42 shapes, 20,000 points
-// a shape, 2026-12-13): worst bump 1.6% clean, 2.9% degraded, axis 1.4 degrees; ridge 0.8% / 0.3%;
+// a shape): worst bump 1.6% clean, 2.9% degraded, axis 1.4 degrees; ridge 0.8% / 0.3%;
 // hole 1.4% / 0.7%. At 8,000 points the bumps missed (axes up to 3.1 degrees, a narrow degraded
 // bump 6.2%): the Cramer-Rao bound of a bump's axis at noise 1% of the patch, 8,000 points and
-// aspect 1.9 is about 1 degree (the README works it out), so 2 degrees was two standard
-// deviations; 20,000 points on the patch puts it at three.
+// aspect 1.9 is about 1 degree (docs/accuracy.md, "The generated suite's margin", works it out), so 2 degrees was two
+// standard deviations; 20,000 points on the patch puts it at three.
 struct Tolerance {
   double clean, degraded, axis_deg;
 };
@@ -389,7 +389,7 @@ TEST_CASE("the paper's experiment: on a bump the bump's sigma is several times t
   CHECK(ridge / bump >= 3.0);
 }
 
-// The README's example of a warning (issue 15): the peak is a cone, not TEMPLATES.md's profile,
+// The README's example of a warning: the peak is a cone, not docs/templates.md's profile,
 // and the sphere holds only its top, so the fit runs to the ends of its maps and says so.
 TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "[fitting][data]") {
   const Geometry peaks = read_geometry(test::data_file("cgal/three_peaks.off"));
@@ -399,10 +399,10 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "
   REQUIRE(to_string(rec.type) == "bump");
   const FitResult* bump = &rec.candidates[0];
   const auto& p = dynamic_cast<const BumpTemplate&>(*bump->fitted).params;
-  // Measured on 2026-12-13: center (-4.28, 6.13, 12.85), normal (-0.075, -0.997, 0.002)
-  // (the peaks point along -y from the sheet at y = 7.16), radius about 5, sigma 0.39 against a
-  // plane's 0.77. The height (about 20) is the profile's, not the cone's (about 14); on
-  // 2026-12-17 (issue 15's starts) the normal 4.4 to 7.7 degrees off -y: a fit at its bounds.
+  // Measured: center (-4.28, 6.13, 12.85), normal (-0.075, -0.997, 0.002) (the peaks point
+  // along -y from the sheet at y = 7.16), radius about 5, sigma 0.39 against a plane's 0.77. The
+  // height (about 20) is the profile's, not the cone's (about 14); with other starts the normal
+  // came 4.4 to 7.7 degrees off -y: a fit at its bounds.
   CHECK(angle_deg(p.pose.normal(), Vec3(0, -1, 0), false) < 10);
   CHECK(std::abs(p.pose.center.x() + 4.3) < 0.5);
   CHECK(std::abs(p.pose.center.z() - 12.85) < 0.5);
@@ -412,7 +412,7 @@ TEST_CASE("a real scan: a peak of CGAL's three_peaks is a bump at its bounds", "
   CHECK(at_bound >= 2); // the height and the radii at the ends of their maps
 }
 
-// The README's main job (issue 15): a real scan whose answer is known. CGAL's cube.pwn holds
+// The README's main job: a real scan whose answer is known. CGAL's cube.pwn holds
 // 50,000 points with normals sampled exactly off a machined block; its top falls from z 0.3718
 // (every upward point of the raised part) to 0.3205 (every one of the rest) at an edge along x at
 // y 0.2563 (its wall's points lie at y 0.2555 to 0.2563). Boxes of several sizes about the edge,
@@ -472,7 +472,7 @@ TEST_CASE("a real scan with a known answer: the edge on cube.pwn's top is a step
 
 // A step's start: the slope of the points' least-squares plane ran along this step's axis (the
 // robust base plane lay across both levels at a tilt of its own), and the fit ended flat with a
-// half-width of 6 (issue 14); the start searches the directions instead.
+// half-width of 6; the start searches the directions instead.
 TEST_CASE("a step up and a step down on a tilted plate are fitted from their starts", "[fitting][step]") {
   for (double h : {1.5, -1.5}) {
     StepParams p;
@@ -496,7 +496,7 @@ TEST_CASE("a step up and a step down on a tilted plate are fitted from their sta
   }
 }
 
-// Issue 15, part 4: the faces are kept for the distances. The surface a mesh's region holds is cut
+// The faces are kept for the distances. The surface a mesh's region holds is cut
 // to the region: exactly by a box (a tilted square's part inside it has the area of its
 // projection over the cosine), to a tenth of the samples' spacing by a sphere; the region's
 // distances are then to that surface, not to its samples.
@@ -552,7 +552,7 @@ TEST_CASE("a mesh's region keeps its surface, cut to the region, for its distanc
   CHECK(how.surface_faces == 0);
 }
 
-// Issue 17: only a recognition's winner is measured exactly against its dense T^I; the others,
+// Only a recognition's winner is measured exactly against its dense T^I; the others,
 // which could not win, skip it: nothing the decision reads changes, and their sigma from their own
 // surface stays near the exact one. On a bump, a hole and a plain plate, each at two noise levels.
 TEST_CASE("a hopeless candidate's exact measures are skipped without changing the decision", "[fitting][early]") {

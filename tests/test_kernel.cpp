@@ -349,7 +349,7 @@ TEST_CASE("surface checks find self-intersections and degenerate faces", "[kerne
   CHECK_THROWS_AS(to_mesh(fan), InvalidInput);
 }
 
-// Issue 15: a mesh's region is its surface, not its vertices. A CAD-like square of two large
+// A mesh's region is its surface, not its vertices. A CAD-like square of two large
 // triangles has four vertices; its region inside a sphere is a sample by area, the same on every
 // run, inside the sphere, on the plane, with the faces' normal; a dense mesh keeps its vertices.
 TEST_CASE("a mesh's region is its surface sampled by area", "[kernel][roi]") {

@@ -1,4 +1,4 @@
-// Real mechanical parts with holes (issue 15, part 6): CGAL's coupling (`couplingdown.off`, a
+// Real mechanical parts with holes: CGAL's coupling (`couplingdown.off`, a
 // thick disc with nine through-holes, CC0) and VTK's pipe fixture (`42400-IDGH.stl`, flanges
 // with bolt holes, Apache-2.0), both CAD meshes: large flat triangles, vertices only on edges
 // and rims, so the region is their surface cut to it and sampled by area (`region_of`).
@@ -165,7 +165,8 @@ TEST_CASE("a chamfered hole's rim, chamfer and bore are recovered on generated p
       for (int pose_index = 0; pose_index < 2; ++pose_index)
         for (double noise : {0.0032, 0.04, 0.08}) {
           // a chamfer of 0.4 at noise 0.08 (five noise levels across the bevel) is not measured
-          // (README: the rim then comes out inside the bevel and a bump can win); twice as wide, it is
+          // (docs/how-it-works.md, "Holes in real parts": the rim then comes out inside the bevel and a bump can win);
+          // twice as wide, it is
           if (chamfer == 0.4 && noise == 0.08) continue;
           if (index++ % every) continue;
           HoleParams p;
@@ -192,7 +193,7 @@ TEST_CASE("a chamfered hole's rim, chamfer and bore are recovered on generated p
                        << ": rim " << h.radius_u << " x " << h.radius_v << ", chamfer " << h.chamfer << ", depth "
                        << h.depth);
           // degraded: stray points, or noise of 0.25% of the patch and more (a wall's top strip
-          // then narrows a square rim: 2.8% at worst, README)
+          // then narrows a square rim: 2.8% at worst, docs/limitations.md)
           const bool degraded = o.outlier_fraction > 0 || noise >= 0.04;
           const double tol = degraded ? 0.05 : 0.02;
           CHECK(to_string(rec.type) == "hole");

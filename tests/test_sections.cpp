@@ -1,4 +1,4 @@
-// extend/ (issue 16): the extendable hole's section. Generated tubes of elliptic sections (aspects
+// extend/: the extendable hole's section. Generated tubes of elliptic sections (aspects
 // 1.2 to 2.5, sections turning along the path, noise 0.02% to 3% of the major semi-axis, strays,
 // missing patches) and lofts (a circle that flattens, a radius that halves), each tracked from one
 // point on its wall and checked against its known centerline and sections. FFIT_DEBUG_SECTIONS=1

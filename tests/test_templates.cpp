@@ -1,4 +1,4 @@
-// templates/: the definitions of TEMPLATES.md, the parameter derivatives, digitizing.
+// templates/: the definitions of docs/templates.md, the parameter derivatives, digitizing.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -373,7 +373,7 @@ TEST_CASE("the 5 x 5 density still resolves the feature", "[templates][digitize]
   }
 }
 
-TEST_CASE("parameter vectors pack and unpack with the names of TEMPLATES.md", "[templates]") {
+TEST_CASE("parameter vectors pack and unpack with the names of docs/templates.md", "[templates]") {
   BumpTemplate bump;
   bump.params.height = 2, bump.params.radius_u = 3, bump.params.radius_v = 1;
   const std::vector<std::string> names = bump.parameter_names();

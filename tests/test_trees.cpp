@@ -1,4 +1,4 @@
-// extend/ (issue 16, part 3): branching tubes. Generated trees (Y junctions at several opening
+// extend/: branching tubes. Generated trees (Y junctions at several opening
 // angles and radius ratios, T junctions, a three-level tree; noise, strays) are tracked from one
 // point on a wall (branches are followed by default), and every tube of the tree is checked
 // against its known centerline and radius. FFIT_DEBUG_TREES=1 prints each branch found; FFIT_TREES_CASE=N

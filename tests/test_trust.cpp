@@ -1,4 +1,4 @@
-// Answers to trust (issue 15): one decision rule from noise 0.02% to 3% of the patch, standard
+// Answers to trust: one decision rule from noise 0.02% to 3% of the patch, standard
 // errors checked by simulation against the truth, warnings where a fit is at the edge of what the
 // method can tell.
 #include <catch2/catch.hpp>
@@ -144,9 +144,9 @@ TEST_CASE("one decision from noise 0.02% to 3% of the patch", "[trust][decision]
 // TRUST-NOTES.md: over many noise seeds of one truth, |estimate - truth| <= 2 SE should hold
 // about 95% of the time; far less says the errors are too small, far more too large. At noise 0.5%
 // of the patch; `FFIT_COVERAGE_NOISE` (a share of the patch) runs it at another: at 2% the bump's,
-// ridge's and step's fits are biased beyond their errors (67-84%), since the region's noise
-// estimate, and with it the fit's robust scale, runs low where the noise exceeds the spacing (see
-// the README's notes).
+// ridge's and step's fits are biased beyond their errors: the noise there is a large share of the
+// surfaces' smallest radius of curvature, where orthogonal distances are biased (docs/accuracy.md,
+// "Standard errors").
 // The region's noise from sparse scans to scans far denser than their noise: where the noise
 // exceeds the reach of a point's nearest neighbours, their planes see a sliver of it (a fifth of
 // their reach: 12 times too little at 300,000 points and noise 2% of the patch), and the noise
@@ -287,7 +287,7 @@ TEST_CASE("a hole's void weighs the same whatever share of the region is scored"
 }
 
 // Cavities and grooves: with oriented normals the height is negative; on a bare point set the
-// normal turns over and the height is positive (TEMPLATES.md). Sparse scans (400 points) and
+// normal turns over and the height is positive (docs/templates.md). Sparse scans (400 points) and
 // noisy ones (5% of the height) stay right.
 TEST_CASE("cavities, grooves, sparse and noisy scans", "[trust][decision]") {
   struct Case {
@@ -323,7 +323,7 @@ TEST_CASE("cavities, grooves, sparse and noisy scans", "[trust][decision]") {
   }
 }
 
-// The warnings: at the ends of the maps (the README's three_peaks, tests/test_fit.cpp), a
+// The warnings: at the ends of the maps (the README's three_peaks example, tests/test_fit.cpp), a
 // feature that the region cuts, few points on the feature, a fit that did not converge.
 TEST_CASE("warnings say where a fit is at the edge of what it can tell", "[trust][warnings]") {
   const Shape s = make_shape("bump", 1.5, 0.4);

@@ -215,7 +215,7 @@ struct MeshDistance::Impl {
     tree.build();
     // the closest-point search starts from the nearest of the mesh's vertices (each with a
     // triangle of it; the search tree copies them), not from a point of every triangle: half the
-    // points in a grid-like mesh, its build 27 -> 22 ms at 28,000 triangles
+    // points in a grid-like mesh, and a faster build
     std::vector<char> seen(g.points.size(), 0);
     std::vector<Tree::Point_and_primitive_id> hints;
     hints.reserve(g.points.size());

@@ -88,7 +88,7 @@ BSplineCurve::BSplineCurve(const Eigen::MatrixXd& points, int degree) : impl_(st
   }
   // Eigen's interpolation (its knot averaging, the ends clamped) with its collocation matrix
   // banded, as it is (degree + 1 entries a row): one sparse LU for every coordinate, not a dense
-  // QR of n x n for each (cubic in the points: a track of 20,000 steps took 6.3 GB and an hour)
+  // QR of n x n for each (cubic in the points, and quadratic in memory)
   const Eigen::Index p = impl_->degree;
   const Spline::KnotVectorType params = u.transpose();
   Spline::KnotVectorType knots;

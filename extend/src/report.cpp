@@ -29,7 +29,7 @@ using nlohmann::json;
 
 std::vector<double> to_array(const Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
-// The parameters of a template with the names of TEMPLATES.md.
+// The parameters of a template with the names of docs/templates.md.
 json params_json(const FeatureTemplate& t) {
   const Pose pose = t.pose();
   json p = {{"center", to_array(pose.center)}, {"normal", to_array(pose.normal())}, {"axis", to_array(pose.axis())}};
@@ -75,7 +75,7 @@ json warnings_json(const std::vector<FitWarning>& warnings) {
   return j;
 }
 
-// The surface a feature sits on (TEMPLATES-ADDED.md, "Bases"), at the feature's center: its type,
+// The surface a feature sits on (docs/templates.md, "Bases"), at the feature's center: its type,
 // center and normal; a curved one's curvatures k1, k2 (signed: > 0 bending towards the normal),
 // the first principal direction (a world vector, and its angle from the axis in degrees), and a
 // cylinder's or sphere's radius (a cylinder's axis: the second principal direction).
@@ -353,7 +353,7 @@ FittedFeature parse_report(const std::string& text, const std::string& path) {
       step.axis = json_vec3(s, "axis", path);
       if (!(step.axis.norm() > 0)) throw InvalidInput(path, "a step's 'axis' is zero");
       step.axis.normalize();
-      // a ridge's normal, a tube's section axis (a report of a round tube before issue 16 has none)
+      // a ridge's normal, a tube's section axis (an older report of a round tube has none)
       const bool with_normal = kind.fitted_in_region();
       const Vec3 normal = with_normal                  ? json_vec3(s, "normal", path)
                           : s.contains("section_axis") ? json_vec3(s, "section_axis", path)

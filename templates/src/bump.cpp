@@ -1,4 +1,4 @@
-// The bump of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// The bump of docs/templates.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
 // coordinates.
 #include "ffit/templates/kind.h"
 

@@ -1,4 +1,4 @@
-// The hole of TEMPLATES.md: its surface, its kind.
+// The hole of docs/templates.md: its surface, its kind.
 //
 // Domain coordinates: piece 0 (T^I ring): (s, t) a point S on the patch boundary, w in [0, 1]
 // from the rim E (w = 0) to S (w = 1) along the ray o -> S; piece 1 (T^I wall): (s, t) as above,
@@ -476,7 +476,7 @@ std::optional<Refinement> refine_rim(const Region& region, HoleTemplate& hole) {
     out.status = r.status;
     if (moved < 0.1 * region.spacing) break;
   }
-  // a rim that wandered off the fit (beyond half its radii) or out of the patch (TEMPLATES.md:
+  // a rim that wandered off the fit (beyond half its radii) or out of the patch (docs/templates.md:
   // radii below L/2) is not a refinement of it
   const Vec3 shift = current.pose.center - start.pose.center;
   const double bound = patch_size(region.patch) / 2;
@@ -795,7 +795,7 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     p.radius_u = std::sqrt((ex + ey) * ex / ey);
     p.radius_v = std::sqrt((ex + ey) * ey / ex);
   }
-  // The wall's side: TEMPLATES.md's wall runs along -n. A bare point set's base normal has the
+  // The wall's side: docs/templates.md's wall runs along -n. A bare point set's base normal has the
   // sign its principal axes gave it, and where that points into the plate the wall lies above it:
   // the start found none, its points were strays, and a bump up the wall beat the hole (half of
   // the generated holes through a plate 2 thick). Where the points off the plate above it are a

@@ -107,7 +107,7 @@ std::unique_ptr<FeatureTemplate> TemplateKind::start(const Region&) const {
 void TemplateKind::canonicalize(FeatureTemplate&, bool) const {}
 bool TemplateKind::turns_freely(const FeatureTemplate&) const { return turns_freely(); }
 
-// Extents lie in (0, L/2) (TEMPLATES.md: the footprint lies inside the patch); a depth in
+// Extents lie in (0, L/2) (docs/templates.md: the footprint lies inside the patch); a depth in
 // (0, L), or stays 0 for a hole in a sheet; heights in (-2L, 2L).
 ParameterMap TemplateKind::parameter_map(const FeatureTemplate& t, const Patch& patch) const {
   ParameterMap m;

@@ -1,4 +1,4 @@
-// The ridge of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// The ridge of docs/templates.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
 // coordinates.
 #include "ffit/templates/kind.h"
 

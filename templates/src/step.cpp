@@ -1,4 +1,4 @@
-// The step of TEMPLATES.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
+// The step of docs/templates.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
 // coordinates.
 #include "ffit/templates/step.h"
 
@@ -151,7 +151,7 @@ Layout StepTemplate::layout(int n) const { return band_layout(n, patch, params.p
 namespace {
 
 // The representation moved to the other side of the step: origin on the upper base, axis and
-// v reversed, height negated (the same surface, TEMPLATES.md).
+// v reversed, height negated (the same surface, docs/templates.md).
 void reverse_axis(StepParams& p) {
   const Mat3 R = p.pose.matrix();
   p.pose = Pose::from_axes(p.pose.center + p.height * R.col(2), R.col(2), -R.col(0));

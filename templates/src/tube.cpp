@@ -1,4 +1,4 @@
-// The tube instance of TEMPLATES.md: its surface, its kind.
+// The tube instance of docs/templates.md: its surface, its kind.
 //
 // Domain coordinates: piece 0 (T^I wall): s axial in [-l/2, l/2], t angle (radians); piece 1
 // (T^O disk): t angle, w in [0, 1] from the axis to the section scaled by 0.8.

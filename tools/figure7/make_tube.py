@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the figure-eight tube of the README's Figure 7 demo as an OFF mesh: radius 1 about the
+"""Writes the figure-eight tube of the Figure 7 demo (docs/accuracy.md) as an OFF mesh: radius 1 about the
 curve (16 sin t, 16 sin t cos t, 0.25 cos t), whose two lobes pass 0.5 apart at the crossing, so
 that the tube's wall runs through itself there. Circles in rotation-minimizing frames (double
 reflection), the frames' twist spread around the ring. usage: make_tube.py OUT.off"""

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's Figure 7 sequence on the bundled self-intersecting figure-eight tube: track it,
+# The Figure 7 sequence (docs/accuracy.md, "Shape control") on the bundled self-intersecting figure-eight tube: track it,
 # then make it 80% thicker, add a wave, straighten it (each from the original), and render the
 # results. Needs build/bin/ffit (tools/bootstrap) and python3-matplotlib for the pictures.
 # usage: tools/figure7/run.sh [OUTPUT-DIRECTORY]   (default data/samples/figure7)

@@ -1,5 +1,5 @@
 /// \file
-/// Distances between scans and templates (TEMPLATES.md, "Distances"): the Mean Directed
+/// Distances between scans and templates (docs/templates.md, "Distances"): the Mean Directed
 /// Hausdorff Distance `M(A, B)`, area-weighted over the triangles of A; per-point distances;
 /// the recognition measure `sigma`; the symmetric Hausdorff distance.
 ///
@@ -124,7 +124,7 @@ double mdhd(const Geometry& A, const Geometry& B, const MdhdOptions& options = {
 /// The distance from each point to B, in order.
 std::vector<double> point_distances(const std::vector<Point>& points, const DistanceField& B);
 
-/// `sigma = sqrt(sum_j d_j^2 / (n - 1))` (TEMPLATES.md, "Recognition measure").
+/// `sigma = sqrt(sum_j d_j^2 / (n - 1))` (docs/templates.md, "Recognition measure").
 /// \pre `d.size() >= 2`.
 double sigma(const std::vector<double>& d);
 /// `sigma` of a region's points against a dense template mesh `T^I` (exact, via an AABB tree).

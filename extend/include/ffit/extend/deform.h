@@ -81,7 +81,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
 /// path; where the path crosses itself, to the branch whose wall it fits best and, given
 /// `normals` (one per point, zero where unknown: a mesh's vertex normals), faces most nearly.
 /// Straightening a closed tube opens it at its seam (the track's first step).
-/// A tracked ridge (issue 16): `scale` of `height` or `half_width`, `wave` (sideways in its base)
+/// A tracked ridge: `scale` of `height` or `half_width`, `wave` (sideways in its base)
 /// and `straighten`, in the ridge's coordinates along its path (the file comment).
 /// \throw InvalidArgument for a closed ridge track, a track of fewer than 2 steps, or a bad edit.
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,

@@ -1,5 +1,5 @@
 /// \file
-/// The swept surface of a track (issue 4, point 3): the instances interpolated by a B-spline
+/// The swept surface of a track: the instances interpolated by a B-spline
 /// (their centers, normals and intrinsic parameters) and swept into one triangle mesh: at each
 /// sample of the path the instance of the interpolated parameters, and its kind's cross-section
 /// evaluated on it, assembled and oriented by CGAL's Polygon Mesh Processing.

@@ -62,7 +62,7 @@ struct FitOptions {
   std::size_t fine_points = 20000;              ///< region points used in the final stage (and the standard errors)
   /// Region points used in the fine (second) stage, at most `fine_points`: it only brings the
   /// coarse fit near the final optimum, which the final stage then reaches on `fine_points`
-  /// (`fine_points` here too: the schedule before issue 17, each fine evaluation on every point).
+  /// (`fine_points` here too: the exhaustive schedule, each fine evaluation on every point).
   std::size_t fine_stage_points = 3000;
   /// Each stage's BFGS started from a Gauss-Newton estimate of the inverse Hessian at its start
   /// (the reverse direction; else from the stage before's). Off: it takes the type that is there
@@ -84,7 +84,7 @@ struct FitOptions {
   /// The points the decision scores every hypothesis on (`Score`): the region's points that are
   /// not isolated, every k-th of them where there are more.
   std::size_t score_points = 50000;
-  /// The base the template sits on (TEMPLATES-ADDED.md, "Bases"). Empty: chosen by the same
+  /// The base the template sits on (docs/templates.md, "Bases"). Empty: chosen by the same
   /// information criterion. The region's base alone is fitted as a plane and as a cylinder, a
   /// sphere and a quadric; where the best curved one explains the points better than the plane,
   /// each type is fitted on the plane and on that curved base, and the better of the two kept.

@@ -2,10 +2,9 @@
 /// An allocator for ffit's own arrays of millions of elements (a region's set-up, a point set's
 /// tree): above 4 MB it asks the system for transparent huge pages (`madvise(MADV_HUGEPAGE)`,
 /// where the system grants them on request, as Debian's default `madvise` mode does), so that
-/// such an array faults in by 2 MB pages, not 4 kB ones. At 5,000,000 points the set-up faulted
-/// some 400,000 small pages (about 5 us each on a virtual machine) and grew faster than
-/// n log n from 1,000,000 points. Below 4 MB it is plain `operator new` and `delete`; above, 2 MB
-/// aligned storage from `std::aligned_alloc`, on small pages where the system refuses huge ones.
+/// such an array faults in by 2 MB pages, not 4 kB ones (on small pages, the page faults made a
+/// set-up of millions of points grow faster than n log n). Below 4 MB it is plain `operator new` and `delete`; above, 2
+/// MB aligned storage from `std::aligned_alloc`, on small pages where the system refuses huge ones.
 #pragma once
 
 #include <cstddef>

@@ -53,8 +53,8 @@ int max_threads();
 
 /// Starts TBB's worker threads now, in the background (a task that does nothing, enqueued), and
 /// returns at once: a process's first parallel loop otherwise runs on its own thread alone until
-/// they are up (the CLI's set-up of 8,000 points took 16 or 23 ms on two threads, 23 when the
-/// worker came late). For a program about to read its input; nothing when one thread is allowed.
+/// they are up (the set-up of a region then takes the time of one thread where the worker comes
+/// late). For a program about to read its input; nothing when one thread is allowed.
 void start_worker_threads();
 
 } // namespace ffit

@@ -1,5 +1,5 @@
 /// \file
-/// Poses and local frames (TEMPLATES.md, "Pose and local frame"): an origin `o` and a rotation
+/// Poses and local frames (docs/templates.md, "Pose and local frame"): an origin `o` and a rotation
 /// `R` given as a rotation vector (axis times angle, radians). Local axes `u = R e1`, `v = R e2`,
 /// `n = R e3`; reported as `center` (o), `normal` (n), `axis` (u). Eigen only, no CGAL.
 #pragma once

@@ -1,5 +1,5 @@
 /// \file
-/// A template type's home. Everything particular to one type of TEMPLATES.md is a
+/// A template type's home. Everything particular to one type of docs/templates.md is a
 /// `TemplateKind`: its intrinsic parameters (names, what they are, how the optimizer sees them),
 /// its surface (the `FeatureTemplate` it makes), the automatic start in a region, the canonical
 /// form, the terms it adds to the objective (a hole's void) and the refinement after the staged
@@ -35,7 +35,7 @@ enum class ParameterRole {
   depth   ///< a length >= 0 below the base (a hole's wall): within L, or 0 kept 0 (a hole in a sheet)
 };
 
-/// One intrinsic parameter: its name in TEMPLATES.md and reports, and its role.
+/// One intrinsic parameter: its name in docs/templates.md and reports, and its role.
 struct ParameterSpec {
   std::string name;                           ///< its name
   ParameterRole role = ParameterRole::extent; ///< what it is
@@ -131,9 +131,9 @@ class TemplateKind {
 
   /// The type.
   virtual TemplateType type() const = 0;
-  /// The name of TEMPLATES.md and of reports ("bump", ...).
+  /// The name of docs/templates.md and of reports ("bump", ...).
   virtual std::string name() const = 0;
-  /// The intrinsic parameters, in the order of TEMPLATES.md (after the six of the pose).
+  /// The intrinsic parameters, in the order of docs/templates.md (after the six of the pose).
   virtual const std::vector<ParameterSpec>& intrinsics() const = 0;
   /// Names `deform --scale` takes beside the parameters' own, and the parameters each scales
   /// (a bump's "radius": both radii).
@@ -154,7 +154,7 @@ class TemplateKind {
   /// region gives nothing to go on; the fitter replaces them from the roles.
   /// \throw InvalidArgument for a type not `fitted_in_region`.
   virtual std::unique_ptr<FeatureTemplate> start(const Region& region) const;
-  /// Puts a fitted template into the canonical form of TEMPLATES.md (sign and axis
+  /// Puts a fitted template into the canonical form of docs/templates.md (sign and axis
   /// conventions). `oriented`: the input carries oriented normals (the height's sign is data).
   virtual void canonicalize(FeatureTemplate& t, bool oriented) const;
   /// The optimizer's maps for a template of this type in a patch (by default from the roles).

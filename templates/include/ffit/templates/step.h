@@ -1,5 +1,5 @@
 /// \file
-/// The step of TEMPLATES.md: a smooth step of height `h` across the whole patch, rising over a
+/// The step of docs/templates.md: a smooth step of height `h` across the whole patch, rising over a
 /// band of half-width `w`. Its profile is the integral of the bump's and ridge's profile, so a
 /// step-up and a step-down are one type by the sign of `h`. Its kind (start, canonical form,
 /// edits) is in step.cpp with it; generic code finds it in the registry (`kind.h`).
@@ -22,7 +22,7 @@ struct StepParams {
 /// the integral of `phi` normalized to 1 (C3, `S(-t) = 1 - S(t)`, `S' = 35/32 phi`).
 double step_profile(double t);
 
-/// A step on its patch (TEMPLATES-ADDED.md).
+/// A step on its patch (docs/templates.md).
 class StepTemplate final : public FeatureTemplate {
  public:
   StepParams params; ///< its parameters
