@@ -103,8 +103,10 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/ffitConfig.cmake ${CMAKE_CURRENT_BINAR
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/ffit)
 
 install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
-install(FILES README.md CHANGELOG.md docs/manual.md docs/cli.md docs/library.md docs/templates.md docs/how-it-works.md
-  docs/accuracy.md docs/reliability.md docs/limitations.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+# the README beside its docs/ pages, as in the repository, so that its links hold there too
+install(FILES README.md CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(FILES docs/manual.md docs/cli.md docs/library.md docs/templates.md docs/how-it-works.md docs/accuracy.md
+  docs/reliability.md docs/limitations.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 # the examples, one scenario each, with the CMake project that builds them against the package
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 # the HTML reference, where Doxygen made it (`doxygen tools/Doxyfile` writes build/doxygen/html in the
