@@ -163,21 +163,50 @@ std::shared_ptr<FeatureTemplate> tube_instance(const Vec3& center, const Vec3& a
 
 bool kind_turns_freely(const FeatureTemplate& t) { return t.kind().turns_freely(t); }
 
-// The most elongated tube section fitted (radius_u / radius_v).
-constexpr double kMaxAspect = 4;
+// The thresholds a tube's track decides by (docs/how-it-works.md, "Tracking thresholds"). Each
+// is a property of the geometry, not of a scan, so none is an option.
 
-// Which of 12 sectors about a tube's axis a point (in the instance's frame) lies in.
+// The most elongated tube section fitted (radius_u / radius_v): beyond it an ellipse through a
+// step's points is two walls side by side (a crossing, a junction) more often than one tube's.
+constexpr double kMaxAspect = 4;
+// The least elongated one fitted as an ellipse: below it the circle explains the points as well.
+constexpr double kMinEllipseAspect = 1.02;
+// The sectors of a tube's section a track counts its points in.
+constexpr int kSectors = 12;
+// Sectors a step's points must fill for its elliptic section's semi-axes and turn to be refitted:
+// with two neighbouring sectors missing an ellipse's turn is still determined, with more it is not
+// (a patch of the wall missing), and the section is carried as predicted.
+constexpr int kSectionSectors = 10;
+// Sectors an elliptic section's start must see (9: the ellipse through the points is then closed
+// on three sides at least).
+constexpr int kEllipseStartSectors = 9;
+// Sectors a tube's start must be seen in: under 5 twelfths of the way round, a cylinder is no
+// better fitted than a plane by a strip of wall (a plate, a box's side).
+constexpr int kStartSectors = 5;
+// The share of the points about a tube's start (within 1.5 radii of its center) that must lie on
+// its wall (within a fifth of a radius): a tube's are nearly all, a sphere's middle's about two
+// thirds (tests/test_phantoms.cpp).
+constexpr double kStartWallShare = 0.75;
+// A section whose semi-axis changed by more than this log ratio (35%) from the one two local radii
+// back is not the tube's: at a crossing an ellipse takes in the other branch's wall a step at a
+// time, far faster than a tube's own section changes over two radii.
+constexpr double kSectionChange = 0.3;
+// How many standard errors of their difference apart a section's semi-axes must be for it to be
+// an ellipse (4: a round section's, if their standard error holds, about once in 30,000 steps).
+constexpr double kMeasuredApart = 4;
+
+// Which of the kSectors sectors about a tube's axis a point (in the instance's frame) lies in.
 std::size_t sector_of(const Vec3& local) {
   const double th = std::atan2(local.z(), local.y());
-  return static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * 12), 0, 11));
+  return static_cast<std::size_t>(std::clamp(static_cast<int>((th + M_PI) / (2 * M_PI) * kSectors), 0, kSectors - 1));
 }
 
-// How much of a tube instance's section its points show: of 12 sectors about its axis, those
+// How much of a tube instance's section its points show: of the sectors about its axis, those
 // holding points within a third of its mean radius of its wall and `half` of its center along
 // its axis (by default its segment).
 int sectors_seen(const std::vector<Vec3>& world, const TubeTemplate& tube, double half = 0) {
   if (!(half > 0)) half = 0.5 * tube.length;
-  std::array<int, 12> sectors{};
+  std::array<int, kSectors> sectors{};
   Eigen::VectorXd d;
   tube.surface_distances(world, d, nullptr);
   const TubeParams& p = tube.params;
@@ -187,7 +216,7 @@ int sectors_seen(const std::vector<Vec3>& world, const TubeTemplate& tube, doubl
     ++sectors[sector_of(l)];
   }
   // (a sector counts with a quarter of the mean count: a stray or two does not fill one)
-  const double least = std::max(2.0, 0.25 * std::accumulate(sectors.begin(), sectors.end(), 0) / 12.0);
+  const double least = std::max(2.0, 0.25 * std::accumulate(sectors.begin(), sectors.end(), 0) / double(kSectors));
   return static_cast<int>(std::count_if(sectors.begin(), sectors.end(), [&](int k) { return k >= least; }));
 }
 
@@ -259,7 +288,7 @@ std::optional<Ellipse2> fit_ellipse(const std::vector<Eigen::Vector2d>& pts) {
 // robust deviations (strays, another surface), twice. Without it a round start on an elliptic
 // tube locks onto a stretch of its wall (the robust loss sees only the points near the circle):
 // it then runs along the minor semi-axis, or off centre. Too few points, a section not seen most
-// of the way round (9 of 12 sectors), an ellipse of aspect 1.02 or less, one over kMaxAspect, one
+// of the way round (kEllipseStartSectors), an ellipse of aspect kMinEllipseAspect or less, one over kMaxAspect, one
 // far from the circle (longer than kMaxAspect radii, its centre beyond its major semi-axis), or
 // one that leaves over a fifth of the points beyond the robust scale `c` leave `t` as it is.
 std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& world, const FeatureTemplate& t,
@@ -269,7 +298,7 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
   if (p.radius_u > 1.1 * p.radius_v) return t.clone(); // an ellipse already: the prediction carries it
   const double r = p.radius();
   std::vector<Eigen::Vector2d> across;
-  std::array<int, 12> sectors{};
+  std::array<int, kSectors> sectors{};
   for (const Vec3& w : world) {
     const Vec3 l = p.pose.to_local(w);
     const double rho = std::hypot(l.y(), l.z());
@@ -277,7 +306,8 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
     across.emplace_back(l.y(), l.z());
     ++sectors[sector_of(l)];
   }
-  if (across.size() < 30 || std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < 9)
+  if (across.size() < 30 ||
+      std::count_if(sectors.begin(), sectors.end(), [](int k) { return k > 0; }) < kEllipseStartSectors)
     return t.clone();
   std::optional<Ellipse2> e = fit_ellipse(across);
   // each point's distance to an ellipse, to first order
@@ -312,8 +342,8 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
   }
   // (a round start at the end of an elliptic section's major axis has about its curvature
   // there, b^2 / a: the ellipse may be kMaxAspect times as long and its centre as far)
-  if (!e || !(e->major > 1.02 * e->minor) || !(e->major <= kMaxAspect * e->minor) || !(e->minor > 0.25 * r) ||
-      !(e->major < kMaxAspect * r) || !(e->center.norm() < e->major))
+  if (!e || !(e->major > kMinEllipseAspect * e->minor) || !(e->major <= kMaxAspect * e->minor) ||
+      !(e->minor > 0.25 * r) || !(e->major < kMaxAspect * r) || !(e->center.norm() < e->major))
     return t.clone();
   const Vec3 v = p.pose.v(), n = p.pose.normal();
   TubeParams q = p;
@@ -324,12 +354,12 @@ std::shared_ptr<FeatureTemplate> with_section_start(const std::vector<Vec3>& wor
   return std::make_shared<TubeTemplate>(q, tube.length);
 }
 
-// Whether a section's semi-axes a >= b (mean radius r) are measured apart: by more than 4
-// standard errors of their difference (2 sigma sqrt(2 / n) over the n points within the robust
+// Whether a section's semi-axes a >= b (mean radius r) are measured apart: by more than
+// kMeasuredApart standard errors of their difference (2 sigma sqrt(2 / n) over the n points within the robust
 // scale c of its wall, sigma = c / 3 the noise) and by 1% of r.
 bool ellipse_measured(double a, double b, double r, double near, double c) {
   const double se = 2 * (c / 3) * std::sqrt(2 / std::max(near, 1.0));
-  return a - b > std::max(4 * se, 0.01 * r);
+  return a - b > std::max(kMeasuredApart * se, 0.01 * r);
 }
 
 // A fitted tube section in its reported form: `radius_u >= radius_v`, its major axis turned the
@@ -625,7 +655,7 @@ struct InstanceModel {
           settle_section(*f.instance, start.normal(), pts, c);
         }
       }
-    } else if (section && sectors_seen(pts, static_cast<const TubeTemplate&>(*start.instance)) < 10) {
+    } else if (section && sectors_seen(pts, static_cast<const TubeTemplate&>(*start.instance)) < kSectionSectors) {
       // an elliptic section seen only part of the way round (a patch of the wall missing) does
       // not determine its semi-axes and turn: it is carried as predicted, the pose refitted
       WarmStart held;
@@ -883,7 +913,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     TrackStep s = model.fit(pts, pred, c, o.warm_start ? &warm : nullptr);
     bool round_refit = false;
     if (model.type == TemplateType::tube) {
-      // A section that changed by more than 35% from the one two local radii back (or longer
+      // A section that changed by more than kSectionChange from the one two local radii back (or longer
       // than kMaxAspect) is not the tube's: at a crossing an ellipse takes in the other branch's
       // wall, a step at a time. The step is refitted round from a circle of the predicted
       // section's mean radius, as a round tube's is (a crossing is then gone straight through,
@@ -892,8 +922,9 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
           so_far.size() - 1, static_cast<std::size_t>(std::ceil(2 * last.local_radius() / step_k)));
       const TubeParams& was = static_cast<const TubeTemplate&>(*so_far[so_far.size() - 1 - back].instance).params;
       const TubeParams& now = static_cast<const TubeTemplate&>(*s.instance).params;
-      if (std::abs(std::log(now.radius_u / was.radius_u)) > 0.3 ||
-          std::abs(std::log(now.radius_v / was.radius_v)) > 0.3 || !(now.radius_u <= kMaxAspect * now.radius_v)) {
+      if (std::abs(std::log(now.radius_u / was.radius_u)) > kSectionChange ||
+          std::abs(std::log(now.radius_v / was.radius_v)) > kSectionChange ||
+          !(now.radius_u <= kMaxAspect * now.radius_v)) {
         s = round_fit(pred.local_radius());
         round_refit = true;
       }
@@ -1102,16 +1133,17 @@ Track track(const InstanceModel& model, TrackStep first, const Vec3& start, doub
   if (model.type == TemplateType::tube) {
     const int sectors =
         sectors_seen(model.region(first, slab), static_cast<const TubeTemplate&>(*first.instance), slab);
-    const double share = sectors >= 5 ? on_wall_share(model.data, first) : 1.0;
+    const double share = sectors >= kStartSectors ? on_wall_share(model.data, first) : 1.0;
     char text[200];
-    if (sectors < 5)
+    if (sectors < kStartSectors)
       std::snprintf(text, sizeof text,
-                    "the tube at the start is seen %d twelfths of the way round (a tube's wall 5 or more)", sectors);
-    else if (!(share >= 0.75))
+                    "the tube at the start is seen %d twelfths of the way round (a tube's wall %d or more)", sectors,
+                    kStartSectors);
+    else if (!(share >= kStartWallShare))
       std::snprintf(
           text, sizeof text,
-          "%.0f%% of the points about the tube at the start lie on its wall (a tube's 75%% or more): not a tube",
-          100 * share);
+          "%.0f%% of the points about the tube at the start lie on its wall (a tube's %.0f%% or more): not a tube",
+          100 * share, 100 * kStartWallShare);
     else
       text[0] = 0;
     unseen = text;

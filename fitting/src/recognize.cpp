@@ -19,13 +19,25 @@ namespace {
 
 Recognition recognized(const Region& region, const RecognizeOptions& options, bool second_look);
 
+// The recognition's own thresholds (docs/how-it-works.md, "Recognition's thresholds"); the
+// decision's margin is an option (`RecognizeOptions::ambiguity`).
+
+// Points a free parameter a decision needs (the rule `low_support` states for one fit): BIC's
+// penalty assumes far more points than parameters.
+constexpr std::size_t kPointsPerParameter = 10;
+// The noise levels off a winner's surface beyond which a point is not explained by it.
+constexpr double kExplainedBand = 3;
+// Clark and Evans' ratio below which points left unexplained are a cluster: 1 for strays spread
+// at random, near 0 for a feature; 0.6 is well below what strays give, and well above a feature's.
+constexpr double kClusteredRatio = 0.6;
+
 // Too few points for any decision: fewer than ten a free parameter of the largest hypothesis
 // (the rule `low_support` states for one fit; BIC's penalty assumes far more points than
 // parameters: ten points of a uniform cloud gave a step 42.6 ahead of none).
 std::optional<FitWarning> too_few_points(const Recognition& r, std::size_t scored) {
   int most = r.none.parameters;
   for (const FitResult& c : r.candidates) most = std::max(most, c.score.parameters);
-  const auto needed = static_cast<std::size_t>(10 * std::max(most, 1));
+  const std::size_t needed = kPointsPerParameter * static_cast<std::size_t>(std::max(most, 1));
   if (scored >= needed) return std::nullopt;
   return FitWarning{"too_few_points", "the region's " + std::to_string(scored) +
                                           " points are too few to tell its hypotheses apart (" +
@@ -33,15 +45,15 @@ std::optional<FitWarning> too_few_points(const Recognition& r, std::size_t score
                                           " free parameters): the choice is not one to trust"};
 }
 
-// The points a winner leaves unexplained are clustered: at least ten a free parameter of it (and
-// a hundredth of the points) lie beyond three of its noise levels of its surface, and their nearest
-// neighbours in its base plane are closer than 0.6 of what as many points spread over the patch
-// would be (Clark and Evans' ratio: 1 for stray points spread at random, near 0 for a feature).
+// The points a winner leaves unexplained are clustered: at least kPointsPerParameter a free
+// parameter of it (and a hundredth of the points) lie beyond kExplainedBand of its noise levels of
+// its surface, and their nearest neighbours in its base plane are closer than kClusteredRatio of
+// what as many points spread over the patch would be (Clark and Evans' ratio).
 bool leaves_a_cluster(const Region& region, const FitResult& winner, const std::vector<Vec3>& points) {
   const std::unique_ptr<FeatureTemplate> local = to_frame(*winner.fitted, region.offset, region.scale);
   Eigen::VectorXd d;
   local->surface_distances(points, d, nullptr);
-  const double band = 3 * winner.score.noise / region.scale;
+  const double band = kExplainedBand * winner.score.noise / region.scale;
   const Pose& base = region.base;
   std::vector<Vec3> off;
   for (std::size_t i = 0; i < points.size(); ++i)
@@ -49,8 +61,8 @@ bool leaves_a_cluster(const Region& region, const FitResult& winner, const std::
       const Vec3 l = base.to_local(points[i]);
       off.emplace_back(l.x(), l.y(), 0);
     }
-  const std::size_t needed =
-      std::max<std::size_t>(10 * static_cast<std::size_t>(std::max(winner.score.parameters, 1)), points.size() / 100);
+  const std::size_t needed = std::max<std::size_t>(
+      kPointsPerParameter * static_cast<std::size_t>(std::max(winner.score.parameters, 1)), points.size() / 100);
   if (off.size() < needed) return false;
   const PointSetDistance tree(off);
   double sum = 0;
@@ -60,7 +72,7 @@ bool leaves_a_cluster(const Region& region, const FitResult& winner, const std::
   }
   const double area = region.patch.length_x * region.patch.length_y;
   const double spread = 0.5 * std::sqrt(area / static_cast<double>(off.size()));
-  return sum / static_cast<double>(off.size()) < 0.6 * spread;
+  return sum / static_cast<double>(off.size()) < kClusteredRatio * spread;
 }
 
 // A second feature beside the winner: the points it explains on its feature moved onto its base,
