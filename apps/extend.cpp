@@ -139,8 +139,9 @@ int run_extend(int argc, char** argv) {
     const bool with_normal = kind.fitted_in_region(); // a type with a base patch (a ridge) reports its normal
     csv << "index,x,y,z,axis_x,axis_y,axis_z" << (with_normal ? ",normal_x,normal_y,normal_z" : "");
     for (const ffit::ParameterSpec& p : kind.intrinsics()) csv << ',' << p.name;
-    const bool tube = track.type == ffit::TemplateType::tube;
-    if (tube) csv << ",radius,section_axis_x,section_axis_y,section_axis_z";
+    // a type without one (a tube) has a section about its axis: its mean radius and major axis
+    const bool section = !with_normal;
+    if (section) csv << ",radius,section_axis_x,section_axis_y,section_axis_z";
     csv << ",objective,iterations,prediction_error,points,time_ms\n";
     csv.precision(10);
     for (const ffit::TrackStep& s : track.steps) {
@@ -149,7 +150,7 @@ int run_extend(int argc, char** argv) {
       if (with_normal) csv << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z() << ',';
       for (std::size_t k = 0; k < kind.intrinsics().size(); ++k)
         csv << (k ? "," : "") << s.value(kind.intrinsics()[k].name);
-      if (tube)
+      if (section)
         csv << ',' << s.value("radius") << ',' << s.normal().x() << ',' << s.normal().y() << ',' << s.normal().z();
       csv << ',' << s.objective << ',' << s.iterations << ',' << s.prediction_error << ',' << s.points << ','
           << 1e3 * s.time_s << '\n';

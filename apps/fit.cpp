@@ -71,7 +71,7 @@ int run_fit(int argc, char** argv) {
   const ffit::TemplateType type = ffit::template_type_from_string(template_name);
   if (!ffit::template_kind(type).fitted_in_region())
     throw ffit::InvalidArgument("--template " + template_name + ": " + template_name + "s are not fitted in a region" +
-                                (type == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
+                                " (" + template_name + "s are fitted by 'ffit extend')");
   options.direction = ffit::direction_from_string(direction);
   options.base = base_option(base);
   options.engine = engine_of(vm);

@@ -279,8 +279,8 @@ std::vector<ffit::TemplateType> parse_types(const std::string& list) {
                                   "': an empty name (expected names apart by commas, e.g. bump,ridge,hole)");
     const ffit::TemplateType t = ffit::template_type_from_string(item);
     if (!ffit::template_kind(t).fitted_in_region())
-      throw ffit::InvalidArgument("--types: " + item + "s are not fitted in a region" +
-                                  (t == ffit::TemplateType::tube ? " (tubes are fitted by 'ffit extend')" : ""));
+      throw ffit::InvalidArgument("--types: " + item + "s are not fitted in a region" + " (" + item +
+                                  "s are fitted by 'ffit extend')");
     if (std::find(names.begin(), names.end(), item) != names.end())
       throw ffit::InvalidArgument("--types '" + list + "' names '" + item + "' twice");
     names.push_back(item);

@@ -18,6 +18,8 @@
 #include "../distance/src/triangle.h" // the closest point on a triangle ffit's back ends use
 #include "ffit/distance/distance.h"
 #include "ffit/kernel/parallel.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 #include "report.h"

@@ -31,6 +31,7 @@
 #include "brute_force.h"
 #include "ffit/distance/embree.h"
 #include "ffit/kernel/parallel.h"
+#include "ffit/templates/bump.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 #include "report.h"

@@ -11,6 +11,7 @@
 #include <CGAL/boost/graph/IO/polygon_mesh_io.h>
 
 #include <ffit/cgal.h>
+#include <ffit/templates/ridge.h>
 
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using SurfaceMesh = CGAL::Surface_mesh<K::Point_3>;

@@ -12,6 +12,7 @@
 #include <CGAL/boost/graph/IO/polygon_mesh_io.h>
 
 #include <ffit/cgal.h>
+#include <ffit/templates/bump.h>
 
 using K = CGAL::Simple_cartesian<double>;
 using SurfaceMesh = CGAL::Surface_mesh<K::Point_3>;

@@ -9,7 +9,10 @@
 #include <vector>
 
 #include "ffit/kernel/error.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
 #include "ffit/templates/kind.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/step.h"
 #include "ffit/templates/templates.h"
 

@@ -16,6 +16,7 @@
 
 #include "ffit/cgal.h"
 #include "ffit/kernel/numeric.h"
+#include "ffit/templates/bump.h"
 #include "ffit/templates/shapes.h"
 #include "support.h"
 

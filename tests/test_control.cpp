@@ -19,6 +19,7 @@
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
+#include "ffit/templates/bump.h"
 #include "ffit/templates/shapes.h"
 
 using namespace ffit;

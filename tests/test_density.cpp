@@ -12,7 +12,10 @@
 
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
 #include "ffit/templates/kind.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/step.h"
 #include "support.h"

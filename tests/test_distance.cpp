@@ -9,6 +9,8 @@
 #include "ffit/distance/embree.h"
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/io.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
 #include "support.h"

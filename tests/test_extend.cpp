@@ -9,6 +9,7 @@
 #include "ffit/extend/track.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/mesh_check.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
 
 using namespace ffit;

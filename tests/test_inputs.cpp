@@ -24,6 +24,7 @@
 #include "ffit/kernel/frame.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/templates/bump.h"
 #include "support.h"
 
 using namespace ffit;

@@ -33,6 +33,7 @@
 #include "ffit/fitting/fit.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/templates/hole.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/step.h"
 #include "support.h"

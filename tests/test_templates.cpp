@@ -7,9 +7,13 @@
 
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/mesh_check.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/step.h"
 #include "ffit/templates/templates.h"
+#include "ffit/templates/tube.h"
 
 using namespace ffit;
 

@@ -152,11 +152,13 @@ json track_json(const Track& track, Estimator estimator) {
   const auto vec = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   const auto step_json = [&](const TrackStep& s) {
     json step = {{"index", s.index}, {"center", vec(s.center)}, {"axis", vec(s.axis)}};
-    // the instance's parameters by their names; its normal where it has a base (a ridge's)
-    if (s.instance->base_patch()) step["normal"] = vec(s.normal());
+    // the instance's parameters by their names; its normal where it has a base (a ridge's), else
+    // (a tube's) its section's mean radius and major axis (INTERFACE.md)
+    if (s.instance->base_patch())
+      step["normal"] = vec(s.normal());
+    else
+      step["radius"] = s.value("radius"), step["section_axis"] = vec(s.normal());
     for (const ParameterSpec& p : s.instance->kind().intrinsics()) step[p.name] = s.value(p.name);
-    // a tube's mean radius and its section's major axis (INTERFACE.md)
-    if (track.type == TemplateType::tube) step["radius"] = s.value("radius"), step["section_axis"] = vec(s.normal());
     step["objective"] = s.objective;
     step["iterations"] = s.iterations;
     step["prediction_error"] = s.prediction_error;

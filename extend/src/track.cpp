@@ -26,6 +26,8 @@
 #include "ffit/kernel/pose.h"
 #include "ffit/kernel/stop.h"
 #include "ffit/templates/kind.h"
+#include "ffit/templates/ridge.h"
+#include "ffit/templates/tube.h"
 
 namespace ffit {
 namespace {

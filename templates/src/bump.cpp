@@ -1,5 +1,6 @@
 // The bump of docs/templates.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
 // coordinates.
+#include "ffit/templates/bump.h"
 #include "ffit/templates/kind.h"
 
 #include <cmath>
@@ -210,5 +211,7 @@ const TemplateKind& bump_kind() {
   static const BumpKind kind;
   return kind;
 }
+
+void canonicalize(BumpParams& params) { surface::canonicalize_axes(params); }
 
 } // namespace ffit

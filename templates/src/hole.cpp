@@ -4,6 +4,7 @@
 // from the rim E (w = 0) to S (w = 1) along the ray o -> S; piece 1 (T^I wall): (s, t) as above,
 // w in [0, 1] from the rim down to depth d (inset along the ray by the chamfer); piece 2 (T^O
 // disk): (s, t) as above, w in [0, 1] from o (w = 0) to the rim.
+#include "ffit/templates/hole.h"
 #include "ffit/templates/kind.h"
 
 #include <algorithm>
@@ -1066,5 +1067,7 @@ const TemplateKind& hole_kind() {
   static const HoleKind kind;
   return kind;
 }
+
+void canonicalize(HoleParams& params) { surface::canonicalize_axes(params); }
 
 } // namespace ffit

@@ -1,7 +1,11 @@
 // The registry of template types, and what the kinds share by default. A new type: its value in
 // `TemplateType` and its line below.
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
 #include "ffit/templates/kind.h"
 #include "ffit/templates/parameters.h"
+#include "ffit/templates/ridge.h"
+#include "ffit/templates/tube.h"
 
 #include <cmath>
 #include <cstdio>

@@ -1,5 +1,6 @@
 // The ridge of docs/templates.md: its surface, its kind. Domain coordinates: piece 0, (s, t) patch
 // coordinates.
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/kind.h"
 
 #include <cmath>

@@ -487,4 +487,25 @@ Section band_section(int count, double extent, double w);
 // area of its faces; 0 for a sample on no face), normalized to sum 1.
 std::vector<double> part_weights(const FeatureTemplate& t, const PartLayout& part);
 
+// A pose and elliptic radii in canonical form (the type's `canonicalize`): radius_u >= radius_v,
+// the in-plane axis u pointing to the positive side of its largest component.
+template <class P>
+void canonicalize_axes(P& params) {
+  Mat3 R = params.pose.matrix();
+  if (params.radius_v > params.radius_u) {
+    std::swap(params.radius_u, params.radius_v);
+    const Vec3 u = R.col(0);
+    R.col(0) = R.col(1); // u' = v, v' = n x u' = -u
+    R.col(1) = -u;
+  }
+  const Vec3 u = R.col(0);
+  Eigen::Index largest = 0;
+  u.cwiseAbs().maxCoeff(&largest);
+  if (u[largest] < 0) {
+    R.col(0) = -R.col(0);
+    R.col(1) = -R.col(1);
+  }
+  params.pose.rotation = rotation_vector(R);
+}
+
 } // namespace ffit::surface

@@ -318,39 +318,6 @@ PatchFrame patch_frame(const Patch& patch, const Pose& pose) {
   return {f.c, f.e1, f.e2};
 }
 
-namespace {
-template <class P>
-void canonicalize_axes(P& params) {
-  Mat3 R = params.pose.matrix();
-  if (params.radius_v > params.radius_u) {
-    std::swap(params.radius_u, params.radius_v);
-    const Vec3 u = R.col(0);
-    R.col(0) = R.col(1); // u' = v, v' = n x u' = -u
-    R.col(1) = -u;
-  }
-  const Vec3 u = R.col(0);
-  Eigen::Index largest = 0;
-  u.cwiseAbs().maxCoeff(&largest);
-  if (u[largest] < 0) {
-    R.col(0) = -R.col(0);
-    R.col(1) = -R.col(1);
-  }
-  params.pose.rotation = rotation_vector(R);
-}
-} // namespace
-
-void canonicalize(BumpParams& params) { canonicalize_axes(params); }
-void canonicalize(HoleParams& params) { canonicalize_axes(params); }
-void canonicalize(TubeParams& params) {
-  if (params.radius_v <= params.radius_u) return;
-  std::swap(params.radius_u, params.radius_v);
-  Mat3 R = params.pose.matrix();
-  const Vec3 n = R.col(2);
-  R.col(2) = R.col(1); // n' = v, v' = n' x u = -n
-  R.col(1) = -n;
-  params.pose.rotation = rotation_vector(R);
-}
-
 void FeatureTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
   out.resize(samples.size());
   J.resize(3 * static_cast<Eigen::Index>(samples.size()), static_cast<Eigen::Index>(parameters().size()));

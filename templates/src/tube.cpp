@@ -2,6 +2,7 @@
 //
 // Domain coordinates: piece 0 (T^I wall): s axial in [-l/2, l/2], t angle (radians); piece 1
 // (T^O disk): t angle, w in [0, 1] from the axis to the section scaled by 0.8.
+#include "ffit/templates/tube.h"
 #include "ffit/templates/kind.h"
 
 #include <type_traits>
@@ -159,6 +160,16 @@ class TubeKind final : public TemplateKind {
 const TemplateKind& tube_kind() {
   static const TubeKind kind;
   return kind;
+}
+
+void canonicalize(TubeParams& params) {
+  if (params.radius_v <= params.radius_u) return;
+  std::swap(params.radius_u, params.radius_v);
+  Mat3 R = params.pose.matrix();
+  const Vec3 n = R.col(2);
+  R.col(2) = R.col(1); // n' = v, v' = n' x u = -n
+  R.col(1) = -n;
+  params.pose.rotation = rotation_vector(R);
 }
 
 } // namespace ffit

@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include <ffit/distance/distance.h>
+#include <ffit/templates/bump.h>
 #include <ffit/templates/shapes.h>
 #include <ffit/templates/templates.h>
 #include <ffit/version.h>

@@ -30,8 +30,8 @@ std::string to_string(Estimator e);
 /// \throw InvalidArgument for anything but "linear" or "bspline".
 Estimator estimator_from_string(const std::string& name);
 
-/// One instance of the track: the template fitted there (a `TubeTemplate` whose length is the
-/// step, or a `RidgeTemplate` on the strip it was fitted on), in the data's units, and how its
+/// One instance of the track: the template fitted there (a tube's segment whose length is the
+/// step, or a ridge on the strip it was fitted on), in the data's units, and how its
 /// fit went. `center` and `axis` are the track's path (the instance's center, and its axis turned
 /// the way the track runs); every other number is the instance's, by its parameter names.
 struct TrackStep {

@@ -181,7 +181,7 @@ struct FitPhases {
 
 /// The result of one fit. Geometry is in world units.
 struct FitResult {
-  TemplateType type = TemplateType::bump;   ///< the type fitted
+  TemplateType type{};                      ///< the type fitted
   std::unique_ptr<FeatureTemplate> fitted;  ///< the fitted template, in world coordinates
   std::unique_ptr<FeatureTemplate> start;   ///< the automatic start, in world coordinates
   Direction direction = Direction::reverse; ///< the objective minimized
@@ -223,8 +223,8 @@ struct FitResult {
   bool stopped_early = false;
   double stop_bound = 0; ///< the BIC it had to be below to win (when `stopped_early`)
 
-  /// The fitted template's parameters as its type's struct (`typed_parameters`: a bump's
-  /// `BumpParams`, ...; world units). \pre `fitted`.
+  /// The fitted template's parameters as the struct of its type's parameters
+  /// (`typed_parameters`; world units). \pre `fitted`.
   FeatureParameters parameters() const { return typed_parameters(*fitted); }
 };
 

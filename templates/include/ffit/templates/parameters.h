@@ -5,8 +5,12 @@
 
 #include <variant>
 
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
+#include "ffit/templates/ridge.h"
 #include "ffit/templates/step.h"
 #include "ffit/templates/templates.h"
+#include "ffit/templates/tube.h"
 
 namespace ffit {
 

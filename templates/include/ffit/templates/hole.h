@@ -1,0 +1,55 @@
+/// \file
+/// The hole of docs/templates.md: its base with an elliptic hole, its wall and chamfer (`T^I`), and
+/// the hole's disk (`T^O`). Its kind is in hole.cpp with it; generic code finds it in the registry
+/// (`kind.h`).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "ffit/templates/templates.h"
+
+namespace ffit {
+
+/// hole: the base plane with the elliptical hole `(x/radius_u)^2 + (y/radius_v)^2 < 1`, `T^I`
+/// the patch minus the hole plus a wall of `depth` along `-normal` (its top `chamfer` inset at 45
+/// degrees), `T^O` the hole's disk.
+struct HoleParams {
+  Pose pose;           ///< hole center on the base plane, normal, axis (long semi-axis)
+  double radius_u = 1; ///< a (> 0)
+  double radius_v = 1; ///< b (> 0; a >= b by convention)
+  double depth = 0;    ///< d >= 0: the wall's depth below the base plane (0 for a sheet)
+  double chamfer = 0;  ///< c >= 0: the wall's first c of depth runs in at 45 degrees (docs/templates.md)
+};
+
+/// A hole on its patch (docs/templates.md).
+class HoleTemplate final : public FeatureTemplate {
+ public:
+  HoleParams params; ///< its parameters
+  Patch patch;       ///< the patch it covers
+
+  HoleTemplate() = default;
+  /// A hole of these parameters on this patch.
+  HoleTemplate(const HoleParams& p, const Patch& patch) : params(p), patch(patch) {}
+  TemplateType type() const override { return TemplateType::hole; }
+  const Patch* base_patch() const override { return &patch; }
+  std::vector<std::string> parameter_names() const override;
+  Eigen::VectorXd parameters() const override;
+  void set_parameters(const Eigen::VectorXd& q) override;
+  Pose pose() const override { return params.pose; }
+  /// The ring between the hole's rim and the patch boundary (4(n-1) directions, n rings), the
+  /// wall (n rows, only when depth > 0) and the disk `T^O`.
+  Layout layout(int n) const override;
+  Vec3 point(const Sample& sample) const override;
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
+  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
+};
+
+/// Puts a hole into its canonical form, as a bump (bump.h).
+void canonicalize(HoleParams& params);
+
+} // namespace ffit
