@@ -405,12 +405,11 @@ struct Framed {
   std::vector<Vec3> points;
   std::vector<Edit> edits;
   DeformOptions options;
-  bool identity() const { return frame.scale == 1 && frame.offset.isZero(0); }
 };
 
 Framed framed(const std::vector<Vec3>& points, const std::vector<Edit>& edits, const DeformOptions& o) {
   Framed f{working_frame(points), points, edits, o};
-  if (f.identity()) return f;
+  if (f.frame.identity()) return f;
   for (Vec3& p : f.points) p = f.frame.to_local(p);
   for (Edit& e : f.edits) e.amplitude /= f.frame.scale, e.wavelength /= f.frame.scale;
   f.options.resolution /= f.frame.scale;
@@ -427,7 +426,7 @@ std::vector<Vec3> to_world(std::vector<Vec3> moved, const Frame& frame) {
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate& fitted, const std::vector<Edit>& edits,
                          const DeformOptions& o) {
   const Framed f = framed(points, edits, o);
-  if (f.identity()) return deform_fitted(points, fitted, edits, o);
+  if (f.frame.identity()) return deform_fitted(points, fitted, edits, o);
   return to_world(deform_fitted(f.points, *to_frame(fitted, f.frame.offset, f.frame.scale), f.edits, f.options),
                   f.frame);
 }
@@ -435,7 +434,7 @@ std::vector<Vec3> deform(const std::vector<Vec3>& points, const FeatureTemplate&
 std::vector<Vec3> deform(const std::vector<Vec3>& points, const Track& track, const std::vector<Edit>& edits,
                          const DeformOptions& o, const std::vector<Vec3>& normals) {
   const Framed f = framed(points, edits, o);
-  if (f.identity()) return deform_tracked(points, track, edits, o, normals);
+  if (f.frame.identity()) return deform_tracked(points, track, edits, o, normals);
   const Track local = to_frame(track, f.frame.offset, f.frame.scale);
   return to_world(deform_tracked(f.points, local, f.edits, f.options, normals), f.frame);
 }

@@ -74,7 +74,7 @@ Mesh swept_surface(const Track& track, const SweepOptions& o) {
   for (const TrackBranch& b : track.branches)
     for (const TrackStep& s : b.steps) centers.push_back(s.center);
   const Frame frame = working_frame(centers);
-  if (frame.scale == 1 && frame.offset.isZero(0)) return swept_tree(track, o);
+  if (frame.identity()) return swept_tree(track, o);
   Mesh out = swept_tree(to_frame(track, frame.offset, frame.scale), o);
   for (const auto v : out.vertices()) out.point(v) = to_point(frame.to_world(to_eigen(out.point(v))));
   return out;

@@ -16,7 +16,7 @@ std::vector<char> explained_points(const std::vector<Vec3>& points, const FitRes
   if (!fit.fitted || points.empty()) return out;
   // in a frame of the points where their squares could overflow or underflow (frame.h)
   const Frame frame = working_frame(points);
-  const bool identity = frame.scale == 1 && frame.offset.isZero(0);
+  const bool identity = frame.identity();
   std::vector<Vec3> local_points;
   if (!identity)
     for (const Vec3& p : points) local_points.push_back(frame.to_local(p));

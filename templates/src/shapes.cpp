@@ -67,7 +67,7 @@ Geometry sample_soup(const Geometry& soup, const ScanOptions& o) {
 Geometry sample_surface(const Geometry& soup, const ScanOptions& o) {
   // in a frame of the surface where its magnitude would overflow an area (frame.h), scaled back
   const Frame frame = working_frame(soup.points);
-  if (frame.scale == 1 && frame.offset.isZero(0)) return sample_soup(soup, o);
+  if (frame.identity()) return sample_soup(soup, o);
   ScanOptions local = o;
   local.noise /= frame.scale;
   if (o.missing) local.missing = [&](const Vec3& p) { return o.missing(frame.to_world(p)); };

@@ -234,7 +234,7 @@ std::unique_ptr<FeatureTemplate> to_frame(const FeatureTemplate& t, const Vec3& 
 
 Digitized digitize_in_frame(const FeatureTemplate& t, int density, const std::vector<Point>& points) {
   const Frame frame = working_frame(points);
-  if (frame.scale == 1 && frame.offset.isZero(0)) return t.digitize(density);
+  if (frame.identity()) return t.digitize(density);
   Digitized d = to_frame(t, frame.offset, frame.scale)->digitize(density);
   for (Mesh* part : {&d.inner, &d.outer})
     for (const auto v : part->vertices()) part->point(v) = to_point(frame.to_world(to_eigen(part->point(v))));

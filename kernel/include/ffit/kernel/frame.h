@@ -24,6 +24,8 @@ struct Frame {
   }
   /// A local point in the world.
   Vec3 to_world(const Vec3& local) const { return offset + scale * local; }
+  /// Whether it leaves every point as it is (`working_frame` of data of moderate magnitude).
+  bool identity() const { return scale == 1 && offset.isZero(0); }
 };
 
 /// How far a point may lie from the middle of the others, in frame scales (the median distance):
