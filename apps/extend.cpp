@@ -23,6 +23,7 @@
 #include "ffit/distance/distance.h"
 #include "ffit/distance/engine.h"
 #include "ffit/extend/deform.h"
+#include "ffit/extend/extendable.h"
 #include "ffit/extend/plot.h"
 #include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
@@ -42,6 +43,24 @@
 #include "tool.h"
 
 namespace ffit::tool {
+namespace {
+
+// The type `--template` names, one of those the registry extends along a track. Any other name
+// is refused, naming them ("a tube or a ridge").
+TemplateType extendable_type(const std::string& name) {
+  std::vector<std::string> names;
+  for (const TemplateKind* k : template_kinds()) {
+    if (!extendable_kind(k->type())) continue;
+    if (k->name() == name) return k->type();
+    names.insert(names.begin(), "a " + k->name());
+  }
+  std::string list;
+  for (std::size_t i = 0; i < names.size(); ++i)
+    list += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  throw InvalidArgument("--template '" + name + "': extend tracks " + list);
+}
+
+} // namespace
 
 int run_extend(int argc, char** argv) {
   std::string input, template_name, start_text, direction_text, estimator = "bspline", roi_text, json_path, csv_path,
@@ -72,9 +91,7 @@ int run_extend(int argc, char** argv) {
   if (!parse("extend", argc, argv, flags, positional, vm, "INPUT --template tube|ridge --start X,Y,Z [flags]",
              {{"input", "INPUT"}}))
     return exit_ok;
-  if (template_name != "tube" && template_name != "ridge")
-    throw ffit::InvalidArgument("--template '" + template_name + "': extend tracks a tube or a ridge");
-  const bool ridge = template_name == "ridge";
+  const ffit::TemplateType type = extendable_type(template_name);
   options.engine = engine_of(vm);
   options.branches = !vm["no-branches"].as<bool>();
   const ffit::Vec3 start = parse_vec3(start_text, "--start");
@@ -119,8 +136,7 @@ int run_extend(int argc, char** argv) {
   options.progress = [&](const ffit::TrackStep& s, int count) {
     std::fprintf(stderr, "step %d/..., objective %.6g, %.2f ms\n", count, s.objective, 1e3 * s.time_s);
   };
-  const ffit::Track track = ridge ? ffit::track_ridge(region.points, start, options, input)
-                                  : ffit::track_tube(region.points, start, options, input);
+  const ffit::Track track = ffit::extend(type, region.points, start, options, input);
   json report = json::parse(ffit::track_report(track, options.estimator));
   report["region"] = describe(input, region);
   report["input"] = input_json(input, whole);

@@ -25,7 +25,7 @@ double ridge_height(const SurfaceMesh& mesh, std::unique_ptr<ffit::FeatureTempla
     if (c.type == r.type && r.type == ffit::TemplateType::ridge) {
       const ffit::FeatureParameters parameters = c.parameters();
       if (fitted) *fitted = std::move(c.fitted);
-      return std::get<ffit::RidgeParams>(parameters).height;
+      return ffit::get<ffit::RidgeParams>(parameters).height;
     }
   return 0;
 }

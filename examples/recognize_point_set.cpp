@@ -11,6 +11,7 @@
 #include <CGAL/Point_set_3/IO/XYZ.h>
 
 #include <ffit/cgal.h>
+#include <ffit/templates/step.h>
 
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 
@@ -44,7 +45,7 @@ int main(int argc, char** argv) {
   for (const ffit::FitResult& c : r.candidates) {
     if (c.type != r.type) continue;
     const ffit::FeatureParameters parameters = c.parameters(); // typed, no cast
-    const auto* step = std::get_if<ffit::StepParams>(&parameters);
+    const auto* step = ffit::get_if<ffit::StepParams>(&parameters);
     const K::Line_3 edge = ffit::cgal::axis_line<K>(*c.fitted);
     std::printf("height %.4f +- %.2g, edge through (%.4f, %.4f, %.4f) along (%.3f, %.3f, %.3f)\n", step->height,
                 c.standard_errors.intrinsic[0], edge.point().x(), edge.point().y(), edge.point().z(),

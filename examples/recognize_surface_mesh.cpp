@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
   for (const ffit::FitResult& c : r.candidates) {
     if (c.type != r.type) continue;
     const ffit::FeatureParameters parameters = c.parameters();
-    const auto* bump = std::get_if<ffit::BumpParams>(&parameters);
+    const auto* bump = ffit::get_if<ffit::BumpParams>(&parameters);
     const K::Plane_3 base = ffit::cgal::base_plane<K>(*c.fitted);
     std::printf("height %.4f, radii %.4f x %.4f, base plane %.4f x + %.4f y + %.4f z + %.4f = 0\n", bump->height,
                 bump->radius_u, bump->radius_v, base.a(), base.b(), base.c(), base.d());

@@ -74,13 +74,13 @@ TEST_CASE("a point range with property maps, on any kernel, gives ffit's own ans
     REQUIRE(r.type == TemplateType::bump);
     CHECK(r.candidates[0].fitted->parameters() == truth);
     // a bump lowered in the range itself, through its writable point map
-    const double h = std::get<BumpParams>(r.candidates[0].parameters()).height;
+    const double h = ffit::get<BumpParams>(r.candidates[0].parameters()).height;
     std::vector<Simple::Point_3> plain;
     for (const Pair& p : pairs) plain.push_back(p.first);
     cgal::deform_points_in_place(plain, *r.candidates[0].fitted, {Edit::scale("height", 0.5)});
     const Recognition lowered = cgal::recognize(plain);
     REQUIRE(lowered.type == TemplateType::bump);
-    CHECK(std::get<BumpParams>(lowered.candidates[0].parameters()).height == Approx(0.5 * h).epsilon(0.03));
+    CHECK(ffit::get<BumpParams>(lowered.candidates[0].parameters()).height == Approx(0.5 * h).epsilon(0.03));
   }
 
   SECTION("a NaN in a range is refused as a file's would be") {
@@ -99,7 +99,7 @@ TEST_CASE("a FaceGraph of another kernel: recognized, its faces checked, results
   CGAL::Surface_mesh<Simple::Point_3> mesh = cgal::inner_surface<Simple>(BumpTemplate(p, patch), 70);
   const Recognition r = cgal::recognize_surface(mesh);
   REQUIRE(r.type == TemplateType::bump);
-  const BumpParams fitted = std::get<BumpParams>(r.candidates[0].parameters());
+  const BumpParams fitted = ffit::get<BumpParams>(r.candidates[0].parameters());
   CHECK(fitted.height == Approx(0.7).epsilon(0.01));
   CHECK(fitted.radius_u == Approx(2.0).epsilon(0.01));
   CHECK(fitted.radius_v == Approx(1.4).epsilon(0.01));
@@ -223,8 +223,8 @@ TEST_CASE("every entry point on a Point_set_3, with and without normals, with ev
     cgal::deform_points_in_place(points, *a.fitted, {Edit::scale("height", 0.5)});
     const Recognition lowered = cgal::recognize(points);
     REQUIRE(lowered.type == TemplateType::bump);
-    CHECK(std::get<BumpParams>(lowered.candidates[0].parameters()).height ==
-          Approx(0.5 * std::get<BumpParams>(a.parameters()).height).epsilon(0.03));
+    CHECK(ffit::get<BumpParams>(lowered.candidates[0].parameters()).height ==
+          Approx(0.5 * ffit::get<BumpParams>(a.parameters()).height).epsilon(0.03));
   }
 }
 

@@ -9,6 +9,7 @@
 #include "ffit/kernel/mesh_check.h"
 #include "ffit/templates/bump.h"
 #include "ffit/templates/hole.h"
+#include "ffit/templates/parameters.h"
 #include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/step.h"
@@ -524,4 +525,21 @@ TEST_CASE("swept tubes: radius, rotation-minimizing frames, closed rings and cro
     CHECK_THROWS_AS(sweep_circle({Vec3::Zero(), Vec3::UnitX()}, {1.0, 0.0}, false), InvalidArgument);
     CHECK_THROWS_AS(sweep_circle({Vec3::Zero(), Vec3::Zero(), Vec3::UnitX()}, {1.0, 1.0, 1.0}, false), InvalidArgument);
   }
+}
+
+TEST_CASE("typed parameters: each type's own struct, no other type's", "[templates]") {
+  const FourTemplates x = four_templates();
+  const StepTemplate step(StepParams{tilted_pose(), -0.3, 0.2}, patch_around(tilted_pose().center, 6));
+  const FeatureParameters b = typed_parameters(x.bump), s = typed_parameters(step), t = typed_parameters(x.tube);
+  REQUIRE(ffit::get_if<BumpParams>(&b) != nullptr);
+  CHECK(ffit::get_if<BumpParams>(&b)->radius_u == x.bump.params.radius_u);
+  CHECK(ffit::get<StepParams>(s).height == -0.3);
+  CHECK(ffit::get<TubeParams>(t).radius() == x.tube.params.radius());
+  CHECK(b.name() == "bump");
+  // another type's struct is none, and `get` names the type held
+  CHECK(ffit::get_if<RidgeParams>(&b) == nullptr);
+  CHECK(ffit::get_if<BumpParams>(&s) == nullptr);
+  CHECK(ffit::get_if<BumpParams>(static_cast<const FeatureParameters*>(nullptr)) == nullptr);
+  CHECK_THROWS_WITH(ffit::get<HoleParams>(s), Catch::Contains("a step's"));
+  CHECK_FALSE(FeatureParameters().has_value());
 }

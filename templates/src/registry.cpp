@@ -1,11 +1,7 @@
-// The registry of template types, and what the kinds share by default. A new type: its value in
-// `TemplateType` and its line below.
-#include "ffit/templates/bump.h"
-#include "ffit/templates/hole.h"
+// The registry of template types, and what the kinds share by default. A new type: its line below
+// (docs/architecture.md).
 #include "ffit/templates/kind.h"
 #include "ffit/templates/parameters.h"
-#include "ffit/templates/ridge.h"
-#include "ffit/templates/tube.h"
 
 #include <cmath>
 #include <cstdio>
@@ -110,6 +106,21 @@ std::unique_ptr<FeatureTemplate> TemplateKind::start(const Region&) const {
 
 void TemplateKind::canonicalize(FeatureTemplate&, bool) const {}
 bool TemplateKind::turns_freely(const FeatureTemplate&) const { return turns_freely(); }
+
+double TemplateKind::segment_length(const FeatureTemplate& t) const {
+  const Patch* patch = t.base_patch();
+  return patch ? patch->length_x : 0.0;
+}
+void TemplateKind::set_segment_length(FeatureTemplate& t, double length) const {
+  if (Patch* patch = t.base_patch()) patch->length_x = length;
+}
+double TemplateKind::step_size(const FeatureTemplate& t) const {
+  const std::vector<ParameterSpec>& specs = intrinsics();
+  const Eigen::VectorXd q = t.parameters();
+  for (std::size_t i = 0; i < specs.size(); ++i)
+    if (specs[i].role == ParameterRole::extent) return q[6 + static_cast<Eigen::Index>(i)];
+  return 0;
+}
 
 // Extents lie in (0, L/2) (docs/templates.md: the footprint lies inside the patch); a depth in
 // (0, L), or stays 0 for a hole in a sheet; heights in (-2L, 2L).
@@ -260,12 +271,9 @@ std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const Fea
 }
 
 FeatureParameters typed_parameters(const FeatureTemplate& t) {
-  if (const auto* b = dynamic_cast<const BumpTemplate*>(&t)) return b->params;
-  if (const auto* r = dynamic_cast<const RidgeTemplate*>(&t)) return r->params;
-  if (const auto* h = dynamic_cast<const HoleTemplate*>(&t)) return h->params;
-  if (const auto* s = dynamic_cast<const StepTemplate*>(&t)) return s->params;
-  if (const auto* u = dynamic_cast<const TubeTemplate*>(&t)) return u->params;
-  throw InvalidArgument("a " + t.name() + "'s parameters have no struct in FeatureParameters");
+  std::any params = t.typed_parameters();
+  if (!params.has_value()) throw InvalidArgument("a " + t.name() + "'s class hands out no parameter struct");
+  return FeatureParameters(std::move(params), t.name());
 }
 
 } // namespace ffit

@@ -141,6 +141,14 @@ class TubeKind final : public TemplateKind {
     const TubeParams& p = static_cast<const TubeTemplate&>(t).params;
     return p.radius_u == p.radius_v;
   }
+  // a segment's length is its own, not a patch's; its step is set by its mean radius
+  double segment_length(const FeatureTemplate& t) const override { return static_cast<const TubeTemplate&>(t).length; }
+  void set_segment_length(FeatureTemplate& t, double length) const override {
+    static_cast<TubeTemplate&>(t).length = length;
+  }
+  double step_size(const FeatureTemplate& t) const override {
+    return static_cast<const TubeTemplate&>(t).params.radius();
+  }
   // the section at s = 0, walked clockwise about the axis so that rows of it joined along the
   // path face away from the axis
   Section section(const FeatureTemplate&, int count, double) const override {

@@ -42,6 +42,7 @@ class BumpTemplate final : public FeatureTemplate {
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
+  std::any typed_parameters() const override { return params; }
 };
 
 /// Puts a bump or hole into its canonical form: `radius_u >= radius_v` (swapping them turns the

@@ -47,6 +47,7 @@ class HoleTemplate final : public FeatureTemplate {
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
+  std::any typed_parameters() const override { return params; }
 };
 
 /// Puts a hole into its canonical form, as a bump (bump.h).

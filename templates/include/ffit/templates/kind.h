@@ -220,6 +220,14 @@ class TemplateKind {
   /// Whether a turn about its axis leaves this instance as it is: `turns_freely()` by default; a
   /// tube's only while its section is round.
   virtual bool turns_freely(const FeatureTemplate& instance) const;
+  /// The length of an instance along its axis, as a track lays it out (docs/templates.md's
+  /// segment length): its patch's side along the axis by default, 0 for one without a patch.
+  virtual double segment_length(const FeatureTemplate& instance) const;
+  /// Sets that length (a patch's side along the axis by default; nothing for one without a patch).
+  virtual void set_segment_length(FeatureTemplate& instance, double length) const;
+  /// The size that sets a track's step (0.8 of it, docs/templates.md): the instance's first
+  /// extent by default.
+  virtual double step_size(const FeatureTemplate& instance) const;
 };
 
 /// The kind of a type.

@@ -45,6 +45,7 @@ class StepTemplate final : public FeatureTemplate {
   void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<StepTemplate>(*this); }
+  std::any typed_parameters() const override { return params; }
 };
 
 } // namespace ffit

@@ -1,5 +1,5 @@
 /// \file
-/// The feature templates of docs/templates.md: bump, ridge, hole and tube. Each is a plain parameter
+/// The feature templates of docs/templates.md, what every type shares. Each type is a plain parameter
 /// struct (names exactly as docs/templates.md gives them) wrapped in a small template interface:
 /// parameter vector in and out, digitizing into `T^I` and `T^O` meshes at an `N x N` density,
 /// and the derivative of a surface point with respect to every parameter, pose included.
@@ -10,6 +10,7 @@
 /// template's domain, so a fit sees a smooth objective (FITTING-NOTES.md, "The landscape").
 #pragma once
 
+#include <any>
 #include <memory>
 #include <string>
 #include <vector>
@@ -174,6 +175,10 @@ class FeatureTemplate {
 
   /// A copy of the template.
   virtual std::unique_ptr<FeatureTemplate> clone() const = 0;
+
+  /// The type's own parameter struct (its `params`), for `typed_parameters`
+  /// (`ffit/templates/parameters.h`); none for a class without one.
+  virtual std::any typed_parameters() const { return {}; }
 
   /// Moves what the template is laid out on, not among its parameters, by the similarity
   /// `world = o + s R local`: a patch (its center, reference and sides), a tube's segment length.

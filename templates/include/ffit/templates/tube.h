@@ -48,6 +48,7 @@ class TubeTemplate final : public FeatureTemplate {
   Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
   void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
   std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<TubeTemplate>(*this); }
+  std::any typed_parameters() const override { return params; }
   void move_support(const Mat3&, const Vec3&, double s) override { length *= s; }
 };
 
