@@ -1,7 +1,7 @@
 find_package(Catch2 2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_distance.cpp test_fitting.cpp test_fit.cpp test_extend.cpp
-  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp test_trust.cpp test_bases.cpp test_parts.cpp test_sections.cpp test_trees.cpp test_control.cpp test_cgal.cpp test_density.cpp test_told.cpp test_phantoms.cpp fuzz/entries.cpp)
+  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp test_trust.cpp test_bases.cpp test_parts.cpp test_sections.cpp test_trees.cpp test_control.cpp test_cgal.cpp test_density.cpp test_told.cpp test_phantoms.cpp test_kinds.cpp fuzz/entries.cpp)
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2 nlohmann_json::nlohmann_json)
 ffit_precompile(ffit_tests)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data" FFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
