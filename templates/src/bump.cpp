@@ -148,11 +148,11 @@ class BumpKind final : public TemplateKind {
     const starts::Smoothed smoothed = starts::smoothed_heights(region, z);
     const int sign = starts::feature_sign(region, smoothed);
     const starts::Moments m = starts::footprint(region, smoothed, sign, false);
-    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    const double bound = patch_size(region.patch) / 2, floor = starts::kMinWidthSpacings * region.spacing;
     BumpParams p;
     p.pose = Pose::from_axes(m.center, region.base.normal(), m.major);
-    p.radius_u = std::clamp(std::sqrt(10 * m.var_major), floor, 0.9 * bound);
-    p.radius_v = std::clamp(std::sqrt(10 * m.var_minor), floor, 0.9 * bound);
+    p.radius_u = std::clamp(std::sqrt(starts::kEllipseMoment * m.var_major), floor, starts::kMaxExtentShare * bound);
+    p.radius_v = std::clamp(std::sqrt(starts::kEllipseMoment * m.var_minor), floor, starts::kMaxExtentShare * bound);
     const double a = p.radius_u, b = p.radius_v;
     p.height = starts::fit_height(p.pose, region, z, sign,
                                   [&](const Vec3& l) { return profile(std::hypot(l.x() / a, l.y() / b)); });

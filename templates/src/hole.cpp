@@ -18,12 +18,86 @@
 #include "ffit/kernel/error.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/stop.h"
+#include "starts.h"
 #include "surface.h"
 
 namespace ffit {
 namespace {
 
 using namespace surface;
+
+// The thresholds of the hole's automatic start (docs/how-it-works.md, "Starts' thresholds"; its
+// narrowest and widest start are starts.h's). Each is a property of a sampling or of the
+// hole's shape, not of a scan, so none is an option. Squared radii are the hole's elliptic
+// radius rho = sqrt((x / a)^2 + (y / b)^2), squared.
+
+// The plate's band about its plane, in noise levels (and a spacing more): a plate's points lie in
+// it, a wall's below.
+constexpr double kPlateBandNoise = 3;
+// The planes through triples of points tried for the plate, and their random draw's seed (fixed:
+// the start is repeatable). 400 triples draw three points of a plate holding a third of the
+// region's points together 15 times on average.
+constexpr int kPlateTriples = 400;
+constexpr unsigned kPlateSeed = 20261218;
+// The points each tried plane is counted on (every k-th beyond).
+constexpr std::size_t kPlateCountPoints = 2000;
+// A triple spanning less than this share of the patch's area is too near a line for its plane.
+constexpr double kPlateMinArea = 1e-4;
+// The plate's plane lies within this turn of the base plane's (30 degrees): a wall's, or another
+// face's across the region, is steeper.
+constexpr double kPlateMaxTurn = M_PI / 6;
+// The best plane's refits by its band's principal plane, at most; it has settled once it turns
+// by under kPlateSettleTurn (radians) and moves by under kPlateSettleShift of the band.
+constexpr int kPlateRefits = 10;
+constexpr double kPlateSettleTurn = 1e-4;
+constexpr double kPlateSettleShift = 0.1;
+// Fewer points than this in a band give no plane: the base plane stands.
+constexpr std::size_t kPlateMinPoints = 10;
+// The plane replaces the base plane where its band holds kPlateGain times the base plane's points
+// and spans kPlateSpan of the patch both ways (on a curved base the best plane is a strip).
+constexpr double kPlateGain = 1.5;
+constexpr double kPlateSpan = 0.6;
+// The void's grid: cells of kVoidCellSpacings point spacings (about one point of a random
+// sampling a cell: its median spacing is 0.47 / sqrt(density), so a cell holds 1.4), from
+// kMinVoidCells to kMaxVoidCells a side; a cell is occupied with kOccupied points or more (a lone
+// stray point does not close a hole).
+constexpr double kVoidCellSpacings = 2.5;
+constexpr int kMinVoidCells = 4;
+constexpr int kMaxVoidCells = 200;
+constexpr int kOccupied = 2;
+// A center is an empty cell at least kMinVoidCellsOff cells from any occupied one whose rays, in
+// kEnclosureRays directions, meet data before the patch's border in kEnclosedRays or more: the
+// void is enclosed even with a missing sector beside it.
+constexpr int kMinVoidCellsOff = 2;
+constexpr int kEnclosureRays = 16;
+constexpr int kEnclosedRays = 12;
+// The rim: where kRimRays rays from the center meet data, marched in steps of kRayStep cells (at
+// least kMinRimHits of them, or there is no enclosed void), recast from their mean kRimRounds times.
+constexpr int kRimRays = 32;
+constexpr double kRayStep = 0.5;
+constexpr std::size_t kMinRimHits = 8;
+constexpr int kRimRounds = 3;
+// The radius of the start where no void is enclosed, as a share of the patch's smaller side.
+constexpr double kNoVoidRadius = 0.05;
+// The wall's side on a bare point set: a wall of at least kMinWallPoints points off the plate,
+// kWallCrowding times as dense in the ring kInnerRho2 < rho^2 < kRingRho2 (0.4 < rho < 1.2) as
+// inside kInnerRho2 (which a bore under a chamfer of half the minor radius leaves empty), and
+// kWallSideRatio times the points on the other side, turns the normal away from it.
+constexpr std::size_t kMinWallPoints = 10;
+constexpr double kWallCrowding = 4;
+constexpr double kInnerRho2 = 0.16;
+constexpr double kRingRho2 = 1.44;
+constexpr double kWallSideRatio = 2;
+// A wall below the plate: the points below it within kBelowRho2, crowded at the rim (kRimCrowding
+// times as dense in kRimRho2 < rho^2 < kRingRho2, 0.8 < rho < 1.2, as inside kInsideRho2, rho <
+// 0.7); its depth their kDepthQuantile quantile, within kMaxDepth half patches (the depth's map
+// reaches two: inside it).
+constexpr double kBelowRho2 = 1.5;
+constexpr double kRimCrowding = 2;
+constexpr double kRimRho2 = 0.64;
+constexpr double kInsideRho2 = 0.49;
+constexpr double kDepthQuantile = 0.95;
+constexpr double kMaxDepth = 1.8;
 
 // (on its base: the plate's and disk's points lifted onto the base, the wall down from the lifted rim)
 template <class T, class Q>
@@ -634,7 +708,7 @@ Pose hole_plate(const Region& region, double band) {
   std::vector<std::size_t> use;
   for (std::size_t i = 0; i < region.points.size(); ++i)
     if (!region.outlier[i]) use.push_back(i);
-  if (use.size() < 10) return region.base;
+  if (use.size() < kPlateMinPoints) return region.base;
   auto within = [&](const Pose& p) {
     std::vector<std::size_t> out;
     for (std::size_t i : use)
@@ -642,28 +716,28 @@ Pose hole_plate(const Region& region, double band) {
     return out;
   };
   const std::size_t own = within(region.base).size();
-  std::mt19937 random(20261218);
+  std::mt19937 random(kPlateSeed);
   std::uniform_int_distribution<std::size_t> pick(0, use.size() - 1);
-  const std::size_t stride = std::max<std::size_t>(1, use.size() / 2000);
-  const double min_area = 1e-4 * X * Y;
+  const std::size_t stride = std::max<std::size_t>(1, use.size() / kPlateCountPoints);
+  const double min_area = kPlateMinArea * X * Y;
   Pose plane = region.base;
   std::size_t best = 0;
-  for (int trial = 0; trial < 400; ++trial) {
+  for (int trial = 0; trial < kPlateTriples; ++trial) {
     const Vec3 &a = region.points[use[pick(random)]], &b = region.points[use[pick(random)]],
                &c = region.points[use[pick(random)]];
     Vec3 n = (b - a).cross(c - a);
     if (!(n.norm() > min_area)) continue;
     n.normalize();
-    if (std::abs(n.dot(region.base.normal())) < std::cos(M_PI / 6)) continue;
+    if (std::abs(n.dot(region.base.normal())) < std::cos(kPlateMaxTurn)) continue;
     std::size_t count = 0;
     for (std::size_t k = 0; k < use.size(); k += stride) count += std::abs((region.points[use[k]] - a).dot(n)) <= band;
     if (count > best)
       best = count, plane = Pose::from_axes(a, n.dot(region.base.normal()) < 0 ? -n : n,
                                             region.base.axis() - region.base.axis().dot(n) * n);
   }
-  for (int round = 0; round < 10; ++round) {
+  for (int round = 0; round < kPlateRefits; ++round) {
     const std::vector<std::size_t> on = within(plane);
-    if (on.size() < 10) return region.base;
+    if (on.size() < kPlateMinPoints) return region.base;
     Vec3 m = Vec3::Zero();
     for (std::size_t i : on) m += region.points[i];
     m /= static_cast<double>(on.size());
@@ -672,7 +746,8 @@ Pose hole_plate(const Region& region, double band) {
     const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
     Vec3 n = es.eigenvectors().col(0);
     if (n.dot(region.base.normal()) < 0) n = -n;
-    const bool settled = n.dot(plane.normal()) > std::cos(1e-4) && std::abs((m - plane.center).dot(n)) < 0.1 * band;
+    const bool settled = n.dot(plane.normal()) > std::cos(kPlateSettleTurn) &&
+                         std::abs((m - plane.center).dot(n)) < kPlateSettleShift * band;
     plane = Pose::from_axes(m, n, region.base.axis() - region.base.axis().dot(n) * n);
     if (settled) break;
   }
@@ -684,21 +759,21 @@ Pose hole_plate(const Region& region, double band) {
     x0 = std::min(x0, d.dot(f.e1)), x1 = std::max(x1, d.dot(f.e1)), y0 = std::min(y0, d.dot(f.e2)),
     y1 = std::max(y1, d.dot(f.e2));
   }
-  const bool plate = on.size() > 1.5 * static_cast<double>(own) && x1 - x0 >= 0.6 * X && y1 - y0 >= 0.6 * Y &&
-                     plane.normal().dot(region.base.normal()) > std::cos(M_PI / 6);
+  const bool plate = on.size() > kPlateGain * static_cast<double>(own) && x1 - x0 >= kPlateSpan * X &&
+                     y1 - y0 >= kPlateSpan * Y && plane.normal().dot(region.base.normal()) > std::cos(kPlateMaxTurn);
   return plate ? plane : region.base;
 }
 
 // The start: on the plate, the void its points leave, found on a grid of cells a few point
 // spacings wide; a wall below the rim; no chamfer (refine_wall measures it).
 std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
-  const double plate_band = 3 * region.noise + region.spacing; // the plate's points, not its wall's
+  const double plate_band = kPlateBandNoise * region.noise + region.spacing; // the plate's points, not its wall's
   const Pose base = hole_plate(region, plate_band);
   const PatchFrame f = patch_frame(region.patch, base);
   const double X = region.patch.length_x / 2, Y = region.patch.length_y / 2;
-  const double cell = std::max(2.5 * region.spacing, 1e-3 * patch_size(region.patch));
-  const int nx = std::clamp(static_cast<int>(2 * X / cell), 4, 200),
-            ny = std::clamp(static_cast<int>(2 * Y / cell), 4, 200);
+  const double cell = std::max(kVoidCellSpacings * region.spacing, 1e-3 * patch_size(region.patch));
+  const int nx = std::clamp(static_cast<int>(2 * X / cell), kMinVoidCells, kMaxVoidCells),
+            ny = std::clamp(static_cast<int>(2 * Y / cell), kMinVoidCells, kMaxVoidCells);
   std::vector<int> count(static_cast<std::size_t>(nx * ny), 0);
   std::vector<double> z(region.points.size());
   for (std::size_t i = 0; i < z.size(); ++i) z[i] = (region.points[i] - base.center).dot(base.normal());
@@ -710,7 +785,7 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     if (ix >= 0 && ix < nx && iy >= 0 && iy < ny) ++count[static_cast<std::size_t>(iy * nx + ix)];
   }
   // A cell is occupied with two points or more: a lone (outlier) point does not close a hole.
-  for (int& c : count) c = c >= 2 ? c : 0;
+  for (int& c : count) c = c >= kOccupied ? c : 0;
   // The hole's center: the empty cell farthest from any occupied cell whose rays, in 16
   // directions, meet data before the patch border in at least 12 (the void is enclosed, even
   // with a missing sector next to it). Its rim: where 32 rays from it meet data.
@@ -731,7 +806,7 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   }
   // march from (x, y) along angle a: the distance (in cells) to the first occupied cell, or -1 at the border
   auto ray = [&](double x, double y, double a) {
-    for (double t = 0.5;; t += 0.5) {
+    for (double t = kRayStep;; t += kRayStep) {
       const int ix = static_cast<int>(std::floor(x + t * std::cos(a))),
                 iy = static_cast<int>(std::floor(y + t * std::sin(a)));
       if (ix < 0 || iy < 0 || ix >= nx || iy >= ny) return -1.0;
@@ -740,15 +815,15 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   };
   std::vector<int> order;
   for (int c = 0; c < nx * ny; ++c)
-    if (dist[static_cast<std::size_t>(c)] >= 2) order.push_back(c);
+    if (dist[static_cast<std::size_t>(c)] >= kMinVoidCellsOff) order.push_back(c);
   std::sort(order.begin(), order.end(),
             [&](int a, int b) { return dist[static_cast<std::size_t>(a)] > dist[static_cast<std::size_t>(b)]; });
   int center = -1;
   for (std::size_t i = 0; i < order.size() && center < 0; ++i) {
     const double x = order[i] % nx + 0.5, y = order[i] / nx + 0.5;
     int hits = 0;
-    for (int k = 0; k < 16; ++k) hits += ray(x, y, 2 * M_PI * k / 16) > 0;
-    if (hits >= 12) center = order[i];
+    for (int k = 0; k < kEnclosureRays; ++k) hits += ray(x, y, 2 * M_PI * k / kEnclosureRays) > 0;
+    if (hits >= kEnclosedRays) center = order[i];
   }
   auto to_patch = [&](double x, double y) { return Eigen::Vector2d(-X + x * 2 * X / nx, -Y + y * 2 * Y / ny); };
   HoleParams p;
@@ -758,26 +833,27 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
     // mean, which moves toward the ellipse's center (three rounds; a start 0.6 minor radii off
     // the center ended in a wrong minimum).
     double x = center % nx + 0.5, y = center / nx + 0.5;
-    for (int round = 0; round < 3; ++round) {
+    for (int round = 0; round < kRimRounds; ++round) {
       std::vector<Eigen::Vector2d> hits;
       Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-      for (int k = 0; k < 32; ++k) {
-        const double a = 2 * M_PI * k / 32, t = ray(x, y, a);
+      for (int k = 0; k < kRimRays; ++k) {
+        const double a = 2 * M_PI * k / kRimRays, t = ray(x, y, a);
         if (t > 0) hits.emplace_back(x + t * std::cos(a), y + t * std::sin(a)), mean += hits.back();
       }
-      if (hits.size() < 8 && !rim.empty()) break;
+      if (hits.size() < kMinRimHits && !rim.empty()) break;
       rim.clear();
       for (const auto& h : hits) rim.push_back(to_patch(h.x(), h.y()));
-      if (hits.size() < 8) break;
+      if (hits.size() < kMinRimHits) break;
       mean /= static_cast<double>(hits.size());
       const int ix = static_cast<int>(mean.x()), iy = static_cast<int>(mean.y());
       if (ix < 0 || iy < 0 || ix >= nx || iy >= ny || occupied(ix, iy)) break;
       x = mean.x(), y = mean.y();
     }
   }
-  if (rim.size() < 8) { // no enclosed void: a small hole at the patch center (the fit will say so)
+  if (rim.size() < kMinRimHits) { // no enclosed void: a small hole at the patch center (the fit will say so)
     p.pose = Pose::from_axes(f.c, base.normal(), f.e1);
-    p.radius_u = p.radius_v = std::max(3 * region.spacing, 0.05 * patch_size(region.patch));
+    p.radius_u = p.radius_v =
+        std::max(starts::kMinWidthSpacings * region.spacing, kNoVoidRadius * patch_size(region.patch));
   } else {
     // an ellipse through the rim points: center and second moments. Rays evenly spread in angle
     // put E[x^2] = a^2 b / (a + b) and E[y^2] = a b^2 / (a + b) along the axes, so
@@ -812,11 +888,12 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
       const Vec3 l = p.pose.to_local(region.points[i]);
       const double rho2 = std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2);
       const int side = z[i] > 0 ? 0 : 1;
-      if (rho2 > 0.16 && rho2 < 1.44) ring[side] += 1;
-      if (rho2 <= 0.16) inner[side] += 1;
+      if (rho2 > kInnerRho2 && rho2 < kRingRho2) ring[side] += 1;
+      if (rho2 <= kInnerRho2) inner[side] += 1;
     }
-    const bool wall_above = ring[0] >= 10 && ring[0] / (1.44 - 0.16) > 4 * inner[0] / 0.16;
-    if (wall_above && ring[0] > 2 * ring[1]) {
+    const bool wall_above =
+        ring[0] >= kMinWallPoints && ring[0] / (kRingRho2 - kInnerRho2) > kWallCrowding * inner[0] / kInnerRho2;
+    if (wall_above && ring[0] > kWallSideRatio * ring[1]) {
       p.pose = Pose::from_axes(p.pose.center, -p.pose.normal(), p.pose.axis());
       for (double& x : z) x = -x;
     }
@@ -828,17 +905,20 @@ std::unique_ptr<HoleTemplate> start_hole(const Region& region) {
   std::vector<double> below;
   double ring = 0, inside = 0;
   for (std::size_t i = 0; i < region.points.size(); ++i) {
-    if (region.outlier[i] || z[i] > -3 * region.noise - region.spacing) continue;
+    if (region.outlier[i] || z[i] > -kPlateBandNoise * region.noise - region.spacing) continue;
     const Vec3 l = p.pose.to_local(region.points[i]);
     const double rho2 = std::pow(l.x() / p.radius_u, 2) + std::pow(l.y() / p.radius_v, 2);
-    if (rho2 < 1.5) below.push_back(-z[i]);
-    if (rho2 > 0.64 && rho2 < 1.44) ring += 1;
-    if (rho2 < 0.49) inside += 1;
+    if (rho2 < kBelowRho2) below.push_back(-z[i]);
+    if (rho2 > kRimRho2 && rho2 < kRingRho2) ring += 1;
+    if (rho2 < kInsideRho2) inside += 1;
   }
-  const bool wall = ring / (1.44 - 0.64) > 2 * inside / 0.49;
-  p.depth = below.size() >= 10 && wall ? std::min(quantile(below, 0.95), 1.8 * patch_size(region.patch) / 2) : 0.0;
+  const bool wall = ring / (kRingRho2 - kRimRho2) > kRimCrowding * inside / kInsideRho2;
+  p.depth = below.size() >= kMinWallPoints && wall
+                ? std::min(quantile(below, kDepthQuantile), kMaxDepth * patch_size(region.patch) / 2)
+                : 0.0;
   const double bound = patch_size(region.patch) / 2;
-  p.radius_u = std::min(p.radius_u, 0.9 * bound), p.radius_v = std::min(p.radius_v, 0.9 * bound);
+  p.radius_u = std::min(p.radius_u, starts::kMaxExtentShare * bound);
+  p.radius_v = std::min(p.radius_v, starts::kMaxExtentShare * bound);
   return std::make_unique<HoleTemplate>(p, region.patch);
 }
 

@@ -133,10 +133,10 @@ class RidgeKind final : public TemplateKind {
     const starts::Smoothed smoothed = starts::smoothed_heights(region, z);
     const int sign = starts::feature_sign(region, smoothed);
     const starts::Moments m = starts::footprint(region, smoothed, sign, true);
-    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    const double bound = patch_size(region.patch) / 2, floor = starts::kMinWidthSpacings * region.spacing;
     RidgeParams p;
     p.pose = Pose::from_axes(m.center, region.base.normal(), m.major);
-    p.half_width = std::clamp(std::sqrt(9 * m.var_minor), floor, 0.9 * bound);
+    p.half_width = std::clamp(std::sqrt(starts::kBandMoment * m.var_minor), floor, starts::kMaxExtentShare * bound);
     const double w = p.half_width;
     p.height = starts::fit_height(p.pose, region, z, sign, [&](const Vec3& l) { return profile(l.y() / w); });
     return std::make_unique<RidgeTemplate>(p, region.patch);

@@ -7,6 +7,43 @@
 #include <Eigen/Eigenvalues>
 
 namespace ffit::starts {
+namespace {
+
+// The thresholds of the starts' smoothing and footprint (docs/how-it-works.md, "Starts'
+// thresholds"; those every type's start keeps to are in starts.h). Each is a property of a
+// sampling or of the templates' profile, not of a scan, so none is an option.
+
+// The side of smoothed_heights' cells, in point spacings: about half a point a cell where the
+// points are spread at random (the median nearest-neighbour spacing s of a random sampling is
+// 0.47 / sqrt(density): a cell of 1.6 s holds 0.6 points), so that a window of kWindowReach cells
+// either side, eight spacings wide, holds some fifteen points.
+constexpr double kCellSpacings = 1.6;
+// The most cells along a side of the smoothing's grid: a region whose points lie far apart along
+// one direction gets wider cells rather than a grid of millions.
+constexpr int kMaxCells = 1024;
+// The cells a smoothing window reaches to either side of a point's own: 5 x 5 cells.
+constexpr int kWindowReach = 2;
+// The noise of a median of n heights, in noise levels over sqrt(n): a median of n normal values
+// has the standard error sqrt(pi / 2) sigma / sqrt(n), 1.2533 sigma / sqrt(n).
+constexpr double kMedianNoise = 1.25;
+// A smoothed height is off the base beyond this many of its noise levels: a normal value beyond 3
+// of them is one in 740, a few points of a region's thousands.
+constexpr double kFeatureNoise = 3;
+// The side of the cells in which the points off the base are joined into clusters (8-connected),
+// in point spacings: a cell of three holds about two points of a random sampling, so a feature's
+// points join across the gaps between them, and points six spacings apart are never neighbours.
+constexpr double kClusterCellSpacings = 3;
+// The passes of the footprint's trim.
+constexpr int kTrimPasses = 2;
+// Points beyond this squared multiple of the footprint the moments found are left out of its
+// next pass: 1.5 times the footprint, squared (the profile's weight is 0 beyond 1; noise points
+// far off inflate a low feature's moments).
+constexpr double kTrimRadius2 = 2.25;
+// A band's half-width over the radius of an ellipse of the same second moment: about
+// sqrt(kBandMoment / kEllipseMoment) = 0.949.
+constexpr double kBandOfEllipse = 0.95;
+
+} // namespace
 
 // Weighted centroid and second moments of in-plane positions.
 Moments plane_moments(const Region& region, const std::vector<double>& w) {
@@ -66,7 +103,8 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
   out.sd.assign(z.size(), region.noise);
   if (!(hi.x() > lo.x() && hi.y() > lo.y())) return out;
   // cells of 1.6 spacings (about half a point each), at most 1024 a side; windows of 5 x 5
-  const double cell = std::max({1.6 * region.spacing, (hi.x() - lo.x()) / 1024, (hi.y() - lo.y()) / 1024});
+  const double cell =
+      std::max({kCellSpacings * region.spacing, (hi.x() - lo.x()) / kMaxCells, (hi.y() - lo.y()) / kMaxCells});
   const int nx = static_cast<int>((hi.x() - lo.x()) / cell) + 1, ny = static_cast<int>((hi.y() - lo.y()) / cell) + 1;
   const auto cell_of = [&](const Eigen::Vector2d& p) {
     const int x = std::clamp(static_cast<int>((p.x() - lo.x()) / cell), 0, nx - 1);
@@ -100,8 +138,8 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
     if (cell_count[own] < 0) {
       window.clear();
       // (a window's row of cells is one run of `values`: the cells are sorted row by row)
-      const int x0 = std::max(x - 2, 0), x1 = std::min(x + 2, nx - 1);
-      for (int wy = std::max(y - 2, 0); wy <= std::min(y + 2, ny - 1); ++wy) {
+      const int x0 = std::max(x - kWindowReach, 0), x1 = std::min(x + kWindowReach, nx - 1);
+      for (int wy = std::max(y - kWindowReach, 0); wy <= std::min(y + kWindowReach, ny - 1); ++wy) {
         const std::size_t from = first[static_cast<std::size_t>(wy * nx + x0)],
                           to = first[static_cast<std::size_t>(wy * nx + x1) + 1];
         window.insert(window.end(), values.begin() + static_cast<std::ptrdiff_t>(from),
@@ -116,7 +154,7 @@ Smoothed smoothed_heights(const Region& region, const std::vector<double>& z) {
     }
     if (cell_count[own] == 0) continue;
     out.z[i] = cell_median[own];
-    out.sd[i] = 1.25 * region.noise / std::sqrt(static_cast<double>(cell_count[own]));
+    out.sd[i] = kMedianNoise * region.noise / std::sqrt(static_cast<double>(cell_count[own]));
   }
   return out;
 }
@@ -125,8 +163,8 @@ int feature_sign(const Region& region, const Smoothed& s) {
   double up = 0, down = 0;
   for (std::size_t i = 0; i < s.z.size(); ++i) {
     if (region.outlier[i]) continue;
-    up += std::max(s.z[i] - 3 * s.sd[i], 0.0);
-    down += std::max(-s.z[i] - 3 * s.sd[i], 0.0);
+    up += std::max(s.z[i] - kFeatureNoise * s.sd[i], 0.0);
+    down += std::max(-s.z[i] - kFeatureNoise * s.sd[i], 0.0);
   }
   return up >= down ? 1 : -1;
 }
@@ -134,7 +172,7 @@ int feature_sign(const Region& region, const Smoothed& s) {
 std::vector<double> feature_weights(const Region& region, const Smoothed& s, int sign) {
   std::vector<double> w(s.z.size(), 0.0);
   for (std::size_t i = 0; i < s.z.size(); ++i)
-    if (!region.outlier[i] && sign * s.z[i] > 3 * s.sd[i]) w[i] = sign * s.z[i] - 3 * s.sd[i];
+    if (!region.outlier[i] && sign * s.z[i] > kFeatureNoise * s.sd[i]) w[i] = sign * s.z[i] - kFeatureNoise * s.sd[i];
   return w;
 }
 
@@ -148,7 +186,8 @@ std::vector<double> heaviest_cluster(const Region& region, std::vector<double> w
   // (a region whose points mostly share their place, every point twice, has no spacing to tell
   // clusters apart by: one cluster, all of them)
   if (!(region.spacing > 0)) return w;
-  const double cell = std::max(3 * region.spacing, 1e-6 * std::max(region.patch.length_x, region.patch.length_y));
+  const double cell =
+      std::max(kClusterCellSpacings * region.spacing, 1e-6 * std::max(region.patch.length_x, region.patch.length_y));
   if (!std::isfinite(cell)) return w;
   const auto cell_of = [&](double x) { return static_cast<long>(std::floor(std::clamp(x / cell, -1e9, 1e9))); };
   std::vector<std::pair<long, long>> at(w.size());
@@ -189,15 +228,17 @@ std::vector<double> heaviest_cluster(const Region& region, std::vector<double> w
 Moments footprint(const Region& region, const Smoothed& smoothed, int sign, bool band) {
   const std::vector<double> w0 = heaviest_cluster(region, feature_weights(region, smoothed, sign));
   Moments m = plane_moments(region, w0);
-  for (int pass = 0; pass < 2; ++pass) {
-    const double a = std::sqrt(10 * m.var_major), b = std::sqrt(std::max(10 * m.var_minor, 1e-300));
+  for (int pass = 0; pass < kTrimPasses; ++pass) {
+    const double a = std::sqrt(kEllipseMoment * m.var_major),
+                 b = std::sqrt(std::max(kEllipseMoment * m.var_minor, 1e-300));
     const Pose frame = Pose::from_axes(m.center, region.base.normal(), m.major);
     std::vector<double> w = w0;
     for (std::size_t i = 0; i < w.size(); ++i) {
       if (w[i] <= 0) continue;
       const Vec3 l = frame.to_local(region.points[i]);
-      const double rho2 = band ? std::pow(l.y() / (b * 0.95), 2) : std::pow(l.x() / a, 2) + std::pow(l.y() / b, 2);
-      if (rho2 > 2.25) w[i] = 0;
+      const double rho2 =
+          band ? std::pow(l.y() / (b * kBandOfEllipse), 2) : std::pow(l.x() / a, 2) + std::pow(l.y() / b, 2);
+      if (rho2 > kTrimRadius2) w[i] = 0;
     }
     const Moments trimmed = plane_moments(region, w);
     if (trimmed.var_major <= 0) break;
@@ -216,7 +257,7 @@ double fit_height(const Pose& pose, const Region& region, const std::vector<doub
     den += phi * phi;
   }
   const double h = den > 0 ? num / den : 0.0;
-  return std::abs(h) < 3 * region.noise ? sign * 3 * region.noise : h;
+  return std::abs(h) < kMinHeightNoise * region.noise ? sign * kMinHeightNoise * region.noise : h;
 }
 
 } // namespace ffit::starts

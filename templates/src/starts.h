@@ -1,6 +1,6 @@
 // What the automatic starts of the height-field types (bump, ridge, step) share (internal to
 // templates/): the points' heights above the region's base plane, the feature's side, and the
-// weighted moments of the points on that side.
+// weighted moments of the points on that side; and the bounds every type's start keeps to.
 #pragma once
 
 #include <functional>
@@ -9,6 +9,26 @@
 #include "ffit/templates/region.h"
 
 namespace ffit::starts {
+
+// The thresholds the types' starts share (docs/how-it-works.md, "Starts' thresholds"). Each is a
+// property of the templates' profile or of a sampling, not of a scan, so none is an option.
+
+// The second moment of the profile's weights (1 - rho^2)^3 over an ellipse of radius a along an
+// axis is a^2 / 10: a footprint's radius is the root of 10 times its points' variance.
+constexpr double kEllipseMoment = 10;
+// The same across a band of half-width w, (1 - t^2)^3 over |t| < 1: w^2 / 9.
+constexpr double kBandMoment = 9;
+// The narrowest start, in point spacings: a narrower feature holds a point or two across it, too
+// few for its width to be measured.
+constexpr double kMinWidthSpacings = 3;
+// The widest start, as a share of its map's bound (half the patch's smaller side, ParameterMap):
+// inside it the logistic map still has a slope; at the bound it has none, and the fit could not
+// move the start.
+constexpr double kMaxExtentShare = 0.9;
+// The lowest start height, in noise levels (of the feature's sign): at a height near 0 the surface
+// is its base whatever its extents and center, and the fit has no gradient in them; three noise
+// levels is as low as a feature the data shows stands.
+constexpr double kMinHeightNoise = 3;
 
 struct Moments {
   Vec3 center = Vec3::Zero(); // in the base plane, world-local coordinates

@@ -20,6 +20,55 @@ namespace {
 
 using namespace surface;
 
+// The thresholds of the step's automatic start (docs/how-it-works.md, "Starts' thresholds"; its
+// narrowest and widest start and its lowest height are starts.h's). Each is a property of the
+// step's profile or of the search, not of a scan, so none is an option.
+
+// The most inliers the plane plus step is fitted on (every k-th beyond): its sort and sums cost
+// the same on any larger region, and the finest split still has 100 points a step.
+constexpr std::size_t kSplitPoints = 20000;
+// Fewer inliers than this give no split (the plane plus step has four unknowns at each): the
+// start is the default one.
+constexpr std::size_t kMinSplitPoints = 10;
+// The default start's half-width, as a share of the patch's smaller side (where the points give
+// no split).
+constexpr double kDefaultHalfWidth = 0.1;
+// The directions across the step first tried, over a half turn: every 10 degrees, as far apart as
+// the finer search below reaches either side of the best.
+constexpr int kDirections = 18;
+// The points those directions are tried on (every k-th of the inliers beyond): the 18 of them
+// cost under twice one direction on all the points.
+constexpr std::size_t kCoarsePoints = 2000;
+// The finer directions: kFineTurns either side of the best, each a kFineDivisions-th of a half
+// turn (every 2 degrees out to 10, the coarse directions' spacing).
+constexpr int kFineTurns = 5;
+constexpr int kFineDivisions = 90;
+// The splits tried along a direction: the quantiles of the points across it from kSplitLow to
+// kSplitHigh (a step whose one level holds under a twentieth of the points lies at the patch's
+// border), every kSplitStep, then every kFineSplitStep along the best direction on all the points.
+constexpr double kSplitLow = 0.05;
+constexpr double kSplitHigh = 0.95;
+constexpr double kSplitStep = 0.025;
+constexpr double kFineSplitStep = 0.005;
+// The plane plus step is fitted again about its own normal where that turns more than this from
+// the frame's (a degree: heights along the frame's normal then differ from those along the
+// fitted one by under 1.5e-4, a factor cos 1), at most kRefitRounds times more (a bound on the
+// start's cost).
+constexpr double kRefitTurn = M_PI / 180;
+constexpr int kRefitRounds = 3;
+// The points on the riser: between kRiserLow and kRiserHigh of the way from the lower level to the
+// upper, where S(t) is 0.2 to 0.8 (|t| < 0.30: their median |t| is kRiserMedian of the half-width).
+constexpr double kRiserLow = 0.2;
+constexpr double kRiserHigh = 0.8;
+constexpr double kRiserMedian = 0.15;
+// The fewest riser points a half-width is taken from their spread.
+constexpr std::size_t kMinRiserPoints = 5;
+// A step lower than this many noise levels has its width chosen by least squares among
+// kLowStepWidths widths from the narrowest start to the widest, evenly in log (below, the points
+// between the levels are mostly noise from both).
+constexpr double kLowStepNoise = 10;
+constexpr int kLowStepWidths = 12;
+
 // S(t) of the step and its slope, in any scalar type: 1/2 + 35/32 (t - t^3 + 3/5 t^5 - 1/7 t^7)
 // inside the band, 0 and 1 beyond it.
 template <class S>
@@ -183,18 +232,19 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
   for (int round = 0;; ++round) {
     const Vec3 n0 = base.normal(), e1 = base.axis(), e2 = base.v();
     std::vector<Eigen::Vector3d> xyz; // in-plane x, y and height, of at most 20,000 inliers
-    const std::size_t stride = std::max<std::size_t>(1, region.points.size() / 20000);
+    const std::size_t stride = std::max<std::size_t>(1, region.points.size() / kSplitPoints);
     for (std::size_t i = 0; i < region.points.size(); i += stride) {
       if (region.outlier[i]) continue;
       const Vec3 d = region.points[i] - base.center;
       xyz.emplace_back(d.dot(e1), d.dot(e2), d.dot(n0));
     }
-    const double bound = patch_size(region.patch) / 2, floor = 3 * region.spacing;
+    const double bound = patch_size(region.patch) / 2, floor = starts::kMinWidthSpacings * region.spacing,
+                 widest = starts::kMaxExtentShare * bound;
     StepParams p;
     p.pose = Pose::from_axes(region.patch.center, n0, e1);
-    p.height = 3 * region.noise;
-    p.half_width = std::clamp(0.1 * patch_size(region.patch), floor, 0.9 * bound);
-    if (xyz.size() < 10) return std::make_unique<StepTemplate>(p, region.patch);
+    p.height = starts::kMinHeightNoise * region.noise;
+    p.half_width = std::clamp(kDefaultHalfWidth * patch_size(region.patch), floor, widest);
+    if (xyz.size() < kMinSplitPoints) return std::make_unique<StepTemplate>(p, region.patch);
     // The best split of the points along a direction `across` (in-plane unit vector): the plane
     // plus sharp step fitted at each split between quantiles lo and hi, every dq, of every k-th
     // point.
@@ -253,29 +303,30 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     // the split to a quarter of a percent on all of them
     // (the first 18 directions side by side, each in its slot, then taken in order: the same
     // choice on any number of threads; the finer ones in turn, each about the best so far)
-    const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / 2000);
+    const std::size_t coarse = std::max<std::size_t>(1, xyz.size() / kCoarsePoints);
     Split best;
     double best_angle = 0;
     {
-      std::vector<Split> splits(18);
+      std::vector<Split> splits(kDirections);
       parallel_for(
           splits.size(),
           [&](std::size_t begin, std::size_t end) {
             for (std::size_t k = begin; k < end; ++k)
-              splits[k] = best_split(direction(static_cast<double>(k) * M_PI / 18), 0.05, 0.95, 0.025, coarse);
+              splits[k] = best_split(direction(static_cast<double>(k) * M_PI / kDirections), kSplitLow, kSplitHigh,
+                                     kSplitStep, coarse);
           },
           1);
-      for (int k = 0; k < 18; ++k)
+      for (int k = 0; k < kDirections; ++k)
         if (splits[static_cast<std::size_t>(k)].sse < best.sse)
-          best = splits[static_cast<std::size_t>(k)], best_angle = k * M_PI / 18;
+          best = splits[static_cast<std::size_t>(k)], best_angle = k * M_PI / kDirections;
     }
-    for (int k = -5; k <= 5; ++k) {
-      const double angle = best_angle + k * M_PI / 90;
-      const Split c = best_split(direction(angle), 0.05, 0.95, 0.025, coarse);
+    for (int k = -kFineTurns; k <= kFineTurns; ++k) {
+      const double angle = best_angle + k * M_PI / kFineDivisions;
+      const Split c = best_split(direction(angle), kSplitLow, kSplitHigh, kSplitStep, coarse);
       if (c.sse < best.sse) best = c, best_angle = angle;
     }
     {
-      const Split c = best_split(direction(best_angle), 0.05, 0.95, 0.005, 1);
+      const Split c = best_split(direction(best_angle), kSplitLow, kSplitHigh, kFineSplitStep, 1);
       if (std::isfinite(c.sse)) best = c;
     }
     if (!std::isfinite(best.sse)) return std::make_unique<StepTemplate>(p, region.patch);
@@ -284,7 +335,7 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     const Eigen::Vector2d& across = best.across;
     const Vec3 et = across.x() * e1 + across.y() * e2, along = -across.y() * e1 + across.x() * e2;
     const Vec3 normal = (n0 - cs * along - ct * et).normalized();
-    if (round < 3 && normal.dot(n0) < std::cos(M_PI / 180)) {
+    if (round < kRefitRounds && normal.dot(n0) < std::cos(kRefitTurn)) {
       base = Pose::from_axes(base.center, normal, (along - along.dot(normal) * normal).normalized());
       continue;
     }
@@ -294,16 +345,17 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     const Vec3 origin = base.center + s_mid * along + best.t0 * et + (c0 + cs * s_mid + ct * best.t0) * n0;
     p.pose = Pose::from_axes(origin, normal, et.cross(normal));
     p.height = H * normal.dot(n0);
-    if (std::abs(p.height) < 3 * region.noise) p.height = (p.height < 0 ? -3 : 3) * region.noise;
+    if (std::abs(p.height) < starts::kMinHeightNoise * region.noise)
+      p.height = (p.height < 0 ? -starts::kMinHeightNoise : starts::kMinHeightNoise) * region.noise;
     // the points between the levels, near the middle line
     std::vector<double> spread;
     for (const Eigen::Vector3d& q : xyz) {
       const double t = across.x() * q.x() + across.y() * q.y(), s = -across.y() * q.x() + across.x() * q.y();
       const double f = (q.z() - (c0 + cs * s + ct * t)) / H;
-      if (f > 0.2 && f < 0.8 && std::abs(t - best.t0) < bound) spread.push_back(std::abs(t - best.t0));
+      if (f > kRiserLow && f < kRiserHigh && std::abs(t - best.t0) < bound) spread.push_back(std::abs(t - best.t0));
     }
     // between 20% and 80% of the way, |t| < 0.30 w (S(0.3) = 0.80): the median is 0.15 w
-    if (spread.size() >= 5) p.half_width = std::clamp(median(spread) / 0.15, floor, 0.9 * bound);
+    if (spread.size() >= kMinRiserPoints) p.half_width = std::clamp(median(spread) / kRiserMedian, floor, widest);
     // where the step is low against the noise, the points between the levels are mostly noise
     // from both and spread over the patch (a step 3 noise levels high on a patch of 4.8 started
     // at 4.4 times its width, and its fit stayed there, twice too high): the width is the one of
@@ -312,12 +364,13 @@ std::unique_ptr<FeatureTemplate> start_step(const Region& region) {
     // where the step stands well above the noise, when the spread is the rise's own: on CGAL's
     // cube, a quarter of a narrow box's points on the vertical riser, the least squares took a
     // width from which the fit ran to the end of its height's map.)
-    if (std::abs(H) < 10 * region.noise) {
+    if (std::abs(H) < kLowStepNoise * region.noise) {
       std::vector<double> widths{p.half_width};
-      for (int k = 0; k < 12; ++k) widths.push_back(floor * std::pow(0.9 * bound / floor, k / 11.0));
+      for (int k = 0; k < kLowStepWidths; ++k)
+        widths.push_back(floor * std::pow(widest / floor, k / (kLowStepWidths - 1.0)));
       double best_sse = std::numeric_limits<double>::infinity();
       for (double w : widths) {
-        if (!(w >= floor && w <= 0.9 * bound)) continue;
+        if (!(w >= floor && w <= widest)) continue;
         Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
         Eigen::Vector4d r = Eigen::Vector4d::Zero();
         double zz = 0;
