@@ -14,7 +14,10 @@ fail() { echo "FAIL: $*"; failed=$((failed + 1)); }
 pass() { passed=$((passed + 1)); }
 # FFIT_CLI_QUICK=1 (CI's sanitizer build, thirty times slower) leaves out the runs that repeat a
 # fit for another answer to compare (threads, coordinates far off, duplicated points, Ctrl-C at
-# six moments): every command and every bad input is still run; Release runs them all.
+# six moments) and the long runs whose code a shorter one here or in ffit_tests takes too (the
+# forward objective on the peak, a ridge refused on the aorta, two of the three seeds of flat
+# plates, a report of 250,000 steps refused); a report onto a full stdout is a flat plate's there.
+# Every command is still run; Release runs them all.
 full() { [ -z "${FFIT_CLI_QUICK:-}" ]; }
 
 # expect_error NAME SUBSTRING ARGS...: exit 2, one stderr line containing SUBSTRING, no report file.
@@ -166,8 +169,11 @@ assert s["distances_to"] == "surface" and s["surface_faces"] > 0 and 0 < s["surf
 PY
 head -c 400 "$work/dist.ply" | grep -q "property double distance" && pass || fail "--distances has no distance property"
 head -c 400 "$work/fit.ply" | grep -q "element face" && pass || fail "--mesh wrote no mesh"
-"$ffit" fit "$peak" --roi "$roi" --template bump --direction forward --json "$work/forward.json" 2>/dev/null
-[ $? -le 1 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
+# (quick: the forward fits of a bump plate below say the same)
+if full; then
+  "$ffit" fit "$peak" --roi "$roi" --template bump --direction forward --json "$work/forward.json" 2>/dev/null
+  [ $? -le 1 ] && grep -q '"direction": "forward"' "$work/forward.json" && pass || fail "the paper's forward objective is not selectable"
+fi
 # a type that is not there: the fit runs, says so (found: false, status no_feature) and exits 1.
 # (A ridge over this peak beats the flat base by BIC, as any curved sheet would: it
 # is found, with its footprint outside the data, and recognition takes the bump; a hole is not.)
@@ -356,7 +362,8 @@ python3 -c "import json, sys; r = json.load(open(sys.argv[1])); assert 'branches
 [ -s "$work/aorta.ply" ] && pass || fail "extend --mesh wrote no swept surface"
 expect_error "extend: a start off the data" "not on or inside a tube" extend "$aorta" --template tube --start 0,0,0
 expect_error "extend: a malformed start" "--start '1,2': expected X,Y,Z" extend "$aorta" --template tube --start 1,2
-expect_error "extend: no ridge at the start" "no ridge fits the data near the start point" extend "$aorta" --template ridge --start 218.5,150,25
+# (quick: the ridge asked of a cylinder below is refused with the same words)
+full && expect_error "extend: no ridge at the start" "no ridge fits the data near the start point" extend "$aorta" --template ridge --start 218.5,150,25
 # a plot of the steps: an SVG document with a polyline per panel
 "$ffit" extend "$aorta" --template tube --start 218.5,150.0,25.0 --plot "$work/aorta.svg" --json "$work/plot.json" 2>/dev/null
 python3 - "$work/aorta.svg" <<'PY' && pass || fail "extend --plot wrote no SVG with two curves"
@@ -779,7 +786,10 @@ for seed in range(3):
                 f.write("%.6f %.6f %.6f\n" % (random.uniform(-8, 8), random.uniform(-8, 8), random.gauss(0, noise)))
 PY
 plates_ok=1
-for f in "$work"/plate-*.xyz; do
+# (quick: the first seed's three noise levels)
+plates=("$work"/plate-*.xyz)
+full || plates=("$work"/plate-0-*.xyz)
+for f in "${plates[@]}"; do
   "$ffit" recognize "$f" --json "$work/plate.json" 2>/dev/null
   [ $? -eq 0 ] && grep -q '"type": "none"' "$work/plate.json" || plates_ok=0
   for t in bump ridge hole; do
@@ -789,7 +799,8 @@ for f in "$work"/plate-*.xyz; do
 done
 [ $plates_ok -eq 1 ] && pass || fail "a flat plate is not none, or a fit on it does not fail as no feature"
 # 3. a report to stdout that cannot be written fails (exit 1), for every command that prints one
-"$ffit" recognize "$peak" --roi "$roi" >/dev/full 2>"$work/stderr"
+# (quick: a flat plate's recognition, the peak's takes long)
+if full; then "$ffit" recognize "$peak" --roi "$roi" >/dev/full 2>"$work/stderr"; else "$ffit" recognize "$work/plate-0-0.xyz" >/dev/full 2>"$work/stderr"; fi
 [ $? -eq 1 ] && grep -q "stdout: writing failed (No space left on device)" "$work/stderr" && pass || fail "recognize > /dev/full: $(cat "$work/stderr")"
 "$ffit" distance "$scan" "$mesh" >&- 2>"$work/stderr"
 [ $? -eq 2 ] && grep -q "standard output is not open" "$work/stderr" && pass || fail "distance with stdout closed: $(cat "$work/stderr")"
@@ -1041,7 +1052,7 @@ PY
 for t in bump ridge hole step; do
   "$ffit" fit "$work/forward.xyz" --template $t --direction forward --json "$work/forward-$t.json" 2>"$work/stderr"
   status=$?
-  [ $status -le 1 ] && [ -s "$work/forward-$t.json" ] && pass || fail "fit --template $t --direction forward: exit $status: $(cat "$work/stderr")"
+  [ $status -le 1 ] && grep -q '"direction": "forward"' "$work/forward-$t.json" && pass || fail "fit --template $t --direction forward: exit $status: $(cat "$work/stderr")"
 done
 
 # phantom tracks: a start beside a ridge's foot follows the ridge or is refused; a ridge asked of a
@@ -1124,7 +1135,9 @@ for n, points in ((20000, 20000), (250000, 100)):
 PY
 timeout 60 "$ffit" deform "$work/long20000.xyz" --fit "$work/long20000.json" --allow-other-input --scale radius=1.5 --out "$work/long.xyz" --json /dev/null 2>/dev/null
 [ $? -eq 0 ] && pass || fail "deform along a track of 20,000 steps did not finish in 60 s"
-expect_refused "a report of more steps than a track holds" "long250000.json: holds 250000 steps, more than a track of ffit holds" deform "$work/long250000.xyz" --fit "$work/long250000.json" --allow-other-input --scale radius=1.5 --out "$work/never.xyz"
+# (quick: reading its 40 MB of JSON takes long under the sanitizers; ffit_tests checks the same
+# bound on parse_report there, and the deforms above refuse reports through the CLI)
+full && expect_refused "a report of more steps than a track holds" "long250000.json: holds 250000 steps, more than a track of ffit holds" deform "$work/long250000.xyz" --fit "$work/long250000.json" --allow-other-input --scale radius=1.5 --out "$work/never.xyz"
 if full; then
   for signal in INT TERM; do
     "$ffit" sample "$tube" --points 10000000 --out "$work/ten-million.xyz" 2>/dev/null &
