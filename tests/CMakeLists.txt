@@ -21,16 +21,17 @@ endif()
 # sixteenth case of trust's and every thirty-second of the fitting suite's (every eighth of the
 # real cube's 36 boxes, of the real parts' 47 regions and of the 32 chamfered holes in unit; the suite holds the curved bases' shapes, each a base and a
 # second fit a type), and the CLI's checks
-# without the runs repeated for a comparison (FFIT_CLI_QUICK, see cli_test.sh); all of them, and
-# the coverage's statistics, run in Release.
-# The longest first, so that ctest -j2 keeps both cores busy to the end.
+# without the runs repeated for a comparison and the long ones whose code a shorter one takes too
+# (FFIT_CLI_QUICK, see cli_test.sh); all of them, and the coverage's statistics, run in Release.
+# The longest first, so that ctest -j2 keeps both cores busy to the end: unit on one, cli and then
+# extend on the other.
 if(FFIT_SANITIZE)
   set_tests_properties(trust PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=16")
   set_tests_properties(fitting-suite PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=32")
   if(FFIT_BUILD_APPS)
-    set_tests_properties(cli PROPERTIES ENVIRONMENT "FFIT_CLI_QUICK=1" COST 100)
+    set_tests_properties(cli PROPERTIES ENVIRONMENT "FFIT_CLI_QUICK=1" COST 80)
   endif()
-  set_tests_properties(unit PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 50)
+  set_tests_properties(unit PROPERTIES ENVIRONMENT "FFIT_SUITE_EVERY=8" COST 100)
   # the tube sections' and trees' generated suites ([section]: 18 elliptic tubes, 6 lofts;
   # [tree]: 30 junctions, 14 starts on a three-level tree), every eighth (their noise levels in
   # turn; the whole of them runs under FFIT_SUITE_EVERY=1)

@@ -30,11 +30,6 @@ using edits::Polyline;
 using edits::samples_of;
 using edits::scale_factors;
 
-InstanceFit refit_as(const std::vector<Vec3>& pts, const FeatureTemplate& start, double width, double c,
-                     WarmStart* warm, Intrinsics mode) {
-  return instances::refit(pts, start, width, c, warm, mode);
-}
-
 bool kind_turns_freely(const FeatureTemplate& t) { return t.kind().turns_freely(t); }
 
 // A tube instance: a cylinder segment of the step's length.
@@ -436,15 +431,15 @@ class TubeTracking final : public ExtendableKind {
   // the tube's.) An elliptic start is refitted free.
   InstanceFit refit(const std::vector<Vec3>& pts, const TrackStep& start, double c, WarmStart* warm,
                     Intrinsics mode) const override {
-    if (mode != Intrinsics::free) return refit_as(pts, *start.instance, start.width(), c, warm, mode);
+    if (mode != Intrinsics::free) return instances::refit(pts, *start.instance, start.width(), c, warm, mode);
     InstanceFit f;
     if (kind_turns_freely(*start.instance)) {
       const std::shared_ptr<FeatureTemplate> elliptic = with_section_start(pts, *start.instance, c);
-      f = refit_as(pts, *start.instance, start.width(), c, warm, Intrinsics::one_scale);
+      f = instances::refit(pts, *start.instance, start.width(), c, warm, Intrinsics::one_scale);
       if (!kind_turns_freely(*elliptic)) {
         // the ellipse where it explains the points better than the circle does (not where it
         // takes in a neighbouring tube's wall as well as this one's)
-        InstanceFit e = refit_as(pts, *elliptic, start.width(), c, nullptr, Intrinsics::free);
+        InstanceFit e = instances::refit(pts, *elliptic, start.width(), c, nullptr, Intrinsics::free);
         if (e.loss < f.loss) {
           f = std::move(e);
           settle_section(*f.instance, start.normal(), pts, c);
@@ -454,9 +449,9 @@ class TubeTracking final : public ExtendableKind {
       // an elliptic section seen only part of the way round (a patch of the wall missing) does
       // not determine its semi-axes and turn: it is carried as predicted, the pose refitted
       WarmStart held;
-      f = refit_as(pts, *start.instance, start.width(), c, &held, Intrinsics::held);
+      f = instances::refit(pts, *start.instance, start.width(), c, &held, Intrinsics::held);
     } else {
-      f = refit_as(pts, *start.instance, start.width(), c, warm, mode);
+      f = instances::refit(pts, *start.instance, start.width(), c, warm, mode);
       settle_section(*f.instance, start.normal(), pts, c);
     }
     return f;
