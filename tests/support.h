@@ -2,6 +2,7 @@
 #pragma once
 
 #include <unistd.h>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -53,6 +54,20 @@ inline void print_confusion(const char* title, const std::map<std::string, std::
 }
 
 /// A regular n x n grid mesh of the square [-L/2, L/2]^2 in the plane z = height.
+// A geometry's points as vectors.
+inline std::vector<Vec3> eigen_points(const Geometry& g) {
+  std::vector<Vec3> v;
+  for (const Point& p : g.points) v.push_back(to_eigen(p));
+  return v;
+}
+
+// The largest distance between the points of two equally long lists, pairwise.
+inline double largest_move(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());
+  return m;
+}
+
 inline Geometry plane_grid(int n, double L, double height = 0) {
   Geometry g;
   for (int i = 0; i < n; ++i)

@@ -19,20 +19,10 @@
 #include "support.h"
 
 using namespace ffit;
+using ffit::test::eigen_points;
+using ffit::test::largest_move;
 
 namespace {
-
-std::vector<Vec3> eigen_points(const Geometry& g) {
-  std::vector<Vec3> v;
-  for (const Point& p : g.points) v.push_back(to_eigen(p));
-  return v;
-}
-
-double largest_move(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());
-  return m;
-}
 
 // The distance from p to the polyline of a track's path, and the arc length of its foot.
 struct Foot {

@@ -22,8 +22,11 @@
 #include "ffit/templates/kind.h"
 #include "ffit/templates/shapes.h"
 #include "ffit/templates/templates.h"
+#include "support.h"
 
 using namespace ffit;
+using ffit::test::eigen_points;
+using ffit::test::largest_move;
 
 namespace {
 
@@ -101,18 +104,6 @@ std::vector<const PartLayout*> parts(const Layout& layout) { return {&layout.inn
 // Whether a template is a height field over its base: it has a patch, and no T^O (templates.h:
 // T^O is empty for a height field, and otherwise a void or a disk across an axis).
 bool height_field(const FeatureTemplate& t) { return t.base_patch() && t.layout(5).outer.samples.empty(); }
-
-std::vector<Vec3> eigen_points(const Geometry& g) {
-  std::vector<Vec3> v;
-  for (const Point& p : g.points) v.push_back(to_eigen(p));
-  return v;
-}
-
-double largest_move(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());
-  return m;
-}
 
 // The largest |distance| from `points` to a template's surface.
 double farthest(const FeatureTemplate& t, const std::vector<Vec3>& points) {
