@@ -16,7 +16,7 @@ pass() { passed=$((passed + 1)); }
 # fit for another answer to compare (threads, coordinates far off, duplicated points, Ctrl-C at
 # six moments) and the long runs whose code a shorter one here or in ffit_tests takes too (the
 # forward objective on the peak, a ridge refused on the aorta, two of the three seeds of flat
-# plates, a report of 250,000 steps refused); a report onto a full stdout is a flat plate's there.
+# plates); a report onto a full stdout is a flat plate's there.
 # Every command is still run; Release runs them all.
 full() { [ -z "${FFIT_CLI_QUICK:-}" ]; }
 
@@ -1135,9 +1135,7 @@ for n, points in ((20000, 20000), (250000, 100)):
 PY
 timeout 60 "$ffit" deform "$work/long20000.xyz" --fit "$work/long20000.json" --allow-other-input --scale radius=1.5 --out "$work/long.xyz" --json /dev/null 2>/dev/null
 [ $? -eq 0 ] && pass || fail "deform along a track of 20,000 steps did not finish in 60 s"
-# (quick: reading its 40 MB of JSON takes long under the sanitizers; ffit_tests checks the same
-# bound on parse_report there, and the deforms above refuse reports through the CLI)
-full && expect_refused "a report of more steps than a track holds" "long250000.json: holds 250000 steps, more than a track of ffit holds" deform "$work/long250000.xyz" --fit "$work/long250000.json" --allow-other-input --scale radius=1.5 --out "$work/never.xyz"
+expect_refused "a report of more steps than a track holds" "long250000.json: holds 250000 steps, more than a track of ffit holds" deform "$work/long250000.xyz" --fit "$work/long250000.json" --allow-other-input --scale radius=1.5 --out "$work/never.xyz"
 if full; then
   for signal in INT TERM; do
     "$ffit" sample "$tube" --points 10000000 --out "$work/ten-million.xyz" 2>/dev/null &

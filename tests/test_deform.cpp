@@ -418,7 +418,7 @@ RidgeCase ridge_case() {
 } // namespace
 
 TEST_CASE("deforming a tracked ridge: height, half-width, a wave, straightened", "[deform][ridge]") {
-  const RidgeCase rc = ridge_case();
+  static const RidgeCase rc = ridge_case(); // (once: Catch runs the case again for each section)
   REQUIRE(rc.track.type == TemplateType::ridge);
   REQUIRE(rc.track.steps.size() >= 15);
   const TrackPath path = track_path(rc.track, 8);

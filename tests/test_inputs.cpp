@@ -24,6 +24,7 @@
 #include "ffit/kernel/frame.h"
 #include "ffit/kernel/io.h"
 #include "ffit/kernel/roi.h"
+#include "ffit/kernel/stop.h"
 #include "ffit/templates/bump.h"
 #include "support.h"
 
@@ -668,6 +669,10 @@ TEST_CASE("a report is bounded in what it may hold, and says it at once", "[io][
   CHECK(input_error([&] {
           parse_report(many, "many.json");
         }).find("holds 200002 steps, more than a track of ffit holds") != std::string::npos);
+  // a stop asked is heard while the text is parsed, not only once it is read in
+  request_stop();
+  CHECK_THROWS_AS(parse_report(many, "many.json"), Interrupted);
+  clear_stop_request();
   // a file larger than a report may be is refused from its size, before a byte is read
   const std::string big = (dir / "big.json").string();
   {

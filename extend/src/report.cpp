@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <streambuf>
 
 #include <sys/stat.h>
 
@@ -24,6 +25,28 @@ namespace ffit {
 namespace {
 
 using nlohmann::json;
+
+// A report's text served to the JSON parser 64 KiB at a time, a stop asked checked at each: the
+// parser's own callback would do it per event, but nlohmann's parse with a callback scans an
+// object's parent at each object's end, quadratic in a track's steps.
+class StoppableText : public std::streambuf {
+ public:
+  explicit StoppableText(const std::string& text) : text_(text) {}
+
+ protected:
+  int_type underflow() override {
+    if (served_ == text_.size()) return traits_type::eof();
+    throw_if_stop_requested();
+    char* begin = const_cast<char*>(text_.data()) + served_; // (read only: the get area is never written)
+    served_ = std::min(text_.size(), served_ + (std::size_t{1} << 16));
+    setg(begin, begin, const_cast<char*>(text_.data()) + served_);
+    return traits_type::to_int_type(*begin);
+  }
+
+ private:
+  const std::string& text_;
+  std::size_t served_ = 0;
+};
 
 // ---- writing ----------------------------------------------------------------------------------
 
@@ -281,12 +304,9 @@ FittedFeature read_report(const std::string& path) {
 FittedFeature parse_report(const std::string& text, const std::string& path) {
   json r;
   try {
-    // (a stop asked while a long report is parsed: every 65,536 of its JSON events)
-    std::size_t events = 0;
-    r = json::parse(text, [&](int, json::parse_event_t, json&) {
-      if ((++events & 0xffff) == 0) throw_if_stop_requested();
-      return true;
-    });
+    StoppableText served(text);
+    std::istream in(&served);
+    r = json::parse(in);
   } catch (const json::exception&) {
     throw InvalidInput(path, "is not a JSON report of 'ffit fit', 'recognize' or 'extend'");
   }
