@@ -24,11 +24,6 @@ V3<T> bump_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType ba
   return on_base<T>(base, q, 9, p, b) + (q[6] * profile_sq<T>(x * x + y * y)) * p.n;
 }
 
-template <class T, class Q>
-V3<T> bump_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
-  return bump_point<T>(q, frame_t<T>(q, patch), smp, base);
-}
-
 // z = h phi(rho) of the bump and its slopes, in any scalar type S; false beyond the ellipse,
 // where they are 0.
 template <class S>
@@ -66,52 +61,42 @@ void BumpTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 9, "bump", base);
   params.height = q[6], params.radius_u = q[7], params.radius_v = q[8];
 }
-Vec3 BumpTemplate::point(const Sample& s) const { return bump_point<double>(parameters(), patch, s, base.type); }
-Vec3 BumpTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
-void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  with_base_size<9>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(
-        parameters(), patch, samples,
-        [&](const auto& q, const auto& frame, const Sample& s) {
-          using T = typename std::decay_t<decltype(q)>::Scalar;
-          return bump_point<T>(q, frame, s, base.type);
+namespace surface {
+
+template <>
+struct Shape<BumpTemplate> {
+  static constexpr int size = 9;
+  template <class T, class Q>
+  static V3<T> point(const Q& q, const FrameT<T>& frame, const Sample& s, BaseType base) {
+    return bump_point<T>(q, frame, s, base);
+  }
+  template <class T, class Q>
+  static T distance(const V3<T>& l, const Q& q, BaseType base) {
+    return bump_distance<T>(l, q, base);
+  }
+  template <class Q, class G>
+  static bool alone(BaseType type, const Vec3& l, const Q& q, double& value, Vec3& gl, G& gq) {
+    // beyond the ellipse at every step of the foot: the base alone (on a plane, the foot stays
+    // at the point's projection)
+    if (type == BaseType::plane) {
+      const double u = l.x() / q[1], v = l.y() / q[2];
+      if (!(u * u + v * v >= 1.0)) return false;
+      value = flat_height_distance(l.z(), 0.0, gl.z());
+      return true;
+    }
+    return base_alone<3>(
+        type, q, l,
+        [&](double x, double y, double& f, double& fx, double& fy) {
+          return bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) ? Flat::no : Flat::zero;
         },
-        out, J);
-  });
-}
-void BumpTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
-  const Eigen::VectorXd q = parameters();
-  const FrameT<double> frame = frame_t<double>(q, patch);
-  out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = bump_point<double>(q, frame, samples[i], base.type);
-}
-void BumpTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  with_base_size<9>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(
-        parameters(), pts,
-        [type = base.type](const auto& l, const auto& q) {
-          using T = typename std::decay_t<decltype(l)>::Scalar;
-          return bump_distance<T>(l, q, type);
-        },
-        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-          // beyond the ellipse at every step of the foot: the base alone (on a plane, the foot stays
-          // at the point's projection)
-          if (type == BaseType::plane) {
-            const double u = l.x() / q[1], v = l.y() / q[2];
-            if (!(u * u + v * v >= 1.0)) return false;
-            value = flat_height_distance(l.z(), 0.0, gl.z());
-            return true;
-          }
-          return base_alone<3>(
-              type, q, l,
-              [&](double x, double y, double& f, double& fx, double& fy) {
-                return bump_field<double>(q[0], q[1], q[2], x, y, f, fx, fy) ? Flat::no : Flat::zero;
-              },
-              value, gl, gq);
-        },
-        d, J);
-  });
-}
+        value, gl, gq);
+  }
+};
+
+} // namespace surface
+
+template class PatchTemplate<BumpTemplate, BumpParams>;
+
 Layout BumpTemplate::layout(int n) const {
   check_density(n);
   const InPatch at = in_patch(patch, params.pose);

@@ -124,11 +124,6 @@ V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType ba
   }
 }
 
-template <class T, class Q>
-V3<T> hole_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
-  return hole_point<T>(q, frame_t<T>(q, patch), smp, base);
-}
-
 // Unsigned: the plate z = 0 outside the ellipse; inside it the rim (and the wall down to depth).
 // In the plane of the point's ray from the center, with s its offset from the rim along the ray
 // (> 0 over the plate) and z its height, the wall is the polyline (0, 0) - (-c, -c) - (-c, -d),
@@ -217,69 +212,59 @@ void HoleTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 10, "hole", base);
   params.radius_u = q[6], params.radius_v = q[7], params.depth = q[8], params.chamfer = q[9];
 }
-Vec3 HoleTemplate::point(const Sample& s) const { return hole_point<double>(parameters(), patch, s, base.type); }
-Vec3 HoleTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
-void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  with_base_size<10>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(
-        parameters(), patch, samples,
-        [&](const auto& q, const auto& frame, const Sample& s) {
-          using T = typename std::decay_t<decltype(q)>::Scalar;
-          return hole_point<T>(q, frame, s, base.type);
-        },
-        out, J);
-  });
-}
-void HoleTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
-  const Eigen::VectorXd q = parameters();
-  const FrameT<double> frame = frame_t<double>(q, patch);
-  out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = hole_point<double>(q, frame, samples[i], base.type);
-}
-void HoleTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  with_base_size<10>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(
-        parameters(), pts,
-        [type = base.type](const auto& l, const auto& q) {
-          using T = typename std::decay_t<decltype(l)>::Scalar;
-          return hole_distance<T>(l, q, type);
-        },
-        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-          // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
-          // plate's distance in the base's entries alone
-          if (type != BaseType::plane) {
-            if constexpr (on_curved_base<4, decltype(gq)>) {
-              bool plate = false;
-              hole_distance<double>(l, q, type, &plate);
-              if (!plate) return false;
-              value = plate_distance(type, q, l, gl, gq.data() + 4);
-              return true;
-            }
-            return false;
-          }
-          // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
-          // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
-          // and the wall lies beyond it (hole_distance). Near the rim the bound is tight, and
-          // hole_distance's 1 - 1 / rho errs by about 4e-16 / (rho^2 - 1) relatively: beyond
-          // rho^2 - 1 = 1e-6 that is far below the 1e-6 margin (at 1e-12 a point could take the
-          // plate where hole_distance takes the wall); nearer points are left to hole_distance
-          const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
-          const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
-          const double up = l.z() < 0 ? -l.z() : l.z();
-          if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-6 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
-            value = up / 1.0;
-            gl.z() = l.z() < 0 ? -1.0 : 1.0;
-            return true;
-          }
-          bool plate = false;
-          value = hole_distance<double>(l, q, type, &plate);
-          if (!plate) return false;
-          gl.z() = l.z() < 0 ? -1.0 : 1.0;
-          return true;
-        },
-        d, J);
-  });
-}
+namespace surface {
+
+template <>
+struct Shape<HoleTemplate> {
+  static constexpr int size = 10;
+  template <class T, class Q>
+  static V3<T> point(const Q& q, const FrameT<T>& frame, const Sample& s, BaseType base) {
+    return hole_point<T>(q, frame, s, base);
+  }
+  template <class T, class Q>
+  static T distance(const V3<T>& l, const Q& q, BaseType base) {
+    return hole_distance<T>(l, q, base);
+  }
+  template <class Q, class G>
+  static bool alone(BaseType type, const Vec3& l, const Q& q, double& value, Vec3& gl, G& gq) {
+    // over the plate nearer it than the wall: on a plane |z| (its slope 1), on a curved base the
+    // plate's distance in the base's entries alone
+    if (type != BaseType::plane) {
+      if constexpr (on_curved_base<4, decltype(gq)>) {
+        bool plate = false;
+        hole_distance<double>(l, q, type, &plate);
+        if (!plate) return false;
+        value = plate_distance(type, q, l, gl, gq.data() + 4);
+        return true;
+      }
+      return false;
+    }
+    // first without a root: the offset from the rim along the ray, |l_xy| (1 - 1 / rho), is at
+    // least min(a, b) (rho - 1) >= min(a, b) 2 (rho^2 - 1) / (rho^2 + 3) (rho <= (rho^2 + 1) / 2),
+    // and the wall lies beyond it (hole_distance). Near the rim the bound is tight, and
+    // hole_distance's 1 - 1 / rho errs by about 4e-16 / (rho^2 - 1) relatively: beyond
+    // rho^2 - 1 = 1e-6 that is far below the 1e-6 margin (at 1e-12 a point could take the
+    // plate where hole_distance takes the wall); nearer points are left to hole_distance
+    const double a = q[0], b = q[1], chamfer = q[3] < q[2] ? q[3] : q[2], m = std::min(a, b);
+    const double x = l.x() / a, y = l.y() / b, r2 = x * x + y * y;
+    const double up = l.z() < 0 ? -l.z() : l.z();
+    if (chamfer >= 0 && m > 0 && r2 > 1 + 1e-6 && 2 * m * (r2 - 1) > (1 + 1e-6) * up * (r2 + 3)) {
+      value = up / 1.0;
+      gl.z() = l.z() < 0 ? -1.0 : 1.0;
+      return true;
+    }
+    bool plate = false;
+    value = hole_distance<double>(l, q, type, &plate);
+    if (!plate) return false;
+    gl.z() = l.z() < 0 ? -1.0 : 1.0;
+    return true;
+  }
+};
+
+} // namespace surface
+
+template class PatchTemplate<HoleTemplate, HoleParams>;
+
 Layout HoleTemplate::layout(int n) const {
   check_density(n);
   // The patch boundary walked counter-clockwise (in s, t) with n samples per side, corners shared.

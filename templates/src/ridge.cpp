@@ -22,11 +22,6 @@ V3<T> ridge_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType b
   return on_base<T>(base, q, 8, p, b) + (q[6] * profile_sq<T>(y * y)) * p.n;
 }
 
-template <class T, class Q>
-V3<T> ridge_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
-  return ridge_point<T>(q, frame_t<T>(q, patch), smp, base);
-}
-
 // z = h phi(y / w) of the ridge and its slopes; false beyond the band, where they are 0.
 template <class S>
 bool ridge_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
@@ -62,51 +57,41 @@ void RidgeTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 8, "ridge", base);
   params.height = q[6], params.half_width = q[7];
 }
-Vec3 RidgeTemplate::point(const Sample& s) const { return ridge_point<double>(parameters(), patch, s, base.type); }
-Vec3 RidgeTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
-void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  with_base_size<8>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(
-        parameters(), patch, samples,
-        [&](const auto& q, const auto& frame, const Sample& s) {
-          using T = typename std::decay_t<decltype(q)>::Scalar;
-          return ridge_point<T>(q, frame, s, base.type);
+namespace surface {
+
+template <>
+struct Shape<RidgeTemplate> {
+  static constexpr int size = 8;
+  template <class T, class Q>
+  static V3<T> point(const Q& q, const FrameT<T>& frame, const Sample& s, BaseType base) {
+    return ridge_point<T>(q, frame, s, base);
+  }
+  template <class T, class Q>
+  static T distance(const V3<T>& l, const Q& q, BaseType base) {
+    return ridge_distance<T>(l, q, base);
+  }
+  template <class Q, class G>
+  static bool alone(BaseType type, const Vec3& l, const Q& q, double& value, Vec3& gl, G& gq) {
+    // beyond the band at every step of the foot: the base alone
+    if (type == BaseType::plane) {
+      const double v = l.y() / q[1];
+      if (!(v * v >= 1.0)) return false;
+      value = flat_height_distance(l.z(), 0.0, gl.z());
+      return true;
+    }
+    return base_alone<2>(
+        type, q, l,
+        [&](double, double y, double& f, double& fx, double& fy) {
+          return ridge_field<double>(q[0], q[1], y, f, fx, fy) ? Flat::no : Flat::zero;
         },
-        out, J);
-  });
-}
-void RidgeTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
-  const Eigen::VectorXd q = parameters();
-  const FrameT<double> frame = frame_t<double>(q, patch);
-  out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = ridge_point<double>(q, frame, samples[i], base.type);
-}
-void RidgeTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  with_base_size<8>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(
-        parameters(), pts,
-        [type = base.type](const auto& l, const auto& q) {
-          using T = typename std::decay_t<decltype(l)>::Scalar;
-          return ridge_distance<T>(l, q, type);
-        },
-        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-          // beyond the band at every step of the foot: the base alone
-          if (type == BaseType::plane) {
-            const double v = l.y() / q[1];
-            if (!(v * v >= 1.0)) return false;
-            value = flat_height_distance(l.z(), 0.0, gl.z());
-            return true;
-          }
-          return base_alone<2>(
-              type, q, l,
-              [&](double, double y, double& f, double& fx, double& fy) {
-                return ridge_field<double>(q[0], q[1], y, f, fx, fy) ? Flat::no : Flat::zero;
-              },
-              value, gl, gq);
-        },
-        d, J);
-  });
-}
+        value, gl, gq);
+  }
+};
+
+} // namespace surface
+
+template class PatchTemplate<RidgeTemplate, RidgeParams>;
+
 Layout RidgeTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
 
 // ---- the kind ---------------------------------------------------------------------------------

@@ -97,11 +97,6 @@ V3<T> step_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType ba
   return on_base<T>(base, q, 8, p, b) + (q[6] * value) * p.n;
 }
 
-template <class T, class Q>
-V3<T> step_point(const Q& q, const Patch& patch, const Sample& smp, BaseType base) {
-  return step_point<T>(q, frame_t<T>(q, patch), smp, base);
-}
-
 // z = h S(y / w) and its slopes.
 template <class S>
 void step_field(const S& h, const S& w, const S& y, S& f, S& fx, S& fy) {
@@ -136,63 +131,53 @@ void StepTemplate::set_parameters(const Eigen::VectorXd& q) {
   params.pose = unpack_pose(q, 8, "step", base);
   params.height = q[6], params.half_width = q[7];
 }
-Vec3 StepTemplate::point(const Sample& s) const { return step_point<double>(parameters(), patch, s, base.type); }
-Vec3 StepTemplate::point(const Sample& s, Eigen::Matrix3Xd& J) const { return batch_point(*this, s, J); }
-void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
-  with_base_size<8>(base, [&](auto n) {
-    patch_points_with_jacobian<decltype(n)::value>(
-        parameters(), patch, samples,
-        [&](const auto& q, const auto& frame, const Sample& s) {
-          using T = typename std::decay_t<decltype(q)>::Scalar;
-          return step_point<T>(q, frame, s, base.type);
+namespace surface {
+
+template <>
+struct Shape<StepTemplate> {
+  static constexpr int size = 8;
+  template <class T, class Q>
+  static V3<T> point(const Q& q, const FrameT<T>& frame, const Sample& s, BaseType base) {
+    return step_point<T>(q, frame, s, base);
+  }
+  template <class T, class Q>
+  static T distance(const V3<T>& l, const Q& q, BaseType base) {
+    return step_distance<T>(l, q, base);
+  }
+  template <class Q, class G>
+  static bool alone(BaseType type, const Vec3& l, const Q& q, double& value, Vec3& gl, G& gq) {
+    // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
+    // first two branches); on a curved base, on one level at every step of the foot (the field's
+    // three evaluations): the base alone, raised by the height on the upper level
+    if (type == BaseType::plane) {
+      // (step_field's slope h 0 / w is NaN for a zero width or a height not finite: the dual
+      // numbers' answer then, not this one)
+      if (!(std::isfinite(q[0]) && q[1] != 0)) return false;
+      const double t = l.y() / q[1];
+      if (t <= -1.0) {
+        value = flat_height_distance(l.z(), 0.0, gl.z());
+        return true;
+      }
+      if (!(t >= 1.0)) return false;
+      value = flat_height_distance(l.z(), q[0], gl.z());
+      gq[0] = -gl.z();
+      return true;
+    }
+    return base_alone<2>(
+        type, q, l,
+        [&](double, double y, double& f, double& fx, double& fy) {
+          step_field<double>(q[0], q[1], y, f, fx, fy);
+          const double t = y / q[1];
+          return t <= -1.0 ? Flat::zero : t >= 1.0 ? Flat::height : Flat::no;
         },
-        out, J);
-  });
-}
-void StepTemplate::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
-  const Eigen::VectorXd q = parameters();
-  const FrameT<double> frame = frame_t<double>(q, patch);
-  out.resize(samples.size());
-  for (std::size_t i = 0; i < samples.size(); ++i) out[i] = step_point<double>(q, frame, samples[i], base.type);
-}
-void StepTemplate::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d, Eigen::MatrixXd* J) const {
-  with_base_size<8>(base, [&](auto n) {
-    distances_with_jacobian<decltype(n)::value>(
-        parameters(), pts,
-        [type = base.type](const auto& l, const auto& q) {
-          using T = typename std::decay_t<decltype(l)>::Scalar;
-          return step_distance<T>(l, q, type);
-        },
-        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
-          // on a plane, beyond the band: the lower level z = 0 or the upper one z = height (step_shape's
-          // first two branches); on a curved base, on one level at every step of the foot (the field's
-          // three evaluations): the base alone, raised by the height on the upper level
-          if (type == BaseType::plane) {
-            // (step_field's slope h 0 / w is NaN for a zero width or a height not finite: the dual
-            // numbers' answer then, not this one)
-            if (!(std::isfinite(q[0]) && q[1] != 0)) return false;
-            const double t = l.y() / q[1];
-            if (t <= -1.0) {
-              value = flat_height_distance(l.z(), 0.0, gl.z());
-              return true;
-            }
-            if (!(t >= 1.0)) return false;
-            value = flat_height_distance(l.z(), q[0], gl.z());
-            gq[0] = -gl.z();
-            return true;
-          }
-          return base_alone<2>(
-              type, q, l,
-              [&](double, double y, double& f, double& fx, double& fy) {
-                step_field<double>(q[0], q[1], y, f, fx, fy);
-                const double t = y / q[1];
-                return t <= -1.0 ? Flat::zero : t >= 1.0 ? Flat::height : Flat::no;
-              },
-              value, gl, gq);
-        },
-        d, J);
-  });
-}
+        value, gl, gq);
+  }
+};
+
+} // namespace surface
+
+template class PatchTemplate<StepTemplate, StepParams>;
+
 Layout StepTemplate::layout(int n) const { return band_layout(n, patch, params.pose, params.half_width); }
 
 // ---- the kind ---------------------------------------------------------------------------------

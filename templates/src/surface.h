@@ -508,4 +508,70 @@ void canonicalize_axes(P& params) {
   params.pose.rotation = rotation_vector(R);
 }
 
+// Each patch type's formulas, which its source specializes before it instantiates PatchTemplate:
+//   size: its parameters on a plane, the pose's six and its intrinsics;
+//   point<T>(q, frame, sample, base type): the surface point of a sample;
+//   distance<T>(l, q, base type): a local point's distance to the surface (q: its intrinsics, then
+//     the base's);
+//   alone(base type, l, q, value, gl, gq): the distance and its derivatives in closed form where
+//     the point has one (beyond the feature at every step of its foot), false elsewhere.
+template <class Derived>
+struct Shape;
+
 } // namespace ffit::surface
+
+namespace ffit {
+
+template <class D, class P>
+Vec3 PatchTemplate<D, P>::point(const Sample& s) const {
+  const Eigen::VectorXd q = parameters();
+  return surface::Shape<D>::template point<double>(q, surface::frame_t<double>(q, patch), s, base.type);
+}
+
+template <class D, class P>
+Vec3 PatchTemplate<D, P>::point(const Sample& s, Eigen::Matrix3Xd& J) const {
+  return surface::batch_point(*this, s, J);
+}
+
+template <class D, class P>
+void PatchTemplate<D, P>::points(const std::vector<Sample>& samples, std::vector<Vec3>& out, Eigen::MatrixXd& J) const {
+  using Shape = surface::Shape<D>;
+  surface::with_base_size<Shape::size>(base, [&](auto n) {
+    surface::patch_points_with_jacobian<decltype(n)::value>(
+        parameters(), patch, samples,
+        [type = base.type](const auto& q, const auto& frame, const Sample& s) {
+          using T = typename std::decay_t<decltype(q)>::Scalar;
+          return Shape::template point<T>(q, frame, s, type);
+        },
+        out, J);
+  });
+}
+
+template <class D, class P>
+void PatchTemplate<D, P>::points(const std::vector<Sample>& samples, std::vector<Vec3>& out) const {
+  const Eigen::VectorXd q = parameters();
+  const surface::FrameT<double> frame = surface::frame_t<double>(q, patch);
+  out.resize(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i)
+    out[i] = surface::Shape<D>::template point<double>(q, frame, samples[i], base.type);
+}
+
+template <class D, class P>
+void PatchTemplate<D, P>::surface_distances(const std::vector<Vec3>& pts, Eigen::VectorXd& d,
+                                            Eigen::MatrixXd* J) const {
+  using Shape = surface::Shape<D>;
+  surface::with_base_size<Shape::size>(base, [&](auto n) {
+    surface::distances_with_jacobian<decltype(n)::value>(
+        parameters(), pts,
+        [type = base.type](const auto& l, const auto& q) {
+          using T = typename std::decay_t<decltype(l)>::Scalar;
+          return Shape::template distance<T>(l, q, type);
+        },
+        [type = base.type](const Vec3& l, const auto& q, double& value, Vec3& gl, auto& gq) {
+          return Shape::alone(type, l, q, value, gl, gq);
+        },
+        d, J);
+  });
+}
+
+} // namespace ffit

@@ -21,29 +21,17 @@ struct BumpParams {
 };
 
 /// A bump on its patch (docs/templates.md).
-class BumpTemplate final : public FeatureTemplate {
+class BumpTemplate final : public PatchTemplate<BumpTemplate, BumpParams> {
  public:
-  BumpParams params; ///< its parameters
-  Patch patch;       ///< the patch it covers
-
-  BumpTemplate() = default;
-  /// A bump of these parameters on this patch.
-  BumpTemplate(const BumpParams& p, const Patch& patch) : params(p), patch(patch) {}
+  using PatchTemplate::PatchTemplate;
   TemplateType type() const override { return TemplateType::bump; }
-  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
-  Pose pose() const override { return params.pose; }
   Layout layout(int n) const override;
-  Vec3 point(const Sample& sample) const override;
-  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
-  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
-  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<BumpTemplate>(*this); }
-  std::any typed_parameters() const override { return params; }
 };
+
+extern template class PatchTemplate<BumpTemplate, BumpParams>;
 
 /// Puts a bump or hole into its canonical form: `radius_u >= radius_v` (swapping them turns the
 /// axis by 90 degrees about the normal), and the axis sign chosen so that its largest

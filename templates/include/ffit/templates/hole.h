@@ -24,31 +24,19 @@ struct HoleParams {
 };
 
 /// A hole on its patch (docs/templates.md).
-class HoleTemplate final : public FeatureTemplate {
+class HoleTemplate final : public PatchTemplate<HoleTemplate, HoleParams> {
  public:
-  HoleParams params; ///< its parameters
-  Patch patch;       ///< the patch it covers
-
-  HoleTemplate() = default;
-  /// A hole of these parameters on this patch.
-  HoleTemplate(const HoleParams& p, const Patch& patch) : params(p), patch(patch) {}
+  using PatchTemplate::PatchTemplate;
   TemplateType type() const override { return TemplateType::hole; }
-  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
-  Pose pose() const override { return params.pose; }
   /// The ring between the hole's rim and the patch boundary (4(n-1) directions, n rings), the
   /// wall (n rows, only when depth > 0) and the disk `T^O`.
   Layout layout(int n) const override;
-  Vec3 point(const Sample& sample) const override;
-  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
-  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
-  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<HoleTemplate>(*this); }
-  std::any typed_parameters() const override { return params; }
 };
+
+extern template class PatchTemplate<HoleTemplate, HoleParams>;
 
 /// Puts a hole into its canonical form, as a bump (bump.h).
 void canonicalize(HoleParams& params);

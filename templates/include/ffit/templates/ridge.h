@@ -19,28 +19,16 @@ struct RidgeParams {
 };
 
 /// A ridge on its patch (docs/templates.md).
-class RidgeTemplate final : public FeatureTemplate {
+class RidgeTemplate final : public PatchTemplate<RidgeTemplate, RidgeParams> {
  public:
-  RidgeParams params; ///< its parameters
-  Patch patch;        ///< the patch it covers
-
-  RidgeTemplate() = default;
-  /// A ridge of these parameters on this patch.
-  RidgeTemplate(const RidgeParams& p, const Patch& patch) : params(p), patch(patch) {}
+  using PatchTemplate::PatchTemplate;
   TemplateType type() const override { return TemplateType::ridge; }
-  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
-  Pose pose() const override { return params.pose; }
   Layout layout(int n) const override;
-  Vec3 point(const Sample& sample) const override;
-  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
-  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
-  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<RidgeTemplate>(*this); }
-  std::any typed_parameters() const override { return params; }
 };
+
+extern template class PatchTemplate<RidgeTemplate, RidgeParams>;
 
 } // namespace ffit

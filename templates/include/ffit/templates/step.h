@@ -23,29 +23,17 @@ struct StepParams {
 double step_profile(double t);
 
 /// A step on its patch (docs/templates.md).
-class StepTemplate final : public FeatureTemplate {
+class StepTemplate final : public PatchTemplate<StepTemplate, StepParams> {
  public:
-  StepParams params; ///< its parameters
-  Patch patch;       ///< the patch it runs across
-
-  StepTemplate() = default;
-  /// A step of these parameters across this patch.
-  StepTemplate(const StepParams& p, const Patch& patch) : params(p), patch(patch) {}
+  using PatchTemplate::PatchTemplate;
   TemplateType type() const override { return TemplateType::step; }
-  const Patch* base_patch() const override { return &patch; }
   std::vector<std::string> parameter_names() const override;
   Eigen::VectorXd parameters() const override;
   void set_parameters(const Eigen::VectorXd& q) override;
-  Pose pose() const override { return params.pose; }
   /// The grid graded across the band `|y| < w`, as a ridge's.
   Layout layout(int n) const override;
-  Vec3 point(const Sample& sample) const override;
-  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
-  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
-  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
-  std::unique_ptr<FeatureTemplate> clone() const override { return std::make_unique<StepTemplate>(*this); }
-  std::any typed_parameters() const override { return params; }
 };
+
+extern template class PatchTemplate<StepTemplate, StepParams>;
 
 } // namespace ffit

@@ -190,6 +190,42 @@ class FeatureTemplate {
   Digitized digitize(const Layout& layout) const;
 };
 
+/// A template on a patch of its base: its parameters (`Params`, whose `pose` is the template's) and
+/// the patch they are laid out on. Its surface's points, their derivatives and the distances to it
+/// are written here once for every such type, over the type's own formulas (its `Shape`
+/// specialization, in its source, which also instantiates this class).
+template <class Derived, class Params>
+class PatchTemplate : public FeatureTemplate {
+ public:
+  Params params; ///< its parameters
+  Patch patch;   ///< the patch it covers
+
+  /// A template of default parameters on a default patch.
+  PatchTemplate() = default;
+  /// A template of these parameters on this patch.
+  PatchTemplate(const Params& p, const Patch& patch) : params(p), patch(patch) {}
+  /// Its patch.
+  const Patch* base_patch() const override { return &patch; }
+  /// Its parameters' pose.
+  Pose pose() const override { return params.pose; }
+  /// The surface point of a sample (the type's formula).
+  Vec3 point(const Sample& sample) const override;
+  /// The surface point and its exact derivative (the batch of one sample).
+  Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const override;
+  /// Every sample's point and derivative, the pose and patch frame differentiated once.
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const override;
+  /// Every sample's point, the pose and patch frame computed once.
+  void points(const std::vector<Sample>& samples, std::vector<Vec3>& points) const override;
+  /// The distances of points to `T^I` (the type's formula), and their exact derivatives.
+  void surface_distances(const std::vector<Vec3>& points, Eigen::VectorXd& d, Eigen::MatrixXd* jacobian) const override;
+  /// A copy, of the type's own class.
+  std::unique_ptr<FeatureTemplate> clone() const override {
+    return std::make_unique<Derived>(static_cast<const Derived&>(*this));
+  }
+  /// Its `params`.
+  std::any typed_parameters() const override { return params; }
+};
+
 /// The profile `phi(t) = (1 - t^2)^3` for `|t| < 1`, else 0.
 double profile(double t);
 
