@@ -10,12 +10,14 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "ffit/distance/engine.h"
 #include "ffit/kernel/types.h"
+#include "ffit/templates/templates.h"
 
 namespace ffit::test {
 
@@ -53,7 +55,6 @@ inline void print_confusion(const char* title, const std::map<std::string, std::
   }
 }
 
-/// A regular n x n grid mesh of the square [-L/2, L/2]^2 in the plane z = height.
 // A geometry's points as vectors.
 inline std::vector<Vec3> eigen_points(const Geometry& g) {
   std::vector<Vec3> v;
@@ -68,6 +69,7 @@ inline double largest_move(const std::vector<Vec3>& a, const std::vector<Vec3>& 
   return m;
 }
 
+/// A regular n x n grid mesh of the square [-L/2, L/2]^2 in the plane z = height.
 inline Geometry plane_grid(int n, double L, double height = 0) {
   Geometry g;
   for (int i = 0; i < n; ++i)
@@ -139,6 +141,48 @@ inline std::string read_text(const std::string& path) {
 inline std::string write_file(const std::filesystem::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
   return path.string();
+}
+
+// `t.point(sample, J)` against central differences of `t.point(sample)` in each parameter, over
+// every `stride`-th sample of the parts: the worst difference relative to the column's size (at
+// least 1) and where it is, and the largest gap between the two overloads' points.
+struct PointJacobianCheck {
+  double worst = 0;
+  std::string where;
+  double value_gap = 0;
+  bool columns_ok = true; // every J had one column per parameter
+};
+inline PointJacobianCheck check_point_jacobian(const FeatureTemplate& t, const std::vector<const PartLayout*>& parts,
+                                               std::size_t stride = 1) {
+  PointJacobianCheck c;
+  const Eigen::VectorXd q0 = t.parameters();
+  const std::unique_ptr<FeatureTemplate> copy = t.clone();
+  for (const PartLayout* part : parts)
+    for (std::size_t i = 0; i < part->samples.size(); i += stride) {
+      const Sample& s = part->samples[i];
+      Eigen::Matrix3Xd J;
+      const Vec3 p = t.point(s, J);
+      c.value_gap = std::max(c.value_gap, (p - t.point(s)).norm());
+      if (J.cols() != q0.size()) {
+        c.columns_ok = false;
+        continue;
+      }
+      for (Eigen::Index k = 0; k < q0.size(); ++k) {
+        const double h = 1e-6 * std::max(1.0, std::abs(q0[k]));
+        Eigen::VectorXd qp = q0, qm = q0;
+        qp[k] += h, qm[k] -= h;
+        copy->set_parameters(qp);
+        const Vec3 fp = copy->point(s);
+        copy->set_parameters(qm);
+        const Vec3 fm = copy->point(s);
+        const double e = ((fp - fm) / (2 * h) - J.col(k)).norm() / std::max(1.0, J.col(k).norm());
+        if (e > c.worst)
+          c.worst = e, c.where = t.parameter_names()[static_cast<std::size_t>(k)] + " at piece " +
+                                 std::to_string(s.piece) + " (" + std::to_string(s.s) + ", " + std::to_string(s.t) +
+                                 ", " + std::to_string(s.w) + ")";
+      }
+    }
+  return c;
 }
 
 inline std::string data_file(const std::string& relative) { return std::string(FFIT_DATA_DIR) + "/" + relative; }

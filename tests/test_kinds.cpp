@@ -208,32 +208,11 @@ TEST_CASE("every kind: point(sample, J) matches central differences, and points(
         const FeatureTemplate& t = *sp.t;
         const Eigen::VectorXd q0 = t.parameters();
         const Layout layout = t.layout(8);
-        auto copy = t.clone();
-        double worst = 0;
-        std::string where;
-        for (const PartLayout* part : parts(layout))
-          for (const Sample& s : part->samples) {
-            Eigen::Matrix3Xd J;
-            const Vec3 p = t.point(s, J);
-            REQUIRE(J.cols() == q0.size());
-            CHECK((p - t.point(s)).norm() <= 1e-12 * sp.S);
-            for (Eigen::Index k = 0; k < q0.size(); ++k) {
-              const double h = 1e-6 * std::max(1.0, std::abs(q0[k]));
-              Eigen::VectorXd qp = q0, qm = q0;
-              qp[k] += h, qm[k] -= h;
-              copy->set_parameters(qp);
-              const Vec3 fp = copy->point(s);
-              copy->set_parameters(qm);
-              const Vec3 fm = copy->point(s);
-              const double e = ((fp - fm) / (2 * h) - J.col(k)).norm() / std::max(1.0, J.col(k).norm());
-              if (e > worst)
-                worst = e, where = t.parameter_names()[static_cast<std::size_t>(k)] + " at piece " +
-                                   std::to_string(s.piece) + " (" + std::to_string(s.s) + ", " + std::to_string(s.t) +
-                                   ", " + std::to_string(s.w) + ")";
-            }
-          }
-        INFO(sp.label << ": worst relative difference " << worst << ", " << where);
-        CHECK(worst < 1e-5);
+        const test::PointJacobianCheck c = test::check_point_jacobian(t, parts(layout));
+        REQUIRE(c.columns_ok);
+        CHECK(c.value_gap <= 1e-12 * sp.S);
+        INFO(sp.label << ": worst relative difference " << c.worst << ", " << c.where);
+        CHECK(c.worst < 1e-5);
         // the batch: the same values and derivatives as one sample at a time
         for (const PartLayout* part : parts(layout)) {
           std::vector<Vec3> points, plain;
@@ -300,18 +279,10 @@ TEST_CASE("every kind: surface_distances' Jacobian matches central differences",
         }
         INFO(sp.label << ": worst relative difference " << worst << " (" << worst_name << ")");
         CHECK(worst < 1e-5);
-        // T^I's own points are on the surface its distances measure. (On a curved base a failure
-        // is a warning for now: one kind's surface there hangs its wall from its rim lifted onto the
-        // base, while its distances take the height above the base at each point's own place, and
-        // the two part by the base's rise over the wall's inset, up to 0.1% of the patch. Known, not
-        // yet fixed.)
+        // T^I's own points are on the surface its distances measure, on every base
         const double off = farthest(t, inner_points(t, 8));
-        if (t.base.type == BaseType::plane) {
-          INFO(sp.label << ": T^I's points up to " << off << " off its surface");
-          CHECK(off <= 1e-9 * S);
-        } else if (!(off <= 1e-9 * S)) {
-          WARN(sp.label << ": T^I's points up to " << off << " off the surface its distances measure");
-        }
+        INFO(sp.label << ": T^I's points up to " << off << " off its surface");
+        CHECK(off <= 1e-9 * S);
       }
     }
   }

@@ -15,6 +15,7 @@
 #include "ffit/templates/step.h"
 #include "ffit/templates/templates.h"
 #include "ffit/templates/tube.h"
+#include "support.h"
 
 using namespace ffit;
 
@@ -33,34 +34,13 @@ Patch patch_around(const Vec3& center, double L) {
   return p;
 }
 
-// Central finite differences of point(sample) against the analytic (AD) Jacobian.
+// Central finite differences of point(sample) against the analytic (AD) Jacobian, every third sample.
 void check_jacobian(const FeatureTemplate& tmpl, const Layout& layout) {
-  const Eigen::VectorXd q0 = tmpl.parameters();
-  auto copy = tmpl.clone();
-  double worst = 0;
-  std::vector<const PartLayout*> parts{&layout.inner, &layout.outer};
-  for (const PartLayout* part : parts)
-    for (std::size_t i = 0; i < part->samples.size(); i += 3) {
-      const Sample& s = part->samples[i];
-      Eigen::Matrix3Xd J;
-      const Vec3 p = tmpl.point(s, J);
-      REQUIRE((p - tmpl.point(s)).norm() < 1e-12);
-      REQUIRE(J.cols() == q0.size());
-      for (Eigen::Index k = 0; k < q0.size(); ++k) {
-        const double h = 1e-6 * std::max(1.0, std::abs(q0[k]));
-        Eigen::VectorXd qp = q0, qm = q0;
-        qp[k] += h, qm[k] -= h;
-        copy->set_parameters(qp);
-        const Vec3 fp = copy->point(s);
-        copy->set_parameters(qm);
-        const Vec3 fm = copy->point(s);
-        const Vec3 fd = (fp - fm) / (2 * h);
-        const double scale = std::max(1.0, J.col(k).norm());
-        worst = std::max(worst, (fd - J.col(k)).norm() / scale);
-      }
-    }
-  INFO(tmpl.name() << ": worst relative difference " << worst);
-  CHECK(worst < 1e-5);
+  const test::PointJacobianCheck c = test::check_point_jacobian(tmpl, {&layout.inner, &layout.outer}, 3);
+  REQUIRE(c.columns_ok);
+  REQUIRE(c.value_gap < 1e-12);
+  INFO(tmpl.name() << ": worst relative difference " << c.worst << ", " << c.where);
+  CHECK(c.worst < 1e-5);
 }
 
 double max_height(const Mesh& mesh, const Pose& pose) {

@@ -143,7 +143,9 @@ InstanceFit ExtendableKind::refit(const std::vector<Vec3>& points, const TrackSt
                                   Intrinsics mode) const {
   return instances::refit(points, *start.instance, start.width(), c, warm, mode);
 }
-bool ExtendableKind::in_core(const TrackStep&, const Vec3&) const { return true; }
+std::function<bool(const Vec3&)> ExtendableKind::in_core(const TrackStep&) const {
+  return [](const Vec3&) { return true; };
+}
 std::string ExtendableKind::unsupported(const PointSetDistance&, const std::vector<Vec3>&, const TrackStep&, double,
                                         double) const {
   return "";

@@ -51,8 +51,9 @@ TrackStep InstanceModel::fit(const std::vector<Vec3>& pts, const TrackStep& star
 }
 
 std::size_t InstanceModel::core_ahead(const std::vector<Vec3>& pts, const TrackStep& s) const {
+  const std::function<bool(const Vec3&)> core = kind.in_core(s);
   std::size_t count = 0;
-  for (const Vec3& p : pts) count += (p - s.center).dot(s.axis) > 0 && kind.in_core(s, p);
+  for (const Vec3& p : pts) count += (p - s.center).dot(s.axis) > 0 && core(p);
   return count;
 }
 
@@ -218,7 +219,13 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     // section), where its fit departs from the instance two local radii back
     // (warm-started as a simpler step is: from the identity, BFGS's first step can take a
     // circle about a division's two branches)
-    const std::shared_ptr<FeatureTemplate> simple = model.kind.simpler(*pred.instance);
+    // (made only where it is asked for)
+    std::shared_ptr<FeatureTemplate> simple;
+    bool simple_made = false;
+    const auto has_simpler = [&] {
+      if (!simple_made) simple = model.kind.simpler(*pred.instance), simple_made = true;
+      return simple != nullptr;
+    };
     const auto simpler_fit = [&] {
       TrackStep from = pred;
       from.instance = simple;
@@ -228,7 +235,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     bool simplified = false;
     const std::size_t back =
         std::min<std::size_t>(so_far.size() - 1, static_cast<std::size_t>(std::ceil(2 * last.local_radius() / step_k)));
-    if (simple && model.kind.departs(*s.instance, *so_far[so_far.size() - 1 - back].instance)) {
+    if (model.kind.departs(*s.instance, *so_far[so_far.size() - 1 - back].instance) && has_simpler()) {
       s = simpler_fit();
       simplified = true;
     }
@@ -277,7 +284,7 @@ Direction1 track_one_way(const InstanceModel& model, const TrackStep& first, con
     bool passes = finish(s);
     // a step that fails, not simpler already: once more from the simpler instance (where a vessel
     // widens into a division's merged lumen, a circle follows it where the ellipse does not)
-    if (!passes && simple && !simplified && !s.instance->kind().turns_freely(*s.instance)) {
+    if (!passes && !simplified && !s.instance->kind().turns_freely(*s.instance) && has_simpler()) {
       TrackStep t = simpler_fit();
       if (finish(t)) s = t, passes = true;
     }

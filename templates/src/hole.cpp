@@ -99,7 +99,9 @@ constexpr double kInsideRho2 = 0.49;
 constexpr double kDepthQuantile = 0.95;
 constexpr double kMaxDepth = 1.8;
 
-// (on its base: the plate's and disk's points lifted onto the base, the wall down from the lifted rim)
+// (on its base: the plate's and disk's points lifted onto the base; the wall's point inset along
+// the ray lifted too, then lowered along the normal, so that the wall is the plane's sheared along
+// the normal, the surface hole_distance measures)
 template <class T, class Q>
 V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType base) {
   using std::sqrt;
@@ -117,7 +119,7 @@ V3<T> hole_point(const Q& q, const FrameT<T>& fr, const Sample& smp, BaseType ba
     case 1: { // the wall at depth t below the rim: the rim inset along the ray by min(t, chamfer)
       const T t = T(smp.w) * q[8];
       const T inset = value_of(t) < value_of(q[9]) ? t : T(q[9]);
-      return on_base<T>(base, q, 10, p, E) - inset * dir - t * p.n;
+      return on_base<T>(base, q, 10, p, V3<T>(E - inset * dir)) - t * p.n;
     }
     default:
       return on_base<T>(base, q, 10, p, V3<T>(p.o + (T(smp.w) * rim) * dir));

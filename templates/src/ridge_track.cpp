@@ -307,8 +307,10 @@ class RidgeTracking final : public ExtendableKind {
   // The points over its foot (|y| < w) must stay covered as the ridge leaves the data across a
   // border at a slant: its region keeps most of its points while half its foot is gone.
   bool keeps_core() const override { return true; }
-  bool in_core(const TrackStep& s, const Vec3& p) const override {
-    return std::abs((p - s.center).dot(s.normal().cross(s.axis))) < s.width();
+  std::function<bool(const Vec3&)> in_core(const TrackStep& s) const override {
+    return [center = s.center, across = Vec3(s.normal().cross(s.axis)), w = s.width()](const Vec3& p) {
+      return std::abs((p - center).dot(across)) < w;
+    };
   }
 
   std::string unsupported(const PointSetDistance& data, const std::vector<Vec3>& pts, const TrackStep& s, double noise,

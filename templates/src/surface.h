@@ -96,7 +96,7 @@ T profile_sq(const T& t2) {
   return a * a * a;
 }
 
-// The pose and the patch frame: what every sample of a bump, ridge or hole shares.
+// The pose and the patch frame: what every sample of a patch type shares.
 template <class T>
 struct FrameT {
   PoseT<T> p;

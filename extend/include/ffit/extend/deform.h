@@ -51,7 +51,7 @@ struct Edit {
 
 /// Options of `deform`.
 struct DeformOptions {
-  /// The falloff band at a patch's border (bump, ridge, hole), as a fraction of the patch's side;
+  /// The falloff band at a patch's border (a type fitted in a region), as a fraction of the patch's side;
   /// a hole's plate follows its rim out to (1 - falloff) of the room between its center and the
   /// patch's nearest border.
   double falloff = 0.15;
@@ -63,7 +63,7 @@ struct DeformOptions {
   double resolution = 0;
 };
 
-/// The points of a scan moved by edits of a fitted bump, ridge, step or hole (`fitted` with its
+/// The points of a scan moved by edits of a template fitted in a region (`fitted` with its
 /// patch, as `fit_template` returns it). Within the patch, away from its fall-off bands, the edit
 /// holds in full: the points refitted give the parameter scaled (tests/test_deform.cpp, "every
 /// parameter"); the bands blend it into the scan beyond, which stays as it was, and so does a

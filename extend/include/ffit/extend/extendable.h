@@ -11,6 +11,7 @@
 /// laid out a step long and refitted.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -113,8 +114,9 @@ class ExtendableKind {
   /// Whether the instance's core (`in_core`) must stay covered by the data ahead of a step for
   /// the track to go on (a ridge's region keeps most of its points while half its foot is gone).
   virtual bool keeps_core() const { return false; }
-  /// Whether a point lies in a step's core (all of its region by default).
-  virtual bool in_core(const TrackStep& step, const Vec3& point) const;
+  /// Whether a point lies in a step's core (all of its region by default): a test made once for
+  /// the step, asked of each point of its region.
+  virtual std::function<bool(const Vec3&)> in_core(const TrackStep& step) const;
   /// Why the data does not support a step (empty where it does): `points` its region, `noise`
   /// and `spacing` the data's. None by default.
   virtual std::string unsupported(const PointSetDistance& data, const std::vector<Vec3>& points, const TrackStep& step,

@@ -16,7 +16,7 @@ namespace ffit {
 /// Samples of a track's path. A closed path's samples run once around; the segment from the
 /// last sample back to the first closes it.
 struct TrackPath {
-  TemplateType type = TemplateType::tube;  ///< the tracked type
+  TemplateType type{};                     ///< the tracked type (`track_path` sets the track's)
   bool closed = false;                     ///< the track closed
   std::vector<Vec3> centers;               ///< the path's samples
   std::vector<double> radii;               ///< the instances' width (`TrackStep::width`: a tube's r, a ridge's w)

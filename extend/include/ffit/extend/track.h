@@ -1,8 +1,8 @@
 /// \file
-/// Extendable templates (the paper's Algorithm 2) for tubes and ridges: fit an instance at a
-/// start point, then predict the next instance's pose (linear extrapolation or a B-spline
-/// through the poses so far), refit it on the data near the prediction, and go on until the fit
-/// fails (the gate), the data ends, the path closes on its start, or a step limit.
+/// Extendable templates (the paper's Algorithm 2), of the types with an extendable kind: fit an
+/// instance at a start point, then predict the next instance's pose (linear extrapolation or a
+/// B-spline through the poses so far), refit it on the data near the prediction, and go on until
+/// the fit fails (the gate), the data ends, the path closes on its start, or a step limit.
 #pragma once
 
 #include <functional>
@@ -118,10 +118,12 @@ struct TrackJunction {
   std::vector<int> branches;  ///< the branches that meet there, the parent first
 };
 
-/// A tracked tube or ridge.
+/// A track: the instances of an extendable type along a path, or a tree of such paths.
 struct Track {
-  TemplateType type = TemplateType::tube; ///< tube or ridge
-  std::vector<TrackStep> steps;           ///< in order along the path
+  /// The tracked type, one with an extendable kind (`ffit/extend/extendable.h`): set by the
+  /// tracker; a track built by hand names it (`deform` refuses a type tracks do not follow).
+  TemplateType type{};
+  std::vector<TrackStep> steps; ///< in order along the path
   /// Why the track ended ahead (gate, left_region, max_steps, closed_loop: where it branches,
   /// why its first branch stopped before the tree was grown; `TrackBranch` says `junction`).
   TrackStop stopped_because = TrackStop::none;

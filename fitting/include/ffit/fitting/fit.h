@@ -234,7 +234,7 @@ struct FitResult {
 /// \throw InvalidArgument for a type not fitted in a region (a tube).
 std::unique_ptr<FeatureTemplate> start_template(const Region& region, TemplateType type);
 
-/// Fits a template of a type fitted in a region (bump, ridge, hole, step: `region_types()`)
+/// Fits a template of a type fitted in a region (`region_types()`)
 /// to the region from the automatic start: the stages, the type's own term and refinement,
 /// its canonical form, the measures, and its kind's verdict whether the feature is there.
 FitResult fit_template(const Region& region, TemplateType type, const FitOptions& options = {});
@@ -262,7 +262,7 @@ std::vector<double> distances_to_template(const std::vector<Vec3>& points, const
 /// Options of `recognize`.
 struct RecognizeOptions {
   /// The types fitted and compared; empty: every type of the registry fitted in a region
-  /// (`region_types()`: bump, ridge, hole, step).
+  /// (`region_types()`).
   std::vector<TemplateType> types;
   FitOptions fit; ///< the fits' options
   /// The winner is `ambiguous` when it is less than this far ahead of the runner-up in BIC

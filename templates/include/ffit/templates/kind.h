@@ -255,7 +255,7 @@ std::unique_ptr<FeatureTemplate> scaled(const FeatureTemplate& fitted, const std
 /// The points of a scan moved by a height-field template's edit: each point in the patch moves
 /// along the normal by `w (z_after(x, y) - z_before(x, y))`, `(x, y)` its local coordinates in
 /// the pose of `before` and `w` the patch falloff weight at its offset from `before`'s surface.
-/// For the kinds of bump, ridge and step. \throw Interrupted when a stop is asked.
+/// For the height-field kinds. \throw Interrupted when a stop is asked.
 std::vector<Vec3> deform_height_field(const std::vector<Vec3>& points, const FeatureTemplate& before, double falloff,
                                       const std::function<double(double x, double y)>& z_before,
                                       const std::function<double(double x, double y)>& z_after);

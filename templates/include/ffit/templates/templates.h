@@ -141,7 +141,8 @@ class FeatureTemplate {
   /// The template's pose (center, rotation).
   virtual Pose pose() const = 0;
 
-  /// The patch of the template's base surface (bump, ridge, hole), or null for a tube.
+  /// The patch of the template's base surface (a type fitted in a region), or null for a type
+  /// laid out without one.
   virtual const Patch* base_patch() const { return nullptr; }
   /// The patch, to change it.
   Patch* base_patch() { return const_cast<Patch*>(static_cast<const FeatureTemplate*>(this)->base_patch()); }
@@ -157,7 +158,7 @@ class FeatureTemplate {
   /// automatic differentiation of the same formula).
   virtual Vec3 point(const Sample& sample, Eigen::Matrix3Xd& jacobian) const = 0;
   /// `point(sample, J)` for every sample at once: `points[i]`, and its 3 x P derivative in rows
-  /// `3 i .. 3 i + 2` of `jacobians` (bump, ridge and hole differentiate their pose and patch
+  /// `3 i .. 3 i + 2` of `jacobians` (a `PatchTemplate` differentiates its pose and patch
   /// frame once for all the samples; the values are those of `point`, bit for bit).
   virtual void points(const std::vector<Sample>& samples, std::vector<Vec3>& points, Eigen::MatrixXd& jacobians) const;
   /// `point(sample)` for every sample at once (the pose and patch frame computed once; the
