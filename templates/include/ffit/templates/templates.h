@@ -22,13 +22,15 @@
 
 namespace ffit {
 
-/// The template types. Each has its home, a `TemplateKind` (`ffit/templates/kind.h`), in the
-/// registry; a new type is a value here and a line there.
-enum class TemplateType { bump, ridge, hole, tube, step };
+/// A template type: a value whose home, a `TemplateKind` (`ffit/templates/kind.h`), is in the
+/// registry (`template_kinds()`). The enumerators name the types ffit ships, for callers to spell;
+/// generic code asks the registry, and a new type declares its own value in its own header
+/// (`inline constexpr TemplateType ribs{5};`: the underlying type is fixed, so any int is a value).
+enum class TemplateType : int { bump, ridge, hole, tube, step };
 
 class TemplateKind;
 
-/// The type's name in docs/templates.md: "bump", "ridge", "hole", "tube", "step".
+/// The type's name (its kind's `name()`, the name of docs/templates.md).
 std::string to_string(TemplateType type);
 /// Inverse of `to_string`. \throw InvalidArgument for any other name.
 TemplateType template_type_from_string(const std::string& name);
