@@ -268,6 +268,23 @@ TEST_CASE("low-noise holes are holes", "[trust][decision]") {
   }
 }
 
+// A feature that leaves more than a quarter of a point set's region off it is refused: a scan of a
+// surface has most of its points on it (a curved sheet through uniform noise beats the plane by BIC).
+TEST_CASE("strays in a cloud refuse a feature", "[trust][decision]") {
+  const Pose pose = tilted(0.9);
+  std::mt19937 rng(17);
+  SECTION("a bump in a cloud of uniform noise of twice its points is refused") {
+    const BumpTemplate bump(BumpParams{pose, 1.5, 3.2, 2.2}, square_patch(pose, 16));
+    Geometry scan = scan_of(bump, 0.01, 3);
+    std::uniform_real_distribution<double> u(-8, 8);
+    for (int i = 0; i < 16000; ++i) scan.points.push_back(to_point(pose.to_world(Vec3(u(rng), u(rng), u(rng)))));
+    const Recognition rec = recognize(prepare_region(scan));
+    CHECK(to_string(rec.type) == "none");
+    const FitResult& fit = candidate(rec, TemplateType::bump);
+    CHECK(fit.failure.find("more than a quarter") != std::string::npos);
+  }
+}
+
 // The residuals are scored on at most FitOptions::score_points of the region's points, the void
 // counted over all of them: thinned to the same share, a hole's void weighs as much on a region
 // three times denser (it weighed three times as much before).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <random>
 
 #include <Eigen/Eigenvalues>
 
@@ -42,6 +43,30 @@ constexpr double kTrimRadius2 = 2.25;
 // A band's half-width over the radius of an ellipse of the same second moment: about
 // sqrt(kBandMoment / kEllipseMoment) = 0.949.
 constexpr double kBandOfEllipse = 0.95;
+
+// flat_plane's: the planes through triples of points tried for the flat, and their random draw's seed (fixed:
+// the start is repeatable). 400 triples draw three points of a plate holding a third of the
+// region's points together 15 times on average.
+constexpr int kPlateTriples = 400;
+constexpr unsigned kPlateSeed = 20261218;
+// The points each tried plane is counted on (every k-th beyond).
+constexpr std::size_t kPlateCountPoints = 2000;
+// A triple spanning less than this share of the patch's area is too near a line for its plane.
+constexpr double kPlateMinArea = 1e-4;
+// The plate's plane lies within this turn of the base plane's (30 degrees): a wall's, or another
+// face's across the region, is steeper.
+constexpr double kPlateMaxTurn = M_PI / 6;
+// The best plane's refits by its band's principal plane, at most; it has settled once it turns
+// by under kPlateSettleTurn (radians) and moves by under kPlateSettleShift of the band.
+constexpr int kPlateRefits = 10;
+constexpr double kPlateSettleTurn = 1e-4;
+constexpr double kPlateSettleShift = 0.1;
+// Fewer points than this in a band give no plane: the base plane stands.
+constexpr std::size_t kPlateMinPoints = 10;
+// The plane replaces the base plane where its band holds kPlateGain times the base plane's points
+// and spans kPlateSpan of the patch both ways (on a curved base the best plane is a strip).
+constexpr double kPlateGain = 1.5;
+constexpr double kPlateSpan = 0.6;
 
 } // namespace
 
@@ -258,6 +283,80 @@ double fit_height(const Pose& pose, const Region& region, const std::vector<doub
   }
   const double h = den > 0 ? num / den : 0.0;
   return std::abs(h) < kMinHeightNoise * region.noise ? sign * kMinHeightNoise * region.noise : h;
+}
+
+// The region's base plane, or the plane that holds the most points near it where that is a flat
+// of the region's whole extent (a hole's plate, the flat about a bump or a ridge). A hole's wall can hold more of a
+// region's area than its plate (a sphere about a bolt hole in a thick flange: twice as much), and the base plane,
+// robust as it is against a minority, then lies across the wall, above the plate (0.027 on
+// CGAL's coupling, 5 to 12 degrees off), so that the plate's band held no plate and the start
+// found no void. The plate is found by sampling: planes through 400 triples of the points
+// (drawn with a fixed seed: the start is repeatable), within 30 degrees of the base plane, each
+// counted on at most 2,000 of the points within the plate's band; the best refitted by its
+// band's principal plane until it settles. (Seeking the densest heights along the base plane's
+// normal instead stayed at the tilt it started from where the region held two levels of a
+// part.) It replaces the base plane where its band holds half as many points again as the base
+// plane's own, and spans at least 60% of the patch both ways (on a curved base the best plane
+// is a strip along the apex).
+Pose flat_plane(const Region& region, double band) {
+  const double X = region.patch.length_x, Y = region.patch.length_y;
+  std::vector<std::size_t> use;
+  for (std::size_t i = 0; i < region.points.size(); ++i)
+    if (!region.outlier[i]) use.push_back(i);
+  if (use.size() < kPlateMinPoints) return region.base;
+  auto within = [&](const Pose& p) {
+    std::vector<std::size_t> out;
+    for (std::size_t i : use)
+      if (std::abs((region.points[i] - p.center).dot(p.normal())) <= band) out.push_back(i);
+    return out;
+  };
+  const std::size_t own = within(region.base).size();
+  std::mt19937 random(kPlateSeed);
+  std::uniform_int_distribution<std::size_t> pick(0, use.size() - 1);
+  const std::size_t stride = std::max<std::size_t>(1, use.size() / kPlateCountPoints);
+  const double min_area = kPlateMinArea * X * Y;
+  Pose plane = region.base;
+  std::size_t best = 0;
+  for (int trial = 0; trial < kPlateTriples; ++trial) {
+    const Vec3 &a = region.points[use[pick(random)]], &b = region.points[use[pick(random)]],
+               &c = region.points[use[pick(random)]];
+    Vec3 n = (b - a).cross(c - a);
+    if (!(n.norm() > min_area)) continue;
+    n.normalize();
+    if (std::abs(n.dot(region.base.normal())) < std::cos(kPlateMaxTurn)) continue;
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < use.size(); k += stride) count += std::abs((region.points[use[k]] - a).dot(n)) <= band;
+    if (count > best)
+      best = count, plane = Pose::from_axes(a, n.dot(region.base.normal()) < 0 ? -n : n,
+                                            region.base.axis() - region.base.axis().dot(n) * n);
+  }
+  for (int round = 0; round < kPlateRefits; ++round) {
+    const std::vector<std::size_t> on = within(plane);
+    if (on.size() < kPlateMinPoints) return region.base;
+    Vec3 m = Vec3::Zero();
+    for (std::size_t i : on) m += region.points[i];
+    m /= static_cast<double>(on.size());
+    Mat3 C = Mat3::Zero();
+    for (std::size_t i : on) C += (region.points[i] - m) * (region.points[i] - m).transpose();
+    const Eigen::SelfAdjointEigenSolver<Mat3> es(C);
+    Vec3 n = es.eigenvectors().col(0);
+    if (n.dot(region.base.normal()) < 0) n = -n;
+    const bool settled = n.dot(plane.normal()) > std::cos(kPlateSettleTurn) &&
+                         std::abs((m - plane.center).dot(n)) < kPlateSettleShift * band;
+    plane = Pose::from_axes(m, n, region.base.axis() - region.base.axis().dot(n) * n);
+    if (settled) break;
+  }
+  const std::vector<std::size_t> on = within(plane);
+  const PatchFrame f = patch_frame(region.patch, plane);
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (std::size_t i : on) {
+    const Vec3 d = region.points[i] - f.c;
+    x0 = std::min(x0, d.dot(f.e1)), x1 = std::max(x1, d.dot(f.e1)), y0 = std::min(y0, d.dot(f.e2)),
+    y1 = std::max(y1, d.dot(f.e2));
+  }
+  const bool plate = on.size() > kPlateGain * static_cast<double>(own) && x1 - x0 >= kPlateSpan * X &&
+                     y1 - y0 >= kPlateSpan * Y && plane.normal().dot(region.base.normal()) > std::cos(kPlateMaxTurn);
+  return plate ? plane : region.base;
 }
 
 } // namespace ffit::starts

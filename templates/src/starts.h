@@ -72,4 +72,11 @@ Moments footprint(const Region& region, const Smoothed& smoothed, int sign, bool
 double fit_height(const Pose& pose, const Region& region, const std::vector<double>& z, int sign,
                   const std::function<double(const Vec3&)>& profile_at);
 
+// The region's base plane, or the plane holding the most points within `band` of it where that is
+// a flat of the region's whole extent: half as many points again as the base plane's band, over
+// 60% of the patch both ways, within 30 degrees of the base plane (starts.cpp). Where a hole's
+// wall holds most of a region, the base plane, robust against a minority, lies across it; the
+// flat about it is the hole's plate.
+Pose flat_plane(const Region& region, double band);
+
 } // namespace ffit::starts
