@@ -168,6 +168,7 @@ TEST_CASE("one feature, the same answer however its region is drawn", "[regions]
         const bool mesh = noise_share == 0;
         const Geometry& input = mesh ? s.mesh : s.points;
         for (const Rule& rule : all) {
+          const std::string roi = roi_for(s, rule, rng); // (drawn for every case: a subset's are the whole's)
           if (cases++ % static_cast<int>(test::suite_every())) continue;
           ++run;
           const std::string label = s.name + (mesh ? " mesh" : " points") + ", noise " +
@@ -176,7 +177,6 @@ TEST_CASE("one feature, the same answer however its region is drawn", "[regions]
           INFO(label);
           RegionSampling how;
           Geometry surface;
-          const std::string roi = roi_for(s, rule, rng);
           const Geometry samples = region_of(input, Roi::parse(roi), s.name, 20000, &how, mesh ? &surface : nullptr);
           const Region region = prepare_region(samples, s.name, test::engine(), mesh ? &surface : nullptr);
           const Recognition rec = recognize(region);
