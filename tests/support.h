@@ -55,6 +55,15 @@ inline void print_confusion(const char* title, const std::map<std::string, std::
   }
 }
 
+// The square patch of side L about a pose's center, along its axis.
+inline Patch square_patch(const Pose& pose, double L) {
+  Patch p;
+  p.center = pose.center;
+  p.reference = pose.axis();
+  p.length_x = p.length_y = L;
+  return p;
+}
+
 // A geometry's points as vectors.
 inline std::vector<Vec3> eigen_points(const Geometry& g) {
   std::vector<Vec3> v;

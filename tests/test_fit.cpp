@@ -76,13 +76,6 @@ std::vector<Case> make_suite() {
     }
     return o;
   };
-  auto patch_for = [](const Pose& pose, double L) {
-    Patch p;
-    p.center = pose.center;
-    p.reference = pose.axis();
-    p.length_x = p.length_y = L;
-    return p;
-  };
   for (int k = 0; k < 30; ++k) {
     const bool degraded = k % 3 == 2;
     const double L = 10 + 10 * u(rng);
@@ -96,7 +89,7 @@ std::vector<Case> make_suite() {
       p.radius_u = (0.15 + 0.12 * u(rng)) * L;
       p.radius_v = p.radius_u / (1 + 2 * u(rng)); // aspect ratio up to 3
       p.height = (0.08 + 0.12 * u(rng)) * L;
-      c.truth = std::make_unique<BumpTemplate>(p, patch_for(pose, L));
+      c.truth = std::make_unique<BumpTemplate>(p, test::square_patch(pose, L));
       c.type = "bump";
       c.scan = sample_template(*c.truth, options(L, degraded, pose, p.radius_u, p.radius_v, false), 90);
     } else if (kind == 1) {
@@ -104,7 +97,7 @@ std::vector<Case> make_suite() {
       p.pose = pose;
       p.half_width = (0.08 + 0.1 * u(rng)) * L;
       p.height = (0.06 + 0.1 * u(rng)) * L;
-      c.truth = std::make_unique<RidgeTemplate>(p, patch_for(pose, L));
+      c.truth = std::make_unique<RidgeTemplate>(p, test::square_patch(pose, L));
       c.type = "ridge";
       c.scan = sample_template(*c.truth, options(L, degraded, pose, p.half_width, p.half_width, false), 90);
     } else {
@@ -112,7 +105,7 @@ std::vector<Case> make_suite() {
       p.pose = pose;
       p.radius_u = (0.12 + 0.1 * u(rng)) * L;
       p.radius_v = p.radius_u / (1 + 1.5 * u(rng));
-      c.truth = std::make_unique<HoleTemplate>(p, patch_for(pose, L));
+      c.truth = std::make_unique<HoleTemplate>(p, test::square_patch(pose, L));
       c.type = "hole";
       c.scan = sample_template(*c.truth, options(L, degraded, pose, p.radius_u, p.radius_v, true), 90);
     }
@@ -155,7 +148,7 @@ std::vector<Case> make_suite() {
     p.pose = pose;
     p.half_width = (0.08 + 0.1 * u(rng)) * L;
     p.height = (u(rng) < 0.5 ? -1 : 1) * (0.06 + 0.1 * u(rng)) * L;
-    c.truth = std::make_unique<StepTemplate>(p, patch_for(pose, L));
+    c.truth = std::make_unique<StepTemplate>(p, test::square_patch(pose, L));
     c.type = "step";
     c.scan = sample_template(*c.truth, options(L, degraded, pose, p.half_width, p.half_width, false), 90);
     // the truth in the canonical form the fit reports (its axis's sign sets the height's)

@@ -26,6 +26,7 @@
 #include "support.h"
 
 using namespace ffit;
+using ffit::test::square_patch;
 
 namespace {
 
@@ -38,14 +39,6 @@ struct Scene {
   Geometry points;  // the scan as a point set
   Geometry mesh;    // the scan as a mesh (no noise)
 };
-
-Patch square_patch(const Pose& pose, double L) {
-  Patch p;
-  p.center = pose.center;
-  p.reference = pose.axis();
-  p.length_x = p.length_y = L;
-  return p;
-}
 
 // `a` and `b` in one mesh, `b`'s faces turned over (a plate's far side faces away from its top).
 Geometry merged_turned(Geometry a, const Geometry& b) {

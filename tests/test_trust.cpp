@@ -21,16 +21,9 @@
 #include "support.h"
 
 using namespace ffit;
+using ffit::test::square_patch;
 
 namespace {
-
-Patch square_patch(const Pose& pose, double L) {
-  Patch p;
-  p.center = pose.center;
-  p.reference = pose.axis();
-  p.length_x = p.length_y = L;
-  return p;
-}
 
 // A tilted frame away from the origin, turned by `spin` about its normal, `k` times the unit.
 Pose tilted(double spin, double k = 1) {
