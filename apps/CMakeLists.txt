@@ -1,6 +1,6 @@
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options)
 find_package(nlohmann_json 3 REQUIRED)
-add_executable(ffit_cli main.cpp tool.cpp distance.cpp fit.cpp recognize.cpp extend.cpp deform.cpp sample.cpp)
+add_executable(ffit_cli main.cpp tool.cpp distance.cpp fit.cpp recognize.cpp detect.cpp extend.cpp deform.cpp sample.cpp)
 set_target_properties(ffit_cli PROPERTIES OUTPUT_NAME ffit RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 target_link_libraries(ffit_cli PRIVATE ffit::ffit Boost::program_options nlohmann_json::nlohmann_json)
 target_compile_options(ffit_cli PRIVATE -Wall -Wextra)

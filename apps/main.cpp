@@ -131,6 +131,8 @@ int main(int argc, char** argv) {
       status = run_fit(argc - 1, argv + 1);
     } else if (command == "recognize") {
       status = run_recognize(argc - 1, argv + 1);
+    } else if (command == "detect") {
+      status = run_detect(argc - 1, argv + 1);
     } else if (command == "extend") {
       status = run_extend(argc - 1, argv + 1);
     } else if (command == "deform") {

@@ -126,6 +126,7 @@ ffit::Vec3 parse_vec3(const std::string& text, const std::string& flag);
 int run_distance(int argc, char** argv);
 int run_fit(int argc, char** argv);
 int run_recognize(int argc, char** argv);
+int run_detect(int argc, char** argv);
 int run_extend(int argc, char** argv);
 int run_deform(int argc, char** argv);
 int run_sample(int argc, char** argv);

@@ -1,7 +1,7 @@
 find_package(Catch2 2 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(ffit_tests main.cpp test_kernel.cpp test_templates.cpp test_distance.cpp test_fitting.cpp test_fit.cpp test_extend.cpp
-  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp test_trust.cpp test_bases.cpp test_parts.cpp test_sections.cpp test_trees.cpp test_control.cpp test_cgal.cpp test_density.cpp test_told.cpp test_phantoms.cpp test_kinds.cpp test_regions.cpp fuzz/entries.cpp)
+  test_deform.cpp test_robustness.cpp test_inputs.cpp test_engines.cpp test_trust.cpp test_bases.cpp test_parts.cpp test_sections.cpp test_trees.cpp test_control.cpp test_cgal.cpp test_density.cpp test_told.cpp test_phantoms.cpp test_kinds.cpp test_regions.cpp test_detect.cpp fuzz/entries.cpp)
 target_link_libraries(ffit_tests PRIVATE ffit::ffit Catch2::Catch2 nlohmann_json::nlohmann_json)
 ffit_precompile(ffit_tests)
 target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DIR}/data" FFIT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -9,13 +9,15 @@ target_compile_definitions(ffit_tests PRIVATE FFIT_DATA_DIR="${PROJECT_SOURCE_DI
 # (tracking apart from the rest, so that ctest -j2 runs them side by side: under the sanitizers
 # each is long). A spec of exclusions alone would also run the hidden experiments: "~[.]" keeps
 # them out.
-add_test(NAME unit COMMAND ffit_tests "~[.]~[suite]~[trust]~[extend]~[regions]")
+add_test(NAME unit COMMAND ffit_tests "~[.]~[suite]~[trust]~[extend]~[regions]~[detect]")
 add_test(NAME extend COMMAND ffit_tests "[extend]")
 add_test(NAME fitting-suite COMMAND ffit_tests "[suite]")
 # Decisions over noise levels, sizes and turns, and the standard errors' coverage by simulation.
 add_test(NAME trust COMMAND ffit_tests "[trust]")
 # One feature's recognition in regions drawn by a rule (spheres and boxes of several sizes, shifted).
 add_test(NAME regions COMMAND ffit_tests "[regions]")
+# Every feature of a whole scan (generated plates of several features, a featureless panel).
+add_test(NAME detect COMMAND ffit_tests "[detect]")
 if(FFIT_BUILD_APPS)
   add_test(NAME cli COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE:ffit_cli> ${PROJECT_SOURCE_DIR}/data)
 endif()

@@ -2,11 +2,13 @@
 // (nlohmann-json, this file alone): the `ffit` tool's, so that an application writes and reads
 // the same.
 #include "ffit/extend/report.h"
+#include "ffit/extend/detect.h"
 
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -248,6 +250,54 @@ json recognition_json(const Recognition& rec) {
           {"nulls_time_s", rec.nulls_s}};
 }
 
+json roi_json(const Roi& roi) {
+  char text[200];
+  if (roi.kind == Roi::Kind::sphere)
+    std::snprintf(text, sizeof text, "sphere:%.17g,%.17g,%.17g,%.17g", roi.center.x(), roi.center.y(), roi.center.z(),
+                  roi.radius);
+  else if (roi.kind == Roi::Kind::box)
+    std::snprintf(text, sizeof text, "box:%.17g,%.17g,%.17g,%.17g,%.17g,%.17g", roi.min.x(), roi.min.y(), roi.min.z(),
+                  roi.max.x(), roi.max.y(), roi.max.z());
+  else
+    std::snprintf(text, sizeof text, "all");
+  return text;
+}
+
+json detection_json(const Detection& d) {
+  json features = json::array();
+  for (const DetectedFeature& f : d.features) {
+    json j = fit_json(f.fit);
+    const auto finite = [](double x) { return std::isfinite(x) ? json(x) : json(nullptr); };
+    j["id"] = f.id;
+    j["type"] = to_string(f.type);
+    j["region"] = roi_json(f.region);
+    j["seed"] = f.seed;
+    j["labelled"] = f.labelled;
+    j["margin"] = {{"runner_up", finite(f.margin.runner_up)},
+                   {"runner_up_type", to_string(f.margin.runner_up_type)},
+                   {"none", f.margin.none}};
+    j["ambiguous"] = f.ambiguous;
+    features.push_back(std::move(j));
+  }
+  json candidates = json::array();
+  for (const DetectCandidate& c : d.candidates)
+    candidates.push_back({{"region", roi_json(c.region)},
+                          {"seed", c.seed},
+                          {"points", c.points},
+                          {"scale", c.scale},
+                          {"outcome", c.outcome},
+                          {"feature", c.feature}});
+  return {
+      {"features", features},
+      {"unexplained", d.unexplained},
+      {"candidates", candidates},
+      {"screened", d.screened},
+      {"spacing", d.spacing},
+      {"scales", d.scales},
+      {"labelled_points", d.labels.size() - static_cast<std::size_t>(std::count(d.labels.begin(), d.labels.end(), -1))},
+      {"time_s", d.time_s}};
+}
+
 // ---- reading ----------------------------------------------------------------------------------
 
 Vec3 json_vec3(const json& j, const std::string& key, const std::string& path) {
@@ -280,6 +330,7 @@ std::string dumped(const json& j) {
 std::string fit_report(const FitResult& fit) { return dumped(fit_json(fit)); }
 std::string recognition_report(const Recognition& recognition) { return dumped(recognition_json(recognition)); }
 std::string track_report(const Track& track, Estimator estimator) { return dumped(track_json(track, estimator)); }
+std::string detection_report(const Detection& detection) { return dumped(detection_json(detection)); }
 
 FittedFeature read_report(const std::string& path) {
   // read once (a named pipe too), at most what a report of the longest track takes; a file known

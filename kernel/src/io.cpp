@@ -1,4 +1,4 @@
-// Writers: binary PLY with double vertex properties, ASCII OFF and XYZ (17 significant digits),
+// Writers: binary PLY with double (and integer) vertex properties, ASCII OFF and XYZ (17 significant digits),
 // each into a batch of outputs (OutputFiles) or on its own.
 #include "ffit/kernel/io.h"
 
@@ -18,8 +18,13 @@ void put(std::ostream& out, T value) {
   out.write(reinterpret_cast<const char*>(&value), sizeof value);
 }
 
-void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& properties) {
+void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& properties,
+               const IntegerProperties& integers = {}) {
   for (const auto& [name, values] : properties)
+    if (values.size() != g.points.size())
+      throw InvalidArgument("property '" + name + "' has " + std::to_string(values.size()) + " values for " +
+                            std::to_string(g.points.size()) + " points");
+  for (const auto& [name, values] : integers)
     if (values.size() != g.points.size())
       throw InvalidArgument("property '" + name + "' has " + std::to_string(values.size()) + " values for " +
                             std::to_string(g.points.size()) + " points");
@@ -28,6 +33,7 @@ void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& pro
   out << "property double x\nproperty double y\nproperty double z\n";
   if (g.has_normals()) out << "property double nx\nproperty double ny\nproperty double nz\n";
   for (const auto& entry : properties) out << "property double " << entry.first << "\n";
+  for (const auto& entry : integers) out << "property int " << entry.first << "\n";
   out << "element face " << g.faces.size() << "\nproperty list uchar int vertex_indices\n";
   out << "end_header\n";
   for (std::size_t i = 0; i < g.points.size(); ++i) {
@@ -35,6 +41,7 @@ void write_ply(std::ostream& out, const Geometry& g, const ScalarProperties& pro
     put(out, g.points[i].x()), put(out, g.points[i].y()), put(out, g.points[i].z());
     if (g.has_normals()) put(out, g.normals[i].x()), put(out, g.normals[i].y()), put(out, g.normals[i].z());
     for (const auto& entry : properties) put(out, entry.second[i]);
+    for (const auto& entry : integers) put(out, static_cast<std::int32_t>(entry.second[i]));
   }
   for (const Face& f : g.faces) {
     put(out, static_cast<unsigned char>(3));
@@ -110,6 +117,13 @@ void write_geometry(OutputFiles& outputs, const std::string& path, const Geometr
   if (format == "ply") return write_ply(out, g, properties);
   if (format == "off") return write_off(out, g);
   write_xyz(out, g);
+}
+
+void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& g,
+                    const ScalarProperties& properties, const IntegerProperties& integers) {
+  if (geometry_format(path) != "ply")
+    throw InvalidArgument(path + ": integer properties are written to PLY alone (expected the ending .ply)");
+  write_ply(outputs.add(path), g, properties, integers);
 }
 
 void write_geometry(const std::string& path, const Geometry& g, const ScalarProperties& properties) {

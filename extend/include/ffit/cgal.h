@@ -47,6 +47,7 @@
 #include <CGAL/number_utils.h>
 
 #include "ffit/extend/deform.h"
+#include "ffit/extend/detect.h"
 #include "ffit/extend/sweep.h"
 #include "ffit/extend/track.h"
 #include "ffit/fitting/fit.h"
@@ -302,6 +303,38 @@ template <class FaceGraph, class NamedParameters = internal::Default,
           internal::if_named_parameters<NamedParameters> = 0>
 Recognition recognize_surface(const FaceGraph& graph, const NamedParameters& np = CGAL::parameters::default_values()) {
   return recognize_surface(graph, RecognizeOptions{}, np);
+}
+
+/// Finds every feature of a range of points (`ffit::detect`); the named parameters' `callback`,
+/// where given, is the call's (over `options.control`'s). `Detection::labels` is in the range's order.
+template <class PointRange, class NamedParameters = internal::Default>
+Detection detect(const PointRange& points, DetectOptions options,
+                 const NamedParameters& np = CGAL::parameters::default_values()) {
+  options.control = internal::control_of(np, options.control);
+  return ffit::detect(from_points(points, np), internal::range_name<PointRange>(), options);
+}
+
+/// The same with the default options.
+template <class PointRange, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
+Detection detect(const PointRange& points, const NamedParameters& np = CGAL::parameters::default_values()) {
+  return detect(points, DetectOptions{}, np);
+}
+
+/// Finds every feature of a surface (its faces sampled by area, `ffit::detect`);
+/// `Detection::labels` is per vertex of the graph, in the order of its vertices.
+template <class FaceGraph, class NamedParameters = internal::Default>
+Detection detect_surface(const FaceGraph& graph, DetectOptions options,
+                         const NamedParameters& np = CGAL::parameters::default_values()) {
+  options.control = internal::control_of(np, options.control);
+  return ffit::detect(from_mesh(graph, np), "the mesh", options);
+}
+
+/// The same with the default options.
+template <class FaceGraph, class NamedParameters = internal::Default,
+          internal::if_named_parameters<NamedParameters> = 0>
+Detection detect_surface(const FaceGraph& graph, const NamedParameters& np = CGAL::parameters::default_values()) {
+  return detect_surface(graph, DetectOptions{}, np);
 }
 
 /// Fits one type to a range of points (its region set up, then `ffit::fit_template`).

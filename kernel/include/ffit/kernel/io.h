@@ -66,6 +66,8 @@ Geometry read_geometry(const std::string& path, const ReadOptions& options = {})
 
 /// Per-vertex scalar properties to write with a PLY file (name -> one value per point).
 using ScalarProperties = std::map<std::string, std::vector<double>>;
+/// Per-vertex integer properties to write with a PLY file (name -> one value per point), as `int`.
+using IntegerProperties = std::map<std::string, std::vector<int>>;
 
 /// Where an output goes, resolved before any work by `resolve_output`.
 struct OutputTarget {
@@ -131,6 +133,11 @@ class OutputFiles {
 /// Adds `geometry` to a batch of outputs, written in `geometry_format(path)`.
 void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& geometry,
                     const ScalarProperties& properties = {});
+
+/// The same in binary PLY with `integers` as `int` vertex properties after the `double` ones.
+/// \throw InvalidArgument when `path` is not written as PLY (`geometry_format`).
+void write_geometry(OutputFiles& outputs, const std::string& path, const Geometry& geometry,
+                    const ScalarProperties& properties, const IntegerProperties& integers);
 
 /// Adds `text` to a batch of outputs.
 void write_text_file(OutputFiles& outputs, const std::string& path, const std::string& text);

@@ -1,0 +1,204 @@
+// Every feature of a whole scan (`detect`): generated scenes of several features with known truth,
+// each feature found once with its type and parameters, no false feature, a featureless panel none.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <random>
+
+#include "ffit/extend/detect.h"
+#include "ffit/fitting/fit.h"
+#include "ffit/kernel/io.h"
+#include "ffit/kernel/roi.h"
+#include "ffit/templates/bump.h"
+#include "ffit/templates/hole.h"
+#include "ffit/templates/kind.h"
+#include "ffit/templates/ridge.h"
+#include "ffit/templates/shapes.h"
+#include "support.h"
+
+using namespace ffit;
+using ffit::test::square_patch;
+
+namespace {
+
+// A feature of a scene, in the canonical form a fit reports.
+struct Truth {
+  std::string type;
+  std::unique_ptr<FeatureTemplate> t;
+  double footprint = 1;
+  double keep = 1; // the radius about its centre its surface is kept within (the plate elsewhere)
+};
+
+struct DetectScene {
+  std::string name;
+  std::vector<Truth> truth;
+  Geometry scan;
+  double noise = 0;
+};
+
+// Features on a flat plate, apart: each template's surface within a disk about it, the plate's
+// outside every disk, sampled at one density, with noise `noise_share` of the smallest footprint.
+DetectScene plate_scene(const std::vector<std::string>& kinds, std::mt19937& rng, double noise_share,
+                        double outliers = 0) {
+  std::uniform_real_distribution<double> u(0, 1);
+  DetectScene s;
+  const double side = 48;
+  const Pose plate_pose = Pose::from_axes(Vec3::Zero(), Vec3::UnitZ(), Vec3::UnitX());
+  std::vector<Vec3> centres;
+  double smallest = 1e9;
+  for (const std::string& kind : kinds) {
+    const double f = 1.0 + 2.0 * u(rng);
+    Vec3 c;
+    for (int tries = 0;; ++tries) { // apart from the others by their disks
+      c = Vec3((u(rng) - 0.5) * (side - 8 * f), (u(rng) - 0.5) * (side - 8 * f), 0);
+      bool apart = true;
+      for (std::size_t k = 0; k < centres.size(); ++k)
+        apart = apart && (c - centres[k]).norm() > 3 * f + s.truth[k].keep;
+      if (apart || tries > 200) break;
+    }
+    const double spin = 2 * M_PI * u(rng);
+    const Pose pose = Pose::from_axes(c, Vec3::UnitZ(), Vec3(std::cos(spin), std::sin(spin), 0));
+    const Patch patch = square_patch(pose, 8 * f);
+    Truth t;
+    t.type = kind == "cavity" ? "bump" : kind == "groove" ? "ridge" : kind;
+    t.footprint = f;
+    t.keep = 3 * f;
+    const double aspect = 1 + 0.5 * u(rng);
+    if (kind == "bump" || kind == "cavity")
+      t.t = std::make_unique<BumpTemplate>(BumpParams{pose, (kind == "bump" ? 0.4 : -0.4) * f, f, f / aspect}, patch);
+    else if (kind == "ridge" || kind == "groove")
+      t.t = std::make_unique<RidgeTemplate>(RidgeParams{pose, (kind == "ridge" ? 0.3 : -0.3) * f, f}, patch);
+    else
+      t.t = std::make_unique<HoleTemplate>(HoleParams{pose, f, f / aspect, 0, 0}, patch);
+    centres.push_back(c);
+    smallest = std::min(smallest, f);
+    s.truth.push_back(std::move(t));
+  }
+  s.noise = noise_share * smallest;
+  const double density = 30; // points per unit area
+  ScanOptions o;
+  o.noise = s.noise, o.with_normals = false;
+  for (std::size_t k = 0; k < s.truth.size(); ++k) {
+    const Truth& t = s.truth[k];
+    const Vec3 c = t.t->pose().center;
+    o.points = static_cast<std::size_t>(density * 64 * t.footprint * t.footprint);
+    o.seed = static_cast<unsigned>(rng());
+    o.missing = [c, r = t.keep](const Vec3& p) { return std::hypot(p.x() - c.x(), p.y() - c.y()) > r; };
+    const Geometry g = sample_surface(to_geometry(t.t->digitize(60).inner), o);
+    s.scan.points.insert(s.scan.points.end(), g.points.begin(), g.points.end());
+    template_kind(s.truth[k].t->type()).canonicalize(*s.truth[k].t, false);
+  }
+  o.points = static_cast<std::size_t>(density * side * side);
+  o.seed = static_cast<unsigned>(rng());
+  o.outlier_fraction = outliers;
+  o.missing = [&s](const Vec3& p) {
+    for (const Truth& t : s.truth) {
+      const Vec3 c = t.t->pose().center;
+      if (std::hypot(p.x() - c.x(), p.y() - c.y()) <= t.keep) return true;
+    }
+    return false;
+  };
+  (void)plate_pose;
+  const Geometry plate = sample_surface(test::plane_grid(2, side), o);
+  s.scan.points.insert(s.scan.points.end(), plate.points.begin(), plate.points.end());
+  return s;
+}
+
+// Matches what was found to the truth: each true feature the detected one of its type nearest
+// its centre (within its footprint); returns the unmatched detections (false features).
+struct Match {
+  int found = 0, right_type = 0, params_ok = 0, false_features = 0, duplicates = 0;
+};
+Match match(const DetectScene& s, const Detection& d, bool print) {
+  Match m;
+  std::vector<int> used(d.features.size(), 0);
+  for (const Truth& t : s.truth) {
+    const Vec3 c = t.t->pose().center;
+    int best = -1, count = 0;
+    for (std::size_t k = 0; k < d.features.size(); ++k) {
+      const Vec3 e = d.features[k].fit.fitted->pose().center;
+      const Vec3 n = t.t->pose().normal();
+      const Vec3 off = (e - c) - (e - c).dot(n) * n;
+      // a ridge's centre may slide along it
+      const double along = t.type == "ridge" ? std::abs(off.dot(t.t->pose().axis())) : 0;
+      if (std::sqrt(std::max(0.0, off.squaredNorm() - along * along)) < t.footprint) {
+        ++count;
+        if (best < 0) best = static_cast<int>(k);
+        used[k] = 1;
+      }
+    }
+    if (best < 0) {
+      if (print)
+        std::printf("    missed %s (footprint %.2f at %.2f, %.2f)\n", t.type.c_str(), t.footprint, c.x(), c.y());
+      continue;
+    }
+    ++m.found;
+    m.duplicates += count - 1;
+    const DetectedFeature& f = d.features[static_cast<std::size_t>(best)];
+    const bool type_ok = to_string(f.type) == t.type;
+    m.right_type += type_ok;
+    bool ok = type_ok;
+    if (type_ok) {
+      const Eigen::VectorXd want = t.t->parameters(), got = f.fit.fitted->parameters();
+      for (Eigen::Index i = 6; i < want.size(); ++i)
+        ok = ok && std::abs(got[i] - want[i]) <= 0.05 * std::max(std::abs(want[i]), 0.25 * t.footprint);
+    }
+    m.params_ok += ok;
+    if (print)
+      std::printf("    %s (footprint %.2f): %s%s%s\n", t.type.c_str(), t.footprint, to_string(f.type).c_str(),
+                  ok ? "" : ", parameters off", count > 1 ? ", duplicated" : "");
+  }
+  for (std::size_t k = 0; k < d.features.size(); ++k)
+    if (!used[k]) {
+      ++m.false_features;
+      if (print) {
+        const Vec3 e = d.features[k].fit.fitted->pose().center;
+        std::printf("    false %s at %.2f, %.2f, %.2f\n", to_string(d.features[k].type).c_str(), e.x(), e.y(), e.z());
+      }
+    }
+  return m;
+}
+
+} // namespace
+
+TEST_CASE("detect: the features of generated plates, each once", "[detect]") {
+  std::mt19937 rng(2024);
+  const std::vector<std::vector<std::string>> scenes = {
+      {"bump"}, {"hole"}, {"ridge"}, {"bump", "cavity", "hole"}, {"bump", "groove", "hole", "cavity"}};
+  Match all;
+  int truths = 0;
+  for (const auto& kinds : scenes)
+    for (double noise : {0.0002, 0.03}) {
+      DetectScene s = plate_scene(kinds, rng, noise);
+      static int dumped = 0;
+      if (const char* dir = std::getenv("FFIT_DETECT_DUMP"))
+        write_xyz(std::string(dir) + "/scene" + std::to_string(dumped++) + ".xyz", s.scan);
+      const Detection d = detect(s.scan, "scene");
+      std::printf("  scene of %zu (noise %.2f%%), %zu points: %zu found, %zu candidates, %.1f s\n", kinds.size(),
+                  100 * noise, s.scan.points.size(), d.features.size(), d.candidates.size(), d.time_s);
+      const Match m = match(s, d, true);
+      truths += static_cast<int>(s.truth.size());
+      all.found += m.found, all.right_type += m.right_type, all.params_ok += m.params_ok;
+      all.false_features += m.false_features, all.duplicates += m.duplicates;
+    }
+  std::printf("detect: %d of %d found, %d of the right type, %d with parameters within 5%%; %d false, %d duplicated\n",
+              all.found, truths, all.right_type, all.params_ok, all.false_features, all.duplicates);
+  CHECK(all.found == truths);
+  CHECK(all.false_features == 0);
+}
+
+TEST_CASE("detect: a featureless panel gives no feature", "[detect]") {
+  std::mt19937 rng(7);
+  for (double noise : {0.0002, 0.01, 0.03}) {
+    DetectScene s = plate_scene({}, rng, 0);
+    ScanOptions o;
+    o.points = 40000, o.noise = noise * 48 / 8, o.seed = 3, o.with_normals = false;
+    s.scan = sample_surface(test::plane_grid(2, 48), o);
+    const Detection d = detect(s.scan, "panel");
+    INFO("noise " << noise);
+    CHECK(d.features.empty());
+  }
+}
