@@ -17,6 +17,7 @@
 #include "ffit/templates/kind.h"
 #include "ffit/templates/ridge.h"
 #include "ffit/templates/shapes.h"
+#include "ffit/templates/step.h"
 #include "support.h"
 
 using namespace ffit;
@@ -107,6 +108,139 @@ DetectScene plate_scene(const std::vector<std::string>& kinds, std::mt19937& rng
   return s;
 }
 
+// A scene as the issue asks: a carrier across the whole plate (flat, or a ridge, a groove or a
+// step from edge to edge), and local features (bumps, cavities, holes) in disks apart from each
+// other and from the carrier's band, footprints log-uniform over a 10x range, at the carrier's
+// height where they sit; noise a share of the smallest footprint, uniform outliers in a slab
+// about the plate, and missing patches (a disk a third of a feature's footprint on its flank).
+DetectScene mixed_scene(const std::string& carrier, int locals, std::mt19937& rng, double noise_share,
+                        double outliers, bool missing) {
+  std::uniform_real_distribution<double> u(0, 1);
+  const auto size = [&] { return 0.6 * std::pow(10.0, u(rng)); };
+  DetectScene s;
+  s.name = carrier + " + " + std::to_string(locals);
+  const double side = 72, density = 25;
+  const double spin0 = 2 * M_PI * u(rng);
+  const Vec3 axis0(std::cos(spin0), std::sin(spin0), 0);
+  const Vec3 v0 = Vec3::UnitZ().cross(axis0);
+  std::unique_ptr<FeatureTemplate> carried;
+  double band = 0, carrier_h = 0, carrier_f = 0;
+  if (carrier != "flat") {
+    carrier_f = size();
+    const Pose pose = Pose::from_axes(Vec3(0, 0, 0) + (u(rng) - 0.5) * 12 * v0, Vec3::UnitZ(), axis0);
+    const Patch patch = square_patch(pose, 2 * side);
+    const double sign = carrier == "groove" || carrier == "step down" ? -1 : 1;
+    if (carrier == "ridge" || carrier == "groove")
+      carried = std::make_unique<RidgeTemplate>(RidgeParams{pose, sign * 0.3 * carrier_f, carrier_f}, patch);
+    else
+      carried = std::make_unique<StepTemplate>(StepParams{pose, sign * 0.3 * carrier_f, carrier_f}, patch);
+    carrier_h = carrier.rfind("step", 0) == 0 ? sign * 0.3 * carrier_f : 0;
+    band = 3 * carrier_f;
+    Truth t;
+    t.type = carrier == "groove" ? "ridge" : carrier.rfind("step", 0) == 0 ? "step" : carrier;
+    t.footprint = carrier_f;
+    t.t = carried->clone();
+    template_kind(t.t->type()).canonicalize(*t.t, false);
+    s.truth.push_back(std::move(t));
+  }
+  const Vec3 line = carried ? carried->pose().center : Vec3::Zero();
+  std::vector<Vec3> centres;
+  std::vector<double> keeps;
+  double smallest = carried ? carrier_f : 1e9;
+  const std::vector<std::string> kinds = {"bump", "cavity", "hole"};
+  for (int k = 0; k < locals; ++k) {
+    const std::string kind = kinds[static_cast<std::size_t>(rng() % kinds.size())];
+    const double f = size(), keep = 3 * f;
+    Vec3 c;
+    bool placed = false;
+    for (int tries = 0; tries < 400 && !placed; ++tries) {
+      c = Vec3((u(rng) - 0.5) * (side - 2 * keep), (u(rng) - 0.5) * (side - 2 * keep), 0);
+      placed = !carried || std::abs((c - line).dot(v0)) > band + keep;
+      for (std::size_t j = 0; j < centres.size() && placed; ++j) placed = (c - centres[j]).norm() > keep + keeps[j];
+    }
+    if (!placed) continue;
+    if (carried && (c - line).dot(v0) > 0) c.z() = carrier_h;
+    const double spin = 2 * M_PI * u(rng);
+    const Pose pose = Pose::from_axes(c, Vec3::UnitZ(), Vec3(std::cos(spin), std::sin(spin), 0));
+    const Patch patch = square_patch(pose, 8 * f);
+    const double aspect = 1 + 0.5 * u(rng);
+    Truth t;
+    t.type = kind == "hole" ? "hole" : "bump";
+    t.footprint = f;
+    t.keep = keep;
+    if (kind == "hole")
+      t.t = std::make_unique<HoleTemplate>(HoleParams{pose, f, f / aspect, 0, 0}, patch);
+    else
+      t.t = std::make_unique<BumpTemplate>(BumpParams{pose, (kind == "bump" ? 0.4 : -0.4) * f, f, f / aspect}, patch);
+    centres.push_back(c);
+    keeps.push_back(keep);
+    smallest = std::min(smallest, f);
+    s.truth.push_back(std::move(t));
+  }
+  s.noise = noise_share * smallest;
+  // missing patches: on the flank of every other local feature
+  std::vector<std::pair<Vec3, double>> gaps;
+  if (missing)
+    for (std::size_t k = carried ? 1 : 0; k < s.truth.size(); k += 2) {
+      const Truth& t = s.truth[k];
+      const double a = 2 * M_PI * u(rng);
+      gaps.push_back({t.t->pose().center + 0.8 * t.footprint * Vec3(std::cos(a), std::sin(a), 0), t.footprint / 3});
+    }
+  const auto gone = [&gaps](const Vec3& p) {
+    for (const auto& [c, r] : gaps)
+      if (std::hypot(p.x() - c.x(), p.y() - c.y()) < r) return true;
+    return false;
+  };
+  ScanOptions o;
+  o.noise = s.noise, o.with_normals = false;
+  for (std::size_t k = carried ? 1 : 0; k < s.truth.size(); ++k) {
+    Truth& t = s.truth[k];
+    const Vec3 c = t.t->pose().center;
+    o.points = static_cast<std::size_t>(density * 64 * t.footprint * t.footprint);
+    o.seed = static_cast<unsigned>(rng());
+    o.missing = [c, r = t.keep, &gone](const Vec3& p) {
+      return std::hypot(p.x() - c.x(), p.y() - c.y()) > r || gone(p);
+    };
+    const Geometry g = sample_surface(to_geometry(t.t->digitize(60).inner), o);
+    s.scan.points.insert(s.scan.points.end(), g.points.begin(), g.points.end());
+    template_kind(t.t->type()).canonicalize(*t.t, false);
+  }
+  const std::size_t first_local = carried ? 1 : 0;
+  o.points = static_cast<std::size_t>(density * side * side);
+  o.seed = static_cast<unsigned>(rng());
+  o.missing = [&](const Vec3& p) {
+    if (std::abs(p.x()) > side / 2 || std::abs(p.y()) > side / 2) return true;
+    for (std::size_t k = first_local; k < s.truth.size(); ++k) {
+      const Vec3 c = s.truth[k].t->pose().center;
+      if (std::hypot(p.x() - c.x(), p.y() - c.y()) <= s.truth[k].keep) return true;
+    }
+    return gone(p);
+  };
+  // the carrier's surface exactly (its height field across the plate: a mesh of it would be
+  // faceted beyond the lowest noise)
+  Geometry plate;
+  if (carried) {
+    std::normal_distribution<double> gauss(0, 1);
+    const Vec3 c = carried->pose().center, across = carried->pose().normal().cross(carried->pose().axis());
+    const double h = carried->parameters()[6], w = carried->parameters()[7];
+    const bool step = carried->kind().name() == "step";
+    for (std::size_t k = 0; k < o.points; ++k) {
+      Vec3 p((u(rng) - 0.5) * side, (u(rng) - 0.5) * side, 0);
+      const double t = (p - c).dot(across) / w;
+      p.z() = c.z() + (step ? h * step_profile(t) : std::abs(t) < 1 ? h * std::pow(1 - t * t, 3) : 0) +
+              s.noise * gauss(rng);
+      if (!o.missing(p)) plate.points.push_back(to_point(p));
+    }
+  } else {
+    plate = sample_surface(test::plane_grid(2, side), o);
+  }
+  s.scan.points.insert(s.scan.points.end(), plate.points.begin(), plate.points.end());
+  const auto stray = static_cast<std::size_t>(outliers * static_cast<double>(s.scan.points.size()));
+  for (std::size_t k = 0; k < stray; ++k)
+    s.scan.points.emplace_back((u(rng) - 0.5) * side, (u(rng) - 0.5) * side, (u(rng) - 0.5) * 6);
+  return s;
+}
+
 // Matches what was found to the truth: each true feature the detected one of its type nearest
 // its centre (within its footprint); returns the unmatched detections (false features).
 struct Match {
@@ -123,7 +257,7 @@ Match match(const DetectScene& s, const Detection& d, bool print) {
       const Vec3 n = t.t->pose().normal();
       const Vec3 off = (e - c) - (e - c).dot(n) * n;
       // a ridge's centre may slide along it
-      const double along = t.type == "ridge" ? std::abs(off.dot(t.t->pose().axis())) : 0;
+      const double along = t.t->kind().slides().empty() ? 0 : std::abs(off.dot(t.t->pose().axis()));
       if (std::sqrt(std::max(0.0, off.squaredNorm() - along * along)) < t.footprint) {
         ++count;
         if (best < 0) best = static_cast<int>(k);
@@ -201,4 +335,36 @@ TEST_CASE("detect: a featureless panel gives no feature", "[detect]") {
     INFO("noise " << noise);
     CHECK(d.features.empty());
   }
+}
+
+TEST_CASE("detect: mixed scenes, sizes over 10x, a carrier across, outliers and missing patches", "[detect]") {
+  std::mt19937 rng(99);
+  const std::vector<std::string> carriers = {"flat", "ridge", "groove", "step up", "step down"};
+  Match all;
+  int truths = 0, scenes = 0;
+  for (int k = 0; k < 10; ++k) {
+    const std::string carrier = carriers[static_cast<std::size_t>(k) % carriers.size()];
+    const int locals = 1 + k % 4;
+    const double noise = k % 2 ? 0.03 : 0.0002;
+    const double outliers = k % 3 == 2 ? 0.01 : 0;
+    const bool missing = k % 4 == 3;
+    DetectScene s = mixed_scene(carrier, locals, rng, noise, outliers, missing);
+    static int dumped = 0;
+    if (const char* dir = std::getenv("FFIT_DETECT_DUMP"))
+      write_xyz(std::string(dir) + "/mixed" + std::to_string(dumped++) + ".xyz", s.scan);
+    const Detection d = detect(s.scan, "scene");
+    std::printf("  %s (%zu features, noise %.2f%%, outliers %.0f%%%s), %zu points: %zu found, %zu candidates, %.1f s\n",
+                carrier.c_str(), s.truth.size(), 100 * noise, 100 * outliers, missing ? ", missing patches" : "",
+                s.scan.points.size(), d.features.size(), d.candidates.size(), d.time_s);
+    const Match m = match(s, d, true);
+    ++scenes;
+    truths += static_cast<int>(s.truth.size());
+    all.found += m.found, all.right_type += m.right_type, all.params_ok += m.params_ok;
+    all.false_features += m.false_features, all.duplicates += m.duplicates;
+  }
+  std::printf("detect, %d mixed scenes: %d of %d found, %d of the right type, %d with parameters within 5%%; %d false, "
+              "%d duplicated\n",
+              scenes, all.found, truths, all.right_type, all.params_ok, all.false_features, all.duplicates);
+  CHECK(all.found == truths);
+  CHECK(all.false_features == 0);
 }

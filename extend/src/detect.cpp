@@ -36,6 +36,8 @@ constexpr std::size_t kBasePoints = 400, kBaseMinPoints = 12;
 constexpr std::size_t kMinPart = 12, kMinBorder = 8;
 // The noise level of a local base, at least this share of its radius (a CAD mesh's exact planes).
 constexpr double kNoiseFloor = 2e-4;
+// Copies of a sliding feature's fit tried at most each way along its axis.
+constexpr int kMaxContinued = 200;
 // A point is on the scan's border where its neighbours leave a gap wider than this (radians).
 constexpr double kBorderGap = 0.7 * M_PI;
 // A part already explained, or a feature a duplicate, beyond this share of its points.
@@ -332,6 +334,36 @@ Roi sphere(const Vec3& c, double r) {
   return roi;
 }
 
+// Whether `b` is `a` again further along its axis: a kind that slides along it (a ridge, a
+// step), the same type, axes within 15 degrees, b's centre within a's footprint of a's line, and
+// each intrinsic parameter within a quarter of a's (of its footprint, for one near 0).
+bool further_along(const FeatureTemplate& a, const FeatureTemplate& b) {
+  if (a.type() != b.type() || a.kind().slides().empty()) return false;
+  const Pose pa = a.pose(), pb = b.pose();
+  if (std::abs(pa.axis().dot(pb.axis())) < std::cos(15 * M_PI / 180)) return false;
+  const Vec3 d = pb.center - pa.center;
+  const double f = footprint(a);
+  if ((d - d.dot(pa.axis()) * pa.axis()).norm() > f) return false;
+  const Eigen::VectorXd qa = a.parameters(), qb = b.parameters();
+  for (Eigen::Index i = 6; i < qa.size(); ++i)
+    if (std::abs(qa[i] - qb[i]) > 0.25 * std::max(std::abs(qa[i]), f)) return false;
+  return true;
+}
+
+// A fit's template moved along `by` with its patch, its noise and score kept (to ask which points
+// it explains there).
+FitResult shifted(const FitResult& fit, const Vec3& by) {
+  FitResult out;
+  out.type = fit.type;
+  out.score = fit.score;
+  out.fitted = fit.fitted->clone();
+  Eigen::VectorXd q = out.fitted->parameters();
+  q.head<3>() += by;
+  out.fitted->set_parameters(q);
+  out.fitted->move_support(Mat3::Identity(), by, 1);
+  return out;
+}
+
 // A recognition in a region of the scan, or none where the region cannot be fitted.
 struct Attempt {
   std::optional<Recognition> rec;
@@ -506,6 +538,22 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       for (const DetectedFeature& f : out.features)
         again = again || (f.region.contains(fit.fitted->pose().center) &&
                           f.fit.fitted->kind().supports(*f.fit.fitted, fit.fitted->pose().center));
+      DetectedFeature* along = nullptr;
+      for (DetectedFeature& f : out.features)
+        if (!along && further_along(*f.fit.fitted, *fit.fitted)) along = &f;
+      if (along) { // the same ridge or step further along: a piece of it
+        for (std::size_t j = 0; j < inside.size(); ++j) {
+          if (on[j] && screen_label[inside[j]] < 0) screen_label[inside[j]] = along->id;
+          if (near[j] || fit.fitted->kind().supports(*fit.fitted, at[j])) explained[inside[j]] = 1;
+        }
+        for (std::size_t i : p.points) explained[i] = 1;
+        cand.outcome = "piece";
+        cand.feature = along->id;
+        along->pieces.push_back(std::move(fit));
+        along->piece_regions.push_back(rule_region);
+        tried(cand);
+        continue;
+      }
       if (again || support == 0 || taken > kExplainedShare * static_cast<double>(support)) {
         cand.outcome = "duplicate";
         tried(cand);
@@ -526,6 +574,35 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
         if (near[j] || feature.fit.fitted->kind().supports(*feature.fit.fitted, at[j])) explained[inside[j]] = 1;
       }
       for (std::size_t i : p.points) explained[i] = 1;
+      // a ridge or a step continued straight along its axis as far as the scan follows it
+      if (!feature.fit.fitted->kind().slides().empty()) {
+        const Vec3 axis = feature.fit.fitted->pose().axis();
+        const double R = feature.region.radius;
+        for (int dir : {1, -1})
+          for (int k = 1; k <= kMaxContinued; ++k) {
+            const double offset = dir * k * R;
+            const FitResult probe = shifted(feature.fit, offset * axis);
+            const Roi there = sphere(feature.region.center + offset * axis, R);
+            std::vector<std::size_t> in;
+            std::vector<Vec3> pos;
+            for (std::size_t i = 0; i < pts.size(); ++i)
+              if (there.contains(pts[i])) in.push_back(i), pos.push_back(pts[i]);
+            const std::vector<char> on_it = explained_points(pos, probe, true);
+            const std::vector<char> by_it = explained_points(pos, probe, false);
+            std::size_t footprint_points = 0, followed = 0;
+            for (std::size_t j = 0; j < in.size(); ++j) {
+              footprint_points += probe.fitted->kind().supports(*probe.fitted, pos[j]);
+              followed += on_it[j];
+            }
+            if (footprint_points < kMinPart || followed < kExplainedShare * static_cast<double>(footprint_points))
+              break;
+            for (std::size_t j = 0; j < in.size(); ++j) {
+              if (on_it[j] && screen_label[in[j]] < 0) screen_label[in[j]] = feature.id;
+              if (by_it[j] || probe.fitted->kind().supports(*probe.fitted, pos[j])) explained[in[j]] = 1;
+            }
+            feature.continued.push_back(offset);
+          }
+      }
       cand.feature = feature.id;
       out.features.push_back(std::move(feature));
       tried(cand);
@@ -545,6 +622,25 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       const std::vector<char> on = explained_points(at, f.fit, true);
       for (std::size_t j = 0; j < inside.size(); ++j)
         if (on[j]) out.labels[inside[j]] = f.id, ++f.labelled;
+      for (double offset : f.continued) {
+        const Vec3 by = offset * f.fit.fitted->pose().axis();
+        const FitResult probe = shifted(f.fit, by);
+        const Roi there = sphere(f.region.center + by, f.region.radius);
+        inside.clear(), at.clear();
+        for (std::size_t i = 0; i < all.size(); ++i)
+          if (out.labels[i] < 0 && there.contains(all[i])) inside.push_back(i), at.push_back(all[i]);
+        const std::vector<char> more = explained_points(at, probe, true);
+        for (std::size_t j = 0; j < inside.size(); ++j)
+          if (more[j]) out.labels[inside[j]] = f.id, ++f.labelled;
+      }
+      for (std::size_t k = 0; k < f.pieces.size(); ++k) {
+        inside.clear(), at.clear();
+        for (std::size_t i = 0; i < all.size(); ++i)
+          if (out.labels[i] < 0 && f.piece_regions[k].contains(all[i])) inside.push_back(i), at.push_back(all[i]);
+        const std::vector<char> more = explained_points(at, f.pieces[k], true);
+        for (std::size_t j = 0; j < inside.size(); ++j)
+          if (more[j]) out.labels[inside[j]] = f.id, ++f.labelled;
+      }
     }
     // the points off every base and on no feature: each point of the scan as its nearest screening point
     std::vector<char> off(all.size(), 0);

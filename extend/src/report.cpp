@@ -277,6 +277,14 @@ json detection_json(const Detection& d) {
                    {"runner_up_type", to_string(f.margin.runner_up_type)},
                    {"none", f.margin.none}};
     j["ambiguous"] = f.ambiguous;
+    json pieces = json::array();
+    for (std::size_t k = 0; k < f.pieces.size(); ++k) {
+      json piece = fit_json(f.pieces[k]);
+      piece["region"] = roi_json(f.piece_regions[k]);
+      pieces.push_back(std::move(piece));
+    }
+    j["pieces"] = std::move(pieces);
+    j["continued"] = f.continued;
     features.push_back(std::move(j));
   }
   json candidates = json::array();

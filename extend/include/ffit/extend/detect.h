@@ -62,6 +62,16 @@ struct DetectedFeature {
   Roi region;               ///< the region it was fitted in (a sphere)
   std::string seed;         ///< what proposed it: "off_base" (points off their base) or "border" (a void)
   std::size_t labelled = 0; ///< the scan's points labelled with it
+  /// A feature that slides along its axis (a ridge, a step: `TemplateKind::slides`) found again
+  /// further along it: each further fit, in its own region (`piece_regions`), labels its points
+  /// too. `fit` stays the first.
+  std::vector<FitResult> pieces;
+  std::vector<Roi> piece_regions; ///< the region of each of `pieces`
+  /// A feature that slides along its axis, continued straight beyond its region as far as the
+  /// scan follows it: the offsets along its axis (world units, signed) of the copies of its fit,
+  /// each in a sphere of its region's radius, that explain at least half of the points on their
+  /// footprint. They label their points too.
+  std::vector<double> continued;
 };
 
 /// A candidate tried, and what became of it.
@@ -70,9 +80,11 @@ struct DetectCandidate {
   std::string seed;       ///< "off_base" or "border"
   std::size_t points = 0; ///< its screening points
   double scale = 0;       ///< the local bases' radius it was seen at (0 for a border)
-  std::string outcome;    ///< "feature", "none", "disagrees" (the second region's type differs), "explained" (a kept
-                          ///< feature explains it), "duplicate" or "too_few_points"
-  int feature = -1;       ///< the feature it gave (outcome "feature"), else -1
+  /// "feature", "none", "disagrees" (the second region's type differs), "explained" (a kept
+  /// feature explains it), "duplicate", "piece" (a kept feature further along its axis) or
+  /// "too_few_points"
+  std::string outcome;
+  int feature = -1; ///< the feature it gave (outcome "feature" or "piece"), else -1
 };
 
 /// What `detect` found.
