@@ -106,7 +106,7 @@ install(FILES LICENSE DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME copyright)
 # the README beside its docs/ pages, as in the repository, so that its links hold there too
 install(FILES README.md CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES docs/manual.md docs/cli.md docs/library.md docs/templates.md docs/how-it-works.md docs/accuracy.md
-  docs/reliability.md docs/limitations.md docs/architecture.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
+  docs/reliability.md docs/limitations.md docs/architecture.md docs/detect.md DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs)
 # the examples, one scenario each, with the CMake project that builds them against the package
 install(DIRECTORY examples/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/examples)
 # the HTML reference, where Doxygen made it (`doxygen tools/Doxyfile` writes build/doxygen/html in the

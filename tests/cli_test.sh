@@ -1218,6 +1218,55 @@ for p in sys.argv[2:]:
     assert r["type"] == "bump" and abs(b["height"] / 1e-310 - a["height"]) < 1e-3 * abs(a["height"]), (b["height"], a["height"])
 PY
 
+# --- detect: every feature of a whole scan -----------------------------------------------------
+# the bundled plate (tests/test_detect.cpp's sample): a bump at (-7.0069, 3.7733), a cavity at
+# (6.6504, 8.0808) (height 0.5806 against its normal turned over, radii 1.4514 and 1.0045) and a
+# hole at (5.2996, -5.9735) (radii 2.4275 and 2.2172), 20,163 points
+plate="$data/samples/detect-plate.ply"
+"$ffit" detect "$plate" --json "$work/detect.json" --labels "$work/labels.ply" --mesh "$work/detect-mesh.ply" 2>"$work/stderr"
+[ $? -eq 0 ] && pass || fail "detect on the bundled plate failed: $(cat "$work/stderr")"
+grep -q "^detected: 3 features" "$work/stderr" && pass || fail "detect does not say it found 3 features: $(tail -5 "$work/stderr")"
+grep -q "^detect: candidate 1 of" "$work/stderr" && pass || fail "detect shows no progress on stderr"
+python3 - "$work/detect.json" "$work/labels.ply" "$work/detect-mesh.ply" <<'PY' && pass || fail "detect's report, labels or meshes are not the plate's three features"
+import json, struct, sys
+r = json.load(open(sys.argv[1]))
+for key in ("features", "unexplained", "time_s", "candidates", "input"):
+    assert key in r, key
+f = r["features"]
+assert sorted(x["type"] for x in f) == ["bump", "bump", "hole"], [x["type"] for x in f]
+for x in f:
+    for key in ("id", "type", "params", "sigma", "support", "standard_errors", "warnings", "region", "base", "margin"):
+        assert key in x, key
+    assert x["region"].startswith("sphere:")
+truth = {(-7.0069, 3.7733): ("bump", 0.4546, 1.1366), (6.6504, 8.0808): ("bump", 0.5806, 1.4514),
+         (5.2996, -5.9735): ("hole", None, 2.4275)}
+for (cx, cy), (kind, height, radius) in truth.items():
+    near = [x for x in f if abs(x["params"]["center"][0] - cx) < 0.1 and abs(x["params"]["center"][1] - cy) < 0.1]
+    assert len(near) == 1 and near[0]["type"] == kind, (cx, cy, near)
+    p = near[0]["params"]
+    assert abs(p["radius_u"] - radius) < 0.05 * radius, (p["radius_u"], radius)
+    if height is not None:
+        assert abs(abs(p["height"]) - height) < 0.05 * height, (p["height"], height)
+# the labels: every input point, an int property `feature`, as many on features as the report says
+head = open(sys.argv[2], "rb").read(2000).split(b"end_header\n")[0].decode()
+assert "element vertex 20163" in head and "property int feature" in head, head
+data = open(sys.argv[2], "rb").read()
+body = data[data.index(b"end_header\n") + len(b"end_header\n"):]
+labels = [struct.unpack_from("<i", body, 24 + 28 * i)[0] for i in range(20163)]
+assert sum(1 for l in labels if l >= 0) == r["labelled_points"] and set(labels) <= {-1, 0, 1, 2}, r["labelled_points"]
+mesh = open(sys.argv[3], "rb").read(2000).split(b"end_header\n")[0].decode()
+assert "property double feature" in mesh and "property double part" in mesh and "element face" in mesh, mesh
+PY
+if full; then
+  for t in 1 2; do "$ffit" detect "$plate" --threads $t --quiet --json "$work/detect$t.json" 2>/dev/null; done
+  cmp -s <(grep -v time_s "$work/detect1.json") <(grep -v time_s "$work/detect2.json") && pass || fail "detect answers differently on 1 and 2 threads"
+fi
+expect_error "detect: labels not PLY" "--labels $work/labels.xyz: the labels are written as PLY" detect "$plate" --labels "$work/labels.xyz"
+expect_error "detect: no such file" "$work/none.ply" detect "$work/none.ply"
+expect_error "detect: no candidates allowed" "--max-candidates" detect "$plate" --max-candidates 0
+expect_error "detect: a tube type" "tubes are not fitted in a region" detect "$plate" --types bump,tube
+[ ! -e "$work/labels.xyz" ] && pass || fail "a refused detect wrote its labels"
+
 "$ffit" frobnicate >/dev/null 2>&1
 [ $? -eq 2 ] && pass || fail "an unknown command does not exit with 2"
 

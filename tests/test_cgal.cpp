@@ -326,3 +326,20 @@ TEST_CASE("far-off and tiny scans: the library tracks, sweeps and edits in a fra
     CHECK(near > checked * 3 / 4);
   }
 }
+
+TEST_CASE("detect on a Point_set_3: the bump, its points labelled in the range's order, the callback obeyed",
+          "[cgal]") {
+  const Geometry g = scan(6000);
+  const auto points = point_set<Simple>(g, false);
+  double last = 0;
+  const Detection d = cgal::detect(points, CGAL::parameters::callback([&](double done) {
+                                     last = done;
+                                     return true;
+                                   }));
+  REQUIRE(d.features.size() == 1);
+  CHECK(d.features[0].type == TemplateType::bump);
+  CHECK(d.features[0].fit.fitted->parameters()[6] == Approx(1.0).epsilon(0.05));
+  CHECK(d.labels.size() == points.size());
+  CHECK(last == 1.0);
+  CHECK_THROWS_AS(cgal::detect(points, CGAL::parameters::callback([](double) { return false; })), Interrupted);
+}

@@ -254,13 +254,13 @@ std::vector<char> off_base(const std::vector<Vec3>& pts, const PointSetDistance&
             const auto it = first.find({c.x + dx, c.y + dy, c.z + dz});
             if (it == first.end()) continue;
             const LocalBase& b = bases[it->second];
-            if (!b.ok || b.noise > 3 * level) continue;
+            if (!b.ok) continue;
             const bool own = dx == 0 && dy == 0 && dz == 0;
             if (!own && (pts[i] - b.center).norm() > 0.75 * r) continue;
             const double res = b.residual(pts[i]);
             if (res < 0) continue;
-            seen = true;
-            best = std::min(best, res / std::max(b.noise, level));
+            seen = true; // (a base far noisier than the scale's explains nothing: it straddles something)
+            if (b.noise <= 3 * level) best = std::min(best, res / std::max(b.noise, level));
           }
       flagged[i] = seen && best > threshold;
     }
@@ -270,11 +270,22 @@ std::vector<char> off_base(const std::vector<Vec3>& pts, const PointSetDistance&
 
 // Points on the scan's border: their neighbours, seen in their tangent plane, leave a gap of more
 // than a quarter turn.
+// Isolated points (strays off the surface: their 10th neighbour beyond twice the median's
+// distance) are on no border.
 std::vector<char> on_border(const std::vector<Vec3>& pts, const PointSetDistance& tree) {
+  std::vector<double> tenth(pts.size(), 0);
+  parallel_for(pts.size(), [&](std::size_t begin, std::size_t end) {
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::vector<std::size_t> near = tree.nearest(pts[i], 11);
+      tenth[i] = (pts[near.back()] - pts[i]).norm();
+    }
+  });
+  const double typical = median_of(tenth);
   std::vector<char> out(pts.size(), 0);
   parallel_for(pts.size(), [&](std::size_t begin, std::size_t end) {
     std::vector<double> angles;
     for (std::size_t i = begin; i < end; ++i) {
+      if (tenth[i] > 2 * typical) continue;
       const std::vector<std::size_t> near = tree.nearest(pts[i], 24);
       if (near.size() < 8) continue;
       const Principal pc = principal(pts, near);
