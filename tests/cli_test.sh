@@ -1261,6 +1261,27 @@ if full; then
   for t in 1 2; do "$ffit" detect "$plate" --threads $t --quiet --json "$work/detect$t.json" 2>/dev/null; done
   cmp -s <(grep -v time_s "$work/detect1.json") <(grep -v time_s "$work/detect2.json") && pass || fail "detect answers differently on 1 and 2 threads"
 fi
+# the same plate at 1e-300 and moved 1e7 away: the same features, scaled and moved
+python3 - "$plate" "$work" <<'PY'
+import struct, sys
+data = open(sys.argv[1], "rb").read()
+at = data.index(b"end_header\n") + len(b"end_header\n")
+pts = [struct.unpack_from("<3d", data, at + 24 * k) for k in range(20163)]
+open(sys.argv[2] + "/plate-tiny.xyz", "w").write("".join("%.17g %.17g %.17g\n" % tuple(x * 1e-300 for x in p) for p in pts))
+open(sys.argv[2] + "/plate-far.xyz", "w").write("".join("%.17g %.17g %.17g\n" % (p[0] + 1e7, p[1] - 1e7, p[2] + 5e6) for p in pts))
+PY
+for v in tiny far; do "$ffit" detect "$work/plate-$v.xyz" --quiet --json "$work/detect-$v.json" 2>"$work/stderr" || fail "detect of the plate ($v): $(cat "$work/stderr")"; done
+python3 - "$work/detect.json" "$work/detect-tiny.json" "$work/detect-far.json" <<'PY' && pass || fail "detect answers differently on the plate at 1e-300 or 1e7 away"
+import json, sys
+a, tiny, far = (json.load(open(p))["features"] for p in sys.argv[1:])
+assert [f["type"] for f in a] == [f["type"] for f in tiny] == [f["type"] for f in far]
+for f, t, g in zip(a, tiny, far):
+    assert f["labelled"] == t["labelled"] == g["labelled"], (f["labelled"], t["labelled"], g["labelled"])
+    c, ct, cg = f["params"]["center"], t["params"]["center"], g["params"]["center"]
+    assert all(abs(ct[k] / 1e-300 - c[k]) < 1e-3 for k in range(3)), (c, ct)
+    assert all(abs(cg[k] - o - c[k]) < 1e-3 for k, o in zip(range(3), (1e7, -1e7, 5e6))), (c, cg)
+    assert abs(t["params"]["radius_u"] / 1e-300 - f["params"]["radius_u"]) < 1e-3 * f["params"]["radius_u"]
+PY
 expect_error "detect: labels not PLY" "--labels $work/labels.xyz: the labels are written as PLY" detect "$plate" --labels "$work/labels.xyz"
 expect_error "detect: no such file" "$work/none.ply" detect "$work/none.ply"
 expect_error "detect: no candidates allowed" "--max-candidates" detect "$plate" --max-candidates 0

@@ -12,6 +12,7 @@
 
 #include "ffit/distance/distance.h"
 #include "ffit/kernel/error.h"
+#include "ffit/kernel/frame.h"
 #include "ffit/kernel/numeric.h"
 #include "ffit/kernel/parallel.h"
 #include "ffit/kernel/stop.h"
@@ -36,6 +37,8 @@ constexpr std::size_t kBasePoints = 400, kBaseMinPoints = 12;
 constexpr std::size_t kMinPart = 12, kMinBorder = 8;
 // The noise level of a local base, at least this share of its radius (a CAD mesh's exact planes).
 constexpr double kNoiseFloor = 2e-4;
+// The smallest region a candidate is recognized in, in the screening sample's spacings.
+constexpr double kLeastRegion = 12;
 // Copies of a sliding feature's fit tried at most each way along its axis.
 constexpr int kMaxContinued = 200;
 // A point is on the scan's border where its neighbours leave a gap wider than this (radians).
@@ -410,16 +413,23 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
   run_controlled(options.control, [&] {
     // the screening sample: the point set's points (a mesh's surface by area), thinned evenly
     Geometry screen = region_of(scan, Roi{}, source, options.screen_points);
-    std::vector<Vec3> pts;
+    std::vector<Vec3> world;
     {
       const std::size_t n = screen.points.size(), t = std::min(n, options.screen_points);
-      pts.reserve(t);
+      world.reserve(t);
       for (std::size_t k = 0; k < t; ++k) {
         const Point& p = screen.points[k * n / t];
-        pts.emplace_back(p.x(), p.y(), p.z());
+        world.emplace_back(p.x(), p.y(), p.z());
       }
     }
+    // the screening works in a frame of the points (their median, their median distance to it),
+    // so that its squares neither overflow nor underflow at any magnitude
+    const Frame frame = robust_frame(world);
+    if (!(frame.scale > 0)) throw InvalidInput(source, "has no two distinct points to detect on");
+    std::vector<Vec3> pts(world.size());
+    for (std::size_t i = 0; i < world.size(); ++i) pts[i] = frame.to_local(world[i]);
     const PointSetDistance tree(pts);
+    double h = 0; // the median spacing (local units)
     {
       std::vector<double> nn;
       const std::size_t stride = std::max<std::size_t>(1, pts.size() / 2000);
@@ -427,26 +437,29 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
         const std::vector<std::size_t> k = tree.nearest(pts[i], 2);
         if (k.size() == 2) nn.push_back((pts[k[1]] - pts[i]).norm());
       }
-      out.spacing = median_of(nn);
+      h = median_of(nn);
     }
+    out.spacing = h * frame.scale;
     out.screened = pts.size();
     Vec3 lo = pts.front(), hi = pts.front();
     for (const Vec3& p : pts) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
     const double reach = (hi - lo).norm();
-    if (!(out.spacing > 0)) throw InvalidInput(source, "has no two distinct points near each other to detect on");
+    if (!(h > 0)) throw InvalidInput(source, "has no two distinct points near each other to detect on");
     report_progress(0.02);
 
     // parts off their base, each at the largest scale that sees it whole
     std::vector<Proposal> proposals;
     std::vector<char> claimed(pts.size(), 0), ever_off(pts.size(), 0);
-    for (double r = kSmallestScale * out.spacing; r <= reach / 3; r *= kScaleRatio) out.scales.push_back(r);
+    std::vector<double> scales;
+    for (double r = kSmallestScale * h; r <= reach / 3; r *= kScaleRatio) scales.push_back(r);
+    for (double r : scales) out.scales.push_back(r * frame.scale);
     // the largest scales first: a feature is one part at a scale a few times its size, and in
     // fragments at smaller ones (the bases there follow it), which its part has claimed by then
-    for (auto at = out.scales.rbegin(); at != out.scales.rend(); ++at) {
+    for (auto at = scales.rbegin(); at != scales.rend(); ++at) {
       const double r = *at;
       throw_if_stop_requested();
       const std::vector<char> flagged = off_base(pts, tree, lo, r, options.threshold);
-      for (const std::vector<std::size_t>& part : parts_of(flagged, tree, 4 * out.spacing)) {
+      for (const std::vector<std::size_t>& part : parts_of(flagged, tree, 4 * h)) {
         if (part.size() < kMinPart) continue;
         const Principal pc = principal(pts, part);
         const double extent = std::sqrt(3 * pc.values[1]);
@@ -456,21 +469,20 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
         for (std::size_t i : part) ever_off[i] = 1;
         if (seen > kExplainedShare * static_cast<double>(part.size())) continue;
         for (std::size_t i : part) claimed[i] = 1;
-        proposals.push_back({part, pc.mean, extent, r, "off_base"});
+        proposals.push_back({part, frame.to_world(pc.mean), extent * frame.scale, r * frame.scale, "off_base"});
       }
-      report_progress(0.02 + 0.08 * static_cast<double>(at - out.scales.rbegin() + 1) /
-                                 static_cast<double>(out.scales.size()));
+      report_progress(0.02 + 0.08 * static_cast<double>(at - scales.rbegin() + 1) / static_cast<double>(scales.size()));
     }
     // voids: parts of the border small against the scan and enclosed by it
     {
       const std::vector<char> border = on_border(pts, tree);
-      for (const std::vector<std::size_t>& part : parts_of(border, tree, 8 * out.spacing)) {
+      for (const std::vector<std::size_t>& part : parts_of(border, tree, 8 * h)) {
         if (part.size() < kMinBorder) continue;
         const Principal pc = principal(pts, part);
         const double radius = std::sqrt(2 * pc.values[1]);
-        if (!(radius > 2 * out.spacing) || radius > reach / 5) continue;
-        if (!encloses_void(pts, part, tree, pc, radius, out.spacing)) continue;
-        proposals.push_back({part, pc.mean, radius, 0, "border"});
+        if (!(radius > 2 * h) || radius > reach / 5) continue;
+        if (!encloses_void(pts, part, tree, pc, radius, h)) continue;
+        proposals.push_back({part, frame.to_world(pc.mean), radius * frame.scale, 0, "border"});
       }
     }
     std::stable_sort(proposals.begin(), proposals.end(),
@@ -496,7 +508,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       cand.points = p.points.size();
       cand.scale = p.scale;
       const double first_radius = p.scale > 0 ? kFirstRegion * p.extent : kRuleFootprints * p.extent;
-      cand.region = sphere(p.center, std::max(first_radius, 6 * out.spacing));
+      cand.region = sphere(p.center, std::max(first_radius, kLeastRegion * out.spacing));
       std::size_t done = 0;
       for (std::size_t i : p.points) done += explained[i];
       const double from = 0.1 + 0.9 * static_cast<double>(k) / static_cast<double>(proposals.size());
@@ -520,7 +532,9 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
           return;
         }
         const FitResult& f = first.rec->candidates[first.chosen];
-        rule_region = sphere(f.fitted->pose().center, kRuleFootprints * footprint(*f.fitted));
+        // (a sharp step's footprint is below the scan's spacing: its region holds a few spacings)
+        rule_region = sphere(f.fitted->pose().center,
+                             std::max(kRuleFootprints * footprint(*f.fitted), kLeastRegion * out.spacing));
         second = recognize_in(scan, source, rule_region, ro, engine);
         if (!second.rec)
           cand.outcome = "too_few_points";
@@ -538,7 +552,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       std::vector<std::size_t> inside;
       std::vector<Vec3> at;
       for (std::size_t i = 0; i < pts.size(); ++i)
-        if (rule_region.contains(pts[i])) inside.push_back(i), at.push_back(pts[i]);
+        if (rule_region.contains(world[i])) inside.push_back(i), at.push_back(world[i]);
       const std::vector<char> on = explained_points(at, fit, true);
       const std::vector<char> near = explained_points(at, fit, false);
       std::size_t support = 0, taken = 0;
@@ -597,7 +611,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
             std::vector<std::size_t> in;
             std::vector<Vec3> pos;
             for (std::size_t i = 0; i < pts.size(); ++i)
-              if (there.contains(pts[i])) in.push_back(i), pos.push_back(pts[i]);
+              if (there.contains(world[i])) in.push_back(i), pos.push_back(world[i]);
             const std::vector<char> on_it = explained_points(pos, probe, true);
             const std::vector<char> by_it = explained_points(pos, probe, false);
             std::size_t footprint_points = 0, followed = 0;
@@ -658,7 +672,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
     parallel_for(all.size(), [&](std::size_t begin, std::size_t end) {
       for (std::size_t i = begin; i < end; ++i) {
         if (out.labels[i] >= 0) continue;
-        const std::vector<std::size_t> k = tree.nearest(all[i], 1);
+        const std::vector<std::size_t> k = tree.nearest(frame.to_local(all[i]), 1);
         off[i] = !k.empty() && ever_off[k[0]] && screen_label[k[0]] < 0;
       }
     });
