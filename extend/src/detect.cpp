@@ -532,9 +532,15 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
           return;
         }
         const FitResult& f = first.rec->candidates[first.chosen];
+        // about its centre; a ridge's or step's, which slides along its axis, where it passes
+        // nearest the candidate
+        Vec3 centre = f.fitted->pose().center;
+        if (!f.fitted->kind().slides().empty()) {
+          const Vec3 axis = f.fitted->pose().axis();
+          centre += (cand.region.center - centre).dot(axis) * axis;
+        }
         // (a sharp step's footprint is below the scan's spacing: its region holds a few spacings)
-        rule_region = sphere(f.fitted->pose().center,
-                             std::max(kRuleFootprints * footprint(*f.fitted), kLeastRegion * out.spacing));
+        rule_region = sphere(centre, std::max(kRuleFootprints * footprint(*f.fitted), kLeastRegion * out.spacing));
         second = recognize_in(scan, source, rule_region, ro, engine);
         if (!second.rec)
           cand.outcome = "too_few_points";

@@ -4,15 +4,17 @@
 /// Candidates are proposed where no local base explains the scan: on a screening sample of the
 /// scan's points, robust quadric height fields are fitted about centres at several scales, and a
 /// point that none of the fits about it explains (beyond `DetectOptions::threshold` of their
-/// noise levels) is off its base. The connected parts of those points, each at the smallest scale
-/// large enough against its own extent, and the parts of the scan's border small against the
-/// scan (a void: a hole in a sheet, a mesh's boundary loop), are the candidates. Each is
-/// recognized in a sphere about it, then again in the region the rule of docs/accuracy.md draws
-/// about what the first recognition found (a sphere of twice its footprint about its centre), so
-/// that the answer is the one a region drawn by that rule gives. A feature is kept when the
-/// second recognition agrees on its type; each point is labelled by at most one feature, the
-/// first to explain it (candidates are taken largest first), and a candidate whose points a kept
-/// feature explains already is not tried.
+/// noise levels) is off its base. The connected parts of those points, each at the largest scale
+/// that sees it whole (three times its extent or more; the largest scales are taken first, so
+/// that a feature's fragments at smaller ones are claimed by then), and the parts of the scan's
+/// border that enclose a void (a hole in a sheet, a mesh's boundary loop), are the candidates.
+/// Each is recognized in a sphere about it, then again in the region the rule of
+/// docs/accuracy.md draws about what the first recognition found (a sphere of twice its
+/// footprint about its centre), so that the answer is the one a region drawn by that rule gives.
+/// A feature is kept when the second recognition agrees on its type; each point is labelled by
+/// at most one feature, the first to explain it (candidates are taken largest first), and a
+/// candidate whose points a kept feature explains already is not tried. A ridge or a step is
+/// continued straight along its axis as far as the scan follows it. docs/detect.md says more.
 #pragma once
 
 #include <cstddef>
