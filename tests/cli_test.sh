@@ -1282,6 +1282,26 @@ for f, t, g in zip(a, tiny, far):
     assert all(abs(cg[k] - o - c[k]) < 1e-3 for k, o in zip(range(3), (1e7, -1e7, 5e6))), (c, cg)
     assert abs(t["params"]["radius_u"] / 1e-300 - f["params"]["radius_u"]) < 1e-3 * f["params"]["radius_u"]
 PY
+# Ctrl-C during a detection: it stops (status 130, one line, nothing written) or, sent late, the run
+# completes with every output there
+delay=0.5
+full || delay=3
+rm -f "$work"/dstop.*
+"$ffit" detect "$plate" --json "$work/dstop.json" --labels "$work/dstop.ply" 2>"$work/dstop.err" &
+pid=$!
+sleep $delay
+kill -INT $pid 2>/dev/null
+wait $pid
+status=$?
+left=$(ls "$work" | grep '^dstop\.' | grep -v '^dstop.err$' | tr '\n' ' ')
+if [ $status -eq 130 ]; then
+  [ "$(tail -1 "$work/dstop.err")" = "ffit detect: interrupted; no output written" ] && [ -z "$left" ] && pass \
+    || fail "Ctrl-C of a detection: $(tail -1 "$work/dstop.err"), left $left"
+elif [ $status -eq 0 ]; then
+  [ "$left" = "dstop.json dstop.ply " ] && pass || fail "a detection that completed after a late Ctrl-C wrote $left"
+else
+  fail "Ctrl-C of a detection: status $status, $(tail -1 "$work/dstop.err")"
+fi
 expect_error "detect: labels not PLY" "--labels $work/labels.xyz: the labels are written as PLY" detect "$plate" --labels "$work/labels.xyz"
 expect_error "detect: no such file" "$work/none.ply" detect "$work/none.ply"
 expect_error "detect: no candidates allowed" "--max-candidates" detect "$plate" --max-candidates 0
