@@ -497,6 +497,30 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
     ro.fit.control = {};
     std::vector<int> screen_label(pts.size(), -1);
     std::vector<char> explained(pts.size(), 0); // by a kept feature's surface, its base too
+    // the screening points in a region, and which of them a fit explains on its footprint (`on`)
+    // and on its surface, its base too (`near`)
+    struct Seen {
+      std::vector<std::size_t> inside;
+      std::vector<Vec3> at;
+      std::vector<char> on, near;
+    };
+    const auto seen_by = [&](const Roi& roi, const FitResult& fit) {
+      Seen v;
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        if (roi.contains(world[i])) v.inside.push_back(i), v.at.push_back(world[i]);
+      v.on = explained_points(v.at, fit, true);
+      v.near = explained_points(v.at, fit, false);
+      return v;
+    };
+    // a kept feature's points: labelled where on its footprint and not labelled yet; explained
+    // where on its surface (its base too) or anywhere on its footprint (a scan's facets and the
+    // feature's own departures from its template seed nothing more)
+    const auto claim = [&](const Seen& v, const FitResult& fit, int id) {
+      for (std::size_t j = 0; j < v.inside.size(); ++j) {
+        if (v.on[j] && screen_label[v.inside[j]] < 0) screen_label[v.inside[j]] = id;
+        if (v.near[j] || fit.fitted->kind().supports(*fit.fitted, v.at[j])) explained[v.inside[j]] = 1;
+      }
+    };
     const auto tried = [&](const DetectCandidate& c) {
       out.candidates.push_back(c);
       if (options.on_candidate) options.on_candidate(c, out.candidates.size(), proposals.size(), out.features.size());
@@ -555,15 +579,10 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       }
       FitResult& fit = second.rec->candidates[second.chosen];
       // its points among the screening sample's, in its region
-      std::vector<std::size_t> inside;
-      std::vector<Vec3> at;
-      for (std::size_t i = 0; i < pts.size(); ++i)
-        if (rule_region.contains(world[i])) inside.push_back(i), at.push_back(world[i]);
-      const std::vector<char> on = explained_points(at, fit, true);
-      const std::vector<char> near = explained_points(at, fit, false);
+      const Seen seen = seen_by(rule_region, fit);
       std::size_t support = 0, taken = 0;
-      for (std::size_t j = 0; j < inside.size(); ++j)
-        if (on[j]) ++support, taken += screen_label[inside[j]] >= 0;
+      for (std::size_t j = 0; j < seen.inside.size(); ++j)
+        if (seen.on[j]) ++support, taken += screen_label[seen.inside[j]] >= 0;
       // a feature whose centre is on one kept already is that one again
       bool again = false;
       for (const DetectedFeature& f : out.features)
@@ -573,10 +592,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       for (DetectedFeature& f : out.features)
         if (!along && further_along(*f.fit.fitted, *fit.fitted)) along = &f;
       if (along) { // the same ridge or step further along: a piece of it
-        for (std::size_t j = 0; j < inside.size(); ++j) {
-          if (on[j] && screen_label[inside[j]] < 0) screen_label[inside[j]] = along->id;
-          if (near[j] || fit.fitted->kind().supports(*fit.fitted, at[j])) explained[inside[j]] = 1;
-        }
+        claim(seen, fit, along->id);
         for (std::size_t i : p.points) explained[i] = 1;
         cand.outcome = "piece";
         cand.feature = along->id;
@@ -598,12 +614,7 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
       feature.region = rule_region;
       feature.seed = p.seed;
       feature.fit = std::move(fit);
-      for (std::size_t j = 0; j < inside.size(); ++j) {
-        if (on[j] && screen_label[inside[j]] < 0) screen_label[inside[j]] = feature.id;
-        // explained: on its surface (its base too), or anywhere on its footprint (a scan's facets and
-        // the feature's own departures from its template seed nothing more)
-        if (near[j] || feature.fit.fitted->kind().supports(*feature.fit.fitted, at[j])) explained[inside[j]] = 1;
-      }
+      claim(seen, feature.fit, feature.id);
       for (std::size_t i : p.points) explained[i] = 1;
       // a ridge or a step continued straight along its axis as far as the scan follows it
       if (!feature.fit.fitted->kind().slides().empty()) {
@@ -613,24 +624,15 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
           for (int k = 1; k <= kMaxContinued; ++k) {
             const double offset = dir * k * R;
             const FitResult probe = shifted(feature.fit, offset * axis);
-            const Roi there = sphere(feature.region.center + offset * axis, R);
-            std::vector<std::size_t> in;
-            std::vector<Vec3> pos;
-            for (std::size_t i = 0; i < pts.size(); ++i)
-              if (there.contains(world[i])) in.push_back(i), pos.push_back(world[i]);
-            const std::vector<char> on_it = explained_points(pos, probe, true);
-            const std::vector<char> by_it = explained_points(pos, probe, false);
+            const Seen there = seen_by(sphere(feature.region.center + offset * axis, R), probe);
             std::size_t footprint_points = 0, followed = 0;
-            for (std::size_t j = 0; j < in.size(); ++j) {
-              footprint_points += probe.fitted->kind().supports(*probe.fitted, pos[j]);
-              followed += on_it[j];
+            for (std::size_t j = 0; j < there.inside.size(); ++j) {
+              footprint_points += probe.fitted->kind().supports(*probe.fitted, there.at[j]);
+              followed += there.on[j];
             }
             if (footprint_points < kMinPart || followed < kExplainedShare * static_cast<double>(footprint_points))
               break;
-            for (std::size_t j = 0; j < in.size(); ++j) {
-              if (on_it[j] && screen_label[in[j]] < 0) screen_label[in[j]] = feature.id;
-              if (by_it[j] || probe.fitted->kind().supports(*probe.fitted, pos[j])) explained[in[j]] = 1;
-            }
+            claim(there, probe, feature.id);
             feature.continued.push_back(offset);
           }
       }
@@ -644,34 +646,24 @@ Detection detect(const Geometry& scan, const std::string& source, const DetectOp
     for (std::size_t i = 0; i < all.size(); ++i)
       all[i] = Vec3(scan.points[i].x(), scan.points[i].y(), scan.points[i].z());
     out.labels.assign(all.size(), -1);
-    for (DetectedFeature& f : out.features) {
-      throw_if_stop_requested();
+    // the scan's points in a region, not labelled yet, that a fit explains on its footprint
+    const auto label = [&](const Roi& roi, const FitResult& fit, DetectedFeature& f) {
       std::vector<std::size_t> inside;
       std::vector<Vec3> at;
       for (std::size_t i = 0; i < all.size(); ++i)
-        if (out.labels[i] < 0 && f.region.contains(all[i])) inside.push_back(i), at.push_back(all[i]);
-      const std::vector<char> on = explained_points(at, f.fit, true);
+        if (out.labels[i] < 0 && roi.contains(all[i])) inside.push_back(i), at.push_back(all[i]);
+      const std::vector<char> on = explained_points(at, fit, true);
       for (std::size_t j = 0; j < inside.size(); ++j)
         if (on[j]) out.labels[inside[j]] = f.id, ++f.labelled;
+    };
+    for (DetectedFeature& f : out.features) {
+      throw_if_stop_requested();
+      label(f.region, f.fit, f);
       for (double offset : f.continued) {
         const Vec3 by = offset * f.fit.fitted->pose().axis();
-        const FitResult probe = shifted(f.fit, by);
-        const Roi there = sphere(f.region.center + by, f.region.radius);
-        inside.clear(), at.clear();
-        for (std::size_t i = 0; i < all.size(); ++i)
-          if (out.labels[i] < 0 && there.contains(all[i])) inside.push_back(i), at.push_back(all[i]);
-        const std::vector<char> more = explained_points(at, probe, true);
-        for (std::size_t j = 0; j < inside.size(); ++j)
-          if (more[j]) out.labels[inside[j]] = f.id, ++f.labelled;
+        label(sphere(f.region.center + by, f.region.radius), shifted(f.fit, by), f);
       }
-      for (std::size_t k = 0; k < f.pieces.size(); ++k) {
-        inside.clear(), at.clear();
-        for (std::size_t i = 0; i < all.size(); ++i)
-          if (out.labels[i] < 0 && f.piece_regions[k].contains(all[i])) inside.push_back(i), at.push_back(all[i]);
-        const std::vector<char> more = explained_points(at, f.pieces[k], true);
-        for (std::size_t j = 0; j < inside.size(); ++j)
-          if (more[j]) out.labels[inside[j]] = f.id, ++f.labelled;
-      }
+      for (std::size_t k = 0; k < f.pieces.size(); ++k) label(f.piece_regions[k], f.pieces[k], f);
     }
     // the points off every base and on no feature: each point of the scan as its nearest screening point
     std::vector<char> off(all.size(), 0);
